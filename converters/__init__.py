@@ -1,0 +1,1 @@
+"""Bridges from the OBJ document to engines (OCCT, cadquery, pymeshlab, manifold3d)."""

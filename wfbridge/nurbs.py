@@ -71,6 +71,53 @@ class NurbsCurve:
         """(distinct knots, multiplicities), equal knots merged with a tolerance."""
         return _merge_knots(self.knots, tol)
 
+    def _homogeneous(self) -> np.ndarray:
+        from .freeform.ops import homogeneous
+
+        return homogeneous(np.asarray(self.poles, dtype=np.float64), self.weights)
+
+    def evaluate(self, u) -> np.ndarray:
+        """Points at parameters u (flattened): (m, d). Outside the knot vector's valid
+        range the end pieces are extrapolated."""
+        from .freeform.basis import bspline_basis
+        from .freeform.ops import as_params, curve_combine, project
+
+        first, vals = bspline_basis(self.knots, self.degree, as_params(u))
+        return project(curve_combine(self._homogeneous(), first, vals), self.rational)
+
+    def derivatives(self, u) -> tuple[np.ndarray, np.ndarray]:
+        """(points (m, d), first derivatives d/du (m, d))."""
+        from .freeform.basis import bspline_basis
+        from .freeform.ops import as_params, curve_combine, project_deriv
+
+        first, vals, dvals = bspline_basis(self.knots, self.degree, as_params(u), deriv=True)
+        h = self._homogeneous()
+        return project_deriv(curve_combine(h, first, vals), curve_combine(h, first, dvals),
+                             self.rational)
+
+    def restrict(self, u0: float, u1: float) -> NurbsCurve:
+        """The same curve cut exactly to [u0, u1] by knot insertion (clamped ends).
+
+        Raises:
+            FreeformError: EMPTY_RANGE when not u0 < u1, RANGE_OUTSIDE when [u0, u1]
+                leaves the valid range.
+        """
+        from .freeform.ops import cartesian, restrict_axis
+
+        knots, h = restrict_axis(self.knots, self._homogeneous(), self.degree, u0, u1)
+        poles, w = cartesian(h, self.rational)
+        return NurbsCurve(self.degree, knots, poles, w, (float(u0), float(u1)))
+
+    def check(self) -> list:
+        """Problems of this B-spline as data: list of (Code, message).
+
+        COUNT_MISMATCH (knots != poles + degree + 1), PARM_DECREASING, KNOT_MULTIPLICITY
+        (interior knots above the degree: a discontinuous conversion),
+        WEIGHT_NONPOSITIVE (zero or negative weights, possible after converting taylor or
+        bmatrix rational data; a zero weight leaves a NaN pole).
+        """
+        return _check_nurbs(self.degree, self.knots, self.poles.shape[0], self.weights, "")
+
 
 @dataclass(eq=False)
 class NurbsSurface:
@@ -93,3 +140,102 @@ class NurbsSurface:
 
     def multiplicities_v(self, tol: float = DEFAULT.knot) -> tuple[np.ndarray, np.ndarray]:
         return _merge_knots(self.knots_v, tol)
+
+    def _homogeneous(self) -> np.ndarray:
+        from .freeform.ops import homogeneous
+
+        return homogeneous(np.asarray(self.poles, dtype=np.float64), self.weights)
+
+    def _params(self, u, v):
+        from .freeform.ops import as_params
+
+        u = as_params(u)
+        v = as_params(v)
+        if u.shape != v.shape:
+            u, v = (x.ravel() for x in np.broadcast_arrays(u, v))
+        return u, v
+
+    def evaluate(self, u, v) -> np.ndarray:
+        """Points at parameters (u, v) (same shape, flattened): (m, 3)."""
+        from .freeform.basis import bspline_basis
+        from .freeform.ops import project, surface_combine
+
+        u, v = self._params(u, v)
+        fu, bu = bspline_basis(self.knots_u, self.degree_u, u)
+        fv, bv = bspline_basis(self.knots_v, self.degree_v, v)
+        (a,) = surface_combine(self._homogeneous(), fu, [bu], fv, [bv])
+        return project(a, self.rational)
+
+    def derivatives(self, u, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(P, Su, Sv), each (m, 3)."""
+        from .freeform.basis import bspline_basis
+        from .freeform.ops import project_deriv, surface_combine
+
+        u, v = self._params(u, v)
+        fu, bu, dbu = bspline_basis(self.knots_u, self.degree_u, u, deriv=True)
+        fv, bv, dbv = bspline_basis(self.knots_v, self.degree_v, v, deriv=True)
+        a, au, av = surface_combine(self._homogeneous(), fu, [bu, dbu, bu], fv, [bv, bv, dbv])
+        p, su = project_deriv(a, au, self.rational)
+        _, sv = project_deriv(a, av, self.rational)
+        return p, su, sv
+
+    def restrict(self, s0: float, s1: float, t0: float, t1: float) -> NurbsSurface:
+        """The same surface cut exactly to [s0, s1] x [t0, t1] by knot insertion.
+
+        Raises:
+            FreeformError: EMPTY_RANGE or RANGE_OUTSIDE.
+        """
+        from .freeform.ops import cartesian, restrict_axis
+
+        ku, h = restrict_axis(self.knots_u, self._homogeneous(), self.degree_u, s0, s1)
+        kv, ht = restrict_axis(self.knots_v, np.swapaxes(h, 0, 1), self.degree_v, t0, t1)
+        poles, w = cartesian(np.ascontiguousarray(np.swapaxes(ht, 0, 1)), self.rational)
+        return NurbsSurface(self.degree_u, self.degree_v, ku, kv, poles, w,
+                            (float(s0), float(s1), float(t0), float(t1)))
+
+    def check(self) -> list:
+        """Problems of this B-spline surface as data (see ``NurbsCurve.check``)."""
+        out = _check_nurbs(self.degree_u, self.knots_u, self.poles.shape[0], None, "u: ")
+        out += _check_nurbs(self.degree_v, self.knots_v, self.poles.shape[1], None, "v: ")
+        out += _check_weights(self.weights)
+        return out
+
+
+def _check_weights(weights) -> list:
+    from .diagnostics import Code
+
+    if weights is None:
+        return []
+    w = np.asarray(weights, dtype=np.float64)
+    out = []
+    if np.any(w == 0.0):
+        out.append((Code.WEIGHT_NONPOSITIVE,
+                    f"{int(np.count_nonzero(w == 0.0))} zero weights (poles at infinity, "
+                    "stored as NaN)"))
+    if np.any(w < 0.0):
+        out.append((Code.WEIGHT_NONPOSITIVE, f"{int(np.count_nonzero(w < 0.0))} negative weights"))
+    return out
+
+
+def _check_nurbs(degree: int, knots, n_poles: int, weights, prefix: str) -> list:
+    from .diagnostics import Code
+
+    knots = np.asarray(knots, dtype=np.float64)
+    out = []
+    if knots.size != n_poles + degree + 1:
+        out.append((Code.COUNT_MISMATCH, f"{prefix}{knots.size} knots for {n_poles} poles of "
+                    f"degree {degree} (needs {n_poles + degree + 1})"))
+        return out
+    if np.any(np.diff(knots) < 0):
+        out.append((Code.PARM_DECREASING, f"{prefix}knots decrease"))
+        return out
+    distinct, mult = _merge_knots(knots, DEFAULT.knot)
+    for i, (x, m) in enumerate(zip(distinct, mult, strict=True)):
+        end = i in (0, distinct.size - 1)
+        limit = degree + 1 if end else degree
+        if m > limit:
+            out.append((Code.KNOT_MULTIPLICITY,
+                        f"{prefix}knot {x!r} has multiplicity {int(m)} > {limit}"
+                        + ("" if end else " (discontinuous)")))
+    out += _check_weights(weights)
+    return out

@@ -1,0 +1,92 @@
+"""Exact conversion of free-form directions to B-spline (NURBS) form (REFERENCE.md 5.9).
+
+A non-bspline direction with segments on [tau_i, tau_(i+1)] becomes a B-spline of the
+same degree whose knot vector, in the ORIGINAL global parameters, is
+
+    tau_0 (n+1 times), tau_1 (n times), ..., tau_(p-2) (n times), tau_(p-1) (n+1 times)
+
+and whose poles are the Bernstein coefficients of each segment (``Direction.bezier_matrix``:
+identity for bezier, the Catmull-Rom matrix for cardinal, power-to-Bernstein times
+``bmat.T`` for bmatrix, power-to-Bernstein for taylor), neighbouring segments sharing
+their end pole. Rational data convert in homogeneous coordinates (w d, w).
+
+Segments that do not meet (taylor segments share no control points, and a bmatrix
+basis need not join either) cannot share a pole: there the knot gets multiplicity n+1
+and both end poles are kept, which is still exact (the B-spline jumps where the OBJ
+curve jumps; ``NurbsCurve.check`` reports the interior multiplicity n+1). Segments
+join when the basis guarantees it for any data (``Direction.structural_joins``) or when
+the two homogeneous end coefficients agree to 1e-12 of the data's size.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .basis import Direction
+
+JOIN_TOL = 1e-12
+
+
+def _block(a: np.ndarray, i: int, width: int, axis: int) -> np.ndarray:
+    sl = [slice(None)] * a.ndim
+    sl[axis] = slice(i * width, (i + 1) * width)
+    return a[tuple(sl)]
+
+
+def _index(a: np.ndarray, i: int, axis: int) -> np.ndarray:
+    sl = [slice(None)] * a.ndim
+    sl[axis] = i
+    return a[tuple(sl)]
+
+
+def join_segments(direction: Direction, stacked: np.ndarray, axis: int):
+    """Merge stacked per-segment Bernstein coefficients along ``axis`` into B-spline poles.
+
+    Returns:
+        (knots, poles, joined) with ``joined`` a bool array, one per interior break.
+    """
+    n = int(direction.degree)
+    parm = direction.parm
+    nseg = parm.size - 1
+    structural = direction.structural_joins()
+    scale = max(1.0, float(np.max(np.abs(stacked)))) if stacked.size else 1.0
+    blocks = [_block(stacked, i, n + 1, axis) for i in range(nseg)]
+    knots = [parm[0]] * (n + 1)
+    pieces = [blocks[0]]
+    joined = np.zeros(max(0, nseg - 1), dtype=bool)
+    for i in range(1, nseg):
+        prev = pieces[-1]
+        last = _index(prev, prev.shape[axis] - 1, axis)
+        first = _index(blocks[i], 0, axis)
+        diff = np.abs(last - first)
+        ok = structural or bool(np.all(diff <= JOIN_TOL * scale))
+        if ok and not np.all(np.isfinite(diff)):
+            ok = False
+        if ok:
+            joined[i - 1] = True
+            prev = prev.copy()
+            sl = [slice(None)] * prev.ndim
+            sl[axis] = prev.shape[axis] - 1
+            prev[tuple(sl)] = 0.5 * (last + first)
+            pieces[-1] = prev
+            rest = np.take(blocks[i], np.arange(1, n + 1), axis=axis)
+            pieces.append(rest)
+            knots += [parm[i]] * n
+        else:
+            pieces.append(blocks[i])
+            knots += [parm[i]] * (n + 1)
+    knots += [parm[-1]] * (n + 1)
+    return np.array(knots, dtype=np.float64), np.concatenate(pieces, axis=axis), joined
+
+
+def direction_poles(direction: Direction, h: np.ndarray, axis: int):
+    """Knots and poles of one direction of homogeneous (or plain) control data h.
+
+    bspline keeps its knots and control points; every other type is converted.
+    """
+    if direction.is_bspline:
+        return np.array(direction.parm, dtype=np.float64), np.array(h, dtype=np.float64)
+    a = direction.bezier_operator(h.shape[axis])
+    stacked = np.moveaxis(np.tensordot(a, np.moveaxis(h, axis, 0), axes=(1, 0)), 0, axis)
+    knots, poles, _ = join_segments(direction, stacked, axis)
+    return knots, poles

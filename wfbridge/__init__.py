@@ -1,5 +1,64 @@
-"""wfbridge: the complete Wavefront OBJ 3.0 format for CAD and mesh pipelines."""
+"""wfbridge: the complete Wavefront OBJ 3.0 format for CAD and mesh pipelines.
+
+Reading, checking, upgrading and writing need numpy only::
+
+    import wfbridge
+    doc = wfbridge.read("part.obj")            # strict: raises at the first error
+    doc, report = wfbridge.read_lenient("part.obj")
+    wfbridge.upgrade(doc)                      # 2.11 statements to their 3.0 form
+    wfbridge.write(doc, "part-30.obj")
+"""
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
+
+from .audit import check
+from .diagnostics import (
+    Code,
+    ConversionError,
+    Diagnostic,
+    FreeformError,
+    Location,
+    MissingExtraError,
+    ObjFileError,
+    ObjReferenceError,
+    ObjSecurityError,
+    ObjSyntaxError,
+    Report,
+    Severity,
+    WfbridgeError,
+)
+from .model import (
+    Attribute,
+    Call,
+    Comment,
+    Connect,
+    Csh,
+    Curve,
+    Curve2D,
+    Document,
+    FreeformAttrs,
+    Legacy,
+    Loop,
+    Parm,
+    Piece,
+    PolygonData,
+    Raw,
+    SpecialPoints,
+    State,
+    Surface,
+)
+from .reader import loads, loads_lenient, read, read_lenient
+from .upgrade import upgrade
+from .writer import dumps, write
+
+__all__ = [
+    "__version__", "check", "dumps", "loads", "loads_lenient", "read", "read_lenient",
+    "upgrade", "write",
+    "Attribute", "Call", "Code", "Comment", "Connect", "ConversionError", "Csh", "Curve",
+    "Curve2D", "Diagnostic", "Document", "FreeformAttrs", "FreeformError", "Legacy",
+    "Location", "Loop", "MissingExtraError", "ObjFileError", "ObjReferenceError",
+    "ObjSecurityError", "ObjSyntaxError", "Parm", "Piece", "PolygonData", "Raw", "Report",
+    "Severity", "SpecialPoints", "State", "Surface", "WfbridgeError",
+]

@@ -24,11 +24,11 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Any, ClassVar, Union
 
 import numpy as np
 
-from .diagnostics import NOWHERE, Location
+from .diagnostics import NOWHERE, Location, Report
 
 if TYPE_CHECKING:  # pragma: no cover
     from .freeform import Direction, FreeformCurve, FreeformSurface
@@ -295,8 +295,8 @@ class Element:
     closed: bool = True
     doc: Document | None = field(default=None, repr=False)
 
-    keyword = ""
-    parm_directions: tuple[str, ...] = ("u",)
+    keyword: ClassVar[str] = ""
+    parm_directions: ClassVar[tuple[str, ...]] = ("u",)
 
     # -- body access ------------------------------------------------------------
     def parm(self, direction: str = "u") -> np.ndarray | None:
@@ -642,6 +642,7 @@ class Document:
 
     def __init__(self, path: str | None = None):
         self.path = path
+        self.report = Report()
         self.items: list = []
         self.v = np.zeros((0, 4))
         self.v_color = np.zeros((0, 3))
@@ -778,8 +779,13 @@ class Document:
         return out
 
     # -- equality -----------------------------------------------------------------
-    def equals(self, other: Document) -> bool:
-        """Same statements, same data (locations and the source path are not compared)."""
+    def equals(self, other: Document, *, comments: bool = True) -> bool:
+        """Same statements, same data (locations and the source path are not compared).
+
+        Args:
+            other: the other document.
+            comments: compare comments too (False: ignore them everywhere).
+        """
         if not isinstance(other, Document):
             return False
         for kind in VERTEX_KINDS:
@@ -800,9 +806,7 @@ class Document:
             sb = [other.states[i] for i in pb.state]
             if sa != sb:
                 return False
-        ka = [i.key() for i in self.items]
-        kb = [i.key() for i in other.items]
-        return ka == kb
+        return _keys(self.items, comments) == _keys(other.items, comments)
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Document) and self.equals(other)
@@ -1006,6 +1010,28 @@ class Document:
         c = Connect(surf1, q0_1, q1_1, curve1, surf2, q0_2, q1_2, curve2)
         self.append(c)
         return c
+
+
+def _keys(items: list, comments: bool) -> list:
+    out = []
+    for i in items:
+        if isinstance(i, Comment) and not comments:
+            continue
+        if isinstance(i, Element) and not comments:
+            body = [b for b in i.body if not isinstance(b, Comment)]
+            out.append((i.keyword, i.attrs, i.state, i._geometry_key(),
+                        tuple(b.key() for b in body), i.closed))
+            continue
+        out.append(i.key())
+    # adjacent blocks of one kind are one run, however they were split by comments
+    merged: list = []
+    for k in out:
+        if (merged and k[0] in ("vblock", "pblock") and merged[-1][0] == k[0]
+                and merged[-1][1] == k[1] and merged[-1][3] == k[2]):
+            merged[-1] = (k[0], k[1], merged[-1][2], k[3])
+        else:
+            merged.append(k)
+    return merged
 
 
 def copy_state(state: State, **changes) -> State:

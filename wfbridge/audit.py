@@ -1,0 +1,321 @@
+"""Audit: the checks of REFERENCE.md section 4, and more, each with a stable code.
+
+:func:`check` runs every check on a document (read or built in code) and
+returns a :class:`Report`. The reader runs the free-form and ``con`` checks
+after reading (polygon references are already checked while reading).
+
+The per-direction count, degree, bmat, step, parameter-order and knot rules
+live in one place, :func:`wfbridge.freeform.check_direction`; this module
+adds what needs the document: required data, surface grids, references,
+trim loops (pieces join end to end and close, inside the range), ``sp``
+dimensionality and ``con`` pairs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .diagnostics import (
+    Code,
+    Diagnostic,
+    Location,
+    Report,
+    Severity,
+    WfbridgeError,
+    exception_for,
+)
+from .model import Curve, Curve2D, Document, Element, Loop, PolygonData, Surface
+from .tolerance import DEFAULT, Tolerance
+
+_SAMPLES = 33  # points per loop piece for the inside-the-range check
+
+
+class _Auditor:
+    def __init__(self, doc: Document, report: Report, strict: bool, tol: Tolerance):
+        self.doc = doc
+        self.report = report
+        self.strict = strict
+        self.tol = tol
+
+    def emit(self, code: Code, message: str, loc: Location,
+             severity: Severity = Severity.ERROR) -> None:
+        diag = Diagnostic(code, severity, message, loc)
+        self.report.add(diag)
+        if self.strict and severity is Severity.ERROR:
+            raise exception_for(diag)
+
+    # -- elements -------------------------------------------------------------------
+    def element(self, el: Element) -> bool:
+        """Check one element; True when its geometry can be evaluated."""
+        from .freeform import check_direction, check_range
+
+        a, loc, kw = el.attrs, el.location, el.keyword
+        if a.cstype is None:
+            self.emit(Code.MISSING_CSTYPE, f"{kw} has no cstype before it", loc)
+            return False
+        need = len(el.parm_directions)
+        if a.degree is None or (len(a.degree) < need and a.cstype != "cardinal"):
+            self.emit(Code.MISSING_DEGREE, f"{kw} needs deg with {need} degree(s) before it",
+                      loc)
+            return False
+        ok = True
+        if a.cstype == "bmatrix":
+            for k, d in enumerate(el.parm_directions):
+                if (a.bmat_u if d == "u" else a.bmat_v) is None:
+                    self.emit(Code.MISSING_BMAT, f"bmatrix {kw} has no bmat {d}", loc)
+                    ok = False
+                if a.step is None or len(a.step) <= k:
+                    self.emit(Code.MISSING_STEP, f"bmatrix {kw} has no step for {d}", loc)
+                    ok = False
+        for d in el.parm_directions:
+            if el.parm(d) is None:
+                self.emit(Code.MISSING_PARM, f"{kw} has no parm {d}", loc)
+                ok = False
+        if not ok:
+            return False
+        n = len(el.cv)
+        if isinstance(el, Surface):
+            from .model import expected_points
+
+            du, dv = el.direction("u"), el.direction("v")
+            nu, nv = expected_points(du), expected_points(dv)
+            if nu * nv != n:
+                self.emit(Code.COUNT_MISMATCH, f"surf has {n} control points; its parm "
+                          f"vectors and degrees need {nu} x {nv} = {nu * nv}", loc)
+                ok = False
+            problems = check_direction(du, max(nu, 0)) + check_direction(dv, max(nv, 0))
+            if ok:
+                problems += check_range(du, el.range[0], el.range[1])
+                problems += check_range(dv, el.range[2], el.range[3])
+        else:
+            d = el.direction("u")
+            problems = check_direction(d, n)
+            if isinstance(el, Curve) and not problems:
+                problems += check_range(d, el.range[0], el.range[1])
+        for code, message in problems:
+            self.emit(code, f"{kw}: {message}", loc)
+        ok = ok and not problems
+        ok = self.references(el) and ok
+        return ok
+
+    def references(self, el: Element) -> bool:
+        doc, loc = self.doc, el.location
+        pool = doc.vp if isinstance(el, Curve2D) else doc.v
+        kind = "vp" if isinstance(el, Curve2D) else "v"
+        ok = self._in_range(el.cv, len(pool), kind, el.keyword, loc)
+        if isinstance(el, Surface):
+            if el.cvt is not None:
+                ok = self._in_range(el.cvt, len(doc.vt), "vt", "surf", loc) and ok
+            if el.cvn is not None:
+                ok = self._in_range(el.cvn, len(doc.vn), "vn", "surf", loc) and ok
+        return ok
+
+    def _in_range(self, refs: np.ndarray, count: int, kind: str, kw: str, loc: Location) -> bool:
+        bad = refs[(refs < 0) | (refs >= count)]
+        if bad.size:
+            self.emit(Code.REF_OUT_OF_RANGE, f"{kw}: {kind} {int(bad[0]) + 1} does not exist "
+                      f"({count} in the document)", loc)
+            return False
+        return True
+
+    def special_points(self, el: Element) -> None:
+        doc = self.doc
+        for sp in (b for b in el.body if b.__class__.__name__ == "SpecialPoints"):
+            if not self._in_range(sp.refs, len(doc.vp), "vp", "sp", sp.location):
+                continue
+            want = 2 if isinstance(el, Surface) else 1
+            arity = doc.vp_arity[sp.refs]
+            wrong = sp.refs[(arity != want) & (arity != 0)]
+            if wrong.size:
+                what = "surfaces take 2D (u v)" if want == 2 else "curves take 1D (u)"
+                self.emit(Code.SP_DIMENSION, f"sp: vp {int(wrong[0]) + 1} has "
+                          f"{int(doc.vp_arity[wrong[0]])} values; special points on {what}",
+                          sp.location)
+
+    # -- loops ----------------------------------------------------------------------
+    def loops(self, surf: Surface, curves2d: list[Curve2D], good2d: set[int]) -> None:
+        s0, s1, t0, t1 = surf.range
+        size = float(np.hypot(s1 - s0, t1 - t0)) or 1.0
+        eps = self.tol.closure * size
+        for loop in surf.loops:
+            ends = []
+            for piece in loop.pieces:
+                ends.append(self.piece(loop, piece, curves2d, good2d, surf))
+            if any(e is None for e in ends) or not ends:
+                continue
+            for k in range(len(ends) - 1):
+                gap = float(np.linalg.norm(ends[k][1] - ends[k + 1][0]))
+                if gap > eps:
+                    self.emit(Code.LOOP_GAP, f"{loop.kind}: piece {k + 1} ends at "
+                              f"{_pt(ends[k][1])} but piece {k + 2} starts at "
+                              f"{_pt(ends[k + 1][0])} (gap {gap:.3g})", loop.location)
+            if loop.kind in ("trim", "hole"):
+                gap = float(np.linalg.norm(ends[-1][1] - ends[0][0]))
+                if gap > eps:
+                    self.emit(Code.LOOP_NOT_CLOSED, f"{loop.kind} loop does not close: it ends "
+                              f"at {_pt(ends[-1][1])}, {gap:.3g} from its start "
+                              f"{_pt(ends[0][0])}", loop.location)
+
+    def piece(self, loop: Loop, piece, curves2d, good2d, surf: Surface):
+        if not 0 <= piece.curve < len(curves2d):
+            self.emit(Code.ELEMENT_REF_OUT_OF_RANGE, f"{loop.kind}: curv2 {piece.curve + 1} "
+                      f"does not exist ({len(curves2d)} in the document)", loop.location)
+            return None
+        if piece.curve not in good2d:
+            self.emit(Code.PIECE_NOT_EVALUABLE, f"{loop.kind}: curv2 {piece.curve + 1} is "
+                      "not consistent (see its own diagnostics)", loop.location,
+                      Severity.WARNING)
+            return None
+        c = curves2d[piece.curve]
+        geom = c.geometry()
+        lo, hi = geom.range
+        span = max(abs(hi - lo), 1.0)
+        for u in (piece.u0, piece.u1):
+            if u < lo - 1e-12 * span or u > hi + 1e-12 * span:
+                self.emit(Code.PIECE_OUTSIDE_CURVE, f"{loop.kind}: parameter {u:g} is outside "
+                          f"curv2 {piece.curve + 1}'s range {lo:g}..{hi:g}", loop.location)
+                return None
+        us = np.linspace(piece.u0, piece.u1, _SAMPLES)
+        pts = geom.evaluate(us)
+        s0, s1, t0, t1 = surf.range
+        slo, shi = min(s0, s1), max(s0, s1)
+        tlo, thi = min(t0, t1), max(t0, t1)
+        eps = self.tol.closure * max(float(np.hypot(s1 - s0, t1 - t0)), 1.0)
+        out = ((pts[:, 0] < slo - eps) | (pts[:, 0] > shi + eps)
+               | (pts[:, 1] < tlo - eps) | (pts[:, 1] > thi + eps))
+        if out.any():
+            k = int(np.argmax(out))
+            self.emit(Code.LOOP_OUTSIDE_RANGE, f"{loop.kind}: curv2 {piece.curve + 1} at "
+                      f"{us[k]:g} is at {_pt(pts[k])}, outside the surface range "
+                      f"{s0:g}..{s1:g} x {t0:g}..{t1:g}", loop.location)
+        return pts[0], pts[-1]
+
+    # -- con ------------------------------------------------------------------------
+    def connect(self, con, surfaces, curves2d, good_s: set[int], good_c: set[int]) -> None:
+        loc = con.location
+        ok = True
+        for s, c in ((con.surf1, con.curve1), (con.surf2, con.curve2)):
+            if not 0 <= s < len(surfaces):
+                self.emit(Code.ELEMENT_REF_OUT_OF_RANGE, f"con: surf {s + 1} does not exist",
+                          loc)
+                ok = False
+            if not 0 <= c < len(curves2d):
+                self.emit(Code.ELEMENT_REF_OUT_OF_RANGE, f"con: curv2 {c + 1} does not exist",
+                          loc)
+                ok = False
+        for k, (q0, q1) in enumerate(((con.q0_1, con.q1_1), (con.q0_2, con.q1_2)), 1):
+            if q0 == q1:
+                self.emit(Code.CON_EMPTY_RANGE, f"con: the range {q0:g}..{q1:g} on side {k} "
+                          "is empty", loc)
+        if not ok:
+            return
+        if not ({con.surf1, con.surf2} <= good_s and {con.curve1, con.curve2} <= good_c):
+            return
+        a = _curve_on_surface(surfaces[con.surf1], curves2d[con.curve1], con.q0_1, con.q1_1)
+        b = _curve_on_surface(surfaces[con.surf2], curves2d[con.curve2], con.q0_2, con.q1_2)
+        size = float(np.linalg.norm(np.ptp(np.vstack([a, b]), axis=0))) or 1.0
+        res = surfaces[con.surf1].state.merge_resolution
+        eps = max(res, 1e-6 * size)
+        d_end = max(float(np.linalg.norm(a[0] - b[0])), float(np.linalg.norm(a[-1] - b[-1])))
+        # the sides may be parameterised differently: compare as point sets too
+        d_set = float(np.max(np.min(np.linalg.norm(a[:, None] - b[None], axis=2), axis=1)))
+        if d_end > eps or d_set > max(eps, size / (len(a) - 1)):
+            self.emit(Code.CON_MISMATCH, f"con: surf {con.surf1 + 1} along curv2 "
+                      f"{con.curve1 + 1} and surf {con.surf2 + 1} along curv2 {con.curve2 + 1} "
+                      f"do not meet: ends {d_end:.3g} apart (tolerance {eps:.3g})", loc)
+
+    # -- polygons -------------------------------------------------------------------
+    def polygons(self, name: str, data: PolygonData, minimum: int) -> None:
+        if len(data) == 0:
+            return
+        doc = self.doc
+        path = doc.path or "<string>"
+        counts = (len(doc.v), len(doc.vt), len(doc.vn))
+        for col, kind in enumerate(("v", "vt", "vn")):
+            refs = data.corners[:, col]
+            bad = (refs >= counts[col]) | ((refs < 0) & (refs != -1)) if col else \
+                (refs < 0) | (refs >= counts[col])
+            if bad.any():
+                k = int(np.searchsorted(data.offsets, int(np.argmax(bad)), side="right") - 1)
+                self.emit(Code.REF_OUT_OF_RANGE, f"{name} {k + 1}: {kind} "
+                          f"{int(refs[bad][0]) + 1} does not exist ({counts[col]})",
+                          Location(path, int(data.line[k]), 1))
+        sizes = data.sizes
+        small = np.nonzero(sizes < minimum)[0]
+        if small.size:
+            k = int(small[0])
+            self.emit(Code.ARG_COUNT, f"{name} {k + 1} has {int(sizes[k])} vertices, fewer "
+                      f"than {minimum}", Location(path, int(data.line[k]), 1))
+        form = (data.corners[:, 1] >= 0).astype(np.int8) + 2 * (data.corners[:, 2] >= 0)
+        starts = data.offsets[:-1][sizes > 0]
+        lo = np.minimum.reduceat(form, starts)
+        hi = np.maximum.reduceat(form, starts)
+        mixed = np.nonzero(lo != hi)[0]
+        if mixed.size:
+            k = int(np.nonzero(sizes > 0)[0][mixed[0]])
+            self.emit(Code.MIXED_FACE_FORMS, f"{name} {k + 1} mixes reference forms",
+                      Location(path, int(data.line[k]), 1))
+
+
+def _pt(p) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in p) + ")"
+
+
+def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int = 65):
+    uv = c.geometry().evaluate(np.linspace(q0, q1, n))
+    return surf.geometry().evaluate(uv[:, 0], uv[:, 1])
+
+
+def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
+          polygons: bool = False, tol: Tolerance = DEFAULT) -> Report:
+    """Run the checks; append to ``report`` (a new one if None) and return it.
+
+    Args:
+        doc: the document.
+        report: where diagnostics go.
+        strict: raise at the first error.
+        polygons: also check polygon references and forms (the reader already did).
+        tol: tolerances (trim closure).
+    """
+    report = report if report is not None else Report()
+    a = _Auditor(doc, report, strict, tol)
+    if polygons:
+        a.polygons("f", doc.faces, 3)
+        a.polygons("l", doc.lines, 2)
+        a.polygons("p", doc.points, 1)
+    curves2d = doc.curves2d
+    surfaces = doc.surfaces
+    good2d: set[int] = set()
+    goods: set[int] = set()
+    index2d = {id(c): k for k, c in enumerate(curves2d)}
+    indexs = {id(s): k for k, s in enumerate(surfaces)}
+    for el in doc.iter_items():
+        if not isinstance(el, Element):
+            continue
+        try:
+            ok = a.element(el)
+        except WfbridgeError as exc:
+            if strict:
+                raise
+            if exc.diagnostic is not None:
+                report.add(exc.diagnostic)
+            ok = False
+        a.special_points(el)
+        if ok and isinstance(el, Curve2D):
+            good2d.add(index2d[id(el)])
+        if ok and isinstance(el, Surface):
+            goods.add(indexs[id(el)])
+    for k, s in enumerate(surfaces):
+        a.loops(s, curves2d, good2d)
+    for con in doc.connections:
+        a.connect(con, surfaces, curves2d, goods, good2d)
+    return report
+
+
+def check(doc: Document, *, strict: bool = False, tol: Tolerance = DEFAULT) -> Report:
+    """Check a document (read or built in code): every audit check, polygons included.
+
+    Returns:
+        A new report (the document's own read report is not changed).
+    """
+    return audit(doc, Report(), strict=strict, polygons=True, tol=tol)

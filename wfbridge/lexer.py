@@ -1,0 +1,120 @@
+"""Lexer: physical lines to statements, with path, line and column of every token.
+
+* ``\\`` at the end of a line continues the statement on the next line; the
+  statement reports its first physical line.
+* ``#`` at the start of a token starts a comment to the end of the line
+  (``f 1 2 3 # note``). A line that holds only a comment is a comment statement.
+* Tokens are separated by spaces or tabs; ``\\r\\n`` and ``\\n`` both end lines.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+
+@dataclass(slots=True)
+class Token:
+    text: str
+    line: int
+    col: int
+
+
+@dataclass(slots=True)
+class Statement:
+    """One logical statement.
+
+    Attributes:
+        keyword: the first token ("" for a comment-only statement).
+        args: the remaining tokens.
+        line: first physical line (1-based).
+        tokens: every token including the keyword, each with its own line and column.
+        comment: the text after ``#`` if the statement carried one, else None.
+        continued_at_eof: the last line ended with a ``\\``.
+    """
+
+    keyword: str
+    args: list[str]
+    line: int
+    tokens: list[Token]
+    comment: str | None = None
+    continued_at_eof: bool = False
+
+    @property
+    def text(self) -> str:
+        """The statement as one line, tokens joined by single spaces."""
+        return " ".join(t.text for t in self.tokens)
+
+    def rest(self) -> str:
+        """Everything after the keyword, as a string (names with spaces)."""
+        return " ".join(self.args)
+
+    def col(self, arg_index: int) -> int:
+        """Column of argument ``arg_index`` (0-based), or of the keyword for -1."""
+        k = arg_index + 1
+        if 0 <= k < len(self.tokens):
+            return self.tokens[k].col
+        return self.tokens[0].col if self.tokens else 1
+
+
+def _split(text: str, lineno: int, out: list[Token]) -> str | None:
+    """Append the tokens of one physical line; return the comment text if any."""
+    n = len(text)
+    i = 0
+    while i < n:
+        c = text[i]
+        if c == " " or c == "\t" or c == "\f" or c == "\v":
+            i += 1
+            continue
+        if c == "#":
+            return text[i + 1:]
+        j = i
+        while j < n and text[j] not in " \t\f\v":
+            j += 1
+        out.append(Token(text[i:j], lineno, i + 1))
+        i = j
+    return None
+
+
+def lex(text: str) -> Iterator[Statement]:
+    """Yield the statements of ``text`` in order (blank lines yield nothing)."""
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    tokens: list[Token] = []
+    first = 0
+    comment: str | None = None
+    for idx, raw in enumerate(lines):
+        lineno = idx + 1
+        if raw.endswith("\r"):
+            raw = raw[:-1]
+        if not tokens:
+            first = lineno
+        line_comment = _split(raw, lineno, tokens)
+        if line_comment is not None:
+            comment = line_comment if comment is None else comment + " " + line_comment
+        continued = (
+            line_comment is None and bool(tokens) and tokens[-1].line == lineno
+            and tokens[-1].text.endswith("\\")
+        )
+        if continued:
+            last = tokens[-1]
+            if last.text == "\\":
+                tokens.pop()
+            else:
+                tokens[-1] = Token(last.text[:-1], last.line, last.col)
+            if idx + 1 < len(lines):
+                continue
+            yield _make(tokens, first, comment, True)
+            tokens, comment = [], None
+            continue
+        if tokens or comment is not None:
+            yield _make(tokens, first, comment, False)
+        tokens, comment = [], None
+
+
+def _make(tokens: list[Token], first: int, comment: str | None, eof: bool) -> Statement:
+    if tokens:
+        return Statement(tokens[0].text, [t.text for t in tokens[1:]], first, tokens, comment,
+                         eof)
+    return Statement("", [], first, [], comment, eof)

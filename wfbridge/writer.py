@@ -1,0 +1,212 @@
+"""Writer: a document to canonical OBJ 3.0 text.
+
+Canonical means: every item the document holds, in file order; one
+statement per line, tokens separated by one space, no continuation lines;
+numbers in the shortest form that reads back to the same float64 (``repr``
+without a trailing ``.0``); references as positive 1-based numbers; comments
+on their own lines. Writing a written file again gives the same bytes, and
+``read(write(doc))`` equals ``doc``.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Iterable
+
+import numpy as np
+
+from .model import (
+    Attribute,
+    Call,
+    Comment,
+    Connect,
+    Csh,
+    Document,
+    Element,
+    Legacy,
+    Loop,
+    Parm,
+    PolygonBlock,
+    Raw,
+    SpecialPoints,
+    Surface,
+    VertexBlock,
+)
+
+
+def fmt(x: float) -> str:
+    """Shortest round-trip text of a float (``1`` for 1.0, ``0.5``, ``1e-07``)."""
+    s = repr(float(x))
+    return s[:-2] if s.endswith(".0") else s
+
+
+def _fmt_value(x) -> str:
+    if isinstance(x, (bool, np.bool_)):
+        return "on" if x else "off"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, (float, np.floating)):
+        return fmt(x)
+    return str(x)
+
+
+def _fmt_rows(arr: np.ndarray) -> list[str]:
+    """Rows of floats as space-joined shortest reprs."""
+    flat = [fmt(x) for x in arr.ravel().tolist()] if arr.size else []
+    w = arr.shape[1] if arr.ndim == 2 else 1
+    return [" ".join(flat[i:i + w]) for i in range(0, len(flat), w)]
+
+
+class _Writer:
+    def __init__(self, doc: Document, out: io.TextIOBase, inline_calls: bool):
+        self.doc = doc
+        self.out = out
+        self.inline_calls = inline_calls
+
+    def items(self, items: Iterable) -> None:
+        for item in items:
+            self.item(item)
+
+    def item(self, item) -> None:
+        w = self.out.write
+        if isinstance(item, VertexBlock):
+            self.vertices(item)
+        elif isinstance(item, PolygonBlock):
+            self.polygons(item)
+        elif isinstance(item, Attribute):
+            w(" ".join([item.keyword, *(_fmt_value(x) for x in item.values)]) + "\n")
+        elif isinstance(item, Comment):
+            w("#" + item.text + "\n")
+        elif isinstance(item, Raw):
+            w(item.text + "\n")
+        elif isinstance(item, Element):
+            self.element(item)
+        elif isinstance(item, Connect):
+            w("con " + " ".join([
+                str(item.surf1 + 1), fmt(item.q0_1), fmt(item.q1_1), str(item.curve1 + 1),
+                str(item.surf2 + 1), fmt(item.q0_2), fmt(item.q1_2), str(item.curve2 + 1),
+            ]) + "\n")
+        elif isinstance(item, Legacy):
+            w(item.keyword + " " + " ".join(str(int(i) + 1) for i in item.cv) + "\n")
+        elif isinstance(item, Call):
+            if self.inline_calls:
+                self.items(item.items)
+            else:
+                w(" ".join(["call", item.filename, *item.args]) + "\n")
+        elif isinstance(item, Csh):
+            w("csh " + item.command + "\n")
+        elif isinstance(item, Parm):
+            w("parm " + item.direction + " " + " ".join(fmt(x) for x in item.values.tolist())
+              + "\n")
+        elif isinstance(item, Loop):
+            w(item.kind + " " + " ".join(f"{fmt(p.u0)} {fmt(p.u1)} {p.curve + 1}"
+                                         for p in item.pieces) + "\n")
+        elif isinstance(item, SpecialPoints):
+            w("sp " + " ".join(str(int(i) + 1) for i in item.refs) + "\n")
+        else:  # pragma: no cover - a new item type without a writer
+            raise TypeError(f"no writer for {type(item).__name__}")
+
+    def vertices(self, block: VertexBlock) -> None:
+        doc, kind = self.doc, block.kind
+        arr = getattr(doc, kind)[block.start:block.stop]
+        arity = getattr(doc, kind + "_arity")[block.start:block.stop]
+        lines: list[str] = []
+        if kind == "v":
+            color = doc.v_color[block.start:block.stop]
+            full = np.concatenate([arr, color], axis=1)
+            # columns per arity: 3 xyz, 4 xyzw, 6 xyz rgb, 7 xyzw rgb
+            cols = {3: [0, 1, 2], 4: [0, 1, 2, 3], 6: [0, 1, 2, 4, 5, 6],
+                    7: [0, 1, 2, 3, 4, 5, 6]}
+            uniq = np.unique(arity)
+            if len(uniq) == 1 and int(uniq[0]) in cols:
+                lines = _fmt_rows(full[:, cols[int(uniq[0])]])
+            else:
+                lines = [_fmt_rows(full[k:k + 1, cols[int(a)]])[0] if int(a) in cols else ""
+                         for k, a in enumerate(arity)]
+        else:
+            uniq = np.unique(arity)
+            if len(uniq) == 1 and uniq[0] > 0:
+                lines = _fmt_rows(arr[:, :int(uniq[0])])
+            else:
+                lines = [_fmt_rows(arr[k:k + 1, :int(a)])[0] if a else ""
+                         for k, a in enumerate(arity)]
+        text = doc.vertex_text
+        prefix = kind + " "
+        out = []
+        for k, line in enumerate(lines):
+            if text:
+                raw = text.get((kind, block.start + k))
+                if raw is not None:
+                    out.append((prefix + raw).rstrip() + "\n")
+                    continue
+            out.append(prefix + line + "\n")
+        self.out.write("".join(out))
+
+    def polygons(self, block: PolygonBlock) -> None:
+        doc, kind = self.doc, block.kind
+        data = doc.points if kind == "p" else doc.lines if kind == "l" else doc.faces
+        lo, hi = int(data.offsets[block.start]), int(data.offsets[block.stop])
+        corners = data.corners[lo:hi]
+        v = (corners[:, 0] + 1).tolist()
+        vt = (corners[:, 1] + 1).tolist()
+        vn = (corners[:, 2] + 1).tolist()
+        toks = []
+        for a, b, c in zip(v, vt, vn):
+            if b == 0 and c == 0:
+                toks.append(str(a))
+            elif c == 0:
+                toks.append(f"{a}/{b}")
+            elif b == 0:
+                toks.append(f"{a}//{c}")
+            else:
+                toks.append(f"{a}/{b}/{c}")
+        offs = (data.offsets[block.start:block.stop + 1] - lo).tolist()
+        prefix = kind + " "
+        self.out.write("".join(prefix + " ".join(toks[offs[k]:offs[k + 1]]) + "\n"
+                               for k in range(len(offs) - 1)))
+
+    def element(self, el: Element) -> None:
+        w = self.out.write
+        if isinstance(el, Surface):
+            refs = []
+            for k, i in enumerate(el.cv.tolist()):
+                t = None if el.cvt is None else int(el.cvt[k])
+                n = None if el.cvn is None else int(el.cvn[k])
+                if t is not None and t >= 0 and n is not None and n >= 0:
+                    refs.append(f"{i + 1}/{t + 1}/{n + 1}")
+                elif t is not None and t >= 0:
+                    refs.append(f"{i + 1}/{t + 1}")
+                elif n is not None and n >= 0:
+                    refs.append(f"{i + 1}//{n + 1}")
+                else:
+                    refs.append(str(i + 1))
+            head = "surf " + " ".join([*(fmt(x) for x in el.range), *refs])
+        elif el.keyword == "curv":
+            head = "curv " + " ".join([fmt(el.range[0]), fmt(el.range[1]),
+                                        *(str(i + 1) for i in el.cv.tolist())])
+        else:
+            head = "curv2 " + " ".join(str(i + 1) for i in el.cv.tolist())
+        w(head + "\n")
+        self.items(el.body)
+        if el.closed:
+            w("end\n")
+
+
+def dumps(doc: Document, *, inline_calls: bool = False) -> str:
+    """The document as canonical OBJ 3.0 text.
+
+    Args:
+        doc: the document.
+        inline_calls: write what ``call`` statements read in place of the
+            ``call`` (a self-contained file) instead of the ``call`` itself.
+    """
+    buf = io.StringIO()
+    _Writer(doc, buf, inline_calls).items(doc.items)
+    return buf.getvalue()
+
+
+def write(doc: Document, path: str | os.PathLike, *, inline_calls: bool = False) -> None:
+    """Write the document to ``path`` as canonical OBJ 3.0 (UTF-8, ``\\n`` line ends)."""
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        _Writer(doc, fh, inline_calls).items(doc.items)

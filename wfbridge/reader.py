@@ -671,7 +671,7 @@ class Reader:
         if "$" in text:
             text = _DOLLAR.sub(sub, text)
         call.resolved = str(path)
-        display = os.path.relpath(path, self._display_base()) if self._sources else str(path)
+        display = os.path.normpath(os.path.join(os.path.dirname(src.display), name))
         saved_target, saved_open = self._target, self._open
         self._target, self._open = call.items, None
         self._sources.append(_Source(display, str(path), path.parent))
@@ -681,10 +681,6 @@ class Reader:
         finally:
             self._sources.pop()
             self._target, self._open = saved_target, saved_open
-
-    def _display_base(self) -> Path:
-        first = self._sources[0]
-        return first.folder if first.folder is not None else Path.cwd()
 
     def _call_path(self, st: Statement, name: str, src: _Source) -> Path:
         if name.lower().endswith(".mod"):

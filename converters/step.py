@@ -1,0 +1,455 @@
+"""STEP, IGES and .brep writers for the exact B-rep of an OBJ document.
+
+    from wfbridge.converters import step
+    summary = step.export(doc, "part.step", schema="AP242", units="mm")
+    print(summary)      # part.step: 3 faces, 1 shells, 0 solids, 0 diagnostics
+
+Objects (``o``) and groups (``g``) become named parts of an XCAF document
+(an assembly per object, a part per group set); ``usemtl`` materials take their
+diffuse colour from the ``mtllib`` libraries next to the OBJ file. STEP goes
+through ``STEPCAFControl_Writer`` (names, colours, p-curves), IGES through
+``IGESCAFControl_Writer``, ``.brep`` through ``BRepTools.Write_s``. Every
+writer's status is checked.
+
+OCCT keeps its exchange settings in process-wide ``Interface_Static`` values;
+:func:`interface_static` sets them for one call and restores them afterwards
+(build123d's ``export_step`` leaves them changed), and :func:`quiet_messenger`
+does the same for the trace level of OCCT's console printers.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from wfbridge.diagnostics import Code, ConversionError, Diagnostic, Location, Report, Severity
+
+from . import brep as _brep
+
+if TYPE_CHECKING:  # pragma: no cover
+    from wfbridge.model import Document
+
+__all__ = [
+    "SCHEMAS",
+    "UNITS",
+    "ExportSummary",
+    "export",
+    "interface_static",
+    "make_xcaf",
+    "quiet_messenger",
+    "write_brep",
+    "write_iges",
+    "write_step",
+]
+
+#: schema option -> ``write.step.schema`` value
+SCHEMAS = {"AP203": "AP203", "AP214": "AP214IS", "AP242": "AP242DIS"}
+
+#: units option -> (STEP/IGES unit name, metres per unit)
+UNITS = {
+    "mm": ("MM", 0.001),
+    "cm": ("CM", 0.01),
+    "m": ("M", 1.0),
+    "in": ("INCH", 0.0254),
+    "inch": ("INCH", 0.0254),
+    "ft": ("FT", 0.3048),
+    "foot": ("FT", 0.3048),
+}
+
+FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges",
+           ".brep": "brep", ".brp": "brep"}
+
+
+# --------------------------------------------------------------------------- global settings
+
+
+def _init_controllers() -> None:
+    """Register the STEP and IGES controllers (their statics exist only afterwards)."""
+    _brep.occ()
+    from OCP.IGESControl import IGESControl_Controller
+    from OCP.STEPCAFControl import STEPCAFControl_Controller
+    from OCP.STEPControl import STEPControl_Controller
+
+    STEPControl_Controller.Init_s()
+    STEPCAFControl_Controller.Init_s()
+    IGESControl_Controller.Init_s()
+
+
+def static_values(names) -> dict[str, Any]:
+    """Current values of ``Interface_Static`` settings (None for unknown names)."""
+    _init_controllers()
+    from OCP.Interface import Interface_ParamType, Interface_Static
+
+    out: dict[str, Any] = {}
+    for name in names:
+        if not Interface_Static.IsPresent_s(name):
+            out[name] = None
+            continue
+        kind = Interface_Static.Static_s(name).Type()
+        if kind in (Interface_ParamType.Interface_ParamInteger,
+                    Interface_ParamType.Interface_ParamEnum,
+                    Interface_ParamType.Interface_ParamLogical):
+            out[name] = Interface_Static.IVal_s(name)
+        elif kind == Interface_ParamType.Interface_ParamReal:
+            out[name] = Interface_Static.RVal_s(name)
+        else:
+            out[name] = Interface_Static.CVal_s(name)
+    return out
+
+
+def _set_static(name: str, value: Any) -> None:
+    from OCP.Interface import Interface_Static
+
+    if isinstance(value, bool):
+        value = int(value)
+    if isinstance(value, int):
+        ok = Interface_Static.SetIVal_s(name, value)
+    elif isinstance(value, float):
+        ok = Interface_Static.SetRVal_s(name, value)
+    else:
+        ok = Interface_Static.SetCVal_s(name, str(value))
+    if not ok:
+        raise ConversionError(f"OCCT setting {name} refused the value {value!r}")
+
+
+@contextmanager
+def interface_static(settings: Mapping[str, Any]) -> Iterator[dict[str, Any]]:
+    """Set ``Interface_Static`` values for the duration of a block, then restore them.
+
+    Args:
+        settings: {name: value}; ints/bools go through SetIVal, floats SetRVal,
+            strings SetCVal (enum statics accept their text, e.g. ``"AP242DIS"``).
+
+    Yields:
+        The values that were in force before.
+
+    Raises:
+        ConversionError: an unknown setting or a refused value (nothing stays changed).
+    """
+    before = static_values(settings)
+    unknown = [n for n, v in before.items() if v is None]
+    if unknown:
+        raise ConversionError(f"unknown OCCT settings: {', '.join(unknown)}")
+    try:
+        for name, value in settings.items():
+            _set_static(name, value)
+        yield dict(before)
+    finally:
+        for name, value in before.items():
+            _set_static(name, value)
+
+
+@contextmanager
+def quiet_messenger() -> Iterator[None]:
+    """Silence OCCT's console printers (transfer statistics) for a block, then restore."""
+    _brep.occ()
+    from OCP.Message import Message, Message_Gravity
+
+    printers = list(Message.DefaultMessenger_s().Printers())
+    saved = [p.GetTraceLevel() for p in printers]
+    try:
+        for p in printers:
+            p.SetTraceLevel(Message_Gravity.Message_Fail)
+        yield
+    finally:
+        for p, level in zip(printers, saved, strict=True):
+            p.SetTraceLevel(level)
+
+
+# --------------------------------------------------------------------------- XCAF
+
+
+def _colour(rgb):
+    from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
+
+    r, g, b = (min(1.0, max(0.0, float(x))) for x in rgb)
+    # Kd values are written to STEP as they are in the .mtl: sRGB, as build123d does
+    return Quantity_Color(r, g, b, Quantity_TypeOfColor.Quantity_TOC_sRGB)
+
+
+def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, float]],
+              units: str = "mm"):
+    """An XCAF document of a B-rep model: named parts, colours, the length unit.
+
+    Structure: a root assembly named after the document; under it one
+    assembly per ``o`` object (named by it) holding that object's parts; parts
+    of elements before any ``o`` hang from the root. Each part is a compound
+    named by its group names. A part whose shapes share one material gets that
+    colour; otherwise each shape (or face of a sewn shell) is coloured as a
+    sub-shape.
+
+    Returns:
+        TDocStd_Document.
+    """
+    _brep.occ()
+    from OCP.TCollection import TCollection_ExtendedString
+    from OCP.TDataStd import TDataStd_Name
+    from OCP.TDocStd import TDocStd_Document
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.XCAFApp import XCAFApp_Application
+    from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool
+
+    _, metres = UNITS[units]
+    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
+    app = XCAFApp_Application.GetApplication_s()
+    app.NewDocument(TCollection_ExtendedString("MDTV-XCAF"), doc)
+    app.InitDocument(doc)
+    XCAFDoc_DocumentTool.SetLengthUnit_s(doc, metres)
+    shapes = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    ctool = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
+    shapes.SetAutoNaming_s(False)
+
+    def name(label, text: str) -> None:
+        TDataStd_Name.Set_s(label, TCollection_ExtendedString(text))
+
+    root = shapes.NewShape()
+    name(root, model.name)
+    objects: dict[str, Any] = {}
+    surf = XCAFDoc_ColorType.XCAFDoc_ColorSurf
+    curv = XCAFDoc_ColorType.XCAFDoc_ColorCurv
+    gen = XCAFDoc_ColorType.XCAFDoc_ColorGen
+    for part in model.parts:
+        if not part.shapes:
+            continue
+        label = shapes.AddShape(part.compound(), False, False)
+        name(label, part.name)
+        parent = root
+        if part.object is not None:
+            if part.object not in objects:
+                ob = shapes.NewShape()
+                name(ob, part.object)
+                objects[part.object] = ob
+                comp = shapes.AddComponent(root, ob, TopLoc_Location())
+                name(comp, part.object)
+            parent = objects[part.object]
+        comp = shapes.AddComponent(parent, label, TopLoc_Location())
+        name(comp, part.name)
+        mat = part.material
+        if mat is not None:
+            if mat in colours:
+                c = _colour(colours[mat])
+                ctool.SetColor(label, c, gen)
+                ctool.SetColor(label, c, surf)
+                ctool.SetColor(label, c, curv)
+            continue
+        for shape, m in list(zip(part.shapes, part.materials, strict=True)) + part.face_materials:
+            if m is None or m not in colours:
+                continue
+            sub = shapes.AddSubShape(label, shape)
+            if sub.IsNull():
+                continue
+            c = _colour(colours[m])
+            ctool.SetColor(sub, c, surf)
+            ctool.SetColor(sub, c, curv)
+    shapes.UpdateAssemblies()
+    return doc
+
+
+# --------------------------------------------------------------------------- writers
+
+
+def _fail(message: str, path: str) -> ConversionError:
+    d = Diagnostic(Code.BREP_WRITE_FAILED, Severity.ERROR, message, Location(path))
+    return ConversionError(str(d), d)
+
+
+def write_step(xcaf, path: str, *, schema: str = "AP214", units: str = "mm") -> None:
+    """Write an XCAF document to STEP with names, colours and p-curves.
+
+    Raises:
+        ConversionError: BREP_WRITE_FAILED when the transfer or the write fails.
+    """
+    _init_controllers()
+    from OCP.IFSelect import IFSelect_ReturnStatus
+    from OCP.STEPCAFControl import STEPCAFControl_Writer
+    from OCP.STEPControl import STEPControl_StepModelType
+    from OCP.XSControl import XSControl_WorkSession
+
+    unit, _ = UNITS[units]
+    settings = {
+        "write.step.schema": SCHEMAS[schema],
+        "write.step.unit": unit,
+        "write.surfacecurve.mode": 1,     # write p-curves
+        "write.precision.mode": 1,        # uncertainty = the greatest tolerance
+    }
+    with interface_static(settings), quiet_messenger():
+        session = XSControl_WorkSession()
+        writer = STEPCAFControl_Writer(session, False)
+        writer.SetColorMode(True)
+        writer.SetNameMode(True)
+        writer.SetLayerMode(False)
+        try:
+            ok = writer.Transfer(xcaf, STEPControl_StepModelType.STEPControl_AsIs)
+        except Exception as exc:
+            if not _brep.is_kernel_error(exc):
+                raise
+            raise _fail(f"STEP transfer failed: {type(exc).__name__}: {exc}", path) from exc
+        if not ok:
+            raise _fail("STEP transfer failed", path)
+        status = writer.Write(os.fspath(path))
+    if status != IFSelect_ReturnStatus.IFSelect_RetDone:
+        raise _fail(f"STEP write failed ({status.name})", path)
+
+
+def write_iges(xcaf, path: str, *, units: str = "mm") -> None:
+    """Write an XCAF document to IGES (faces as B-rep, names and colours).
+
+    Raises:
+        ConversionError: BREP_WRITE_FAILED when the transfer or the write fails.
+    """
+    _init_controllers()
+    from OCP.IGESCAFControl import IGESCAFControl_Writer
+    from OCP.XSControl import XSControl_WorkSession
+
+    unit, _ = UNITS[units]
+    settings = {"write.iges.unit": unit, "write.iges.brep.mode": 1}
+    with interface_static(settings), quiet_messenger():
+        writer = IGESCAFControl_Writer(XSControl_WorkSession(), False)
+        writer.SetColorMode(True)
+        writer.SetNameMode(True)
+        try:
+            ok = writer.Transfer(xcaf)
+        except Exception as exc:
+            if not _brep.is_kernel_error(exc):
+                raise
+            raise _fail(f"IGES transfer failed: {type(exc).__name__}: {exc}", path) from exc
+        if not ok:
+            raise _fail("IGES transfer failed", path)
+        ok = writer.Write(os.fspath(path))
+    if not ok:
+        from OCP.XCAFDoc import XCAFDoc_DocumentTool
+        from OCP.TDF import TDF_LabelSequence
+
+        free = TDF_LabelSequence()
+        XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main()).GetFreeShapes(free)
+        empty = all(_brep._count(XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main()).GetShape_s(
+            free.Value(i)), _brep.occ().TopAbs_VERTEX) == 0 for i in range(1, free.Length() + 1))
+        raise _fail("IGES write failed" + (" (the document has no geometry)" if empty else ""),
+                    path)
+
+
+def write_brep(shape, path: str) -> None:
+    """Write a shape to OCCT's native .brep format (no names or colours).
+
+    Raises:
+        ConversionError: BREP_WRITE_FAILED when the write fails.
+    """
+    _brep.occ()
+    from OCP.BRepTools import BRepTools
+
+    try:
+        ok = BRepTools.Write_s(shape, os.fspath(path))
+    except Exception as exc:
+        if not _brep.is_kernel_error(exc):
+            raise
+        raise _fail(f".brep write failed: {type(exc).__name__}: {exc}", path) from exc
+    if not ok:
+        raise _fail(".brep write failed", path)
+
+
+# --------------------------------------------------------------------------- export
+
+
+@dataclass(frozen=True)
+class ExportSummary:
+    """What :func:`export` wrote.
+
+    Attributes:
+        path: the output file.
+        format: ``"step"``, ``"iges"`` or ``"brep"``.
+        faces, shells, solids: B-rep counts over all parts.
+        edges, vertices: free edges (curv, l) and vertices (p).
+        parts: named parts written.
+        diagnostics, errors, warnings, fixes: counts in the report after the export.
+    """
+
+    path: str
+    format: str
+    faces: int
+    shells: int
+    solids: int
+    edges: int
+    vertices: int
+    parts: int
+    diagnostics: int
+    errors: int
+    warnings: int
+    fixes: int
+
+    def __str__(self) -> str:
+        return (f"{self.path}: {self.faces} faces, {self.shells} shells, {self.solids} solids, "
+                f"{self.edges} edges, {self.vertices} vertices in {self.parts} parts; "
+                f"{self.diagnostics} diagnostics ({self.errors} errors, {self.warnings} "
+                f"warnings, {self.fixes} fixes)")
+
+
+def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
+           schema: str = "AP214", units: str = "mm", sew_tolerance: float | None = None,
+           polygons: bool = True, report: Report | None = None) -> ExportSummary:
+    """Convert a document to an exact B-rep and write it as STEP, IGES or .brep.
+
+    The format comes from the extension of ``out_path``: ``.step``/``.stp``,
+    ``.iges``/``.igs``, ``.brep``/``.brp``. Problems of single elements are
+    diagnostics in ``report`` and the rest of the file is still written.
+
+    Args:
+        doc: a Document (or a path, read with ``wfbridge.read_lenient``; its
+            diagnostics join ``report``).
+        out_path: the file to write.
+        schema: ``"AP214"`` (default), ``"AP242"`` or ``"AP203"`` (STEP only).
+        units: ``"mm"`` (default), ``"cm"``, ``"m"``, ``"in"``, ``"ft"``: the unit the
+            OBJ coordinates are in; it is declared in the file, the numbers are
+            written unscaled.
+        sew_tolerance: one sewing tolerance for everything (see
+            :func:`wfbridge.converters.brep.build`); None uses the merge resolutions.
+        polygons: also convert ``f``/``l``/``p`` elements.
+        report: diagnostics go here (a new Report when None).
+
+    Returns:
+        ExportSummary (``str()`` gives a one-line summary).
+
+    Raises:
+        ValueError: unknown extension, schema or units.
+        ConversionError: BREP_WRITE_FAILED when the writer fails (also in the report).
+        MissingExtraError: OCP is not installed.
+    """
+    out = os.fspath(out_path)
+    fmt = FORMATS.get(os.path.splitext(out)[1].lower())
+    if fmt is None:
+        raise ValueError(f"unknown output format {out!r}: use .step/.stp, .iges/.igs or .brep")
+    if schema.upper() not in SCHEMAS:
+        raise ValueError(f"unknown STEP schema {schema!r}: use one of {', '.join(SCHEMAS)}")
+    schema = schema.upper()
+    if units.lower() not in UNITS:
+        raise ValueError(f"unknown units {units!r}: use one of {', '.join(UNITS)}")
+    units = units.lower()
+    report = report if report is not None else Report()
+    if not hasattr(doc, "items"):
+        import wfbridge
+
+        doc, read_report = wfbridge.read_lenient(os.fspath(doc))
+        report.extend(read_report)
+    model = _brep.build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
+    try:
+        if fmt == "brep":
+            write_brep(model.compound(), out)
+        else:
+            from .mtl import material_colours
+
+            colours = material_colours(doc, report)
+            xcaf = make_xcaf(model, colours, units)
+            if fmt == "step":
+                write_step(xcaf, out, schema=schema, units=units)
+            else:
+                write_iges(xcaf, out, units=units)
+    except ConversionError as exc:
+        if exc.diagnostic is not None:
+            report.add(exc.diagnostic)
+        raise
+    c = model.counts()
+    return ExportSummary(out, fmt, c["faces"], c["shells"], c["solids"], c["edges"],
+                         c["vertices"], sum(1 for p in model.parts if p.shapes), len(report),
+                         len(report.errors), len(report.warnings), len(report.fixes))

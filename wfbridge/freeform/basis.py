@@ -290,7 +290,7 @@ class Direction:
         if self.cstype == "bezier":
             return (p - 1) * n + 1
         if self.cstype == "cardinal":
-            return p + 1
+            return p + 2
         if self.cstype == "taylor":
             return (p - 1) * (n + 1)
         if self.cstype == "bmatrix" and self.step:

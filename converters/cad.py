@@ -1,0 +1,198 @@
+"""build123d and cadquery objects from an OBJ document (``pip install 'wfbridge[cad]'``).
+
+    from wfbridge.converters import cad
+    part = cad.to_build123d(doc)          # build123d Compound: labels and colours kept
+    assy = cad.to_cadquery(doc)           # cadquery Assembly: names and colours kept
+    cad.export_step(doc, "part.step")     # STEP straight from the document
+
+build123d 0.12 and cadquery 2.8 share one OCP (7.9.3), so the OCCT shapes made
+here pass between them in the same process without copying:
+:func:`to_cadquery_shape` / :func:`to_build123d_shape` rewrap a shape of one for
+the other.
+
+The tree is the one :func:`wfbridge.converters.step.make_xcaf` writes: a root
+named after the document, one node per ``o`` object, one leaf per group set
+(``g``); a leaf whose elements share one material carries its ``Kd`` colour;
+otherwise its shapes are children, each with its own colour.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import TYPE_CHECKING, Any
+
+from wfbridge.diagnostics import Report, require
+
+from . import brep as _brep
+
+if TYPE_CHECKING:  # pragma: no cover
+    from wfbridge.model import Document
+
+    from .step import ExportSummary
+
+__all__ = [
+    "export_step",
+    "to_build123d",
+    "to_build123d_shape",
+    "to_cadquery",
+    "to_cadquery_shape",
+]
+
+
+def _model_and_colours(doc: Document, report: Report | None, polygons: bool,
+                       sew_tolerance: float | None):
+    from .mtl import material_colours
+
+    report = report if report is not None else Report()
+    model = _brep.build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
+    return model, material_colours(doc, report)
+
+
+def to_build123d(doc: Document, *, report: Report | None = None, polygons: bool = True,
+                 sew_tolerance: float | None = None):
+    """A build123d ``Compound`` of the document's exact B-rep, labels and colours kept.
+
+    Args:
+        doc: the document.
+        report: diagnostics of the conversion go here.
+        polygons: convert ``f``/``l``/``p`` too.
+        sew_tolerance: see :func:`wfbridge.converters.brep.build`.
+
+    Returns:
+        build123d.Compound labelled with the document name, whose ``children`` are
+        object compounds (labelled by ``o``) and part compounds (labelled by the
+        group names, ``color`` from the material's ``Kd``).
+
+    Raises:
+        MissingExtraError: build123d is not installed.
+    """
+    b3d = require("build123d", "cad")
+    model, colours = _model_and_colours(doc, report, polygons, sew_tolerance)
+
+    def colour(material: str | None):
+        if material is None or material not in colours:
+            return None
+        return b3d.Color(*colours[material])
+
+    def part_node(part: _brep.Part):
+        mat = part.material
+        if mat is not None or len(part.shapes) == 1:
+            return b3d.Compound(part.compound(), label=part.name,
+                                color=colour(mat if mat is not None else part.materials[0]))
+        kids = []
+        for i, (shape, m) in enumerate(zip(part.shapes, part.materials, strict=True)):
+            node = b3d.Compound(_single(shape), label=f"{part.name}:{i + 1}", color=colour(m))
+            kids.append(node)
+        return b3d.Compound(label=part.name, children=kids)
+
+    top: list[Any] = []
+    objects: dict[str, list] = {}
+    order: list[tuple[str, Any]] = []
+    for part in model.parts:
+        if not part.shapes:
+            continue
+        node = part_node(part)
+        if part.object is None:
+            order.append(("part", node))
+        else:
+            if part.object not in objects:
+                objects[part.object] = []
+                order.append(("object", part.object))
+            objects[part.object].append(node)
+    for kind, item in order:
+        if kind == "part":
+            top.append(item)
+        else:
+            top.append(b3d.Compound(label=item, children=objects[item]))
+    if not top:
+        return b3d.Compound(label=model.name)
+    return b3d.Compound(label=model.name, children=top)
+
+
+def _single(shape):
+    """A TopoDS_Compound holding one shape (build123d's Compound wants a compound)."""
+    k = _brep.occ()
+    comp = k.TopoDS_Compound()
+    b = k.BRep_Builder()
+    b.MakeCompound(comp)
+    b.Add(comp, shape)
+    return comp
+
+
+def to_cadquery(doc: Document, *, report: Report | None = None, polygons: bool = True,
+                sew_tolerance: float | None = None):
+    """A cadquery ``Assembly`` of the document's exact B-rep, names and colours kept.
+
+    Names are unique in a cadquery assembly: a repeated group name gets ``#2``,
+    ``#3`` ... appended.
+
+    Returns:
+        cadquery.Assembly named after the document; one sub-assembly per ``o``
+        object, one child per part (its shape a ``cadquery.Compound``).
+
+    Raises:
+        MissingExtraError: cadquery is not installed.
+    """
+    cq = require("cadquery", "cad")
+    model, colours = _model_and_colours(doc, report, polygons, sew_tolerance)
+    used: set[str] = {model.name}
+
+    def unique(name: str) -> str:
+        n, i = name, 1
+        while n in used:
+            i += 1
+            n = f"{name}#{i}"
+        used.add(n)
+        return n
+
+    def colour(material: str | None):
+        if material is None or material not in colours:
+            return None
+        return cq.Color(*colours[material])
+
+    root = cq.Assembly(name=model.name)
+    objects: dict[str, Any] = {}
+    for part in model.parts:
+        if not part.shapes:
+            continue
+        parent = root
+        if part.object is not None:
+            if part.object not in objects:
+                objects[part.object] = cq.Assembly(name=unique(part.object))
+            parent = objects[part.object]
+        mat = part.material
+        if mat is not None or len(part.shapes) == 1:
+            parent.add(cq.Shape.cast(part.compound()), name=unique(part.name),
+                       color=colour(mat if mat is not None else part.materials[0]))
+        else:
+            sub = cq.Assembly(name=unique(part.name))
+            for i, (shape, m) in enumerate(zip(part.shapes, part.materials, strict=True)):
+                sub.add(cq.Shape.cast(shape), name=unique(f"{part.name}:{i + 1}"), color=colour(m))
+            parent.add(sub)
+    # sub-assemblies are added once complete (cadquery copies names on add)
+    for ob in objects.values():
+        root.add(ob)
+    return root
+
+
+def to_cadquery_shape(shape):
+    """The cadquery wrapper of a build123d shape (or a TopoDS_Shape), sharing the OCCT shape."""
+    cq = require("cadquery", "cad")
+    wrapped = getattr(shape, "wrapped", shape)
+    return cq.Shape.cast(wrapped)
+
+
+def to_build123d_shape(shape):
+    """The build123d wrapper of a cadquery shape (or a TopoDS_Shape), sharing the OCCT shape."""
+    require("build123d", "cad")
+    from build123d.topology import Shape
+
+    wrapped = getattr(shape, "wrapped", shape)
+    return Shape.cast(wrapped)
+
+
+def export_step(doc: Document, path: str | os.PathLike, **options) -> ExportSummary:
+    """Write STEP straight from a document: :func:`wfbridge.converters.step.export`."""
+    from .step import export
+
+    return export(doc, path, **options)

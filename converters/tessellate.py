@@ -908,10 +908,14 @@ def tessellate_surface(
             keep[cand[d < 0.3]] = False
         newidx = np.full(len(gpts), -1, dtype=np.int64)
         newidx[keep] = np.arange(int(keep.sum()))
-        gpts = gpts[keep]
         if len(gsegs):
             m = keep[gsegs[:, 0]] & keep[gsegs[:, 1]]
-            gsegs = newidx[gsegs[m]]
+            gsegs = gsegs[m]
+            if len(gsegs) and len(bsegs_a):
+                gsegs = gsegs[~_crossing(gpts, gsegs, bpts_a[bsegs_a[:, 0]],
+                                         bpts_a[bsegs_a[:, 1]])]
+            gsegs = newidx[gsegs]
+        gpts = gpts[keep]
 
     # -- assemble, triangulate, refine ------------------------------------------------
     scale = max(s1 - s0, t1 - t0)
@@ -961,6 +965,41 @@ def tessellate_surface(
                               None)
     return _finish(surface, geom, vv, tris, stech_t, ctech_t, False, tags,
                    [p.uv for p in polys], [p.kind for p in polys])
+
+
+def _crossing(gpts: np.ndarray, gsegs: np.ndarray, ca: np.ndarray, cb: np.ndarray
+              ) -> np.ndarray:
+    """Mask of the axis-parallel grid segments that touch or cross a constraint segment
+    (ca -> cb): those are left out so that constraints are never split by the grid."""
+    hit = np.zeros(len(gsegs), dtype=bool)
+    pa, pb = gpts[gsegs[:, 0]], gpts[gsegs[:, 1]]
+    for axis in (1, 0):          # axis 1: horizontal segments (v constant)
+        other = 1 - axis
+        sel = np.nonzero(pa[:, axis] == pb[:, axis])[0]
+        if len(sel) == 0:
+            continue
+        line = pa[sel, axis]
+        lo = np.minimum(pa[sel, other], pb[sel, other])
+        hi = np.maximum(pa[sel, other], pb[sel, other])
+        order = np.lexsort((lo, line))
+        sel, line, lo, hi = sel[order], line[order], lo[order], hi[order]
+        lines, start = np.unique(line, return_index=True)
+        stop = np.append(start[1:], len(line))
+        for a, b in zip(ca, cb):
+            y0, y1 = sorted((a[axis], b[axis]))
+            i0 = np.searchsorted(lines, y0, side="left")
+            i1 = np.searchsorted(lines, y1, side="right")
+            for li in range(i0, i1):
+                y = lines[li]
+                if b[axis] != a[axis]:
+                    x = a[other] + (y - a[axis]) * (b[other] - a[other]) / (b[axis] - a[axis])
+                    x0 = x1 = x
+                else:
+                    x0, x1 = sorted((a[other], b[other]))
+                s_, e_ = start[li], stop[li]
+                m = (lo[s_:e_] <= x1) & (hi[s_:e_] >= x0)
+                hit[sel[s_:e_][m]] = True
+    return hit
 
 
 def _leaf_graph(leaves: np.ndarray):

@@ -1,0 +1,70 @@
+import json
+
+import pytest
+
+import wfbridge
+from wfbridge import Code
+from conftest import CORPUS, SPEC
+
+MANIFEST = json.loads((CORPUS / "manifest.json").read_text())
+
+# codes that need a setting or a file system state no corpus file can carry:
+# each is triggered in tests/test_security.py or tests/test_reader.py instead
+ELSEWHERE = {
+    Code.CALL_DEPTH: "test_security.test_call_depth_bounded",
+    Code.CSH_FAILED: "test_security.test_csh_runs_only_when_allowed",
+    Code.CSH_RAN: "test_security.test_csh_runs_only_when_allowed",
+    Code.LIMIT_EXCEEDED: "test_security.test_call_fan_out_bounded",
+    Code.FILE_UNREADABLE: "test_reader.test_unreadable_file_is_obj_file_error",
+}
+
+
+def corpus_codes() -> set[int]:
+    out = set()
+    for entry in MANIFEST["files"].values():
+        out |= {int(c.split()[1]) for c in entry["result"]["codes"]}
+    return out
+
+
+@pytest.mark.parametrize("code", [c for c in Code if c.value // 100 in (1, 2, 3, 4, 8)],
+                         ids=lambda c: c.name)
+def test_every_core_code_is_triggered(code):
+    assert code.value in corpus_codes() or code in ELSEWHERE, (
+        f"no corpus file produces {code.name}")
+
+
+@pytest.mark.parametrize("rel", sorted(k for k in MANIFEST["files"] if k.startswith("diagnostics/")
+                                       and k[:3].isdigit() is False and k.split("/")[1][:3].isdigit()))
+def test_diagnostic_file_produces_its_code(rel):
+    code = int(rel.split("/")[1][:3])
+    _, rep = wfbridge.read_lenient(CORPUS / rel)
+    assert code in {int(d.code) for d in rep}
+
+
+def test_corpus_against_manifest():
+    from corpus_runner import mismatches
+
+    assert mismatches() == []
+
+
+def test_check_built_document_polygons():
+    doc = wfbridge.Document()
+    doc.add_vertices("v", [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    doc.add_face([0, 1, 5])
+    doc.add_face([0, 1])
+    rep = wfbridge.check(doc)
+    assert [d.code for d in rep.errors] == [Code.REF_OUT_OF_RANGE, Code.ARG_COUNT]
+
+
+def test_spec_examples_are_clean():
+    for path in sorted(SPEC.glob("*.obj")):
+        _, rep = wfbridge.read_lenient(path)
+        if path.name == "connectivity-as-printed.obj":
+            assert {d.code for d in rep.errors} == {Code.CON_EMPTY_RANGE, Code.CON_MISMATCH}
+        else:
+            assert rep.ok, (path.name, [str(d) for d in rep.errors])
+
+
+def test_connectivity_fixed_example_meets():
+    doc = wfbridge.read(SPEC / "connectivity.obj")
+    assert len(doc.connections) == 1 and doc.report.ok

@@ -1,0 +1,446 @@
+"""Batch runner: one job over many files, in worker processes or on a dask cluster.
+
+Public API::
+
+    JOBS                                   # registry: name -> Job
+    register_job(name, func, suffix)       # func(in_path, out_path, options) -> dict
+    expand_inputs(inputs, job="upgrade") -> list[(path, relative output stem)]
+    run_batch(job, inputs, outdir, *, jobs=2, skip_existing=False, report_path=None,
+              scheduler=None, progress=False, options=None, on_result=None) -> BatchResult
+
+Every file runs in its own try/except inside the worker: a file that fails (or
+disappears, or cannot be read) becomes a ``failed`` outcome with its error and
+diagnostics, and the others go on. ``scheduler`` (a ``tcp://`` address, a dask
+``Client`` or ``"local"``) runs the same code path through
+``Client.get_executor()``, a :class:`concurrent.futures.Executor`.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import Executor, Future, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from wfbridge.diagnostics import MissingExtraError, Report, WfbridgeError
+
+__all__ = [
+    "JOBS",
+    "BatchResult",
+    "Job",
+    "expand_inputs",
+    "register_job",
+    "run_batch",
+    "run_one",
+]
+
+
+# --------------------------------------------------------------------------- jobs
+
+
+def _diagnostics(report: Report) -> list[dict]:
+    return [d.as_dict() for d in report]
+
+
+def _job_upgrade(in_path: str, out_path: str, options: dict) -> dict:
+    import wfbridge
+
+    report = Report()
+    if options.get("lenient"):
+        doc, rep = wfbridge.read_lenient(in_path)
+        report.extend(rep)
+    else:
+        doc = wfbridge.read(in_path)
+    wfbridge.upgrade(doc, report)
+    wfbridge.write(doc, out_path)
+    return {"report": report}
+
+
+def _job_tessellate(in_path: str, out_path: str, options: dict) -> dict:
+    from .tessellate import tessellate_file
+
+    keys = ("stech", "ctech", "default_stech", "default_ctech", "triangulate", "merge")
+    report = tessellate_file(in_path, out_path, **{k: options[k] for k in keys if k in options})
+    return {"report": report}
+
+
+def _job_clean(in_path: str, out_path: str, options: dict) -> dict:
+    from .meshlab import clean
+
+    keys = ("steps", "skip", "merge_tolerance", "max_hole_size", "non_manifold_method")
+    res = clean(in_path, out_path, **{k: options[k] for k in keys if k in options})
+    return {"report": res.report,
+            "details": {"steps": {s.name: s.describe() for s in res.steps},
+                        "manifold": res.after.manifold, "genus": res.after.genus,
+                        "volume": res.after.volume}}
+
+
+def _job_export(in_path: str, out_path: str, options: dict) -> dict:
+    try:
+        from . import step
+    except ImportError as exc:  # the B-rep side or OCP is missing
+        raise MissingExtraError(
+            f"export needs the cad extra: pip install 'wfbridge[cad]' ({exc})") from exc
+    report = Report()
+    keys = ("schema", "units", "sew_tolerance", "polygons")
+    summary = step.export(in_path, out_path, report=report,
+                          **{k: options[k] for k in keys if k in options})
+    return {"report": report, "details": {"summary": str(summary)}}
+
+
+@dataclass(frozen=True)
+class Job:
+    """A batch job: ``func(in_path, out_path, options) -> dict`` (keys ``report`` and
+    ``details``, both optional) and the default output suffix."""
+
+    name: str
+    func: Callable[[str, str, dict], dict]
+    suffix: str
+
+
+JOBS: dict[str, Job] = {
+    "export": Job("export", _job_export, ".step"),
+    "upgrade": Job("upgrade", _job_upgrade, ".obj"),
+    "tessellate": Job("tessellate", _job_tessellate, ".obj"),
+    "clean": Job("clean", _job_clean, ".obj"),
+}
+
+#: Input extensions a folder expands to, per job.
+MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".3mf")
+FOLDER_EXTENSIONS = {"clean": MESH_EXTENSIONS}
+
+
+def register_job(name: str, func: Callable[[str, str, dict], dict], suffix: str = ".obj"
+                 ) -> None:
+    """Add a job to the registry (it must be importable by the worker processes)."""
+    JOBS[name] = Job(name, func, suffix)
+
+
+def run_one(job: str, in_path: str, out_path: str, options: dict) -> dict:
+    """Run one file; never raises (a failure is an outcome)."""
+    t0 = time.perf_counter()
+    out = {"input": in_path, "output": out_path, "status": "ok", "error": None,
+           "error_type": None, "code": None, "diagnostics": [], "details": {}}
+    try:
+        if job not in JOBS:
+            raise ValueError(f"unknown job {job!r}")
+        Path(out_path).parent.mkdir(parents=True, exist_ok=True)
+        res = JOBS[job].func(in_path, out_path, dict(options or {})) or {}
+        report = res.get("report")
+        if report is not None:
+            out["diagnostics"] = _diagnostics(report)
+            if report.errors:
+                out["status"] = "failed"
+                out["error"] = str(report.errors[0])
+                out["code"] = int(report.errors[0].code)
+        out["details"] = res.get("details", {})
+    except Exception as exc:  # noqa: BLE001 - one file never stops the batch
+        out["status"] = "failed"
+        out["error"] = str(exc) or type(exc).__name__
+        out["error_type"] = type(exc).__name__
+        if isinstance(exc, WfbridgeError) and exc.code is not None:
+            out["code"] = int(exc.code)
+            if exc.diagnostic is not None:
+                out["diagnostics"].append(exc.diagnostic.as_dict())
+    out["seconds"] = round(time.perf_counter() - t0, 4)
+    if not os.path.exists(out_path):
+        out["output"] = None
+    return out
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def expand_inputs(inputs: Iterable[str | os.PathLike], job: str = "upgrade"
+                  ) -> list[tuple[str, str]]:
+    """Files for the inputs: folders (recursively, by extension), globs and files.
+
+    Returns:
+        [(path, output stem)] in a stable order, without duplicates; the stem keeps
+        the folder structure below a folder input, else it is the file name.
+    """
+    exts = FOLDER_EXTENSIONS.get(job, (".obj",))
+    seen: set[str] = set()
+    out: list[tuple[str, str]] = []
+
+    def add(path: Path, stem: str) -> None:
+        key = os.path.abspath(path)
+        if key not in seen:
+            seen.add(key)
+            out.append((str(path), stem))
+
+    for item in inputs:
+        s = str(item)
+        p = Path(s)
+        if p.is_dir():
+            files = sorted(f for f in p.rglob("*") if f.is_file() and f.suffix.lower() in exts)
+            for f in files:
+                add(f, str(f.relative_to(p).with_suffix("")))
+        elif any(ch in s for ch in "*?["):
+            for f in sorted(glob.glob(s, recursive=True)):
+                fp = Path(f)
+                if fp.is_file():
+                    add(fp, fp.stem)
+        else:
+            add(p, p.stem)       # a missing file is reported as a failure later
+    # distinct output stems
+    used: dict[str, int] = {}
+    final = []
+    for path, stem in out:
+        n = used.get(stem, 0)
+        used[stem] = n + 1
+        final.append((path, stem if n == 0 else f"{stem}-{n}"))
+    return final
+
+
+# --------------------------------------------------------------------------- progress
+
+
+class _Progress:
+    """A small progress bar for a stream: bar, counts, failures, ETA, current file."""
+
+    def __init__(self, total: int, stream, width: int = 28):
+        self.total = total
+        self.stream = stream
+        self.width = width
+        self.t0 = time.perf_counter()
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._last = 0.0
+
+    def update(self, done: int, failed: int, current: str, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not force and not self.tty and now - self._last < 1.0 and done < self.total:
+            return
+        self._last = now
+        frac = done / self.total if self.total else 1.0
+        fill = int(round(frac * self.width))
+        elapsed = now - self.t0
+        eta = elapsed / done * (self.total - done) if done else 0.0
+        name = current if len(current) <= 40 else "..." + current[-37:]
+        line = (f"[{'#' * fill}{'.' * (self.width - fill)}] {done}/{self.total} "
+                f"{frac * 100:3.0f}% failed {failed} ETA {_hms(eta)} {name}")
+        end = "\r" if self.tty and done < self.total else "\n"
+        self.stream.write(line.ljust(100)[:120] + end)
+        self.stream.flush()
+
+
+def _hms(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass
+class BatchResult:
+    """Outcomes of a batch, in input order, with totals and the report."""
+
+    job: str
+    outcomes: list = field(default_factory=list)
+    seconds: float = 0.0
+    workers: int = 1
+    scheduler: str | None = None
+
+    @property
+    def totals(self) -> dict[str, int]:
+        t = {"ok": 0, "failed": 0, "skipped": 0}
+        for o in self.outcomes:
+            t[o["status"]] = t.get(o["status"], 0) + 1
+        t["total"] = len(self.outcomes)
+        return t
+
+    @property
+    def failed(self) -> list[dict]:
+        return [o for o in self.outcomes if o["status"] == "failed"]
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every file was done or skipped, 1 when any failed."""
+        return 1 if self.failed else 0
+
+    def as_dict(self) -> dict:
+        return {"job": self.job, "seconds": round(self.seconds, 3), "workers": self.workers,
+                "scheduler": self.scheduler, "totals": self.totals, "files": self.outcomes}
+
+    def write_report(self, path: str | os.PathLike) -> None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "w", encoding="utf-8") as fh:
+            json.dump(self.as_dict(), fh, indent=1, default=str)
+            fh.write("\n")
+
+    def summary(self, max_failures: int = 20) -> str:
+        """A plain-text summary table (the CLI prints it)."""
+        t = self.totals
+        rows = [f"{self.job}: {t['total']} file(s) in {self.seconds:.1f} s "
+                f"with {self.workers} worker(s)",
+                f"  {'ok':<8}{t['ok']:>7}", f"  {'failed':<8}{t['failed']:>7}",
+                f"  {'skipped':<8}{t['skipped']:>7}"]
+        fails = self.failed
+        if fails:
+            rows.append("failed files:")
+            w = min(60, max(len(o["input"]) for o in fails[:max_failures]))
+            for o in fails[:max_failures]:
+                msg = (o["error"] or "").splitlines()[0][:100] if o["error"] else ""
+                rows.append(f"  {o['input'][-w:]:<{w}}  {msg}")
+            if len(fails) > max_failures:
+                rows.append(f"  ... and {len(fails) - max_failures} more (see the report)")
+        return "\n".join(rows)
+
+
+# --------------------------------------------------------------------------- running
+
+
+class _Inline(Executor):
+    """An executor that runs each call at once in this process (jobs=1)."""
+
+    def submit(self, fn, /, *args, **kwargs):  # type: ignore[override]
+        f: Future = Future()
+        try:
+            f.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # pragma: no cover - run_one never raises
+            f.set_exception(exc)
+        return f
+
+
+def _executor(jobs: int, scheduler):
+    """(executor, closer, description)."""
+    if scheduler is not None:
+        try:
+            from dask.distributed import Client
+        except ImportError as exc:
+            raise MissingExtraError(
+                "a dask scheduler needs the cluster extra: pip install 'wfbridge[cluster]'"
+            ) from exc
+        own = False
+        if isinstance(scheduler, Client):
+            client = scheduler
+        elif scheduler == "local":
+            client = Client(processes=False, n_workers=1, threads_per_worker=max(1, jobs),
+                            dashboard_address=None)
+            own = True
+        else:
+            client = Client(str(scheduler))
+            own = True
+        ex = client.get_executor()
+        desc = getattr(client, "scheduler", None)
+        desc = getattr(desc, "address", None) or str(scheduler)
+
+        def close():
+            if own:
+                client.close()
+
+        return ex, close, str(desc)
+    if jobs <= 1:
+        return _Inline(), lambda: None, None
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ex = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"))
+    return ex, lambda: ex.shutdown(wait=True, cancel_futures=True), None
+
+
+def run_batch(
+    job: str,
+    inputs: list[str],
+    outdir: str | os.PathLike,
+    *,
+    jobs: int = 2,
+    skip_existing: bool = False,
+    report_path: str | os.PathLike | None = None,
+    scheduler=None,
+    progress=False,
+    options: dict | None = None,
+    suffix: str | None = None,
+    on_result: Callable[[dict], None] | None = None,
+) -> BatchResult:
+    """Run a job over files, folders and globs; one failing file never stops the others.
+
+    Args:
+        job: ``export``, ``upgrade``, ``tessellate``, ``clean`` (or a registered job).
+        inputs: files, folders (searched recursively) and glob patterns.
+        outdir: output folder; outputs keep the folder structure of folder inputs.
+        jobs: worker processes (1 runs in this process).
+        skip_existing: leave out files whose output exists (outcome ``skipped``).
+        report_path: write the JSON report (each file's outcome and diagnostics) here.
+        scheduler: dask scheduler address ``tcp://host:port``, a ``Client``, or
+            ``"local"`` for an in-process cluster; None uses worker processes.
+        progress: True (stderr) or a text stream for the progress bar; False for none.
+        options: passed to the job function (e.g. ``{"stech": "cparma 2 2"}``).
+        suffix: output suffix (default: the job's, e.g. ``.step`` for export;
+            ``options["format"]`` also sets it for tessellate and clean).
+        on_result: called with each outcome as it arrives (in completion order).
+
+    Returns:
+        BatchResult (``exit_code`` is 1 when any file failed).
+
+    Raises:
+        ValueError: unknown job.
+        MissingExtraError: a dask scheduler without dask installed.
+    """
+    if job not in JOBS:
+        raise ValueError(f"unknown job {job!r}; jobs are {', '.join(sorted(JOBS))}")
+    options = dict(options or {})
+    if suffix is None:
+        fmt = options.pop("format", None)
+        suffix = ("." + fmt.lstrip(".")) if fmt else JOBS[job].suffix
+    outdir = Path(outdir)
+    files = expand_inputs(inputs, job)
+    stream = sys.stderr if progress is True else (progress or None)
+    t0 = time.perf_counter()
+    outcomes: list[dict | None] = [None] * len(files)
+    todo = []
+    for k, (path, stem) in enumerate(files):
+        out_path = str(outdir / (stem + suffix))
+        if skip_existing and os.path.exists(out_path):
+            outcomes[k] = {"input": path, "output": out_path, "status": "skipped",
+                           "error": None, "error_type": None, "code": None,
+                           "diagnostics": [], "details": {}, "seconds": 0.0}
+        else:
+            todo.append((k, path, out_path))
+    bar = _Progress(len(files), stream) if stream is not None else None
+    done = len(files) - len(todo)
+    failed = 0
+    workers = 1 if jobs <= 1 and scheduler is None else max(1, jobs)
+    result = BatchResult(job, [], 0.0, workers, None)
+    if todo:
+        ex, close, desc = _executor(jobs, scheduler)
+        result.scheduler = desc
+        if scheduler is not None:
+            client = getattr(ex, "_client", None)
+            try:
+                result.workers = len(client.scheduler_info()["workers"])
+            except Exception:  # noqa: BLE001 - informative only
+                pass
+        try:
+            futures = {ex.submit(run_one, job, path, out_path, options): k
+                       for k, path, out_path in todo}
+            for fut in as_completed(futures):
+                k = futures[fut]
+                try:
+                    o = fut.result()
+                except Exception as exc:  # a worker died: still one file's outcome
+                    o = {"input": files[k][0], "output": None, "status": "failed",
+                         "error": f"worker failed: {exc}", "error_type": type(exc).__name__,
+                         "code": None, "diagnostics": [], "details": {}, "seconds": 0.0}
+                outcomes[k] = o
+                done += 1
+                failed += o["status"] == "failed"
+                if on_result is not None:
+                    on_result(o)
+                if bar is not None:
+                    bar.update(done, failed, os.path.basename(o["input"]))
+        finally:
+            close()
+    elif bar is not None:
+        bar.update(done, failed, "", force=True)
+    result.outcomes = [o for o in outcomes if o is not None]
+    result.seconds = time.perf_counter() - t0
+    if report_path is not None:
+        result.write_report(report_path)
+    return result

@@ -1,0 +1,157 @@
+"""Manifold checks with manifold3d: manifold or not, genus, volume.
+
+Public API::
+
+    check(mesh) -> ManifoldReport
+    triangles_of(doc) -> (vertices (n, 3), triangles (m, 3))
+
+``mesh`` is a :class:`wfbridge.Document` (polygon faces; free-form surfaces are
+tessellated first), a ``(vertices, triangles)`` pair, or a pymeshlab ``Mesh``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from wfbridge.diagnostics import Code, Report, require
+
+__all__ = ["ManifoldReport", "check", "edge_topology", "triangles_of"]
+
+EXTRA = "mesh"
+
+
+@dataclass
+class ManifoldReport:
+    """What manifold3d and a plain edge count say about a triangle mesh.
+
+    Attributes:
+        manifold: manifold3d accepts the mesh as a closed 2-manifold (a solid).
+        status: manifold3d's status name (``NoError``, ``NotManifold`` ...).
+        genus: manifold3d's genus (None when not manifold).
+        volume, surface_area: of the solid (None when not manifold).
+        vertices, triangles: counts of the checked mesh.
+        boundary_edges: edges used by one triangle (holes).
+        nonmanifold_edges: edges used by more than two triangles.
+        components: edge-connected components of the triangles.
+    """
+
+    manifold: bool
+    status: str
+    genus: int | None
+    volume: float | None
+    surface_area: float | None
+    vertices: int
+    triangles: int
+    boundary_edges: int
+    nonmanifold_edges: int
+    components: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def triangles_of(doc) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n, 3) and triangles (m, 3) of a document's faces (polygons split)."""
+    from .tessellate import _triangulate_polygon, tessellate
+
+    if doc.surfaces:
+        doc = tessellate(doc)
+    v = np.asarray(doc.v[:, :3], dtype=np.float64)
+    faces = doc.faces
+    sizes = faces.sizes
+    tris = []
+    if len(faces) and np.all(sizes == 3):
+        return v, faces.corners[:, 0].reshape(-1, 3).astype(np.int64)
+    for f in faces:
+        idx = f[:, 0]
+        if len(idx) == 3:
+            tris.append(idx[None, :])
+        else:
+            tris.append(idx[_triangulate_polygon(v[idx])])
+    t = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    return v, t.astype(np.int64)
+
+
+def edge_topology(triangles: np.ndarray) -> tuple[int, int, int]:
+    """(boundary edges, non-manifold edges, edge-connected components)."""
+    tri = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    if len(tri) == 0:
+        return 0, 0, 0
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    e.sort(axis=1)
+    uniq, inv, cnt = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    # components over triangles sharing an edge (union-find on edge ids)
+    n = len(tri)
+    parent = np.arange(n)
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    face_of = np.tile(np.arange(n), 3)
+    order = np.argsort(inv, kind="stable")
+    s_inv, s_face = inv[order], face_of[order]
+    same = s_inv[1:] == s_inv[:-1]
+    for a, b in zip(s_face[:-1][same], s_face[1:][same]):
+        ra, rb = find(int(a)), find(int(b))
+        if ra != rb:
+            parent[rb] = ra
+    comps = len({find(i) for i in range(n)})
+    return int((cnt == 1).sum()), int((cnt > 2).sum()), comps
+
+
+def check(mesh, *, report: Report | None = None) -> ManifoldReport:
+    """Ask manifold3d whether a triangle mesh is a closed manifold, with genus and volume.
+
+    Args:
+        mesh: a Document, a (vertices, triangles) pair or a pymeshlab Mesh.
+        report: a not-manifold result is added as a MESH_NOT_MANIFOLD warning.
+
+    Raises:
+        MissingExtraError: manifold3d is not installed.
+    """
+    m3 = require("manifold3d", EXTRA)
+    if isinstance(mesh, tuple):
+        v, t = mesh
+    elif hasattr(mesh, "vertex_matrix"):
+        v, t = mesh.vertex_matrix(), mesh.face_matrix()
+    else:
+        v, t = triangles_of(mesh)
+    v = np.ascontiguousarray(np.asarray(v, dtype=np.float64)[:, :3])
+    t = np.ascontiguousarray(np.asarray(t, dtype=np.int64).reshape(-1, 3))
+    boundary, nonmanifold, comps = edge_topology(t)
+    used = np.unique(t) if len(t) else np.zeros(0, dtype=np.int64)
+    status = "Empty"
+    genus = volume = area = None
+    ok = False
+    if len(t):
+        # manifold3d wants only referenced vertices
+        remap = np.full(len(v), -1, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        mesh_cls = getattr(m3, "Mesh64", None)
+        if mesh_cls is not None:
+            mm = mesh_cls(vert_properties=np.ascontiguousarray(v[used], dtype=np.float64),
+                          tri_verts=np.ascontiguousarray(remap[t], dtype=np.uint64))
+        else:  # pragma: no cover - older manifold3d
+            mm = m3.Mesh(vert_properties=np.ascontiguousarray(v[used], dtype=np.float32),
+                         tri_verts=np.ascontiguousarray(remap[t], dtype=np.uint32))
+        solid = m3.Manifold(mm)
+        st = solid.status()
+        status = getattr(st, "name", str(st)).split(".")[-1]
+        ok = status == "NoError" and not solid.is_empty()
+        if ok:
+            genus = int(solid.genus())
+            volume = float(solid.volume())
+            area = float(solid.surface_area())
+    out = ManifoldReport(ok, status, genus, volume, area, int(len(used)), int(len(t)),
+                         boundary, nonmanifold, comps)
+    if report is not None and not ok:
+        report.warning(Code.MESH_NOT_MANIFOLD,
+                       f"not a closed manifold ({status}): {boundary} boundary edge(s), "
+                       f"{nonmanifold} non-manifold edge(s)")
+    return out

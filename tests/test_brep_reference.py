@@ -262,10 +262,12 @@ def read_step(path):
     return r.OneShape()
 
 
-def read_step_tree(path) -> list[tuple[int, str | None, tuple | None]]:
+def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None, tuple | None]]:
     """(depth, name, sRGB colour or None) of every label of a STEP file read with XCAF.
 
-    Colours of a part found only on its faces are reported on the part.
+    Colours of a part found only on its faces are reported on the part. With
+    ``subshapes``, the sub-shape labels (coloured faces) are listed too, with the
+    name ``"<sub>"`` one level below their part.
     """
     from OCP.IFSelect import IFSelect_ReturnStatus
     from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
@@ -328,6 +330,11 @@ def read_step_tree(path) -> list[tuple[int, str | None, tuple | None]]:
             XCAFDoc_ShapeTool.GetComponents_s(target, comps)
             for i in range(1, comps.Length() + 1):
                 walk(comps.Value(i), depth + 1)
+        elif subshapes:
+            subs = TDF_LabelSequence()
+            XCAFDoc_ShapeTool.GetSubShapes_s(target, subs)
+            for i in range(1, subs.Length() + 1):
+                out.append((depth + 1, "<sub>", colour(subs.Value(i))))
 
     free = TDF_LabelSequence()
     tool.GetFreeShapes(free)

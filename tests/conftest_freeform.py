@@ -11,6 +11,7 @@ Also holds hypothesis strategies for random free-form data.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 from hypothesis import strategies as st
@@ -24,15 +25,15 @@ def ref_bernstein(n: int, i: int, t: float) -> float:
     return math.comb(n, i) * t**i * (1.0 - t) ** (n - i)
 
 
-def ref_cardinal_local(t: float) -> list[float]:
+def ref_cardinal_local(t) -> list:
     """Cardinal basis N_0..N_3 from the Bezier equivalence of REFERENCE.md 5.5:
     b0 = c1, b1 = c1 + (c2 - c0)/6, b2 = c2 - (c3 - c1)/6, b3 = c2."""
     b = [ref_bernstein(3, k, t) for k in range(4)]
     return [
-        -b[1] / 6.0,
-        b[0] + b[1] + b[2] / 6.0,
-        b[1] / 6.0 + b[2] + b[3],
-        -b[2] / 6.0,
+        -b[1] / 6,
+        b[0] + b[1] + b[2] / 6,
+        b[1] / 6 + b[2] + b[3],
+        -b[2] / 6,
     ]
 
 
@@ -84,16 +85,23 @@ def ref_segment(parm, tau: float) -> tuple[int, float]:
     return i, t
 
 
-def ref_basis(cstype, degree, parm, n_points, tau, bmat=None, step=None) -> np.ndarray:
-    """Values of all K+1 basis functions at global tau (REFERENCE.md 5.3-5.7)."""
-    parm = [float(x) for x in parm]
+def ref_basis(cstype, degree, parm, n_points, tau, bmat=None, step=None,
+              exact: bool = False) -> np.ndarray:
+    """Values of all K+1 basis functions at global tau (REFERENCE.md 5.3-5.7).
+
+    With ``exact`` every operation is done on ``fractions.Fraction`` (the exact values
+    for the given float data) and an object array of Fractions is returned.
+    """
+    num = Fraction if exact else float
+    parm = [num(float(x)) for x in parm]
+    tau = num(float(tau))
     n = 3 if cstype == "cardinal" else degree
-    out = np.zeros(n_points)
+    out = np.array([num(0)] * n_points, dtype=object) if exact else np.zeros(n_points)
     if cstype == "bspline":
         hi = parm[n_points]  # x_(K+1)
-        out[:] = ref_cox_de_boor_all(parm, n, float(tau), hi)[:n_points]
+        out[:] = ref_cox_de_boor_all(parm, n, tau, hi)[:n_points]
         return out
-    seg, t = ref_segment(parm, float(tau))
+    seg, t = ref_segment(parm, tau)
     if cstype == "bezier":
         for k in range(n + 1):
             out[seg * n + k] += ref_bernstein(n, k, t)
@@ -106,7 +114,7 @@ def ref_basis(cstype, degree, parm, n_points, tau, bmat=None, step=None) -> np.n
     elif cstype == "bmatrix":
         b = np.asarray(bmat, dtype=float).reshape(n + 1, n + 1)
         for k in range(n + 1):
-            out[seg * step + k] += sum(b[k, j] * t**j for j in range(n + 1))
+            out[seg * step + k] += sum(num(b[k, j]) * t**j for j in range(n + 1))
     else:
         raise ValueError(cstype)
     return out
@@ -117,8 +125,23 @@ def ref_basis(cstype, degree, parm, n_points, tau, bmat=None, step=None) -> np.n
 # ---------------------------------------------------------------------------
 
 
-def ref_curve(spec: dict, points, weights, taus) -> np.ndarray:
-    """sum(w d N) / sum(w N) (weights None: sum(d N)) at each tau."""
+def ref_curve(spec: dict, points, weights, taus, exact: bool = False) -> np.ndarray:
+    """sum(w d N) / sum(w N) (weights None: sum(d N)) at each tau.
+
+    With ``exact`` in rational arithmetic, rounded once at the end."""
+    if exact:
+        pts = np.array([[Fraction(float(c)) for c in p] for p in points], dtype=object)
+        w = None if weights is None else np.array([Fraction(float(x)) for x in weights],
+                                                  dtype=object)
+        out = []
+        for tau in np.asarray(taus, dtype=float).ravel():
+            nb = ref_basis(spec["cstype"], spec["degree"], spec["parm"], len(pts), tau,
+                           spec.get("bmat"), spec.get("step"), exact=True)
+            if w is None:
+                out.append([float(x) for x in nb @ pts])
+            else:
+                out.append([float(x / (nb @ w)) for x in (nb * w) @ pts])
+        return np.array(out)
     points = np.asarray(points, dtype=float)
     out = []
     for tau in np.asarray(taus, dtype=float).ravel():
@@ -264,8 +287,14 @@ CSTYPES = ("bezier", "bspline", "cardinal", "taylor", "bmatrix")
 
 
 @st.composite
-def specs(draw, max_degree: int = 5, max_segments: int = 3, cstypes=CSTYPES):
-    """A random consistent direction (as a dict) with its number of control points."""
+def specs(draw, max_degree: int = 5, max_segments: int = 3, cstypes=CSTYPES,
+          generic_bmat: bool = True):
+    """A random consistent direction (as a dict), its number of control points and a seed.
+
+    bmatrix directions get the Bezier matrix, a perturbed Bezier matrix, or (with
+    ``generic_bmat``) a random one, and a random step 1..n+1. A generic matrix is not for
+    rational data: sum(w N) may then vanish inside the range.
+    """
     cstype = draw(st.sampled_from(cstypes))
     degree = 3 if cstype == "cardinal" else draw(st.integers(1, max_degree))
     n_seg = draw(st.integers(1, max_segments))
@@ -274,8 +303,13 @@ def specs(draw, max_degree: int = 5, max_segments: int = 3, cstypes=CSTYPES):
     step = bmat = None
     if cstype == "bmatrix":
         step = draw(st.integers(1, degree + 1))
-        kind = draw(st.sampled_from(["random", "bezier"]))
-        bmat = rng.uniform(-1, 1, size=(degree + 1, degree + 1)) if kind == "random" \
-            else bezier_bmat(degree)
+        kinds = ["random", "bezier", "perturbed"] if generic_bmat else ["bezier", "perturbed"]
+        kind = draw(st.sampled_from(kinds))
+        if kind == "random":
+            bmat = rng.uniform(-1, 1, size=(degree + 1, degree + 1))
+        elif kind == "bezier":
+            bmat = bezier_bmat(degree)
+        else:
+            bmat = bezier_bmat(degree) + 1e-3 * rng.uniform(-1, 1, size=(degree + 1, degree + 1))
     spec = make_spec(rng, cstype, degree, n_seg, step, bmat, repeat=draw(st.booleans()))
     return spec, spec_points(spec), seed

@@ -81,22 +81,38 @@ def test_curve_matches_reference(cstype, degree, dim, rational):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1.0, np.abs(want).max()))
 
 
-@pytest.mark.parametrize("cstype", ["bezier", "bspline", "taylor", "bmatrix"])
+@pytest.mark.parametrize("cstype", ["bezier", "bspline", "taylor", "bmatrix", "bmatrix-random"])
 @pytest.mark.parametrize("rational", [False, True])
 def test_curve_degree_20(cstype, rational):
+    """The degree bound, against the EXACT values of the float data (Fractions)."""
     rng = np.random.default_rng(20)
-    bmat = bezier_bmat(20) if cstype == "bmatrix" else None
-    spec = make_spec(rng, cstype, 20, 2, step=20 if bmat is not None else None, bmat=bmat)
+    bmat = step = None
+    if cstype == "bmatrix":
+        # the Bernstein basis in power form: entries up to ~5e7, a float power-form
+        # evaluation loses ~1e-9 here; the library must not
+        bmat, step = bezier_bmat(20), 20
+    elif cstype == "bmatrix-random":
+        cstype, step = "bmatrix", 7
+        bmat = bezier_bmat(20) + 1e-3 * rng.uniform(-1, 1, size=(21, 21))
+    spec = make_spec(rng, cstype, 20, 2, step=step, bmat=bmat)
     k = spec_points(spec)
     pts = rng.normal(size=(k, 3))
     w = rng.uniform(0.5, 2.0, size=k) if rational else None
     curve = FreeformCurve(direction_of(spec), pts, w, spec_range(spec))
-    taus = sample_params(spec, 15, rng)
-    want = ref_curve(spec, pts, w, taus)
-    # The power form of the degree-20 Bernstein matrix has entries up to ~1e8: the
-    # power-basis sums (both here and in the reference) lose about that many ulps.
-    tol = 1e-6 if cstype == "bmatrix" else 1e-11
-    np.testing.assert_allclose(curve.evaluate(taus), want, rtol=0, atol=tol)
+    taus = sample_params(spec, 8, rng)
+    want = ref_curve(spec, pts, w, taus, exact=True)
+    size = max(_scale(pts), np.abs(want).max())
+    assert np.abs(curve.evaluate(taus) - want).max() / size <= 1e-13
+    assert np.abs(curve.to_nurbs().evaluate(taus) - want).max() / size <= 1e-13
+
+
+def test_exact_reference_agrees_with_float_reference():
+    rng = np.random.default_rng(7)
+    spec = make_spec(rng, "bmatrix", 3, 3, 1, BMAT_BSPLINE3)
+    pts = rng.normal(size=(spec_points(spec), 2))
+    taus = sample_params(spec, 5, rng)
+    np.testing.assert_allclose(ref_curve(spec, pts, None, taus, exact=True),
+                               ref_curve(spec, pts, None, taus), atol=1e-14)
 
 
 @pytest.mark.parametrize("cu,cv", [("bezier", "bspline"), ("cardinal", "taylor"),

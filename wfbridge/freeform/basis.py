@@ -21,6 +21,12 @@ and ``phi`` either the Bernstein basis (bezier, cardinal) or the power basis
 * taylor:   phi = power,     M = identity;
 * bmatrix:  phi = power,     M = bmat.T   (N_k(t) = sum_j b[k, j] t^j).
 
+Evaluation always goes through the Bernstein form: ``E = T @ M`` with T the
+power-to-Bernstein matrix for the power types, computed once per direction in exact
+rational arithmetic (``Direction.bezier_matrix``). The values are those of the formulas
+above; the power form's cancellation (the degree-20 Bezier matrix has entries near 5e7)
+is avoided. The same E gives the poles of the exact B-spline conversion.
+
 bspline uses the Cox-de Boor recursion directly (``bspline_basis``).
 
 Only numpy and the standard library are imported here.
@@ -30,6 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from fractions import Fraction
 
 import numpy as np
 
@@ -72,15 +79,6 @@ def power_to_bernstein(n: int) -> np.ndarray:
     return t
 
 
-def bernstein_to_power(n: int) -> np.ndarray:
-    """Matrix with a = B2P @ b (exact integers; the inverse of :func:`power_to_bernstein`)."""
-    m = np.zeros((n + 1, n + 1))
-    for j in range(n + 1):
-        for k in range(j + 1):
-            m[j, k] = math.comb(n, j) * math.comb(j, k) * (-1) ** (j - k)
-    return m
-
-
 def bernstein(n: int, t: np.ndarray, deriv: bool = False):
     """Bernstein basis values B_k,n(t), shape (m, n+1); with deriv also dB/dt."""
     t = np.asarray(t, dtype=np.float64)[:, None]
@@ -96,18 +94,6 @@ def bernstein(n: int, t: np.ndarray, deriv: bool = False):
     d = np.zeros_like(vals)
     d[:, 1:] += n * low
     d[:, :-1] -= n * low
-    return vals, d
-
-
-def power(n: int, t: np.ndarray, deriv: bool = False):
-    """Power basis values t^j, shape (m, n+1); with deriv also j t^(j-1)."""
-    t = np.asarray(t, dtype=np.float64)[:, None]
-    j = np.arange(n + 1, dtype=np.float64)
-    vals = t**j
-    if not deriv:
-        return vals
-    d = np.zeros_like(vals)
-    d[:, 1:] = j[1:] * vals[:, :-1]
     return vals, d
 
 
@@ -221,7 +207,7 @@ class Direction:
     element classes validate.
     """
 
-    __slots__ = ("cstype", "degree", "declared_degree", "parm", "bmat", "step")
+    __slots__ = ("cstype", "degree", "declared_degree", "parm", "bmat", "step", "_cache")
 
     def __init__(
         self,
@@ -245,11 +231,13 @@ class Direction:
             bm is not None
             and bm.ndim == 1
             and isinstance(degree, int | np.integer)
+            and degree >= 0
             and bm.size == (int(degree) + 1) ** 2
         ):
             bm = bm.reshape(int(degree) + 1, int(degree) + 1)
         self.bmat = bm
         self.step = step
+        self._cache = None
 
     def __repr__(self) -> str:
         extra = ""
@@ -315,11 +303,30 @@ class Direction:
         raise ValueError("bspline has no local segment matrix")
 
     def bezier_matrix(self) -> np.ndarray:
-        """Matrix E with Bernstein coefficients of one segment = E @ d[start : start+n+1]."""
-        m = self.local_matrix
-        if self.local_kind == "power":
-            return power_to_bernstein(int(self.degree)) @ m
-        return m
+        """Matrix E with Bernstein coefficients of one segment = E @ d[start : start+n+1].
+
+        E = M for the Bernstein types and power_to_bernstein(n) @ M for the power types,
+        computed in exact rational arithmetic from the float ``bmat`` and rounded once, so
+        that an ill-conditioned power form (the degree-20 Bezier matrix has entries near
+        5e7) loses nothing in the basis change. Cached per (type, degree, bmat).
+        """
+        key = (self.cstype, int(self.degree),
+               None if self.bmat is None else np.asarray(self.bmat, dtype=np.float64).tobytes())
+        cached = getattr(self, "_cache", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        n = int(self.degree)
+        if self.local_kind == "bernstein":
+            e = self.local_matrix
+        else:
+            m = [[Fraction(float(x)) for x in row] for row in self.local_matrix]
+            p2b = [[Fraction(math.comb(k, j), math.comb(n, j)) if j <= k else Fraction(0)
+                    for j in range(n + 1)] for k in range(n + 1)]
+            e = np.array([[float(sum(p2b[k][j] * m[j][c] for j in range(k + 1)))
+                           for c in range(n + 1)] for k in range(n + 1)])
+        e.setflags(write=False)
+        self._cache = (key, e)
+        return e
 
     def valid_range(self) -> tuple[float, float]:
         """(lo, hi): parm[0]..parm[-1], or x_n..x_(K+1) for bspline."""
@@ -381,12 +388,14 @@ class Direction:
         h = self.parm[seg + 1] - t0
         t = (tau - t0) / h
         first = seg * self.segment_step
-        local = bernstein if self.local_kind == "bernstein" else power
-        m = self.local_matrix
+        # Every polynomial type is evaluated in Bernstein form through the exact basis
+        # change E (bezier_matrix): the same numbers as the spec's power form, without
+        # its cancellation at high degree.
+        e = self.bezier_matrix()
         if not deriv:
-            return first, local(n, t) @ m
-        phi, dphi = local(n, t, deriv=True)
-        return first, phi @ m, (dphi @ m) / h[:, None]
+            return first, bernstein(n, t) @ e
+        phi, dphi = bernstein(n, t, deriv=True)
+        return first, phi @ e, (dphi @ e) / h[:, None]
 
     def bezier_operator(self, n_points: int) -> np.ndarray:
         """Matrix A (n_segments*(n+1), n_points): stacked Bernstein coefficients = A @ d."""

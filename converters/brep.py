@@ -1116,6 +1116,7 @@ class _Builder:
             if sew.IsModified(r.face):
                 new = k.TopoDS.Face_s(sew.Modified(r.face))
             r.face = new
+            r.tolerance = _max_tolerance(new)
             by_face[_key(new)] = r
         self._shells_to_part(part, result, lambda f: by_face.get(_key(f)), tol, where)
 

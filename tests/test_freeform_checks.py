@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from wfbridge.diagnostics import Code, FreeformError
-from wfbridge.freeform import Direction, FreeformCurve, FreeformSurface, check_direction, check_range
+from wfbridge.freeform import (
+    Direction,
+    FreeformCurve,
+    FreeformSurface,
+    check_direction,
+    check_range,
+)
 
 try:
     from conftest_freeform import BMAT_BEZIER3, BMAT_HERMITE

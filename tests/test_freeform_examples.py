@@ -267,8 +267,8 @@ def test_bmatrix_bezier_surface_equals_bezier():
     du = Direction("bmatrix", 3, [0.0, 1.0, 2.0], BMAT_BEZIER3.ravel(), 3)
     dv = Direction("bmatrix", 3, [0.0, 1.0], BMAT_BEZIER3.ravel(), 3)
     s = FreeformSurface(du, dv, pts, None, (0, 2, 0, 1))
-    ref = FreeformSurface(Direction("bezier", 3, [0.0, 1.0, 2.0]), Direction("bezier", 3, [0.0, 1.0]),
-                          pts, None, (0, 2, 0, 1))
+    ref = FreeformSurface(Direction("bezier", 3, [0.0, 1.0, 2.0]),
+                          Direction("bezier", 3, [0.0, 1.0]), pts, None, (0, 2, 0, 1))
     u = rng.uniform(0, 2, 100)
     v = rng.uniform(0, 1, 100)
     np.testing.assert_allclose(s.evaluate(u, v), ref.evaluate(u, v), atol=1e-14)

@@ -266,7 +266,8 @@ class Direction:
     def n_segments(self) -> int:
         """Number of polynomial segments (non-bspline) or knot spans in the valid range."""
         if self.is_bspline:
-            return int(np.count_nonzero(np.diff(self.parm[self.degree : self.parm.size - self.degree]) > 0))
+            inner = self.parm[self.degree : self.parm.size - self.degree]
+            return int(np.count_nonzero(np.diff(inner) > 0))
         return int(self.parm.size - 1)
 
     def expected_points(self) -> int | None:

@@ -21,7 +21,9 @@ from .ops import (
 )
 
 
-def _validate_points(points, weights, dims: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray | None]:
+def _validate_points(
+    points, weights, dims: tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray | None]:
     try:
         pts = np.array(points, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -156,4 +158,5 @@ class FreeformCurve:
         if restrict:
             knots, hp = restrict_axis(knots, hp, self.degree, *self.range)
         poles, w = cartesian(hp, self.rational)
-        return NurbsCurve(self.degree, knots, poles, w, (float(self.range[0]), float(self.range[1])))
+        rng = (float(self.range[0]), float(self.range[1]))
+        return NurbsCurve(self.degree, knots, poles, w, rng)

@@ -827,9 +827,8 @@ class _Builder:
 
         verts = []
         for j in range(njunction):
-            uvs = junction_uv(j)
-            p3 = rec.ns.evaluate(np.array([q[0] for q in uvs]), np.array([q[1] for q in uvs]))
-            p3 = np.asarray(p3, dtype=np.float64).reshape(-1, 3)
+            p3 = np.array([_xyz(rec.geom.Value(float(q[0]), float(q[1])))
+                           for q in junction_uv(j)])
             mid = p3.mean(axis=0)
             spread = float(np.max(np.linalg.norm(p3 - mid, axis=1))) if len(p3) > 1 else 0.0
             vt = max(self.tol.confusion, 1.01 * spread + self.tol.confusion)
@@ -870,16 +869,14 @@ class _Builder:
                              f"({me.Error().name})")
         edge = me.Edge()
         # degenerate piece (collapsed surface side): no 3D extent
-        mid = p.uv[len(p.uv) // 2]
-        pts = rec.ns.evaluate(np.array([p.uv[0][0], mid[0], p.uv[-1][0]]),
-                              np.array([p.uv[0][1], mid[1], p.uv[-1][1]]))
-        pts = np.asarray(pts).reshape(-1, 3)
-        if float(np.max(np.linalg.norm(pts - pts[0], axis=1))) <= self.tol.confusion:
-            full_pts = np.asarray(rec.ns.evaluate(p.uv[:, 0], p.uv[:, 1])).reshape(-1, 3)
-            if float(np.max(np.linalg.norm(full_pts - full_pts[0], axis=1))) <= \
-                    self.tol.confusion:
-                k.BRep_Builder().Degenerated(edge, True)
+        if self._collapsed(rec, p.uv[[0, len(p.uv) // 2, -1]]) and self._collapsed(rec, p.uv):
+            k.BRep_Builder().Degenerated(edge, True)
         return edge if forward else edge.Reversed()
+
+    def _collapsed(self, rec: _Surf, uv: np.ndarray) -> bool:
+        """True when the surface maps all these (u, v) points within confusion of one point."""
+        pts = np.array([_xyz(rec.geom.Value(float(a), float(b))) for a, b in uv])
+        return float(np.max(np.linalg.norm(pts - pts[0], axis=1))) <= self.tol.confusion
 
     # -- special curves and points ---------------------------------------------------
     def embed_specials(self, index: int, el: Surface, rec: _Surf,
@@ -958,9 +955,8 @@ class _Builder:
                                     f"surf {index + 1}: special point ({u:g}, {v:g}) lies "
                                     "outside every trimmed face; skipped", el.location)
                 continue
-            p = np.asarray(rec.ns.evaluate(np.array([u]), np.array([v]))).reshape(3)
             vert = k.TopoDS_Vertex()
-            b.MakeVertex(vert, k.gp_Pnt(*map(float, p)), self.tol.confusion)
+            b.MakeVertex(vert, rec.geom.Value(u, v), self.tol.confusion)
             trial = self._with_internal(faces[i], rec, vertex=(vert, u, v))
             if check_shape(trial):
                 self.report.warning(Code.BREP_TRIM_FAILED,
@@ -1390,6 +1386,10 @@ def _children(shape) -> list:
         out.append(it.Value())
         it.Next()
     return out
+
+
+def _xyz(p) -> tuple[float, float, float]:
+    return (p.X(), p.Y(), p.Z())
 
 
 def _max_tolerance(shape) -> float:

@@ -170,8 +170,31 @@ def _colour(rgb):
     return Quantity_Color(r, g, b, Quantity_TypeOfColor.Quantity_TOC_sRGB)
 
 
+def _part_compound(part: _brep.Part, keep_internal: bool):
+    """The part's shapes; with ``keep_internal``, plus copies of the INTERNAL edges and
+    vertices of its faces (``scrv``, ``sp``) as free edges and vertices."""
+    comp = part.compound()
+    if not keep_internal:
+        return comp
+    k = _brep.occ()
+    extra = []
+    for face in _brep._explore(comp, k.TopAbs_FACE):
+        for e in _brep._explore(face, k.TopAbs_EDGE):
+            if e.Orientation() == k.TopAbs_INTERNAL:
+                extra.append(e.Oriented(k.TopAbs_FORWARD))
+        for v in _brep._explore(face, k.TopAbs_VERTEX, k.TopAbs_EDGE):
+            if v.Orientation() == k.TopAbs_INTERNAL:
+                extra.append(v.Oriented(k.TopAbs_FORWARD))
+    if not extra:
+        return comp
+    b = k.BRep_Builder()
+    for sh in extra:
+        b.Add(comp, sh)
+    return comp
+
+
 def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, float]],
-              units: str = "mm"):
+              units: str = "mm", keep_internal: bool = True):
     """An XCAF document of a B-rep model: named parts, colours, the length unit.
 
     Structure: a root assembly named after the document; under it one
@@ -180,6 +203,11 @@ def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, 
     named by its group names. A part whose shapes share one material gets that
     colour; otherwise each shape (or face of a sewn shell) is coloured as a
     sub-shape.
+
+    STEP and IGES have no internal edges or vertices inside a face, and OCCT's
+    writers drop them; with ``keep_internal`` (default) the special curves
+    (``scrv``) and points (``sp``) embedded in faces are also added to their part
+    as free edges and vertices, so that they reach the file.
 
     Returns:
         TDocStd_Document.
@@ -214,7 +242,7 @@ def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, 
     for part in model.parts:
         if not part.shapes:
             continue
-        label = shapes.AddShape(part.compound(), False, False)
+        label = shapes.AddShape(_part_compound(part, keep_internal), False, False)
         name(label, part.name)
         parent = root
         if part.object is not None:

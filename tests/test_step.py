@@ -195,3 +195,48 @@ def test_export_does_not_change_the_document(tmp_path):
     s = step.export(doc, tmp_path / "l.step")
     assert s.faces == 1
     assert doc.dumps() == text and len(doc.legacy) == 1
+
+
+def test_special_curves_and_points_reach_step_as_free_edges_and_vertices(tmp_path):
+    """STEP has no INTERNAL edges in a face: scrv and sp are written beside the face."""
+    import numpy as np
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_INTERNAL, TopAbs_VERTEX
+    from OCP.TopoDS import TopoDS
+
+    from wfbridge.converters import brep
+
+    doc = wfbridge.read(SPEC / "trim-special-curve.obj")
+    out = tmp_path / "s.step"
+    step.export(doc, out)
+    shape = read_step(out)
+    (face,) = faces_of(shape)
+    (edge,) = brep._explore(shape, TopAbs_EDGE, TopAbs_FACE)
+    c = BRepAdaptor_Curve(TopoDS.Edge_s(edge))
+    assert (c.FirstParameter(), c.LastParameter()) == pytest.approx((4.2, 9.7))
+    t = np.linspace(4.2, 9.7, 23)
+    uv = doc.curves2d[1].evaluate(t)
+    on = doc.surfaces[0].evaluate(uv[:, 0], uv[:, 1])   # S(C2(t)): the same parameter
+    got = np.array([[q.X(), q.Y(), q.Z()] for q in (c.Value(float(x)) for x in t)])
+    assert np.max(np.linalg.norm(got - on, axis=1)) < 1e-6
+    assert brep.check_shape(shape) == []
+
+    doc = wfbridge.read(SPEC / "trim-special-points.obj")
+    step.export(doc, out)
+    shape = read_step(out)
+    (vert,) = brep._explore(shape, TopAbs_VERTEX, TopAbs_EDGE)
+    p = BRep_Tool.Pnt_s(TopoDS.Vertex_s(vert))
+    ref = doc.surfaces[0].evaluate([0.2], [0.95])[0]
+    assert np.linalg.norm(ref - [p.X(), p.Y(), p.Z()]) < 1e-9
+    # .brep keeps them inside the face, as INTERNAL sub-shapes
+    step.export(doc, tmp_path / "s.brep")
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepTools import BRepTools
+    from OCP.TopoDS import TopoDS_Shape
+
+    back = TopoDS_Shape()
+    BRepTools.Read_s(back, str(tmp_path / "s.brep"), BRep_Builder())
+    (face,) = faces_of(back)
+    assert [v.Orientation() for v in brep._explore(face, TopAbs_VERTEX, TopAbs_EDGE)] == \
+        [TopAbs_INTERNAL]

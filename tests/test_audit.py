@@ -68,3 +68,22 @@ def test_spec_examples_are_clean():
 def test_connectivity_fixed_example_meets():
     doc = wfbridge.read(SPEC / "connectivity.obj")
     assert len(doc.connections) == 1 and doc.report.ok
+
+
+def test_check_built_document_weights_and_loops():
+    doc = wfbridge.Document()
+    doc.add_vertices("v", [[0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, -2], [1, 1, 0, 1]])
+    doc.add_vertices("vp", [[0.1, 0.1], [0.9, 0.9], [0.9, 0.1], [0.1, 0.9]])
+    doc.add_curve2d("bezier", 1, [0, 1, 2, 3, 0], [0, 1, 2, 3, 4])
+    doc.add_surface("bezier", (1, 1), [0, 1, 2, 3], [0, 1], [0, 1], (0, 1, 0, 1), rational=True,
+                    trims=[wfbridge.Loop("trim", [wfbridge.Piece(0.0, 4.0, 0)])])
+    rep = wfbridge.check(doc)
+    assert [d.code for d in rep.warnings] == [Code.WEIGHT_NONPOSITIVE] * 2 + [
+        Code.LOOP_SELF_INTERSECTS]
+
+
+def test_clean_loops_are_not_flagged():
+    # circles and squares sampled densely: no false self-intersections
+    for path in ("trimmed-nurbs.obj", "two-trim-regions.obj", "trim-special-curve.obj"):
+        _, rep = wfbridge.read_lenient(SPEC / path)
+        assert not rep.has(Code.LOOP_SELF_INTERSECTS)

@@ -131,6 +131,24 @@ class _Auditor:
                 self.emit(Code.SP_DIMENSION, f"sp: vp {int(wrong[0]) + 1} has "
                           f"{int(doc.vp_arity[wrong[0]])} values; special points on {what}",
                           sp.location)
+                continue
+            if isinstance(el, Surface):
+                s0, s1, t0, t1 = el.range
+                lo = np.array([min(s0, s1), min(t0, t1)])
+                hi = np.array([max(s0, s1), max(t0, t1)])
+                uv = doc.vp[sp.refs, :2]
+            else:
+                try:
+                    r = el.range
+                except WfbridgeError:
+                    continue
+                lo, hi = np.array([min(r)]), np.array([max(r)])
+                uv = doc.vp[sp.refs, :1]
+            out = np.nonzero(((uv < lo) | (uv > hi)).any(axis=1))[0]
+            if out.size:
+                k = int(out[0])
+                self.emit(Code.SP_OUTSIDE_RANGE, f"sp: vp {int(sp.refs[k]) + 1} at "
+                          f"{_pt(uv[k])} is outside the {el.keyword} range", sp.location)
 
     # -- loops ----------------------------------------------------------------------
     def loops(self, surf: Surface, curves2d: list[Curve2D], good2d: set[int]) -> None:
@@ -143,18 +161,29 @@ class _Auditor:
                 ends.append(self.piece(loop, piece, curves2d, good2d, surf))
             if any(e is None for e in ends) or not ends:
                 continue
+            joined = True
             for k in range(len(ends) - 1):
-                gap = float(np.linalg.norm(ends[k][1] - ends[k + 1][0]))
+                gap = float(np.linalg.norm(ends[k][-1] - ends[k + 1][0]))
                 if gap > eps:
+                    joined = False
                     self.emit(Code.LOOP_GAP, f"{loop.kind}: piece {k + 1} ends at "
-                              f"{_pt(ends[k][1])} but piece {k + 2} starts at "
+                              f"{_pt(ends[k][-1])} but piece {k + 2} starts at "
                               f"{_pt(ends[k + 1][0])} (gap {gap:.3g})", loop.location)
-            if loop.kind in ("trim", "hole"):
-                gap = float(np.linalg.norm(ends[-1][1] - ends[0][0]))
+            closed = loop.kind in ("trim", "hole")
+            if closed:
+                gap = float(np.linalg.norm(ends[-1][-1] - ends[0][0]))
                 if gap > eps:
+                    joined = False
                     self.emit(Code.LOOP_NOT_CLOSED, f"{loop.kind} loop does not close: it ends "
-                              f"at {_pt(ends[-1][1])}, {gap:.3g} from its start "
+                              f"at {_pt(ends[-1][-1])}, {gap:.3g} from its start "
                               f"{_pt(ends[0][0])}", loop.location)
+            if joined:
+                poly = np.vstack([e[:-1] for e in ends] + [ends[-1][-1:]])
+                hit = _self_intersection(poly, closed, eps)
+                if hit is not None:
+                    self.emit(Code.LOOP_SELF_INTERSECTS, f"{loop.kind} loop crosses itself near "
+                              f"{_pt(hit)} (sampled at {_SAMPLES} points a piece)",
+                              loop.location, Severity.WARNING)
 
     def piece(self, loop: Loop, piece, curves2d, good2d, surf: Surface):
         if not 0 <= piece.curve < len(curves2d):
@@ -188,7 +217,7 @@ class _Auditor:
             self.emit(Code.LOOP_OUTSIDE_RANGE, f"{loop.kind}: curv2 {piece.curve + 1} at "
                       f"{us[k]:g} is at {_pt(pts[k])}, outside the surface range "
                       f"{s0:g}..{s1:g} x {t0:g}..{t1:g}", loop.location)
-        return pts[0], pts[-1]
+        return pts
 
     # -- con ------------------------------------------------------------------------
     def connect(self, con, surfaces, curves2d, good_s: set[int], good_c: set[int]) -> None:
@@ -224,6 +253,19 @@ class _Auditor:
                       f"{con.curve1 + 1} and surf {con.surf2 + 1} along curv2 {con.curve2 + 1} "
                       f"do not meet: ends {d_end:.3g} apart (tolerance {eps:.3g})", loc)
 
+    # -- weights --------------------------------------------------------------------
+    def weights(self) -> None:
+        """Zero or negative weights (legal, warned about), for documents built in code."""
+        path = self.doc.path or "<string>"
+        for kind, col in (("v", 3), ("vp", 2)):
+            arr = getattr(self.doc, kind)
+            arity = getattr(self.doc, kind + "_arity")
+            given = (arity == 4) | (arity == 7) if kind == "v" else arity == 3
+            bad = np.nonzero(given & (arr[:, col] <= 0))[0]
+            for k in bad[:20].tolist():
+                self.emit(Code.WEIGHT_NONPOSITIVE, f"{kind} {k + 1}: weight {arr[k, col]:g} is "
+                          "not positive", Location(path, 0, 0), Severity.WARNING)
+
     # -- polygons -------------------------------------------------------------------
     def polygons(self, name: str, data: PolygonData, minimum: int) -> None:
         if len(data) == 0:
@@ -257,6 +299,43 @@ class _Auditor:
                       Location(path, int(data.line[k]), 1))
 
 
+def _self_intersection(poly: np.ndarray, closed: bool, eps: float) -> np.ndarray | None:
+    """A point where two non-adjacent segments of a polyline cross properly, or None."""
+    keep = np.ones(len(poly), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(poly, axis=0), axis=1) > eps
+    poly = poly[keep]
+    if closed and len(poly) > 1 and np.linalg.norm(poly[-1] - poly[0]) <= eps:
+        poly = poly[:-1]
+    a = poly
+    b = np.roll(poly, -1, axis=0) if closed else poly[1:]
+    a = a[:len(b)]
+    n = len(a)
+    if n < 4:
+        return None
+    d = b - a
+    # orientation of the end points of segment j with respect to segment i
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    o1 = cross(d[:, None], a[None] - a[:, None])
+    o2 = cross(d[:, None], b[None] - a[:, None])
+    o3 = cross(d[None], a[:, None] - a[None])
+    o4 = cross(d[None], b[:, None] - a[None])
+    tol = eps * eps
+    collinear = ((np.abs(o1) <= tol) & (np.abs(o2) <= tol) & (np.abs(o3) <= tol)
+                 & (np.abs(o4) <= tol))
+    # crossing or touching (a loop may not touch itself either); collinear runs are left out
+    meet = (o1 * o2 <= tol) & (o3 * o4 <= tol) & ~collinear
+    i, j = np.nonzero(np.triu(meet, 2))
+    for ii, jj in zip(i.tolist(), j.tolist()):
+        if closed and ii == 0 and jj == n - 1:
+            continue  # neighbours through the closing point
+        den = o1[ii, jj] - o2[ii, jj]
+        t = o1[ii, jj] / den if den else 0.0
+        return a[jj] + t * d[jj]
+    return None
+
+
 def _pt(p) -> str:
     return "(" + ", ".join(f"{x:.6g}" for x in p) + ")"
 
@@ -280,6 +359,7 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
     report = report if report is not None else Report()
     a = _Auditor(doc, report, strict, tol)
     if polygons:
+        a.weights()
         a.polygons("f", doc.faces, 3)
         a.polygons("l", doc.lines, 2)
         a.polygons("p", doc.points, 1)

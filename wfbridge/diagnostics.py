@@ -78,6 +78,8 @@ class Code(enum.IntEnum):
     CON_EMPTY_RANGE = 406
     CON_MISMATCH = 407
     PIECE_NOT_EVALUABLE = 408
+    LOOP_SELF_INTERSECTS = 409
+    SP_OUTSIDE_RANGE = 410
 
     # 5xx B-rep kernel
     BREP_SURFACE_FAILED = 501

@@ -519,6 +519,16 @@ class _Builder:
         self._con_splits: dict[tuple[int, int], list[float]] = {}
 
     # -- helpers ---------------------------------------------------------------------
+    def _guard(self, what: str, location: Location, code: Code, fn, *args) -> None:
+        """Run one element's conversion; an OCCT exception the finer handlers did not
+        expect becomes an error diagnostic naming the element, and the file goes on."""
+        try:
+            fn(*args)
+        except Exception as exc:
+            if not is_kernel_error(exc):
+                raise
+            self.report.error(code, f"{what}: {type(exc).__name__}: {exc}; skipped", location)
+
     def loc(self, line: int) -> Location:
         return Location(self.path, int(line), 0)
 
@@ -564,15 +574,17 @@ class _Builder:
 
     # -- run ----------------------------------------------------------------------------
     def run(self) -> BrepModel:
-        for i, c in enumerate(self.doc.connections):
+        for c in self.doc.connections:
             self._register_con_splits(c)
         for i, surf in enumerate(self.surfaces):
-            self.surface(i, surf)
-        for curve in self.doc.curves:
-            self.space_curve(curve)
-        self.sew_freeform()
+            self._guard(f"surf {i + 1}", surf.location, Code.BREP_SURFACE_FAILED,
+                        self.surface, i, surf)
+        for i, curve in enumerate(self.doc.curves):
+            self._guard(f"curv {i + 1}", curve.location, Code.BREP_CURVE_FAILED,
+                        self.space_curve, curve)
+        self._guard("sewing", NOWHERE, Code.BREP_SEW, self.sew_freeform)
         if self.polygons:
-            self.polygon_elements()
+            self._guard("polygons", NOWHERE, Code.BREP_FACE_INVALID, self.polygon_elements)
         name = "wfbridge"
         if self.doc.path:
             import os
@@ -625,7 +637,15 @@ class _Builder:
         if not built:
             return
         faces = [f for f, _ in built]
-        n_sc, n_sp = self.embed_specials(index, el, rec, faces)
+        try:
+            n_sc, n_sp = self.embed_specials(index, el, rec, faces)
+        except Exception as exc:
+            if not is_kernel_error(exc):
+                raise
+            self.report.warning(Code.BREP_TRIM_FAILED,
+                                f"surf {index + 1}: special curves/points skipped: "
+                                f"{type(exc).__name__}: {exc}", el.location)
+            n_sc, n_sp = [0] * len(faces), [0] * len(faces)
         for (face, r), face_final, sc, sp in zip(built, faces, n_sc, n_sp, strict=True):
             del face
             self.faces.append(FaceRecord(face_final, index, r, el.location,
@@ -640,7 +660,7 @@ class _Builder:
     def region_face(self, index: int, el: Surface, rec: _Surf, r: int,
                     outer: Loop | None, holes: list[Loop]):
         k = occ()
-        what = f"surf {index + 1} region {r + 1}"
+        what = f"surf {index + 1} (line {el.location.line}) region {r + 1}"
         try:
             wires = []
             if outer is not None:
@@ -653,6 +673,13 @@ class _Builder:
             return None
         except ConversionError as exc:
             self.report.error(Code.BREP_TRIM_FAILED, f"{what}: {_plain(exc)}; region skipped",
+                              el.location)
+            return None
+        except Exception as exc:
+            if not is_kernel_error(exc):
+                raise
+            self.report.error(Code.BREP_TRIM_FAILED,
+                              f"{what}: {type(exc).__name__}: {exc}; region skipped",
                               el.location)
             return None
         try:

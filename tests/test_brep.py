@@ -332,3 +332,28 @@ def test_legacy_patches_are_converted_without_touching_the_document():
     model = brep.build(doc, report=report)
     assert len(model.faces) == 1 and report.has(Code.SUPERSEDED)
     assert len(doc.legacy) == 1 and not doc.surfaces
+
+
+def test_unexpected_kernel_exception_is_a_diagnostic_and_the_rest_converts(monkeypatch):
+    from OCP.Standard import Standard_Failure
+
+    text = _two_surfaces("trim 0 4 1")
+    calls = []
+    original = brep._Builder.piece_edge
+
+    def flaky(self, rec, p, v0, v1):
+        calls.append(1)
+        if len(calls) == 1:
+            raise Standard_Failure("boom")
+        return original(self, rec, p, v0, v1)
+
+    monkeypatch.setattr(brep._Builder, "piece_edge", flaky)
+    doc, model, report = _build(text)
+    d = next(d for d in report.errors if d.code == Code.BREP_TRIM_FAILED)
+    assert "Standard_Failure" in d.message and "boom" in d.message and "surf 1" in d.message
+    assert [r.surface for r in model.faces] == [1]
+
+    monkeypatch.setattr(brep._Builder, "polygon_faces",
+                        lambda *a: (_ for _ in ()).throw(Standard_Failure("poly")))
+    doc, model, report = _build((SPEC / "cube.obj").read_text())
+    assert report.has(Code.BREP_FACE_INVALID) and model.counts()["faces"] == 0

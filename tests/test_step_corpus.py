@@ -253,9 +253,14 @@ end
 """,
 }
 
-SPEC_FREEFORM = sorted(p.name for p in SPEC.glob("*.obj")
-                       if wfbridge.read_lenient(p)[0].surfaces
-                       or wfbridge.read_lenient(p)[0].legacy)
+def _has_surfaces(path) -> bool:
+    doc = wfbridge.read_lenient(path)[0]
+    if doc.legacy:
+        wfbridge.upgrade(doc)
+    return bool(doc.surfaces)
+
+
+SPEC_FREEFORM = sorted(p.name for p in SPEC.glob("*.obj") if _has_surfaces(p))
 
 # Diagnostics a file is expected to give in the B-rep pass (others are failures).
 EXPECTED = {"connectivity-as-printed.obj": {Code.BREP_CON_MISMATCH}}

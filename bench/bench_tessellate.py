@@ -1,0 +1,115 @@
+"""Benchmark: cparma tessellation of a large B-spline surface beside OCCT's BRepMesh.
+
+Not a test. Run::
+
+    python bench/bench_tessellate.py [--n 40] [--res 2] [--repeat 3]
+
+Builds one bicubic B-spline surface with n x n control points (a wavy sheet),
+tessellates it with ``stech cparma res res`` (wfbridge: points, normals and
+texture coordinates evaluated with wfbridge.freeform), then meshes the same
+surface (exact conversion, ``Geom_BSplineSurface`` face) with OCCT's
+``BRepMesh_IncrementalMesh`` at the linear deflection that gives the closest
+triangle count, and prints triangles/second of both and their ratio. The best
+of ``--repeat`` runs is taken for each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+
+def make_surface(n: int):
+    import wfbridge
+
+    doc = wfbridge.Document()
+    x, y = np.meshgrid(np.linspace(0, 100, n), np.linspace(0, 100, n), indexing="xy")
+    z = 5 * np.sin(x / 7.0) * np.cos(y / 11.0)
+    doc.add_vertices("v", np.stack([x.ravel(), y.ravel(), z.ravel()], 1))
+    knots = np.concatenate([[0, 0, 0], np.arange(n - 2), [n - 3] * 3]).astype(float)
+    doc.set("stech", "cparma", 1, 1)
+    surf = doc.add_surface("bspline", (3, 3), np.arange(n * n), knots, knots,
+                           (0, n - 3, 0, n - 3))
+    return surf
+
+
+def bench_wfbridge(surf, res: float, repeat: int):
+    from wfbridge.converters.tessellate import tessellate_surface
+
+    best = np.inf
+    mesh = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        mesh = tessellate_surface(surf, stech=f"cparma {res} {res}")
+        best = min(best, time.perf_counter() - t0)
+    return mesh.n_triangles, best
+
+
+def occt_mesh(face, deflection: float):
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+    from OCP.BRepTools import BRepTools
+    from OCP.TopLoc import TopLoc_Location
+
+    BRepTools.Clean_s(face)
+    t0 = time.perf_counter()
+    BRepMesh_IncrementalMesh(face, deflection, False, 0.5, False)
+    dt = time.perf_counter() - t0
+    tri = BRep_Tool.Triangulation_s(face, TopLoc_Location())
+    return (0 if tri is None else tri.NbTriangles()), dt
+
+
+def bench_occt(surf, target: int, repeat: int):
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+
+    from wfbridge.converters.brep import surface_to_occ
+
+    gs = surface_to_occ(surf.geometry().to_nurbs())
+    face = BRepBuilderAPI_MakeFace(gs, 1e-7).Face()
+    # find a deflection with about the target triangle count (the count goes roughly
+    # with 1 / deflection); a few trials, the closest one is timed
+    d = 0.1
+    best_d, best_n = d, 0
+    for _ in range(6):
+        n, _ = occt_mesh(face, d)
+        if abs(n - target) < abs(best_n - target):
+            best_d, best_n = d, n
+        if n and abs(n - target) <= 0.05 * target:
+            break
+        d = d * max(n, 1) / target
+    best = np.inf
+    for _ in range(repeat):
+        n, dt = occt_mesh(face, best_d)
+        best = min(best, dt)
+    return n, best, best_d
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=40, help="control points per direction")
+    ap.add_argument("--res", type=float, default=2.0, help="cparma ures = vres")
+    ap.add_argument("--repeat", type=int, default=3)
+    a = ap.parse_args(argv)
+    surf = make_surface(a.n)
+    n_w, t_w = bench_wfbridge(surf, a.res, a.repeat)
+    out = sys.stdout
+    out.write(f"surface: bicubic B-spline, {a.n} x {a.n} control points, "
+              f"{(a.n - 3) ** 2} patches\n")
+    out.write(f"wfbridge cparma {a.res:g} {a.res:g}: {n_w} triangles in {t_w:.3f} s = "
+              f"{n_w / t_w:,.0f} triangles/s (points, normals, texture coordinates)\n")
+    try:
+        n_o, t_o, d = bench_occt(surf, n_w, a.repeat)
+    except ImportError as exc:
+        out.write(f"OCCT not available: {exc}\n")
+        return 0
+    out.write(f"OCCT BRepMesh deflection {d:.3g}: {n_o} triangles in {t_o:.3f} s = "
+              f"{n_o / t_o:,.0f} triangles/s\n")
+    out.write(f"ratio wfbridge / OCCT (triangles per second): {(n_w / t_w) / (n_o / t_o):.2f}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

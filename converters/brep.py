@@ -1246,7 +1246,15 @@ class _Builder:
             state = doc.states[int(faces.state[e])]
             corners = faces.element(e)[:, 0]
             loc = self.loc(faces.line[e])
-            for face in self.polygon_faces(v, corners, loc):
+            try:
+                made = self.polygon_faces(v, corners, loc)
+            except Exception as exc:
+                if not is_kernel_error(exc):
+                    raise
+                self.report.error(Code.BREP_FACE_INVALID,
+                                  f"f: {type(exc).__name__}: {exc}; skipped", loc)
+                continue
+            for face in made:
                 by_part.setdefault(self.part_for(state), []).append((face, state.material))
         for pi, items in by_part.items():
             part = self.parts[pi]

@@ -356,4 +356,6 @@ def test_unexpected_kernel_exception_is_a_diagnostic_and_the_rest_converts(monke
     monkeypatch.setattr(brep._Builder, "polygon_faces",
                         lambda *a: (_ for _ in ()).throw(Standard_Failure("poly")))
     doc, model, report = _build((SPEC / "cube.obj").read_text())
-    assert report.has(Code.BREP_FACE_INVALID) and model.counts()["faces"] == 0
+    errs = [d for d in report.errors if d.code == Code.BREP_FACE_INVALID]
+    assert len(errs) == 6 and errs[0].location.line > 0   # one per face, with its line
+    assert model.counts()["faces"] == 0

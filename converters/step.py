@@ -20,6 +20,7 @@ does the same for the trace level of OCCT's console printers.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -58,6 +59,10 @@ UNITS = {
     "ft": ("FT", 0.3048),
     "foot": ("FT", 0.3048),
 }
+
+# Interface_Static and the messenger are process-wide: one writer at a time per process
+# (threads of a dask worker, for example), so that no write sees another's settings.
+_GLOBAL_LOCK = threading.RLock()
 
 FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges",
            ".brep": "brep", ".brp": "brep"}
@@ -128,18 +133,22 @@ def interface_static(settings: Mapping[str, Any]) -> Iterator[dict[str, Any]]:
 
     Raises:
         ConversionError: an unknown setting or a refused value (nothing stays changed).
+
+    The block holds a process-wide lock: concurrent writers in threads take turns
+    instead of seeing each other's settings.
     """
-    before = static_values(settings)
-    unknown = [n for n, v in before.items() if v is None]
-    if unknown:
-        raise ConversionError(f"unknown OCCT settings: {', '.join(unknown)}")
-    try:
-        for name, value in settings.items():
-            _set_static(name, value)
-        yield dict(before)
-    finally:
-        for name, value in before.items():
-            _set_static(name, value)
+    with _GLOBAL_LOCK:
+        before = static_values(settings)
+        unknown = [n for n, v in before.items() if v is None]
+        if unknown:
+            raise ConversionError(f"unknown OCCT settings: {', '.join(unknown)}")
+        try:
+            for name, value in settings.items():
+                _set_static(name, value)
+            yield dict(before)
+        finally:
+            for name, value in before.items():
+                _set_static(name, value)
 
 
 @contextmanager
@@ -148,15 +157,16 @@ def quiet_messenger() -> Iterator[None]:
     _brep.occ()
     from OCP.Message import Message, Message_Gravity
 
-    printers = list(Message.DefaultMessenger_s().Printers())
-    saved = [p.GetTraceLevel() for p in printers]
-    try:
-        for p in printers:
-            p.SetTraceLevel(Message_Gravity.Message_Fail)
-        yield
-    finally:
-        for p, level in zip(printers, saved, strict=True):
-            p.SetTraceLevel(level)
+    with _GLOBAL_LOCK:
+        printers = list(Message.DefaultMessenger_s().Printers())
+        saved = [p.GetTraceLevel() for p in printers]
+        try:
+            for p in printers:
+                p.SetTraceLevel(Message_Gravity.Message_Fail)
+            yield
+        finally:
+            for p, level in zip(printers, saved, strict=True):
+                p.SetTraceLevel(level)
 
 
 # --------------------------------------------------------------------------- XCAF
@@ -468,11 +478,12 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
             from .mtl import material_colours
 
             colours = material_colours(doc, report)
-            xcaf = make_xcaf(model, colours, units)
-            if fmt == "step":
-                write_step(xcaf, out, schema=schema, units=units)
-            else:
-                write_iges(xcaf, out, units=units)
+            with _GLOBAL_LOCK:  # the XCAF application is process-wide too
+                xcaf = make_xcaf(model, colours, units)
+                if fmt == "step":
+                    write_step(xcaf, out, schema=schema, units=units)
+                else:
+                    write_iges(xcaf, out, units=units)
     except ConversionError as exc:
         if exc.diagnostic is not None:
             report.add(exc.diagnostic)

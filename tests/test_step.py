@@ -240,3 +240,23 @@ def test_special_curves_and_points_reach_step_as_free_edges_and_vertices(tmp_pat
     (face,) = faces_of(back)
     assert [v.Orientation() for v in brep._explore(face, TopAbs_VERTEX, TopAbs_EDGE)] == \
         [TopAbs_INTERNAL]
+
+
+def test_concurrent_exports_in_threads_keep_their_own_settings(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    before = step.static_values(STATICS)
+    jobs = [("AP242", "m", "AP242_MANAGED_MODEL_BASED_3D", "SI_UNIT($,.METRE.)"),
+            ("AP214", "mm", "AUTOMOTIVE_DESIGN", "SI_UNIT(.MILLI.,.METRE.)")] * 3
+
+    def run(k):
+        schema, units, _, _ = jobs[k]
+        out = tmp_path / f"t{k}.step"
+        step.export(SPEC / "two-trim-regions.obj", out, schema=schema, units=units)
+        return out.read_text()
+
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        texts = list(pool.map(run, range(len(jobs))))
+    for (_, _, schema_marker, unit_marker), text in zip(jobs, texts, strict=True):
+        assert schema_marker in text and unit_marker in text
+    assert step.static_values(STATICS) == before

@@ -581,7 +581,7 @@ class _Builder:
                         self.surface, i, surf)
         for i, curve in enumerate(self.doc.curves):
             self._guard(f"curv {i + 1}", curve.location, Code.BREP_CURVE_FAILED,
-                        self.space_curve, curve)
+                        self.space_curve, i, curve)
         self._guard("sewing", NOWHERE, Code.BREP_SEW, self.sew_freeform)
         if self.polygons:
             self._guard("polygons", NOWHERE, Code.BREP_FACE_INVALID, self.polygon_elements)
@@ -1014,9 +1014,8 @@ class _Builder:
         return new
 
     # -- space curves -------------------------------------------------------------------
-    def space_curve(self, el) -> None:
+    def space_curve(self, idx: int, el) -> None:
         k = occ()
-        idx = self.doc.curves.index(el)
         what = f"curv {idx + 1}"
         try:
             nc = el.to_nurbs()

@@ -64,7 +64,6 @@ def occt_mesh(face, deflection: float):
 
 def bench_occt(surf, target: int, repeat: int):
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
-
     from wfbridge.converters.brep import surface_to_occ
 
     gs = surface_to_occ(surf.geometry().to_nurbs())

@@ -97,7 +97,7 @@ def edge_topology(triangles: np.ndarray) -> tuple[int, int, int]:
     order = np.argsort(inv, kind="stable")
     s_inv, s_face = inv[order], face_of[order]
     same = s_inv[1:] == s_inv[:-1]
-    for a, b in zip(s_face[:-1][same], s_face[1:][same]):
+    for a, b in zip(s_face[:-1][same], s_face[1:][same], strict=True):
         ra, rb = find(int(a)), find(int(b))
         if ra != rb:
             parent[rb] = ra

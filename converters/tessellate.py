@@ -381,7 +381,7 @@ def _loop_polyline(surface, loop, geom, ctech, doc, extra_len, uv_scale, report,
                    capped_flag) -> _Polyline:
     pts = []
     curves2d = doc.curves2d
-    for k, piece in enumerate(loop.pieces):
+    for piece in loop.pieces:
         if not 0 <= piece.curve < len(curves2d):
             raise ConversionError(f"{loop.kind} at {loop.location}: curv2 {piece.curve + 1} "
                                   "does not exist")
@@ -634,17 +634,21 @@ def _quadtree(geom, ub, vb, tech, bbox, report, location) -> np.ndarray:
         a = active[su_only]
         if len(a):
             m = 0.5 * (a[:, 0] + a[:, 1])
-            nxt += [np.stack([a[:, 0], m, a[:, 2], a[:, 3]], 1), np.stack([m, a[:, 1], a[:, 2], a[:, 3]], 1)]
+            nxt += [np.stack([a[:, 0], m, a[:, 2], a[:, 3]], 1),
+                    np.stack([m, a[:, 1], a[:, 2], a[:, 3]], 1)]
         a = active[sv_only]
         if len(a):
             m = 0.5 * (a[:, 2] + a[:, 3])
-            nxt += [np.stack([a[:, 0], a[:, 1], a[:, 2], m], 1), np.stack([a[:, 0], a[:, 1], m, a[:, 3]], 1)]
+            nxt += [np.stack([a[:, 0], a[:, 1], a[:, 2], m], 1),
+                    np.stack([a[:, 0], a[:, 1], m, a[:, 3]], 1)]
         a = active[sb]
         if len(a):
             mu = 0.5 * (a[:, 0] + a[:, 1])
             mv = 0.5 * (a[:, 2] + a[:, 3])
-            nxt += [np.stack([a[:, 0], mu, a[:, 2], mv], 1), np.stack([mu, a[:, 1], a[:, 2], mv], 1),
-                    np.stack([a[:, 0], mu, mv, a[:, 3]], 1), np.stack([mu, a[:, 1], mv, a[:, 3]], 1)]
+            nxt += [np.stack([a[:, 0], mu, a[:, 2], mv], 1),
+                    np.stack([mu, a[:, 1], a[:, 2], mv], 1),
+                    np.stack([a[:, 0], mu, mv, a[:, 3]], 1),
+                    np.stack([mu, a[:, 1], mv, a[:, 3]], 1)]
         active = np.concatenate(nxt) if nxt else np.zeros((0, 4))
         if sum(len(d) for d in done) + len(active) > MAX_SURFACE_POINTS // 2:
             if report is not None:
@@ -985,7 +989,7 @@ def _crossing(gpts: np.ndarray, gsegs: np.ndarray, ca: np.ndarray, cb: np.ndarra
         sel, line, lo, hi = sel[order], line[order], lo[order], hi[order]
         lines, start = np.unique(line, return_index=True)
         stop = np.append(start[1:], len(line))
-        for a, b in zip(ca, cb):
+        for a, b in zip(ca, cb, strict=True):
             y0, y1 = sorted((a[axis], b[axis]))
             i0 = np.searchsorted(lines, y0, side="left")
             i1 = np.searchsorted(lines, y1, side="right")
@@ -1341,11 +1345,11 @@ def _con_forced(doc, surfaces, meshes_opts, report):
                                con.location)
             continue
 
-        def to2(t):
-            return con.q0_2 + (t - con.q0_1) * (con.q1_2 - con.q0_2) / (con.q1_1 - con.q0_1)
+        def to2(t, c=con):
+            return c.q0_2 + (t - c.q0_1) * (c.q1_2 - c.q0_2) / (c.q1_1 - c.q0_1)
 
-        def to1(t):
-            return con.q0_1 + (t - con.q0_2) * (con.q1_1 - con.q0_1) / (con.q1_2 - con.q0_2)
+        def to1(t, c=con):
+            return c.q0_1 + (t - c.q0_2) * (c.q1_1 - c.q0_1) / (c.q1_2 - c.q0_2)
 
         params = []
         for surf, geom, kc, q0, q1, back in ((s1, g1, k1, con.q0_1, con.q1_1, None),
@@ -1456,7 +1460,7 @@ def tessellate_document(
             if 0 <= a < len(meshes) and 0 <= b < len(meshes) and meshes[a] and meshes[b]:
                 con_pairs.add((min(a, b), max(a, b)))
         jobs = []
-        for g, members in groups.items():
+        for members in groups.values():
             res = max(surfaces[members[0]].state.merge_resolution, 0.0)
             for x in range(len(members)):
                 for y in range(x + 1, len(members)):

@@ -8,10 +8,10 @@ import shutil
 from pathlib import Path
 
 import pytest
-
-import wfbridge
 from conftest import SPEC
 from wfbridge.converters import batch as B
+
+import wfbridge
 
 
 def make_tree(root: Path, n: int) -> list[Path]:
@@ -92,6 +92,8 @@ def test_batch_200_files_two_workers_with_failure_midway(tmp_path):
 
 
 def test_batch_tessellate_and_clean_inline(tmp_path):
+    pytest.importorskip("triangle")
+    pytest.importorskip("pymeshlab")
     srcs = [SPEC / n for n in ("trimmed-nurbs.obj", "cube-negative-refs.obj",
                                "merge-group.obj")]
     res = B.run_batch("tessellate", [str(p) for p in srcs], tmp_path / "t", jobs=1,

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-import wfbridge
 from conftest import SPEC
 
+import wfbridge
+
 pytest.importorskip("pymeshlab")
+pytest.importorskip("triangle")
 pytest.importorskip("manifold3d")
 
 from wfbridge.converters import manifold as M  # noqa: E402

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-import wfbridge
+from conftest import SPEC
 from wfbridge.converters import tessellate as T
 
-from conftest import SPEC
+import wfbridge
 
 pytest.importorskip("triangle")
 
@@ -294,12 +293,12 @@ def test_special_points_are_vertices():
 def test_special_curve_segments_are_edges():
     doc = spec("trim-special-curve.obj")
     mesh = T.tessellate_surface(doc.surfaces[0])
-    (scrv,) = [b for b, k in zip(mesh.boundary, mesh.boundary_kinds) if k == "scrv"]
+    (scrv,) = [b for b, k in zip(mesh.boundary, mesh.boundary_kinds, strict=True) if k == "scrv"]
     assert len(scrv) > 3
     idx = vertex_index(mesh, scrv)
     assert np.all(idx >= 0)
     edges = edge_set(mesh.triangles)
-    for a, b in zip(idx[:-1], idx[1:]):
+    for a, b in zip(idx[:-1], idx[1:], strict=True):
         assert tuple(sorted((int(a), int(b)))) in edges
     # scrv points lie on the exact special curve
     c = doc.curves2d[1].geometry()
@@ -316,7 +315,7 @@ def test_trim_uses_surface_ctech_not_curv2_ctech():
     ma = T.tessellate_surface(a.surfaces[0], stech="cparma 1 1")
     mb = T.tessellate_surface(b.surfaces[0], stech="cparma 1 1")
     assert ma.n_vertices == mb.n_vertices
-    (loop,) = [p for p, k in zip(ma.boundary, ma.boundary_kinds) if k == "trim"]
+    (loop,) = [p for p, k in zip(ma.boundary, ma.boundary_kinds, strict=True) if k == "trim"]
     assert len(loop) == 2 * 3 * 1        # 2 segments x res 1 x degree 3
 
 

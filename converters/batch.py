@@ -65,8 +65,10 @@ def _job_tessellate(in_path: str, out_path: str, options: dict) -> dict:
     from .tessellate import tessellate_file
 
     keys = ("stech", "ctech", "default_stech", "default_ctech", "triangulate", "merge")
-    report = tessellate_file(in_path, out_path, **{k: options[k] for k in keys if k in options})
-    return {"report": report}
+    res = tessellate_file(in_path, out_path, **{k: options[k] for k in keys if k in options})
+    return {"report": res.report,
+            "details": {"surfaces": res.surfaces, "left_out": res.failed,
+                        "triangles": res.triangles, "vertices": res.vertices}}
 
 
 def _job_clean(in_path: str, out_path: str, options: dict) -> dict:
@@ -444,3 +446,66 @@ def run_batch(
     if report_path is not None:
         result.write_report(report_path)
     return result
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def batch_parser():
+    """The argument parser of ``wfbridge batch``."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="wfbridge batch", description=(
+        "Run one job over many files; one failing file never stops the others."))
+    p.add_argument("job", choices=sorted(JOBS), metavar="JOB",
+                   help="one of " + ", ".join(sorted(JOBS)))
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="files, folders, globs")
+    p.add_argument("-o", "--outdir", required=True, metavar="OUTDIR")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--skip-existing", action="store_true")
+    p.add_argument("--report", default=None, metavar="FILE", help="JSON report")
+    p.add_argument("--scheduler", default=None,
+                   help="dask scheduler tcp://host:port (or 'local')")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--format", default=None, help="output format/suffix, e.g. ply, step")
+    p.add_argument("--stech", default=None, help="tessellate: override stech")
+    p.add_argument("--ctech", default=None, help="tessellate: override ctech")
+    p.add_argument("--triangulate", action="store_true", help="tessellate: polygons too")
+    p.add_argument("--lenient", action="store_true", help="upgrade: read leniently")
+    p.add_argument("--schema", default=None, help="export: AP203, AP214, AP242")
+    p.add_argument("--units", default=None, help="export: mm, cm, m, in, ft")
+    p.add_argument("--skip-step", action="append", default=[], metavar="STEP",
+                   help="clean: a step to skip (repeatable)")
+    return p
+
+
+def main_batch(ns) -> int:
+    """``wfbridge batch``: ``ns.rest`` holds the arguments. Prints the progress bar to
+    stderr and the summary table to stdout. Returns 0, 1 when any file failed, 2 on a
+    usage error."""
+    argv = list(getattr(ns, "rest", None) or [])
+    try:
+        a = batch_parser().parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    options: dict = {}
+    for key in ("stech", "ctech", "schema", "units"):
+        if getattr(a, key):
+            options[key] = getattr(a, key)
+    if a.triangulate:
+        options["triangulate"] = True
+    if a.lenient:
+        options["lenient"] = True
+    if a.skip_step:
+        options["skip"] = a.skip_step
+    if a.format:
+        options["format"] = a.format
+    try:
+        res = run_batch(a.job, a.inputs, a.outdir, jobs=a.jobs,
+                        skip_existing=a.skip_existing, report_path=a.report,
+                        scheduler=a.scheduler, progress=not a.no_progress, options=options)
+    except (ValueError, MissingExtraError) as exc:
+        sys.stderr.write(f"wfbridge batch: {exc}\n")
+        return 2
+    sys.stdout.write(res.summary() + "\n")
+    return res.exit_code

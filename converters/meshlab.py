@@ -448,3 +448,69 @@ def clean(
 
 
 __all__ += ["STEP_NAMES", "triangles_of"]
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def clean_parser():
+    """The argument parser of ``wfbridge clean`` (step switches ``--no-<step>``)."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="wfbridge clean", description=(
+        "Clean a mesh with pymeshlab and report what each step changed."))
+    p.add_argument("input", metavar="IN", help="OBJ (free-form is tessellated) or any "
+                   "format pymeshlab reads")
+    p.add_argument("output", metavar="OUT", nargs="?", default=None,
+                   help=".obj (groups and materials kept) or .ply/.stl/.off/.3mf ...")
+    for name in STEP_NAMES:
+        p.add_argument(f"--no-{name.replace('_', '-')}", dest=f"no_{name}",
+                       action="store_true", help=f"skip {name}")
+    p.add_argument("--only", default=None,
+                   help="comma-separated steps to run (the others are skipped)")
+    p.add_argument("--merge-tolerance", type=float, default=None,
+                   help="absolute distance for merge_close_vertices "
+                        "(default 1e-6 x bounding-box diagonal)")
+    p.add_argument("--max-hole-size", type=int, default=30,
+                   help="close holes of at most this many edges (default 30)")
+    p.add_argument("--non-manifold", choices=["remove", "split"], default="remove",
+                   help="repair non-manifold edges by removing faces or splitting vertices")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    return p
+
+
+def main_clean(ns) -> int:
+    """``wfbridge clean``: ``ns.rest`` holds the arguments. Returns the exit code
+    (0 done, 1 a step or the write failed, 2 unreadable input or usage error)."""
+    import json
+    import sys
+
+    from wfbridge.diagnostics import WfbridgeError
+
+    argv = list(getattr(ns, "rest", None) or [])
+    try:
+        a = clean_parser().parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    skip = [n for n in STEP_NAMES if getattr(a, f"no_{n}")]
+    steps = [s.strip() for s in a.only.split(",")] if a.only else None
+    try:
+        res = clean(a.input, a.output, steps=steps, skip=skip,
+                    merge_tolerance=a.merge_tolerance, max_hole_size=a.max_hole_size,
+                    non_manifold_method="Split Vertices" if a.non_manifold == "split"
+                    else "Remove Faces")
+    except ValueError as exc:
+        sys.stderr.write(f"wfbridge clean: {exc}\n")
+        return 2
+    except (OSError, WfbridgeError) as exc:
+        sys.stderr.write(f"{getattr(exc, 'diagnostic', None) or exc}\n")
+        return 2 if not isinstance(exc, ConversionError) else 1
+    if a.json:
+        sys.stdout.write(json.dumps(res.as_dict(), indent=1, default=str) + "\n")
+    else:
+        sys.stdout.write(res.summary() + "\n")
+        for d in res.report:
+            if d.severity.value != "fix":
+                sys.stderr.write(f"{d}\n")
+    failed = any(s.error for s in res.steps) or bool(res.report.errors)
+    return 1 if failed else 0

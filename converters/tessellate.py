@@ -42,6 +42,7 @@ from wfbridge.diagnostics import Code, ConversionError, Location, Report, Wfbrid
 
 __all__ = [
     "SurfaceMesh",
+    "TessellateSummary",
     "Tessellation",
     "parse_technique",
     "tessellate",
@@ -1677,8 +1678,32 @@ def tessellate(doc, **options):
     return tessellate_document(doc, **options).document
 
 
+@dataclass
+class TessellateSummary:
+    """What :func:`tessellate_file` wrote; ``str()`` is a one-line summary."""
+
+    output: str
+    surfaces: int
+    failed: int
+    curves: int
+    vertices: int
+    triangles: int
+    faces: int
+    report: Report
+
+    @property
+    def ok(self) -> bool:
+        return self.report.ok
+
+    def __str__(self) -> str:
+        left = f", {self.failed} left out" if self.failed else ""
+        return (f"{self.output}: {self.surfaces} surface(s){left}, {self.curves} curve(s), "
+                f"{self.vertices} vertices, {self.faces} faces ({self.triangles} triangles "
+                "from surfaces)")
+
+
 def tessellate_file(
-    in_path: str | os.PathLike,
+    source,
     out_path: str | os.PathLike,
     *,
     stech=None,
@@ -1688,20 +1713,28 @@ def tessellate_file(
     triangulate: bool = False,
     merge: bool = True,
     report: Report | None = None,
-) -> Report:
-    """Read an OBJ file, tessellate it and write the result.
+) -> TessellateSummary:
+    """Tessellate an OBJ file (or a Document) and write the result.
 
     ``.obj`` output is written by :func:`wfbridge.write` (groups, objects, materials,
     vt and vn kept); other extensions (``.ply``, ``.stl``, ``.off``, ``.3mf`` ...)
     by pymeshlab, see :func:`wfbridge.converters.meshlab.save`.
 
+    Args:
+        source: a path (read with :func:`wfbridge.read`) or a Document.
+        out_path: the file to write; the format comes from the extension.
+
     Returns:
-        The report (errors for surfaces that were left out).
+        TessellateSummary (``.report`` has the diagnostics: errors for surfaces that
+        were left out, MESH_WRITE_FAILED when writing failed).
+
+    Raises:
+        ConversionError: the output cannot be written.
     """
     import wfbridge
 
     report = report if report is not None else Report()
-    doc = wfbridge.read(in_path)
+    doc = source if hasattr(source, "items") else wfbridge.read(source)
     tess = tessellate_document(doc, stech=stech, ctech=ctech, default_stech=default_stech,
                                default_ctech=default_ctech, triangulate=triangulate,
                                merge=merge, report=report)
@@ -1717,4 +1750,7 @@ def tessellate_file(
         from .meshlab import save
 
         save(out, out_path, report=report)
-    return report
+    ok = [m for m in tess.surfaces if m is not None]
+    return TessellateSummary(str(out_path), len(ok), len(tess.surfaces) - len(ok),
+                             len(tess.curves), len(out.v), sum(m.n_triangles for m in ok),
+                             len(out.faces), report)

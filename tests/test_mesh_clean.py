@@ -171,3 +171,15 @@ def test_colours_survive_ply(tmp_path):
     ML.save(doc, tmp_path / "c.ply", binary=False)
     text = (tmp_path / "c.ply").read_text()
     assert "red" in text and "255 0 0" in text
+
+
+def test_main_clean_cli(tmp_path, capsys):
+    import argparse
+
+    rc = ML.main_clean(argparse.Namespace(rest=[
+        str(SPEC / "cube-negative-refs.obj"), str(tmp_path / "c.off"), "--no-close-holes"]))
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "close_holes" in out and "skipped" in out and "manifold=True" in out
+    assert (tmp_path / "c.off").read_text().startswith(("OFF", "COFF", "NOFF"))
+    assert ML.main_clean(argparse.Namespace(rest=["--only", "bogus", "x.obj"])) == 2

@@ -369,9 +369,13 @@ def test_nonconvex_polygon_triangulated():
 def test_surface_document_round_trip(tmp_path):
     src = SPEC / "trim-special-points.obj"
     out = tmp_path / "out.obj"
-    rep = T.tessellate_file(src, out)
-    assert rep.ok
+    res = T.tessellate_file(src, out)
+    assert res.ok and res.surfaces == 1 and res.curves == 1
+    assert "1 surface(s)" in str(res)
     back = wfbridge.read(out)
+    assert len(back.faces) == res.faces
+    again = T.tessellate_file(wfbridge.read(src), tmp_path / "out.ply")   # a Document works too
+    assert again.triangles == res.triangles
     assert len(back.faces) > 100 and len(back.lines) == 1
     assert len(back.vt) and len(back.vn)
     assert not back.surfaces

@@ -72,3 +72,24 @@ def test_no_traceback_on_garbage(tmp_path):
                            capture_output=True, text=True)
         assert "Traceback" not in r.stderr + r.stdout
         assert r.returncode in (0, 1)
+
+
+def test_export_tessellate_clean_batch_commands(tmp_path, capsys):
+    step = tmp_path / "part.step"
+    assert main(["export", str(SPEC / "cube.obj"), str(step)]) == 0
+    assert "6 faces, 1 shells, 1 solids" in capsys.readouterr().out
+    assert step.read_text().startswith("ISO-10303-21;")
+    mesh = tmp_path / "mesh.obj"
+    assert main(["tessellate", "--stech", "cparma 1 1", str(SPEC / "cardinal-surface.obj"),
+                 str(mesh)]) == 0
+    tess = wfbridge.read(mesh)
+    assert len(tess.faces) == 2 * 1 * 3 * 3 and (tess.faces.sizes == 3).all()
+    assert main(["tessellate", "--stech", "bogus 1", str(SPEC / "cube.obj"), str(mesh)]) == 2
+    out = tmp_path / "clean.ply"
+    assert main(["clean", str(SPEC / "cube.obj"), str(out)]) == 0 and out.stat().st_size > 0
+    assert main(["clean", "--help"]) == 0
+    outdir = tmp_path / "up"
+    rc = main(["batch", "upgrade", str(SPEC / "legacy-bezier-patch-211.obj"),
+               str(SPEC / "connectivity-as-printed.obj"), "-o", str(outdir), "--no-progress"])
+    assert rc == 1  # one file has errors
+    assert (outdir / "legacy-bezier-patch-211.obj").exists()

@@ -174,14 +174,23 @@ def cmd_export(ns: argparse.Namespace) -> int:
 
 
 def cmd_tessellate(ns: argparse.Namespace) -> int:
+    tess = _converter("tessellate")
+    options: dict = {}
+    for kind in ("ctech", "stech"):
+        value = getattr(ns, kind)
+        if value is not None:
+            try:
+                options[kind] = tess.parse_technique(value, kind)
+            except ValueError as exc:
+                sys.stderr.write(f"wfbridge tessellate: --{kind}: {exc}\n")
+                return 2
+    if ns.triangulate:
+        options["triangulate"] = True
     try:
         doc, rep = _read(ns.input, ns)
     except ObjFileError as exc:
         sys.stderr.write(f"{exc.diagnostic or exc}\n")
         return 2
-    tess = _converter("tessellate")
-    options = {k: getattr(ns, k) for k in ("ctech", "stech", "triangulate")
-               if getattr(ns, k, None) is not None}
     result = tess.tessellate_file(doc, ns.output, report=rep, **options)
     for d in rep:
         _print(d, sys.stderr)
@@ -262,15 +271,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``wfbridge`` command. Returns the exit code."""
     parser = build_parser()
     args = list(sys.argv[1:] if argv is None else argv)
-    try:
-        ns = parser.parse_args(args)
-    except SystemExit as exc:  # argparse: usage errors exit 2, --help/--version exit 0
-        return int(exc.code or 0)
+    if args and args[0] in ("clean", "batch"):
+        # these parse their own options (wfbridge.converters.meshlab / .batch), --help included
+        ns = argparse.Namespace(command=args[0], rest=args[1:],
+                                func=cmd_clean if args[0] == "clean" else cmd_batch)
+    else:
+        try:
+            ns = parser.parse_args(args)
+        except SystemExit as exc:  # argparse: usage errors exit 2, --help/--version exit 0
+            return int(exc.code or 0)
     if not getattr(ns, "func", None):
         parser.print_help(sys.stderr)
         return 2
     try:
         return ns.func(ns)
+    except SystemExit as exc:  # the sub-parsers of clean and batch
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     except WfbridgeError as exc:
         sys.stderr.write(f"wfbridge: {exc}\n")
         return 2 if isinstance(exc, (ObjFileError, ImportError)) else 1

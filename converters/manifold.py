@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from wfbridge.diagnostics import Code, Report, require
+from wfbridge.diagnostics import Code, Location, Report, require
 
 __all__ = ["ManifoldReport", "check", "edge_topology", "triangles_of"]
 
@@ -105,12 +105,14 @@ def edge_topology(triangles: np.ndarray) -> tuple[int, int, int]:
     return int((cnt == 1).sum()), int((cnt > 2).sum()), comps
 
 
-def check(mesh, *, report: Report | None = None) -> ManifoldReport:
+def check(mesh, *, report: Report | None = None, location: Location | None = None
+          ) -> ManifoldReport:
     """Ask manifold3d whether a triangle mesh is a closed manifold, with genus and volume.
 
     Args:
         mesh: a Document, a (vertices, triangles) pair or a pymeshlab Mesh.
         report: a not-manifold result is added as a MESH_NOT_MANIFOLD warning.
+        location: where that warning points (the mesh's file); default the document's path.
 
     Raises:
         MissingExtraError: manifold3d is not installed.
@@ -151,7 +153,9 @@ def check(mesh, *, report: Report | None = None) -> ManifoldReport:
     out = ManifoldReport(ok, status, genus, volume, area, int(len(used)), int(len(t)),
                          boundary, nonmanifold, comps)
     if report is not None and not ok:
+        if location is None:
+            location = Location(getattr(mesh, "path", None) or "<mesh>")
         report.warning(Code.MESH_NOT_MANIFOLD,
                        f"not a closed manifold ({status}): {boundary} boundary edge(s), "
-                       f"{nonmanifold} non-manifold edge(s)")
+                       f"{nonmanifold} non-manifold edge(s)", location)
     return out

@@ -440,7 +440,7 @@ def clean(
     except Exception:  # pragma: no cover
         pass
     cur = ms.current_mesh()
-    after = check((cur.vertex_matrix(), cur.face_matrix()), report=report)
+    after = check((cur.vertex_matrix(), cur.face_matrix()), report=report, location=loc)
     out_doc = from_meshset(ms, info)
     if destination is not None:
         save(out_doc, destination, report=report)

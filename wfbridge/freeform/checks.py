@@ -88,7 +88,7 @@ def check_direction(direction: Direction, n_points: int) -> list[Problem]:
             out.append(
                 (
                     Code.PARM_DECREASING,
-                    f"parm values decrease: {parm[k]!r} then {parm[k + 1]!r} "
+                    f"parm values decrease: {float(parm[k]):g} then {float(parm[k + 1]):g} "
                     f"(values {k + 1} and {k + 2})",
                 )
             )
@@ -100,7 +100,7 @@ def check_direction(direction: Direction, n_points: int) -> list[Problem]:
                     (
                         Code.PARM_NOT_STRICT,
                         f"{cs} parm values must increase strictly: values {k + 1} and "
-                        f"{k + 2} are both {parm[k]!r}",
+                        f"{k + 2} are both {float(parm[k]):g}",
                     )
                 )
             else:
@@ -116,7 +116,7 @@ def check_direction(direction: Direction, n_points: int) -> list[Problem]:
                     out.append(
                         (
                             Code.KNOT_MULTIPLICITY,
-                            f"{where} knot {x!r} has multiplicity {int(m)}, "
+                            f"{where} knot {float(x):g} has multiplicity {int(m)}, "
                             f"at most {limit} allowed for degree {n}",
                         )
                     )
@@ -184,7 +184,7 @@ def check_direction(direction: Direction, n_points: int) -> list[Problem]:
             out.append(
                 (
                     Code.EMPTY_RANGE,
-                    f"valid range x_{n}..x_{K + 1} = {parm[n]!r}..{parm[K + 1]!r} is empty",
+                    f"valid range x_{n}..x_{K + 1} = {float(parm[n]):g}..{float(parm[K + 1]):g} is empty",
                 )
             )
         return out
@@ -268,7 +268,7 @@ def check_range(direction: Direction, lo: float, hi: float) -> list[Problem]:
     if not (np.isfinite(lo) and np.isfinite(hi)):
         return [(Code.BAD_NUMBER, f"range {lo!r}..{hi!r} is not finite")]
     if not lo < hi:
-        out.append((Code.EMPTY_RANGE, f"range {lo!r}..{hi!r} is empty"))
+        out.append((Code.EMPTY_RANGE, f"range {float(lo):g}..{float(hi):g} is empty"))
     try:
         a, b = direction.valid_range()
     except (TypeError, ValueError, IndexError, AttributeError):
@@ -280,7 +280,7 @@ def check_range(direction: Direction, lo: float, hi: float) -> list[Problem]:
         out.append(
             (
                 Code.RANGE_OUTSIDE,
-                f"range {lo!r}..{hi!r} is outside the valid parameter range {a!r}..{b!r}",
+                f"range {float(lo):g}..{float(hi):g} is outside the valid parameter range {float(a):g}..{float(b):g}",
             )
         )
     return out

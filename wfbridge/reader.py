@@ -206,19 +206,112 @@ class Reader:
         return self.doc
 
     def _process(self, text: str) -> None:
+        from . import fastpath
+
+        scanner = self._fast_scanner()
+        if scanner is None:
+            for st in lex(text):
+                self._general(st)
+            return
+        # the fast path (wfbridge.fastpath) reads runs of v/vt/vn/vp/f/l/p straight
+        # into arrays and stops at whatever it does not read exactly as _general
+        # would; that statement (all its continued lines) is read here.
+        view = fastpath.text_view(scanner, text)
+        pos, line, n = 0, 1, len(text)
+        while pos < n:
+            if self._open is None:
+                self._fast_flush(scanner)
+                pos, line, events = scanner.scan(view, pos, line)
+                self._fast_replay(scanner, text, events)
+                if pos >= n:
+                    break
+            end, lines = scanner.extent(view, pos)
+            self._general_text(text[pos:end], line)
+            pos, line = end, line + lines
+
+    def _general(self, st: Statement) -> None:
+        """Read one statement with the general per-statement code."""
+        if st.continued_at_eof:
+            self.warning(Code.CONTINUATION_AT_EOF,
+                         "the file ends in a continued line ('\\')", st)
+        if not st.keyword:
+            self._append(Comment(st.comment or "", self._loc(st)))
+            return
+        try:
+            self._statement(st)
+        except _Fail:
+            self._append(Raw(st.keyword, st.text, self._loc(st)))
+        if st.comment is not None:
+            self._append(Comment(st.comment, self._loc(st)))
+
+    def _general_text(self, text: str, first_line: int) -> None:
+        """Read a region (whole statements) that starts on physical line ``first_line``."""
+        shift = first_line - 1
         for st in lex(text):
-            if st.continued_at_eof:
-                self.warning(Code.CONTINUATION_AT_EOF,
-                             "the file ends in a continued line ('\\')", st)
-            if not st.keyword:
-                self._append(Comment(st.comment or "", self._loc(st)))
+            if shift:
+                st.line += shift
+                for tok in st.tokens:
+                    tok.line += shift
+            self._general(st)
+
+    # -- fast path ------------------------------------------------------------------
+    def _fast_scanner(self):
+        """This reader's scanner (made on first use), or None when the fast path is off."""
+        try:
+            return self._fast
+        except AttributeError:
+            from . import fastpath
+
+            stop = [k for k, h in _HANDLERS.items()
+                    if h is not Reader._attribute and k not in fastpath.FAST_KEYWORDS]
+            self._fast = fastpath.new_scanner(stop)
+            return self._fast
+
+    def _fast_flush(self, scanner) -> None:
+        """Move what the general code read into the scanner, which holds all rows before."""
+        from . import fastpath
+
+        for k, kind in enumerate(fastpath.VERTEX_KINDS):
+            rows = self._vbuf[kind]
+            if rows:
+                width = fastpath.VWIDTH[k]
+                scanner.add_vertices(k, np.array(rows, dtype=np.float64).reshape(-1, width),
+                                     self._arity[kind])
+                rows.clear()
+                del self._arity[kind][:]
+        for k, short in enumerate(fastpath.POLYGON_KINDS):
+            flat, sizes, states, lines = self._pbuf[short]
+            if sizes:
+                scanner.add_polygons(k, flat, sizes, states, lines)
+                for buf in (flat, sizes, states, lines):
+                    del buf[:]
+        counts = scanner.counts()
+        assert counts == (*(self._count[k] for k in fastpath.VERTEX_KINDS),
+                          *(self._pcount[k] for k in fastpath.POLYGON_KINDS)), counts
+
+    def _fast_replay(self, scanner, text: str, events: list) -> None:
+        """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
+        from . import fastpath
+
+        counts = scanner.counts()
+        self._count.update(zip(fastpath.VERTEX_KINDS, counts[:4]))
+        self._pcount.update(zip(fastpath.POLYGON_KINDS, counts[4:]))
+        src = self._sources[-1].display if self._sources else "<string>"
+        for typ, first, count, line, col in events:
+            if typ == fastpath.DEFER:
+                self._general_text(text[first:count], line)
                 continue
-            try:
-                self._statement(st)
-            except _Fail:
-                self._append(Raw(st.keyword, st.text, self._loc(st)))
-            if st.comment is not None:
-                self._append(Comment(st.comment, self._loc(st)))
+            if typ < 4:
+                cls, kind = VertexBlock, fastpath.VERTEX_KINDS[typ]
+            else:
+                cls, kind = PolygonBlock, fastpath.POLYGON_KINDS[typ - 4]
+                scanner.fill_state(typ - 4, first, first + count, self._sid())
+            target = self._target
+            last = target[-1] if target else None
+            if type(last) is cls and last.kind == kind and last.stop == first:
+                last.stop = first + count
+            else:
+                target.append(cls(kind, first, first + count, Location(src, line, col)))
 
     def _append(self, item) -> None:
         if self._open is not None and not isinstance(item, Element):
@@ -738,6 +831,15 @@ class Reader:
     # finish -------------------------------------------------------------------------------
     def _finalize(self) -> None:
         doc = self.doc
+        scanner = getattr(self, "_fast", None)
+        if scanner is not None:
+            from . import fastpath
+
+            self._fast_flush(scanner)
+            fastpath.finalize(doc, scanner, self._vcolor)
+            doc._state = self._state
+            doc._attrs = self._attrs
+            return
         for kind in ("v", "vt", "vn", "vp"):
             width = 4 if kind == "v" else 3
             rows = self._vbuf[kind]

@@ -108,6 +108,29 @@ class _Writer:
             raise TypeError(f"no writer for {type(item).__name__}")
 
     def vertices(self, block: VertexBlock) -> None:
+        from . import fastpath
+
+        if fastpath.native() is None:
+            self._vertices_py(block)
+            return
+        doc, kind = self.doc, block.kind
+        text = doc.vertex_text
+        raw = sorted(i for (k, i) in text if k == kind and block.start <= i < block.stop) \
+            if text else []
+        prefix = kind + " "
+        arr, arity = getattr(doc, kind), getattr(doc, kind + "_arity")
+        pos = block.start
+        for stop in [*raw, block.stop]:
+            if pos < stop:
+                color = doc.v_color[pos:stop] if kind == "v" else None
+                if not fastpath.write_vertices(self.out, prefix, arr[pos:stop], arity[pos:stop],
+                                               color):
+                    self._vertices_py(VertexBlock(kind, pos, stop))
+            if stop < block.stop:
+                self.out.write((prefix + text[(kind, stop)]).rstrip() + "\n")
+            pos = stop + 1
+
+    def _vertices_py(self, block: VertexBlock) -> None:
         doc, kind = self.doc, block.kind
         arr = getattr(doc, kind)[block.start:block.stop]
         arity = getattr(doc, kind + "_arity")[block.start:block.stop]
@@ -144,6 +167,16 @@ class _Writer:
         self.out.write("".join(out))
 
     def polygons(self, block: PolygonBlock) -> None:
+        from . import fastpath
+
+        doc, kind = self.doc, block.kind
+        data = doc.points if kind == "p" else doc.lines if kind == "l" else doc.faces
+        if fastpath.write_polygons(self.out, kind + " ", data.corners,
+                                   data.offsets[block.start:block.stop + 1]):
+            return
+        self._polygons_py(block)
+
+    def _polygons_py(self, block: PolygonBlock) -> None:
         doc, kind = self.doc, block.kind
         data = doc.points if kind == "p" else doc.lines if kind == "l" else doc.faces
         lo, hi = int(data.offsets[block.start]), int(data.offsets[block.stop])

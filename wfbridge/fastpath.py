@@ -1,0 +1,363 @@
+"""The fast path of the reader and writer for long runs of polygon data.
+
+The reader (:meth:`wfbridge.reader.Reader._process`) hands each text to a
+*scanner*. The scanner parses runs of ``v``/``vt``/``vn``/``vp``/``f``/``l``/``p``
+lines straight into growing buffers (the document's arrays at the end) and
+stops at the first line it does not read exactly as the general reader does:
+anything that would give a diagnostic (bad numbers, reference 0, out-of-range
+or mixed references, a wrong count, a non-positive weight), ``fo``, a comment
+after a statement, a continued line, free-form and ``call``/``csh``
+statements. The reader reads that statement with the general per-statement
+code and calls the scanner again. Single-line statements that only set state
+(``g``, ``usemtl``, ``s`` ...), unknown statements and comment lines do not
+stop the scanner: it returns them as *deferred* regions, which the reader
+reads with the general code in file order between the runs, so that groups
+and materials apply to the right faces.
+
+So the two agree by construction: the fast path only ever handles lines that
+the general code would read without a word, and produces the same numbers
+(float parsing exactly as ``float()``), the same block items and the same
+state per element. ``tests/test_fastpath*.py`` check it on the corpus, on
+generated files and with a Hypothesis property test.
+
+Two scanners with one interface:
+
+* ``wfbridge._fastobj.Scanner``: C (built by ``setup.py``), two threads on
+  long runs;
+* :class:`PyScanner`: pure Python, used when the extension is missing or
+  ``WFBRIDGE_NO_NATIVE=1`` is set.
+
+``WFBRIDGE_FASTPATH=0`` turns the fast path off (the general reader reads
+everything); ``WFBRIDGE_THREADS=n`` sets the thread count of the native code.
+The writer uses the native formatting of ``wfbridge._fastobj`` when it is
+there (byte-identical to the Python writer) and the Python code otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from array import array
+from collections.abc import Sequence
+
+import numpy as np
+
+try:
+    from . import _fastobj as _native_module
+except ImportError:  # pragma: no cover - depends on the build
+    _native_module = None
+
+VERTEX_KINDS = ("v", "vt", "vn", "vp")
+POLYGON_KINDS = ("f", "l", "p")
+VWIDTH = (4, 3, 3, 3)
+FAST_KEYWORDS = (*VERTEX_KINDS, *POLYGON_KINDS)  # what the scanners parse themselves
+DEFER = 7  # event type of a deferred region
+
+
+def native():
+    """The native module, or None (not built, or ``WFBRIDGE_NO_NATIVE=1``)."""
+    if os.environ.get("WFBRIDGE_NO_NATIVE", "") not in ("", "0"):
+        return None
+    return _native_module
+
+
+def enabled() -> bool:
+    """False when ``WFBRIDGE_FASTPATH=0``: the general reader reads everything."""
+    return os.environ.get("WFBRIDGE_FASTPATH", "1") not in ("0", "off", "no", "false")
+
+
+def threads() -> int:
+    """Threads for the native code: ``WFBRIDGE_THREADS``, else the usable cores (at most 2)."""
+    env = os.environ.get("WFBRIDGE_THREADS", "")
+    if env.strip():
+        return max(1, int(env))
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(2, cores))
+
+
+SCANNER_OPTIONS: dict = {}  # extra Scanner arguments (tests: seq_bytes=0, par_bytes=...)
+
+
+def new_scanner(stop: Sequence[str]):
+    """A scanner (native when available), or None when the fast path is off.
+
+    Args:
+        stop: keywords the general reader must read (every keyword it handles
+            except the seven the scanner parses and the state statements,
+            which the scanner defers).
+    """
+    if not enabled():
+        return None
+    mod = native()
+    if mod is not None:
+        return mod.Scanner(list(stop), threads(), **SCANNER_OPTIONS)
+    return PyScanner(stop)
+
+
+def text_view(scanner, text: str):
+    """What ``scanner.scan`` reads: the text itself, or its one-byte form (native)."""
+    if isinstance(scanner, PyScanner):
+        return text
+    return _native_module.ucs1(text)
+
+
+def finalize(doc, scanner, vcolor: dict) -> None:
+    """Move the scanner's buffers into the document's arrays (no copies)."""
+    bufs = scanner.take()
+    for k, kind in enumerate(VERTEX_KINDS):
+        setattr(doc, kind, np.frombuffer(bufs[k], dtype=np.float64).reshape(-1, VWIDTH[k]))
+        setattr(doc, kind + "_arity", np.frombuffer(bufs[4 + k], dtype=np.uint8))
+    color = np.frombuffer(bufs[8], dtype=np.float64).reshape(-1, 3)
+    for i, c in vcolor.items():
+        color[i] = c
+    doc.v_color = color
+    for k, target in enumerate((doc.faces, doc.lines, doc.points)):
+        corners, offsets, state, line = bufs[9 + 4 * k:13 + 4 * k]
+        target.corners = np.frombuffer(corners, dtype=np.int64).reshape(-1, 3)
+        target.offsets = np.frombuffer(offsets, dtype=np.int64)
+        target.state = np.frombuffer(state, dtype=np.int32)
+        target.line = np.frombuffer(line, dtype=np.int64)
+
+
+# --------------------------------------------------------------------------- writer
+
+WRITE_ROWS = 1 << 17  # rows (or elements) per native call: strings of a few MB
+
+
+def write_vertices(out, prefix: str, values: np.ndarray, arity: np.ndarray,
+                   color: np.ndarray | None) -> bool:
+    """Write vertex rows natively; False when the native writer cannot (use Python)."""
+    mod = native()
+    if mod is None or values.ndim != 2 or not 1 <= values.shape[1] <= 4:
+        return False
+    is_v = color is not None
+    if is_v and (values.shape[1] != 4 or color.shape != (len(values), 3)):
+        return False
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    arity = np.ascontiguousarray(arity, dtype=np.uint8)
+    if is_v:
+        color = np.ascontiguousarray(color, dtype=np.float64)
+    width, n, nt = values.shape[1], len(values), threads()
+    for a in range(0, n, WRITE_ROWS):
+        b = min(n, a + WRITE_ROWS)
+        out.write(mod.format_vertices(prefix, values[a:b], width, arity[a:b],
+                                      color[a:b] if is_v else None, is_v, nt))
+    return True
+
+
+def write_polygons(out, prefix: str, corners: np.ndarray, offsets: np.ndarray) -> bool:
+    """Write polygon elements natively; False when the native writer cannot (use Python)."""
+    mod = native()
+    if mod is None or corners.ndim != 2 or corners.shape[1] != 3:
+        return False
+    corners = np.ascontiguousarray(corners, dtype=np.int64)
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    if len(offsets) and (offsets[0] < 0 or offsets[-1] > len(corners)
+                         or np.any(np.diff(offsets) < 0)):
+        return False
+    n, nt = len(offsets) - 1, threads()
+    for a in range(0, max(n, 0), WRITE_ROWS):
+        b = min(n, a + WRITE_ROWS)
+        out.write(mod.format_polygons(prefix, corners, offsets[a:b + 1], nt))
+    return True
+
+
+# --------------------------------------------------------------------------- Python scanner
+
+_WS = " \t\f\v"
+_NUM = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+_NUMS = re.compile(rf"(?:[ \t\f\v]+{_NUM})*[ \t\f\v]*")
+_REF = r"[+-]?[0-9]+"
+_REFS = re.compile(rf"(?:[ \t\f\v]+{_REF}(?:/(?:{_REF})?(?:/{_REF})?)?)*[ \t\f\v]*")
+_KEYWORD = re.compile(r"[^ \t\f\v]+")
+_FAST = {k: i for i, k in enumerate(FAST_KEYWORDS)}
+_VCOUNT = {0: (3, 4, 6, 7), 1: (1, 2, 3), 2: (3,), 3: (1, 2, 3)}
+_NAN = float("nan")
+
+
+class PyScanner:
+    """The pure-Python scanner: the same interface and results as the native one."""
+
+    def __init__(self, stop: Sequence[str], threads: int = 1):
+        self.stop = frozenset(stop)
+        self._reset()
+
+    def _reset(self) -> None:
+        self.rows = [array("d") for _ in VERTEX_KINDS]
+        self.arity = [array("B") for _ in VERTEX_KINDS]
+        self.color = array("d")
+        self.corners = [array("q") for _ in POLYGON_KINDS]
+        self.offsets = [array("q", [0]) for _ in POLYGON_KINDS]
+        self.states = [array("i") for _ in POLYGON_KINDS]
+        self.lines = [array("q") for _ in POLYGON_KINDS]
+        self.nv = [0, 0, 0, 0]
+        self.np = [0, 0, 0]
+        self.nc = [0, 0, 0]
+
+    # -- the interface -------------------------------------------------------------
+    def counts(self) -> tuple[int, ...]:
+        return (*self.nv, *self.np)
+
+    def add_vertices(self, kind: int, rows, arity) -> None:
+        arity = memoryview(arity).cast("B")
+        self.rows[kind].frombytes(memoryview(rows).cast("B"))
+        self.arity[kind].frombytes(arity)
+        if kind == 0:
+            self.color.extend([_NAN] * (3 * len(arity)))
+        self.nv[kind] += len(arity)
+
+    def add_polygons(self, kind: int, corners, sizes, states, lines) -> None:
+        self.corners[kind].frombytes(memoryview(corners).cast("B"))
+        off = self.offsets[kind]
+        acc = self.nc[kind]
+        for s in memoryview(sizes).cast("B").cast("q"):
+            acc += s
+            off.append(acc)
+        self.nc[kind] = acc
+        self.states[kind].frombytes(memoryview(states).cast("B"))
+        self.lines[kind].frombytes(memoryview(lines).cast("B"))
+        self.np[kind] += len(memoryview(sizes).cast("B")) // 8
+
+    def fill_state(self, kind: int, lo: int, hi: int, sid: int) -> None:
+        self.states[kind][lo:hi] = array("i", [sid]) * (hi - lo)
+
+    def take(self) -> tuple:
+        out = (*self.rows, *self.arity, self.color)
+        for k in range(3):
+            out += (self.corners[k], self.offsets[k], self.states[k], self.lines[k])
+        self._reset()
+        return out
+
+    def extent(self, text: str, pos: int) -> tuple[int, int]:
+        n = len(text)
+        lines = 0
+        while pos < n:
+            nl = text.find("\n", pos)
+            raw = text[pos:] if nl < 0 else text[pos:nl]
+            pos = n if nl < 0 else nl + 1
+            lines += 1
+            if raw.endswith("\r"):
+                raw = raw[:-1]
+            if not raw.rstrip(_WS).endswith("\\"):
+                break
+        return pos, lines
+
+    def scan(self, text: str, pos: int, line: int) -> tuple[int, int, list]:
+        events: list[list[int]] = []
+        n = len(text)
+        while pos < n:
+            nl = text.find("\n", pos)
+            nxt = n if nl < 0 else nl + 1
+            raw = text[pos:] if nl < 0 else text[pos:nl]
+            if raw.endswith("\r"):
+                raw = raw[:-1]
+            body = raw.lstrip(_WS)
+            if not body:
+                pos, line = nxt, line + 1
+                continue
+            if body[0] == "#":
+                self._defer(events, pos, nxt, line)
+                pos, line = nxt, line + 1
+                continue
+            kw = _KEYWORD.match(body).group()
+            kind = _FAST.get(kw)
+            if kind is None:
+                if kw in self.stop or raw.rstrip(_WS).endswith("\\"):
+                    break
+                self._defer(events, pos, nxt, line)
+                pos, line = nxt, line + 1
+                continue
+            if kind < 4:
+                first = self.nv[kind]
+                ok = self._vertex(kind, body, len(kw))
+            else:
+                first = self.np[kind - 4]
+                ok = self._polygon(kind - 4, body, len(kw), line)
+            if not ok:
+                break
+            last = events[-1] if events else None
+            if last is not None and last[0] == kind and last[1] + last[2] == first:
+                last[2] += 1
+            else:
+                events.append([kind, first, 1, line, len(raw) - len(body) + 1])
+            pos, line = nxt, line + 1
+        return pos, line, [tuple(e) for e in events]
+
+    # -- lines ---------------------------------------------------------------------
+    @staticmethod
+    def _defer(events: list, start: int, end: int, line: int) -> None:
+        last = events[-1] if events else None
+        if last is not None and last[0] == DEFER:
+            last[2] = end
+        else:
+            events.append([DEFER, start, end, line, 0])
+
+    def _vertex(self, kind: int, body: str, k: int) -> bool:
+        if not _NUMS.fullmatch(body, k):
+            return False
+        vals = [float(t) for t in body[k:].split()]
+        n = len(vals)
+        if n not in _VCOUNT[kind]:
+            return False
+        if kind == 0:
+            if n in (4, 7) and not vals[3] > 0:
+                return False
+            w = vals[3] if n in (4, 7) else 1.0
+            self.rows[0].extend((vals[0], vals[1], vals[2], w))
+            self.color.extend(vals[-3:] if n >= 6 else (_NAN, _NAN, _NAN))
+        elif kind == 2:
+            self.rows[2].extend(vals)
+        else:
+            if kind == 3 and n == 3 and not vals[2] > 0:
+                return False
+            default = 1.0 if kind == 3 else 0.0
+            self.rows[kind].extend((vals[0], vals[1] if n > 1 else 0.0,
+                                    vals[2] if n > 2 else default))
+        self.arity[kind].append(n)
+        self.nv[kind] += 1
+        return True
+
+    def _polygon(self, pk: int, body: str, k: int, line: int) -> bool:
+        if not _REFS.fullmatch(body, k):
+            return False
+        maxparts = 3 - pk  # f 3, l 2, p 1
+        counts = self.nv
+        flat: list[int] = []
+        form0 = None
+        toks = body[k:].split()
+        for tok in toks:
+            parts = tok.split("/")
+            if len(parts) > maxparts:
+                return False
+            corner = [-1, -1, -1]
+            form = 0
+            for j, part in enumerate(parts):
+                if part == "":
+                    if j == 1 and len(parts) == 3:
+                        continue
+                    return False
+                ref = int(part)
+                cnt = counts[j]
+                idx = ref - 1 if ref > 0 else cnt + ref
+                if ref == 0 or not 0 <= idx < cnt:
+                    return False
+                corner[j] = idx
+                form |= 1 << j
+            if form0 is None:
+                form0 = form
+            elif form != form0:
+                return False
+            flat.extend(corner)
+        m = len(toks)
+        if m < (3, 2, 1)[pk]:
+            return False
+        self.corners[pk].extend(flat)
+        self.nc[pk] += m
+        self.offsets[pk].append(self.nc[pk])
+        self.states[pk].append(0)
+        self.lines[pk].append(line)
+        self.np[pk] += 1
+        return True

@@ -31,11 +31,13 @@ _SAMPLES = 33  # points per loop piece for the inside-the-range check
 
 
 class _Auditor:
-    def __init__(self, doc: Document, report: Report, strict: bool, tol: Tolerance):
+    def __init__(self, doc: Document, report: Report, strict: bool, tol: Tolerance,
+                 counts: dict[str, int] | None = None):
         self.doc = doc
         self.report = report
         self.strict = strict
         self.tol = tol
+        self.counts = counts  # vertex counts while the document is still being read
 
     def emit(self, code: Code, message: str, loc: Location,
              severity: Severity = Severity.ERROR) -> None:
@@ -50,11 +52,13 @@ class _Auditor:
         from .freeform import check_direction, check_range
 
         a, loc, kw = el.attrs, el.location, el.keyword
+        if el.raw is not None:
+            return False  # could not be read: already reported
         if a.cstype is None:
             self.emit(Code.MISSING_CSTYPE, f"{kw} has no cstype before it", loc)
             return False
         need = len(el.parm_directions)
-        if a.degree is None or (len(a.degree) < need and a.cstype != "cardinal"):
+        if a.cstype != "cardinal" and (a.degree is None or len(a.degree) < need):
             self.emit(Code.MISSING_DEGREE, f"{kw} needs deg with {need} degree(s) before it",
                       loc)
             return False
@@ -100,15 +104,22 @@ class _Auditor:
 
     def references(self, el: Element) -> bool:
         doc, loc = self.doc, el.location
-        pool = doc.vp if isinstance(el, Curve2D) else doc.v
         kind = "vp" if isinstance(el, Curve2D) else "v"
-        ok = self._in_range(el.cv, len(pool), kind, el.keyword, loc)
+        ok = self._in_range(el.cv, self._count(kind), kind, el.keyword, loc)
         if isinstance(el, Surface):
+            # -1 marks a corner without vt/vn (mixed forms, reported as 105 when read)
             if el.cvt is not None:
-                ok = self._in_range(el.cvt, len(doc.vt), "vt", "surf", loc) and ok
+                ok = self._in_range(el.cvt[el.cvt != -1], self._count("vt"), "vt", "surf",
+                                    loc) and ok
             if el.cvn is not None:
-                ok = self._in_range(el.cvn, len(doc.vn), "vn", "surf", loc) and ok
+                ok = self._in_range(el.cvn[el.cvn != -1], self._count("vn"), "vn", "surf",
+                                    loc) and ok
         return ok
+
+    def _count(self, kind: str) -> int:
+        if self.counts is not None:
+            return self.counts[kind]
+        return len(getattr(self.doc, kind))
 
     def _in_range(self, refs: np.ndarray, count: int, kind: str, kw: str, loc: Location) -> bool:
         bad = refs[(refs < 0) | (refs >= count)]
@@ -118,7 +129,7 @@ class _Auditor:
             return False
         return True
 
-    def special_points(self, el: Element) -> None:
+    def special_points(self, el: Element, ok: bool) -> None:
         doc = self.doc
         for sp in (b for b in el.body if b.__class__.__name__ == "SpecialPoints"):
             if not self._in_range(sp.refs, len(doc.vp), "vp", "sp", sp.location):
@@ -132,16 +143,15 @@ class _Auditor:
                           f"{int(doc.vp_arity[wrong[0]])} values; special points on {what}",
                           sp.location)
                 continue
+            if not ok:
+                continue  # the element's range is not known
             if isinstance(el, Surface):
                 s0, s1, t0, t1 = el.range
                 lo = np.array([min(s0, s1), min(t0, t1)])
                 hi = np.array([max(s0, s1), max(t0, t1)])
                 uv = doc.vp[sp.refs, :2]
             else:
-                try:
-                    r = el.range
-                except WfbridgeError:
-                    continue
+                r = el.range
                 lo, hi = np.array([min(r)]), np.array([max(r)])
                 uv = doc.vp[sp.refs, :1]
             out = np.nonzero(((uv < lo) | (uv > hi)).any(axis=1))[0]
@@ -240,6 +250,15 @@ class _Auditor:
             return
         if not ({con.surf1, con.surf2} <= good_s and {con.curve1, con.curve2} <= good_c):
             return
+        for k, (c, q0, q1) in enumerate(((con.curve1, con.q0_1, con.q1_1),
+                                         (con.curve2, con.q0_2, con.q1_2)), 1):
+            lo, hi = curves2d[c].range
+            span = max(abs(hi - lo), 1.0)
+            for q in (q0, q1):
+                if q < lo - 1e-12 * span or q > hi + 1e-12 * span:
+                    self.emit(Code.PIECE_OUTSIDE_CURVE, f"con: parameter {q:g} on side {k} is "
+                              f"outside curv2 {c + 1}'s range {lo:g}..{hi:g}", loc)
+                    return
         a = _curve_on_surface(surfaces[con.surf1], curves2d[con.curve1], con.q0_1, con.q1_1)
         b = _curve_on_surface(surfaces[con.surf2], curves2d[con.curve2], con.q0_2, con.q1_2)
         size = float(np.linalg.norm(np.ptp(np.vstack([a, b]), axis=0))) or 1.0
@@ -345,8 +364,30 @@ def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int = 
     return surf.geometry().evaluate(uv[:, 0], uv[:, 1])
 
 
+def check_element(el: Element, doc: Document, report: Report, counts: dict[str, int], *,
+                  strict: bool = False, tol: Tolerance = DEFAULT) -> bool:
+    """Section-4 checks of one element as its ``end`` is read (the reader calls this).
+
+    Args:
+        counts: the vertex counts so far (the document's arrays are not built yet).
+
+    Returns:
+        True when the element is consistent (its geometry can be evaluated).
+    """
+    a = _Auditor(doc, report, strict, tol, counts)
+    try:
+        return a.element(el)
+    except WfbridgeError as exc:
+        if strict:
+            raise
+        if exc.diagnostic is not None:
+            report.add(exc.diagnostic)
+        return False
+
+
 def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
-          polygons: bool = False, tol: Tolerance = DEFAULT) -> Report:
+          polygons: bool = False, tol: Tolerance = DEFAULT,
+          checked: dict[int, bool] | None = None) -> Report:
     """Run the checks; append to ``report`` (a new one if None) and return it.
 
     Args:
@@ -355,6 +396,8 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
         strict: raise at the first error.
         polygons: also check polygon references and forms (the reader already did).
         tol: tolerances (trim closure).
+        checked: {id(element): consistent} for elements already checked (by the reader,
+            when their ``end`` was read); they are not checked again.
     """
     report = report if report is not None else Report()
     a = _Auditor(doc, report, strict, tol)
@@ -372,15 +415,18 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
     for el in doc.iter_items():
         if not isinstance(el, Element):
             continue
-        try:
-            ok = a.element(el)
-        except WfbridgeError as exc:
-            if strict:
-                raise
-            if exc.diagnostic is not None:
-                report.add(exc.diagnostic)
-            ok = False
-        a.special_points(el)
+        if checked is not None and id(el) in checked:
+            ok = checked[id(el)]
+        else:
+            try:
+                ok = a.element(el)
+            except WfbridgeError as exc:
+                if strict:
+                    raise
+                if exc.diagnostic is not None:
+                    report.add(exc.diagnostic)
+                ok = False
+        a.special_points(el, ok)
         if ok and isinstance(el, Curve2D):
             good2d.add(index2d[id(el)])
         if ok and isinstance(el, Surface):

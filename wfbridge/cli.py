@@ -47,8 +47,13 @@ def _read(path: str, ns: argparse.Namespace, strict: bool = False):
         try:
             doc = read(path, **_reader_options(ns))
             return doc, doc.report
-        except ObjFileError:
-            raise
+        except ObjFileError as exc:
+            d = exc.diagnostic
+            if d is None or d.location.line == 0:
+                raise  # the file itself cannot be read
+            rep = Report()  # a failed call inside a readable file is an error of that file
+            rep.add(d)
+            return None, rep
         except WfbridgeError as exc:
             rep = Report()
             if exc.diagnostic is not None:
@@ -145,7 +150,12 @@ def cmd_upgrade(ns: argparse.Namespace) -> int:
         if d.severity is not Severity.WARNING or d.code is not Code.SUPERSEDED:
             _print(d, sys.stderr)
     if ns.output:
-        write(doc, ns.output, inline_calls=ns.inline_calls)
+        try:
+            write(doc, ns.output, inline_calls=ns.inline_calls)
+        except OSError as exc:
+            sys.stderr.write(f"wfbridge upgrade: cannot write {ns.output}: "
+                             f"{exc.strerror or exc}\n")
+            return 2
     else:
         sys.stdout.write(dumps(doc, inline_calls=ns.inline_calls))
     return 1 if rep.errors else 0

@@ -43,6 +43,7 @@ class Code(enum.IntEnum):
     BAD_ENCODING = 113
     SUPERSEDED = 114
     WRONG_BODY_STATEMENT = 115
+    DANGLING_BACKSLASH = 116
 
     # 2xx references
     REF_ZERO = 201

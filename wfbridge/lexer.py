@@ -4,7 +4,12 @@
   statement reports its first physical line.
 * ``#`` at the start of a token starts a comment to the end of the line
   (``f 1 2 3 # note``). A line that holds only a comment is a comment statement.
-* Tokens are separated by spaces or tabs; ``\\r\\n`` and ``\\n`` both end lines.
+* Tokens are separated by spaces or tabs; ``\\r\\n`` and ``\\n`` both end lines. A
+  carriage return anywhere else is white space too (lines are only ever split at
+  ``\\n``), so that no token and no comment carries one.
+* A ``\\`` before a comment (``g a \\ # note``) does not continue the line (the line
+  does not end in it); it is dropped and the statement is flagged, so that what is
+  written back cannot turn into a continuation.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ class Statement:
         tokens: every token including the keyword, each with its own line and column.
         comment: the text after ``#`` if the statement carried one, else None.
         continued_at_eof: the last line ended with a ``\\``.
+        dangling_backslash: a ``\\`` stood before a comment and was dropped.
     """
 
     keyword: str
@@ -39,6 +45,7 @@ class Statement:
     tokens: list[Token]
     comment: str | None = None
     continued_at_eof: bool = False
+    dangling_backslash: bool = False
 
     @property
     def text(self) -> str:
@@ -63,13 +70,13 @@ def _split(text: str, lineno: int, out: list[Token]) -> str | None:
     i = 0
     while i < n:
         c = text[i]
-        if c == " " or c == "\t" or c == "\f" or c == "\v":
+        if c == " " or c == "\t" or c == "\f" or c == "\v" or c == "\r":
             i += 1
             continue
         if c == "#":
-            return text[i + 1:]
+            return text[i + 1:].replace("\r", " ")
         j = i
-        while j < n and text[j] not in " \t\f\v":
+        while j < n and text[j] not in " \t\f\v\r":
             j += 1
         out.append(Token(text[i:j], lineno, i + 1))
         i = j
@@ -84,6 +91,7 @@ def lex(text: str) -> Iterator[Statement]:
     tokens: list[Token] = []
     first = 0
     comment: str | None = None
+    dangling = False
     for idx, raw in enumerate(lines):
         lineno = idx + 1
         if raw.endswith("\r"):
@@ -93,6 +101,11 @@ def lex(text: str) -> Iterator[Statement]:
         line_comment = _split(raw, lineno, tokens)
         if line_comment is not None:
             comment = line_comment if comment is None else comment + " " + line_comment
+            if tokens and tokens[-1].line == lineno and tokens[-1].text.endswith("\\"):
+                last = tokens.pop()
+                if last.text != "\\":
+                    tokens.append(Token(last.text[:-1], last.line, last.col))
+                dangling = True
         continued = (
             line_comment is None and bool(tokens) and tokens[-1].line == lineno
             and tokens[-1].text.endswith("\\")
@@ -105,16 +118,17 @@ def lex(text: str) -> Iterator[Statement]:
                 tokens[-1] = Token(last.text[:-1], last.line, last.col)
             if idx + 1 < len(lines):
                 continue
-            yield _make(tokens, first, comment, True)
-            tokens, comment = [], None
+            yield _make(tokens, first, comment, True, dangling)
+            tokens, comment, dangling = [], None, False
             continue
         if tokens or comment is not None:
-            yield _make(tokens, first, comment, False)
-        tokens, comment = [], None
+            yield _make(tokens, first, comment, False, dangling)
+        tokens, comment, dangling = [], None, False
 
 
-def _make(tokens: list[Token], first: int, comment: str | None, eof: bool) -> Statement:
+def _make(tokens: list[Token], first: int, comment: str | None, eof: bool,
+          dangling: bool = False) -> Statement:
     if tokens:
         return Statement(tokens[0].text, [t.text for t in tokens[1:]], first, tokens, comment,
-                         eof)
-    return Statement("", [], first, [], comment, eof)
+                         eof, dangling)
+    return Statement("", [], first, [], comment, eof, dangling)

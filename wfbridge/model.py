@@ -294,6 +294,9 @@ class Element:
     location: Location = NOWHERE
     closed: bool = True
     doc: Document | None = field(default=None, repr=False)
+    raw: str | None = None
+    """The statement's text when it could not be read (lenient mode): the element keeps
+    its number for ``con`` and trims, is written back as it was, and is not evaluated."""
 
     keyword: ClassVar[str] = ""
     parm_directions: ClassVar[tuple[str, ...]] = ("u",)
@@ -344,9 +347,16 @@ class Element:
         """The :class:`wfbridge.freeform.Direction` of one parameter direction."""
         from .freeform import Direction
 
+        if self.raw is not None:
+            from .diagnostics import Code, Diagnostic, FreeformError, Severity
+
+            d = Diagnostic(Code.BAD_ARGUMENT, Severity.ERROR,
+                           f"{self.keyword} could not be read: {self.raw}", self.location)
+            raise FreeformError(str(d), d)
         a = self.attrs
         k = 0 if which == "u" else 1
-        if a.cstype is None or a.degree is None or len(a.degree) <= k:
+        cardinal = a.cstype == "cardinal"  # always cubic: deg may be absent or anything
+        if a.cstype is None or (not cardinal and (a.degree is None or len(a.degree) <= k)):
             from .diagnostics import Code, Diagnostic, FreeformError, Severity
 
             code = Code.MISSING_CSTYPE if a.cstype is None else Code.MISSING_DEGREE
@@ -354,7 +364,7 @@ class Element:
                            f"{self.keyword} has no {'cstype' if a.cstype is None else 'deg'}",
                            self.location)
             raise FreeformError(str(d), d)
-        degree = 3 if a.cstype == "cardinal" else int(a.degree[k])
+        degree = 3 if cardinal else int(a.degree[k])  # type: ignore[index]
         bmat = a.bmat_u if which == "u" else a.bmat_v
         step = None
         if a.step is not None and len(a.step) > k:
@@ -370,7 +380,7 @@ class Element:
     def key(self) -> tuple:
         return (
             self.keyword, self.attrs, self.state, self._geometry_key(),
-            tuple(b.key() for b in self.body), self.closed,
+            tuple(b.key() for b in self.body), self.closed, self.raw,
         )
 
     def _geometry_key(self) -> tuple:  # pragma: no cover - overridden
@@ -850,7 +860,7 @@ class Document:
         """
         from .reader import apply_attribute
 
-        attr = Attribute(keyword, tuple(values))
+        attr = Attribute(keyword, _tokens(keyword, values))
         self._state, self._attrs = apply_attribute(attr, self._state, self._attrs)
         self.append(attr)
 
@@ -1012,6 +1022,32 @@ class Document:
         return c
 
 
+_NAME_LISTS = ("g", "mtllib", "maplib")
+
+
+def _tokens(keyword: str, values: tuple) -> tuple:
+    """Attribute values as the tokens they are written as (names split at white space).
+
+    A name in a list (``g``, ``mtllib``, ``maplib``) cannot hold white space in OBJ,
+    and no value may hold ``#`` or a line break: those raise ValueError.
+    """
+    out: list = []
+    for v in values:
+        if isinstance(v, bool):  # bevel/c_interp/d_interp take on|off
+            out.append("on" if v else "off")
+        elif isinstance(v, str):
+            if "#" in v or "\n" in v or "\r" in v or v.endswith("\\"):
+                raise ValueError(f"{keyword}: {v!r} cannot be written in OBJ ('#', line "
+                                 "breaks and a final '\\' are not allowed)")
+            parts = v.split()
+            if len(parts) != 1 and keyword in _NAME_LISTS:
+                raise ValueError(f"{keyword}: the name {v!r} cannot hold white space in OBJ")
+            out.extend(parts)
+        else:
+            out.append(v)
+    return tuple(out)
+
+
 def _keys(items: list, comments: bool) -> list:
     out = []
     for i in items:
@@ -1020,7 +1056,7 @@ def _keys(items: list, comments: bool) -> list:
         if isinstance(i, Element) and not comments:
             body = [b for b in i.body if not isinstance(b, Comment)]
             out.append((i.keyword, i.attrs, i.state, i._geometry_key(),
-                        tuple(b.key() for b in body), i.closed))
+                        tuple(b.key() for b in body), i.closed, i.raw))
             continue
         out.append(i.key())
     # adjacent blocks of one kind are one run, however they were split by comments

@@ -62,9 +62,11 @@ from .tolerance import MAX_CALL_DEPTH
 MAX_CALLS = 10_000
 MAX_CALL_BYTES = 1 << 30
 
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
-_INT = re.compile(r"[+-]?\d+\Z")
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
+_INT = re.compile(r"[+-]?[0-9]+\Z")
 _DOLLAR = re.compile(r"\$(\d+)")
+
+_INF = float("inf")
 
 BODY_KEYWORDS = ("parm", "trim", "hole", "scrv", "sp", "end")
 LEGACY_KEYWORDS = ("bzp", "bsp", "cdp", "cdc")
@@ -102,7 +104,7 @@ def apply_attribute(attr: Attribute, state: State, attrs: FreeformAttrs
     if k == "o":
         return replace(state, object=" ".join(vals) if vals else None), attrs
     if k in ("bevel", "c_interp", "d_interp"):
-        return replace(state, **{k: vals[0] == "on"}), attrs
+        return replace(state, **{k: vals[0] in ("on", True)}), attrs
     if k == "lod":
         return replace(state, lod=int(vals[0])), attrs
     if k == "usemtl":
@@ -156,6 +158,7 @@ class Reader:
         self._pcount = {"f": 0, "l": 0, "p": 0}
         self._ncurv2 = 0
         self._nsurf = 0
+        self._checked: dict[int, bool] = {}
         self._state = DEFAULT_STATE
         self._state_id = 0
         self._attrs = FreeformAttrs()
@@ -201,7 +204,7 @@ class Reader:
         if self.run_audit:
             from .audit import audit
 
-            audit(self.doc, self.report, strict=self.strict)
+            audit(self.doc, self.report, strict=self.strict, checked=self._checked)
         self.doc.report = self.report
         return self.doc
 
@@ -234,8 +237,12 @@ class Reader:
         if st.continued_at_eof:
             self.warning(Code.CONTINUATION_AT_EOF,
                          "the file ends in a continued line ('\\')", st)
+        if st.dangling_backslash:
+            self.warning(Code.DANGLING_BACKSLASH, "a '\\' before a comment does not continue "
+                         "the line; it is dropped", st)
         if not st.keyword:
-            self._append(Comment(st.comment or "", self._loc(st)))
+            if st.comment is not None:  # a lone '\' at the end of the file is no comment
+                self._append(Comment(st.comment, self._loc(st)))
             return
         try:
             self._statement(st)
@@ -291,27 +298,45 @@ class Reader:
 
     def _fast_replay(self, scanner, text: str, events: list) -> None:
         """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
+        import gc
+
         from . import fastpath
 
         counts = scanner.counts()
         self._count.update(zip(fastpath.VERTEX_KINDS, counts[:4]))
         self._pcount.update(zip(fastpath.POLYGON_KINDS, counts[4:]))
+        # many short runs (v/vt/vn interleaved per vertex) make one block each, as the
+        # general code does: no cyclic GC passes over them while they are made
+        pause = len(events) > 4096 and gc.isenabled()
+        if pause:
+            gc.disable()
+        try:
+            self._fast_blocks(scanner, text, events)
+        finally:
+            if pause:
+                gc.enable()
+
+    def _fast_blocks(self, scanner, text: str, events: list) -> None:
+        from . import fastpath
+
         src = self._sources[-1].display if self._sources else "<string>"
+        target = self._target  # deferred statements never open an element or a call
+        kinds = (*fastpath.VERTEX_KINDS, *fastpath.POLYGON_KINDS)
+        classes = (VertexBlock,) * 4 + (PolygonBlock,) * 3
+        last = target[-1] if target else None
         for typ, first, count, line, col in events:
             if typ == fastpath.DEFER:
                 self._general_text(text[first:count], line)
+                last = target[-1] if target else None
                 continue
-            if typ < 4:
-                cls, kind = VertexBlock, fastpath.VERTEX_KINDS[typ]
-            else:
-                cls, kind = PolygonBlock, fastpath.POLYGON_KINDS[typ - 4]
+            cls, kind = classes[typ], kinds[typ]
+            if typ >= 4:
                 scanner.fill_state(typ - 4, first, first + count, self._sid())
-            target = self._target
-            last = target[-1] if target else None
             if type(last) is cls and last.kind == kind and last.stop == first:
                 last.stop = first + count
             else:
-                target.append(cls(kind, first, first + count, Location(src, line, col)))
+                last = cls(kind, first, first + count, Location(src, line, col))
+                target.append(last)
 
     def _append(self, item) -> None:
         if self._open is not None and not isinstance(item, Element):
@@ -326,7 +351,11 @@ class Reader:
         tok = st.args[i]
         if not _NUMBER.match(tok):
             self.fail(Code.BAD_NUMBER, f"{st.keyword}: {tok!r} is not a number", st, i)
-        return float(tok)
+        x = float(tok)
+        if x in (_INF, -_INF):
+            self.fail(Code.BAD_NUMBER, f"{st.keyword}: {tok!r} is outside the float64 range",
+                      st, i)
+        return x
 
     def _int(self, st: Statement, i: int) -> int:
         tok = st.args[i]
@@ -620,6 +649,22 @@ class Reader:
             self.error(Code.NESTED_ELEMENT, f"{kw} before the end of the {self._open.keyword} "
                        f"of line {self._open.location.line}", st)
             self._finish_open(st, fix=True)
+        if kw == "curv2":
+            self._ncurv2 += 1
+        elif kw == "surf":
+            self._nsurf += 1
+        try:
+            el = self._element_head(st)
+        except _Fail:
+            # kept as it was, with its number (con and trims count it), and its body read
+            cls = {"curv": Curve, "curv2": Curve2D, "surf": Surface}[kw]
+            el = cls(self._attrs, np.zeros(0, dtype=np.int64), [], self._state, self._loc(st),
+                     closed=False, raw=st.text)
+        self._append(el)
+        self._open = el
+
+    def _element_head(self, st: Statement) -> Element:
+        kw = st.keyword
         if kw == "curv":
             self._nargs(st, 4)
             u0, u1 = self._float(st, 0), self._float(st, 1)
@@ -630,7 +675,6 @@ class Reader:
             self._nargs(st, 2)
             cv = self._vp_refs(st, 0)
             el = Curve2D(self._attrs, cv, [], self._state, self._loc(st), closed=False)
-            self._ncurv2 += 1
         else:
             self._nargs(st, 5)
             rng = tuple(self._float(st, i) for i in range(4))
@@ -639,14 +683,12 @@ class Reader:
                          closed=False, range=rng,  # type: ignore[arg-type]
                          cvt=corners[:, 1].copy() if has_t else None,
                          cvn=corners[:, 2].copy() if has_n else None)
-            self._nsurf += 1
         if self._attrs.cstype == "cardinal" and self._attrs.degree and any(
                 d != 3 for d in self._attrs.degree):
             self.emit(Code.CARDINAL_DEGREE, Severity.WARNING, "cardinal is always cubic; the "
                       f"deg {' '.join(map(str, self._attrs.degree))} in force is ignored",
                       self._loc(st))
-        self._append(el)
-        self._open = el
+        return el
 
     def _vp_refs(self, st: Statement, start: int) -> np.ndarray:
         return np.array([self._resolve(st, i, st.args[i], self._count["vp"], "vp")
@@ -662,6 +704,15 @@ class Reader:
                       f"{el.location.line} has no end before the end of the file",
                       el.location)
 
+    def _check(self, el: Element) -> None:
+        """Section 4: check an element when its end is read (strict: in file order)."""
+        if not self.run_audit:
+            return
+        from .audit import check_element
+
+        self._checked[id(el)] = check_element(el, self.doc, self.report, dict(self._count),
+                                              strict=self.strict)
+
     def _body(self, st: Statement) -> None:
         kw = st.keyword
         el = self._open
@@ -673,6 +724,7 @@ class Reader:
             self._nargs(st, 0, 0)
             el.closed = True
             self._open = None
+            self._check(el)
             return
         if kw == "parm":
             self._nargs(st, 3)
@@ -742,14 +794,13 @@ class Reader:
             self.error(Code.LIMIT_EXCEEDED, f"more than {MAX_CALLS} call statements", st)
             return
         try:
+            if self._call_bytes + path.stat().st_size > MAX_CALL_BYTES:
+                self.error(Code.LIMIT_EXCEEDED, "called files exceed 1 GiB in all", st)
+                return
             data = path.read_bytes()
         except OSError as exc:
             self.error(Code.CALL_NOT_FOUND, f"call {name}: cannot read {path}: "
                        f"{exc.strerror or exc}", st, 0)
-            return
-        self._call_bytes += len(data)
-        if self._call_bytes > MAX_CALL_BYTES:
-            self.error(Code.LIMIT_EXCEEDED, "called files exceed 1 GiB in all", st)
             return
         text = self._decode(data, st)
 
@@ -763,6 +814,11 @@ class Reader:
 
         if "$" in text:
             text = _DOLLAR.sub(sub, text)
+        self._call_bytes += len(text)  # after substitution: $1 cannot multiply past the limit
+        if self._call_bytes > MAX_CALL_BYTES:
+            self.error(Code.LIMIT_EXCEEDED, "called files exceed 1 GiB in all (after $ "
+                       "substitution)", st)
+            return
         call.resolved = str(path)
         display = os.path.normpath(os.path.join(os.path.dirname(src.display), name))
         saved_target, saved_open = self._target, self._open
@@ -784,8 +840,12 @@ class Reader:
                       "read (pass root=...)", st, 0)
         base = src.folder if src.folder is not None else self.root
         assert base is not None
-        path = (base / name).resolve()
-        root = self.root if self.root is not None else base.resolve()
+        try:
+            path = (base / name).resolve()
+            root = self.root if self.root is not None else base.resolve()
+        except (OSError, ValueError, RuntimeError) as exc:
+            self.fail(Code.CALL_NOT_FOUND, f"call {name!r}: not a usable file name ({exc})",
+                      st, 0)
         if not self.allow_outside_root and not path.is_relative_to(root):
             self.fail(Code.CALL_OUTSIDE_ROOT, f"call {name}: {path} is outside the allowed "
                       f"root {root}", st, 0)
@@ -796,11 +856,20 @@ class Reader:
         if len(self._sources) > self.max_call_depth:
             self.fail(Code.CALL_DEPTH, f"call {name}: nesting deeper than "
                       f"{self.max_call_depth}", st, 0)
-        if not path.is_file():
-            self.fail(Code.CALL_NOT_FOUND, f"call {name}: {path} does not exist", st, 0)
+        try:
+            found = path.is_file()
+        except (OSError, ValueError) as exc:
+            found = False
+            why = str(exc)
+        else:
+            why = "does not exist"
+        if not found:
+            self.fail(Code.CALL_NOT_FOUND, f"call {name}: {path} {why}", st, 0)
         return path
 
     def _decode(self, data: bytes, st: Statement | None) -> str:
+        if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte order mark is not content
+            data = data[3:]
         try:
             return data.decode("utf-8")
         except UnicodeDecodeError as exc:

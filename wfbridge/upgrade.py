@@ -49,6 +49,8 @@ PATCH_ORDER = np.array([4 * (3 - j) + i for j in range(4) for i in range(4)])
 
 def _needs(items: list) -> bool:
     for it in items:
+        if isinstance(it, Element) and _needs(it.body):
+            return True
         if isinstance(it, Legacy) or (isinstance(it, Attribute) and it.keyword == "res"):
             return True
         if isinstance(it, PolygonBlock) and it.kind == "fo":
@@ -74,7 +76,9 @@ class _Upgrader:
         self.apply(attr)
         out.append(attr)
 
-    def items(self, items: list) -> list:
+    def items(self, items: list, after: tuple = ()) -> list:
+        """Upgrade a list of items; ``after`` are the items that follow the list in the file
+        (the caller's, for a called file), which a restored state must serve too."""
         out: list = []
         saved: tuple | None = None  # (cstype attr values, deg, stech) before a legacy run
         for k, item in enumerate(items):
@@ -84,7 +88,7 @@ class _Upgrader:
                 self.legacy(item, out)
                 continue
             if saved is not None:
-                self.restore(saved, items[k:], out)
+                self.restore(saved, [*items[k:], *after], out)
                 saved = None
             if isinstance(item, Attribute):
                 if item.keyword == "res":
@@ -98,15 +102,42 @@ class _Upgrader:
                 item.kind = "f"
                 self.report.fix(Code.SUPERSEDED, "fo becomes f", item.location)
             elif isinstance(item, Call):
-                item.items = self.items(item.items)
+                item.items = self.items(item.items, (*items[k + 1:], *after))
             elif isinstance(item, Element):
-                for b in item.body:
-                    if isinstance(b, Attribute):
-                        self.apply(b)
+                moved = self.body(item)
+                out.append(item)
+                # 2.11 elements inside a body (read with a 109 warning) move after its end
+                out.extend(self.items(moved, (*items[k + 1:], *after)))
+                continue
             out.append(item)
         if saved is not None:
-            self.restore(saved, [], out)
+            self.restore(saved, list(after), out)
         return out
+
+    def body(self, el: Element) -> list:
+        """Upgrade what stands in an element's body; return the legacy items taken out."""
+        moved = []
+        kept = []
+        for b in el.body:
+            if isinstance(b, Legacy):
+                self.report.fix(Code.SUPERSEDED, f"{b.keyword} inside the body of the "
+                                f"{el.keyword} of line {el.location.line} moves after its end",
+                                b.location)
+                moved.append(b)
+                continue
+            if isinstance(b, Attribute):
+                if b.keyword == "res":
+                    self.res = (int(b.values[0]), int(b.values[1]))
+                    self.report.fix(Code.SUPERSEDED, "res becomes stech cparma before the "
+                                    "patches it applies to", b.location)
+                    continue
+                self.apply(b)
+            elif isinstance(b, PolygonBlock) and b.kind == "fo":
+                b.kind = "f"
+                self.report.fix(Code.SUPERSEDED, "fo becomes f", b.location)
+            kept.append(b)
+        el.body = kept
+        return moved
 
     def legacy(self, item: Legacy, out: list) -> None:
         a = self.attrs

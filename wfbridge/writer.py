@@ -201,6 +201,12 @@ class _Writer:
 
     def element(self, el: Element) -> None:
         w = self.out.write
+        if el.raw is not None:  # could not be read: written back as it was
+            w(el.raw + "\n")
+            self.items(el.body)
+            if el.closed:
+                w("end\n")
+            return
         if isinstance(el, Surface):
             refs = []
             for k, i in enumerate(el.cv.tolist()):

@@ -344,7 +344,8 @@ parse_float(const unsigned char **pp, const unsigned char *end, double *out)
     {
         char *e;
         v = WF_STRTOD((const char *)start, &e, c_locale);
-        if ((const unsigned char *)e != p)
+        /* out of the float64 range: the general reader says so */
+        if ((const unsigned char *)e != p || isinf(v))
             return 0;
         *pp = p;
         *out = v;     /* strtod applied the sign */
@@ -697,6 +698,10 @@ scan_range(Out *o, const ScanCtx *c, Py_ssize_t pos, Py_ssize_t end, int64_t *li
         if (kind == K_NONE) {
             const unsigned char *t = lec;
             if (kw_find(c->stop, kw, klen))
+                goto stop;
+            /* a carriage return inside the line may separate tokens (then the
+             * keyword may be another one): only the general reader decides */
+            if (memchr(ls, '\r', (size_t)(lec - ls)))
                 goto stop;
             while (t > kw && is_ws(t[-1]))
                 t--;
@@ -1334,8 +1339,8 @@ Scanner_scan(ScannerObject *self, PyObject *args)
 PyDoc_STRVAR(Scanner_extent_doc,
 "extent(text, pos) -> (end, lines)\n\n"
 "The region the general reader reads from pos: lines up to one whose last\n"
-"character other than blanks is not a backslash (a statement end), or the end\n"
-"of the text.");
+"character other than blanks and carriage returns is not a backslash (surely a\n"
+"statement end), or the end of the text.");
 
 static PyObject *
 Scanner_extent(ScannerObject *self, PyObject *args)
@@ -1354,9 +1359,8 @@ Scanner_extent(ScannerObject *self, PyObject *args)
         t = nl ? nl : data + len;
         pos = nl ? (Py_ssize_t)(nl - data) + 1 : len;
         lines++;
-        if (t > ls && t[-1] == '\r')
-            t--;
-        while (t > ls && is_ws(t[-1]))
+        /* blanks and carriage returns: a '\' before them may still continue */
+        while (t > ls && (is_ws(t[-1]) || t[-1] == '\r'))
             t--;
         if (!(t > ls && t[-1] == '\\'))
             break;

@@ -176,6 +176,18 @@ _KEYWORD = re.compile(r"[^ \t\f\v]+")
 _FAST = {k: i for i, k in enumerate(FAST_KEYWORDS)}
 _VCOUNT = {0: (3, 4, 6, 7), 1: (1, 2, 3), 2: (3,), 3: (1, 2, 3)}
 _NAN = float("nan")
+_INF = float("inf")
+
+# bulk reading of runs of simple lines (see PyScanner._bulk)
+_BULK_LINES = 1 << 15
+_BULK_MIN = 8
+_BULK_KINDS = {"v ": 0, "vt ": 1, "vn ": 2, "f ": 4, "l ": 5, "p ": 6}
+_RUN = {k: re.compile(rf"(?:{k}[^\n]*\n){{{_BULK_MIN},{_BULK_LINES}}}") for k in _BULK_KINDS}
+_FLOAT_CHARS = str.maketrans("", "", "0123456789.+-eE")  # leaves the line's skeleton
+_INT_CHARS = str.maketrans("", "", "0123456789+-")
+_SLASH_SPACE = str.maketrans("/", " ")
+_BULK_STARTS = frozenset(k + c for k in ("v ", "f ", "l ", "p ") for c in "0123456789+-.")
+_BULK_STARTS |= {"vt ", "vn "}
 
 
 class PyScanner:
@@ -196,6 +208,7 @@ class PyScanner:
         self.nv = [0, 0, 0, 0]
         self.np = [0, 0, 0]
         self.nc = [0, 0, 0]
+        self._no_bulk: tuple = (None, 0)
 
     # -- the interface -------------------------------------------------------------
     def counts(self) -> tuple[int, ...]:
@@ -239,16 +252,26 @@ class PyScanner:
             raw = text[pos:] if nl < 0 else text[pos:nl]
             pos = n if nl < 0 else nl + 1
             lines += 1
-            if raw.endswith("\r"):
-                raw = raw[:-1]
-            if not raw.rstrip(_WS).endswith("\\"):
+            if not raw.rstrip(_WS + "\r").endswith("\\"):
                 break
         return pos, lines
 
     def scan(self, text: str, pos: int, line: int) -> tuple[int, int, list]:
         events: list[list[int]] = []
         n = len(text)
+        # no bulk attempt before bulk_from: a failed one covers its block, also for
+        # the next calls on the same text (else many bad lines would be quadratic)
+        key, bulk_from = self._no_bulk
+        if key != (id(text), n):
+            bulk_from = pos
         while pos < n:
+            if pos >= bulk_from and text[pos:pos + 3] in _BULK_STARTS:
+                end, nlines = self._bulk(text, pos, line, events)
+                if nlines:
+                    pos, line = end, line + nlines
+                    continue
+                bulk_from = end
+                self._no_bulk = ((id(text), n), end)
             nl = text.find("\n", pos)
             nxt = n if nl < 0 else nl + 1
             raw = text[pos:] if nl < 0 else text[pos:nl]
@@ -265,7 +288,9 @@ class PyScanner:
             kw = _KEYWORD.match(body).group()
             kind = _FAST.get(kw)
             if kind is None:
-                if kw in self.stop or raw.rstrip(_WS).endswith("\\"):
+                # stop keywords; a carriage return inside (it may separate tokens: the
+                # keyword may be another one); a possible continuation
+                if kw in self.stop or "\r" in raw or raw.rstrip(_WS).endswith("\\"):
                     break
                 self._defer(events, pos, nxt, line)
                 pos, line = nxt, line + 1
@@ -278,15 +303,128 @@ class PyScanner:
                 ok = self._polygon(kind - 4, body, len(kw), line)
             if not ok:
                 break
-            last = events[-1] if events else None
-            if last is not None and last[0] == kind and last[1] + last[2] == first:
-                last[2] += 1
-            else:
-                events.append([kind, first, 1, line, len(raw) - len(body) + 1])
+            self._event(events, kind, first, 1, line, len(raw) - len(body) + 1)
             pos, line = nxt, line + 1
         return pos, line, [tuple(e) for e in events]
 
+    # -- bulk runs -----------------------------------------------------------------
+    def _bulk(self, text: str, pos: int, line: int, events: list):
+        """Read a run of at least _BULK_MIN lines of one simple shape at once.
+
+        The shape is checked exactly: with the number characters deleted, the
+        run must be its first line's skeleton repeated (keyword, single spaces,
+        slashes, newlines), the tokens must parse (float or int, which accept
+        exactly the reader's syntax over these characters) and every reference
+        must resolve. Returns (end, lines read): (end of the run, 0) when it is
+        not read here; the lines up to end are then read one by one, which finds
+        what is wrong or reads what the shape check was too strict for.
+        """
+        kw = text[pos:pos + 3] if text[pos + 1] != " " else text[pos:pos + 2]
+        m = _RUN[kw].match(text, pos)
+        if m is None:
+            return pos + 1, 0
+        block = m.group()
+        if "\r" in block:
+            if block.count("\r") != block.count("\r\n"):
+                return m.end(), 0
+            block = block.replace("\r\n", "\n")
+        kind = _BULK_KINDS[kw]
+        nlines = block.count("\n")
+        first = block[:block.index("\n")].split(" ")
+        k = len(first) - 1
+        ok = (self._bulk_vertices(kind, block, nlines, k) if kind < 4 else
+              self._bulk_polygons(kind - 4, block, nlines, k, first[1], line))
+        if not ok:
+            return m.end(), 0
+        self._event(events, kind, (self.nv[kind] if kind < 4 else self.np[kind - 4]) - nlines,
+                    nlines, line, 1)
+        return m.end(), nlines
+
+    def _bulk_vertices(self, kind: int, block: str, nlines: int, k: int) -> bool:
+        kw = VERTEX_KINDS[kind]
+        if k not in _VCOUNT[kind] or k > 4:
+            return False
+        if block.translate(_FLOAT_CHARS) != (kw + " " * k + "\n") * nlines:
+            return False
+        toks = block.split()
+        if len(toks) != (k + 1) * nlines:
+            return False  # an empty token somewhere: two spaces
+        del toks[::k + 1]
+        try:
+            vals = np.array(list(map(float, toks)), dtype=np.float64).reshape(nlines, k)
+        except ValueError:
+            return False
+        if np.isinf(vals).any():
+            return False
+        rows = np.empty((nlines, VWIDTH[kind]))
+        rows[:, :k] = vals[:, :VWIDTH[kind]]
+        if kind == 0:
+            if k == 4 and not (vals[:, 3] > 0).all():
+                return False  # WEIGHT_NONPOSITIVE
+            if k == 3:
+                rows[:, 3] = 1.0
+            self.color.extend(array("d", [_NAN]) * (3 * nlines))
+        elif k < 3:
+            rows[:, k:] = 0.0  # vt defaults
+        self.rows[kind].frombytes(rows.tobytes())
+        self.arity[kind].extend(array("B", [k]) * nlines)
+        self.nv[kind] += nlines
+        return True
+
+    def _bulk_polygons(self, pk: int, block: str, nlines: int, k: int, corner: str,
+                       line: int) -> bool:
+        skeleton = corner.translate(_INT_CHARS)
+        if skeleton not in ("", "/", "//")[:3 - pk] or k < (3, 2, 1)[pk]:
+            return False
+        kw = POLYGON_KINDS[pk]
+        if block.translate(_INT_CHARS) != (kw + (" " + skeleton) * k + "\n") * nlines:
+            return False
+        # every slash between two numbers, but for the one empty vt of v//vn
+        if " /" in block or "/ " in block or "/\n" in block:
+            return False
+        empty_vt = "//" in corner
+        if empty_vt:
+            if block.count("//") != k * nlines:
+                return False
+            block = block.replace("//", "/")
+        elif "//" in block:
+            return False
+        parts = len(skeleton) + 1 - empty_vt
+        toks = block.translate(_SLASH_SPACE).split()
+        if len(toks) != (k * parts + 1) * nlines:
+            return False
+        del toks[::k * parts + 1]
+        try:
+            refs = np.array(list(map(int, toks)), dtype=np.int64).reshape(-1, parts)
+        except (ValueError, OverflowError):
+            return False
+        corners = np.full((len(refs), 3), -1, dtype=np.int64)
+        cols = (0, 2) if empty_vt else range(parts)
+        for c, j in enumerate(cols):
+            ref, cnt = refs[:, c], self.nv[j]
+            idx = np.where(ref > 0, ref - 1, cnt + ref)
+            if (ref == 0).any() or (idx < 0).any() or (idx >= cnt).any():
+                return False
+            corners[:, j] = idx
+        self.corners[pk].frombytes(corners.tobytes())
+        base = self.nc[pk]
+        self.offsets[pk].frombytes((base + k * np.arange(1, nlines + 1, dtype=np.int64))
+                                   .tobytes())
+        self.nc[pk] = base + k * nlines
+        self.states[pk].extend(array("i", [0]) * nlines)
+        self.lines[pk].frombytes(np.arange(line, line + nlines, dtype=np.int64).tobytes())
+        self.np[pk] += nlines
+        return True
+
     # -- lines ---------------------------------------------------------------------
+    @staticmethod
+    def _event(events: list, kind: int, first: int, count: int, line: int, col: int) -> None:
+        last = events[-1] if events else None
+        if last is not None and last[0] == kind and last[1] + last[2] == first:
+            last[2] += count
+        else:
+            events.append([kind, first, count, line, col])
+
     @staticmethod
     def _defer(events: list, start: int, end: int, line: int) -> None:
         last = events[-1] if events else None
@@ -299,6 +437,8 @@ class PyScanner:
         if not _NUMS.fullmatch(body, k):
             return False
         vals = [float(t) for t in body[k:].split()]
+        if _INF in vals or -_INF in vals:
+            return False  # outside the float64 range: the general reader says so
         n = len(vals)
         if n not in _VCOUNT[kind]:
             return False

@@ -172,6 +172,41 @@ def test_random_meshes_read_the_same_with_and_without_the_fast_path(rnd):
     compare_text(mesh_text(rnd))
 
 
+RUN_SHAPES = [
+    ("v", "v {a} {b} {c}"), ("v", "v {a} {b} {c} {w}"), ("v", "v {a} {b} {c} 0.5 0.25 1"),
+    ("vt", "vt {a} {b}"), ("vt", "vt {a}"), ("vt", "vt {a} {b} {c}"), ("vn", "vn {a} {b} {c}"),
+    ("vp", "vp {a} {b}"), ("f", "f {i} {j} {k}"), ("f", "f {i}/{i} {j}/{j} {k}/{k}"),
+    ("f", "f {i}/{i}/{i} {j}/{j}/{j} {k}/{k}/{k} {i}/{i}/{i}"), ("f", "f {i}//{i} {j}//{j} {k}//{k}"),
+    ("l", "l {i} {j}"), ("l", "l {i}/{i} {j}/{j} {k}/{k}"), ("p", "p {i} {j} {k}"),
+]
+MUTATIONS = list(" /\t\r\n#\\-+.eE0x,") + ["//", "  ", "\r\n", "-0", "99", "é", "nan"]
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.randoms(use_true_random=False), st.integers(0, 3))
+def test_runs_with_a_few_defects_read_the_same(rnd, defects):
+    """Long runs of one shape (the bulk path of the Python scanner), a few characters off."""
+    nv = 30
+    head = "".join(f"v {i} {i % 3} 0\nvt {i % 5 / 4} 0.5\nvn 0 0 1\n" for i in range(nv))
+    lines = []
+    for _ in range(rnd.randint(1, 3)):
+        kw, shape = rnd.choice(RUN_SHAPES)
+        for _ in range(rnd.randint(8, 40)):
+            i, j, k = (rnd.choice([rnd.randint(1, nv), -rnd.randint(1, nv)]) for _ in range(3))
+            a, b, c = (rnd.choice(["0", "1", "-0.5", "2.25", "1e-3", repr(rnd.uniform(-9, 9))])
+                       for _ in range(3))
+            lines.append(shape.format(i=i, j=j, k=k, a=a, b=b, c=c, w=rnd.choice(["1", "0.5"])))
+        if rnd.random() < 0.3:
+            lines.append(rnd.choice(["g part", "usemtl red", "# note", "s 1"]))
+    sep = rnd.choice(["\n", "\r\n"])
+    text = head + sep.join(lines) + sep
+    for _ in range(defects):
+        at = rnd.randrange(len(head), len(text))
+        m = rnd.choice(MUTATIONS)
+        text = text[:at] + m + text[at + rnd.choice([0, 0, 1]):]
+    compare_text(text)
+
+
 # --------------------------------------------------------------------------- numbers
 
 needs_native = pytest.mark.skipif(not NATIVE, reason="native extension not built")
@@ -186,22 +221,29 @@ def _same_float(a: float, b: float) -> bool:
     return struct.pack("<d", a) == struct.pack("<d", b)
 
 
+def _parses_as_python(tok: str) -> bool:
+    """The native parser gives float(tok) exactly, or declines (None) what overflows."""
+    got, want = fastpath._native_module.parse_float(tok.encode()), float(tok)
+    if math.isinf(want):
+        return got is None  # out of the float64 range: left to the general reader
+    return got is not None and _same_float(got, want)
+
+
 @needs_native
 @settings(max_examples=1500, deadline=None)
 @given(VALID)
 def test_native_number_parsing_is_python_float(tok):
-    assert _same_float(fastpath._native_module.parse_float(tok.encode()), float(tok))
+    assert _parses_as_python(tok)
 
 
 @needs_native
 @settings(max_examples=1500, deadline=None)
 @given(st.text(alphabet="0123456789+-.eE x/\t#", max_size=14))
 def test_native_number_syntax_is_the_readers_regex(tok):
-    got = fastpath._native_module.parse_float(tok.encode())
     if NUMBER.match(tok):
-        assert got is not None and _same_float(got, float(tok))
+        assert _parses_as_python(tok)
     else:
-        assert got is None
+        assert fastpath._native_module.parse_float(tok.encode()) is None
 
 
 @needs_native
@@ -229,4 +271,4 @@ def test_native_numbers_in_bulk():
         for _ in range(300):
             tok = f"{rng.integers(0, 10 ** min(digits, 18))}.{rng.integers(0, 10**6)}e" \
                   f"{rng.integers(-330, 310)}"
-            assert _same_float(mod.parse_float(tok.encode()), float(tok))
+            assert _parses_as_python(tok)

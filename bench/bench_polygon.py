@@ -24,8 +24,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "out"
 SIZES = {"2M": (1000, 1000), "10M": (2237, 2237), "200k": (317, 317)}  # grid vertices per side
@@ -35,6 +33,8 @@ SIZES = {"2M": (1000, 1000), "10M": (2237, 2237), "200k": (317, 317)}  # grid ve
 
 def generate(path: Path, nx: int, ny: int) -> None:
     """A height field: nx*ny vertices with vt and vn, 2 (nx-1)(ny-1) triangles."""
+    import numpy as np
+
     rng = np.random.default_rng(1)
     u, v = np.meshgrid(np.linspace(0.0, 1.0, nx), np.linspace(0.0, 1.0, ny))
     u, v = u.ravel(), v.ravel()
@@ -70,6 +70,10 @@ def generate(path: Path, nx: int, ny: int) -> None:
 # Each child prints one JSON line with the time of the load call itself ("call")
 # and what it read; the parent measures the whole process.
 CHILDREN = {
+    "import": """
+t = time.perf_counter(); import wfbridge; call = time.perf_counter() - t
+out = {'call': call, 'what': 'python, import wfbridge (numpy)'}
+""",
     "bytes": """
 t = time.perf_counter(); data = open(PATH, 'rb').read(); call = time.perf_counter() - t
 out = {'call': call, 'what': f'{len(data)} bytes'}
@@ -141,6 +145,10 @@ def available(name: str) -> bool:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--generate"]:
+        generate(Path(argv[1]), int(argv[2]), int(argv[3]))
+        return 0
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--size", choices=sorted(SIZES), default="2M",
                     help="triangles: 2M (209 MB, default), 10M, or 200k (a quick check)")
@@ -155,8 +163,10 @@ def main(argv=None) -> int:
     nx, ny = SIZES[args.size]
     path = OUT / f"grid-{args.size}.obj"
     if not path.exists():
+        # in a child: the parent stays small, since ru_maxrss survives fork and exec
         t = time.perf_counter()
-        generate(path, nx, ny)
+        subprocess.run([sys.executable, __file__, "--generate", str(path), str(nx), str(ny)],
+                       check=True)
         print(f"generated {path} in {time.perf_counter() - t:.1f} s")
     size = path.stat().st_size
     subprocess.run([sys.executable, "-c", f"open({str(path)!r}, 'rb').read()"], check=True)
@@ -187,14 +197,15 @@ def main(argv=None) -> int:
     ref = next((r for n, r, _ in runs if n == "wfbridge-read" and "error" not in r), None)
     print(f"\nfile: {path.name}, {size / 1e6:.0f} MB; python {sys.version.split()[0]}; "
           f"{os.cpu_count()} cores")
-    print("| reader | whole process (s) | load call (s) | x wfbridge (whole) | "
+    print("| run | whole process (s) | load call (s) | x wfbridge read (whole) | "
           "peak RSS (MB) | read |")
     print("|---|---:|---:|---:|---:|---|")
     for name, r, _ in runs:
         if "error" in r:
             print(f"| {name} | failed: {r['error']} | | | | |")
             continue
-        ratio = f"{r['wall'] / ref['wall']:.1f}" if ref and name != "bytes" else ""
+        ratio = f"{r['wall'] / ref['wall']:.1f}" if ref and not name.startswith(
+            ("bytes", "import", "wfbridge-write")) else ""
         extra = f" ({r['mode']})" if "mode" in r else ""
         print(f"| {name}{extra} | {r['wall']:.2f} | {r['call']:.2f} | {ratio} | "
               f"{r['rss_mb']:.0f} | {r['what']} |")

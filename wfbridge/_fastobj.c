@@ -63,6 +63,10 @@ typedef _locale_t wf_locale;
 #  define WF_STRTOD(s, e, loc) _strtod_l((s), (e), (loc))
 #endif
 
+#if defined(__linux__)
+#  include <sys/mman.h>
+#endif
+
 /* The exact fast paths need IEEE double arithmetic without excess precision. */
 #if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0 && FLT_RADIX == 2 && DBL_MANT_DIG == 53
 #  define WF_EXACT_FP 1
@@ -90,23 +94,78 @@ static const double P10[23] = {
 
 /* ------------------------------------------------------------------ buffers */
 
+/* Big buffers are mapped directly on Linux: they grow with mremap (no copy,
+ * where realloc copies everything below glibc's mmap threshold, up to 32 MiB)
+ * and are populated ahead in 2 MiB steps (one madvise instead of 512 page
+ * faults, which are dear on virtual machines). `lim` is where the next check
+ * is due: min(cap, populated). */
+#if defined(__linux__) && defined(MREMAP_MAYMOVE)
+#  define WF_MAP 1
+#  ifndef MADV_POPULATE_WRITE
+#    define MADV_POPULATE_WRITE 23
+#  endif
+#endif
+#define MAP_BYTES ((size_t)1 << 20)
+#define POP_BYTES ((size_t)2 << 20)
+
 typedef struct {
     char *p;
-    size_t n, cap;
+    size_t n, cap, lim;
+    int mapped;
 } Buf;
+
+#ifdef WF_MAP
+static int populate_ok = 1;
+#endif
 
 static int
 buf_grow_slow(Buf *b, size_t want)
 {
     size_t cap = b->cap ? b->cap : 4096;
     char *p;
+#ifdef WF_MAP
+    if (want <= b->cap && b->mapped) {
+        /* populate the next step (madvise wants a page-aligned start) */
+        size_t lo = b->lim & ~(size_t)4095, hi = want + POP_BYTES;
+        if (hi > b->cap)
+            hi = b->cap;
+        if (populate_ok && madvise(b->p + lo, hi - lo, MADV_POPULATE_WRITE) != 0)
+            populate_ok = 0;    /* older kernels: fault page by page */
+        b->lim = hi;
+        return 0;
+    }
+#endif
     while (cap < want)
         cap *= 2;
+#ifdef WF_MAP
+    if (cap >= MAP_BYTES) {
+        void *m;
+        size_t populated = b->mapped ? b->lim : b->n;
+        if (b->mapped) {
+            m = mremap(b->p, b->cap, cap, MREMAP_MAYMOVE);
+        }
+        else {
+            m = mmap(NULL, cap, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+            if (m != MAP_FAILED) {
+                if (b->n)
+                    memcpy(m, b->p, b->n);
+                free(b->p);
+            }
+        }
+        if (m == MAP_FAILED)
+            return -1;
+        b->p = (char *)m;
+        b->lim = populated;
+        b->cap = cap;
+        b->mapped = 1;
+        return buf_grow_slow(b, want);             /* populate */
+    }
+#endif
     p = (char *)realloc(b->p, cap);
     if (p == NULL)
         return -1;
     b->p = p;
-    b->cap = cap;
+    b->cap = b->lim = cap;
     return 0;
 }
 
@@ -114,17 +173,33 @@ static inline int
 buf_grow(Buf *b, size_t need)
 {
     size_t want = b->n + need;
-    if (want <= b->cap)
+    if (want <= b->lim)
         return 0;
     return buf_grow_slow(b, want);
 }
 
 static void
+mem_free(char *p, size_t cap, int mapped)
+{
+#ifdef WF_MAP
+    if (mapped) {
+        munmap(p, cap);
+        return;
+    }
+#endif
+    (void)cap;
+    (void)mapped;
+    free(p);
+}
+
+static void
 buf_free(Buf *b)
 {
-    free(b->p);
+    if (b->p)
+        mem_free(b->p, b->cap, b->mapped);
     b->p = NULL;
-    b->n = b->cap = 0;
+    b->n = b->cap = b->lim = 0;
+    b->mapped = 0;
 }
 
 #define BUF_AT(b, type) ((type *)((b).p + (b).n))
@@ -544,7 +619,6 @@ scan_polygon(Out *o, int kind, const unsigned char *q, const unsigned char *lec,
     int64_t m = 0, raw;
     int64_t fx[3], fr[3];
     Buf *cb = &o->corners[pk];
-    size_t saved = cb->n;
     int64_t *dst;
 
     /* a corner takes at least two characters: room for all of them at once */
@@ -630,8 +704,7 @@ scan_polygon(Out *o, int kind, const unsigned char *q, const unsigned char *lec,
         o->has_neg = 1;
     return 1;
 slow:
-    (void)saved;
-    return 0;
+    return 0;       /* nothing committed: the corners written stay beyond cb->n */
 }
 
 /* Parse lines from pos (a line start) up to end (a line start or the text
@@ -1101,6 +1174,8 @@ typedef struct {
     PyObject_HEAD
     char *p;
     Py_ssize_t n;
+    size_t cap;
+    int mapped;
 } BlockObject;
 
 static char empty_block[8];
@@ -1115,7 +1190,8 @@ Block_getbuffer(BlockObject *self, Py_buffer *view, int flags)
 static void
 Block_dealloc(BlockObject *self)
 {
-    free(self->p);
+    if (self->p)
+        mem_free(self->p, self->cap, self->mapped);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
@@ -1139,14 +1215,37 @@ block_from(Buf *b)
     if (blk == NULL)
         return NULL;
     if (b->p && b->n < b->cap) {
-        char *p = (char *)realloc(b->p, b->n ? b->n : 1);
-        if (p)
-            b->p = p;
+        /* give back what is not used (populated ahead, or doubled) */
+#ifdef WF_MAP
+        if (b->mapped) {
+            size_t page = 4096, keep = (b->n + page - 1) / page * page;
+            if (keep == 0)
+                keep = page;
+            if (keep < b->cap) {
+                void *m = mremap(b->p, b->cap, keep, 0);
+                if (m != MAP_FAILED) {
+                    b->p = (char *)m;
+                    b->cap = keep;
+                }
+            }
+        }
+        else
+#endif
+        {
+            char *p = (char *)realloc(b->p, b->n ? b->n : 1);
+            if (p) {
+                b->p = p;
+                b->cap = b->n ? b->n : 1;
+            }
+        }
     }
     blk->p = b->p;
     blk->n = (Py_ssize_t)b->n;
+    blk->cap = b->cap;
+    blk->mapped = b->mapped;
     b->p = NULL;
-    b->n = b->cap = 0;
+    b->n = b->cap = b->lim = 0;
+    b->mapped = 0;
     return (PyObject *)blk;
 }
 
@@ -1160,6 +1259,7 @@ typedef struct {
     Py_ssize_t seq_bytes, par_bytes;
     Stats stats;
     int ready;
+    int busy;       /* scan() runs without the GIL: no other call meanwhile */
 } ScannerObject;
 
 static void
@@ -1183,6 +1283,10 @@ Scanner_init(ScannerObject *self, PyObject *args, PyObject *kwds)
     if (!PyArg_ParseTupleAndKeywords(args, kwds, "O|inn", kwlist, &stop, &threads, &seq_bytes,
                                      &par_bytes))
         return -1;
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "Scanner is in use by another thread");
+        return -1;
+    }
     if (seq_bytes < 0 || par_bytes < 2) {
         PyErr_SetString(PyExc_ValueError, "seq_bytes must be >= 0 and par_bytes >= 2");
         return -1;
@@ -1238,6 +1342,10 @@ Scanner_init(ScannerObject *self, PyObject *args, PyObject *kwds)
 static int
 ready(ScannerObject *self)
 {
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "Scanner is in use by another thread");
+        return 0;
+    }
     if (!self->ready) {
         PyErr_SetString(PyExc_RuntimeError, "Scanner not initialised");
         return 0;
@@ -1322,9 +1430,11 @@ Scanner_scan(ScannerObject *self, PyObject *args)
     c.stats = &self->stats;
     line = line_in;
     Py_INCREF(text);
+    self->busy = 1;
     Py_BEGIN_ALLOW_THREADS
     rc = scan_all(&self->out, &c, self->threads, pos, &line, &stop);
     Py_END_ALLOW_THREADS
+    self->busy = 0;
     Py_DECREF(text);
     if (rc == SCAN_OOM) {
         self->out.oom = 0;

@@ -116,6 +116,11 @@ out = {'call': call, 'what': f'{len(a.vertices) // 3} v, ok={ok}'}
 MODULES = {"trimesh": "trimesh", "pymeshlab": "pymeshlab", "tinyobjloader": "tinyobjloader"}
 
 
+def say(text: str = "") -> None:
+    sys.stdout.write(text + "\n")
+    sys.stdout.flush()
+
+
 def run_child(name: str, path: Path, env: dict) -> dict:
     code = "import json, os, sys, time\nPATH = sys.argv[1]\n" + CHILDREN[name] + \
         "\nprint(json.dumps(out))\n"
@@ -167,7 +172,7 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         subprocess.run([sys.executable, __file__, "--generate", str(path), str(nx), str(ny)],
                        check=True)
-        print(f"generated {path} in {time.perf_counter() - t:.1f} s")
+        say(f"generated {path} in {time.perf_counter() - t:.1f} s")
     size = path.stat().st_size
     subprocess.run([sys.executable, "-c", f"open({str(path)!r}, 'rb').read()"], check=True)
 
@@ -178,7 +183,7 @@ def main(argv=None) -> int:
         env["WFBRIDGE_THREADS"] = args.threads
     for name in names:
         if not available(name):
-            print(f"{name}: not installed, skipped")
+            say(f"{name}: not installed, skipped")
             continue
         variants = [("", env)]
         if args.fallback and name == "wfbridge-read":
@@ -195,23 +200,23 @@ def main(argv=None) -> int:
             runs.append((name + suffix, best, e))
 
     ref = next((r for n, r, _ in runs if n == "wfbridge-read" and "error" not in r), None)
-    print(f"\nfile: {path.name}, {size / 1e6:.0f} MB; python {sys.version.split()[0]}; "
+    say(f"\nfile: {path.name}, {size / 1e6:.0f} MB; python {sys.version.split()[0]}; "
           f"{os.cpu_count()} cores")
-    print("| run | whole process (s) | load call (s) | x wfbridge read (whole) | "
+    say("| run | whole process (s) | load call (s) | x wfbridge read (whole) | "
           "peak RSS (MB) | read |")
-    print("|---|---:|---:|---:|---:|---|")
+    say("|---|---:|---:|---:|---:|---|")
     for name, r, _ in runs:
         if "error" in r:
-            print(f"| {name} | failed: {r['error']} | | | | |")
+            say(f"| {name} | failed: {r['error']} | | | | |")
             continue
         ratio = f"{r['wall'] / ref['wall']:.1f}" if ref and not name.startswith(
             ("bytes", "import", "wfbridge-write")) else ""
         extra = f" ({r['mode']})" if "mode" in r else ""
-        print(f"| {name}{extra} | {r['wall']:.2f} | {r['call']:.2f} | {ratio} | "
+        say(f"| {name}{extra} | {r['wall']:.2f} | {r['call']:.2f} | {ratio} | "
               f"{r['rss_mb']:.0f} | {r['what']} |")
     if ref:
         gbs = size / ref["call"] / 1e9
-        print(f"\nwfbridge read: {gbs:.2f} GB/s in the read call, "
+        say(f"\nwfbridge read: {gbs:.2f} GB/s in the read call, "
               f"{size / ref['wall'] / 1e9:.2f} GB/s whole process (1 GB/s would be "
               f"{size / 1e9:.2f} s)")
     return 0

@@ -122,7 +122,7 @@ def compare_text(text: str, *, strict: bool = True, lenient: bool = True, **opti
         snaps = {}
         for mode in ["general", *FAST_MODES]:
             with fast_mode(mode):
-                snaps[mode] = snapshot(lambda: fn(text, **options))
+                snaps[mode] = snapshot(lambda fn=fn: fn(text, **options))
         for mode in FAST_MODES:
             assert_same(snaps["general"], snaps[mode], f"{mode} strict={is_strict}")
         out.append(snaps["general"])
@@ -135,7 +135,7 @@ def compare_file(path: Path) -> None:
         snaps = {}
         for mode in ["general", *FAST_MODES]:
             with fast_mode(mode):
-                snaps[mode] = snapshot(lambda: fn(path))
+                snaps[mode] = snapshot(lambda fn=fn: fn(path))
         for mode in FAST_MODES:
             assert_same(snaps["general"], snaps[mode], f"{path.name} {mode} strict={strict}")
 
@@ -381,7 +381,8 @@ def _writer_docs():
     yield doc
     built = wfbridge.Document()
     rng = np.random.default_rng(7)
-    built.add_vertices("v", rng.standard_normal((300, 3)) * 10.0 ** rng.integers(-12, 20, 300)[:, None])
+    scale = 10.0 ** rng.integers(-12, 20, 300)[:, None]
+    built.add_vertices("v", rng.standard_normal((300, 3)) * scale)
     built.add_vertices("v", [[np.inf, -np.inf, np.nan, 2.0]])
     built.add_vertices("vt", rng.random((50, 2)).round(3))
     built.add_vertices("vn", rng.random((50, 3)))

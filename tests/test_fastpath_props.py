@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from test_fastpath import NATIVE, compare_text
+
 from wfbridge import fastpath
 from wfbridge.writer import fmt
 
@@ -176,7 +176,8 @@ RUN_SHAPES = [
     ("v", "v {a} {b} {c}"), ("v", "v {a} {b} {c} {w}"), ("v", "v {a} {b} {c} 0.5 0.25 1"),
     ("vt", "vt {a} {b}"), ("vt", "vt {a}"), ("vt", "vt {a} {b} {c}"), ("vn", "vn {a} {b} {c}"),
     ("vp", "vp {a} {b}"), ("f", "f {i} {j} {k}"), ("f", "f {i}/{i} {j}/{j} {k}/{k}"),
-    ("f", "f {i}/{i}/{i} {j}/{j}/{j} {k}/{k}/{k} {i}/{i}/{i}"), ("f", "f {i}//{i} {j}//{j} {k}//{k}"),
+    ("f", "f {i}/{i}/{i} {j}/{j}/{j} {k}/{k}/{k} {i}/{i}/{i}"),
+    ("f", "f {i}//{i} {j}//{j} {k}//{k}"),
     ("l", "l {i} {j}"), ("l", "l {i}/{i} {j}/{j} {k}/{k}"), ("p", "p {i} {j} {k}"),
 ]
 MUTATIONS = list(" /\t\r\n#\\-+.eE0x,") + ["//", "  ", "\r\n", "-0", "99", "é", "nan"]

@@ -4,21 +4,23 @@ The reader (:meth:`wfbridge.reader.Reader._process`) hands each text to a
 *scanner*. The scanner parses runs of ``v``/``vt``/``vn``/``vp``/``f``/``l``/``p``
 lines straight into growing buffers (the document's arrays at the end) and
 stops at the first line it does not read exactly as the general reader does:
-anything that would give a diagnostic (bad numbers, reference 0, out-of-range
-or mixed references, a wrong count, a non-positive weight), ``fo``, a comment
-after a statement, a continued line, free-form and ``call``/``csh``
-statements. The reader reads that statement with the general per-statement
-code and calls the scanner again. Single-line statements that only set state
-(``g``, ``usemtl``, ``s`` ...), unknown statements and comment lines do not
-stop the scanner: it returns them as *deferred* regions, which the reader
-reads with the general code in file order between the runs, so that groups
-and materials apply to the right faces.
+anything that would give a diagnostic (bad numbers or values outside float64,
+reference 0, out-of-range or mixed references, a wrong count, a non-positive
+weight), ``fo``, a comment after a statement, a line that may continue, a
+carriage return inside a line, free-form, ``call`` and ``csh`` statements.
+The reader reads that statement with the general per-statement code and
+calls the scanner again (stopping is always safe: it only costs speed).
+Single-line statements that only set state (``g``, ``usemtl``, ``s`` ...),
+unknown statements and comment lines do not stop the scanner: it returns them
+as *deferred* regions, which the reader reads with the general code in file
+order between the runs, so that groups and materials apply to the right faces.
 
 So the two agree by construction: the fast path only ever handles lines that
 the general code would read without a word, and produces the same numbers
 (float parsing exactly as ``float()``), the same block items and the same
 state per element. ``tests/test_fastpath*.py`` check it on the corpus, on
-generated files and with a Hypothesis property test.
+generated and bad input and with Hypothesis property tests. See
+``docs/performance.md`` for the design, the measurements and the limits.
 
 Two scanners with one interface:
 

@@ -303,8 +303,8 @@ class Reader:
         from . import fastpath
 
         counts = scanner.counts()
-        self._count.update(zip(fastpath.VERTEX_KINDS, counts[:4]))
-        self._pcount.update(zip(fastpath.POLYGON_KINDS, counts[4:]))
+        self._count.update(zip(fastpath.VERTEX_KINDS, counts[:4], strict=True))
+        self._pcount.update(zip(fastpath.POLYGON_KINDS, counts[4:], strict=True))
         # many short runs (v/vt/vn interleaved per vertex) make one block each, as the
         # general code does: no cyclic GC passes over them while they are made
         pause = len(events) > 4096 and gc.isenabled()

@@ -185,7 +185,7 @@ class _Writer:
         vt = (corners[:, 1] + 1).tolist()
         vn = (corners[:, 2] + 1).tolist()
         toks = []
-        for a, b, c in zip(v, vt, vn):
+        for a, b, c in zip(v, vt, vn, strict=True):
             if b == 0 and c == 0:
                 toks.append(str(a))
             elif c == 0:

@@ -14,6 +14,7 @@ Both attach the report to ``doc.report``. After reading, the audit
 
 from __future__ import annotations
 
+import mmap
 import os
 import re
 import subprocess
@@ -867,15 +868,17 @@ class Reader:
             self.fail(Code.CALL_NOT_FOUND, f"call {name}: {path} {why}", st, 0)
         return path
 
-    def _decode(self, data: bytes, st: Statement | None) -> str:
-        if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte order mark is not content
-            data = data[3:]
+    def _decode(self, data, st: Statement | None) -> str:
+        """Text of a file's bytes (bytes or a memory map; decoded without a copy)."""
+        view = memoryview(data)
+        if view[:3] == b"\xef\xbb\xbf":  # a UTF-8 byte order mark is not content
+            view = view[3:]
         try:
-            return data.decode("utf-8")
+            return str(view, "utf-8")
         except UnicodeDecodeError as exc:
             self.emit(Code.BAD_ENCODING, Severity.WARNING, f"not UTF-8 (byte {exc.start}); "
                       "read as Latin-1", self._loc(st))
-            return data.decode("latin-1")
+            return str(view, "latin-1")
 
     def _csh(self, st: Statement) -> None:
         command = st.rest()
@@ -951,13 +954,26 @@ _HANDLERS = {
 # --------------------------------------------------------------------------- entry points
 
 
+def _map_file(p: Path):
+    """The file's bytes: a read-only memory map for regular files (decoding then makes
+    the text straight from the page cache, with no bytes copy), else the bytes."""
+    with open(p, "rb") as fh:
+        try:
+            if os.fstat(fh.fileno()).st_size > 0:
+                return mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        except (OSError, ValueError):
+            pass  # not mappable (a pipe, a special file): read it
+        return fh.read()
+
+
 def _read_file(path: str | os.PathLike, strict: bool, **options) -> Document:
     p = Path(path)
     try:
-        data = p.read_bytes()
-    except OSError as exc:
+        data = _map_file(p)
+    except (OSError, ValueError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         diag = Diagnostic(Code.FILE_UNREADABLE, Severity.ERROR,
-                          f"cannot read {p}: {exc.strerror or exc}", Location(str(p), 0, 0))
+                          f"cannot read {p}: {why}", Location(str(p), 0, 0))
         raise ObjFileError(str(diag), diag) from exc
     if p.suffix.lower() == ".mod":
         diag = Diagnostic(Code.CALL_MOD_UNSUPPORTED, Severity.ERROR,
@@ -967,11 +983,15 @@ def _read_file(path: str | os.PathLike, strict: bool, **options) -> Document:
     reader = Reader(strict=strict, **options)
     if reader.root is None:
         reader.root = p.resolve().parent
-    text = _decode_file(reader, data, str(p))
+    try:
+        text = _decode_file(reader, data, str(p))
+    finally:
+        if isinstance(data, mmap.mmap):
+            data.close()
     return reader.read_text(text, str(p), str(p.resolve()), p.resolve().parent)
 
 
-def _decode_file(reader: Reader, data: bytes, display: str) -> str:
+def _decode_file(reader: Reader, data, display: str) -> str:
     reader._sources.append(_Source(display, None, None))
     try:
         return reader._decode(data, None)

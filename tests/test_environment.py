@@ -58,3 +58,12 @@ def test_core_imports_no_engine():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root,
                          check=True).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.skipif(os.environ.get("WFBRIDGE_NO_NATIVE") == "1", reason="fallback forced")
+def test_native_fast_path_built():
+    """setup.py builds the extension optionally; a full install here must have it."""
+    try:
+        importlib.import_module("wfbridge._fastobj")
+    except ImportError as exc:  # pragma: no cover - environment problem
+        pytest.fail(f"the native fast path was not built (no C compiler?): {exc}")

@@ -22,8 +22,9 @@ Parameter-space work:
   cells, two triangles each).
 * everything else is a constrained Delaunay triangulation in (u, v) with the
   trim, hole and special-curve polylines as constraint segments, special points
-  as vertices, and the grid or quadtree of the technique inside (``triangle``,
-  Shewchuk's Triangle). Triangles are kept by region (trim minus holes).
+  as vertices, and the grid or quadtree of the technique inside (``pythoncdt``,
+  the bindings of artem-ogre/CDT, MPL-2.0). Triangles are kept by region (trim
+  minus holes).
 * ``cparmb``, ``cspace`` and ``curv`` refine the triangulation (Delaunay
   refinement by edge midpoints and centroids) until their criterion holds on
   every edge that is not a constraint.
@@ -38,7 +39,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wfbridge.diagnostics import Code, ConversionError, Location, Report, WfbridgeError, require
+from wfbridge.diagnostics import (
+    Code,
+    ConversionError,
+    Location,
+    MissingExtraError,
+    Report,
+    WfbridgeError,
+    require,
+)
 
 __all__ = [
     "SurfaceMesh",
@@ -667,17 +676,90 @@ def _quadtree(geom, ub, vb, tech, bbox, report, location) -> np.ndarray:
 # --------------------------------------------------------------------------- triangulation
 
 
+#: ``min_dist_to_constraint_edge`` of CDT (relative to the length of the edge being
+#: inserted) for the tries of a triangulation with constraints: exact first (as
+#: Shewchuk's Triangle did), then within rounding errors.
+_CDT_EDGE_TOLERANCES = (0.0, 1e-14, 1e-12)
+
+
 def _cdt(vertices: np.ndarray, segments: np.ndarray):
-    tr = require("triangle", EXTRA)
-    if len(vertices) < 3:
+    """Constrained Delaunay triangulation in the plane (``pythoncdt``, artem-ogre/CDT).
+
+    Args:
+        vertices: (n, 2) points; exact duplicates are allowed (they are inserted once,
+            and the first of them is the one the triangles use).
+        segments: (k, 2) indices into ``vertices``: constraint edges. Edges that cross
+            are split at their intersection (a new vertex), an edge through a vertex
+            is split there.
+
+    Returns:
+        (points, triangles, constraint edges): ``points`` are the n input points
+        followed by the intersection points CDT added; ``triangles`` (counter-clockwise)
+        and the constraint edges (split as in the mesh) index into it. With segments,
+        the triangles outside the outermost constraints are left out (the triangulation
+        of the convex hull eaten from outside up to the first constraint); without, the
+        triangulation of the convex hull is returned.
+    """
+    cdt = require("pythoncdt", EXTRA)
+    pts = np.ascontiguousarray(np.asarray(vertices, dtype=np.float64).reshape(-1, 2))
+    n = len(pts)
+    if n < 3:
         raise ConversionError("fewer than three points to triangulate")
-    data = {"vertices": np.ascontiguousarray(vertices, dtype=np.float64)}
-    if len(segments):
-        data["segments"] = np.ascontiguousarray(segments, dtype=np.int32)
-    out = tr.triangulate(data, "pQ" if len(segments) else "Q")
-    tris = np.asarray(out.get("triangles", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
-    segs = np.asarray(out.get("segments", np.zeros((0, 2))), dtype=np.int64).reshape(-1, 2)
-    return np.asarray(out["vertices"], dtype=np.float64), tris, segs
+    # CDT refuses duplicated points: insert each position once (first seen)
+    _, first, inv = np.unique(pts, axis=0, return_index=True, return_inverse=True)
+    inv = inv.ravel()
+    if len(first) == n:
+        rep = np.arange(n, dtype=np.int64)
+        ins = pts
+        to_ins = None
+    else:
+        order = np.argsort(first)
+        rep = first[order].astype(np.int64)          # inserted vertex -> input index
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        to_ins = rank[inv]                           # input index -> inserted vertex
+        ins = np.ascontiguousarray(pts[rep])
+    if len(ins) < 3:
+        raise ConversionError("fewer than three distinct points to triangulate")
+    segs = np.asarray(segments, dtype=np.int64).reshape(-1, 2)
+    if len(segs):
+        if to_ins is not None:
+            segs = to_ins[segs]
+        segs = segs[segs[:, 0] != segs[:, 1]]
+    segs_c = np.ascontiguousarray(segs, dtype=np.uintc)
+    for k, tol in enumerate(_CDT_EDGE_TOLERANCES):
+        t = cdt.Triangulation(cdt.VertexInsertionOrder.AUTO,
+                              cdt.IntersectingConstraintEdges.TRY_RESOLVE, tol)
+        t.insert_vertices(ins)
+        if not len(segs):
+            t.erase_super_triangle()
+            break
+        try:
+            t.insert_edges(segs_c)
+        except RuntimeError:
+            # e.g. "computed split vertex is invalid": crossing constraints where one
+            # of them runs exactly through a vertex; a vertex within a rounding error
+            # of the edge counts as on it in the next try
+            if k == len(_CDT_EDGE_TOLERANCES) - 1:
+                raise
+            continue
+        t.erase_outer_triangles()
+        break
+    va = t.vertices_array(copy=False)
+    out_v = np.stack([va["x"], va["y"]], axis=1)
+    m = len(ins)
+    # inserted vertex -> output index (input points first, then the added ones)
+    remap = np.concatenate([rep, n + np.arange(len(out_v) - m, dtype=np.int64)])
+    tris = remap[np.asarray(t.triangles_array(copy=False)["vertices"], dtype=np.int64)
+                 .reshape(-1, 3)]
+    fixed = np.zeros((0, 2), dtype=np.int64)
+    if t.fixed_edges_count() and len(tris):
+        fixed = remap[np.array([(e.v1, e.v2) for e in t.fixed_edges_iter()], dtype=np.int64)]
+        # only the pieces that are edges of the triangles kept (CDT keeps the erased
+        # ones too, e.g. a special curve's part outside the trim)
+        nv = len(pts) + len(out_v) - m
+        fixed = fixed[np.isin(_edge_keys(fixed, nv), _edge_keys(_edges(tris), nv))]
+    return np.concatenate([pts, out_v[m:]]), tris, fixed
 
 
 def _edges(tris: np.ndarray) -> np.ndarray:
@@ -765,7 +847,7 @@ def tessellate_surface(
 
     Raises:
         ConversionError: the surface cannot be evaluated or triangulated (MESH_* code).
-        MissingExtraError: ``triangle`` is not installed.
+        MissingExtraError: ``pythoncdt`` is not installed.
     """
     doc = surface.doc
     loc = surface.location
@@ -941,9 +1023,9 @@ def tessellate_surface(
         verts = np.concatenate([upts, steiner])
         try:
             vv, tris, osegs = _cdt(verts, segs)
-        except ConversionError:
+        except (ConversionError, MissingExtraError):
             raise
-        except Exception as exc:  # Triangle failures
+        except Exception as exc:  # CDT failures (RuntimeError from the C++ side)
             raise ConversionError(f"surf at {loc}: triangulation failed: {exc}") from exc
         if len(tris) == 0:
             break
@@ -959,7 +1041,7 @@ def tessellate_surface(
                 report.warning(Code.MESH_TESSELLATION_FAILED,
                                "refinement stopped at the size limit", loc)
             break
-        # points Triangle added (segment intersections) become explicit Steiner points
+        # points CDT added (segment intersections) become explicit Steiner points
         steiner = np.concatenate([vv[len(upts):], add])
     else:
         if report is not None:
@@ -1210,6 +1292,8 @@ def _split_edges(mesh: SurfaceMesh, splits: dict) -> dict:
         k = len(poly)
         try:
             vv, tt, _ = _cdt(pts, np.stack([np.arange(k), np.roll(np.arange(k), -1)], 1))
+        except MissingExtraError:
+            raise
         except Exception:
             tt = np.zeros((0, 3), dtype=np.int64)
             vv = pts
@@ -1310,6 +1394,8 @@ def _triangulate_polygon(pts: np.ndarray) -> np.ndarray:
         return fan
     try:
         vv, tris, _ = _cdt(p2, np.stack([np.arange(n), np.roll(np.arange(n), -1)], 1))
+    except MissingExtraError:
+        raise
     except Exception:
         return fan
     if len(vv) != n or len(tris) != n - 2:
@@ -1439,6 +1525,8 @@ def tessellate_document(
             m = tessellate_surface(s, stech=stech, ctech=ctech, default_stech=default_stech,
                                    default_ctech=default_ctech, forced=forced.get(si, ()),
                                    report=report)
+        except MissingExtraError:
+            raise                       # not the surface's fault: no mesh without it
         except (ConversionError, WfbridgeError, ValueError) as exc:
             code = Code.MESH_TRIM_FAILED if s.loops else Code.MESH_TESSELLATION_FAILED
             report.error(code, f"surf {si + 1} left out: {exc}", s.location)

@@ -9,7 +9,7 @@ from wfbridge.converters import tessellate as T
 
 import wfbridge
 
-pytest.importorskip("triangle")
+pytest.importorskip("pythoncdt")
 
 
 def spec(name: str) -> wfbridge.Document:

@@ -705,19 +705,25 @@ def _cdt(vertices: np.ndarray, segments: np.ndarray):
     n = len(pts)
     if n < 3:
         raise ConversionError("fewer than three points to triangulate")
-    # CDT refuses duplicated points: insert each position once (first seen)
-    _, first, inv = np.unique(pts, axis=0, return_index=True, return_inverse=True)
-    inv = inv.ravel()
-    if len(first) == n:
+    # CDT refuses duplicated points: insert each position once (the first seen)
+    order = np.lexsort((pts[:, 1], pts[:, 0]))
+    srt = pts[order]
+    dup = np.zeros(n, dtype=bool)
+    dup[1:] = (srt[1:] == srt[:-1]).all(axis=1)
+    if not dup.any():
         rep = np.arange(n, dtype=np.int64)
         ins = pts
         to_ins = None
     else:
-        order = np.argsort(first)
-        rep = first[order].astype(np.int64)          # inserted vertex -> input index
-        rank = np.empty(len(order), dtype=np.int64)
-        rank[order] = np.arange(len(order))
-        to_ins = rank[inv]                           # input index -> inserted vertex
+        grp = np.cumsum(~dup) - 1                    # position group, in sorted order
+        first = np.full(int(grp[-1]) + 1, n, dtype=np.int64)
+        np.minimum.at(first, grp, order)
+        go = np.argsort(first)
+        rep = first[go]                              # inserted vertex -> input index
+        rank = np.empty(len(go), dtype=np.int64)
+        rank[go] = np.arange(len(go))
+        to_ins = np.empty(n, dtype=np.int64)
+        to_ins[order] = rank[grp]                    # input index -> inserted vertex
         ins = np.ascontiguousarray(pts[rep])
     if len(ins) < 3:
         raise ConversionError("fewer than three distinct points to triangulate")
@@ -753,12 +759,23 @@ def _cdt(vertices: np.ndarray, segments: np.ndarray):
     tris = remap[np.asarray(t.triangles_array(copy=False)["vertices"], dtype=np.int64)
                  .reshape(-1, 3)]
     fixed = np.zeros((0, 2), dtype=np.int64)
-    if t.fixed_edges_count() and len(tris):
-        fixed = remap[np.array([(e.v1, e.v2) for e in t.fixed_edges_iter()], dtype=np.int64)]
-        # only the pieces that are edges of the triangles kept (CDT keeps the erased
-        # ones too, e.g. a special curve's part outside the trim)
+    if len(segs) and len(tris):
+        # the constraint edges: the input segments that are still whole, and the pieces
+        # of those CDT split (at a vertex on them or a crossing), as far as they are
+        # edges of the triangles kept (CDT also keeps those of erased triangles)
+        cand = [segs]
+        pieces = [(e.v1, e.v2) for e, _ in t.piece_to_originals_iter()]
+        if pieces:
+            cand.append(np.asarray(pieces, dtype=np.int64))
+        cand = remap[np.concatenate(cand)]
         nv = len(pts) + len(out_v) - m
-        fixed = fixed[np.isin(_edge_keys(fixed, nv), _edge_keys(_edges(tris), nv))]
+        ck = _edge_keys(cand, nv)
+        tk = np.sort(_edge_keys(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]],
+                                                tris[:, [2, 0]]]), nv))
+        pos = np.minimum(np.searchsorted(tk, ck), len(tk) - 1)
+        keep = np.nonzero(tk[pos] == ck)[0]
+        _, first_k = np.unique(ck[keep], return_index=True)
+        fixed = cand[keep[np.sort(first_k)]]
     return np.concatenate([pts, out_v[m:]]), tris, fixed
 
 

@@ -92,7 +92,7 @@ def test_batch_200_files_two_workers_with_failure_midway(tmp_path):
 
 
 def test_batch_tessellate_and_clean_inline(tmp_path):
-    pytest.importorskip("triangle")
+    pytest.importorskip("pythoncdt")
     pytest.importorskip("pymeshlab")
     srcs = [SPEC / n for n in ("trimmed-nurbs.obj", "cube-negative-refs.obj",
                                "merge-group.obj")]

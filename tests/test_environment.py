@@ -12,7 +12,7 @@ import pytest
 
 EXTRAS = {
     "OCP": "cad", "build123d": "cad", "cadquery": "cad",
-    "pymeshlab": "mesh", "manifold3d": "mesh", "triangle": "mesh",
+    "pymeshlab": "mesh", "manifold3d": "mesh", "pythoncdt": "mesh",
     "distributed": "cluster",
 }
 
@@ -50,7 +50,7 @@ def test_core_imports_no_engine():
         "from wfbridge.cli import main\n"
         "main(['check', '-q', 'corpus/spec/trimmed-nurbs.obj'])\n"
         "main(['upgrade', 'corpus/spec/legacy-bezier-patch-211.obj', '-o', '/dev/null'])\n"
-        "heavy = {'OCP', 'build123d', 'cadquery', 'pymeshlab', 'manifold3d', 'triangle',"
+        "heavy = {'OCP', 'build123d', 'cadquery', 'pymeshlab', 'manifold3d', 'pythoncdt',"
         " 'scipy', 'dask', 'distributed'}\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))\n"
     )

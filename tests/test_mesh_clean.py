@@ -9,7 +9,7 @@ from conftest import SPEC
 import wfbridge
 
 pytest.importorskip("pymeshlab")
-pytest.importorskip("triangle")
+pytest.importorskip("pythoncdt")
 pytest.importorskip("manifold3d")
 
 from wfbridge.converters import manifold as M  # noqa: E402

@@ -2,7 +2,7 @@
 
 Not a test. Run::
 
-    python bench/bench_tessellate.py [--n 40] [--res 2] [--repeat 3]
+    python bench/bench_tessellate.py [--n 40] [--res 2] [--repeat 3] [--case both]
 
 Builds one bicubic B-spline surface with n x n control points (a wavy sheet),
 tessellates it with ``stech cparma res res`` (wfbridge: points, normals and
@@ -11,11 +11,18 @@ surface (exact conversion, ``Geom_BSplineSurface`` face) with OCCT's
 ``BRepMesh_IncrementalMesh`` at the linear deflection that gives the closest
 triangle count, and prints triangles/second of both and their ratio. The best
 of ``--repeat`` runs is taken for each.
+
+``--case plain`` is the untrimmed surface: wfbridge's structured grid (no
+triangulation library involved). ``--case trimmed`` is the same surface trimmed
+to an annulus (exact circles: a rational quadratic ``curv2`` as ``trim`` and one as
+``hole``): wfbridge's constrained Delaunay path (pythoncdt), and the B-rep face of
+``wfbridge.converters.brep.build`` for OCCT. ``both`` (the default) runs the two.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 
@@ -34,6 +41,40 @@ def make_surface(n: int):
     surf = doc.add_surface("bspline", (3, 3), np.arange(n * n), knots, knots,
                            (0, n - 3, 0, n - 3))
     return surf
+
+
+def circle_text(cx: float, cy: float, r: float, first_vp: int, clockwise: bool) -> str:
+    """``vp`` lines and a rational quadratic ``curv2`` (9 points, exact circle)."""
+    w = math.sqrt(0.5)
+    pts = [(1, 0, 1), (1, 1, w), (0, 1, 1), (-1, 1, w), (-1, 0, 1), (-1, -1, w), (0, -1, 1),
+           (1, -1, w), (1, 0, 1)]
+    if clockwise:
+        pts = [(x, -y, ww) for x, y, ww in pts]
+    lines = [f"vp {cx + r * x!r} {cy + r * y!r} {ww!r}" for x, y, ww in pts]
+    refs = " ".join(str(first_vp + k) for k in range(len(pts)))
+    lines += ["cstype rat bspline", "deg 2", f"curv2 {refs}",
+              "parm u 0 0 0 1 1 2 2 3 3 4 4 4", "end"]
+    return "\n".join(lines) + "\n"
+
+
+def make_trimmed_surface(n: int):
+    """The surface of :func:`make_surface` trimmed to an annulus around its centre."""
+    import wfbridge
+
+    x, y = np.meshgrid(np.linspace(0, 100, n), np.linspace(0, 100, n), indexing="xy")
+    z = 5 * np.sin(x / 7.0) * np.cos(y / 11.0)
+    m = n - 3                       # the parameter range is [0, m] x [0, m]
+    c = 0.5 * m
+    text = [circle_text(c, c, 0.45 * m, 1, False), circle_text(c, c, 0.15 * m, 10, True)]
+    xyz = np.stack([x.ravel(), y.ravel(), z.ravel()], 1).tolist()
+    text += [f"v {a!r} {b!r} {h!r}" for a, b, h in xyz]
+    knots = " ".join(f"{k:g}" for k in np.concatenate([[0, 0, 0], np.arange(m + 1),
+                                                         [m] * 3]))
+    refs = " ".join(str(k + 1) for k in range(n * n))
+    text += ["stech cparma 1 1", "cstype bspline", "deg 3 3", f"surf 0 {m} 0 {m} {refs}",
+             f"parm u {knots}", f"parm v {knots}", "trim 0 4 1", "hole 0 4 2", "end"]
+    doc = wfbridge.loads("\n".join(text) + "\n")
+    return doc.surfaces[0]
 
 
 def bench_wfbridge(surf, res: float, repeat: int):
@@ -62,12 +103,22 @@ def occt_mesh(face, deflection: float):
     return (0 if tri is None else tri.NbTriangles()), dt
 
 
-def bench_occt(surf, target: int, repeat: int):
+def occt_face(surf, trimmed: bool):
+    if trimmed:
+        from wfbridge.converters.brep import build
+
+        model = build(surf.doc, polygons=False)
+        (rec,) = model.faces
+        return rec.face
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
     from wfbridge.converters.brep import surface_to_occ
 
     gs = surface_to_occ(surf.geometry().to_nurbs())
-    face = BRepBuilderAPI_MakeFace(gs, 1e-7).Face()
+    return BRepBuilderAPI_MakeFace(gs, 1e-7).Face()
+
+
+def bench_occt(surf, target: int, repeat: int, trimmed: bool = False):
+    face = occt_face(surf, trimmed)
     # find a deflection with about the target triangle count (the count goes roughly
     # with 1 / deflection); a few trials, the closest one is timed
     d = 0.1
@@ -86,27 +137,35 @@ def bench_occt(surf, target: int, repeat: int):
     return n, best, best_d
 
 
+def run_case(a, trimmed: bool, out) -> None:
+    surf = make_trimmed_surface(a.n) if trimmed else make_surface(a.n)
+    n_w, t_w = bench_wfbridge(surf, a.res, a.repeat)
+    what = ("trimmed to an annulus (constrained Delaunay, pythoncdt)" if trimmed
+            else "untrimmed (structured grid)")
+    out.write(f"surface: bicubic B-spline, {a.n} x {a.n} control points, "
+              f"{(a.n - 3) ** 2} patches, {what}\n")
+    out.write(f"wfbridge cparma {a.res:g} {a.res:g}: {n_w} triangles in {t_w:.3f} s = "
+              f"{n_w / t_w:,.0f} triangles/s (points, normals, texture coordinates)\n")
+    try:
+        n_o, t_o, d = bench_occt(surf, n_w, a.repeat, trimmed)
+    except ImportError as exc:
+        out.write(f"OCCT not available: {exc}\n")
+        return
+    out.write(f"OCCT BRepMesh deflection {d:.3g}: {n_o} triangles in {t_o:.3f} s = "
+              f"{n_o / t_o:,.0f} triangles/s\n")
+    out.write(f"ratio wfbridge / OCCT (triangles per second): {(n_w / t_w) / (n_o / t_o):.2f}\n")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=40, help="control points per direction")
     ap.add_argument("--res", type=float, default=2.0, help="cparma ures = vres")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--case", choices=("plain", "trimmed", "both"), default="both")
     a = ap.parse_args(argv)
-    surf = make_surface(a.n)
-    n_w, t_w = bench_wfbridge(surf, a.res, a.repeat)
     out = sys.stdout
-    out.write(f"surface: bicubic B-spline, {a.n} x {a.n} control points, "
-              f"{(a.n - 3) ** 2} patches\n")
-    out.write(f"wfbridge cparma {a.res:g} {a.res:g}: {n_w} triangles in {t_w:.3f} s = "
-              f"{n_w / t_w:,.0f} triangles/s (points, normals, texture coordinates)\n")
-    try:
-        n_o, t_o, d = bench_occt(surf, n_w, a.repeat)
-    except ImportError as exc:
-        out.write(f"OCCT not available: {exc}\n")
-        return 0
-    out.write(f"OCCT BRepMesh deflection {d:.3g}: {n_o} triangles in {t_o:.3f} s = "
-              f"{n_o / t_o:,.0f} triangles/s\n")
-    out.write(f"ratio wfbridge / OCCT (triangles per second): {(n_w / t_w) / (n_o / t_o):.2f}\n")
+    for trimmed in {"plain": (False,), "trimmed": (True,), "both": (False, True)}[a.case]:
+        run_case(a, trimmed, out)
     return 0
 
 

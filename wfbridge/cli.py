@@ -13,7 +13,15 @@ import sys
 from collections.abc import Sequence
 
 from . import __version__
-from .diagnostics import Code, Diagnostic, ObjFileError, Report, Severity, WfbridgeError
+from .diagnostics import (
+    Code,
+    ConversionError,
+    Diagnostic,
+    ObjFileError,
+    Report,
+    Severity,
+    WfbridgeError,
+)
 
 
 def _reader_options(ns: argparse.Namespace) -> dict:
@@ -168,15 +176,35 @@ def _converter(module: str):
 
 
 def cmd_export(ns: argparse.Namespace) -> int:
+    import os
+
+    step = _converter("step")
+    suffix = os.path.splitext(ns.output)[1].lower()
+    problems = []
+    if suffix not in step.FORMATS:
+        problems.append(f"{ns.output}: unknown output format (use "
+                        f"{', '.join(sorted(step.FORMATS))})")
+    if ns.units not in step.UNITS:
+        problems.append(f"--units {ns.units}: use one of {', '.join(step.UNITS)}")
+    if problems:
+        for p in problems:
+            sys.stderr.write(f"wfbridge export: {p}\n")
+        return 2
     try:
         doc, rep = _read(ns.input, ns)
     except ObjFileError as exc:
         sys.stderr.write(f"{exc.diagnostic or exc}\n")
         return 2
-    step = _converter("step")
-    summary = step.export(doc, ns.output, schema=ns.schema, units=ns.units,
-                          sew_tolerance=ns.sew_tolerance, polygons=not ns.no_polygons,
-                          report=rep)
+    try:
+        summary = step.export(doc, ns.output, schema=ns.schema, units=ns.units,
+                              sew_tolerance=ns.sew_tolerance, polygons=not ns.no_polygons,
+                              report=rep)
+    except ConversionError as exc:  # the writer failed: say what else was found, too
+        for d in rep:
+            _print(d, sys.stderr)
+        if exc.diagnostic is None or exc.diagnostic not in rep.errors:
+            sys.stderr.write(f"wfbridge: {exc}\n")
+        return 1
     for d in rep:
         _print(d, sys.stderr)
     sys.stdout.write(f"{summary}\n")

@@ -11,6 +11,7 @@ skipped with the material left uncoloured).
 from __future__ import annotations
 
 import os
+import stat
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -79,14 +80,37 @@ def parse_mtl(text: str) -> dict[str, Material]:
     return out
 
 
-def read_mtl(path: str | os.PathLike) -> dict[str, Material]:
+#: largest ``.mtl`` file read (bytes); a larger one is refused, never read whole.
+MAX_MTL_BYTES = 64 << 20
+
+
+def read_mtl(path: str | os.PathLike, max_bytes: int = MAX_MTL_BYTES) -> dict[str, Material]:
     """Materials of a ``.mtl`` file (UTF-8, undecodable bytes replaced).
 
+    Only a regular file of at most ``max_bytes`` is read: a device, FIFO or
+    directory (``mtllib /dev/zero``) or an oversized file is refused before any
+    read, and the read itself is bounded (a file growing meanwhile).
+
     Raises:
-        OSError: the file cannot be read.
+        OSError: the file cannot be read, is not a regular file or is too large.
     """
-    with open(path, encoding="utf-8", errors="replace") as fh:
-        return parse_mtl(fh.read())
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    fd = os.open(path, flags)
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise OSError(f"{os.fspath(path)!r} is not a regular file")
+        if st.st_size > max_bytes:
+            raise OSError(f"{os.fspath(path)!r} is larger than {max_bytes} bytes")
+        with os.fdopen(fd, "rb", closefd=True) as fh:
+            fd = -1
+            data = fh.read(max_bytes + 1)
+    finally:
+        if fd >= 0:
+            os.close(fd)
+    if len(data) > max_bytes:
+        raise OSError(f"{os.fspath(path)!r} is larger than {max_bytes} bytes")
+    return parse_mtl(data.decode("utf-8", errors="replace"))
 
 
 def resolve_libraries(names: tuple[str, ...], base: str | None) -> list[str]:
@@ -106,12 +130,16 @@ def resolve_libraries(names: tuple[str, ...], base: str | None) -> list[str]:
     return out
 
 
-def material_colours(doc: Document, report: Report | None = None
+def material_colours(doc: Document, report: Report | None = None, *,
+                     root: str | os.PathLike | None = None,
+                     allow_outside_root: bool = False
                      ) -> dict[str, tuple[float, float, float]]:
     """Diffuse colours of the materials a document uses, from its ``mtllib`` libraries.
 
     Libraries are searched in order (the first that defines a name wins), next
-    to the OBJ file. A library that cannot be read gives a BREP_MATERIAL_LIBRARY
+    to the OBJ file. As for ``call``, only files inside ``root`` (default: the
+    OBJ file's folder) are read unless ``allow_outside_root``; only regular
+    files of at most MAX_MTL_BYTES are read. A library that cannot be read gives a BREP_MATERIAL_LIBRARY
     warning, never a failure; so does a used material no library defines.
 
     Returns:
@@ -134,9 +162,15 @@ def material_colours(doc: Document, report: Report | None = None
     materials: dict[str, Material] = {}
     read_any = False
 
+    base = os.path.dirname(os.path.abspath(doc.path)) if doc.path else os.getcwd()
+    top = os.path.realpath(root if root is not None else base)
+
     def load(path: str) -> bool:
+        real = os.path.realpath(path)
+        if not allow_outside_root and os.path.commonpath([top, real]) != top:
+            return False
         try:
-            lib = read_mtl(path)
+            lib = read_mtl(real)
         except OSError:
             return False
         for key, m in lib.items():
@@ -153,7 +187,8 @@ def material_colours(doc: Document, report: Report | None = None
             if not good:
                 report.warning(Code.BREP_MATERIAL_LIBRARY,
                                f"material library {n!r} cannot be read (looked next to the "
-                               "OBJ file); its materials stay uncoloured", loc)
+                               "OBJ file; only regular files of bounded size inside "
+                               f"{top} are read); its materials stay uncoloured", loc)
     out: dict[str, tuple[float, float, float]] = {}
     for name, loc in used.items():
         m = materials.get(name)

@@ -206,7 +206,13 @@ class _Auditor:
                       Severity.WARNING)
             return None
         c = curves2d[piece.curve]
-        geom = c.geometry()
+        try:
+            geom = c.geometry()
+        except WfbridgeError as exc:  # e.g. control points that are not finite
+            self.emit(Code.PIECE_NOT_EVALUABLE, f"{loop.kind}: curv2 {piece.curve + 1} cannot "
+                      f"be evaluated: {_why(exc)}", loop.location, Severity.WARNING)
+            good2d.discard(piece.curve)
+            return None
         lo, hi = geom.range
         span = max(abs(hi - lo), 1.0)
         for u in (piece.u0, piece.u1):
@@ -259,8 +265,13 @@ class _Auditor:
                     self.emit(Code.PIECE_OUTSIDE_CURVE, f"con: parameter {q:g} on side {k} is "
                               f"outside curv2 {c + 1}'s range {lo:g}..{hi:g}", loc)
                     return
-        a = _curve_on_surface(surfaces[con.surf1], curves2d[con.curve1], con.q0_1, con.q1_1)
-        b = _curve_on_surface(surfaces[con.surf2], curves2d[con.curve2], con.q0_2, con.q1_2)
+        try:
+            a = _curve_on_surface(surfaces[con.surf1], curves2d[con.curve1], con.q0_1, con.q1_1)
+            b = _curve_on_surface(surfaces[con.surf2], curves2d[con.curve2], con.q0_2, con.q1_2)
+        except WfbridgeError as exc:
+            self.emit(Code.PIECE_NOT_EVALUABLE, f"con: cannot evaluate its sides: {_why(exc)}",
+                      loc, Severity.WARNING)
+            return
         size = float(np.linalg.norm(np.ptp(np.vstack([a, b]), axis=0))) or 1.0
         res = surfaces[con.surf1].state.merge_resolution
         eps = max(res, 1e-6 * size)
@@ -353,6 +364,10 @@ def _self_intersection(poly: np.ndarray, closed: bool, eps: float) -> np.ndarray
         t = o1[ii, jj] / den if den else 0.0
         return a[jj] + t * d[jj]
     return None
+
+
+def _why(exc: WfbridgeError) -> str:
+    return exc.diagnostic.message if exc.diagnostic is not None else str(exc)
 
 
 def _pt(p) -> str:

@@ -330,7 +330,19 @@ class Direction:
         return e
 
     def valid_range(self) -> tuple[float, float]:
-        """(lo, hi): parm[0]..parm[-1], or x_n..x_(K+1) for bspline."""
+        """(lo, hi): parm[0]..parm[-1], or x_n..x_(K+1) for bspline.
+
+        Raises:
+            FreeformError: (MISSING_PARM) too few parameter values to have a range.
+        """
+        need = 2 * int(self.degree) + 2 if self.is_bspline else 2
+        if self.parm.size < need:
+            from ..diagnostics import Code, Diagnostic, FreeformError, Severity
+
+            d = Diagnostic(Code.MISSING_PARM, Severity.ERROR,
+                           f"{self.cstype} needs at least {need} parm values for a range, "
+                           f"has {self.parm.size}")
+            raise FreeformError(d.message, d)
         if self.is_bspline:
             n = int(self.degree)
             return float(self.parm[n]), float(self.parm[self.parm.size - n - 1])

@@ -37,6 +37,8 @@ __all__ = [
     "SCHEMAS",
     "UNITS",
     "ExportSummary",
+    "check_options",
+    "close_xcaf",
     "export",
     "interface_static",
     "make_xcaf",
@@ -233,7 +235,9 @@ def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, 
     _, metres = UNITS[units]
     doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
     app = XCAFApp_Application.GetApplication_s()
-    app.NewDocument(TCollection_ExtendedString("MDTV-XCAF"), doc)
+    # not app.NewDocument(): through OCP its Handle& output is a *new* document that
+    # stays registered (open) in the process-wide application and is never used;
+    # InitDocument sets up the XCAF tools on our own, unregistered document.
     app.InitDocument(doc)
     XCAFDoc_DocumentTool.SetLengthUnit_s(doc, metres)
     shapes = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
@@ -284,6 +288,19 @@ def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, 
             ctool.SetColor(sub, c, curv)
     shapes.UpdateAssemblies()
     return doc
+
+
+def close_xcaf(doc) -> None:
+    """Close an XCAF document of :func:`make_xcaf` in the process-wide application
+    (else every export leaves one open: a leak in long-lived workers)."""
+    from OCP.XCAFApp import XCAFApp_Application
+
+    app = XCAFApp_Application.GetApplication_s()
+    try:
+        if doc.IsOpened():
+            app.Close(doc)
+    except Exception:  # noqa: BLE001 - closing never hides the export's own outcome
+        pass
 
 
 # --------------------------------------------------------------------------- writers
@@ -424,6 +441,27 @@ class ExportSummary:
                 f"warnings, {self.fixes} fixes)")
 
 
+def check_options(out_path: str | os.PathLike, *, schema: str = "AP214", units: str = "mm"
+                  ) -> tuple[str, str, str]:
+    """Validate export options before any work: (format, schema, units), normalised.
+
+    Used by :func:`export` and by the batch runner (a bad option is a usage error of
+    the whole batch, not a failure of every file).
+
+    Raises:
+        ValueError: unknown extension, schema or units.
+    """
+    out = os.fspath(out_path)
+    fmt = FORMATS.get(os.path.splitext(out)[1].lower())
+    if fmt is None:
+        raise ValueError(f"unknown output format {out!r}: use .step/.stp, .iges/.igs or .brep")
+    if not isinstance(schema, str) or schema.upper() not in SCHEMAS:
+        raise ValueError(f"unknown STEP schema {schema!r}: use one of {', '.join(SCHEMAS)}")
+    if not isinstance(units, str) or units.lower() not in UNITS:
+        raise ValueError(f"unknown units {units!r}: use one of {', '.join(UNITS)}")
+    return fmt, schema.upper(), units.lower()
+
+
 def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
            schema: str = "AP214", units: str = "mm", sew_tolerance: float | None = None,
            polygons: bool = True, report: Report | None = None) -> ExportSummary:
@@ -455,15 +493,7 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
         MissingExtraError: OCP is not installed.
     """
     out = os.fspath(out_path)
-    fmt = FORMATS.get(os.path.splitext(out)[1].lower())
-    if fmt is None:
-        raise ValueError(f"unknown output format {out!r}: use .step/.stp, .iges/.igs or .brep")
-    if schema.upper() not in SCHEMAS:
-        raise ValueError(f"unknown STEP schema {schema!r}: use one of {', '.join(SCHEMAS)}")
-    schema = schema.upper()
-    if units.lower() not in UNITS:
-        raise ValueError(f"unknown units {units!r}: use one of {', '.join(UNITS)}")
-    units = units.lower()
+    fmt, schema, units = check_options(out, schema=schema, units=units)
     report = report if report is not None else Report()
     if not hasattr(doc, "items"):
         import wfbridge
@@ -480,10 +510,13 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
             colours = material_colours(doc, report)
             with _GLOBAL_LOCK:  # the XCAF application is process-wide too
                 xcaf = make_xcaf(model, colours, units)
-                if fmt == "step":
-                    write_step(xcaf, out, schema=schema, units=units)
-                else:
-                    write_iges(xcaf, out, units=units)
+                try:
+                    if fmt == "step":
+                        write_step(xcaf, out, schema=schema, units=units)
+                    else:
+                        write_iges(xcaf, out, units=units)
+                finally:
+                    close_xcaf(xcaf)
     except ConversionError as exc:
         if exc.diagnostic is not None:
             report.add(exc.diagnostic)

@@ -95,18 +95,32 @@ def _job_export(in_path: str, out_path: str, options: dict) -> dict:
     return {"report": report, "details": {"summary": str(summary)}}
 
 
+def _check_export(options: dict, suffix: str) -> None:
+    try:
+        from . import step
+    except ImportError:  # reported per file by _job_export (MissingExtraError)
+        return
+    step.check_options("out" + suffix, schema=options.get("schema", "AP214"),
+                       units=options.get("units", "mm"))
+
+
 @dataclass(frozen=True)
 class Job:
     """A batch job: ``func(in_path, out_path, options) -> dict`` (keys ``report`` and
-    ``details``, both optional) and the default output suffix."""
+    ``details``, both optional) and the default output suffix.
+
+    ``check(options, suffix)``, when given, validates the options once before any
+    file runs and raises ValueError for a bad one (a usage error of the batch, not a
+    failure of every file)."""
 
     name: str
     func: Callable[[str, str, dict], dict]
     suffix: str
+    check: Callable[[dict, str], None] | None = None
 
 
 JOBS: dict[str, Job] = {
-    "export": Job("export", _job_export, ".step"),
+    "export": Job("export", _job_export, ".step", _check_export),
     "upgrade": Job("upgrade", _job_upgrade, ".obj"),
     "tessellate": Job("tessellate", _job_tessellate, ".obj"),
     "clean": Job("clean", _job_clean, ".obj"),
@@ -382,7 +396,7 @@ def run_batch(
         BatchResult (``exit_code`` is 1 when any file failed).
 
     Raises:
-        ValueError: unknown job.
+        ValueError: unknown job, or an option the job's ``check`` refuses.
         MissingExtraError: a dask scheduler without dask installed.
     """
     if job not in JOBS:
@@ -391,6 +405,8 @@ def run_batch(
     if suffix is None:
         fmt = options.pop("format", None)
         suffix = ("." + fmt.lstrip(".")) if fmt else JOBS[job].suffix
+    if JOBS[job].check is not None:
+        JOBS[job].check(options, suffix)
     outdir = Path(outdir)
     files = expand_inputs(inputs, job)
     stream = sys.stderr if progress is True else (progress or None)

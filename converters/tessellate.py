@@ -73,6 +73,15 @@ MAX_CURVE_POINTS = 200_000
 MAX_SURFACE_POINTS = 4_000_000
 MAX_REFINE_PASSES = 10
 MAX_QUADTREE_DEPTH = 14
+#: Bounds on what a technique may ask for (values from the file are capped to these,
+#: with a MESH_TESSELLATION_FAILED warning): samples per curve and grid lines per
+#: surface direction of the parametric techniques, and the finest distance of
+#: ``cspace`` / ``curv`` relative to the element's bounding-box diagonal.
+MAX_TECH_CURVE_POINTS = 4_000
+MAX_TECH_GRID_LINES = 500
+MIN_RELATIVE_SPACE = 1e-2
+MIN_RELATIVE_CHORD = 1e-6
+MIN_ANGLE = 0.5
 
 _STECH_ARGS = {"cparma": 2, "cparmb": 1, "cspace": 1, "curv": 2}
 _CTECH_ARGS = {"cparm": 1, "cspace": 1, "curv": 2}
@@ -121,10 +130,43 @@ def parse_technique(value, kind: str = "stech") -> tuple | None:
 
 def _diag(points: np.ndarray) -> float:
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
     if len(pts) == 0:
         return 1.0
-    d = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
-    return d if d > 0 else 1.0
+    ext = pts.max(axis=0) - pts.min(axis=0)
+    m = float(np.max(np.abs(ext)))
+    if not m > 0 or not math.isfinite(m):
+        return 1.0 if not m > 0 else float(np.finfo(np.float64).max)
+    d = m * float(np.linalg.norm(ext / m))  # scaled: no overflow for huge coordinates
+    return d if math.isfinite(d) and d > 0 else m
+
+
+def _cap_technique(tech: tuple, kind: str, diag: float, nseg: int, degree: int,
+                   report: Report | None, location) -> tuple:
+    """``tech`` with its values bounded so that one element never asks for more than
+    MAX_TECH_CURVE_POINTS samples per curve (MAX_TECH_GRID_LINES per surface direction)
+    or distances finer than MIN_RELATIVE_* x diag; a warning says when it was capped."""
+    name = tech[0]
+    vals = list(tech[1:])
+    nseg = max(1, int(nseg))
+    degree = max(1, int(degree))
+    limit = MAX_TECH_CURVE_POINTS if kind == "ctech" else MAX_TECH_GRID_LINES
+    if name in ("cparm", "cparma", "cparmb"):
+        top = max(1.0, limit / (nseg * degree))
+        vals = [min(x, top) for x in vals]
+    elif name == "cspace":
+        floor = MIN_RELATIVE_SPACE * diag
+        vals[0] = max(vals[0], floor)
+    elif name == "curv":
+        vals[0] = max(vals[0], MIN_RELATIVE_CHORD * diag)
+        vals[1] = max(vals[1], MIN_ANGLE)
+    capped = (name, *vals)
+    if capped != tuple(tech) and report is not None:
+        report.warning(Code.MESH_TESSELLATION_FAILED,
+                       f"{kind} {name} {' '.join(f'{x:g}' for x in tech[1:])} asks for too fine a "
+                       f"tessellation; capped to {kind} {name} "
+                       f"{' '.join(f'{x:g}' for x in vals)}", location)
+    return capped
 
 
 def _default_stech(points: np.ndarray) -> tuple:
@@ -205,8 +247,12 @@ def _sample(
     reverse = len(breaks) > 1 and breaks[-1] < breaks[0]
     b = np.sort(breaks)
     lo, hi = float(b[0]), float(b[-1])
+    capped = False
     if tech is not None and tech[0] == "cparm":
-        n = max(1, int(round(tech[1] * degree)))
+        n = max(1, int(round(min(tech[1] * degree, max_points))))
+        per = max(1, max_points // max(1, len(b) - 1))
+        if n > per:
+            n, capped = per, True
         if n > 1:
             f = np.arange(1, n) / n
             mids = (b[:-1, None] + (b[1:, None] - b[:-1, None]) * f[None, :]).ravel()
@@ -223,7 +269,6 @@ def _sample(
         t = t[keep]
         t[-1] = hi
     adaptive = tech is not None and tech[0] in ("cspace", "curv")
-    capped = False
     if adaptive or uv_scale is not None or length is not None:
         for _ in range(60):
             if len(t) >= max_points:
@@ -353,6 +398,10 @@ def _geometry_or_fail(el, report: Report | None):
     except WfbridgeError as exc:
         raise ConversionError(f"{el.keyword} at {el.location}: cannot be evaluated: {exc}",
                               exc.diagnostic) from exc
+    except (IndexError, ValueError, ZeroDivisionError, FloatingPointError) as exc:
+        # malformed element (e.g. a curv2 without `parm u`): not a crash
+        raise ConversionError(f"{el.keyword} at {el.location}: cannot be evaluated: "
+                              f"{exc or type(exc).__name__}") from exc
 
 
 def _surface_curve_funcs(geom, g2):
@@ -570,7 +619,8 @@ def _min_scaled_distance(points: np.ndarray, scale: np.ndarray, a: np.ndarray,
 
 
 def _cparma_lines(breaks: np.ndarray, res: float, degree: int) -> np.ndarray:
-    n = max(1, int(round(res * degree)))
+    n = max(1, int(round(min(res * degree, MAX_TECH_GRID_LINES))))
+    n = min(n, max(1, MAX_TECH_GRID_LINES // max(1, len(breaks) - 1)))
     f = np.arange(n) / n
     lines = (breaks[:-1, None] + (breaks[1:, None] - breaks[:-1, None]) * f[None, :]).ravel()
     return np.concatenate([lines, breaks[-1:]])
@@ -878,6 +928,11 @@ def tessellate_surface(
     ub, vb = geom.patches
     ub = np.asarray(ub, dtype=np.float64)
     vb = np.asarray(vb, dtype=np.float64)
+    diag = _diag(geom.points)
+    nseg = max(len(ub), len(vb)) - 1
+    deg = max(geom.degrees)
+    stech_t = _cap_technique(stech_t, "stech", diag, nseg, deg, report, loc)
+    ctech_t = _cap_technique(ctech_t, "ctech", diag, nseg, deg, report, loc)
     s0, s1, t0, t1 = geom.range
     if not (s1 > s0 and t1 > t0):
         raise ConversionError(f"surf at {loc}: empty range {geom.range}")
@@ -1195,6 +1250,9 @@ def _finish(surface, geom, uv, tris, stech, ctech, structured, tags, boundary, k
     tags = {k: int(remap[v]) for k, v in tags.items() if remap[v] >= 0}
     u, v = uv[:, 0], uv[:, 1]
     pts = geom.evaluate(u, v)
+    if not np.isfinite(pts).all():
+        raise ConversionError(f"surf at {surface.location}: the surface does not evaluate to "
+                              "finite points (rational weights 0 or of mixed sign?)")
     tex = geom.texture(u, v)
     nrm = geom.vertex_normals(u, v)
     nrm = _fill_normals(pts, tris, nrm)
@@ -1216,6 +1274,8 @@ def tessellate_curve(curve, *, ctech=None, default_ctech=None, report: Report | 
         or parse_technique(default_ctech, "ctech") \
         or ("curv", DEFAULT_RELATIVE_DISTANCE * _diag(geom.points), DEFAULT_ANGLE)
     tech = parse_technique(tech, "ctech")
+    tech = _cap_technique(tech, "ctech", _diag(geom.points), len(geom.segment_breaks()) - 1,
+                          geom.degree, report, curve.location)
     doc = curve.doc
     refs = curve.special_points
     extra = np.asarray(doc.vp[refs, 0], dtype=np.float64) if len(refs) else None
@@ -1458,12 +1518,20 @@ def _con_forced(doc, surfaces, meshes_opts, report):
         params = []
         for surf, geom, kc, q0, q1, back in ((s1, g1, k1, con.q0_1, con.q1_1, None),
                                              (s2, g2, k2, con.q0_2, con.q1_2, to1)):
-            stech = meshes_opts["stech"] or surf.state.stech or meshes_opts["default_stech"] \
-                or _default_stech(geom.points)
-            stech = parse_technique(stech, "stech")
-            ct = meshes_opts["ctech"] or surf.state.ctech or meshes_opts["default_ctech"] \
-                or _ctech_from_stech(stech)
-            ct = parse_technique(ct, "ctech")
+            try:
+                stech = meshes_opts["stech"] or surf.state.stech \
+                    or meshes_opts["default_stech"] or _default_stech(geom.points)
+                stech = parse_technique(stech, "stech")
+                ct = meshes_opts["ctech"] or surf.state.ctech or meshes_opts["default_ctech"] \
+                    or _ctech_from_stech(stech)
+                ct = parse_technique(ct, "ctech")
+            except ValueError:
+                # the surface itself reports its invalid technique
+                break
+            diag = _diag(geom.points)
+            nseg = max(len(geom.patches[0]), len(geom.patches[1])) - 1
+            stech = _cap_technique(stech, "stech", diag, nseg, max(geom.degrees), None, None)
+            ct = _cap_technique(ct, "ctech", diag, nseg, max(geom.degrees), None, None)
             uvf, evalf, tanf = _surface_curve_funcs(geom, kc)
             extra_len = stech[1] if stech[0] == "cspace" else None
             own = curves2d[con.curve1 if back is None else con.curve2]
@@ -1471,6 +1539,11 @@ def _con_forced(doc, surfaces, meshes_opts, report):
                            extra=_curve_sp_params(doc, own), uvf=uvf, length=extra_len,
                            surface_eval=geom.evaluate)
             params.append(t if back is None else back(t))
+        if len(params) < 2:
+            if report is not None:
+                report.warning(Code.MESH_TESSELLATION_FAILED,
+                               "con ignored: invalid technique", con.location)
+            continue
         t = np.unique(np.concatenate(params))
         span = abs(con.q1_1 - con.q0_1)
         keep = np.concatenate([[True], np.diff(t) > 1e-9 * span])

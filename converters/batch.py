@@ -20,14 +20,25 @@ from __future__ import annotations
 import glob
 import json
 import os
+import stat
 import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from wfbridge.diagnostics import MissingExtraError, Report, WfbridgeError
+from wfbridge.diagnostics import (
+    Code,
+    Diagnostic,
+    Location,
+    MissingExtraError,
+    ObjFileError,
+    Report,
+    Severity,
+    WfbridgeError,
+)
 
 __all__ = [
     "JOBS",
@@ -137,16 +148,26 @@ def register_job(name: str, func: Callable[[str, str, dict], dict], suffix: str 
     JOBS[name] = Job(name, func, suffix)
 
 
-def run_one(job: str, in_path: str, out_path: str, options: dict) -> dict:
-    """Run one file; never raises (a failure is an outcome)."""
+def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
+    """Run one file; never raises (a failure is an outcome).
+
+    ``job`` is a :class:`Job` or a name in this process's JOBS. run_batch passes the
+    Job itself, so that a job registered in the parent also runs in spawned worker
+    processes (its function must be importable there, i.e. defined in a module).
+    """
     t0 = time.perf_counter()
     out = {"input": in_path, "output": out_path, "status": "ok", "error": None,
            "error_type": None, "code": None, "diagnostics": [], "details": {}}
     try:
-        if job not in JOBS:
+        if isinstance(job, Job):
+            func = job.func
+        elif job in JOBS:
+            func = JOBS[job].func
+        else:
             raise ValueError(f"unknown job {job!r}")
+        _check_input(in_path)
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
-        res = JOBS[job].func(in_path, out_path, dict(options or {})) or {}
+        res = func(in_path, out_path, dict(options or {})) or {}
         report = res.get("report")
         if report is not None:
             out["diagnostics"] = _diagnostics(report)
@@ -167,6 +188,24 @@ def run_one(job: str, in_path: str, out_path: str, options: dict) -> dict:
     if not os.path.exists(out_path):
         out["output"] = None
     return out
+
+
+def _check_input(in_path: str) -> None:
+    """Refuse what is not a regular file before a job opens it: a dangling link, a
+    folder, a FIFO (whose open would block the worker forever) or a device.
+
+    Raises:
+        ObjFileError: FILE_UNREADABLE, missing, dangling or not a regular file.
+    """
+    try:
+        st = os.stat(in_path)  # follows links; a dangling one raises FileNotFoundError
+        why = None if stat.S_ISREG(st.st_mode) else "not a regular file"
+    except OSError as exc:
+        why = exc.strerror or str(exc)
+    if why is not None:
+        diag = Diagnostic(Code.FILE_UNREADABLE, Severity.ERROR, f"cannot read {in_path}: {why}",
+                          Location(str(in_path), 0, 0))
+        raise ObjFileError(str(diag), diag)
 
 
 # --------------------------------------------------------------------------- inputs
@@ -194,13 +233,16 @@ def expand_inputs(inputs: Iterable[str | os.PathLike], job: str = "upgrade"
         s = str(item)
         p = Path(s)
         if p.is_dir():
-            files = sorted(f for f in p.rglob("*") if f.is_file() and f.suffix.lower() in exts)
+            # everything but folders: a dangling link, a FIFO or an unreadable file is
+            # kept and becomes a failed outcome, never dropped silently
+            files = sorted(f for f in p.rglob("*")
+                           if f.suffix.lower() in exts and not f.is_dir())
             for f in files:
                 add(f, str(f.relative_to(p).with_suffix("")))
         elif any(ch in s for ch in "*?["):
             for f in sorted(glob.glob(s, recursive=True)):
                 fp = Path(f)
-                if fp.is_file():
+                if not fp.is_dir():
                     add(fp, fp.stem)
         else:
             add(p, p.stem)       # a missing file is reported as a failure later
@@ -361,6 +403,72 @@ def _executor(jobs: int, scheduler):
     return ex, lambda: ex.shutdown(wait=True, cancel_futures=True), None
 
 
+def _failed_marker(out_path: str) -> str:
+    """The hidden file next to an output that says its last run failed."""
+    d, name = os.path.split(out_path)
+    return os.path.join(d, f".{name}.wfbridge-failed")
+
+
+def _mark(out_path: str, o: dict) -> None:
+    """Keep the failed marker of an output in step with its last outcome (so that
+    ``skip_existing`` never skips a file whose previous run failed)."""
+    marker = _failed_marker(out_path)
+    try:
+        if o["status"] == "failed":
+            if os.path.exists(out_path):
+                with open(marker, "w", encoding="utf-8") as fh:
+                    json.dump({"input": o["input"], "error": o["error"]}, fh, default=str)
+                    fh.write("\n")
+            elif os.path.lexists(marker):
+                os.remove(marker)
+        elif o["status"] == "ok" and os.path.lexists(marker):
+            os.remove(marker)
+    except OSError:  # the marker is advisory; the outcome itself is what counts
+        pass
+
+
+def _worker_failed(path: str, exc: BaseException) -> dict:
+    return {"input": path, "output": None, "status": "failed",
+            "error": f"worker failed: {exc}", "error_type": type(exc).__name__,
+            "code": None, "diagnostics": [], "details": {}, "seconds": 0.0}
+
+
+def _run_isolated(job_ref: Job, items, options):
+    """Run files lost by a broken process pool one at a time in a single-worker pool,
+    so that a worker death is the outcome of the file that caused it only.
+
+    Yields:
+        (index, outcome).
+    """
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = mp.get_context("spawn")
+    ex = None
+    try:
+        for k, path, out_path in items:
+            if ex is None:
+                ex = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+            try:
+                o = ex.submit(run_one, job_ref, path, out_path, options).result()
+            except BrokenProcessPool as exc:
+                o = _worker_failed(path, exc)
+                o["error"] = ("worker process died while converting this file "
+                              f"(out of memory or a crash in native code): {exc}")
+                ex.shutdown(wait=True, cancel_futures=True)
+                ex = None
+                if not os.path.exists(out_path):
+                    o["output"] = None
+                else:
+                    o["output"] = out_path
+            except Exception as exc:  # noqa: BLE001 - still one file's outcome
+                o = _worker_failed(path, exc)
+            yield k, o
+    finally:
+        if ex is not None:
+            ex.shutdown(wait=True, cancel_futures=True)
+
+
 def run_batch(
     job: str,
     inputs: list[str],
@@ -382,7 +490,9 @@ def run_batch(
         inputs: files, folders (searched recursively) and glob patterns.
         outdir: output folder; outputs keep the folder structure of folder inputs.
         jobs: worker processes (1 runs in this process).
-        skip_existing: leave out files whose output exists (outcome ``skipped``).
+        skip_existing: leave out files whose output exists (outcome ``skipped``),
+            unless their last run failed (a hidden ``.NAME.wfbridge-failed`` marker
+            next to the output records that).
         report_path: write the JSON report (each file's outcome and diagnostics) here.
         scheduler: dask scheduler address ``tcp://host:port``, a ``Client``, or
             ``"local"`` for an in-process cluster; None uses worker processes.
@@ -415,7 +525,9 @@ def run_batch(
     todo = []
     for k, (path, stem) in enumerate(files):
         out_path = str(outdir / (stem + suffix))
-        if skip_existing and os.path.exists(out_path):
+        # a file whose previous run failed is never skipped, even if it left an output
+        if skip_existing and os.path.exists(out_path) and not os.path.exists(
+                _failed_marker(out_path)):
             outcomes[k] = {"input": path, "output": out_path, "status": "skipped",
                            "error": None, "error_type": None, "code": None,
                            "diagnostics": [], "details": {}, "seconds": 0.0}
@@ -426,6 +538,20 @@ def run_batch(
     failed = 0
     workers = 1 if jobs <= 1 and scheduler is None else max(1, jobs)
     result = BatchResult(job, [], 0.0, workers, None)
+    job_ref = JOBS[job]
+
+    def record(k: int, o: dict) -> None:
+        nonlocal done, failed
+        outcomes[k] = o
+        done += 1
+        failed += o["status"] == "failed"
+        _mark(todo_out[k], o)
+        if on_result is not None:
+            on_result(o)
+        if bar is not None:
+            bar.update(done, failed, os.path.basename(o["input"]))
+
+    todo_out = {k: out_path for k, _, out_path in todo}
     if todo:
         ex, close, desc = _executor(jobs, scheduler)
         result.scheduler = desc
@@ -435,26 +561,32 @@ def run_batch(
                 result.workers = len(client.scheduler_info()["workers"])
             except Exception:  # noqa: BLE001 - informative only
                 pass
+        lost: list[tuple[int, str, str]] = []
         try:
-            futures = {ex.submit(run_one, job, path, out_path, options): k
-                       for k, path, out_path in todo}
+            futures = {}
+            for k, path, out_path in todo:
+                try:
+                    futures[ex.submit(run_one, job_ref, path, out_path, options)] = (
+                        k, path, out_path)
+                except BrokenProcessPool:
+                    lost.append((k, path, out_path))
             for fut in as_completed(futures):
-                k = futures[fut]
+                k, path, out_path = futures[fut]
                 try:
                     o = fut.result()
+                except BrokenProcessPool:
+                    # some worker died (OOM kill, native crash): which file did it is
+                    # unknown; every file the pool lost is run again in isolation
+                    lost.append((k, path, out_path))
+                    continue
                 except Exception as exc:  # a worker died: still one file's outcome
-                    o = {"input": files[k][0], "output": None, "status": "failed",
-                         "error": f"worker failed: {exc}", "error_type": type(exc).__name__,
-                         "code": None, "diagnostics": [], "details": {}, "seconds": 0.0}
-                outcomes[k] = o
-                done += 1
-                failed += o["status"] == "failed"
-                if on_result is not None:
-                    on_result(o)
-                if bar is not None:
-                    bar.update(done, failed, os.path.basename(o["input"]))
+                    o = _worker_failed(path, exc)
+                record(k, o)
         finally:
             close()
+        if lost:
+            for k, o in _run_isolated(job_ref, sorted(lost), options):
+                record(k, o)
     elif bar is not None:
         bar.update(done, failed, "", force=True)
     result.outcomes = [o for o in outcomes if o is not None]

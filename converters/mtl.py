@@ -139,8 +139,8 @@ def material_colours(doc: Document, report: Report | None = None, *,
     Libraries are searched in order (the first that defines a name wins), next
     to the OBJ file. As for ``call``, only files inside ``root`` (default: the
     OBJ file's folder) are read unless ``allow_outside_root``; only regular
-    files of at most MAX_MTL_BYTES are read. A library that cannot be read gives a BREP_MATERIAL_LIBRARY
-    warning, never a failure; so does a used material no library defines.
+    files of at most MAX_MTL_BYTES are read. A library that cannot be read gives a
+    BREP_MATERIAL_LIBRARY warning, never a failure; so does a used material no library defines.
 
     Returns:
         {material name: (r, g, b)} for the materials that have a ``Kd`` colour.

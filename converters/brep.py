@@ -422,6 +422,30 @@ def _explore(shape, kind, avoid=None) -> list:
     return out
 
 
+def _sewing_lost(sew, result, faces: list) -> int:
+    """How many of ``faces`` sewing dropped: degenerated (a tolerance as large as the
+    face collapses it) or missing from the sewn shape. Never silent data loss: the
+    caller keeps the faces unsewn with a BREP_SEW error instead."""
+    k = occ()
+    degenerated = 0
+    for f in faces:
+        try:
+            if sew.IsDegenerated(f):
+                degenerated += 1
+        except Exception as exc:  # noqa: BLE001 - a query only
+            if not is_kernel_error(exc):
+                raise
+    if result is None or result.IsNull():
+        return len(faces)
+    missing = len(faces) - len(_explore(result, k.TopAbs_FACE))
+    return max(degenerated, missing, 0)
+
+
+def _lost_message(tol: float, lost: int, total: int) -> str:
+    return (f"sewing with tolerance {tol:g} collapsed {lost} of {total} faces (a merging "
+            "resolution or sewing tolerance as large as the faces?); faces kept unsewn")
+
+
 # --------------------------------------------------------------------------- loops
 
 
@@ -1132,6 +1156,12 @@ class _Builder:
             for r in recs:
                 part.add(r.face, r.material)
             return
+        lost = _sewing_lost(sew, result, [r.face for r in recs])
+        if lost:
+            self.report.error(Code.BREP_SEW, _lost_message(tol, lost, len(recs)), where)
+            for r in recs:
+                part.add(r.face, r.material)
+            return
         by_face = {}
         for r in recs:
             new = r.face
@@ -1290,6 +1320,13 @@ class _Builder:
             kernel_call("polygon sewing", NOWHERE, sew.Perform, code=Code.BREP_SEW)
         except ConversionError as exc:
             self.report.error(Code.BREP_SEW, f"part {part.label}: {_plain(exc)}; faces unsewn")
+            for f, m in items:
+                part.add(f, m)
+            return
+        lost = _sewing_lost(sew, sew.SewedShape(), [f for f, _ in items])
+        if lost:
+            self.report.error(Code.BREP_SEW,
+                              f"part {part.label}: {_lost_message(tol, lost, len(items))}")
             for f, m in items:
                 part.add(f, m)
             return

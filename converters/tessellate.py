@@ -69,16 +69,17 @@ DEFAULT_RELATIVE_DISTANCE = 1e-3
 DEFAULT_ANGLE = 10.0
 
 #: Safety limits for data from strangers.
-MAX_CURVE_POINTS = 200_000
-MAX_SURFACE_POINTS = 4_000_000
+MAX_CURVE_POINTS = 5_000
+MAX_SURFACE_POINTS = 400_000
 MAX_REFINE_PASSES = 10
 MAX_QUADTREE_DEPTH = 14
+MAX_QUADTREE_LEAVES = 100_000
 #: Bounds on what a technique may ask for (values from the file are capped to these,
 #: with a MESH_TESSELLATION_FAILED warning): samples per curve and grid lines per
 #: surface direction of the parametric techniques, and the finest distance of
 #: ``cspace`` / ``curv`` relative to the element's bounding-box diagonal.
-MAX_TECH_CURVE_POINTS = 4_000
-MAX_TECH_GRID_LINES = 500
+MAX_TECH_CURVE_POINTS = 1_000
+MAX_TECH_GRID_LINES = 300
 MIN_RELATIVE_SPACE = 1e-2
 MIN_RELATIVE_CHORD = 1e-6
 MIN_ANGLE = 0.5
@@ -151,6 +152,8 @@ def _cap_technique(tech: tuple, kind: str, diag: float, nseg: int, degree: int,
     nseg = max(1, int(nseg))
     degree = max(1, int(degree))
     limit = MAX_TECH_CURVE_POINTS if kind == "ctech" else MAX_TECH_GRID_LINES
+    if name == "cparmb":
+        limit //= 4   # edge-length refinement: several points per grid cell
     if name in ("cparm", "cparma", "cparmb"):
         top = max(1.0, limit / (nseg * degree))
         vals = [min(x, top) for x in vals]
@@ -250,7 +253,7 @@ def _sample(
     capped = False
     if tech is not None and tech[0] == "cparm":
         n = max(1, int(round(min(tech[1] * degree, max_points))))
-        per = max(1, max_points // max(1, len(b) - 1))
+        per = max(1, min(max_points, MAX_TECH_CURVE_POINTS) // max(1, len(b) - 1))
         if n > per:
             n, capped = per, True
         if n > 1:
@@ -683,8 +686,10 @@ def _quadtree(geom, ub, vb, tech, bbox, report, location) -> np.ndarray:
             split_v |= centre
         tiny_u = (u1 - u0) <= 1e-9 * max(1.0, abs(float(ub[-1] - ub[0])))
         tiny_v = (v1 - v0) <= 1e-9 * max(1.0, abs(float(vb[-1] - vb[0])))
-        split_u &= ~tiny_u
-        split_v &= ~tiny_v
+        # a pole (rational weights 0 or of mixed sign) is not refined towards
+        finite = np.isfinite(p).all(axis=(1, 2))
+        split_u &= ~tiny_u & finite
+        split_v &= ~tiny_v & finite
         keep = ~(split_u | split_v)
         done.append(active[keep])
         nxt = []
@@ -710,7 +715,7 @@ def _quadtree(geom, ub, vb, tech, bbox, report, location) -> np.ndarray:
                     np.stack([a[:, 0], mu, mv, a[:, 3]], 1),
                     np.stack([mu, a[:, 1], mv, a[:, 3]], 1)]
         active = np.concatenate(nxt) if nxt else np.zeros((0, 4))
-        if sum(len(d) for d in done) + len(active) > MAX_SURFACE_POINTS // 2:
+        if sum(len(d) for d in done) + len(active) > MAX_QUADTREE_LEAVES:
             if report is not None:
                 report.warning(Code.MESH_TESSELLATION_FAILED,
                                "quadtree refinement stopped at the size limit", location)
@@ -919,6 +924,13 @@ def tessellate_surface(
     doc = surface.doc
     loc = surface.location
     geom = _geometry_or_fail(surface, report)
+    w = getattr(geom, "weights", None)
+    if w is not None and len(np.ravel(w)):
+        w = np.asarray(w, dtype=np.float64)
+        if not (np.all(w > 0) or np.all(w < 0)):
+            # the denominator reaches 0 on the surface: a pole, no finite tessellation
+            raise ConversionError(f"surf at {loc}: rational weights are 0 or of mixed sign "
+                                  "(the surface has a pole); not tessellated")
     stech_t = parse_technique(stech, "stech") or surface.state.stech \
         or parse_technique(default_stech, "stech") or _default_stech(geom.points)
     stech_t = parse_technique(stech_t, "stech")

@@ -470,10 +470,55 @@ def _loop_polyline(surface, loop, geom, ctech, doc, extra_len, uv_scale, report,
                 report.warning(Code.MESH_TRIM_FAILED,
                                f"{loop.kind} loop does not close; closed with a straight edge",
                                loop.location)
+    s0, s1, t0, t1 = geom.range
+    tol = 1e-9 * max(1.0, s1 - s0, t1 - t0)
+    if len(uv) and ((uv[:, 0] < s0 - tol).any() or (uv[:, 0] > s1 + tol).any()
+                    or (uv[:, 1] < t0 - tol).any() or (uv[:, 1] > t1 + tol).any()):
+        if report is not None:
+            report.warning(Code.MESH_TRIM_FAILED,
+                           f"{loop.kind} loop leaves the surface's range "
+                           f"u {s0:g}..{s1:g}, v {t0:g}..{t1:g}; clipped to the range",
+                           loop.location)
+        uv = _clip_to_range(uv, (s0, s1, t0, t1), closed)
     if closed and len(uv) < 3:
         raise ConversionError(f"{loop.kind} at {loop.location}: its approximation has only "
                               f"{len(uv)} point(s); use a finer ctech")
     return _Polyline(uv, closed, loop.kind, [None] * len(uv))
+
+
+def _clip_to_range(uv: np.ndarray, rng, closed: bool) -> np.ndarray:
+    """A polyline clipped to the range rectangle: Sutherland-Hodgman for a closed loop,
+    clamping for an open one; consecutive duplicates removed."""
+    s0, s1, t0, t1 = rng
+    if not closed:
+        out = np.stack([np.clip(uv[:, 0], s0, s1), np.clip(uv[:, 1], t0, t1)], axis=1)
+    else:
+        pts = [tuple(p) for p in uv]
+        for axis, bound, keep_ge in ((0, s0, True), (0, s1, False), (1, t0, True),
+                                     (1, t1, False)):
+            if not pts:
+                break
+            res = []
+            for i, cur in enumerate(pts):
+                prev = pts[i - 1]
+                cin = cur[axis] >= bound if keep_ge else cur[axis] <= bound
+                pin = prev[axis] >= bound if keep_ge else prev[axis] <= bound
+                if cin != pin:
+                    d = cur[axis] - prev[axis]
+                    f = (bound - prev[axis]) / d if d != 0 else 0.0
+                    x = (prev[0] + f * (cur[0] - prev[0]), prev[1] + f * (cur[1] - prev[1]))
+                    x = (bound, x[1]) if axis == 0 else (x[0], bound)
+                    res.append(x)
+                if cin:
+                    res.append(cur)
+            pts = res
+        out = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    if len(out) > 1:
+        keep = np.concatenate([[True], np.any(np.diff(out, axis=0) != 0, axis=1)])
+        out = out[keep]
+        if closed and len(out) > 1 and np.all(out[-1] == out[0]):
+            out = out[:-1]
+    return out
 
 
 def _range_polyline(geom, border, ctech, explicit: bool, extra_len, uv_scale,

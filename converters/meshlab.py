@@ -195,9 +195,15 @@ def to_meshset(doc):
         info.has_colors = True
         col = np.clip(doc.v_color, 0, 1)
         kw["v_color_matrix"] = np.concatenate([col, np.ones((len(v), 1))], axis=1)
-    mesh = pm.Mesh(vertex_matrix=np.ascontiguousarray(v),
-                   face_matrix=np.ascontiguousarray(corners[:, :, 0], dtype=np.int32),
-                   f_scalar_array=fstate.astype(np.float64) + 1.0, **kw)
+    if len(v) == 0 or len(corners) == 0:
+        raise ConversionError("no faces to work on (the input has no polygons, or every "
+                              "free-form surface was left out)")
+    try:
+        mesh = pm.Mesh(vertex_matrix=np.ascontiguousarray(v),
+                       face_matrix=np.ascontiguousarray(corners[:, :, 0], dtype=np.int32),
+                       f_scalar_array=fstate.astype(np.float64) + 1.0, **kw)
+    except Exception as exc:  # PyMeshLabException: not a Python error of ours
+        raise ConversionError(f"pymeshlab cannot build the mesh: {exc}") from exc
     ms = pm.MeshSet()
     ms.add_mesh(mesh)
     return ms, info
@@ -290,6 +296,11 @@ def load(path: str | os.PathLike):
 
             doc = tessellate(doc)
         return doc
+    if not os.path.isfile(p):
+        import errno
+
+        code = errno.EISDIR if os.path.isdir(p) else errno.ENOENT
+        raise OSError(code, f"{os.strerror(code)}: {p}")
     pm = require("pymeshlab", EXTRA)
     ms = pm.MeshSet()
     try:

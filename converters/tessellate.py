@@ -989,7 +989,9 @@ def tessellate_surface(
     nseg = max(len(ub), len(vb)) - 1
     deg = max(geom.degrees)
     stech_t = _cap_technique(stech_t, "stech", diag, nseg, deg, report, loc)
-    ctech_t = _cap_technique(ctech_t, "ctech", diag, nseg, deg, report, loc)
+    # a ctech that follows the stech is capped with it (one warning, the stech's)
+    ctech_t = _cap_technique(ctech_t, "ctech", diag, nseg, deg,
+                             report if explicit_ctech else None, loc)
     s0, s1, t0, t1 = geom.range
     if not (s1 > s0 and t1 > t0):
         raise ConversionError(f"surf at {loc}: empty range {geom.range}")

@@ -528,18 +528,10 @@ class Surface(Element):
 
 
 def expected_points(d: Direction) -> int:
-    """Control points one direction needs for its parm count (REFERENCE.md section 5)."""
-    p, n = len(d.parm), d.degree
-    if d.cstype == "bspline":
-        return p - n - 1
-    if d.cstype == "bezier":
-        return (p - 1) * n + 1
-    if d.cstype == "cardinal":
-        return p + 2
-    if d.cstype == "taylor":
-        return (p - 1) * (n + 1)
-    step = int(d.step) if d.step else 0
-    return (p - 2) * step + n + 1
+    """Control points one direction needs for its parm count (REFERENCE.md section 5);
+    -1 when it cannot be known (a bmatrix without step)."""
+    n = d.expected_points()
+    return -1 if n is None else n
 
 
 def _need_doc(el: Element) -> Document:

@@ -147,13 +147,9 @@ class NurbsSurface:
         return homogeneous(np.asarray(self.poles, dtype=np.float64), self.weights)
 
     def _params(self, u, v):
-        from .freeform.ops import as_params
+        from .freeform.ops import as_surface_params
 
-        u = as_params(u)
-        v = as_params(v)
-        if u.shape != v.shape:
-            u, v = (x.ravel() for x in np.broadcast_arrays(u, v))
-        return u, v
+        return as_surface_params(u, v)
 
     def evaluate(self, u, v) -> np.ndarray:
         """Points at parameters (u, v) (same shape, flattened): (m, 3)."""

@@ -64,6 +64,15 @@ def as_params(u) -> np.ndarray:
     return u.ravel()
 
 
+def as_surface_params(u, v) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v) flattened to two 1-D arrays of one length (broadcast when shapes differ)."""
+    u = as_params(u)
+    v = as_params(v)
+    if u.shape != v.shape:
+        u, v = (x.ravel() for x in np.broadcast_arrays(u, v))
+    return u, v
+
+
 def curve_combine(h: np.ndarray, first: np.ndarray, vals: np.ndarray) -> np.ndarray:
     """sum_k vals[m, k] h[first[m] + k] -> (m, c)."""
     idx = first[:, None] + np.arange(vals.shape[1])

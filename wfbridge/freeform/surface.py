@@ -11,7 +11,7 @@ from .checks import Problem, check_direction, check_range
 from .convert import direction_poles
 from .curve import _validate_range, raise_first
 from .ops import (
-    as_params,
+    as_surface_params,
     cartesian,
     fail,
     homogeneous,
@@ -138,11 +138,7 @@ class FreeformSurface:
     # -- evaluation ------------------------------------------------------------------
 
     def _params(self, u, v) -> tuple[np.ndarray, np.ndarray]:
-        u = as_params(u)
-        v = as_params(v)
-        if u.shape != v.shape:
-            u, v = (x.ravel() for x in np.broadcast_arrays(u, v))
-        return u, v
+        return as_surface_params(u, v)
 
     def evaluate(self, u, v) -> np.ndarray:
         """Points at global parameters (u, v) (same shape, flattened): (m, 3)."""

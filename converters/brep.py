@@ -169,22 +169,21 @@ def _conversion_error(code: Code, message: str, location: Location) -> Conversio
 # --------------------------------------------------------------------------- geometry
 
 
-def _real_array(values: Iterable[float]):
-    k = occ()
-    values = [float(x) for x in values]
-    arr = k.TColStd_Array1OfReal(1, len(values))
+def _array1(cls_name: str, convert, values: Iterable):
+    """A 1-based OCCT TColStd array of the given class from Python values."""
+    values = [convert(x) for x in values]
+    arr = getattr(occ(), cls_name)(1, len(values))
     for i, x in enumerate(values, 1):
         arr.SetValue(i, x)
     return arr
+
+
+def _real_array(values: Iterable[float]):
+    return _array1("TColStd_Array1OfReal", float, values)
 
 
 def _int_array(values: Iterable[int]):
-    k = occ()
-    values = [int(x) for x in values]
-    arr = k.TColStd_Array1OfInteger(1, len(values))
-    for i, x in enumerate(values, 1):
-        arr.SetValue(i, x)
-    return arr
+    return _array1("TColStd_Array1OfInteger", int, values)
 
 
 def _clamp_multiplicities(mults: np.ndarray, degree: int) -> np.ndarray:

@@ -311,6 +311,18 @@ def _fail(message: str, path: str) -> ConversionError:
     return ConversionError(str(d), d)
 
 
+def _transfer(fmt: str, path, transfer, *args) -> None:
+    """Run a writer's Transfer; a kernel failure or a False result is BREP_WRITE_FAILED."""
+    try:
+        ok = transfer(*args)
+    except Exception as exc:
+        if not _brep.is_kernel_error(exc):
+            raise
+        raise _fail(f"{fmt} transfer failed: {type(exc).__name__}: {exc}", path) from exc
+    if not ok:
+        raise _fail(f"{fmt} transfer failed", path)
+
+
 def write_step(xcaf, path: str, *, schema: str = "AP214", units: str = "mm") -> None:
     """Write an XCAF document to STEP with names, colours and p-curves.
 
@@ -336,14 +348,8 @@ def write_step(xcaf, path: str, *, schema: str = "AP214", units: str = "mm") -> 
         writer.SetColorMode(True)
         writer.SetNameMode(True)
         writer.SetLayerMode(False)
-        try:
-            ok = writer.Transfer(xcaf, STEPControl_StepModelType.STEPControl_AsIs)
-        except Exception as exc:
-            if not _brep.is_kernel_error(exc):
-                raise
-            raise _fail(f"STEP transfer failed: {type(exc).__name__}: {exc}", path) from exc
-        if not ok:
-            raise _fail("STEP transfer failed", path)
+        _transfer("STEP", path, writer.Transfer, xcaf,
+                  STEPControl_StepModelType.STEPControl_AsIs)
         status = writer.Write(os.fspath(path))
     if status != IFSelect_ReturnStatus.IFSelect_RetDone:
         raise _fail(f"STEP write failed ({status.name})", path)
@@ -365,14 +371,7 @@ def write_iges(xcaf, path: str, *, units: str = "mm") -> None:
         writer = IGESCAFControl_Writer(XSControl_WorkSession(), False)
         writer.SetColorMode(True)
         writer.SetNameMode(True)
-        try:
-            ok = writer.Transfer(xcaf)
-        except Exception as exc:
-            if not _brep.is_kernel_error(exc):
-                raise
-            raise _fail(f"IGES transfer failed: {type(exc).__name__}: {exc}", path) from exc
-        if not ok:
-            raise _fail("IGES transfer failed", path)
+        _transfer("IGES", path, writer.Transfer, xcaf)
         ok = writer.Write(os.fspath(path))
     if not ok:
         from OCP.XCAFDoc import XCAFDoc_DocumentTool

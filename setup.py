@@ -1,17 +1,28 @@
-"""Build the optional native fast path (wfbridge._fastobj).
+"""Packages and the optional native fast path (wfbridge._fastobj).
 
-All project metadata lives in pyproject.toml; this file only declares the C
-extension. ``optional=True``: where it cannot be compiled the install still
-succeeds and wfbridge uses its pure-Python fast path (same results, slower).
+All project metadata lives in pyproject.toml; this file declares what needs code:
+
+* the packages: ``wfbridge/`` and every subpackage below it, and the top-level
+  ``converters/`` folder (the user's layout) installed as ``wfbridge.converters``
+  with every subpackage below it, found automatically so that a new subpackage can
+  never be left out of the wheel;
+* the C extension, ``optional=True``: where it cannot be compiled the install still
+  succeeds and wfbridge uses its pure-Python fast path (same results, slower).
 """
 
 import sys
 
-from setuptools import Extension, setup
+from setuptools import Extension, find_packages, setup
 
 args = [] if sys.platform == "win32" else ["-O3", "-fno-fast-math"]
 
+packages = ["wfbridge", *(f"wfbridge.{p}" for p in find_packages("wfbridge")),
+            "wfbridge.converters",
+            *(f"wfbridge.converters.{p}" for p in find_packages("converters"))]
+
 setup(
+    packages=packages,
+    package_dir={"wfbridge": "wfbridge", "wfbridge.converters": "converters"},
     ext_modules=[
         Extension(
             "wfbridge._fastobj",
@@ -19,5 +30,5 @@ setup(
             extra_compile_args=args,
             optional=True,
         )
-    ]
+    ],
 )

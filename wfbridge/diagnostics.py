@@ -138,11 +138,14 @@ class Severity(enum.Enum):
 
 @dataclass(frozen=True, slots=True)
 class Location:
-    """Where something is: path (or ``"<string>"``), 1-based line and column."""
+    """Where something is: path (or ``"<string>"``), 1-based line and column, and the
+    element (``"surf 3"``) when the place is inside one. Line and column 0 mean the
+    whole file."""
 
     path: str = "<string>"
     line: int = 0
     col: int = 0
+    element: str = ""
 
     def __str__(self) -> str:
         return f"{self.path}:{self.line}:{self.col}"
@@ -173,6 +176,7 @@ class Diagnostic:
             "code": int(self.code),
             "name": self.code.name,
             "message": self.message,
+            **({"element": self.location.element} if self.location.element else {}),
         }
 
 
@@ -241,6 +245,10 @@ class WfbridgeError(Exception):
     def code(self) -> Code | None:
         return self.diagnostic.code if self.diagnostic else None
 
+    @property
+    def location(self) -> Location:
+        return self.diagnostic.location if self.diagnostic else NOWHERE
+
 
 class ObjSyntaxError(WfbridgeError, ValueError):
     """A statement that cannot be read (1xx)."""
@@ -273,11 +281,15 @@ class MissingExtraError(WfbridgeError, ImportError):
 _SECURITY = {Code.CALL_OUTSIDE_ROOT, Code.CALL_CYCLE, Code.CALL_DEPTH, Code.LIMIT_EXCEEDED}
 
 
-def exception_for(diagnostic: Diagnostic) -> WfbridgeError:
-    """The exception a strict read raises for this diagnostic."""
+def exception_for(diagnostic: Diagnostic, cls: type[WfbridgeError] | None = None
+                  ) -> WfbridgeError:
+    """The exception for this diagnostic: ``cls`` when given, else the class of its band
+    (what a strict read raises)."""
+    if cls is not None:
+        return cls(str(diagnostic), diagnostic)
     band = diagnostic.code.value // 100
     if diagnostic.code in _SECURITY:
-        cls: type[WfbridgeError] = ObjSecurityError
+        cls = ObjSecurityError
     elif band == 1:
         cls = ObjSyntaxError
     elif band == 2:
@@ -289,6 +301,27 @@ def exception_for(diagnostic: Diagnostic) -> WfbridgeError:
     else:
         cls = ObjFileError
     return cls(str(diagnostic), diagnostic)
+
+
+def make_error(code: Code, message: str, location: Location = NOWHERE, *,
+               cls: type[WfbridgeError] | None = None) -> WfbridgeError:
+    """The one error factory: an exception that carries its code and location.
+
+    Every error wfbridge raises on purpose is built here (``raise make_error(...)``),
+    so a catcher re-emits ``exc.diagnostic`` instead of guessing a code from context.
+    ``cls`` picks the exception class where the band's default does not fit (for
+    example ``ConversionError`` for a freeform failure met during a conversion).
+    """
+    return exception_for(Diagnostic(code, Severity.ERROR, message, location), cls)
+
+
+def diagnostic_of(exc: BaseException, code: Code, location: Location = NOWHERE
+                  ) -> Diagnostic:
+    """The diagnostic an exception carries, or an error with ``code`` at ``location``
+    made from its text (for exceptions raised by engines, not by wfbridge)."""
+    if isinstance(exc, WfbridgeError) and exc.diagnostic is not None:
+        return exc.diagnostic
+    return Diagnostic(code, Severity.ERROR, str(exc) or type(exc).__name__, location)
 
 
 def require(module: str, extra: str):

@@ -1,0 +1,159 @@
+"""Shared plane and space geometry (numpy only).
+
+The B-rep path (``wfbridge.converters.brep``), the mesh path
+(``wfbridge.converters.tessellate``, ``manifold``) and the audit use these
+helpers; each one exists here once so that, for example, a non-planar polygon
+is triangulated the same way in a STEP file and in a mesh.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .tolerance import DEFAULT, Tolerance
+
+__all__ = [
+    "UnionFind",
+    "newell_normal",
+    "point_polyline_distance",
+    "point_segment_distance",
+    "signed_area",
+    "triangulate_polygon",
+]
+
+
+class UnionFind:
+    """Disjoint sets over ``0..n-1`` with path halving; the root of a set is its smallest
+    member, so results do not depend on the order of the unions."""
+
+    def __init__(self, n: int):
+        self.parent = np.arange(n)
+
+    def find(self, i: int) -> int:
+        p = self.parent
+        while p[i] != i:
+            p[i] = p[p[i]]
+            i = int(p[i])
+        return int(i)
+
+    def union(self, a: int, b: int) -> bool:
+        """Join the sets of ``a`` and ``b``; True when they were apart."""
+        ra, rb = self.find(a), self.find(b)
+        if ra == rb:
+            return False
+        if ra < rb:
+            self.parent[rb] = ra
+        else:
+            self.parent[ra] = rb
+        return True
+
+    def roots(self) -> np.ndarray:
+        """The root of every member, as an array."""
+        return np.array([self.find(i) for i in range(len(self.parent))], dtype=np.int64)
+
+    def count(self) -> int:
+        """The number of sets."""
+        return len({self.find(i) for i in range(len(self.parent))})
+
+
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of points ``p`` from segments ``a``-``b`` (row-wise, broadcast, any
+    dimension). A degenerate segment is its point ``a``."""
+    ab = b - a
+    denom = np.einsum("...i,...i->...", ab, ab)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.einsum("...i,...i->...", p - a, ab) / denom
+    s = np.where(denom > 0, np.clip(s, 0.0, 1.0), 0.0)
+    foot = a + s[..., None] * ab
+    return np.linalg.norm(p - foot, axis=-1)
+
+
+def point_polyline_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Distance of each of ``points`` (n, d) to the polyline ``poly`` (m, d), m >= 2."""
+    points = np.asarray(points, dtype=float)
+    poly = np.asarray(poly, dtype=float)
+    d = point_segment_distance(points[:, None, :], poly[None, :-1, :], poly[None, 1:, :])
+    return d.min(axis=1)
+
+
+def newell_normal(pts: np.ndarray) -> np.ndarray:
+    """Newell's normal of a closed 3D polygon (not normalised; zero when degenerate)."""
+    pts = np.asarray(pts, dtype=float)
+    nxt = np.roll(pts, -1, axis=0)
+    return np.array([
+        np.sum((pts[:, 1] - nxt[:, 1]) * (pts[:, 2] + nxt[:, 2])),
+        np.sum((pts[:, 2] - nxt[:, 2]) * (pts[:, 0] + nxt[:, 0])),
+        np.sum((pts[:, 0] - nxt[:, 0]) * (pts[:, 1] + nxt[:, 1])),
+    ])
+
+
+def signed_area(uv: np.ndarray) -> float:
+    """Signed area of a closed 2D polygon (positive when counter-clockwise)."""
+    x, y = uv[:, 0], uv[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def _plane_coordinates(pts: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    ax = np.eye(3)[int(np.argmin(np.abs(normal)))]
+    e1 = np.cross(normal, ax)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    rel = pts - pts[0]
+    return np.stack([rel @ e1, rel @ e2], axis=1)
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def _ear_clip(q: np.ndarray) -> list[tuple[int, int, int]] | None:
+    """Ears of a counter-clockwise simple 2D polygon, or None where none is found."""
+    n = len(q)
+    idx = list(range(n))
+    tris: list[tuple[int, int, int]] = []
+    while len(idx) > 3:
+        m = len(idx)
+        for j in range(m):
+            i0, i1, i2 = idx[j - 1], idx[j], idx[(j + 1) % m]
+            a, b, c = q[i0], q[i1], q[i2]
+            if _cross(a, b, c) <= 0:
+                continue
+            if any(_cross(a, b, q[o]) >= 0 and _cross(b, c, q[o]) >= 0
+                   and _cross(c, a, q[o]) >= 0 for o in idx if o not in (i0, i1, i2)):
+                continue
+            tris.append((i0, i1, i2))
+            idx.pop(j)
+            break
+        else:
+            return None
+    tris.append((idx[0], idx[1], idx[2]))
+    return tris
+
+
+def triangulate_polygon(pts: np.ndarray, tol: Tolerance = DEFAULT) -> np.ndarray:
+    """Triangles (local index triples, counter-clockwise about the polygon's Newell
+    normal, so the polygon's orientation is kept) of one polygon given its corners.
+
+    A convex polygon (and a degenerate one) becomes a fan from its first corner; any
+    other is projected onto its best-fit plane and ear-clipped, falling back to the fan
+    where the projection is not a simple polygon.
+    """
+    pts = np.asarray(pts, dtype=float)
+    n = len(pts)
+    fan = np.stack([np.zeros(max(n - 2, 0), dtype=np.int64), np.arange(1, n - 1),
+                    np.arange(2, n)], axis=1)
+    if n <= 3:
+        return fan
+    normal = newell_normal(pts)
+    length = float(np.linalg.norm(normal))
+    if not np.isfinite(length) or length == 0.0:
+        return fan
+    q = _plane_coordinates(pts, normal / length)
+    d = np.roll(q, -1, axis=0) - q
+    turn = d[:, 0] * np.roll(d, -1, axis=0)[:, 1] - d[:, 1] * np.roll(d, -1, axis=0)[:, 0]
+    if np.all(turn >= -tol.convexity * (np.abs(turn).max() + 1e-300)):
+        return fan
+    tris = _ear_clip(q)
+    if tris is None:
+        return fan
+    return np.array(tris, dtype=np.int64)

@@ -1,0 +1,73 @@
+"""Budgets and hard bounds for data from strangers, in one object.
+
+Every count, size, depth and byte bound wfbridge enforces is a field of
+:class:`Limits`. Functions that do bounded work take ``limits: Limits``
+(default :data:`DEFAULT_LIMITS`); a caller raises a bound with
+``dataclasses.replace(DEFAULT_LIMITS, max_calls=...)``. The diagnostic that a
+bound produces names the field, so a user knows what to raise. The table is in
+docs/format.md ("Limits").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Every budget and hard bound, named.
+
+    Attributes:
+        max_degree: the highest degree of a free-form direction (code 308 above it).
+        max_call_depth: how deep ``call`` may nest.
+        max_calls: how many files one read may ``call`` in all.
+        max_call_bytes: how many bytes (after ``$n`` substitution) a read may take in
+            through ``call``.
+        max_statement_args: the most arguments one statement may have.
+        max_mtl_bytes: the largest ``.mtl`` file read.
+        loop_check_samples: points per trim piece sampled by the audit's loop checks.
+        gather_budget: the most float64 values one vectorised evaluation gathers at
+            once (larger requests are done in chunks).
+        max_curve_points: points one tessellated curve may have.
+        max_surface_points: points one tessellated surface may have.
+        max_refine_passes: refinement passes of one surface.
+        max_quadtree_depth: depth of the adaptive quadtree.
+        max_quadtree_leaves: leaves of the adaptive quadtree.
+        max_tech_curve_points: the cap on a technique's samples per curve or segment.
+        max_tech_grid_lines: the cap on a technique's grid lines per direction.
+        min_relative_space: the finest ``cspace`` length, relative to the diagonal.
+        min_relative_chord: the finest ``curv`` distance, relative to the diagonal.
+        min_angle: the finest ``curv`` angle, in degrees.
+    """
+
+    # -- core: reader, call, audit, freeform
+    max_degree: int = 20
+    max_call_depth: int = 16
+    max_calls: int = 10_000
+    max_call_bytes: int = 1 << 30
+    max_statement_args: int = 10_000_000
+    max_mtl_bytes: int = 64 << 20
+    loop_check_samples: int = 33
+    gather_budget: int = 1 << 22
+
+    # -- mesh (converters.tessellate)
+    max_curve_points: int = 5_000
+    max_surface_points: int = 400_000
+    max_refine_passes: int = 10
+    max_quadtree_depth: int = 14
+    max_quadtree_leaves: int = 100_000
+    max_tech_curve_points: int = 1_000
+    max_tech_grid_lines: int = 300
+    min_relative_space: float = 1e-2
+    min_relative_chord: float = 1e-6
+    min_angle: float = 0.5
+
+    # -- B-rep (converters.brep, converters.step)
+
+
+DEFAULT_LIMITS = Limits()
+
+# Module-level names kept for existing imports (wfbridge.tolerance re-exports them).
+MAX_DEGREE = DEFAULT_LIMITS.max_degree
+MAX_CALL_DEPTH = DEFAULT_LIMITS.max_call_depth
+MAX_STATEMENT_ARGS = DEFAULT_LIMITS.max_statement_args

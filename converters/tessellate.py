@@ -1,7 +1,7 @@
 """Tessellation of OBJ 3.0 free-form geometry with the approximation techniques.
 
 ``ctech`` (curves, trim/hole/special curves) and ``stech`` (surfaces) follow
-REFERENCE.md section 6; see ``docs/mesh.md`` for the rules, the defaults and the
+docs/reference.md section 6; see ``docs/mesh.md`` for the rules, the defaults and the
 ``[wfbridge]`` decisions. Evaluation is done by :mod:`wfbridge.freeform` only.
 
 Public API::

@@ -1,6 +1,6 @@
 """Independent reference evaluation of OBJ free-form curves and surfaces.
 
-Written from REFERENCE.md section 5 directly, one parameter at a time, with plain
+Written from docs/reference.md section 5 directly, one parameter at a time, with plain
 Python loops and explicit formulas (Bernstein sums, the Catmull-Rom basis functions,
 power series, the bmat product, the Cox-de Boor recursion). It shares no code with
 ``wfbridge.freeform``: the tests compare the library against it.
@@ -26,7 +26,7 @@ def ref_bernstein(n: int, i: int, t: float) -> float:
 
 
 def ref_cardinal_local(t) -> list:
-    """Cardinal basis N_0..N_3 from the Bezier equivalence of REFERENCE.md 5.5:
+    """Cardinal basis N_0..N_3 from the Bezier equivalence of docs/reference.md 5.5:
     b0 = c1, b1 = c1 + (c2 - c0)/6, b2 = c2 - (c3 - c1)/6, b3 = c2."""
     b = [ref_bernstein(3, k, t) for k in range(4)]
     return [
@@ -87,7 +87,7 @@ def ref_segment(parm, tau: float) -> tuple[int, float]:
 
 def ref_basis(cstype, degree, parm, n_points, tau, bmat=None, step=None,
               exact: bool = False) -> np.ndarray:
-    """Values of all K+1 basis functions at global tau (REFERENCE.md 5.3-5.7).
+    """Values of all K+1 basis functions at global tau (docs/reference.md 5.3-5.7).
 
     With ``exact`` every operation is done on ``fractions.Fraction`` (the exact values
     for the given float data) and an object array of Fractions is returned.
@@ -178,7 +178,7 @@ def ref_surface(spec_u: dict, spec_v: dict, points, weights, us, vs) -> np.ndarr
 # building test data
 # ---------------------------------------------------------------------------
 
-#: Basis matrices of the spec (REFERENCE.md 5.7), as (n+1, n+1) arrays b[i, j].
+#: Basis matrices of the spec (docs/reference.md 5.7), as (n+1, n+1) arrays b[i, j].
 BMAT_BEZIER3 = np.array([1, -3, 3, -1, 0, 3, -6, 3, 0, 0, 3, -3, 0, 0, 0, 1.0]).reshape(4, 4)
 BMAT_BSPLINE3_SPEC = np.array(
     [0.16666, -0.50000, 0.50000, -0.16666, 0.66666, 0.00000, -1.00000, 0.50000,

@@ -1,5 +1,5 @@
 """Evaluation of every free-form type against the independent reference of
-``conftest_freeform`` (formulas of REFERENCE.md 5), and against scipy for bspline."""
+``conftest_freeform`` (formulas of docs/reference.md 5), and against scipy for bspline."""
 
 from __future__ import annotations
 

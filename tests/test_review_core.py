@@ -1,4 +1,4 @@
-"""Independent review of the format core, against shared/spec/REFERENCE.md.
+"""Independent review of the format core, against docs/reference.md.
 
 Each test names the rule it checks. Tests that fail show bugs; the few passing
 ones pin down subtle behaviour that must not regress.
@@ -35,7 +35,7 @@ def _main(argv, capsys):
 
 
 def test_call_name_with_nul_byte_is_a_diagnostic(tmp_path, capsys):
-    # REFERENCE 2 [wfbridge] call safety + docs/cli.md "a bad file never gives a Python
+    # docs/reference.md 2 [wfbridge] call safety + docs/cli.md "a bad file never gives a Python
     # traceback": a NUL byte in a call name raised ValueError("embedded null byte").
     f = tmp_path / "a.obj"
     f.write_bytes(b"v 0 0 0\ncall a\x00b.obj\n")
@@ -62,7 +62,7 @@ def test_call_name_too_long_is_a_diagnostic(tmp_path, capsys):
     "cstype bspline\ndeg 3\ncurv2 2 3\nparm u 0 1 2\nsp 1\nend\n",  # too few knots
 ])
 def test_sp_on_inconsistent_curv2_does_not_crash_audit(tmp_path, capsys, body):
-    # REFERENCE 4.1/4.5: missing parm / wrong counts are diagnostics; the sp range check
+    # docs/reference.md 4.1/4.5: missing parm / wrong counts are diagnostics; the sp range check
     # called Curve2D.range -> Direction.valid_range -> IndexError (audit.special_points only
     # catches WfbridgeError).
     text = "vp 0.5\nvp 0 0\nvp 1 0\n" + body
@@ -100,7 +100,7 @@ def test_check_strict_call_failure_is_an_error_not_unreadable(tmp_path, capsys):
 @pytest.mark.parametrize("text", ["v 1e999 0 0\n", "ctech cparm 1e999\n",
                                   "v " + "1" * 400 + " 0 0\n"])
 def test_overflowing_number_is_rejected_or_round_trips(text):
-    # REFERENCE 1: numbers are decimal floats, anything else is an error; writer promise:
+    # docs/reference.md 1: numbers are decimal floats, anything else is an error; writer promise:
     # read(write(doc)) == doc. 1e999 was read as inf and written as "inf", which no
     # longer reads (BAD_NUMBER).
     try:
@@ -114,7 +114,7 @@ def test_overflowing_number_is_rejected_or_round_trips(text):
 
 
 def test_backslash_before_comment_round_trips():
-    # REFERENCE 1 (continuation, comments) + writer: read(write(doc)) == doc and
+    # docs/reference.md 1 (continuation, comments) + writer: read(write(doc)) == doc and
     # idempotent bytes. "g a \ # note" is read (strict) as groups ("a", "\"); written as
     # "g a \" + "# note", the written "\" becomes a continuation: groups ("a",).
     doc = loads("g a \\ # note\nv 0 0 0\n")
@@ -124,7 +124,7 @@ def test_backslash_before_comment_round_trips():
 
 
 def test_unknown_statement_with_backslash_before_comment_round_trips():
-    # same bug through a Raw (unknown statement, kept and written back, REFERENCE 2)
+    # same bug through a Raw (unknown statement, kept and written back, docs/reference.md 2)
     doc, _ = loads_lenient("xyz a \\ # c\n" + TRI + "f 1 2 3\n")
     back, out = _roundtrip(doc)
     assert back == doc and dumps(back) == out
@@ -141,7 +141,7 @@ def test_utf8_bom_is_not_part_of_first_keyword(tmp_path):
 
 
 def test_canonical_output_has_no_bare_cr():
-    # docs/format.md canonical output: "\n" line ends. A CR-only file (REFERENCE 1 knows only
+    # docs/format.md canonical output: "\n" line ends. A CR-only file (docs/reference.md 1 knows only
     # \n and \r\n) is one raw statement; its bare CRs were written back into the output.
     doc, _ = loads_lenient("v 0 0 0\rv 1 0 0\rv 0 1 0\r")
     assert "\r" not in dumps(doc)
@@ -156,7 +156,7 @@ def test_lone_backslash_at_eof_does_not_invent_a_comment():
 
 
 def test_unicode_digits_are_not_numbers():
-    # REFERENCE 1: numbers are decimal floats; "anything else ... is an error". \d in
+    # docs/reference.md 1: numbers are decimal floats; "anything else ... is an error". \d in
     # reader._NUMBER/_INT matches Arabic-Indic and full-width digits, float() accepts them.
     with pytest.raises(ObjSyntaxError):
         loads("v \u0661 \u0662 \u0663\n")
@@ -194,7 +194,7 @@ def test_self_call_through_other_spellings_is_a_cycle(tmp_path):
 
 
 def test_negative_references_across_call(tmp_path):
-    # passes: REFERENCE 1, each kind numbered through the whole file, called files included
+    # passes: docs/reference.md 1, each kind numbered through the whole file, called files included
     (tmp_path / "n.obj").write_text("v 0 1 0\nf -3 -2 -1\n")
     (tmp_path / "a.obj").write_text("v 0 0 0\nv 1 0 0\ncall n.obj\nv 5 5 5\nf -4 -3 -1\n")
     doc = wfbridge.read(tmp_path / "a.obj")
@@ -205,7 +205,7 @@ def test_negative_references_across_call(tmp_path):
 
 
 def test_strict_raises_the_first_error_in_file_order():
-    # REFERENCE 4 "Checks when end is read" + strict raises "at the first error": the curv
+    # docs/reference.md 4 "Checks when end is read" + strict raises "at the first error": the curv
     # (line 7) has 3 points for a cubic bezier; the f on line 10 came first in the report
     # because the audit runs only after the whole file is read.
     text = ("v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\ncstype bezier\ndeg 3\n"
@@ -216,7 +216,7 @@ def test_strict_raises_the_first_error_in_file_order():
 
 
 def test_mixed_forms_on_surf_lenient_give_only_105():
-    # REFERENCE 2 (surf refs) + docs/format.md: lenient keeps each corner's form. The
+    # docs/reference.md 2 (surf refs) + docs/format.md: lenient keeps each corner's form. The
     # audit then treated the absent (-1) vt of the plain corners as "vt 0 does not exist".
     text = (GRID + "vt 0 0\ncstype bezier\ndeg 1 1\n"
             "surf 0 1 0 1 1/1 2/1 5 6\nparm u 0 1\nparm v 0 1\nend\n")
@@ -225,7 +225,7 @@ def test_mixed_forms_on_surf_lenient_give_only_105():
 
 
 def test_unreadable_surf_keeps_its_number_for_con():
-    # REFERENCE 1: element references count surf elements through the file; docs: lenient
+    # docs/reference.md 1: element references count surf elements through the file; docs: lenient
     # "loses nothing" and an unreadable vertex keeps its number. An unreadable surf (ref 0)
     # did not: "con 2 ..." (valid in the file) became out of range and "con 1" silently
     # pointed at the second surface.
@@ -241,7 +241,7 @@ def test_unreadable_surf_keeps_its_number_for_con():
 
 
 def test_cardinal_surface_with_one_degree_value():
-    # REFERENCE 2 deg: "No default except cardinal, which is always 3 (other values are
+    # docs/reference.md 2 deg: "No default except cardinal, which is always 3 (other values are
     # ignored)". audit.element exempts cardinal from the two-degree rule, but
     # Element.direction("v") then raises MISSING_DEGREE.
     refs = " ".join(str(i) for i in range(1, 17))
@@ -252,14 +252,14 @@ def test_cardinal_surface_with_one_degree_value():
 
 
 def test_cardinal_curve_without_deg():
-    # REFERENCE 2 deg: cardinal defaults to 3 -> no MISSING_DEGREE
+    # docs/reference.md 2 deg: cardinal defaults to 3 -> no MISSING_DEGREE
     text = GRID + "cstype cardinal\ncurv 0 1 1 2 3 4\nparm u 0 1\nend\n"
     _, rep = loads_lenient(text)
     assert not rep.has(Code.MISSING_DEGREE)
 
 
 def test_con_range_outside_the_curv2_is_reported():
-    # REFERENCE 2 con: c1 is used "on s1, q0_1..q1_1"; like trim pieces (404) the range must
+    # docs/reference.md 2 con: c1 is used "on s1, q0_1..q1_1"; like trim pieces (404) the range must
     # lie in the curv2's parameter range (0..1 here). 0..5 extrapolates silently.
     text = ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvp 0 0\nvp 1 0\ncstype bezier\ndeg 1\n"
             "curv2 1 2\nparm u 0 1\nend\ndeg 1 1\n"
@@ -273,7 +273,7 @@ def test_con_range_outside_the_curv2_is_reported():
 
 
 def test_upgrade_restores_state_after_patch_in_called_file(tmp_path):
-    # REFERENCE 7: "restore the free-form state (cstype, deg, stech) that later 3.0
+    # docs/reference.md 7: "restore the free-form state (cstype, deg, stech) that later 3.0
     # statements of the same file expect". A bzp inside a called file left cstype bezier /
     # deg 3 3 in force for the caller's later curv (restore only looks at the call's items).
     (tmp_path / "leg.obj").write_text("bzp 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16\n")
@@ -287,7 +287,7 @@ def test_upgrade_restores_state_after_patch_in_called_file(tmp_path):
 
 
 def test_upgrade_leaves_no_211_statement_inside_a_body():
-    # REFERENCE 7: the spec writes only 3.0. bzp/fo between curv2 and end (lenient, 109)
+    # docs/reference.md 7: the spec writes only 3.0. bzp/fo between curv2 and end (lenient, 109)
     # are not upgraded: the upgrader never looks into element bodies.
     text = (GRID + "vp 0 0\nvp 1 0\ncstype bezier\ndeg 1\ncurv2 1 2\n"
             "fo 1 2 3\nparm u 0 1\nend\n")
@@ -329,7 +329,7 @@ def test_builder_group_name_with_space_is_rejected_or_round_trips():
 
 
 def test_continued_statement_reports_first_line():
-    # passes: REFERENCE 1, first physical line of the statement
+    # passes: docs/reference.md 1, first physical line of the statement
     with pytest.raises(WfbridgeError) as info:
         loads(TRI + "f 1 \\\n 2 \\\n 4\n")
     assert info.value.diagnostic.location.line == 4

@@ -1,4 +1,4 @@
-"""Tessellation with the approximation techniques (REFERENCE.md section 6)."""
+"""Tessellation with the approximation techniques (docs/reference.md section 6)."""
 
 from __future__ import annotations
 

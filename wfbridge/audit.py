@@ -1,4 +1,4 @@
-"""Audit: the checks of REFERENCE.md section 4, and more, each with a stable code.
+"""Audit: the checks of docs/reference.md section 4, and more, each with a stable code.
 
 :func:`check` runs every check on a document (read or built in code) and
 returns a :class:`Report`. The reader runs the free-form and ``con`` checks

@@ -40,14 +40,15 @@ class Limits:
         min_angle: the finest ``curv`` angle, in degrees.
     """
 
-    # -- core: reader, call, audit, freeform
-    max_degree: int = 20
+    # -- core: reader, call, audit
     max_call_depth: int = 16
     max_calls: int = 10_000
     max_call_bytes: int = 1 << 30
     max_statement_args: int = 10_000_000
-    max_mtl_bytes: int = 64 << 20
     loop_check_samples: int = 33
+
+    # -- freeform mathematics (wfbridge.freeform)
+    max_degree: int = 20
     gather_budget: int = 1 << 22
 
     # -- mesh (converters.tessellate)
@@ -62,7 +63,10 @@ class Limits:
     min_relative_chord: float = 1e-6
     min_angle: float = 0.5
 
-    # -- B-rep (converters.brep, converters.step)
+    # -- B-rep (converters.brep, converters.step, converters.mtl)
+    max_mtl_bytes: int = 64 << 20
+
+    # -- command line and batch (wfbridge.cli, converters.batch)
 
 
 DEFAULT_LIMITS = Limits()

@@ -528,7 +528,7 @@ class Surface(Element):
 
 
 def expected_points(d: Direction) -> int:
-    """Control points one direction needs for its parm count (REFERENCE.md section 5);
+    """Control points one direction needs for its parm count (docs/reference.md section 5);
     -1 when it cannot be known (a bmatrix without step)."""
     n = d.expected_points()
     return -1 if n is None else n

@@ -30,10 +30,12 @@ class Tolerance:
             polygon corner still counts as convex.
     """
 
-    # -- core: reader, audit, freeform
-    knot: float = 1e-10
+    # -- core: reader, audit
     closure: float = 1e-6
     convexity: float = 1e-15
+
+    # -- freeform mathematics (wfbridge.freeform)
+    knot: float = 1e-10
 
     # -- B-rep (converters.brep, converters.step)
     confusion: float = 1e-7

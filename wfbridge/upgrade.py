@@ -1,4 +1,4 @@
-"""Upgrade pass: superseded 2.11 statements to their 3.0 form (REFERENCE.md section 7).
+"""Upgrade pass: superseded 2.11 statements to their 3.0 form (docs/reference.md section 7).
 
 * ``bzp``/``bsp``/``cdp`` (16 refs) become ``cstype``/``deg 3 3``/``surf 0 1 0 1``
   with the control points reordered (3.0 point (i, j) is 2.11 point
@@ -250,3 +250,16 @@ def upgrade(doc: Document, report: Report | None = None) -> Report:
             if 0 <= item.surf2 < len(old_surfaces):
                 item.surf2 = new_index[id(old_surfaces[item.surf2])]
     return report
+
+
+def upgraded(doc: Document, report: Report | None = None) -> Document:
+    """``doc`` itself when it has no 2.11 statements, else an upgraded copy (the
+    caller's document is left as it is). The converters call this before they read
+    the free-form elements."""
+    if not doc.legacy:
+        return doc
+    import copy
+
+    out = copy.deepcopy(doc)
+    upgrade(out, report)
+    return out

@@ -1,5 +1,5 @@
 """Free-form mathematics of OBJ 3.0: the five curve and surface types and their exact
-B-spline (NURBS) forms (REFERENCE.md sections 4 and 5; see ``docs/freeform.md``).
+B-spline (NURBS) forms (docs/reference.md sections 4 and 5; see ``docs/freeform.md``).
 
 Public API::
 

@@ -8,7 +8,7 @@ first control point that influences it and the n+1 basis values (and first
 derivatives with respect to the global parameter). Curves and surfaces
 (``curve.py``, ``surface.py``) only gather control points with these.
 
-Every non-bspline type is a chain of polynomial segments (REFERENCE.md 5.1).
+Every non-bspline type is a chain of polynomial segments (docs/reference.md 5.1).
 Segment i of degree n uses control points ``d[start_i] .. d[start_i + n]`` with
 ``start_i = i * s`` where the step s is n (bezier), 1 (cardinal), n+1 (taylor)
 or the ``step`` (bmatrix). Inside a segment the curve is
@@ -44,7 +44,7 @@ from ..tolerance import DEFAULT
 
 CSTYPES = ("bezier", "bspline", "cardinal", "taylor", "bmatrix")
 
-#: Catmull-Rom (cardinal) to cubic Bezier control points, REFERENCE.md 5.5:
+#: Catmull-Rom (cardinal) to cubic Bezier control points, docs/reference.md 5.5:
 #: b = CARDINAL_TO_BEZIER @ c for one segment c_i .. c_(i+3).
 CARDINAL_TO_BEZIER = np.array(
     [

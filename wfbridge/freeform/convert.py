@@ -1,4 +1,4 @@
-"""Exact conversion of free-form directions to B-spline (NURBS) form (REFERENCE.md 5.9).
+"""Exact conversion of free-form directions to B-spline (NURBS) form (docs/reference.md 5.9).
 
 A non-bspline direction with segments on [tau_i, tau_(i+1)] becomes a B-spline of the
 same degree whose knot vector, in the ORIGINAL global parameters, is

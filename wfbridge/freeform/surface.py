@@ -1,4 +1,4 @@
-"""Free-form surfaces (``surf``): tensor products of two directions (REFERENCE.md 5.8)."""
+"""Free-form surfaces (``surf``): tensor products of two directions (docs/reference.md 5.8)."""
 
 from __future__ import annotations
 

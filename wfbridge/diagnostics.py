@@ -113,6 +113,8 @@ class Code(enum.IntEnum):
     FILE_UNREADABLE = 809
     CALL_ARGUMENT_MISSING = 810
     CSH_RAN = 811
+    FILE_UNWRITABLE = 812
+    OUTPUT_IS_INPUT = 813
 
     @property
     def band(self) -> str:

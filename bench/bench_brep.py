@@ -1,7 +1,7 @@
 """Benchmark: OBJ trimmed rational surfaces -> OCCT faces, wfbridge vs a minimal OCP script.
 
-    /tmp/venv/bin/python bench/bench_brep.py            # 1000 surfaces
-    /tmp/venv/bin/python bench/bench_brep.py -n 2000 --repeat 3
+    python bench/bench_brep.py            # 1000 surfaces
+    python bench/bench_brep.py -n 2000 --repeat 3
 
 Generates an OBJ file of N trimmed rational B-spline surfaces (bicubic, 5 x 5
 poles, one interior knot each way, random weights; each trimmed by its own

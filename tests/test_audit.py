@@ -16,6 +16,8 @@ ELSEWHERE = {
     Code.CSH_RAN: "test_security.test_csh_runs_only_when_allowed",
     Code.LIMIT_EXCEEDED: "test_security.test_call_fan_out_bounded",
     Code.FILE_UNREADABLE: "test_reader.test_unreadable_file_is_obj_file_error",
+    Code.FILE_UNWRITABLE: "test_atomic.test_missing_folder_and_folder_target",
+    Code.OUTPUT_IS_INPUT: "test_atomic.test_refuse_overwrite_of_input",
 }
 
 

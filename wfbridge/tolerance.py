@@ -28,6 +28,12 @@ class Tolerance:
         merge: default merge resolution for sewing when no ``mg`` gives one.
         convexity: relative turn (cross product over the largest one) below which a
             polygon corner still counts as convex.
+        segment_join: two neighbouring segments of a converted free-form direction share
+            one pole when their homogeneous end coefficients agree within
+            ``segment_join * max(1, max |coefficient|)``.
+        structural_join: a basis joins its segments for any data (bezier, cardinal, the
+            Bezier or B-spline ``bmat``) when the two end rows of its Bezier matrix agree
+            within ``structural_join * max(1, max |entry|)``.
     """
 
     # -- core: reader, audit
@@ -36,6 +42,8 @@ class Tolerance:
 
     # -- freeform mathematics (wfbridge.freeform)
     knot: float = 1e-10
+    segment_join: float = 1e-12
+    structural_join: float = 1e-13
 
     # -- B-rep (converters.brep, converters.step)
     confusion: float = 1e-7

@@ -8,16 +8,26 @@ Public API::
     check_range(direction, lo, hi) -> list[(Code, message)]
     FreeformCurve(direction, points, weights, range)
     FreeformSurface(direction_u, direction_v, points, weights, range,
-                    texcoords=None, normals=None)
+                    control_texcoords=None, control_normals=None)
+    NurbsCurve, NurbsSurface (the exact B-spline forms, ``to_nurbs()``)
+
+Modules, bottom to top (each imports only those before it, and ``diagnostics``,
+``tolerance``, ``limits``): ``knots`` (merging, spans, insertion, restriction) <-
+``basis`` (CSTYPES, the count rule, Direction) <- ``homogeneous`` (homogeneous
+coordinates, gathering) <- ``nurbs`` <- ``convert`` (exact conversion) <- ``checks``
+(section-4 rules) <- ``validate`` <- ``curve`` <- ``surface``. ``ops`` re-exports the
+old names.
 
 Only numpy and the standard library are imported.
 """
 
 from __future__ import annotations
 
-from .basis import CSTYPES, Direction
+from .basis import CSTYPES, Direction, min_points, parm_for_points, points_for_parm
 from .checks import check_direction, check_range
 from .curve import FreeformCurve
+from .knots import merge_knots
+from .nurbs import NurbsCurve, NurbsSurface
 from .surface import FreeformSurface
 
 __all__ = [
@@ -25,6 +35,12 @@ __all__ = [
     "Direction",
     "FreeformCurve",
     "FreeformSurface",
+    "NurbsCurve",
+    "NurbsSurface",
     "check_direction",
     "check_range",
+    "merge_knots",
+    "min_points",
+    "parm_for_points",
+    "points_for_parm",
 ]

@@ -29,7 +29,11 @@ is avoided. The same E gives the poles of the exact B-spline conversion.
 
 bspline uses the Cox-de Boor recursion directly (``bspline_basis``).
 
-Only numpy and the standard library are imported here.
+The control-point count rule of every type (docs/reference.md 5.3-5.7) is here once
+(:func:`points_for_parm`, :func:`parm_for_points`, :func:`min_points`); the Direction,
+the checks and the model use it.
+
+Only numpy, the standard library and ``knots.py`` are imported here.
 """
 
 from __future__ import annotations
@@ -40,8 +44,11 @@ from fractions import Fraction
 
 import numpy as np
 
-from ..tolerance import DEFAULT
+from ..diagnostics import Code, FreeformError, make_error
+from ..tolerance import DEFAULT, Tolerance
+from .knots import bspline_spans, merge_knots
 
+#: The five OBJ free-form types (the one list; the model imports it).
 CSTYPES = ("bezier", "bspline", "cardinal", "taylor", "bmatrix")
 
 #: Catmull-Rom (cardinal) to cubic Bezier control points, docs/reference.md 5.5:
@@ -102,23 +109,6 @@ def bernstein(n: int, t: np.ndarray, deriv: bool = False):
 # ---------------------------------------------------------------------------
 
 
-def bspline_spans(knots: np.ndarray, degree: int, tau: np.ndarray) -> np.ndarray:
-    """Knot span k (x_k <= tau < x_(k+1), never of zero width) for each tau.
-
-    Parameters at or beyond the end of the valid range x_n .. x_(K+1) use the first or
-    last non-empty span (so the end point is the limit from the inside, and values
-    outside the range extrapolate the end polynomial pieces).
-    """
-    knots = np.asarray(knots, dtype=np.float64)
-    n_poles = knots.size - degree - 1
-    spans = np.arange(degree, n_poles)
-    nonempty = spans[knots[spans + 1] > knots[spans]]
-    if nonempty.size == 0:
-        nonempty = np.array([degree])
-    k = np.searchsorted(knots, tau, side="right") - 1
-    return np.clip(k, nonempty[0], nonempty[-1])
-
-
 def _basis_funs(knots: np.ndarray, spans: np.ndarray, tau: np.ndarray, p: int) -> np.ndarray:
     """Non-zero basis functions N_(k-p..k),p at tau (NURBS Book A2.2), shape (m, p+1)."""
     m = tau.size
@@ -172,6 +162,67 @@ def bspline_basis(knots: np.ndarray, degree: int, tau: np.ndarray, deriv: bool =
             with np.errstate(divide="ignore", invalid="ignore"):
                 d[:, r] -= np.where(den != 0.0, p * low[:, r] / den, 0.0)
     return first, vals, d
+
+
+# ---------------------------------------------------------------------------
+# the count rule
+# ---------------------------------------------------------------------------
+
+
+def segment_step_of(cstype: str, degree: int, step: int | float | None = None) -> int | None:
+    """How many control points one segment moves on from the previous one: n (bezier),
+    1 (cardinal), n+1 (taylor), the ``step`` (bmatrix); None for bspline, an unknown
+    type or a bmatrix without a step."""
+    n = int(degree)
+    if cstype == "bezier":
+        return n
+    if cstype == "cardinal":
+        return 1
+    if cstype == "taylor":
+        return n + 1
+    if cstype == "bmatrix" and step:
+        return int(step)
+    return None
+
+
+def points_for_parm(cstype: str, degree: int, n_parm: int,
+                    step: int | float | None = None) -> int | None:
+    """Control points that ``n_parm`` parm values imply (None when it cannot be known).
+
+    bspline: ``p - n - 1``; every other type has p - 1 segments of n+1 control points,
+    each segment moving on by the segment step s: ``(p - 2) * s + n + 1``. (The same as
+    (p-1) n + 1 for bezier, p + 2 for cardinal, (p-1)(n+1) for taylor.) ``degree`` is the
+    effective degree (3 for cardinal).
+    """
+    n = int(degree)
+    if cstype == "bspline":
+        return n_parm - n - 1
+    s = segment_step_of(cstype, n, step)
+    if s is None:
+        return None
+    return (n_parm - 2) * s + n + 1
+
+
+def parm_for_points(cstype: str, degree: int, n_points: int,
+                    step: int | float | None = None) -> int | None:
+    """parm values that ``n_points`` control points need: ``n_points + n + 1`` for
+    bspline, else ``(K - n) / s + 2`` with K = n_points - 1; None when K - n is not a
+    multiple of the segment step (or there is none)."""
+    n = int(degree)
+    if cstype == "bspline":
+        return n_points + n + 1
+    s = segment_step_of(cstype, n, step)
+    if s is None:
+        return None
+    k = n_points - 1
+    if (k - n) % s:
+        return None
+    return (k - n) // s + 2
+
+
+def min_points(cstype: str, degree: int) -> int:
+    """Fewest control points that make one segment (4 for cardinal, else n + 1)."""
+    return 4 if cstype == "cardinal" else int(degree) + 1
 
 
 # ---------------------------------------------------------------------------
@@ -237,7 +288,7 @@ class Direction:
             bm = bm.reshape(int(degree) + 1, int(degree) + 1)
         self.bmat = bm
         self.step = step
-        self._cache = None
+        self._cache: tuple[tuple, np.ndarray] | None = None
 
     def __repr__(self) -> str:
         extra = ""
@@ -255,36 +306,40 @@ class Direction:
         return self.cstype == "bspline"
 
     @property
+    def parm_values(self) -> np.ndarray:
+        """The parm list (knot vector for bspline).
+
+        Raises:
+            FreeformError: (MISSING_PARM) the direction has no parm list.
+        """
+        if self.parm is None:
+            raise make_error(Code.MISSING_PARM, f"{self.cstype} has no parm values",
+                             cls=FreeformError)
+        return self.parm
+
+    @property
     def segment_step(self) -> int:
-        """How many control points one segment moves on from the previous one."""
-        n = int(self.degree)
-        return {"bezier": n, "cardinal": 1, "taylor": n + 1, "bmatrix": self.step or 0}.get(
-            self.cstype, 1
-        )
+        """How many control points one segment moves on from the previous one
+        (1 for bspline, 0 for a bmatrix without step)."""
+        s = segment_step_of(self.cstype, self.degree, self.step)
+        if s is None:
+            return 0 if self.cstype == "bmatrix" else 1
+        return s
 
     @property
     def n_segments(self) -> int:
         """Number of polynomial segments (non-bspline) or knot spans in the valid range."""
+        parm = self.parm_values
         if self.is_bspline:
-            inner = self.parm[self.degree : self.parm.size - self.degree]
+            inner = parm[self.degree : parm.size - self.degree]
             return int(np.count_nonzero(np.diff(inner) > 0))
-        return int(self.parm.size - 1)
+        return int(parm.size - 1)
 
     def expected_points(self) -> int | None:
-        """Number of control points the parm list implies (None when it cannot)."""
-        n = int(self.degree)
+        """Number of control points the parm list implies (None when it cannot), by
+        :func:`points_for_parm`."""
         p = 0 if self.parm is None else int(self.parm.size)
-        if self.cstype == "bspline":
-            return p - n - 1
-        if self.cstype == "bezier":
-            return (p - 1) * n + 1
-        if self.cstype == "cardinal":
-            return p + 2
-        if self.cstype == "taylor":
-            return (p - 1) * (n + 1)
-        if self.cstype == "bmatrix" and self.step:
-            return (p - 2) * int(self.step) + n + 1
-        return None
+        return points_for_parm(self.cstype, self.degree, p, self.step)
 
     @property
     def local_kind(self) -> str:
@@ -335,41 +390,39 @@ class Direction:
         Raises:
             FreeformError: (MISSING_PARM) too few parameter values to have a range.
         """
+        parm = self.parm_values
         need = 2 * int(self.degree) + 2 if self.is_bspline else 2
-        if self.parm.size < need:
-            from ..diagnostics import Code, Diagnostic, FreeformError, Severity
-
-            d = Diagnostic(Code.MISSING_PARM, Severity.ERROR,
-                           f"{self.cstype} needs at least {need} parm values for a range, "
-                           f"has {self.parm.size}")
-            raise FreeformError(d.message, d)
+        if parm.size < need:
+            raise make_error(Code.MISSING_PARM,
+                             f"{self.cstype} needs at least {need} parm values for a range, "
+                             f"has {parm.size}", cls=FreeformError)
         if self.is_bspline:
             n = int(self.degree)
-            return float(self.parm[n]), float(self.parm[self.parm.size - n - 1])
-        return float(self.parm[0]), float(self.parm[-1])
+            return float(parm[n]), float(parm[parm.size - n - 1])
+        return float(parm[0]), float(parm[-1])
 
-    def segment_breaks(self, range: tuple[float, float] | None = None) -> np.ndarray:  # noqa: A002
+    def segment_breaks(self, range: Sequence[float] | None = None,  # noqa: A002
+                       tol: Tolerance = DEFAULT) -> np.ndarray:
         """Global parameters where polynomial pieces join, from range start to end inclusive.
 
-        The parm values for non-bspline types; the distinct knots (merged with the project
-        knot tolerance) inside the valid range for bspline. With ``range`` the ends are the
-        range's and only the breaks strictly inside it (farther than the knot tolerance
-        from its ends) are kept.
+        The parm values for non-bspline types; the distinct knots (merged within
+        ``tol.knot * max(1, max |knot|)``) inside the valid range for bspline. With
+        ``range`` (lo, hi) the ends are the range's and only the breaks strictly inside
+        it (farther than ``tol.knot * max(1, |lo|, |hi|)`` from its ends) are kept.
         """
-        from ..nurbs import _merge_knots
-
-        lo, hi = self.valid_range()
+        self.valid_range()
+        parm = self.parm_values
         if self.is_bspline:
             n = int(self.degree)
-            inner = self.parm[n : self.parm.size - n]
+            inner = parm[n : parm.size - n]
         else:
-            inner = self.parm
-        distinct, _ = _merge_knots(inner, DEFAULT.knot)
+            inner = parm
+        distinct, _ = merge_knots(inner, tol.knot)
         if range is None:
             return distinct
         r0, r1 = float(range[0]), float(range[1])
         a, b = min(r0, r1), max(r0, r1)
-        eps = DEFAULT.knot * max(1.0, abs(a), abs(b))
+        eps = tol.knot * max(1.0, abs(a), abs(b))
         mid = distinct[(distinct > a + eps) & (distinct < b - eps)]
         out = np.concatenate([[a], mid, [b]])
         return out if r0 <= r1 else out[::-1]
@@ -379,8 +432,9 @@ class Direction:
     def segment_index(self, tau: np.ndarray) -> np.ndarray:
         """Segment i with tau_i <= tau < tau_(i+1); the last segment includes its end;
         parameters outside the parm range use the first or last segment (extrapolation)."""
-        nseg = self.parm.size - 1
-        i = np.searchsorted(self.parm, tau, side="right") - 1
+        parm = self.parm_values
+        nseg = parm.size - 1
+        i = np.searchsorted(parm, tau, side="right") - 1
         return np.clip(i, 0, nseg - 1)
 
     def basis(self, tau, deriv: bool = False):
@@ -394,11 +448,12 @@ class Direction:
         """
         tau = np.asarray(tau, dtype=np.float64).ravel()
         n = int(self.degree)
+        parm = self.parm_values
         if self.is_bspline:
-            return bspline_basis(self.parm, n, tau, deriv)
+            return bspline_basis(parm, n, tau, deriv)
         seg = self.segment_index(tau)
-        t0 = self.parm[seg]
-        h = self.parm[seg + 1] - t0
+        t0 = parm[seg]
+        h = parm[seg + 1] - t0
         t = (tau - t0) / h
         first = seg * self.segment_step
         # Every polynomial type is evaluated in Bernstein form through the exact basis
@@ -414,18 +469,18 @@ class Direction:
         """Matrix A (n_segments*(n+1), n_points): stacked Bernstein coefficients = A @ d."""
         n = int(self.degree)
         e = self.bezier_matrix()
-        nseg = self.parm.size - 1
+        nseg = self.parm_values.size - 1
         a = np.zeros((nseg * (n + 1), n_points))
         s = self.segment_step
         for i in range(nseg):
             a[i * (n + 1) : (i + 1) * (n + 1), i * s : i * s + n + 1] = e
         return a
 
-    def structural_joins(self) -> bool:
+    def structural_joins(self, tol: Tolerance = DEFAULT) -> bool:
         """True when neighbouring segments meet for ANY control data (bezier, cardinal,
         and bmatrix bases such as the Bezier or B-spline matrices): the last Bernstein
         coefficient of segment i is the same combination of control points as the first
-        of segment i+1."""
+        of segment i+1 (within ``tol.structural_join`` of the matrix's size)."""
         n = int(self.degree)
         e = self.bezier_matrix()
         s = self.segment_step
@@ -435,4 +490,4 @@ class Direction:
         last[: n + 1] = e[n]
         first[s : s + n + 1] = e[0]
         scale = max(1.0, float(np.max(np.abs(e))))
-        return bool(np.max(np.abs(last - first)) <= 1e-13 * scale)
+        return bool(np.max(np.abs(last - first)) <= tol.structural_join * scale)

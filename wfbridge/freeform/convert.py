@@ -15,16 +15,19 @@ basis need not join either) cannot share a pole: there the knot gets multiplicit
 and both end poles are kept, which is still exact (the B-spline jumps where the OBJ
 curve jumps; ``NurbsCurve.check`` reports the interior multiplicity n+1). Segments
 join when the basis guarantees it for any data (``Direction.structural_joins``) or when
-the two homogeneous end coefficients agree to 1e-12 of the data's size.
+the two homogeneous end coefficients agree within ``Tolerance.segment_join`` (1e-12) of
+the data's size.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..tolerance import DEFAULT, Tolerance
 from .basis import Direction
 
-JOIN_TOL = 1e-12
+#: Deprecated alias of ``Tolerance.segment_join`` (``wfbridge.tolerance.DEFAULT``).
+JOIN_TOL = DEFAULT.segment_join
 
 
 def _block(a: np.ndarray, i: int, width: int, axis: int) -> np.ndarray:
@@ -34,24 +37,25 @@ def _block(a: np.ndarray, i: int, width: int, axis: int) -> np.ndarray:
 
 
 def _index(a: np.ndarray, i: int, axis: int) -> np.ndarray:
-    sl = [slice(None)] * a.ndim
+    sl: list[slice | int] = [slice(None)] * a.ndim
     sl[axis] = i
     return a[tuple(sl)]
 
 
-def join_segments(direction: Direction, stacked: np.ndarray, axis: int):
+def join_segments(direction: Direction, stacked: np.ndarray, axis: int,
+                  tol: Tolerance = DEFAULT):
     """Merge stacked per-segment Bernstein coefficients along ``axis`` into B-spline poles.
 
     Returns:
         (knots, poles, joined) with ``joined`` a bool array, one per interior break.
     """
     n = int(direction.degree)
-    parm = direction.parm
+    parm = direction.parm_values
     nseg = parm.size - 1
-    structural = direction.structural_joins()
+    structural = direction.structural_joins(tol)
     scale = max(1.0, float(np.max(np.abs(stacked)))) if stacked.size else 1.0
     blocks = [_block(stacked, i, n + 1, axis) for i in range(nseg)]
-    knots = [parm[0]] * (n + 1)
+    knots: list[float] = [float(parm[0])] * (n + 1)
     pieces = [blocks[0]]
     joined = np.zeros(max(0, nseg - 1), dtype=bool)
     for i in range(1, nseg):
@@ -59,34 +63,35 @@ def join_segments(direction: Direction, stacked: np.ndarray, axis: int):
         last = _index(prev, prev.shape[axis] - 1, axis)
         first = _index(blocks[i], 0, axis)
         diff = np.abs(last - first)
-        ok = structural or bool(np.all(diff <= JOIN_TOL * scale))
+        ok = structural or bool(np.all(diff <= tol.segment_join * scale))
         if ok and not np.all(np.isfinite(diff)):
             ok = False
         if ok:
             joined[i - 1] = True
             prev = prev.copy()
-            sl = [slice(None)] * prev.ndim
+            sl: list[slice | int] = [slice(None)] * prev.ndim
             sl[axis] = prev.shape[axis] - 1
             prev[tuple(sl)] = 0.5 * (last + first)
             pieces[-1] = prev
             rest = np.take(blocks[i], np.arange(1, n + 1), axis=axis)
             pieces.append(rest)
-            knots += [parm[i]] * n
+            knots += [float(parm[i])] * n
         else:
             pieces.append(blocks[i])
-            knots += [parm[i]] * (n + 1)
-    knots += [parm[-1]] * (n + 1)
+            knots += [float(parm[i])] * (n + 1)
+    knots += [float(parm[-1])] * (n + 1)
     return np.array(knots, dtype=np.float64), np.concatenate(pieces, axis=axis), joined
 
 
-def direction_poles(direction: Direction, h: np.ndarray, axis: int):
+def direction_poles(direction: Direction, h: np.ndarray, axis: int,
+                    tol: Tolerance = DEFAULT):
     """Knots and poles of one direction of homogeneous (or plain) control data h.
 
     bspline keeps its knots and control points; every other type is converted.
     """
     if direction.is_bspline:
-        return np.array(direction.parm, dtype=np.float64), np.array(h, dtype=np.float64)
+        return np.array(direction.parm_values, dtype=np.float64), np.array(h, dtype=np.float64)
     a = direction.bezier_operator(h.shape[axis])
     stacked = np.moveaxis(np.tensordot(a, np.moveaxis(h, axis, 0), axes=(1, 0)), 0, axis)
-    knots, poles, _ = join_segments(direction, stacked, axis)
+    knots, poles, _ = join_segments(direction, stacked, axis, tol)
     return knots, poles

@@ -4,70 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..diagnostics import Code
-from ..nurbs import NurbsCurve
+from ..diagnostics import NOWHERE, Code, Location
+from ..limits import DEFAULT_LIMITS, Limits
+from ..tolerance import DEFAULT, Tolerance
 from .basis import Direction
 from .checks import Problem, check_direction, check_range
 from .convert import direction_poles
-from .ops import (
-    as_params,
-    cartesian,
-    curve_combine,
-    fail,
-    homogeneous,
-    project,
-    project_deriv,
-    restrict_axis,
-)
+from .homogeneous import as_params, cartesian, curve_combine, homogeneous, project, project_deriv
+from .knots import restrict_axis
+from .nurbs import NurbsCurve
+from .validate import curve_points, raise_first, range_values
 
-
-def _validate_points(
-    points, weights, dims: tuple[int, ...]
-) -> tuple[np.ndarray, np.ndarray | None]:
-    try:
-        pts = np.array(points, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise fail(Code.BAD_NUMBER, f"control points are not numeric: {exc}") from None
-    if pts.ndim != 2 or pts.shape[1] not in dims:
-        raise fail(
-            Code.COUNT_MISMATCH,
-            f"control points must be an (n, d) array with d in {dims}, got shape {pts.shape}",
-        )
-    if not np.all(np.isfinite(pts)):
-        raise fail(Code.BAD_NUMBER, "control points must be finite")
-    w = None
-    if weights is not None:
-        try:
-            w = np.array(weights, dtype=np.float64).ravel()
-        except (TypeError, ValueError) as exc:
-            raise fail(Code.BAD_NUMBER, f"weights are not numeric: {exc}") from None
-        if w.shape != (pts.shape[0],):
-            raise fail(
-                Code.COUNT_MISMATCH,
-                f"{w.size} weights for {pts.shape[0]} control points",
-            )
-        if not np.all(np.isfinite(w)):
-            raise fail(Code.BAD_NUMBER, "weights must be finite")
-    return pts, w
-
-
-def _validate_range(rng, size: int) -> tuple[float, ...]:
-    try:
-        vals = tuple(float(x) for x in rng)
-    except (TypeError, ValueError):
-        raise fail(Code.BAD_NUMBER, f"range {rng!r} is not numeric") from None
-    if len(vals) != size:
-        raise fail(Code.ARG_COUNT, f"range needs {size} values, got {len(vals)}")
-    if not all(np.isfinite(vals)):
-        raise fail(Code.BAD_NUMBER, f"range {rng!r} is not finite")
-    return vals
-
-
-def raise_first(problems: list[Problem], what: str) -> None:
-    if problems:
-        code, msg = problems[0]
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise fail(code, f"{what}: {msg}{more}")
+#: Old private names of the shared validation (``validate.py``), kept for imports.
+_validate_points = curve_points
+_validate_range = range_values
 
 
 class FreeformCurve:
@@ -78,6 +28,9 @@ class FreeformCurve:
         points: (K+1, d) control points, d = 3 for ``curv``, 2 for ``curv2``.
         weights: (K+1,) weights, or None for a non-rational curve.
         range: (u0, u1), the part that is evaluated, in global parameters.
+        tol: the tolerances of the checks, segment breaks and conversion.
+        limits: the bounds of the checks (``max_degree``).
+        location: where the element is, carried by every error it raises.
 
     Raises:
         FreeformError: when the direction and the points are inconsistent (section 4; the
@@ -91,13 +44,20 @@ class FreeformCurve:
         points: np.ndarray,
         weights: np.ndarray | None,
         range: tuple[float, float],  # noqa: A002
+        *,
+        tol: Tolerance = DEFAULT,
+        limits: Limits = DEFAULT_LIMITS,
+        location: Location = NOWHERE,
     ):
-        pts, w = _validate_points(points, weights, (2, 3))
-        raise_first(check_direction(direction, pts.shape[0]), "curve")
+        pts, w = curve_points(points, weights, (2, 3), location)
+        raise_first(check_direction(direction, pts.shape[0], tol, limits), "curve", location)
         self.direction = direction
         self.points = pts
         self.weights = w
-        self.range = _validate_range(range, 2)
+        self.range = range_values(range, 2, location)
+        self.tol = tol
+        self.limits = limits
+        self.location = location
         self._h = homogeneous(pts, w)
 
     def __repr__(self) -> str:
@@ -120,15 +80,15 @@ class FreeformCurve:
 
     def check(self) -> list[Problem]:
         """Everything section 4 says about this curve: direction, range, weights."""
-        out = check_direction(self.direction, self.points.shape[0])
-        out += check_range(self.direction, *self.range)
+        out = check_direction(self.direction, self.points.shape[0], self.tol, self.limits)
+        out += check_range(self.direction, self.range[0], self.range[1], self.tol)
         if self.weights is not None and np.any(self.weights <= 0):
             out.append((Code.WEIGHT_NONPOSITIVE, "zero or negative weights"))
         return out
 
     def segment_breaks(self) -> np.ndarray:
         """Segment breaks within the curve's range (for ctech cparm)."""
-        return self.direction.segment_breaks(self.range)
+        return self.direction.segment_breaks(self.range, self.tol)
 
     def evaluate(self, u) -> np.ndarray:
         """Points at global parameters u (flattened): (m, d)."""
@@ -154,9 +114,10 @@ class FreeformCurve:
             NurbsCurve with ``range`` = this curve's range. For taylor and bmatrix the
             converted weights can be zero or negative; ``NurbsCurve.check()`` reports it.
         """
-        knots, hp = direction_poles(self.direction, self._h, axis=0)
+        knots, hp = direction_poles(self.direction, self._h, axis=0, tol=self.tol)
         if restrict:
-            knots, hp = restrict_axis(knots, hp, self.degree, *self.range)
+            knots, hp = restrict_axis(knots, hp, self.degree, self.range[0], self.range[1],
+                                      self.tol)
         poles, w = cartesian(hp, self.rational)
         rng = (float(self.range[0]), float(self.range[1]))
         return NurbsCurve(self.degree, knots, poles, w, rng)

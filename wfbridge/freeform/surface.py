@@ -4,35 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..diagnostics import Code
-from ..nurbs import NurbsSurface
+from ..diagnostics import NOWHERE, Code, Location
+from ..limits import DEFAULT_LIMITS, Limits
+from ..tolerance import DEFAULT, Tolerance
 from .basis import Direction
 from .checks import Problem, check_direction, check_range
 from .convert import direction_poles
-from .curve import _validate_range, raise_first
-from .ops import (
-    as_surface_params,
-    cartesian,
-    fail,
-    homogeneous,
-    restrict_axis,
-    surface_combine,
-)
+from .homogeneous import as_surface_params, cartesian, homogeneous, surface_combine
+from .knots import restrict_axis
+from .nurbs import NurbsSurface
+from .validate import grid, raise_first, range_values, surface_points
 
-
-def _grid(name: str, arr, shape2: tuple[int, int], last: tuple[int, ...] | None) -> np.ndarray:
-    try:
-        a = np.array(arr, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise fail(Code.BAD_NUMBER, f"{name} are not numeric: {exc}") from None
-    ok = a.shape[:2] == shape2 and (a.ndim == 2 if last is None else a.ndim == 3)
-    if ok and last is not None:
-        ok = a.shape[2] in last
-    if not ok:
-        raise fail(Code.COUNT_MISMATCH, f"{name} have shape {a.shape}, expected {shape2} grid")
-    if not np.all(np.isfinite(a)):
-        raise fail(Code.BAD_NUMBER, f"{name} must be finite")
-    return a
+#: Old private name of :func:`wfbridge.freeform.validate.grid`, kept for imports.
+_grid = grid
 
 
 def _pad3(a: np.ndarray) -> np.ndarray:
@@ -60,9 +44,17 @@ class FreeformSurface:
             (``surf`` lists u fastest: ``flat.reshape(nv, nu, 3).transpose(1, 0, 2)``.)
         weights: (nu, nv) or None.
         range: (s0, s1, t0, t1) in global parameters.
-        texcoords: optional (nu, nv, k) texture vertices (k = 1..3) interpolated with the
-            same non-rational basis.
-        normals: optional (nu, nv, 3) vertex normals, likewise.
+        control_texcoords: optional (nu, nv, k) texture vertices (k = 1..3), one per
+            control point, interpolated with the same non-rational basis (``texture()``).
+        control_normals: optional (nu, nv, 3) vertex normals, one per control point,
+            likewise (``vertex_normals()``; ``normals()`` are the true normals).
+        texcoords, normals: deprecated names of ``control_texcoords`` and
+            ``control_normals`` (the attributes ``texcoords`` and ``normals_data`` stay
+            as read-only aliases).
+        tol: the tolerances of the checks, segment breaks and conversion.
+        limits: the bounds of the checks (``max_degree``) and of evaluation
+            (``gather_budget``).
+        location: where the element is, carried by every error it raises.
 
     Raises:
         FreeformError: inconsistent directions and points (the error's ``code``).
@@ -77,33 +69,51 @@ class FreeformSurface:
         range: tuple[float, float, float, float],  # noqa: A002
         texcoords: np.ndarray | None = None,
         normals: np.ndarray | None = None,
+        *,
+        control_texcoords: np.ndarray | None = None,
+        control_normals: np.ndarray | None = None,
+        tol: Tolerance = DEFAULT,
+        limits: Limits = DEFAULT_LIMITS,
+        location: Location = NOWHERE,
     ):
-        try:
-            pts = np.array(points, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise fail(Code.BAD_NUMBER, f"control points are not numeric: {exc}") from None
-        if pts.ndim != 3 or pts.shape[2] != 3:
-            raise fail(
-                Code.COUNT_MISMATCH,
-                f"surface control points must be (nu, nv, 3), got shape {pts.shape}",
-            )
-        if not np.all(np.isfinite(pts)):
-            raise fail(Code.BAD_NUMBER, "control points must be finite")
+        if control_texcoords is None:
+            control_texcoords = texcoords
+        if control_normals is None:
+            control_normals = normals
+        pts = surface_points(points, location)
         nu, nv = pts.shape[:2]
-        raise_first(check_direction(direction_u, nu), "surface, u direction")
-        raise_first(check_direction(direction_v, nv), "surface, v direction")
+        raise_first(check_direction(direction_u, nu, tol, limits), "surface, u direction",
+                    location)
+        raise_first(check_direction(direction_v, nv, tol, limits), "surface, v direction",
+                    location)
         self.direction_u = direction_u
         self.direction_v = direction_v
         self.points = pts
-        self.weights = None if weights is None else _grid("weights", weights, (nu, nv), None)
-        self.range = _validate_range(range, 4)
-        self.texcoords = (
-            None if texcoords is None else _grid("texture vertices", texcoords, (nu, nv), (1, 2, 3))
+        self.weights = None if weights is None else grid("weights", weights, (nu, nv), None,
+                                                         location)
+        self.range = range_values(range, 4, location)
+        self.tol = tol
+        self.limits = limits
+        self.location = location
+        self.control_texcoords = (
+            None if control_texcoords is None
+            else grid("texture vertices", control_texcoords, (nu, nv), (1, 2, 3), location)
         )
-        self.normals_data = (
-            None if normals is None else _grid("normals", normals, (nu, nv), (3,))
+        self.control_normals = (
+            None if control_normals is None
+            else grid("normals", control_normals, (nu, nv), (3,), location)
         )
         self._h = homogeneous(pts, self.weights)
+
+    @property
+    def texcoords(self) -> np.ndarray | None:
+        """Deprecated name of :attr:`control_texcoords`."""
+        return self.control_texcoords
+
+    @property
+    def normals_data(self) -> np.ndarray | None:
+        """Deprecated name of :attr:`control_normals`."""
+        return self.control_normals
 
     def __repr__(self) -> str:
         return (
@@ -123,14 +133,17 @@ class FreeformSurface:
     def patches(self) -> tuple[np.ndarray, np.ndarray]:
         """(u breaks, v breaks): segment breaks of both directions within the range."""
         s0, s1, t0, t1 = self.range
-        return self.direction_u.segment_breaks((s0, s1)), self.direction_v.segment_breaks((t0, t1))
+        return (self.direction_u.segment_breaks((s0, s1), self.tol),
+                self.direction_v.segment_breaks((t0, t1), self.tol))
 
     def check(self) -> list[Problem]:
         """Everything section 4 says about this surface: both directions, range, weights."""
         nu, nv = self.points.shape[:2]
         s0, s1, t0, t1 = self.range
-        out = check_direction(self.direction_u, nu) + check_direction(self.direction_v, nv)
-        out += check_range(self.direction_u, s0, s1) + check_range(self.direction_v, t0, t1)
+        out = (check_direction(self.direction_u, nu, self.tol, self.limits)
+               + check_direction(self.direction_v, nv, self.tol, self.limits))
+        out += (check_range(self.direction_u, s0, s1, self.tol)
+                + check_range(self.direction_v, t0, t1, self.tol))
         if self.weights is not None and np.any(self.weights <= 0):
             out.append((Code.WEIGHT_NONPOSITIVE, "zero or negative weights"))
         return out
@@ -145,7 +158,7 @@ class FreeformSurface:
         u, v = self._params(u, v)
         fu, bu = self.direction_u.basis(u)
         fv, bv = self.direction_v.basis(v)
-        (a,) = surface_combine(self._h, fu, [bu], fv, [bv])
+        (a,) = surface_combine(self._h, fu, [bu], fv, [bv], self.limits)
         if not self.rational:
             return a
         return a[:, :3] / a[:, 3:]
@@ -155,7 +168,8 @@ class FreeformSurface:
         u, v = self._params(u, v)
         fu, bu, dbu = self.direction_u.basis(u, deriv=True)
         fv, bv, dbv = self.direction_v.basis(v, deriv=True)
-        a, au, av = surface_combine(self._h, fu, [bu, dbu, bu], fv, [bv, bv, dbv])
+        a, au, av = surface_combine(self._h, fu, [bu, dbu, bu], fv, [bv, bv, dbv],
+                                     self.limits)
         if not self.rational:
             return a, au, av
         w = a[:, 3:]
@@ -172,24 +186,24 @@ class FreeformSurface:
     def _interpolate(self, data: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         fu, bu = self.direction_u.basis(u)
         fv, bv = self.direction_v.basis(v)
-        (a,) = surface_combine(data, fu, [bu], fv, [bv])
+        (a,) = surface_combine(data, fu, [bu], fv, [bv], self.limits)
         return a
 
     def texture(self, u, v) -> np.ndarray:
         """Texture coordinates (m, 3): T(u, v) = sum t_ij N_i(u) N_j(v) with the same,
         never rational, basis when texture vertices were given, else (u, v, 0)."""
         u, v = self._params(u, v)
-        if self.texcoords is None:
+        if self.control_texcoords is None:
             return np.stack([u, v, np.zeros_like(u)], axis=1)
-        return _pad3(self._interpolate(self.texcoords, u, v))
+        return _pad3(self._interpolate(self.control_texcoords, u, v))
 
     def vertex_normals(self, u, v) -> np.ndarray:
         """Unit shading normals (m, 3): Q(u, v) = sum q_ij N_i(u) N_j(v) normalised when
         normals were given, else the true normals."""
         u, v = self._params(u, v)
-        if self.normals_data is None:
+        if self.control_normals is None:
             return self.normals(u, v)
-        return _unit(self._interpolate(self.normals_data, u, v))
+        return _unit(self._interpolate(self.control_normals, u, v))
 
     # -- conversion ------------------------------------------------------------------
 
@@ -202,13 +216,14 @@ class FreeformSurface:
         Returns:
             NurbsSurface with ``range`` = this surface's range.
         """
-        ku, h = direction_poles(self.direction_u, self._h, axis=0)
-        kv, h = direction_poles(self.direction_v, h, axis=1)
+        ku, h = direction_poles(self.direction_u, self._h, axis=0, tol=self.tol)
+        kv, h = direction_poles(self.direction_v, h, axis=1, tol=self.tol)
         du, dv = self.degrees
         if restrict:
             s0, s1, t0, t1 = self.range
-            ku, h = restrict_axis(ku, h, du, s0, s1)
-            kv, ht = restrict_axis(kv, np.swapaxes(h, 0, 1), dv, t0, t1)
+            ku, h = restrict_axis(ku, h, du, s0, s1, self.tol)
+            kv, ht = restrict_axis(kv, np.swapaxes(h, 0, 1), dv, t0, t1, self.tol)
             h = np.swapaxes(ht, 0, 1)
         poles, w = cartesian(np.ascontiguousarray(h), self.rational)
-        return NurbsSurface(du, dv, ku, kv, poles, w, tuple(float(x) for x in self.range))
+        s0, s1, t0, t1 = (float(x) for x in self.range)
+        return NurbsSurface(du, dv, ku, kv, poles, w, (s0, s1, t0, t1))

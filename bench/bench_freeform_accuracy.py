@@ -1,9 +1,9 @@
-"""Measure how exactly ``to_nurbs()`` reproduces ``evaluate()``, degree 1 to 20.
+"""Measure how exactly ``to_nurbs()`` reproduces ``evaluate()``, degree 1 to 20 (not a test).
 
-Run::
+Run from the repository root::
 
-    python -m wfbridge.freeform.accuracy            # full table (degrees 1..20)
-    python -m wfbridge.freeform.accuracy --quick    # degrees 1..7 and 20 only
+    python bench/bench_freeform_accuracy.py            # full table (degrees 1..20)
+    python bench/bench_freeform_accuracy.py --quick    # degrees 1..7 and 20 only
 
 For every type, degree and rational or not it builds random elements (control points
 uniform in [-1, 1]^3, weights in [0.5, 2], 3 segments with random widths, random
@@ -28,18 +28,17 @@ from fractions import Fraction
 
 import numpy as np
 
-from .basis import Direction
-from .curve import FreeformCurve
-from .surface import FreeformSurface
+from wfbridge.freeform import Direction, FreeformCurve, FreeformSurface
 
 # -- exact reference (fractions) ------------------------------------------------------
 
 _F6 = Fraction(1, 6)
+_F0, _F1 = Fraction(0), Fraction(1)
 _CR = [
-    [0, 1, 0, 0],
-    [-_F6, 1, _F6, 0],
-    [0, _F6, 1, -_F6],
-    [0, 0, 1, 0],
+    [_F0, _F1, _F0, _F0],
+    [-_F6, _F1, _F6, _F0],
+    [_F0, _F6, _F1, -_F6],
+    [_F0, _F0, _F1, _F0],
 ]
 
 
@@ -47,7 +46,7 @@ def _exact_basis(d: Direction, n_points: int, tau: float) -> tuple[int, list[Fra
     """(first, exact basis values of control points first..first+n) at tau."""
     n = int(d.degree)
     x = Fraction(tau)
-    parm = [Fraction(float(p)) for p in d.parm]
+    parm = [Fraction(float(p)) for p in d.parm_values]
     if d.is_bspline:
         first, _ = d.basis(np.array([tau]))  # span choice only (no arithmetic)
         k = int(first[0]) + n
@@ -68,19 +67,19 @@ def _exact_basis(d: Direction, n_points: int, tau: float) -> tuple[int, list[Fra
         return k - n, vals
     seg = int(d.segment_index(np.array([tau]))[0])
     t = (x - parm[seg]) / (parm[seg + 1] - parm[seg])
+    identity = [[Fraction(int(i == j)) for j in range(n + 1)] for i in range(n + 1)]
+    mat: list[list[Fraction]]
     if d.cstype in ("bezier", "cardinal"):
         phi = [math.comb(n, i) * t**i * (1 - t) ** (n - i) for i in range(n + 1)]
-        mat = _CR if d.cstype == "cardinal" else [
-            [1 if i == j else 0 for j in range(n + 1)] for i in range(n + 1)
-        ]
+        mat = _CR if d.cstype == "cardinal" else identity
     else:
         phi = [t**j for j in range(n + 1)]
         if d.cstype == "taylor":
-            mat = [[1 if i == j else 0 for j in range(n + 1)] for i in range(n + 1)]
+            mat = identity
         else:
             b = np.asarray(d.bmat, dtype=np.float64)
             mat = [[Fraction(float(b[k, j])) for k in range(n + 1)] for j in range(n + 1)]
-    vals = [sum(phi[j] * mat[j][k] for j in range(n + 1)) for k in range(n + 1)]
+    vals = [sum((phi[j] * mat[j][k] for j in range(n + 1)), Fraction(0)) for k in range(n + 1)]
     return seg * d.segment_step, vals
 
 
@@ -191,7 +190,7 @@ def measure_surface(kind: str, n: int, rational: bool, samples: int = 2000,
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m wfbridge.freeform.accuracy",
+    ap = argparse.ArgumentParser(prog="python bench/bench_freeform_accuracy.py",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="degrees 1..7 and 20 only")
     ap.add_argument("--no-exact", action="store_true", help="skip the Fraction reference")

@@ -188,7 +188,6 @@ def test_control_normals_and_texcoords_with_old_names_as_aliases():
 def test_old_import_paths():
     assert old_nurbs.NurbsCurve is ff_nurbs.NurbsCurve
     assert old_nurbs.NurbsSurface is ff_nurbs.NurbsSurface
-    assert old_nurbs._merge_knots is knots.merge_knots
     assert ff_ops.homogeneous is homogeneous.homogeneous
     assert ff_ops.restrict_axis is knots.restrict_axis
     assert ff_ops.GATHER_BUDGET == DEFAULT_LIMITS.gather_budget

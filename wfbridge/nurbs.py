@@ -5,6 +5,6 @@ The code is in :mod:`wfbridge.freeform.nurbs`.
 
 from __future__ import annotations
 
-from .freeform.nurbs import NurbsCurve, NurbsSurface, _merge_knots
+from .freeform.nurbs import NurbsCurve, NurbsSurface
 
-__all__ = ["NurbsCurve", "NurbsSurface", "_merge_knots"]
+__all__ = ["NurbsCurve", "NurbsSurface"]

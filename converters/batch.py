@@ -31,14 +31,15 @@ from pathlib import Path
 
 from wfbridge.diagnostics import (
     Code,
-    Diagnostic,
     Location,
     MissingExtraError,
     ObjFileError,
     Report,
-    Severity,
     WfbridgeError,
+    make_error,
 )
+
+from . import jobs as builtin_jobs
 
 __all__ = [
     "JOBS",
@@ -51,68 +52,11 @@ __all__ = [
 ]
 
 
-# --------------------------------------------------------------------------- jobs
-
-
 def _diagnostics(report: Report) -> list[dict]:
     return [d.as_dict() for d in report]
 
 
-def _job_upgrade(in_path: str, out_path: str, options: dict) -> dict:
-    import wfbridge
-
-    report = Report()
-    if options.get("lenient"):
-        doc, rep = wfbridge.read_lenient(in_path)
-        report.extend(rep)
-    else:
-        doc = wfbridge.read(in_path)
-    wfbridge.upgrade(doc, report)
-    wfbridge.write(doc, out_path)
-    return {"report": report}
-
-
-def _job_tessellate(in_path: str, out_path: str, options: dict) -> dict:
-    from .tessellate import tessellate_file
-
-    keys = ("stech", "ctech", "default_stech", "default_ctech", "triangulate", "merge")
-    res = tessellate_file(in_path, out_path, **{k: options[k] for k in keys if k in options})
-    return {"report": res.report,
-            "details": {"surfaces": res.surfaces, "left_out": res.failed,
-                        "triangles": res.triangles, "vertices": res.vertices}}
-
-
-def _job_clean(in_path: str, out_path: str, options: dict) -> dict:
-    from .meshlab import clean
-
-    keys = ("steps", "skip", "merge_tolerance", "max_hole_size", "non_manifold_method")
-    res = clean(in_path, out_path, **{k: options[k] for k in keys if k in options})
-    return {"report": res.report,
-            "details": {"steps": {s.name: s.describe() for s in res.steps},
-                        "manifold": res.after.manifold, "genus": res.after.genus,
-                        "volume": res.after.volume}}
-
-
-def _job_export(in_path: str, out_path: str, options: dict) -> dict:
-    try:
-        from . import step
-    except ImportError as exc:  # the B-rep side or OCP is missing
-        raise MissingExtraError(
-            f"export needs the cad extra: pip install 'wfbridge[cad]' ({exc})") from exc
-    report = Report()
-    keys = ("schema", "units", "sew_tolerance", "polygons")
-    summary = step.export(in_path, out_path, report=report,
-                          **{k: options[k] for k in keys if k in options})
-    return {"report": report, "details": {"summary": str(summary)}}
-
-
-def _check_export(options: dict, suffix: str) -> None:
-    try:
-        from . import step
-    except ImportError:  # reported per file by _job_export (MissingExtraError)
-        return
-    step.check_options("out" + suffix, schema=options.get("schema", "AP214"),
-                       units=options.get("units", "mm"))
+# --------------------------------------------------------------------------- jobs
 
 
 @dataclass(frozen=True)
@@ -122,30 +66,53 @@ class Job:
 
     ``check(options, suffix)``, when given, validates the options once before any
     file runs and raises ValueError for a bad one (a usage error of the batch, not a
-    failure of every file)."""
+    failure of every file). ``extensions`` are the input suffixes a folder expands to.
+    The built-in jobs are the functions of :mod:`wfbridge.converters.jobs`, the same
+    ones ``wfbridge VERB`` runs for a single file."""
 
     name: str
-    func: Callable[[str, str, dict], dict]
+    func: Callable[..., dict]
     suffix: str
     check: Callable[[dict, str], None] | None = None
+    extensions: tuple[str, ...] = (".obj",)
 
+    @property
+    def validate(self) -> Callable[[dict, str], None] | None:
+        """The option check (``check`` under the name it is used by)."""
+        return self.check
 
-JOBS: dict[str, Job] = {
-    "export": Job("export", _job_export, ".step", _check_export),
-    "upgrade": Job("upgrade", _job_upgrade, ".obj"),
-    "tessellate": Job("tessellate", _job_tessellate, ".obj"),
-    "clean": Job("clean", _job_clean, ".obj"),
-}
 
 #: Input extensions a folder expands to, per job.
 MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".3mf")
 FOLDER_EXTENSIONS = {"clean": MESH_EXTENSIONS}
+
+_J = builtin_jobs
+JOBS: dict[str, Job] = {
+    "export": Job("export", _J.export, ".step", _J.validate_export),
+    "upgrade": Job("upgrade", _J.upgrade, ".obj"),
+    "tessellate": Job("tessellate", _J.tessellate, ".obj", _J.validate_tessellate),
+    "clean": Job("clean", _J.clean, ".obj", _J.validate_clean, MESH_EXTENSIONS),
+}
 
 
 def register_job(name: str, func: Callable[[str, str, dict], dict], suffix: str = ".obj"
                  ) -> None:
     """Add a job to the registry (it must be importable by the worker processes)."""
     JOBS[name] = Job(name, func, suffix)
+
+
+def _job(job: str | Job) -> Job:
+    """The Job for a name in this process's JOBS (or the Job itself).
+
+    Raises:
+        OptionError: an unknown job name (a ValueError).
+    """
+    if isinstance(job, Job):
+        return job
+    if job not in JOBS:
+        raise builtin_jobs.option_error(
+            f"unknown job {job!r}; jobs are {', '.join(sorted(JOBS))}")
+    return JOBS[job]
 
 
 def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
@@ -159,12 +126,7 @@ def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
     out = {"input": in_path, "output": out_path, "status": "ok", "error": None,
            "error_type": None, "code": None, "diagnostics": [], "details": {}}
     try:
-        if isinstance(job, Job):
-            func = job.func
-        elif job in JOBS:
-            func = JOBS[job].func
-        else:
-            raise ValueError(f"unknown job {job!r}")
+        func = _job(job).func
         _check_input(in_path)
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
         res = func(in_path, out_path, dict(options or {})) or {}
@@ -203,15 +165,14 @@ def _check_input(in_path: str) -> None:
     except OSError as exc:
         why = exc.strerror or str(exc)
     if why is not None:
-        diag = Diagnostic(Code.FILE_UNREADABLE, Severity.ERROR, f"cannot read {in_path}: {why}",
-                          Location(str(in_path), 0, 0))
-        raise ObjFileError(str(diag), diag)
+        raise make_error(Code.FILE_UNREADABLE, f"cannot read {in_path}: {why}",
+                         Location(str(in_path), 0, 0), cls=ObjFileError)
 
 
 # --------------------------------------------------------------------------- inputs
 
 
-def expand_inputs(inputs: Iterable[str | os.PathLike], job: str = "upgrade"
+def expand_inputs(inputs: Iterable[str | os.PathLike], job: str | Job = "upgrade"
                   ) -> list[tuple[str, str]]:
     """Files for the inputs: folders (recursively, by extension), globs and files.
 
@@ -219,7 +180,10 @@ def expand_inputs(inputs: Iterable[str | os.PathLike], job: str = "upgrade"
         [(path, output stem)] in a stable order, without duplicates; the stem keeps
         the folder structure below a folder input, else it is the file name.
     """
-    exts = FOLDER_EXTENSIONS.get(job, (".obj",))
+    if isinstance(job, Job):
+        exts = job.extensions
+    else:
+        exts = FOLDER_EXTENSIONS.get(job, JOBS[job].extensions if job in JOBS else (".obj",))
     seen: set[str] = set()
     out: list[tuple[str, str]] = []
 
@@ -372,9 +336,10 @@ def _executor(jobs: int, scheduler):
         try:
             from dask.distributed import Client
         except ImportError as exc:
-            raise MissingExtraError(
-                "a dask scheduler needs the cluster extra: pip install 'wfbridge[cluster]'"
-            ) from exc
+            raise make_error(
+                Code.EXTRA_MISSING,
+                "a dask scheduler needs the cluster extra: pip install 'wfbridge[cluster]'",
+                cls=MissingExtraError) from exc
         own = False
         if isinstance(scheduler, Client):
             client = scheduler
@@ -469,8 +434,119 @@ def _run_isolated(job_ref: Job, items, options):
             ex.shutdown(wait=True, cancel_futures=True)
 
 
+_Item = tuple[int, str, str]  # (index in the input order, input path, output path)
+
+
+def _skipped(path: str, out_path: str) -> dict:
+    return {"input": path, "output": out_path, "status": "skipped", "error": None,
+            "error_type": None, "code": None, "diagnostics": [], "details": {},
+            "seconds": 0.0}
+
+
+def _plan(files: list[tuple[str, str]], outdir: Path, suffix: str, skip_existing: bool
+          ) -> tuple[list[dict | None], list[_Item]]:
+    """(outcomes with the skipped files filled in, the files to run)."""
+    outcomes: list[dict | None] = [None] * len(files)
+    todo: list[_Item] = []
+    for k, (path, stem) in enumerate(files):
+        out_path = str(outdir / (stem + suffix))
+        # a file whose previous run failed is never skipped, even if it left an output
+        if skip_existing and os.path.exists(out_path) and not os.path.exists(
+                _failed_marker(out_path)):
+            outcomes[k] = _skipped(path, out_path)
+        else:
+            todo.append((k, path, out_path))
+    return outcomes, todo
+
+
+class _Recorder:
+    """Collects outcomes as they arrive: marker files, callback, progress bar."""
+
+    def __init__(self, outcomes: list[dict | None], todo: list[_Item], bar: _Progress | None,
+                 on_result: Callable[[dict], None] | None):
+        self.outcomes = outcomes
+        self.out_paths = {k: out_path for k, _, out_path in todo}
+        self.bar = bar
+        self.on_result = on_result
+        self.done = len(outcomes) - len(todo)
+        self.failed = 0
+
+    def __call__(self, k: int, o: dict) -> None:
+        self.outcomes[k] = o
+        self.done += 1
+        self.failed += o["status"] == "failed"
+        _mark(self.out_paths[k], o)
+        if self.on_result is not None:
+            self.on_result(o)
+        if self.bar is not None:
+            self.bar.update(self.done, self.failed, os.path.basename(o["input"]))
+
+
+def _run_pool(ex: Executor, job: Job, todo: list[_Item], options: dict,
+              record: _Recorder) -> list[_Item]:
+    """Run the files on an executor, recording each outcome.
+
+    Returns:
+        The files a broken process pool lost (a worker died: which file did it is
+        unknown, so each is run again in isolation by :func:`_rerun_lost`).
+    """
+    lost: list[_Item] = []
+    futures = {}
+    for item in todo:
+        k, path, out_path = item
+        try:
+            futures[ex.submit(run_one, job, path, out_path, options)] = item
+        except BrokenProcessPool:
+            lost.append(item)
+    for fut in as_completed(futures):
+        k, path, out_path = futures[fut]
+        try:
+            o = fut.result()
+        except BrokenProcessPool:
+            lost.append((k, path, out_path))
+            continue
+        except Exception as exc:  # a worker died: still one file's outcome
+            o = _worker_failed(path, exc)
+        record(k, o)
+    return lost
+
+
+def _rerun_lost(job: Job, lost: list[_Item], options: dict, record: _Recorder) -> None:
+    """Run the files a broken pool lost one at a time (see :func:`_run_isolated`)."""
+    for k, o in _run_isolated(job, sorted(lost), options):
+        record(k, o)
+
+
+def _cluster_workers(ex: Executor) -> int | None:
+    """How many workers a dask executor's cluster has (None when unknown)."""
+    client = getattr(ex, "_client", None)
+    try:
+        return len(client.scheduler_info()["workers"])  # type: ignore[union-attr]
+    except Exception:  # noqa: BLE001 - informative only
+        return None
+
+
+def _write_report(result: BatchResult, outcomes: list[dict | None], t0: float,
+                  report_path: str | os.PathLike | None) -> BatchResult:
+    """Fill in the outcomes and the time, and write the JSON report when asked."""
+    result.outcomes = [o for o in outcomes if o is not None]
+    result.seconds = time.perf_counter() - t0
+    if report_path is not None:
+        result.write_report(report_path)
+    return result
+
+
+def _suffix(job: Job, options: dict, suffix: str | None) -> str:
+    """The output suffix: ``suffix``, else ``options["format"]`` (taken out), else the
+    job's."""
+    if suffix is not None:
+        return suffix
+    fmt = options.pop("format", None)
+    return ("." + fmt.lstrip(".")) if fmt else job.suffix
+
+
 def run_batch(
-    job: str,
+    job: str | Job,
     inputs: list[str],
     outdir: str | os.PathLike,
     *,
@@ -486,7 +562,8 @@ def run_batch(
     """Run a job over files, folders and globs; one failing file never stops the others.
 
     Args:
-        job: ``export``, ``upgrade``, ``tessellate``, ``clean`` (or a registered job).
+        job: ``export``, ``upgrade``, ``tessellate``, ``clean``, a registered job's
+            name, or a :class:`Job`.
         inputs: files, folders (searched recursively) and glob patterns.
         outdir: output folder; outputs keep the folder structure of folder inputs.
         jobs: worker processes (1 runs in this process).
@@ -506,154 +583,35 @@ def run_batch(
         BatchResult (``exit_code`` is 1 when any file failed).
 
     Raises:
-        ValueError: unknown job, or an option the job's ``check`` refuses.
+        ValueError: unknown job, or an option the job's ``check`` refuses
+            (an :class:`~wfbridge.converters.jobs.OptionError`, code OPTION_INVALID).
         MissingExtraError: a dask scheduler without dask installed.
     """
-    if job not in JOBS:
-        raise ValueError(f"unknown job {job!r}; jobs are {', '.join(sorted(JOBS))}")
+    job_ref = _job(job)
     options = dict(options or {})
-    if suffix is None:
-        fmt = options.pop("format", None)
-        suffix = ("." + fmt.lstrip(".")) if fmt else JOBS[job].suffix
-    if JOBS[job].check is not None:
-        JOBS[job].check(options, suffix)
-    outdir = Path(outdir)
-    files = expand_inputs(inputs, job)
+    suffix = _suffix(job_ref, options, suffix)
+    if job_ref.check is not None:
+        job_ref.check(options, suffix)
+    files = expand_inputs(inputs, job_ref)
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()
-    outcomes: list[dict | None] = [None] * len(files)
-    todo = []
-    for k, (path, stem) in enumerate(files):
-        out_path = str(outdir / (stem + suffix))
-        # a file whose previous run failed is never skipped, even if it left an output
-        if skip_existing and os.path.exists(out_path) and not os.path.exists(
-                _failed_marker(out_path)):
-            outcomes[k] = {"input": path, "output": out_path, "status": "skipped",
-                           "error": None, "error_type": None, "code": None,
-                           "diagnostics": [], "details": {}, "seconds": 0.0}
-        else:
-            todo.append((k, path, out_path))
+    outcomes, todo = _plan(files, Path(outdir), suffix, skip_existing)
     bar = _Progress(len(files), stream) if stream is not None else None
-    done = len(files) - len(todo)
-    failed = 0
     workers = 1 if jobs <= 1 and scheduler is None else max(1, jobs)
-    result = BatchResult(job, [], 0.0, workers, None)
-    job_ref = JOBS[job]
-
-    def record(k: int, o: dict) -> None:
-        nonlocal done, failed
-        outcomes[k] = o
-        done += 1
-        failed += o["status"] == "failed"
-        _mark(todo_out[k], o)
-        if on_result is not None:
-            on_result(o)
+    result = BatchResult(job_ref.name, [], 0.0, workers, None)
+    record = _Recorder(outcomes, todo, bar, on_result)
+    if not todo:
         if bar is not None:
-            bar.update(done, failed, os.path.basename(o["input"]))
-
-    todo_out = {k: out_path for k, _, out_path in todo}
-    if todo:
-        ex, close, desc = _executor(jobs, scheduler)
-        result.scheduler = desc
-        if scheduler is not None:
-            client = getattr(ex, "_client", None)
-            try:
-                result.workers = len(client.scheduler_info()["workers"])
-            except Exception:  # noqa: BLE001 - informative only
-                pass
-        lost: list[tuple[int, str, str]] = []
-        try:
-            futures = {}
-            for k, path, out_path in todo:
-                try:
-                    futures[ex.submit(run_one, job_ref, path, out_path, options)] = (
-                        k, path, out_path)
-                except BrokenProcessPool:
-                    lost.append((k, path, out_path))
-            for fut in as_completed(futures):
-                k, path, out_path = futures[fut]
-                try:
-                    o = fut.result()
-                except BrokenProcessPool:
-                    # some worker died (OOM kill, native crash): which file did it is
-                    # unknown; every file the pool lost is run again in isolation
-                    lost.append((k, path, out_path))
-                    continue
-                except Exception as exc:  # a worker died: still one file's outcome
-                    o = _worker_failed(path, exc)
-                record(k, o)
-        finally:
-            close()
-        if lost:
-            for k, o in _run_isolated(job_ref, sorted(lost), options):
-                record(k, o)
-    elif bar is not None:
-        bar.update(done, failed, "", force=True)
-    result.outcomes = [o for o in outcomes if o is not None]
-    result.seconds = time.perf_counter() - t0
-    if report_path is not None:
-        result.write_report(report_path)
-    return result
-
-
-# --------------------------------------------------------------------------- CLI
-
-
-def batch_parser():
-    """The argument parser of ``wfbridge batch``."""
-    import argparse
-
-    p = argparse.ArgumentParser(prog="wfbridge batch", description=(
-        "Run one job over many files; one failing file never stops the others."))
-    p.add_argument("job", choices=sorted(JOBS), metavar="JOB",
-                   help="one of " + ", ".join(sorted(JOBS)))
-    p.add_argument("inputs", nargs="+", metavar="INPUT", help="files, folders, globs")
-    p.add_argument("-o", "--outdir", required=True, metavar="OUTDIR")
-    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
-    p.add_argument("--skip-existing", action="store_true")
-    p.add_argument("--report", default=None, metavar="FILE", help="JSON report")
-    p.add_argument("--scheduler", default=None,
-                   help="dask scheduler tcp://host:port (or 'local')")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--format", default=None, help="output format/suffix, e.g. ply, step")
-    p.add_argument("--stech", default=None, help="tessellate: override stech")
-    p.add_argument("--ctech", default=None, help="tessellate: override ctech")
-    p.add_argument("--triangulate", action="store_true", help="tessellate: polygons too")
-    p.add_argument("--lenient", action="store_true", help="upgrade: read leniently")
-    p.add_argument("--schema", default=None, help="export: AP203, AP214, AP242")
-    p.add_argument("--units", default=None, help="export: mm, cm, m, in, ft")
-    p.add_argument("--skip-step", action="append", default=[], metavar="STEP",
-                   help="clean: a step to skip (repeatable)")
-    return p
-
-
-def main_batch(ns) -> int:
-    """``wfbridge batch``: ``ns.rest`` holds the arguments. Prints the progress bar to
-    stderr and the summary table to stdout. Returns 0, 1 when any file failed, 2 on a
-    usage error."""
-    argv = list(getattr(ns, "rest", None) or [])
+            bar.update(record.done, record.failed, "", force=True)
+        return _write_report(result, outcomes, t0, report_path)
+    ex, close, desc = _executor(jobs, scheduler)
+    result.scheduler = desc
+    if scheduler is not None:
+        result.workers = _cluster_workers(ex) or result.workers
     try:
-        a = batch_parser().parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    options: dict = {}
-    for key in ("stech", "ctech", "schema", "units"):
-        if getattr(a, key):
-            options[key] = getattr(a, key)
-    if a.triangulate:
-        options["triangulate"] = True
-    if a.lenient:
-        options["lenient"] = True
-    if a.skip_step:
-        options["skip"] = a.skip_step
-    if a.format:
-        options["format"] = a.format
-    try:
-        res = run_batch(a.job, a.inputs, a.outdir, jobs=a.jobs,
-                        skip_existing=a.skip_existing, report_path=a.report,
-                        scheduler=a.scheduler, progress=not a.no_progress, options=options)
-    except (ValueError, MissingExtraError) as exc:
-        sys.stderr.write(f"wfbridge batch: {exc}\n")
-        return 2
-    sys.stdout.write(res.summary() + "\n")
-    return res.exit_code
+        lost = _run_pool(ex, job_ref, todo, options, record)
+    finally:
+        close()
+    if lost:
+        _rerun_lost(job_ref, lost, options, record)
+    return _write_report(result, outcomes, t0, report_path)

@@ -139,15 +139,14 @@ def test_batch_on_dask_local_cluster(tmp_path):
 
 
 def test_main_batch_cli(tmp_path, capsys):
-    import argparse
+    from wfbridge.cli import main
 
     files = make_tree(tmp_path / "in", 6)
     files[2].write_text("f 1 2 3\n")
-    rc = B.main_batch(argparse.Namespace(rest=[
-        "upgrade", str(tmp_path / "in"), "-o", str(tmp_path / "out"), "--jobs", "1",
-        "--report", str(tmp_path / "r.json"), "--no-progress"]))
+    rc = main(["batch", "upgrade", str(tmp_path / "in"), "-o", str(tmp_path / "out"),
+               "--jobs", "1", "--report", str(tmp_path / "r.json"), "--no-progress"])
     assert rc == 1
     out = capsys.readouterr().out
     assert "failed" in out and files[2].name in out
     assert json.loads((tmp_path / "r.json").read_text())["totals"]["ok"] == 5
-    assert B.main_batch(argparse.Namespace(rest=["polish", "x", "-o", "y"])) == 2
+    assert main(["batch", "polish", "x", "-o", "y"]) == 2

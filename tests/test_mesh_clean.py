@@ -174,12 +174,13 @@ def test_colours_survive_ply(tmp_path):
 
 
 def test_main_clean_cli(tmp_path, capsys):
-    import argparse
+    from wfbridge.cli import main
 
-    rc = ML.main_clean(argparse.Namespace(rest=[
-        str(SPEC / "cube-negative-refs.obj"), str(tmp_path / "c.off"), "--no-close-holes"]))
+    rc = main(["clean", str(SPEC / "cube-negative-refs.obj"), str(tmp_path / "c.off"),
+               "--no-close-holes"])
     assert rc == 0
     out = capsys.readouterr().out
     assert "close_holes" in out and "skipped" in out and "manifold=True" in out
     assert (tmp_path / "c.off").read_text().startswith(("OFF", "COFF", "NOFF"))
-    assert ML.main_clean(argparse.Namespace(rest=["--only", "bogus", "x.obj"])) == 2
+    assert main(["clean", "--only", "bogus", "x.obj"]) == 2
+    assert main(["clean", "--only-clean-steps", "bogus", "x.obj"]) == 2

@@ -113,6 +113,9 @@ class Code(enum.IntEnum):
     FILE_UNREADABLE = 809
     CALL_ARGUMENT_MISSING = 810
     CSH_RAN = 811
+    OPTION_INVALID = 812
+    EXTRA_MISSING = 813
+    WORKER_FAILED = 814
 
     @property
     def band(self) -> str:

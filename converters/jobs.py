@@ -1,0 +1,236 @@
+"""One file's work per verb, shared by ``wfbridge VERB`` and ``wfbridge batch VERB``.
+
+Each job is ``job(in_path, out_path, options, report=None) -> dict`` with the keys
+``report`` (a :class:`Report`), ``details`` (JSON-ready, for the batch report) and
+``result`` (the converter's own result, for the command line; never sent back
+from a worker). ``options`` is a plain dict (it crosses process boundaries); a
+missing key takes the same default on the command line and in a batch:
+
+* reading (every job that reads OBJ): ``root``, ``allow_outside_root``,
+  ``allow_csh`` (see :func:`wfbridge.read`) and ``strict``. OBJ input is read
+  leniently (every problem reported, the rest converted); ``strict`` refuses a
+  file at its first error. ``clean`` reads meshes strictly in any case.
+* ``upgrade``: ``inline_calls``.
+* ``export``: ``schema``, ``units``, ``sew_tolerance``, ``polygons``.
+* ``tessellate``: ``stech``, ``ctech``, ``default_stech``, ``default_ctech``,
+  ``triangulate``, ``merge``.
+* ``clean``: ``steps``, ``skip``, ``merge_tolerance``, ``max_hole_size``,
+  ``non_manifold_method``.
+
+``validate_*(options, suffix)`` checks the options once, before any file runs,
+and raises :class:`OptionError` (a ValueError) for a bad one: a usage error, not
+a failure of each file.
+Engines are imported inside the jobs, so importing this module stays cheap.
+"""
+
+from __future__ import annotations
+
+from wfbridge.diagnostics import (
+    Code,
+    MissingExtraError,
+    ObjFileError,
+    Report,
+    WfbridgeError,
+    make_error,
+)
+
+__all__ = [
+    "READER_OPTIONS",
+    "OptionError",
+    "clean",
+    "export",
+    "read_input",
+    "reader_options",
+    "tessellate",
+    "upgrade",
+    "validate_clean",
+    "validate_export",
+    "validate_tessellate",
+]
+
+class OptionError(WfbridgeError, ValueError):
+    """An option refused before any work (OPTION_INVALID): a usage error."""
+
+
+def option_error(message: str) -> OptionError:
+    """The error for a bad option (code OPTION_INVALID, no location in a file)."""
+    exc = make_error(Code.OPTION_INVALID, message, cls=OptionError)
+    assert isinstance(exc, OptionError)
+    return exc
+
+
+#: The option keys passed on to :func:`wfbridge.read` / :func:`wfbridge.read_lenient`.
+READER_OPTIONS = ("root", "allow_outside_root", "allow_csh")
+
+_EXPORT_KEYS = ("schema", "units", "sew_tolerance", "polygons")
+_TESSELLATE_KEYS = ("stech", "ctech", "default_stech", "default_ctech", "triangulate", "merge")
+_CLEAN_KEYS = ("steps", "skip", "merge_tolerance", "max_hole_size", "non_manifold_method")
+
+
+def reader_options(options: dict) -> dict:
+    """The reader's keyword arguments among ``options`` (those that are set)."""
+    return {k: options[k] for k in READER_OPTIONS if options.get(k)}
+
+
+def read_input(path: str, options: dict, report: Report | None = None):
+    """Read an OBJ file by the one read policy: (document or None, report).
+
+    Lenient by default; with ``options["strict"]`` the first error of a readable
+    file is the one entry of the report and the document is None.
+
+    Raises:
+        ObjFileError: the file itself cannot be read (missing, refused, not a file).
+    """
+    from wfbridge.reader import read, read_lenient
+
+    report = report if report is not None else Report()
+    opts = reader_options(options)
+    if not options.get("strict"):
+        doc, rep = read_lenient(path, **opts)
+        report.extend(rep)
+        return doc, report
+    try:
+        doc = read(path, **opts)
+    except ObjFileError as exc:
+        d = exc.diagnostic
+        if d is None or d.location.line == 0:
+            raise  # the file itself cannot be read
+        report.add(d)  # a failed call inside a readable file is an error of that file
+        return None, report
+    except WfbridgeError as exc:
+        if exc.diagnostic is not None:
+            report.add(exc.diagnostic)
+        return None, report
+    report.extend(doc.report)
+    return doc, report
+
+
+def _picked(options: dict, keys: tuple[str, ...]) -> dict:
+    return {k: options[k] for k in keys if options.get(k) is not None}
+
+
+# --------------------------------------------------------------------------- upgrade
+
+
+def upgrade(in_path: str, out_path: str | None, options: dict,
+            report: Report | None = None) -> dict:
+    """Upgrade 2.11 statements and write canonical 3.0 (``out_path`` None: no file;
+    the document is ``result``)."""
+    from wfbridge.upgrade import upgrade as upgrade_document
+    from wfbridge.writer import write
+
+    doc, report = read_input(in_path, options, report)
+    if doc is None:
+        return {"report": report, "result": None}
+    upgrade_document(doc, report)
+    if out_path is not None:
+        write(doc, out_path, inline_calls=bool(options.get("inline_calls")))
+    return {"report": report, "result": doc}
+
+
+# --------------------------------------------------------------------------- export
+
+
+def _step_module():
+    try:
+        from . import step
+    except ImportError as exc:  # the B-rep side or OCP is missing
+        raise make_error(Code.EXTRA_MISSING,
+                         f"export needs the cad extra: pip install 'wfbridge[cad]' ({exc})",
+                         cls=MissingExtraError) from exc
+    return step
+
+
+def validate_export(options: dict, suffix: str) -> None:
+    """Refuse an unknown output format, schema or units (OptionError)."""
+    try:
+        step = _step_module()
+    except MissingExtraError:  # reported per file by export()
+        return
+    try:
+        step.check_options("out" + suffix, schema=options.get("schema") or "AP214",
+                           units=options.get("units") or "mm")
+    except ValueError as exc:
+        raise option_error(str(exc)) from exc
+
+
+def export(in_path: str, out_path: str, options: dict, report: Report | None = None) -> dict:
+    """Exact B-rep: STEP, IGES or .brep by the suffix of ``out_path``."""
+    step = _step_module()
+    doc, report = read_input(in_path, options, report)
+    if doc is None:
+        return {"report": report, "result": None}
+    summary = step.export(doc, out_path, report=report, **_picked(options, _EXPORT_KEYS))
+    return {"report": report, "details": {"summary": str(summary)}, "result": summary}
+
+
+# --------------------------------------------------------------------------- tessellate
+
+
+def validate_tessellate(options: dict, suffix: str) -> None:
+    """Refuse a technique that does not parse (OptionError naming the option)."""
+    from .tessellate import parse_technique
+
+    for kind in ("stech", "ctech", "default_stech", "default_ctech"):
+        value = options.get(kind)
+        if isinstance(value, str):
+            try:
+                parse_technique(value, kind.replace("default_", ""))
+            except ValueError as exc:
+                raise option_error(f"--{kind.replace('_', '-')}: {exc}") from exc
+
+
+def tessellate(in_path: str, out_path: str, options: dict,
+               report: Report | None = None) -> dict:
+    """Free-form to polylines and triangles, written as .obj or a pymeshlab format."""
+    from .tessellate import tessellate_file
+
+    doc, report = read_input(in_path, options, report)
+    if doc is None:
+        return {"report": report, "result": None}
+    res = tessellate_file(doc, out_path, report=report, **_picked(options, _TESSELLATE_KEYS))
+    return {"report": report, "result": res,
+            "details": {"surfaces": res.surfaces, "left_out": res.failed,
+                        "triangles": res.triangles, "vertices": res.vertices}}
+
+
+# --------------------------------------------------------------------------- clean
+
+
+def validate_clean(options: dict, suffix: str) -> None:
+    """Refuse an unknown clean-up step name (OptionError)."""
+    from .meshlab import STEP_NAMES
+
+    named = set(options.get("steps") or ()) | set(options.get("skip") or ())
+    unknown = named - set(STEP_NAMES)
+    if unknown:
+        raise option_error(f"unknown clean step(s): {', '.join(sorted(unknown))}; "
+                         f"steps are {', '.join(STEP_NAMES)}")
+
+
+def _clean_source(in_path: str, options: dict):
+    """The path itself, or (with reader options) the OBJ read with them, free-form
+    tessellated as :func:`meshlab.load` does."""
+    ropts = reader_options(options)
+    if not ropts or not str(in_path).lower().endswith(".obj"):
+        return in_path
+    from wfbridge.reader import read
+
+    from .tessellate import tessellate as tessellate_document
+
+    doc = read(in_path, **ropts)
+    return tessellate_document(doc) if (doc.surfaces or doc.curves) else doc
+
+
+def clean(in_path: str, out_path: str | None, options: dict,
+          report: Report | None = None) -> dict:
+    """The pymeshlab clean-up pipeline (``out_path`` None: nothing written)."""
+    from .meshlab import clean as clean_mesh
+
+    report = report if report is not None else Report()
+    res = clean_mesh(_clean_source(in_path, options), out_path, report=report,
+                     **_picked(options, _CLEAN_KEYS))
+    return {"report": report, "result": res,
+            "details": {"steps": {s.name: s.describe() for s in res.steps},
+                        "manifold": res.after.manifold, "genus": res.after.genus,
+                        "volume": res.after.volume}}

@@ -1,0 +1,134 @@
+"""``wfbridge clean IN [OUT]``: the pymeshlab clean-up pipeline, step by step."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+
+from wfbridge.diagnostics import ConversionError, Report, WfbridgeError
+
+from .command import (
+    EXIT_OK,
+    EXIT_PROBLEMS,
+    EXIT_USAGE,
+    JobCommand,
+    add_reader_options,
+    register,
+    usage_error,
+)
+
+#: The clean-up steps, in order (as ``wfbridge.converters.meshlab.STEP_NAMES``; written
+#: out here so that building the parser imports no converter; a test keeps them equal).
+STEP_NAMES = (
+    "remove_duplicate_vertices",
+    "merge_close_vertices",
+    "remove_duplicate_faces",
+    "remove_zero_area_faces",
+    "remove_unreferenced_vertices",
+    "repair_non_manifold_edges",
+    "repair_non_manifold_vertices",
+    "close_holes",
+)
+
+_METHODS = {"remove": "Remove Faces", "split": "Split Vertices"}
+
+
+def _step_list(value: str) -> list[str]:
+    return [s.strip() for s in value.split(",") if s.strip()]
+
+
+@register
+class Clean(JobCommand):
+    NAME = "clean"
+    HELP = "mesh clean-up through pymeshlab"
+    DESCRIPTION = ("Clean a mesh with pymeshlab and report what each step changed. OBJ "
+                   "input is read strictly (free-form is tessellated); other formats "
+                   "are read by pymeshlab. Needs the mesh extra.")
+    EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".3mf")
+    READS_LENIENTLY = False
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        p.add_argument("input", metavar="IN", help="OBJ (free-form is tessellated) or any "
+                       "format pymeshlab reads")
+        p.add_argument("output", metavar="OUT", nargs="?", default=None,
+                       help=".obj (groups and materials kept) or .ply/.stl/.off/.3mf ...")
+        cls.add_job_options(p)
+        p.add_argument("--json", action="store_true", help="print the result as JSON")
+        add_reader_options(p, strict=False)
+
+    @classmethod
+    def add_job_options(cls, p) -> None:
+        p.add_argument("--skip-clean-step", action="append", dest="skip_clean_step",
+                       default=None, metavar="STEP",
+                       help="a clean-up step to leave out (repeatable); steps: "
+                            + ", ".join(STEP_NAMES))
+        p.add_argument("--only-clean-steps", dest="only_clean_steps", default=None,
+                       metavar="STEP,STEP", help="comma-separated steps to run (the others "
+                                                 "are left out)")
+        # the old spellings, kept working: --no-<step>, --only (clean), --skip-step (batch)
+        for name in STEP_NAMES:
+            p.add_argument(f"--no-{name.replace('_', '-')}", dest="skip_clean_step",
+                           action="append_const", const=name, help=argparse.SUPPRESS)
+        p.add_argument("--only", dest="only_clean_steps", help=argparse.SUPPRESS)
+        p.add_argument("--skip-step", action="append", dest="skip_clean_step",
+                       help=argparse.SUPPRESS)
+        p.add_argument("--merge-tolerance", type=float, default=None,
+                       help="absolute distance for merge_close_vertices "
+                            "(default 1e-6 x bounding-box diagonal)")
+        p.add_argument("--max-hole-size", type=int, default=None,
+                       help="close holes of at most this many edges (default 30)")
+        p.add_argument("--non-manifold", choices=sorted(_METHODS), default=None,
+                       help="repair non-manifold edges by removing faces (default) or "
+                            "splitting vertices")
+
+    @classmethod
+    def own_options(cls, ns: argparse.Namespace) -> dict:
+        opts: dict = {}
+        if getattr(ns, "skip_clean_step", None):
+            opts["skip"] = list(ns.skip_clean_step)
+        if getattr(ns, "only_clean_steps", None):
+            opts["steps"] = _step_list(ns.only_clean_steps)
+        for key in ("merge_tolerance", "max_hole_size"):
+            if getattr(ns, key, None) is not None:
+                opts[key] = getattr(ns, key)
+        if getattr(ns, "non_manifold", None):
+            opts["non_manifold_method"] = _METHODS[ns.non_manifold]
+        return opts
+
+    @classmethod
+    def job_function(cls) -> Callable[..., dict]:
+        from wfbridge.converters.jobs import clean
+
+        return clean
+
+    @classmethod
+    def validator(cls) -> Callable[[dict, str], None] | None:
+        from wfbridge.converters.jobs import validate_clean
+
+        return validate_clean
+
+    def run(self, ns: argparse.Namespace) -> int:
+        return self.run_file(ns, ns.input, ns.output)
+
+    def failed(self, exc: Exception, report: Report) -> int:
+        if isinstance(exc, ValueError):
+            return usage_error(self.NAME, exc)
+        if isinstance(exc, (OSError, WfbridgeError)):
+            sys.stderr.write(f"{getattr(exc, 'diagnostic', None) or exc}\n")
+            return EXIT_PROBLEMS if isinstance(exc, ConversionError) else EXIT_USAGE
+        raise exc
+
+    def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
+        r = res["result"]
+        if ns.json:
+            sys.stdout.write(json.dumps(r.as_dict(), indent=1, default=str) + "\n")
+        else:
+            sys.stdout.write(r.summary() + "\n")
+            for d in report:
+                if d.severity.value != "fix":
+                    sys.stderr.write(f"{d}\n")
+        failed = any(s.error for s in r.steps) or bool(report.errors)
+        return EXIT_PROBLEMS if failed else EXIT_OK

@@ -1,0 +1,236 @@
+"""The command registry of ``wfbridge``: :class:`Command`, :func:`register` and the
+helpers every command shares (reader options, reading a file, printing diagnostics).
+
+A command is a class with ``NAME``, ``HELP``, ``DESCRIPTION``, ``add_arguments`` and
+``run`` (the shape of ezdxf's ``Command``); :func:`register` adds it to
+:data:`REGISTRY`. A :class:`JobCommand` converts one file through a job of
+:mod:`wfbridge.converters.jobs`: ``job(in_path, out_path, options)`` is what the
+single-file command runs and what ``wfbridge batch`` hands to the batch runner, so
+both have one set of options and one set of defaults.
+
+Converters are imported inside ``run``/``job`` only, so that importing this package
+and ``wfbridge --version`` need no engine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable
+from typing import TYPE_CHECKING, ClassVar, TextIO
+
+from wfbridge.diagnostics import Diagnostic, ObjFileError, Report, Severity
+
+if TYPE_CHECKING:  # pragma: no cover - types only
+    from wfbridge.converters.batch import Job
+
+#: Exit codes: done and clean; problems found (errors in a file, a failed
+#: conversion); usage error, unreadable input or unwritable output.
+EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
+
+#: name -> command class, in the order the commands were registered.
+REGISTRY: dict[str, type[Command]] = {}
+
+
+class Command:
+    """One ``wfbridge`` verb.
+
+    Attributes:
+        NAME: the verb.
+        ALIASES: other verbs that run it (``brep`` for ``export``).
+        HELP: the line in ``wfbridge --help``.
+        DESCRIPTION: the text of ``wfbridge NAME --help``.
+    """
+
+    NAME: ClassVar[str] = ""
+    ALIASES: ClassVar[tuple[str, ...]] = ()
+    HELP: ClassVar[str] = ""
+    DESCRIPTION: ClassVar[str] = ""
+
+    @classmethod
+    def add_parser(cls, subparsers) -> argparse.ArgumentParser:
+        """Add this command's sub-parser to ``subparsers`` (of ``wfbridge``)."""
+        p = subparsers.add_parser(cls.NAME, aliases=list(cls.ALIASES), help=cls.HELP,
+                                  description=cls.DESCRIPTION or cls.HELP)
+        cls.add_arguments(p)
+        p.set_defaults(command=cls.NAME)
+        return p
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        """Add the positional arguments and options."""
+
+    def run(self, ns: argparse.Namespace) -> int:
+        """Run with the parsed arguments; returns the exit code."""
+        raise NotImplementedError
+
+
+def register(cls: type[Command]) -> type[Command]:
+    """Class decorator: add a command to :data:`REGISTRY`."""
+    REGISTRY[cls.NAME] = cls
+    return cls
+
+
+def command_for(name: str) -> type[Command] | None:
+    """The command class of a verb or alias."""
+    for cls in REGISTRY.values():
+        if name == cls.NAME or name in cls.ALIASES:
+            return cls
+    return None
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def add_reader_options(p, strict: bool = True) -> None:
+    """``--root``, ``--allow-outside-root``, ``--allow-csh`` (every command that reads
+    OBJ) and, with ``strict``, ``--strict``."""
+    p.add_argument("--root", help="folder that `call` may read from (default: the file's folder)")
+    p.add_argument("--allow-outside-root", action="store_true",
+                   help="let `call` read files outside the root")
+    p.add_argument("--allow-csh", action="store_true",
+                   help="run `csh` shell commands found in the file (off by default: unsafe)")
+    if strict:
+        p.add_argument("--strict", action="store_true",
+                       help="refuse a file at its first error (default: read leniently "
+                            "and report every problem)")
+
+
+def reader_options(ns: argparse.Namespace) -> dict:
+    """The reading options of the parsed arguments, as job options (set ones only)."""
+    opts: dict = {}
+    for key in ("root", "allow_outside_root", "allow_csh", "strict"):
+        value = getattr(ns, key, None)
+        if value:
+            opts[key] = value
+    return opts
+
+
+def print_report(report: Report, stream: TextIO | None = None,
+                 keep: Callable[[Diagnostic], bool] | None = None) -> None:
+    """One ``PATH:LINE:COL: severity NAME(CODE): message`` line per diagnostic."""
+    stream = stream if stream is not None else sys.stderr
+    for d in report:
+        if keep is None or keep(d):
+            stream.write(f"{d}\n")
+
+
+def print_unreadable(exc: BaseException) -> int:
+    """Say why a file cannot be read (its diagnostic); returns EXIT_USAGE."""
+    sys.stderr.write(f"{getattr(exc, 'diagnostic', None) or exc}\n")
+    return EXIT_USAGE
+
+
+def usage_error(name: str, message: object) -> int:
+    """``wfbridge NAME: message`` on stderr; returns EXIT_USAGE."""
+    sys.stderr.write(f"wfbridge {name}: {message}\n")
+    return EXIT_USAGE
+
+
+def read_file(path: str, ns: argparse.Namespace, strict: bool | None = None):
+    """Read ``path`` by the one read policy (:func:`wfbridge.converters.jobs.read_input`):
+    (document or None, report).
+
+    Raises:
+        ObjFileError: the file itself cannot be read (the caller reports it and
+            exits 2).
+    """
+    from wfbridge.converters.jobs import read_input
+
+    options = reader_options(ns)
+    if strict is not None:
+        options["strict"] = strict
+    return read_input(path, options)
+
+
+def not_superseded(d: Diagnostic) -> bool:
+    """Leave out the SUPERSEDED warnings an upgrade answers itself."""
+    from wfbridge.diagnostics import Code
+
+    return d.severity is not Severity.WARNING or d.code is not Code.SUPERSEDED
+
+
+# --------------------------------------------------------------------------- jobs
+
+
+class JobCommand(Command):
+    """A command that converts one file with a job of :mod:`wfbridge.converters.jobs`.
+
+    Subclasses give ``SUFFIX`` (the batch output suffix), ``EXTENSIONS`` (the inputs
+    a batch folder expands to), ``job_function``/``validator`` (the job and its
+    option check), ``add_job_options``/``own_options`` (the options shared with
+    ``wfbridge batch``) and ``report`` (what to print for a finished job).
+    """
+
+    SUFFIX: ClassVar[str] = ".obj"
+    EXTENSIONS: ClassVar[tuple[str, ...]] = (".obj",)
+    READS_LENIENTLY: ClassVar[bool] = True
+
+    @classmethod
+    def add_job_options(cls, p) -> None:
+        """Options that go into the job's options (shared with ``wfbridge batch``)."""
+
+    @classmethod
+    def own_options(cls, ns: argparse.Namespace) -> dict:
+        """The job options of this command among the parsed arguments (set ones only)."""
+        return {}
+
+    @classmethod
+    def job_options(cls, ns: argparse.Namespace) -> dict:
+        """Reader options and this command's own options."""
+        return {**reader_options(ns), **cls.own_options(ns)}
+
+    @classmethod
+    def job_function(cls) -> Callable[..., dict]:
+        raise NotImplementedError
+
+    @classmethod
+    def validator(cls) -> Callable[[dict, str], None] | None:
+        return None
+
+    @classmethod
+    def batch_job(cls) -> Job:
+        """The batch runner's Job for this command (the same job function)."""
+        from wfbridge.converters.batch import Job
+
+        return Job(cls.NAME, cls.job_function(), cls.SUFFIX, cls.validator(), cls.EXTENSIONS)
+
+    def job(self, in_path: str, out_path: str | None, options: dict,
+            report: Report | None = None) -> dict:
+        """Convert one file: ``{"report", "details", "result"}``."""
+        return self.job_function()(in_path, out_path, options, report=report)
+
+    def validate(self, options: dict, suffix: str) -> None:
+        """Check the options before any work (OptionError, a ValueError)."""
+        check = self.validator()
+        if check is not None:
+            check(options, suffix)
+
+    def run_file(self, ns: argparse.Namespace, in_path: str, out_path: str | None) -> int:
+        """Validate, run the job, print: the single-file run of every job command."""
+        options = self.job_options(ns)
+        try:
+            self.validate(options, os.path.splitext(out_path or "")[1].lower())
+        except ValueError as exc:
+            return usage_error(self.NAME, exc)
+        report = Report()
+        try:
+            res = self.job(in_path, out_path, options, report)
+        except Exception as exc:  # noqa: BLE001 - failed() re-raises what it does not know
+            return self.failed(exc, report)
+        return self.report(ns, res, report)
+
+    def failed(self, exc: Exception, report: Report) -> int:
+        """The exit code for a job that raised; an unreadable input exits 2, anything
+        else goes up to :func:`wfbridge.cli.main`."""
+        if isinstance(exc, ObjFileError):
+            return print_unreadable(exc)
+        raise exc
+
+    def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
+        """Print the diagnostics and the result; 1 when there are errors."""
+        print_report(report)
+        if res.get("result") is not None:
+            sys.stdout.write(f"{res['result']}\n")
+        return EXIT_PROBLEMS if report.errors else EXIT_OK

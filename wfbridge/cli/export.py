@@ -1,0 +1,88 @@
+"""``wfbridge export IN OUT`` (also ``wfbridge brep``): exact B-rep as STEP, IGES or .brep."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+
+from wfbridge.diagnostics import ConversionError, ObjFileError, Report
+
+from .command import (
+    EXIT_OK,
+    EXIT_PROBLEMS,
+    JobCommand,
+    add_reader_options,
+    print_report,
+    print_unreadable,
+    register,
+)
+
+SCHEMAS = ("AP203", "AP214", "AP242")
+
+
+@register
+class Export(JobCommand):
+    NAME = "export"
+    ALIASES = ("brep",)
+    HELP = "exact B-rep: STEP (.step/.stp), .brep, IGES (.iges/.igs)"
+    DESCRIPTION = ("Convert to an exact B-rep and write STEP, IGES or .brep (by the "
+                   "extension of OUT). Needs the cad extra.")
+    SUFFIX = ".step"
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        p.add_argument("input", metavar="IN")
+        p.add_argument("output", metavar="OUT")
+        cls.add_job_options(p)
+        add_reader_options(p)
+
+    @classmethod
+    def add_job_options(cls, p) -> None:
+        p.add_argument("--schema", default=None, type=str.upper, choices=SCHEMAS,
+                       help="STEP schema (default AP214)")
+        p.add_argument("--units", default=None, help="mm, m, cm, in, ft (default mm)")
+        p.add_argument("--sew-tolerance", type=float, default=None,
+                       help="sewing tolerance (default: from the model size)")
+        p.add_argument("--no-polygons", action="store_true", help="leave polygon data out")
+
+    @classmethod
+    def own_options(cls, ns: argparse.Namespace) -> dict:
+        opts: dict = {}
+        for key in ("schema", "units", "sew_tolerance"):
+            if getattr(ns, key, None) is not None:
+                opts[key] = getattr(ns, key)
+        if getattr(ns, "no_polygons", False):
+            opts["polygons"] = False
+        return opts
+
+    @classmethod
+    def job_function(cls) -> Callable[..., dict]:
+        from wfbridge.converters.jobs import export
+
+        return export
+
+    @classmethod
+    def validator(cls) -> Callable[[dict, str], None] | None:
+        from wfbridge.converters.jobs import validate_export
+
+        return validate_export
+
+    def run(self, ns: argparse.Namespace) -> int:
+        return self.run_file(ns, ns.input, ns.output)
+
+    def failed(self, exc: Exception, report: Report) -> int:
+        if isinstance(exc, ObjFileError):
+            return print_unreadable(exc)
+        if isinstance(exc, ConversionError):  # the writer failed: say what else was found
+            print_report(report)
+            if exc.diagnostic is None or exc.diagnostic not in report.errors:
+                sys.stderr.write(f"wfbridge: {exc}\n")
+            return EXIT_PROBLEMS
+        raise exc
+
+    def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
+        print_report(report)
+        if res.get("result") is not None:
+            sys.stdout.write(f"{res['result']}\n")
+        return EXIT_PROBLEMS if report.errors else EXIT_OK

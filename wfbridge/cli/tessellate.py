@@ -1,0 +1,55 @@
+"""``wfbridge tessellate IN OUT``: free-form to polylines and triangles."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+from .command import JobCommand, add_reader_options, register
+
+
+@register
+class Tessellate(JobCommand):
+    NAME = "tessellate"
+    HELP = "free-form to polylines and triangles, as ctech/stech ask"
+    DESCRIPTION = ("Tessellate free-form curves and surfaces as the file's ctech/stech "
+                   "ask (or the overrides) and write .obj or any format pymeshlab writes.")
+
+    @classmethod
+    def add_arguments(cls, p: argparse.ArgumentParser) -> None:
+        p.add_argument("input", metavar="IN")
+        p.add_argument("output", metavar="OUT", help=".obj, or any format pymeshlab writes")
+        cls.add_job_options(p)
+        add_reader_options(p)
+
+    @classmethod
+    def add_job_options(cls, p) -> None:
+        p.add_argument("--stech", default=None,
+                       help="override the file's surface technique, e.g. 'cparma 2 2'")
+        p.add_argument("--ctech", default=None,
+                       help="override the file's curve technique, e.g. 'cparm 4'")
+        p.add_argument("--triangulate", action="store_true", default=None,
+                       help="triangulate polygons too")
+
+    @classmethod
+    def own_options(cls, ns: argparse.Namespace) -> dict:
+        opts = {k: getattr(ns, k) for k in ("stech", "ctech")
+                if getattr(ns, k, None) is not None}
+        if getattr(ns, "triangulate", None):
+            opts["triangulate"] = True
+        return opts
+
+    @classmethod
+    def job_function(cls) -> Callable[..., dict]:
+        from wfbridge.converters.jobs import tessellate
+
+        return tessellate
+
+    @classmethod
+    def validator(cls) -> Callable[[dict, str], None] | None:
+        from wfbridge.converters.jobs import validate_tessellate
+
+        return validate_tessellate
+
+    def run(self, ns: argparse.Namespace) -> int:
+        return self.run_file(ns, ns.input, ns.output)

@@ -28,6 +28,7 @@ from concurrent.futures import Executor, Future, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from wfbridge.diagnostics import (
     Code,
@@ -115,6 +116,14 @@ def _job(job: str | Job) -> Job:
     return JOBS[job]
 
 
+def _outcome(in_path: str, out_path: str | None, status: str,
+             error: str | None = None, error_type: str | None = None) -> dict[str, Any]:
+    """A file's outcome record (the shape of the report's ``files`` entries)."""
+    return {"input": in_path, "output": out_path, "status": status, "error": error,
+            "error_type": error_type, "code": None, "diagnostics": [], "details": {},
+            "seconds": 0.0}
+
+
 def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
     """Run one file; never raises (a failure is an outcome).
 
@@ -123,8 +132,7 @@ def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
     processes (its function must be importable there, i.e. defined in a module).
     """
     t0 = time.perf_counter()
-    out = {"input": in_path, "output": out_path, "status": "ok", "error": None,
-           "error_type": None, "code": None, "diagnostics": [], "details": {}}
+    out = _outcome(in_path, out_path, "ok")
     try:
         func = _job(job).func
         _check_input(in_path)
@@ -204,8 +212,8 @@ def expand_inputs(inputs: Iterable[str | os.PathLike], job: str | Job = "upgrade
             for f in files:
                 add(f, str(f.relative_to(p).with_suffix("")))
         elif any(ch in s for ch in "*?["):
-            for f in sorted(glob.glob(s, recursive=True)):
-                fp = Path(f)
+            for name in sorted(glob.glob(s, recursive=True)):
+                fp = Path(name)
                 if not fp.is_dir():
                     add(fp, fp.stem)
         else:
@@ -321,7 +329,7 @@ class BatchResult:
 class _Inline(Executor):
     """An executor that runs each call at once in this process (jobs=1)."""
 
-    def submit(self, fn, /, *args, **kwargs):  # type: ignore[override]
+    def submit(self, fn, /, *args, **kwargs):
         f: Future = Future()
         try:
             f.set_result(fn(*args, **kwargs))
@@ -393,9 +401,10 @@ def _mark(out_path: str, o: dict) -> None:
 
 
 def _worker_failed(path: str, exc: BaseException) -> dict:
-    return {"input": path, "output": None, "status": "failed",
-            "error": f"worker failed: {exc}", "error_type": type(exc).__name__,
-            "code": None, "diagnostics": [], "details": {}, "seconds": 0.0}
+    """The outcome of a file whose worker failed (code WORKER_FAILED)."""
+    o = _outcome(path, None, "failed", f"worker failed: {exc}", type(exc).__name__)
+    o["code"] = int(Code.WORKER_FAILED)
+    return o
 
 
 def _run_isolated(job_ref: Job, items, options):
@@ -437,12 +446,6 @@ def _run_isolated(job_ref: Job, items, options):
 _Item = tuple[int, str, str]  # (index in the input order, input path, output path)
 
 
-def _skipped(path: str, out_path: str) -> dict:
-    return {"input": path, "output": out_path, "status": "skipped", "error": None,
-            "error_type": None, "code": None, "diagnostics": [], "details": {},
-            "seconds": 0.0}
-
-
 def _plan(files: list[tuple[str, str]], outdir: Path, suffix: str, skip_existing: bool
           ) -> tuple[list[dict | None], list[_Item]]:
     """(outcomes with the skipped files filled in, the files to run)."""
@@ -453,7 +456,7 @@ def _plan(files: list[tuple[str, str]], outdir: Path, suffix: str, skip_existing
         # a file whose previous run failed is never skipped, even if it left an output
         if skip_existing and os.path.exists(out_path) and not os.path.exists(
                 _failed_marker(out_path)):
-            outcomes[k] = _skipped(path, out_path)
+            outcomes[k] = _outcome(path, out_path, "skipped")
         else:
             todo.append((k, path, out_path))
     return outcomes, todo

@@ -16,6 +16,11 @@ ELSEWHERE = {
     Code.CSH_RAN: "test_security.test_csh_runs_only_when_allowed",
     Code.LIMIT_EXCEEDED: "test_security.test_call_fan_out_bounded",
     Code.FILE_UNREADABLE: "test_reader.test_unreadable_file_is_obj_file_error",
+    # the command line and the batch runner (codes of options and workers, not of files)
+    Code.OPTION_INVALID: "test_batch.test_batch_missing_input_and_unknown_job",
+    Code.EXTRA_MISSING: "test_batch.test_batch_scheduler_without_dask_is_extra_missing",
+    Code.WORKER_FAILED: ("test_review_converters."
+                         "test_batch_worker_death_does_not_fail_the_other_files"),
 }
 
 

@@ -110,8 +110,21 @@ def test_batch_tessellate_and_clean_inline(tmp_path):
 def test_batch_missing_input_and_unknown_job(tmp_path):
     res = B.run_batch("upgrade", [str(tmp_path / "nope.obj")], tmp_path / "o", jobs=1)
     assert res.totals["failed"] == 1 and res.exit_code == 1
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError) as info:
         B.run_batch("polish", [], tmp_path)
+    assert info.value.code == wfbridge.Code.OPTION_INVALID
+    with pytest.raises(ValueError) as info:
+        B.run_batch("clean", [], tmp_path, options={"skip": ["bogus"]})
+    assert info.value.code == wfbridge.Code.OPTION_INVALID
+
+
+def test_batch_scheduler_without_dask_is_extra_missing(tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import raises ImportError
+    with pytest.raises(wfbridge.MissingExtraError) as info:
+        B.run_batch("upgrade", [str(SPEC / "cube.obj")], tmp_path, scheduler="local")
+    assert info.value.code == wfbridge.Code.EXTRA_MISSING
 
 
 def test_batch_export_job(tmp_path):

@@ -471,6 +471,7 @@ register_job("review-copy", reviewjobs.copy_job)
 if __name__ == "__main__":
     files = sorted(glob.glob({str(tmp_path / "*.obj")!r}))
     res = run_batch("review-copy", files, {str(tmp_path / "out")!r}, jobs=2)
+    print(json.dumps([o["code"] for o in res.failed]))
     print(json.dumps([o["input"] for o in res.failed]))
 """)
     p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
@@ -478,6 +479,8 @@ if __name__ == "__main__":
     assert p.returncode == 0, p.stderr[-1500:]
     failed = [os.path.basename(x) for x in __import__("json").loads(p.stdout.splitlines()[-1])]
     assert failed == ["die.obj"]
+    codes = __import__("json").loads(p.stdout.splitlines()[-2])
+    assert codes == [int(wfbridge.Code.WORKER_FAILED)]
 
 
 # --------------------------------------------------------------------------- OCCT global state

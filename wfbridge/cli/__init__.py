@@ -24,8 +24,9 @@ from .command import EXIT_USAGE, REGISTRY, Command, JobCommand, command_for, reg
 
 __all__ = ["REGISTRY", "Command", "JobCommand", "build_parser", "main", "register"]
 
-# the verb modules register themselves on import (listed for the import graph)
+# the verb modules register themselves on import; this is their order in --help
 _VERBS = (check, info, upgrade, export, tessellate, clean, batch)
+ORDER = ("check", "info", "upgrade", "export", "tessellate", "clean", "batch")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,8 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
         "Read, check, upgrade and convert Wavefront OBJ 3.0 files, free-form included."))
     p.add_argument("--version", action="version", version=f"wfbridge {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for cls in REGISTRY.values():
-        cls.add_parser(sub)
+    names = sorted(REGISTRY, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
+    for name in names:
+        REGISTRY[name].add_parser(sub)
     return p
 
 

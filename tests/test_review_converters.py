@@ -367,7 +367,7 @@ def test_tessellate_huge_coordinates_default_technique(tmp_path, capsys):
 def test_clean_empty_input_has_no_traceback(tmp_path):
     # promise: no Python traceback for a bad file (`clean IN OUT`).
     # to_meshset builds pymeshlab.Mesh from an empty vertex matrix and the
-    # PyMeshLabException escapes main_clean (it only catches OSError/WfbridgeError).
+    # PyMeshLabException escaped main_clean (it only caught OSError/WfbridgeError).
     src = write(tmp_path, "empty.obj", "# nothing\n")
     rc, _, err = run_cli("clean", src, tmp_path / "out.obj")
     assert_clean_exit(rc, err)
@@ -384,7 +384,7 @@ def test_clean_all_surfaces_failed_has_no_traceback(tmp_path):
 @pytest.mark.parametrize("name", ["missing.ply", "."])
 def test_clean_unreadable_input_exits_2(tmp_path, name, capsys):
     # promise (docs/cli.md, docs/mesh.md): exit 2 for unreadable input.
-    # load() wraps pymeshlab's failure into ConversionError, which main_clean maps to 1.
+    # load() wraps pymeshlab's failure into ConversionError, which main_clean mapped to 1.
     rc = main(["clean", str(tmp_path / name), str(tmp_path / "out.obj")])
     assert rc == 2
 

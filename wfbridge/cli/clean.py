@@ -47,7 +47,6 @@ class Clean(JobCommand):
                    "input is read strictly (free-form is tessellated); other formats "
                    "are read by pymeshlab. Needs the mesh extra.")
     EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".3mf")
-    READS_LENIENTLY = False
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
@@ -113,7 +112,7 @@ class Clean(JobCommand):
     def run(self, ns: argparse.Namespace) -> int:
         return self.run_file(ns, ns.input, ns.output)
 
-    def failed(self, exc: Exception, report: Report) -> int:
+    def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
         if isinstance(exc, ValueError):
             return usage_error(self.NAME, exc)
         if isinstance(exc, (OSError, WfbridgeError)):

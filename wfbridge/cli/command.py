@@ -165,7 +165,6 @@ class JobCommand(Command):
 
     SUFFIX: ClassVar[str] = ".obj"
     EXTENSIONS: ClassVar[tuple[str, ...]] = (".obj",)
-    READS_LENIENTLY: ClassVar[bool] = True
 
     @classmethod
     def add_job_options(cls, p) -> None:
@@ -218,10 +217,10 @@ class JobCommand(Command):
         try:
             res = self.job(in_path, out_path, options, report)
         except Exception as exc:  # noqa: BLE001 - failed() re-raises what it does not know
-            return self.failed(exc, report)
+            return self.failed(ns, exc, report)
         return self.report(ns, res, report)
 
-    def failed(self, exc: Exception, report: Report) -> int:
+    def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
         """The exit code for a job that raised; an unreadable input exits 2, anything
         else goes up to :func:`wfbridge.cli.main`."""
         if isinstance(exc, ObjFileError):

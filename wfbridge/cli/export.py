@@ -9,7 +9,6 @@ from collections.abc import Callable
 from wfbridge.diagnostics import ConversionError, ObjFileError, Report
 
 from .command import (
-    EXIT_OK,
     EXIT_PROBLEMS,
     JobCommand,
     add_reader_options,
@@ -71,7 +70,7 @@ class Export(JobCommand):
     def run(self, ns: argparse.Namespace) -> int:
         return self.run_file(ns, ns.input, ns.output)
 
-    def failed(self, exc: Exception, report: Report) -> int:
+    def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
         if isinstance(exc, ObjFileError):
             return print_unreadable(exc)
         if isinstance(exc, ConversionError):  # the writer failed: say what else was found
@@ -80,9 +79,3 @@ class Export(JobCommand):
                 sys.stderr.write(f"wfbridge: {exc}\n")
             return EXIT_PROBLEMS
         raise exc
-
-    def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
-        print_report(report)
-        if res.get("result") is not None:
-            sys.stdout.write(f"{res['result']}\n")
-        return EXIT_PROBLEMS if report.errors else EXIT_OK

@@ -52,15 +52,14 @@ class Upgrade(JobCommand):
         return upgrade
 
     def run(self, ns: argparse.Namespace) -> int:
-        self._output = ns.output
         return self.run_file(ns, ns.input, ns.output)
 
-    def failed(self, exc: Exception, report: Report) -> int:
+    def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
         if isinstance(exc, ObjFileError):
             return print_unreadable(exc)
         if isinstance(exc, OSError):  # the output cannot be written
             print_report(report, keep=not_superseded)
-            return usage_error(self.NAME, f"cannot write {self._output}: "
+            return usage_error(self.NAME, f"cannot write {ns.output}: "
                                           f"{exc.strerror or exc}")
         raise exc
 

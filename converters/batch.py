@@ -24,7 +24,7 @@ import stat
 import sys
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures import Executor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,7 +33,6 @@ from typing import Any
 from wfbridge.diagnostics import (
     Code,
     Location,
-    MissingExtraError,
     ObjFileError,
     Report,
     WfbridgeError,
@@ -41,6 +40,7 @@ from wfbridge.diagnostics import (
 )
 
 from . import jobs as builtin_jobs
+from .executors import cluster_workers, executor
 
 __all__ = [
     "JOBS",
@@ -188,10 +188,8 @@ def expand_inputs(inputs: Iterable[str | os.PathLike], job: str | Job = "upgrade
         [(path, output stem)] in a stable order, without duplicates; the stem keeps
         the folder structure below a folder input, else it is the file name.
     """
-    if isinstance(job, Job):
-        exts = job.extensions
-    else:
-        exts = FOLDER_EXTENSIONS.get(job, JOBS[job].extensions if job in JOBS else (".obj",))
+    exts = job.extensions if isinstance(job, Job) else FOLDER_EXTENSIONS.get(
+        job, JOBS[job].extensions if job in JOBS else (".obj",))
     seen: set[str] = set()
     out: list[tuple[str, str]] = []
 
@@ -218,10 +216,14 @@ def expand_inputs(inputs: Iterable[str | os.PathLike], job: str | Job = "upgrade
                     add(fp, fp.stem)
         else:
             add(p, p.stem)       # a missing file is reported as a failure later
-    # distinct output stems
+    return _distinct_stems(out)
+
+
+def _distinct_stems(files: list[tuple[str, str]]) -> list[tuple[str, str]]:
+    """The same files with a ``-N`` added to a repeated output stem."""
     used: dict[str, int] = {}
     final = []
-    for path, stem in out:
+    for path, stem in files:
         n = used.get(stem, 0)
         used[stem] = n + 1
         final.append((path, stem if n == 0 else f"{stem}-{n}"))
@@ -324,56 +326,6 @@ class BatchResult:
 
 
 # --------------------------------------------------------------------------- running
-
-
-class _Inline(Executor):
-    """An executor that runs each call at once in this process (jobs=1)."""
-
-    def submit(self, fn, /, *args, **kwargs):
-        f: Future = Future()
-        try:
-            f.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # pragma: no cover - run_one never raises
-            f.set_exception(exc)
-        return f
-
-
-def _executor(jobs: int, scheduler):
-    """(executor, closer, description)."""
-    if scheduler is not None:
-        try:
-            from dask.distributed import Client
-        except ImportError as exc:
-            raise make_error(
-                Code.EXTRA_MISSING,
-                "a dask scheduler needs the cluster extra: pip install 'wfbridge[cluster]'",
-                cls=MissingExtraError) from exc
-        own = False
-        if isinstance(scheduler, Client):
-            client = scheduler
-        elif scheduler == "local":
-            client = Client(processes=False, n_workers=1, threads_per_worker=max(1, jobs),
-                            dashboard_address=None)
-            own = True
-        else:
-            client = Client(str(scheduler))
-            own = True
-        ex = client.get_executor()
-        desc = getattr(client, "scheduler", None)
-        desc = getattr(desc, "address", None) or str(scheduler)
-
-        def close():
-            if own:
-                client.close()
-
-        return ex, close, str(desc)
-    if jobs <= 1:
-        return _Inline(), lambda: None, None
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    ex = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"))
-    return ex, lambda: ex.shutdown(wait=True, cancel_futures=True), None
 
 
 def _failed_marker(out_path: str) -> str:
@@ -520,15 +472,6 @@ def _rerun_lost(job: Job, lost: list[_Item], options: dict, record: _Recorder) -
         record(k, o)
 
 
-def _cluster_workers(ex: Executor) -> int | None:
-    """How many workers a dask executor's cluster has (None when unknown)."""
-    client = getattr(ex, "_client", None)
-    try:
-        return len(client.scheduler_info()["workers"])  # type: ignore[union-attr]
-    except Exception:  # noqa: BLE001 - informative only
-        return None
-
-
 def _write_report(result: BatchResult, outcomes: list[dict | None], t0: float,
                   report_path: str | os.PathLike | None) -> BatchResult:
     """Fill in the outcomes and the time, and write the JSON report when asked."""
@@ -607,10 +550,10 @@ def run_batch(
         if bar is not None:
             bar.update(record.done, record.failed, "", force=True)
         return _write_report(result, outcomes, t0, report_path)
-    ex, close, desc = _executor(jobs, scheduler)
+    ex, close, desc = executor(jobs, scheduler)
     result.scheduler = desc
     if scheduler is not None:
-        result.workers = _cluster_workers(ex) or result.workers
+        result.workers = cluster_workers(ex) or result.workers
     try:
         lost = _run_pool(ex, job_ref, todo, options, record)
     finally:

@@ -113,8 +113,11 @@ class Code(enum.IntEnum):
     FILE_UNREADABLE = 809
     CALL_ARGUMENT_MISSING = 810
     CSH_RAN = 811
-    FILE_UNWRITABLE = 812
-    OUTPUT_IS_INPUT = 813
+    OPTION_INVALID = 812
+    EXTRA_MISSING = 813
+    WORKER_FAILED = 814
+    FILE_UNWRITABLE = 815
+    OUTPUT_IS_INPUT = 816
 
     @property
     def band(self) -> str:

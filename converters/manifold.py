@@ -1,12 +1,15 @@
-"""Manifold checks with manifold3d: manifold or not, genus, volume.
+"""Manifold inspection with manifold3d: manifold or not, genus, volume.
 
 Public API::
 
-    check(mesh) -> ManifoldReport
+    inspect(mesh) -> ManifoldInfo          # check / ManifoldReport: the old names
     triangles_of(doc) -> (vertices (n, 3), triangles (m, 3))
+    edge_topology(triangles) -> (boundary edges, non-manifold edges, components)
 
-``mesh`` is a :class:`wfbridge.Document` (polygon faces; free-form surfaces are
-tessellated first), a ``(vertices, triangles)`` pair, or a pymeshlab ``Mesh``.
+``mesh`` is a polygon :class:`wfbridge.Document`, a ``(vertices, triangles)`` pair, or
+a pymeshlab ``Mesh``. This module sits below the tessellator: a document with free-form
+surfaces is tessellated first (``wfbridge.converters.tessellate.tessellate``, as
+``meshlab.clean`` does), else it is refused with MESH_TESSELLATION_FAILED.
 """
 
 from __future__ import annotations
@@ -15,15 +18,18 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from wfbridge.diagnostics import Code, Location, Report, require
+from wfbridge.diagnostics import Code, ConversionError, Location, Report, make_error, require
+from wfbridge.geometry import UnionFind, triangulate_polygon
+from wfbridge.tolerance import DEFAULT, Tolerance
 
-__all__ = ["ManifoldReport", "check", "edge_topology", "triangles_of"]
+__all__ = ["ManifoldInfo", "ManifoldReport", "check", "edge_topology", "inspect",
+           "triangles_of"]
 
 EXTRA = "mesh"
 
 
 @dataclass
-class ManifoldReport:
+class ManifoldInfo:
     """What manifold3d and a plain edge count say about a triangle mesh.
 
     Attributes:
@@ -52,12 +58,24 @@ class ManifoldReport:
         return asdict(self)
 
 
-def triangles_of(doc) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (n, 3) and triangles (m, 3) of a document's faces (polygons split)."""
-    from .tessellate import _triangulate_polygon, tessellate
+#: The old name of :class:`ManifoldInfo`.
+ManifoldReport = ManifoldInfo
 
+
+def triangles_of(doc, tol: Tolerance = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n, 3) and triangles (m, 3) of a polygon document's faces (polygons split
+    by :func:`wfbridge.geometry.triangulate_polygon`).
+
+    Raises:
+        ConversionError: the document has free-form surfaces; tessellate it first
+            (MESH_TESSELLATION_FAILED).
+    """
     if doc.surfaces:
-        doc = tessellate(doc)
+        raise make_error(Code.MESH_TESSELLATION_FAILED,
+                         "the document has free-form surfaces: tessellate it first "
+                         "(wfbridge.converters.tessellate.tessellate)",
+                         Location(getattr(doc, "path", None) or "<document>"),
+                         cls=ConversionError)
     v = np.asarray(doc.v[:, :3], dtype=np.float64)
     faces = doc.faces
     sizes = faces.sizes
@@ -69,7 +87,7 @@ def triangles_of(doc) -> tuple[np.ndarray, np.ndarray]:
         if len(idx) == 3:
             tris.append(idx[None, :])
         else:
-            tris.append(idx[_triangulate_polygon(v[idx])])
+            tris.append(idx[triangulate_polygon(v[idx], tol)])
     t = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
     return v, t.astype(np.int64)
 
@@ -83,30 +101,21 @@ def edge_topology(triangles: np.ndarray) -> tuple[int, int, int]:
     e.sort(axis=1)
     uniq, inv, cnt = np.unique(e, axis=0, return_inverse=True, return_counts=True)
     inv = inv.ravel()
-    # components over triangles sharing an edge (union-find on edge ids)
+    # components over triangles sharing an edge
     n = len(tri)
-    parent = np.arange(n)
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
+    uf = UnionFind(n)
     face_of = np.tile(np.arange(n), 3)
     order = np.argsort(inv, kind="stable")
     s_inv, s_face = inv[order], face_of[order]
     same = s_inv[1:] == s_inv[:-1]
     for a, b in zip(s_face[:-1][same], s_face[1:][same], strict=True):
-        ra, rb = find(int(a)), find(int(b))
-        if ra != rb:
-            parent[rb] = ra
-    comps = len({find(i) for i in range(n)})
+        uf.union(int(a), int(b))
+    comps = uf.count()
     return int((cnt == 1).sum()), int((cnt > 2).sum()), comps
 
 
-def check(mesh, *, report: Report | None = None, location: Location | None = None
-          ) -> ManifoldReport:
+def inspect(mesh, *, report: Report | None = None, location: Location | None = None
+            ) -> ManifoldInfo:
     """Ask manifold3d whether a triangle mesh is a closed manifold, with genus and volume.
 
     Args:
@@ -116,6 +125,7 @@ def check(mesh, *, report: Report | None = None, location: Location | None = Non
 
     Raises:
         MissingExtraError: manifold3d is not installed.
+        ConversionError: a document with free-form surfaces (see :func:`triangles_of`).
     """
     m3 = require("manifold3d", EXTRA)
     if isinstance(mesh, tuple):
@@ -150,7 +160,7 @@ def check(mesh, *, report: Report | None = None, location: Location | None = Non
             genus = int(solid.genus())
             volume = float(solid.volume())
             area = float(solid.surface_area())
-    out = ManifoldReport(ok, status, genus, volume, area, int(len(used)), int(len(t)),
+    out = ManifoldInfo(ok, status, genus, volume, area, int(len(used)), int(len(t)),
                          boundary, nonmanifold, comps)
     if report is not None and not ok:
         if location is None:
@@ -159,3 +169,7 @@ def check(mesh, *, report: Report | None = None, location: Location | None = Non
                        f"not a closed manifold ({status}): {boundary} boundary edge(s), "
                        f"{nonmanifold} non-manifold edge(s)", location)
     return out
+
+
+#: The old name of :func:`inspect`.
+check = inspect

@@ -3,8 +3,10 @@
 Public API::
 
     CLEAN_STEPS                                  # the pipeline, in order
+    CLEAN_STEP_NAMES                             # their names (STEP_NAMES: the old name)
     clean(source, destination=None, *, steps=None, skip=(), merge_tolerance=None,
-          max_hole_size=30, non_manifold_method="Remove Faces", report=None) -> CleanResult
+          max_hole_size=30, non_manifold_method="Remove Faces", report=None,
+          tol=DEFAULT, limits=DEFAULT_LIMITS) -> CleanResult
     save(doc, path, *, binary=True, report=None) -> None
     load(path) -> Document
     to_meshset(doc) -> (pymeshlab.MeshSet, MeshInfo)
@@ -18,19 +20,37 @@ with normals, texture coordinates and colours where the format carries them.
 
 from __future__ import annotations
 
+import errno
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from wfbridge.diagnostics import Code, ConversionError, Location, Report, require
+import wfbridge
+from wfbridge.diagnostics import (
+    Code,
+    ConversionError,
+    Location,
+    Report,
+    WfbridgeError,
+    make_error,
+    require,
+)
+from wfbridge.geometry import triangulate_polygon
+from wfbridge.limits import DEFAULT_LIMITS, Limits
+from wfbridge.model import Document
+from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .manifold import ManifoldReport, check, triangles_of
+from .formats import write_failed, write_obj
+from .manifold import ManifoldInfo, inspect, triangles_of
+from .tessellate import tessellate, use_state
 
 __all__ = [
     "CLEAN_STEPS",
+    "CLEAN_STEP_NAMES",
     "SAVE_FORMATS",
     "CleanResult",
+    "CleanStepResult",
     "MeshInfo",
     "StepResult",
     "clean",
@@ -53,7 +73,9 @@ CLEAN_STEPS: tuple[tuple[str, str], ...] = (
     ("repair_non_manifold_vertices", "meshing_repair_non_manifold_vertices"),
     ("close_holes", "meshing_close_holes"),
 )
-STEP_NAMES = tuple(n for n, _ in CLEAN_STEPS)
+CLEAN_STEP_NAMES = tuple(n for n, _ in CLEAN_STEPS)
+#: The old name of :data:`CLEAN_STEP_NAMES`.
+STEP_NAMES = CLEAN_STEP_NAMES
 
 #: What pymeshlab 2025.7 accepts per format when saving (checked on this version);
 #: formats not listed are saved with pymeshlab's defaults.
@@ -79,7 +101,7 @@ class MeshInfo:
 
 
 @dataclass
-class StepResult:
+class CleanStepResult:
     """One pipeline step: counts before and after, and what pymeshlab said."""
 
     name: str
@@ -121,14 +143,18 @@ class StepResult:
                 "error": self.error}
 
 
+#: The old name of :class:`CleanStepResult`.
+StepResult = CleanStepResult
+
+
 @dataclass
 class CleanResult:
     """The cleaned document, each step's effect, and the manifold check before and after."""
 
     document: object
     steps: list
-    before: ManifoldReport
-    after: ManifoldReport
+    before: ManifoldInfo
+    after: ManifoldInfo
     report: Report
 
     def summary(self) -> str:
@@ -151,18 +177,8 @@ class CleanResult:
 # --------------------------------------------------------------------------- conversion
 
 
-def to_meshset(doc):
-    """A pymeshlab MeshSet with the document's faces as triangles.
-
-    Texture coordinates (as wedge texcoords) and normals (per vertex) come along when
-    every face corner has them; vertex colours when every vertex has one. The state
-    index of each face travels as the per-face quality (index + 1).
-    """
-    pm = require("pymeshlab", EXTRA)
-    from .tessellate import _triangulate_polygon, tessellate
-
-    if doc.surfaces or doc.curves:
-        doc = tessellate(doc)
+def _face_triangles(doc, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
+    """(corners (m, 3, 3) of the triangles of every face, state index per triangle)."""
     v = np.asarray(doc.v[:, :3], dtype=np.float64)
     faces = doc.faces
     rows = []
@@ -171,10 +187,30 @@ def to_meshset(doc):
         if len(f) == 3:
             rows.append(f[None, :, :])
         else:
-            rows.append(f[_triangulate_polygon(v[f[:, 0]])])
+            rows.append(f[triangulate_polygon(v[f[:, 0]], tol)])
         state.append(np.full(len(rows[-1]), int(faces.state[k])))
     corners = np.concatenate(rows) if rows else np.zeros((0, 3, 3), dtype=np.int64)
     fstate = np.concatenate(state) if state else np.zeros(0, dtype=np.int64)
+    return corners, fstate
+
+
+def to_meshset(doc, *, code: Code = Code.MESH_CLEAN_STEP, tol: Tolerance = DEFAULT):
+    """A pymeshlab MeshSet with the document's faces as triangles (free-form is
+    tessellated first; faces of more than three corners are split by
+    :func:`wfbridge.geometry.triangulate_polygon`).
+
+    Texture coordinates (as wedge texcoords) and normals (per vertex) come along when
+    every face corner has them; vertex colours when every vertex has one. The state
+    index of each face travels as the per-face quality (index + 1).
+
+    Raises:
+        ConversionError: no faces, or pymeshlab refuses the mesh (``code``).
+    """
+    pm = require("pymeshlab", EXTRA)
+    if doc.surfaces or doc.curves:
+        doc = tessellate(doc)
+    v = np.asarray(doc.v[:, :3], dtype=np.float64)
+    corners, fstate = _face_triangles(doc, tol)
     info = MeshInfo(states=list(doc.states))
     libs: list[str] = []
     for item in doc.iter_items():
@@ -195,24 +231,25 @@ def to_meshset(doc):
         info.has_colors = True
         col = np.clip(doc.v_color, 0, 1)
         kw["v_color_matrix"] = np.concatenate([col, np.ones((len(v), 1))], axis=1)
+    where = Location(getattr(doc, "path", None) or "<document>")
     if len(v) == 0 or len(corners) == 0:
-        raise ConversionError("no faces to work on (the input has no polygons, or every "
-                              "free-form surface was left out)")
+        raise make_error(code, "no faces to work on (the input has no polygons, or every "
+                         "free-form surface was left out)", where, cls=ConversionError)
     try:
         mesh = pm.Mesh(vertex_matrix=np.ascontiguousarray(v),
                        face_matrix=np.ascontiguousarray(corners[:, :, 0], dtype=np.int32),
                        f_scalar_array=fstate.astype(np.float64) + 1.0, **kw)
     except Exception as exc:  # PyMeshLabException: not a Python error of ours
-        raise ConversionError(f"pymeshlab cannot build the mesh: {exc}") from exc
+        raise make_error(code, f"pymeshlab cannot build the mesh: {exc}", where,
+                         cls=ConversionError) from exc
     ms = pm.MeshSet()
     ms.add_mesh(mesh)
     return ms, info
 
 
-def from_meshset(ms, info: MeshInfo | None = None):
+def from_meshset(ms, info: MeshInfo | None = None, *, limits: Limits = DEFAULT_LIMITS
+                 ) -> Document:
     """A Document from the current mesh of a MeshSet (or a pymeshlab Mesh)."""
-    from wfbridge.model import Document
-
     mesh = ms.current_mesh() if hasattr(ms, "current_mesh") else ms
     info = info or MeshInfo()
     v = np.asarray(mesh.vertex_matrix(), dtype=np.float64)
@@ -240,25 +277,23 @@ def from_meshset(ms, info: MeshInfo | None = None):
     states = info.states or []
     if mesh.has_face_scalar() and states:
         sid = np.rint(np.asarray(mesh.face_scalar_array())).astype(np.int64) - 1
-        sid = _fill_new_face_states(f, sid)
+        sid = _fill_new_face_states(f, sid, limits.clean_state_passes)
     else:
         sid = np.zeros(len(f), dtype=np.int64)
-    from .tessellate import _use_state
-
     k = 0
     while k < len(f):
         j = k
         while j < len(f) and sid[j] == sid[k]:
             j += 1
         if states and 0 <= sid[k] < len(states):
-            _use_state(out, states[int(sid[k])])
+            use_state(out, states[int(sid[k])])
         out.add_faces(f[k:j], None if vt_idx is None else vt_idx[k:j],
                       None if vn_idx is None else vn_idx[k:j])
         k = j
     return out
 
 
-def _fill_new_face_states(f: np.ndarray, sid: np.ndarray) -> np.ndarray:
+def _fill_new_face_states(f: np.ndarray, sid: np.ndarray, passes: int) -> np.ndarray:
     """Faces pymeshlab added (quality 0, e.g. closed holes) take the state of a face that
     shares a vertex with them."""
     new = sid < 0
@@ -266,7 +301,7 @@ def _fill_new_face_states(f: np.ndarray, sid: np.ndarray) -> np.ndarray:
         return sid
     sid = sid.copy()
     vstate = np.full(int(f.max()) + 1 if len(f) else 0, -1, dtype=np.int64)
-    for _ in range(8):
+    for _ in range(passes):
         old = ~new
         vstate[f[old].ravel()] = np.repeat(sid[old], 3)
         cand = vstate[f[new]].max(axis=1)
@@ -283,22 +318,21 @@ def _fill_new_face_states(f: np.ndarray, sid: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- load / save
 
 
-def load(path: str | os.PathLike):
+def load(path: str | os.PathLike) -> Document:
     """A polygon Document from an OBJ (read with wfbridge, free-form tessellated) or any
-    mesh format pymeshlab reads."""
-    import wfbridge
+    mesh format pymeshlab reads.
 
+    Raises:
+        OSError: no such file.
+        ConversionError: pymeshlab cannot read it (FILE_UNREADABLE).
+    """
     p = str(path)
     if p.lower().endswith(".obj"):
         doc = wfbridge.read(p)
         if doc.surfaces or doc.curves:
-            from .tessellate import tessellate
-
             doc = tessellate(doc)
         return doc
     if not os.path.isfile(p):
-        import errno
-
         code = errno.EISDIR if os.path.isdir(p) else errno.ENOENT
         raise OSError(code, f"{os.strerror(code)}: {p}")
     pm = require("pymeshlab", EXTRA)
@@ -306,7 +340,8 @@ def load(path: str | os.PathLike):
     try:
         ms.load_new_mesh(p)
     except Exception as exc:
-        raise ConversionError(f"pymeshlab cannot read {p}: {exc}") from exc
+        raise make_error(Code.FILE_UNREADABLE, f"pymeshlab cannot read {p}: {exc}",
+                         Location(p), cls=ConversionError) from exc
     m = ms.current_mesh()
     info = MeshInfo(has_texcoords=m.has_wedge_tex_coord(), has_normals=True,
                     has_colors=m.has_vertex_color())
@@ -322,15 +357,13 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
         ConversionError: the format is unknown to pymeshlab or writing failed
             (MESH_WRITE_FAILED).
     """
-    import wfbridge
-
     p = str(path)
     ext = os.path.splitext(p)[1].lower().lstrip(".")
+    if ext == "obj":
+        write_obj(doc, p, report=report)
+        return
     try:
-        if ext == "obj":
-            wfbridge.write(doc, p)
-            return
-        ms, info = to_meshset(doc)
+        ms, info = to_meshset(doc, code=Code.MESH_WRITE_FAILED)
         mesh = ms.current_mesh()
         allowed = SAVE_FORMATS.get(ext)
         kw: dict = {}
@@ -349,22 +382,14 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
         del mesh
         ms.save_current_mesh(p, **kw)
     except OSError as exc:
-        _write_failed(p, exc, report)
+        raise write_failed(p, exc, report) from exc
+    except WfbridgeError:
+        raise
     except Exception as exc:
         pm = require("pymeshlab", EXTRA)
         if isinstance(exc, pm.PyMeshLabException):
-            _write_failed(p, exc, report)
+            raise write_failed(p, exc, report) from exc
         raise
-
-
-def _write_failed(path: str, exc: Exception, report: Report | None):
-    msg = f"cannot write {path}: {exc}"
-    if report is not None:
-        report.error(Code.MESH_WRITE_FAILED, msg, Location(path))
-    from wfbridge.diagnostics import Diagnostic, Severity
-
-    raise ConversionError(msg, Diagnostic(Code.MESH_WRITE_FAILED, Severity.ERROR, msg,
-                                          Location(path))) from exc
 
 
 # --------------------------------------------------------------------------- clean
@@ -380,6 +405,8 @@ def clean(
     max_hole_size: int = 30,
     non_manifold_method: str = "Remove Faces",
     report: Report | None = None,
+    tol: Tolerance = DEFAULT,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> CleanResult:
     """Run the clean-up pipeline on a mesh and report what each step changed.
 
@@ -389,11 +416,12 @@ def clean(
         steps: the step names to run (default: all of :data:`CLEAN_STEPS`).
         skip: step names to leave out.
         merge_tolerance: absolute distance for ``merge_close_vertices``; default
-            1e-6 x the bounding-box diagonal.
+            ``tol.clean_merge`` (1e-6) x the bounding-box diagonal.
         max_hole_size: ``close_holes`` closes holes of at most this many boundary edges.
         non_manifold_method: ``"Remove Faces"`` or ``"Split Vertices"``.
         report: collects MESH_CLEAN_STEP fixes (one per step that changed something)
             and a MESH_NOT_MANIFOLD warning when the result is not a closed manifold.
+        tol, limits: the tolerances and budgets (mesh sections).
 
     Returns:
         CleanResult.
@@ -403,11 +431,11 @@ def clean(
     """
     pm = require("pymeshlab", EXTRA)
     report = report if report is not None else Report()
-    enabled = set(STEP_NAMES if steps is None else steps)
-    unknown = (enabled | set(skip)) - set(STEP_NAMES)
+    enabled = set(CLEAN_STEP_NAMES if steps is None else steps)
+    unknown = (enabled | set(skip)) - set(CLEAN_STEP_NAMES)
     if unknown:
         raise ValueError(f"unknown clean step(s): {', '.join(sorted(unknown))}; "
-                         f"steps are {', '.join(STEP_NAMES)}")
+                         f"steps are {', '.join(CLEAN_STEP_NAMES)}")
     enabled -= set(skip)
     path = None
     if isinstance(source, (str, os.PathLike)):
@@ -415,14 +443,15 @@ def clean(
         doc = load(path)
     else:
         doc = source
-    ms, info = to_meshset(doc)
+    ms, info = to_meshset(doc, tol=tol)
     m0 = ms.current_mesh()
-    before = check((m0.vertex_matrix(), m0.face_matrix()))
+    before = inspect((m0.vertex_matrix(), m0.face_matrix()))
     bbox = m0.bounding_box()
     diag = float(bbox.diagonal()) if m0.vertex_number() else 1.0
-    tol = merge_tolerance if merge_tolerance is not None else 1e-6 * max(diag, 1e-300)
+    tiny = float(np.finfo(np.float64).tiny)
+    merge = merge_tolerance if merge_tolerance is not None else tol.clean_merge * max(diag, tiny)
     args = {
-        "merge_close_vertices": {"threshold": pm.PureValue(tol)},
+        "merge_close_vertices": {"threshold": pm.PureValue(merge)},
         "close_holes": {"maxholesize": int(max_hole_size)},
         "repair_non_manifold_edges": {"method": non_manifold_method},
     }
@@ -430,7 +459,7 @@ def clean(
     loc = Location(path or "<document>")
     for name, filt in CLEAN_STEPS:
         cur = ms.current_mesh()
-        r = StepResult(name, name in enabled, cur.vertex_number(), cur.face_number())
+        r = CleanStepResult(name, name in enabled, cur.vertex_number(), cur.face_number())
         if r.enabled and cur.face_number():
             try:
                 out = getattr(ms, filt)(**args.get(name, {}))
@@ -451,14 +480,16 @@ def clean(
     except Exception:  # pragma: no cover
         pass
     cur = ms.current_mesh()
-    after = check((cur.vertex_matrix(), cur.face_matrix()), report=report, location=loc)
-    out_doc = from_meshset(ms, info)
+    after = inspect((cur.vertex_matrix(), cur.face_matrix()), report=report, location=loc)
+    out_doc = from_meshset(ms, info, limits=limits)
     if destination is not None:
         save(out_doc, destination, report=report)
     return CleanResult(out_doc, results, before, after, report)
 
 
 __all__ += ["STEP_NAMES", "triangles_of"]
+#: the manifold inspection (re-exported for existing imports)
+check = inspect
 
 
 # --------------------------------------------------------------------------- CLI

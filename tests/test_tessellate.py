@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 from conftest import SPEC
 from wfbridge.converters import tessellate as T
+from wfbridge.converters.tessellate.seams import boundary_edges
 
 import wfbridge
+from wfbridge.geometry import min_scaled_distance, point_segment_distance
 
 pytest.importorskip("pythoncdt")
 
@@ -124,7 +126,7 @@ def closest_distance(points: np.ndarray, mesh_pts: np.ndarray, tris: np.ndarray)
         dplane = np.abs(np.einsum("ij,ij->i", ap, n)) / np.sqrt(np.where(nn > 0, nn, 1))
         best = np.min(np.where(inside, dplane, np.inf))
         for x, y in ((a, b), (b, c), (c, a)):
-            best = min(best, float(T._point_segment_distance(p[None, :], x, y).min()))
+            best = min(best, float(point_segment_distance(p[None, :], x, y).min()))
         out[i] = best
     return out
 
@@ -257,7 +259,7 @@ def test_trimmed_area_and_region():
     # a centroid "outside" the fine loop can only be within the chord sagitta of it
     bad = cen[~inside]
     if len(bad):
-        d = T._min_scaled_distance(bad, np.ones_like(bad), loop[:-1], loop[1:])
+        d = min_scaled_distance(bad, np.ones_like(bad), loop[:-1], loop[1:])
         assert d.max() < 5e-3
 
 
@@ -394,7 +396,7 @@ def test_curve_techniques():
     fine = np.linspace(t[0], t[-1], 5001)
     seg = np.clip(np.searchsorted(t, fine) - 1, 0, len(t) - 2)
     q = g.evaluate(fine)
-    assert T._point_segment_distance(q, p[seg], p[seg + 1]).max() <= 0.01
+    assert point_segment_distance(q, p[seg], p[seg + 1]).max() <= 0.01
 
 
 def test_failing_surface_is_reported_not_fatal():
@@ -411,7 +413,7 @@ def test_failing_surface_is_reported_not_fatal():
 
 def outer_boundary_only(out: wfbridge.Document, ytol: float) -> tuple[int, int]:
     tri = out.faces.corners[:, 0].reshape(-1, 3)
-    be = T._boundary_edges(tri)
+    be = boundary_edges(tri)
     v = out.v[:, :3]
     mid = 0.5 * (v[be[:, 0]] + v[be[:, 1]])
     lo, hi = v.min(axis=0), v.max(axis=0)

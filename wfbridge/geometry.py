@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from .limits import DEFAULT_LIMITS
 from .tolerance import DEFAULT, Tolerance
 
 __all__ = [
     "UnionFind",
+    "angle_between",
+    "min_scaled_distance",
     "newell_normal",
     "point_polyline_distance",
     "point_segment_distance",
+    "points_in_polygon",
     "signed_area",
     "triangulate_polygon",
 ]
@@ -157,3 +161,57 @@ def triangulate_polygon(pts: np.ndarray, tol: Tolerance = DEFAULT) -> np.ndarray
     if tris is None:
         return fan
     return np.array(tris, dtype=np.int64)
+
+
+def points_in_polygon(points: np.ndarray, loop: np.ndarray, *,
+                      budget: int = DEFAULT_LIMITS.pair_budget) -> np.ndarray:
+    """Even-odd point-in-polygon of 2D ``points`` (n, 2) for the closed polyline ``loop``
+    (k, 2); at most ``budget`` point-edge pairs are evaluated at once."""
+    n = len(points)
+    out = np.zeros(n, dtype=bool)
+    if len(loop) < 3 or n == 0:
+        return out
+    a = loop
+    b = np.roll(loop, -1, axis=0)
+    ay, by, ax, bx = a[:, 1], b[:, 1], a[:, 0], b[:, 0]
+    chunk = max(1, budget // len(loop))
+    for s in range(0, n, chunk):
+        p = points[s:s + chunk]
+        x, y = p[:, :1], p[:, 1:2]
+        cond = (ay[None, :] > y) != (by[None, :] > y)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            xi = ax[None, :] + (y - ay[None, :]) * (bx - ax)[None, :] / (by - ay)[None, :]
+        crossing = cond & (x < xi)
+        out[s:s + chunk] = (np.count_nonzero(crossing, axis=1) % 2) == 1
+    return out
+
+
+def min_scaled_distance(points: np.ndarray, scale: np.ndarray, a: np.ndarray, b: np.ndarray,
+                        *, budget: int = DEFAULT_LIMITS.pair_budget // 2) -> np.ndarray:
+    """Per point (n, d), the smallest distance to the segments ``a``-``b`` (k, d) measured
+    in coordinates divided by that point's ``scale`` (n, d); inf when there are no
+    segments. At most ``budget`` point-segment pairs are evaluated at once."""
+    n = len(points)
+    out = np.full(n, np.inf)
+    if len(a) == 0 or n == 0:
+        return out
+    chunk = max(1, budget // len(a))
+    for s in range(0, n, chunk):
+        p = points[s:s + chunk, None, :]
+        sc = scale[s:s + chunk, None, :]
+        aa = (a[None, :, :] - p) / sc
+        bb = (b[None, :, :] - p) / sc
+        d = point_segment_distance(np.zeros_like(aa), aa, bb)
+        out[s:s + chunk] = d.min(axis=1)
+    return out
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles in degrees between the rows of ``a`` and ``b`` (0 where either is zero)."""
+    na = np.linalg.norm(a, axis=-1)
+    nb = np.linalg.norm(b, axis=-1)
+    dot = np.einsum("...i,...i->...", a, b)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = dot / (na * nb)
+    c = np.where((na > 0) & (nb > 0), np.clip(c, -1.0, 1.0), 1.0)
+    return np.degrees(np.arccos(c))

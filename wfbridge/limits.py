@@ -38,6 +38,11 @@ class Limits:
         min_relative_space: the finest ``cspace`` length, relative to the diagonal.
         min_relative_chord: the finest ``curv`` distance, relative to the diagonal.
         min_angle: the finest ``curv`` angle, in degrees.
+        max_sample_rounds: bisection rounds of one adaptive curve sampling.
+        pair_budget: the most point-edge pairs one vectorised point-in-loop test
+            evaluates at once (distance tests take half as many point-segment pairs).
+        clean_state_passes: passes that give faces added by a clean-up step the state of
+            a neighbouring face.
     """
 
     # -- core: reader, call, audit
@@ -62,6 +67,9 @@ class Limits:
     min_relative_space: float = 1e-2
     min_relative_chord: float = 1e-6
     min_angle: float = 0.5
+    max_sample_rounds: int = 60
+    pair_budget: int = 4_000_000
+    clean_state_passes: int = 8
 
     # -- B-rep (converters.brep, converters.step, converters.mtl)
     max_mtl_bytes: int = 64 << 20

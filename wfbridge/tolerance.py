@@ -28,6 +28,39 @@ class Tolerance:
         merge: default merge resolution for sewing when no ``mg`` gives one.
         convexity: relative turn (cross product over the largest one) below which a
             polygon corner still counts as convex.
+        default_chord: the ``curv`` maxdist of the default technique, relative to the
+            diagonal of the element's control-point bounding box.
+        default_angle: the ``curv`` maxangle (degrees) of the default technique.
+        sample_merge: curve-sample parameters closer than ``sample_merge * max(1, |end|)``
+            are one sample; grid points that near the range border are on it.
+        tangent_step: finite-difference step, relative to the piece, for the tangents
+            just inside the ends of a curve piece.
+        min_split: a curve piece or quadtree cell no wider than ``min_split * max(1,
+            span)`` is not split further.
+        length_slack: relative slack of the ``cparmb`` parameter-length test.
+        loop_close: a sampled loop whose last point is within ``loop_close`` times the
+            loop's extent of its first is closed.
+        range_slack: a loop point is outside the surface's range only beyond
+            ``range_slack * max(1, range width)``.
+        seam_reach: a ``con`` seam point belongs to a boundary segment within a quarter of
+            the segment's length plus ``seam_reach`` (parameter units).
+        seam_snap: a seam point within ``seam_snap`` times the segment's length of a
+            boundary point replaces that point.
+        snap_floor: the smallest snap distance of seam points and stitched vertices.
+        cdt_edge: CDT's ``min_dist_to_constraint_edge`` (relative to the edge) for each
+            try of a constrained triangulation, exact first.
+        point_merge: parameter points closer than ``point_merge`` times the range size are
+            one vertex of the triangulation.
+        grid_gap: interior grid points closer to a constraint than ``grid_gap`` times their
+            cell size are left out.
+        con_merge: seam parameters of one ``con`` closer than ``con_merge`` times its range
+            are one.
+        seam: surfaces joined by ``con`` are welded within ``seam`` times the larger
+            bounding-box diagonal.
+        stitch_snap: a boundary vertex within ``stitch_snap`` times the edge's length of an
+            edge end is welded to that end instead of splitting the edge.
+        clean_merge: the default ``merge_close_vertices`` distance of the clean-up,
+            relative to the bounding-box diagonal.
     """
 
     # -- core: reader, audit
@@ -42,6 +75,24 @@ class Tolerance:
     merge: float = 1e-6
 
     # -- mesh (converters.tessellate, converters.meshlab, converters.manifold)
+    default_chord: float = 1e-3
+    default_angle: float = 10.0
+    sample_merge: float = 1e-12
+    tangent_step: float = 1e-7
+    min_split: float = 1e-9
+    length_slack: float = 1e-9
+    loop_close: float = 1e-6
+    range_slack: float = 1e-9
+    seam_reach: float = 1e-9
+    seam_snap: float = 1e-3
+    snap_floor: float = 1e-12
+    cdt_edge: tuple[float, ...] = (0.0, 1e-14, 1e-12)
+    point_merge: float = 1e-11
+    grid_gap: float = 0.3
+    con_merge: float = 1e-9
+    seam: float = 1e-6
+    stitch_snap: float = 0.05
+    clean_merge: float = 1e-6
 
 
 DEFAULT = Tolerance()

@@ -1,0 +1,113 @@
+"""Writing into the polygon document: element state, polygon pass-through."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wfbridge.geometry import triangulate_polygon
+from wfbridge.model import Document, State
+from wfbridge.tolerance import DEFAULT, Tolerance
+
+
+def use_state(out: Document, state: State) -> None:
+    """Emit the statements (``g``, ``o``, ``usemtl``, ``s``, ``usemap``) that make
+    ``state`` current in ``out``, where it is not already."""
+    out.use(groups=state.groups, material=state.material, object=state.object,
+            smoothing=state.smoothing)
+    if state.texture_map != out.current_state.texture_map:
+        out.set("usemap", state.texture_map if state.texture_map else "off")
+
+
+def _lazy_map(doc_arr: np.ndarray, mapping: np.ndarray, idx: np.ndarray, out: Document,
+              kind: str, color: np.ndarray | None = None,
+              arity: np.ndarray | None = None) -> np.ndarray:
+    """Copy the rows of ``doc_arr`` that ``idx`` needs and ``mapping`` lacks into ``out``."""
+    idx = idx[idx >= 0]
+    need = np.unique(idx[mapping[idx] < 0])
+    if len(need):
+        rows = doc_arr[need]
+        if kind == "v":
+            ar = arity[need] if arity is not None else np.full(len(need), 3)
+            has_w = bool(np.any((ar == 4) | (ar == 7)) or np.any(rows[:, 3] != 1.0))
+            data = rows if has_w else rows[:, :3]
+            col = None
+            if color is not None:
+                c = color[need]
+                if np.all(np.isfinite(c)):
+                    col = c
+            start, _ = out.add_vertices("v", data, color=col)
+        elif kind == "vt":
+            ar = arity[need] if arity is not None else np.full(len(need), 3)
+            k = int(ar.max()) if len(ar) else 3
+            start, _ = out.add_vertices("vt", rows[:, :max(1, min(3, k))])
+        else:
+            start, _ = out.add_vertices(kind, rows)
+        mapping[need] = np.arange(start, start + len(need))
+    return mapping
+
+
+def _look(mapping: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    out_idx = np.full(len(idx), -1, dtype=np.int64)
+    ok = idx >= 0
+    out_idx[ok] = mapping[idx[ok]]
+    return out_idx
+
+
+class PolygonCopier:
+    """Copies polygon blocks of ``doc`` into ``out`` with the vertices they use (each
+    copied once); ``triangulate`` splits faces of more than three corners."""
+
+    def __init__(self, doc: Document, out: Document, triangulate: bool,
+                 tol: Tolerance = DEFAULT):
+        self.doc, self.out, self.triangulate, self.tol = doc, out, triangulate, tol
+        self.vmap = np.full(len(doc.v), -1, dtype=np.int64)
+        self.vtmap = np.full(len(doc.vt), -1, dtype=np.int64)
+        self.vnmap = np.full(len(doc.vn), -1, dtype=np.int64)
+
+    def copy(self, block) -> None:
+        doc, out = self.doc, self.out
+        kind = {"fo": "f"}.get(block.kind, block.kind)
+        data = doc.points if kind == "p" else doc.lines if kind == "l" else doc.faces
+        lo, hi = block.start, block.stop
+        if hi <= lo:
+            return
+        c0, c1 = data.offsets[lo], data.offsets[hi]
+        corners = data.corners[c0:c1]
+        _lazy_map(doc.v, self.vmap, corners[:, 0], out, "v", doc.v_color, doc.v_arity)
+        _lazy_map(doc.vt, self.vtmap, corners[:, 1], out, "vt", arity=doc.vt_arity)
+        _lazy_map(doc.vn, self.vnmap, corners[:, 2], out, "vn")
+        mapped = np.stack([_look(self.vmap, corners[:, 0]), _look(self.vtmap, corners[:, 1]),
+                           _look(self.vnmap, corners[:, 2])], 1)
+        offs = data.offsets[lo:hi + 1] - c0
+        k = lo
+        while k < hi:
+            j = k
+            while j < hi and data.state[j] == data.state[k]:
+                j += 1
+            use_state(out, doc.states[int(data.state[k])])
+            rows = []
+            for e in range(k, j):
+                r = mapped[offs[e - lo]:offs[e - lo + 1]]
+                if kind == "f" and self.triangulate and len(r) > 3:
+                    c = corners[offs[e - lo]:offs[e - lo + 1]]
+                    tris = triangulate_polygon(doc.v[c[:, 0], :3], self.tol)
+                    rows.extend(r[t] for t in tris)
+                else:
+                    rows.append(r)
+            add_rows(out, kind, rows)
+            k = j
+
+
+def add_rows(out: Document, kind: str, rows: list) -> None:
+    """Append polygon elements with their own v/vt/vn corner rows."""
+    add = getattr(out, "add_polygons", None) or getattr(out, "_add_polygons", None)
+    if add is not None:
+        add(kind, rows)
+        return
+    for r in rows:  # pragma: no cover - fallback for a builder without the bulk method
+        if kind == "f":
+            out.add_face(r[:, 0], r[:, 1], r[:, 2])
+        elif kind == "l":
+            out.add_line(r[:, 0], r[:, 1])
+        else:
+            out.add_points(r[:, 0])

@@ -1,0 +1,227 @@
+"""Grids in parameter space: the ``cparma`` lines, the adaptive quadtree of ``cspace`` and
+``curv``, the structured grid, and the point-in-region and grid-crossing tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wfbridge.diagnostics import Code
+from wfbridge.geometry import angle_between, points_in_polygon
+from wfbridge.limits import DEFAULT_LIMITS, Limits
+
+from .job import SurfaceJob
+
+#: A trimmed region: (outer loop (k, 2), [hole loops]).
+Region = tuple[np.ndarray, list[np.ndarray]]
+
+
+def cparma_lines(breaks: np.ndarray, res: float, degree: int,
+                 limits: Limits = DEFAULT_LIMITS) -> np.ndarray:
+    """The grid lines of ``cparma``: ``round(res * degree)`` equal pieces per segment."""
+    top = limits.max_tech_grid_lines
+    n = max(1, int(round(min(res * degree, top))))
+    n = min(n, max(1, top // max(1, len(breaks) - 1)))
+    f = np.arange(n) / n
+    lines = (breaks[:-1, None] + (breaks[1:, None] - breaks[:-1, None]) * f[None, :]).ravel()
+    return np.concatenate([lines, breaks[-1:]])
+
+
+def in_domain(points: np.ndarray, regions: list[Region],
+              limits: Limits = DEFAULT_LIMITS) -> np.ndarray:
+    """Which points lie in one of the regions (inside its outer loop, outside its holes)."""
+    inside = np.zeros(len(points), dtype=bool)
+    for outer, holes in regions:
+        r = points_in_polygon(points, outer, budget=limits.pair_budget)
+        for h in holes:
+            r &= ~points_in_polygon(points, h, budget=limits.pair_budget)
+        inside |= r
+    return inside
+
+
+def _cspace_splits(p: np.ndarray, lim: float) -> tuple[np.ndarray, np.ndarray]:
+    """Split masks (u, v) of the cells whose sides or diagonals are longer than ``lim``."""
+    p00, p10, p01, p11, pb, pt, pl, pr, _ = (p[:, i] for i in range(9))
+    len_u = np.maximum(np.linalg.norm(pb - p00, axis=1) + np.linalg.norm(p10 - pb, axis=1),
+                       np.linalg.norm(pt - p01, axis=1) + np.linalg.norm(p11 - pt, axis=1))
+    len_v = np.maximum(np.linalg.norm(pl - p00, axis=1) + np.linalg.norm(p01 - pl, axis=1),
+                       np.linalg.norm(pr - p10, axis=1) + np.linalg.norm(p11 - pr, axis=1))
+    diag = np.maximum(np.linalg.norm(p11 - p00, axis=1), np.linalg.norm(p01 - p10, axis=1))
+    split_u = len_u > lim
+    split_v = len_v > lim
+    both_ok = ~split_u & ~split_v & (diag > lim)
+    split_u |= both_ok & (len_u >= len_v)
+    split_v |= both_ok & (len_v > len_u)
+    return split_u, split_v
+
+
+def _curv_splits(p: np.ndarray, nrm: np.ndarray, lim: float, ang: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Split masks (u, v) of the cells off the surface by more than ``lim`` or whose corner
+    normals differ by more than ``ang`` degrees."""
+    p00, p10, p01, p11, pb, pt, pl, pr, pc = (p[:, i] for i in range(9))
+    dev_u = np.maximum(np.linalg.norm(pb - 0.5 * (p00 + p10), axis=1),
+                       np.linalg.norm(pt - 0.5 * (p01 + p11), axis=1))
+    dev_v = np.maximum(np.linalg.norm(pl - 0.5 * (p00 + p01), axis=1),
+                       np.linalg.norm(pr - 0.5 * (p10 + p11), axis=1))
+    dev_c = np.maximum(np.linalg.norm(pc - 0.5 * (p00 + p11), axis=1),
+                       np.linalg.norm(pc - 0.5 * (p10 + p01), axis=1))
+    n00, n10, n01, n11 = (nrm[:, i] for i in range(4))
+    ang_u = np.maximum(angle_between(n00, n10), angle_between(n01, n11))
+    ang_v = np.maximum(angle_between(n00, n01), angle_between(n10, n11))
+    split_u = (dev_u > lim) | (ang_u > ang)
+    split_v = (dev_v > lim) | (ang_v > ang)
+    centre = ~split_u & ~split_v & (dev_c > lim)
+    return split_u | centre, split_v | centre
+
+
+def _children(active: np.ndarray, split_u: np.ndarray, split_v: np.ndarray) -> np.ndarray:
+    """The halves or quarters of the cells that are split."""
+    nxt = []
+    a = active[split_u & ~split_v]
+    if len(a):
+        m = 0.5 * (a[:, 0] + a[:, 1])
+        nxt += [np.stack([a[:, 0], m, a[:, 2], a[:, 3]], 1),
+                np.stack([m, a[:, 1], a[:, 2], a[:, 3]], 1)]
+    a = active[split_v & ~split_u]
+    if len(a):
+        m = 0.5 * (a[:, 2] + a[:, 3])
+        nxt += [np.stack([a[:, 0], a[:, 1], a[:, 2], m], 1),
+                np.stack([a[:, 0], a[:, 1], m, a[:, 3]], 1)]
+    a = active[split_u & split_v]
+    if len(a):
+        mu = 0.5 * (a[:, 0] + a[:, 1])
+        mv = 0.5 * (a[:, 2] + a[:, 3])
+        nxt += [np.stack([a[:, 0], mu, a[:, 2], mv], 1),
+                np.stack([mu, a[:, 1], a[:, 2], mv], 1),
+                np.stack([a[:, 0], mu, mv, a[:, 3]], 1),
+                np.stack([mu, a[:, 1], mv, a[:, 3]], 1)]
+    return np.concatenate(nxt) if nxt else np.zeros((0, 4))
+
+
+def _cell_splits(job: SurfaceJob, active: np.ndarray, ub, vb) -> tuple[np.ndarray, np.ndarray]:
+    """Split masks (u, v) of the active cells under the job's cspace or curv criterion."""
+    geom, tech = job.geom, job.stech
+    u0, u1, v0, v1 = active.T
+    um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
+    us = np.stack([u0, u1, u0, u1, um, um, u0, u1, um], axis=1)
+    vs = np.stack([v0, v0, v1, v1, v0, v1, vm, vm, vm], axis=1)
+    if tech[0] == "curv":
+        p, su, sv = geom.derivatives(us.ravel(), vs.ravel())
+        p = p.reshape(-1, 9, 3)
+        split_u, split_v = _curv_splits(p, np.cross(su, sv).reshape(-1, 9, 3),
+                                        tech[1], tech[2])
+    else:
+        p = geom.evaluate(us.ravel(), vs.ravel()).reshape(-1, 9, 3)
+        split_u, split_v = _cspace_splits(p, tech[1])
+    min_split = job.tol.min_split
+    tiny_u = (u1 - u0) <= min_split * max(1.0, abs(float(ub[-1] - ub[0])))
+    tiny_v = (v1 - v0) <= min_split * max(1.0, abs(float(vb[-1] - vb[0])))
+    # a pole (rational weights 0 or of mixed sign) is not refined towards
+    finite = np.isfinite(p).all(axis=(1, 2))
+    return split_u & ~tiny_u & finite, split_v & ~tiny_v & finite
+
+
+def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarray:
+    """Leaves (n, 4) = (u0, u1, v0, v1) split until the cspace or curv criterion holds
+    (only the cells that meet ``bbox`` (u0, u1, v0, v1), when given, are refined)."""
+    uu0, vv0 = np.meshgrid(ub[:-1], vb[:-1], indexing="ij")
+    uu1, vv1 = np.meshgrid(ub[1:], vb[1:], indexing="ij")
+    active = np.stack([uu0.ravel(), uu1.ravel(), vv0.ravel(), vv1.ravel()], axis=1)
+    done = []
+    if bbox is not None:
+        over = ((active[:, 1] >= bbox[0]) & (active[:, 0] <= bbox[1])
+                & (active[:, 3] >= bbox[2]) & (active[:, 2] <= bbox[3]))
+        done.append(active[~over])
+        active = active[over]
+    limits = job.limits
+    for _depth in range(limits.max_quadtree_depth + 1):
+        if len(active) == 0:
+            break
+        split_u, split_v = _cell_splits(job, active, ub, vb)
+        done.append(active[~(split_u | split_v)])
+        active = _children(active, split_u, split_v)
+        if sum(len(d) for d in done) + len(active) > limits.max_quadtree_leaves:
+            job.warn(Code.MESH_TESSELLATION_FAILED,
+                     "quadtree refinement stopped at the size limit")
+            break
+    else:
+        if len(active):
+            job.warn(Code.MESH_TESSELLATION_FAILED,
+                     "quadtree refinement stopped at the depth limit")
+    done.append(active)
+    return np.concatenate(done)
+
+
+def crossing(gpts: np.ndarray, gsegs: np.ndarray, ca: np.ndarray, cb: np.ndarray
+             ) -> np.ndarray:
+    """Mask of the axis-parallel grid segments that touch or cross a constraint segment
+    (ca -> cb): those are left out so that constraints are never split by the grid."""
+    hit = np.zeros(len(gsegs), dtype=bool)
+    pa, pb = gpts[gsegs[:, 0]], gpts[gsegs[:, 1]]
+    for axis in (1, 0):          # axis 1: horizontal segments (v constant)
+        other = 1 - axis
+        sel = np.nonzero(pa[:, axis] == pb[:, axis])[0]
+        if len(sel) == 0:
+            continue
+        line = pa[sel, axis]
+        lo = np.minimum(pa[sel, other], pb[sel, other])
+        hi = np.maximum(pa[sel, other], pb[sel, other])
+        order = np.lexsort((lo, line))
+        sel, line, lo, hi = sel[order], line[order], lo[order], hi[order]
+        lines, start = np.unique(line, return_index=True)
+        stop = np.append(start[1:], len(line))
+        for a, b in zip(ca, cb, strict=True):
+            y0, y1 = sorted((a[axis], b[axis]))
+            i0 = np.searchsorted(lines, y0, side="left")
+            i1 = np.searchsorted(lines, y1, side="right")
+            for li in range(i0, i1):
+                y = lines[li]
+                if b[axis] != a[axis]:
+                    x = a[other] + (y - a[axis]) * (b[other] - a[other]) / (b[axis] - a[axis])
+                    x0 = x1 = x
+                else:
+                    x0, x1 = sorted((a[other], b[other]))
+                s_, e_ = start[li], stop[li]
+                m = (lo[s_:e_] <= x1) & (hi[s_:e_] >= x0)
+                hit[sel[s_:e_][m]] = True
+    return hit
+
+
+def leaf_graph(leaves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unique corners of the leaves, their sides as segments, and per corner the smallest
+    adjacent leaf size (for the distance-to-boundary filter)."""
+    u0, u1, v0, v1 = leaves.T
+    corners = np.concatenate([np.stack([u0, v0], 1), np.stack([u1, v0], 1),
+                              np.stack([u1, v1], 1), np.stack([u0, v1], 1)])
+    pts, inv = np.unique(corners, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    n = len(leaves)
+    c = inv.reshape(4, n)
+    segs = np.concatenate([np.stack([c[0], c[1]], 1), np.stack([c[1], c[2]], 1),
+                           np.stack([c[2], c[3]], 1), np.stack([c[3], c[0]], 1)])
+    segs = np.unique(np.sort(segs, axis=1), axis=0)
+    size = np.full((len(pts), 2), np.inf)
+    wh = np.stack([u1 - u0, v1 - v0], 1)
+    for k in range(4):
+        np.minimum.at(size, c[k], wh)
+    return pts, segs, size
+
+
+def structured(ulines: np.ndarray, vlines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (u, v) points and triangles of the grid ``ulines`` x ``vlines``, two triangles
+    per cell (neighbours in the list)."""
+    uu, vv = np.meshgrid(ulines, vlines, indexing="ij")
+    uv = np.stack([uu.ravel(), vv.ravel()], axis=1)
+    nu, nv = len(ulines), len(vlines)
+    i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
+    a = (i * nv + j).ravel()
+    b = ((i + 1) * nv + j).ravel()
+    c = ((i + 1) * nv + j + 1).ravel()
+    d = (i * nv + j + 1).ravel()
+    tris = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    # interleave so that the two triangles of a cell are neighbours in the list
+    k = len(a)
+    order = np.empty(2 * k, dtype=np.int64)
+    order[0::2] = np.arange(k)
+    order[1::2] = np.arange(k) + k
+    return uv, tris[order]

@@ -1,0 +1,54 @@
+"""The state of one surface's tessellation, handed from step to step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from wfbridge.diagnostics import Location, Report
+from wfbridge.limits import DEFAULT_LIMITS, Limits
+from wfbridge.tolerance import DEFAULT, Tolerance
+
+from .techniques import Technique
+
+
+@dataclass
+class SurfaceJob:
+    """One ``surf`` being tessellated.
+
+    Attributes:
+        surface: the element; ``doc`` its document; ``geom`` its evaluable surface.
+        location: where diagnostics point (the surface's line, ``element="surf 3"``).
+        stech, ctech: the techniques in use (capped); ``explicit_ctech`` says the ctech
+            was given or in force (else it follows the stech).
+        uv_scale: the ``cparmb`` parameter lengths (u, v); ``extra_len`` the ``cspace``
+            length that the boundary curves must also meet.
+        capped: a curve sampling hit its point budget.
+    """
+
+    surface: Any
+    doc: Any
+    geom: Any
+    location: Location
+    stech: Technique
+    ctech: Technique
+    explicit_ctech: bool
+    report: Report | None
+    tol: Tolerance = DEFAULT
+    limits: Limits = DEFAULT_LIMITS
+    uv_scale: tuple[float, float] | None = None
+    extra_len: float | None = None
+    capped: bool = False
+
+    def warn(self, code, message: str, location: Location | None = None) -> None:
+        """A warning at the surface (or ``location``), when there is a report."""
+        if self.report is not None:
+            self.report.warning(code, message, location or self.location)
+
+    def at(self, item) -> Location:
+        """The location of a body statement (a ``trim``, ``hole``, ``scrv``) of the surface,
+        named by the surface's element."""
+        loc = getattr(item, "location", None)
+        if not isinstance(loc, Location):
+            return self.location
+        return Location(loc.path, loc.line, loc.col, self.location.element)

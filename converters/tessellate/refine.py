@@ -1,0 +1,123 @@
+"""Delaunay refinement of a surface's triangulation, and the finished :class:`SurfaceMesh`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wfbridge.diagnostics import Code, ConversionError, make_error
+from wfbridge.geometry import angle_between
+
+from .cdt import edge_keys, edges
+from .job import SurfaceJob
+from .results import SurfaceMesh
+
+
+def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.ndarray]:
+    """``curv``: midpoints of the free edges and centroids of the triangles off the surface
+    by more than maxdist or whose normals differ by more than maxangle."""
+    geom, (lim, ang) = job.geom, job.stech[1:3]
+    n = len(uv)
+    used = np.unique(tris)
+    pts = np.zeros((n, 3))
+    p, su, sv = geom.derivatives(uv[used, 0], uv[used, 1])
+    pts[used] = p
+    nrm = np.zeros((n, 3))
+    nrm[used] = np.cross(su, sv)
+    te = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
+    exempt_tri = np.zeros(len(tris), dtype=bool)
+    if len(osegs):
+        # a triangle on a constraint edge that itself is off the surface by more than
+        # maxdist (the curve's ctech is coarser than the stech) cannot be fixed inside
+        sm = 0.5 * (uv[osegs[:, 0]] + uv[osegs[:, 1]])
+        sdev = np.linalg.norm(geom.evaluate(sm[:, 0], sm[:, 1])
+                              - 0.5 * (pts[osegs[:, 0]] + pts[osegs[:, 1]]), axis=1)
+        coarse = edge_keys(osegs[sdev > lim], n)
+        if len(coarse):
+            exempt_tri = np.isin(edge_keys(te, n), coarse).reshape(3, -1).any(axis=0)
+    out = []
+    if len(free):
+        if exempt_tri.any():
+            ex = edge_keys(te.reshape(3, -1, 2)[:, exempt_tri].reshape(-1, 2), n)
+            free = free[~np.isin(edge_keys(free, n), ex)]
+        mid = 0.5 * (uv[free[:, 0]] + uv[free[:, 1]])
+        pm = geom.evaluate(mid[:, 0], mid[:, 1])
+        dev = np.linalg.norm(pm - 0.5 * (pts[free[:, 0]] + pts[free[:, 1]]), axis=1)
+        bad = (dev > lim) | (angle_between(nrm[free[:, 0]], nrm[free[:, 1]]) > ang)
+        out.append(mid[bad])
+    cen = uv[tris].mean(axis=1)
+    pc = geom.evaluate(cen[:, 0], cen[:, 1])
+    devc = np.linalg.norm(pc - pts[tris].mean(axis=1), axis=1)
+    badc = (devc > lim) & ~exempt_tri
+    if badc.any():
+        out.append(cen[badc])
+    return out
+
+
+def refine_points(job: SurfaceJob, uv, tris, osegs) -> np.ndarray:
+    """Steiner points (uv) for edges and triangles that break the technique's criterion."""
+    n = len(uv)
+    free = edges(tris)
+    if len(osegs):
+        free = free[~np.isin(edge_keys(free, n), edge_keys(osegs, n))]
+    name = job.stech[0]
+    if len(free) == 0 and name != "curv":
+        return np.zeros((0, 2))
+    a, b = uv[free[:, 0]], uv[free[:, 1]]
+    mid = 0.5 * (a + b)
+    if name == "cparmb":
+        d = np.linalg.norm((b - a) / np.asarray(job.uv_scale)[None, :], axis=1)
+        return mid[d > 1.0 + job.tol.length_slack]
+    if name == "cspace":
+        used = np.unique(tris)
+        pts = np.zeros((n, 3))
+        pts[used] = job.geom.evaluate(uv[used, 0], uv[used, 1])
+        d = np.linalg.norm(pts[free[:, 0]] - pts[free[:, 1]], axis=1)
+        return mid[d > job.stech[1]]
+    out = _curv_points(job, uv, tris, osegs, free)
+    if not out:
+        return np.zeros((0, 2))
+    return np.concatenate(out)
+
+
+def fill_normals(points, tris, normals):
+    """Replace zero normals (degenerate points) by the mean of adjacent face normals."""
+    bad = np.linalg.norm(normals, axis=1) < 0.5
+    if not bad.any() or len(tris) == 0:
+        return normals
+    p = points[tris]
+    fn = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    acc = np.zeros_like(points)
+    for k in range(3):
+        np.add.at(acc, tris[:, k], fn)
+    ln = np.linalg.norm(acc, axis=1)
+    fix = bad & (ln > 0)
+    normals = normals.copy()
+    normals[fix] = acc[fix] / ln[fix, None]
+    return normals
+
+
+def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: list,
+           kinds: list) -> SurfaceMesh:
+    """The mesh of the used vertices, with points, texture coordinates and normals.
+
+    Raises:
+        ConversionError: the surface does not evaluate to finite points
+            (MESH_TESSELLATION_FAILED).
+    """
+    geom = job.geom
+    used = np.unique(tris)
+    remap = np.full(len(uv), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    uv = uv[used]
+    tris = remap[tris]
+    tags = {k: int(remap[v]) for k, v in tags.items() if remap[v] >= 0}
+    u, v = uv[:, 0], uv[:, 1]
+    pts = geom.evaluate(u, v)
+    if not np.isfinite(pts).all():
+        raise make_error(Code.MESH_TESSELLATION_FAILED, "the surface does not evaluate to "
+                         "finite points (rational weights 0 or of mixed sign?)", job.location,
+                         cls=ConversionError)
+    tex = geom.texture(u, v)
+    nrm = fill_normals(pts, tris, geom.vertex_normals(u, v))
+    return SurfaceMesh(uv, pts, tex, nrm, tris.astype(np.int64), job.stech, job.ctech,
+                       structured, tags, boundary, kinds, job.surface, geom)

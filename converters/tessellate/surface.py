@@ -1,0 +1,348 @@
+"""One ``surf`` to triangles: techniques, the technique's grid, the constraint polylines,
+special points, the interior grid, constrained triangulation and refinement.
+
+``cparma`` on an untrimmed surface without special curves or points is a structured
+grid; everything else is a constrained Delaunay triangulation in (u, v) with the trim,
+hole and special-curve polylines as constraint segments, special points as vertices,
+and the grid or quadtree of the technique inside; ``cparmb``, ``cspace`` and ``curv``
+then refine it until their criterion holds on every edge that is not a constraint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from wfbridge.diagnostics import (
+    Code,
+    ConversionError,
+    Location,
+    MissingExtraError,
+    Report,
+    make_error,
+)
+from wfbridge.geometry import min_scaled_distance
+from wfbridge.limits import DEFAULT_LIMITS, Limits
+from wfbridge.tolerance import DEFAULT, Tolerance
+
+from .boundary import Polyline, insert_forced, loop_polyline, range_polyline
+from .cdt import cdt, dedupe_points
+from .grids import Region, cparma_lines, crossing, in_domain, leaf_graph, quadtree, structured
+from .job import SurfaceJob
+from .refine import finish, refine_points
+from .results import SurfaceMesh
+from .sampling import element_location, geometry_or_fail
+from .techniques import cap_surface_techniques, parse_technique, surface_techniques
+
+Forced = Sequence[tuple[np.ndarray, object]]
+
+
+def _fail(job_or_loc, message: str, code: Code = Code.MESH_TESSELLATION_FAILED
+          ) -> ConversionError:
+    loc = job_or_loc.location if isinstance(job_or_loc, SurfaceJob) else job_or_loc
+    err = make_error(code, message, loc, cls=ConversionError)
+    assert isinstance(err, ConversionError)
+    return err
+
+
+def _techniques_for(surface, loc: Location, stech, ctech, default_stech, default_ctech,
+                    report: Report | None, tol: Tolerance, limits: Limits) -> SurfaceJob:
+    """The job of one surface: its geometry and its (capped) techniques.
+
+    Raises:
+        ConversionError: the surface cannot be evaluated, has a pole, an invalid
+            technique in its file or an empty range (MESH_TESSELLATION_FAILED).
+    """
+    geom = geometry_or_fail(surface, loc)
+    w = getattr(geom, "weights", None)
+    if w is not None and len(np.ravel(w)):
+        w = np.asarray(w, dtype=np.float64)
+        if not (np.all(w > 0) or np.all(w < 0)):
+            # the denominator reaches 0 on the surface: a pole, no finite tessellation
+            raise _fail(loc, "rational weights are 0 or of mixed sign (the surface has a "
+                        "pole); not tessellated")
+    try:
+        stech_t, ctech_t, explicit = surface_techniques(surface, geom, stech, ctech,
+                                                        default_stech, default_ctech, tol)
+    except ValueError as exc:       # a technique of the file
+        raise _fail(loc, f"invalid technique: {exc}") from exc
+    stech_t, ctech_t = cap_surface_techniques(stech_t, ctech_t, geom, report, loc, explicit,
+                                              limits)
+    s0, s1, t0, t1 = geom.range
+    if not (s1 > s0 and t1 > t0):
+        raise _fail(loc, f"empty range {geom.range}")
+    job = SurfaceJob(surface, surface.doc, geom, loc, stech_t, ctech_t, explicit, report,
+                     tol, limits)
+    ub, vb = (np.asarray(b, dtype=np.float64) for b in geom.patches)
+    if stech_t[0] == "cparmb":
+        n = max(1.0, stech_t[1] * max(geom.degrees))
+        job.uv_scale = (float(np.min(np.diff(ub))) / n, float(np.min(np.diff(vb))) / n)
+    elif stech_t[0] == "cspace":
+        job.extra_len = stech_t[1]
+    return job
+
+
+@dataclass
+class _Grid:
+    """The technique's grid: lines (cparma, cparmb) or quadtree leaves (cspace, curv)."""
+
+    ulines: np.ndarray | None = None
+    vlines: np.ndarray | None = None
+    leaves: np.ndarray | None = None
+
+    def cells(self) -> np.ndarray:
+        """The leaves, or the cells of the lines."""
+        if self.leaves is not None:
+            return self.leaves
+        assert self.ulines is not None and self.vlines is not None
+        u0, v0 = np.meshgrid(self.ulines[:-1], self.vlines[:-1], indexing="ij")
+        u1, v1 = np.meshgrid(self.ulines[1:], self.vlines[1:], indexing="ij")
+        return np.stack([u0.ravel(), u1.ravel(), v0.ravel(), v1.ravel()], axis=1)
+
+
+def _technique_grid(job: SurfaceJob) -> _Grid:
+    """The lines of ``cparma`` (every grid line) and ``cparmb`` (the patches)."""
+    ub, vb = (np.asarray(b, dtype=np.float64) for b in job.geom.patches)
+    du, dv = job.geom.degrees
+    if job.stech[0] == "cparma":
+        return _Grid(cparma_lines(ub, job.stech[1], du, job.limits),
+                     cparma_lines(vb, job.stech[2], dv, job.limits))
+    if job.stech[0] == "cparmb":
+        return _Grid(ub, vb)
+    return _Grid()
+
+
+def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
+                        ) -> tuple[list[Polyline], list[tuple[int, list[int]]]]:
+    """The constraint polylines (the range loop first when a region needs it) and per
+    region the indices of its outer polyline and holes; sets ``grid.leaves`` for the
+    adaptive techniques."""
+    geom = job.geom
+    s0, s1, t0, t1 = geom.range
+    need_range = any(o is None for o, _ in regions)
+    if job.stech[0] in ("cspace", "curv"):
+        bbox = None
+        if not need_range:
+            # refine only where the trims are
+            allp = np.concatenate([loop_polyline(job, o, quiet=True).uv for o, _ in regions])
+            bbox = (allp[:, 0].min(), allp[:, 0].max(), allp[:, 1].min(), allp[:, 1].max())
+        ub, vb = (np.asarray(b, dtype=np.float64) for b in geom.patches)
+        leaves = grid.leaves = quadtree(job, ub, vb, bbox)
+        border = (
+            np.unique(leaves[leaves[:, 2] == t0][:, :2].ravel()),
+            np.unique(leaves[leaves[:, 1] == s1][:, 2:].ravel()),
+            np.unique(leaves[leaves[:, 3] == t1][:, :2].ravel()),
+            np.unique(leaves[leaves[:, 0] == s0][:, 2:].ravel()),
+        )
+    else:
+        border = (grid.ulines, grid.vlines, grid.ulines, grid.vlines)
+    polys: list[Polyline] = []
+    if need_range:
+        polys.append(range_polyline(job, border))
+    region_idx: list[tuple[int, list[int]]] = []
+    for outer, holes in regions:
+        if outer is None:
+            oi = 0
+        else:
+            polys.append(loop_polyline(job, outer))
+            oi = len(polys) - 1
+        hi = []
+        for h in holes:
+            polys.append(loop_polyline(job, h))
+            hi.append(len(polys) - 1)
+        region_idx.append((oi, hi))
+    for sc in job.surface.special_curves:
+        polys.append(loop_polyline(job, sc))
+    if forced:
+        insert_forced(job, polys, list(forced))
+    if job.capped:
+        job.warn(Code.MESH_TESSELLATION_FAILED, "curve sampling stopped at the point limit")
+    return polys, region_idx
+
+
+def _special_points(job: SurfaceJob, region_loops: list[Region]) -> np.ndarray:
+    """The (u, v) of the surface's special points inside the trimmed surface."""
+    sp_refs = job.surface.special_points
+    if not len(sp_refs):
+        return np.zeros((0, 2))
+    sp_uv = np.asarray(job.doc.vp[sp_refs, :2], dtype=np.float64)
+    ok = in_domain(sp_uv, region_loops, job.limits)
+    if not ok.all():
+        job.warn(Code.MESH_TRIM_FAILED, f"{int((~ok).sum())} special point(s) outside the "
+                 "trimmed surface were left out")
+    return sp_uv[ok]
+
+
+def _constraint_segments(polys: list[Polyline]) -> tuple[np.ndarray, np.ndarray, list]:
+    """All polyline points, their segments (closed loops wrap) and their seam tags."""
+    bpts, bsegs, btags = [], [], []
+    off = 0
+    for pl in polys:
+        k = len(pl.uv)
+        if k == 0:
+            continue
+        bpts.append(pl.uv)
+        btags.extend(pl.tags)
+        idx = np.arange(k) + off
+        if pl.closed:
+            bsegs.append(np.stack([idx, np.roll(idx, -1)], 1))
+        elif k > 1:
+            bsegs.append(np.stack([idx[:-1], idx[1:]], 1))
+        off += k
+    bpts_a = np.concatenate(bpts) if bpts else np.zeros((0, 2))
+    bsegs_a = np.concatenate(bsegs) if bsegs else np.zeros((0, 2), dtype=np.int64)
+    return bpts_a, bsegs_a, btags
+
+
+def _interior_grid(job: SurfaceJob, grid: _Grid, region_loops: list[Region],
+                   bpts: np.ndarray, bsegs: np.ndarray, sp_uv: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Grid points and grid segments inside the domain, off the range border, not too
+    near a constraint or special point, and not crossing a constraint."""
+    if job.stech[0] not in ("cparma", "cspace", "curv"):
+        return np.zeros((0, 2)), np.zeros((0, 2), dtype=np.int64)
+    s0, s1, t0, t1 = job.geom.range
+    gpts, gsegs, gscale = leaf_graph(grid.cells())
+    inside = in_domain(gpts, region_loops, job.limits)
+    # not on the range border (the range polyline has those points)
+    eps_u = job.tol.sample_merge * max(1.0, abs(s0), abs(s1))
+    eps_v = job.tol.sample_merge * max(1.0, abs(t0), abs(t1))
+    border = ((np.abs(gpts[:, 0] - s0) <= eps_u) | (np.abs(gpts[:, 0] - s1) <= eps_u)
+              | (np.abs(gpts[:, 1] - t0) <= eps_v) | (np.abs(gpts[:, 1] - t1) <= eps_v))
+    keep = inside & ~border
+    cand = np.nonzero(keep)[0]
+    if len(cand) and (len(bsegs) or len(sp_uv)):
+        a = np.concatenate([bpts[bsegs[:, 0]], sp_uv])
+        b = np.concatenate([bpts[bsegs[:, 1]], sp_uv])
+        d = min_scaled_distance(gpts[cand], gscale[cand], a, b,
+                                budget=job.limits.pair_budget // 2)
+        keep[cand[d < job.tol.grid_gap]] = False
+    newidx = np.full(len(gpts), -1, dtype=np.int64)
+    newidx[keep] = np.arange(int(keep.sum()))
+    if len(gsegs):
+        m = keep[gsegs[:, 0]] & keep[gsegs[:, 1]]
+        gsegs = gsegs[m]
+        if len(gsegs) and len(bsegs):
+            gsegs = gsegs[~crossing(gpts, gsegs, bpts[bsegs[:, 0]], bpts[bsegs[:, 1]])]
+        gsegs = newidx[gsegs]
+    return gpts[keep], gsegs
+
+
+def _triangulate_and_refine(job: SurfaceJob, upts: np.ndarray, segs: np.ndarray,
+                            region_loops: list[Region]) -> tuple[np.ndarray, np.ndarray]:
+    """Constrained triangulation of the points, triangles kept by region, refined by
+    Steiner points until the technique holds (or a budget is spent)."""
+    limits = job.limits
+    steiner = np.zeros((0, 2))
+    vv = upts
+    tris = np.zeros((0, 3), dtype=np.int64)
+    for _pass in range(limits.max_refine_passes + 1):
+        verts = np.concatenate([upts, steiner])
+        try:
+            vv, tris, osegs = cdt(verts, segs, tol=job.tol, location=job.location)
+        except (ConversionError, MissingExtraError):
+            raise
+        except Exception as exc:  # CDT failures (RuntimeError from the C++ side)
+            raise _fail(job, f"triangulation failed: {exc}") from exc
+        if len(tris) == 0:
+            break
+        cen = vv[tris].mean(axis=1)
+        tris = tris[in_domain(cen, region_loops, limits)]
+        if job.stech[0] == "cparma" or len(tris) == 0:
+            break
+        add = refine_points(job, vv, tris, osegs)
+        if len(add) == 0:
+            break
+        if len(vv) + len(add) > limits.max_surface_points:
+            job.warn(Code.MESH_TESSELLATION_FAILED, "refinement stopped at the size limit")
+            break
+        # points CDT added (segment intersections) become explicit Steiner points
+        steiner = np.concatenate([vv[len(upts):], add])
+    else:
+        job.warn(Code.MESH_TESSELLATION_FAILED,
+                 "refinement stopped after the maximum number of passes")
+    return vv, tris
+
+
+def surface_mesh(surface, location: Location, *, stech=None, ctech=None, default_stech=None,
+                 default_ctech=None, forced: Forced = (), report: Report | None = None,
+                 tol: Tolerance = DEFAULT, limits: Limits = DEFAULT_LIMITS) -> SurfaceMesh:
+    """:func:`tessellate_surface` with the surface's location given (``element`` named)."""
+    job = _techniques_for(surface, location, stech, ctech, default_stech, default_ctech,
+                          report, tol, limits)
+    regions = surface.regions()
+    trimmed = any(o is not None or h for o, h in regions)
+    grid = _technique_grid(job)
+    if (job.stech[0] == "cparma" and not trimmed and not surface.special_curves
+            and len(surface.special_points) == 0 and not forced and not job.explicit_ctech):
+        assert grid.ulines is not None and grid.vlines is not None
+        if len(grid.ulines) * len(grid.vlines) > limits.max_surface_points:
+            raise _fail(job, f"{len(grid.ulines) * len(grid.vlines)} grid points exceed the "
+                        "limit")
+        uv, tris = structured(grid.ulines, grid.vlines)
+        return finish(job, uv, tris, True, {}, [], [])
+    polys, region_idx = _boundary_polylines(job, grid, regions, forced)
+    region_loops = [(polys[o].uv, [polys[h].uv for h in hs]) for o, hs in region_idx]
+    sp_uv = _special_points(job, region_loops)
+    bpts, bsegs, btags = _constraint_segments(polys)
+    gpts, gsegs = _interior_grid(job, grid, region_loops, bpts, bsegs, sp_uv)
+    s0, s1, t0, t1 = job.geom.range
+    n_b = len(bpts)
+    allpts = np.concatenate([bpts, sp_uv, gpts])
+    segs = np.concatenate([bsegs, gsegs + n_b + len(sp_uv)]) if len(gsegs) else bsegs
+    upts, inv = dedupe_points(allpts, max(s1 - s0, t1 - t0), tol)
+    segs = inv[segs] if len(segs) else segs
+    if len(segs):
+        segs = segs[segs[:, 0] != segs[:, 1]]
+        segs = np.unique(np.sort(segs, axis=1), axis=0)
+    tags = {tg: int(inv[i]) for i, tg in enumerate(btags) if tg is not None}
+    vv, tris = _triangulate_and_refine(job, upts, segs, region_loops)
+    if len(tris) == 0:
+        raise _fail(job, "the trimmed region is empty",
+                    Code.MESH_TRIM_FAILED if trimmed else Code.MESH_TESSELLATION_FAILED)
+    return finish(job, vv, tris, False, tags, [p.uv for p in polys], [p.kind for p in polys])
+
+
+def tessellate_surface(
+    surface,
+    *,
+    stech=None,
+    ctech=None,
+    default_stech=None,
+    default_ctech=None,
+    forced: Forced = (),
+    report: Report | None = None,
+    tol: Tolerance = DEFAULT,
+    limits: Limits = DEFAULT_LIMITS,
+) -> SurfaceMesh:
+    """Triangulate one ``surf`` with its approximation technique.
+
+    Args:
+        surface: a :class:`wfbridge.Surface` that belongs to a document.
+        stech, ctech: override the technique in force (string or tuple, see
+            :func:`parse_technique`).
+        default_stech, default_ctech: used when no technique is in force; by default
+            ``curv`` with maxdist = ``tol.default_chord`` (1e-3) x the control points'
+            bounding-box diagonal and maxangle ``tol.default_angle`` (10 degrees), and a
+            ctech that follows the stech.
+        forced: (uv, tag) seam points that must be boundary vertices (``con``).
+        report: collects warnings.
+        tol, limits: the tolerances and budgets (mesh sections).
+
+    Returns:
+        SurfaceMesh.
+
+    Raises:
+        ValueError: an override or default technique is not valid.
+        ConversionError: the surface cannot be evaluated or triangulated (MESH_* code,
+            located at the surface, ``element="surf N"``).
+        MissingExtraError: ``pythoncdt`` is not installed.
+    """
+    for value, kind in ((stech, "stech"), (default_stech, "stech"), (ctech, "ctech"),
+                        (default_ctech, "ctech")):
+        parse_technique(value, kind)
+    return surface_mesh(surface, element_location(surface), stech=stech, ctech=ctech,
+                        default_stech=default_stech, default_ctech=default_ctech,
+                        forced=forced, report=report, tol=tol, limits=limits)

@@ -61,7 +61,7 @@ def loop_polyline(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline:
     """
     geom, doc, tol = job.geom, job.doc, job.tol
     loc = job.at(loop)
-    pts = []
+    pts: list[np.ndarray] = []
     curves2d = doc.curves2d
     for piece in loop.pieces:
         if not 0 <= piece.curve < len(curves2d):

@@ -85,7 +85,7 @@ class PolygonCopier:
             while j < hi and data.state[j] == data.state[k]:
                 j += 1
             use_state(out, doc.states[int(data.state[k])])
-            rows = []
+            rows: list[np.ndarray] = []
             for e in range(k, j):
                 r = mapped[offs[e - lo]:offs[e - lo + 1]]
                 if kind == "f" and self.triangulate and len(r) > 3:

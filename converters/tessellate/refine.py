@@ -24,7 +24,7 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
     nrm = np.zeros((n, 3))
     nrm[used] = np.cross(su, sv)
     te = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
-    exempt_tri = np.zeros(len(tris), dtype=bool)
+    exempt_tri: np.ndarray = np.zeros(len(tris), dtype=bool)
     if len(osegs):
         # a triangle on a constraint edge that itself is off the surface by more than
         # maxdist (the curve's ctech is coarser than the stech) cannot be fixed inside
@@ -33,7 +33,8 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
                               - 0.5 * (pts[osegs[:, 0]] + pts[osegs[:, 1]]), axis=1)
         coarse = edge_keys(osegs[sdev > lim], n)
         if len(coarse):
-            exempt_tri = np.isin(edge_keys(te, n), coarse).reshape(3, -1).any(axis=0)
+            exempt_tri = np.asarray(np.isin(edge_keys(te, n), coarse).reshape(3, -1)
+                                    .any(axis=0))
     out = []
     if len(free):
         if exempt_tri.any():

@@ -119,7 +119,7 @@ def split_edges(mesh: SurfaceMesh, splits: dict, tol: Tolerance = DEFAULT) -> di
         return {}
     geom = mesh.geometry
     n0 = len(mesh.uv)
-    new_uv = []
+    new_uv: list[np.ndarray] = []
     made: dict = {}
     chains: dict = {}
     for (a, b), lst in splits.items():

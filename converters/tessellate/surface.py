@@ -137,6 +137,7 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
             np.unique(leaves[leaves[:, 0] == s0][:, 2:].ravel()),
         )
     else:
+        assert grid.ulines is not None and grid.vlines is not None
         border = (grid.ulines, grid.vlines, grid.ulines, grid.vlines)
     polys: list[Polyline] = []
     if need_range:

@@ -183,3 +183,33 @@ def test_main_clean_cli(tmp_path, capsys):
     assert "close_holes" in out and "skipped" in out and "manifold=True" in out
     assert (tmp_path / "c.off").read_text().startswith(("OFF", "COFF", "NOFF"))
     assert ML.main_clean(argparse.Namespace(rest=["--only", "bogus", "x.obj"])) == 2
+
+
+def test_new_names_and_aliases():
+    assert M.check is M.inspect and M.ManifoldReport is M.ManifoldInfo
+    assert ML.STEP_NAMES is ML.CLEAN_STEP_NAMES and ML.StepResult is ML.CleanStepResult
+    info = M.inspect(wfbridge.read(SPEC / "cube.obj"))
+    assert isinstance(info, M.ManifoldInfo) and info.manifold
+
+
+def test_manifold_refuses_freeform_documents():
+    # manifold sits below the tessellator: free-form is tessellated by the caller
+    doc = wfbridge.read(SPEC / "bspline-surface.obj")
+    with pytest.raises(wfbridge.ConversionError) as exc:
+        M.inspect(doc)
+    assert exc.value.code == wfbridge.Code.MESH_TESSELLATION_FAILED
+    assert M.inspect(T.tessellate(doc, stech="cparma 1 1")).triangles > 0
+
+
+def test_writer_registry(tmp_path):
+    from wfbridge.converters import formats
+
+    assert formats.writer_for("a.OBJ") is formats.write_obj
+    assert formats.writer_for("a.ply") is ML.save          # named lazily, not imported
+    seen = []
+    formats.register_writer(".xyz", lambda doc, path, report=None: seen.append(path))
+    try:
+        T.tessellate_file(SPEC / "cube.obj", tmp_path / "a.xyz")
+    finally:
+        del formats.WRITERS["xyz"]
+    assert seen == [tmp_path / "a.xyz"]

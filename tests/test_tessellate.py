@@ -458,3 +458,46 @@ def test_connectivity_different_techniques_per_surface():
     doc = wfbridge.loads("stech cparma 5 5\n" + text)
     out = T.tessellate(doc)
     assert outer_boundary_only(out, 1e-9)[1] == 0
+
+
+def test_options_object_and_keywords():
+    doc = spec("bspline-surface.obj")
+    opts = T.TessellateOptions(stech="cparma 1 1")
+    assert opts.stech == ("cparma", 1.0, 1.0)
+    a = T.tessellate_document(doc, opts)
+    b = T.tessellate_document(doc, stech="cparma 1 1")
+    assert wfbridge.dumps(a.document) == wfbridge.dumps(b.document)
+    c = T.tessellate_document(doc, opts, merge=False)       # keywords override the object
+    assert wfbridge.dumps(c.document) == wfbridge.dumps(a.document)
+    with pytest.raises(TypeError):
+        T.tessellate(doc, stech_override="cparma 1 1")
+    with pytest.raises(ValueError):
+        T.TessellateOptions(stech="bogus 1")
+
+
+def test_left_out_surface_is_located_at_its_element():
+    text = (SPEC / "trimmed-nurbs.obj").read_text() + (SPEC / "cube.obj").read_text()
+    rep = wfbridge.Report()
+    T.tessellate(wfbridge.loads(text), ctech="cparm 0", report=rep)
+    (err,) = rep.errors
+    assert err.code == wfbridge.Code.MESH_TRIM_FAILED
+    assert err.location.element == "surf 1" and err.location.line > 0
+    assert "<string>:" not in err.message                 # the location is not in the text
+
+
+def test_tolerances_and_limits_reach_the_tessellator():
+    import dataclasses
+
+    from wfbridge.limits import DEFAULT_LIMITS
+    from wfbridge.tolerance import DEFAULT
+
+    assert T.MAX_SURFACE_POINTS == DEFAULT_LIMITS.max_surface_points
+    assert T.DEFAULT_RELATIVE_DISTANCE == DEFAULT.default_chord
+    surf = spec("rational-bspline-surface.obj").surfaces[0]    # no stech: the default
+    coarse = T.tessellate_surface(surf, tol=dataclasses.replace(DEFAULT, default_chord=1e-1))
+    fine = T.tessellate_surface(surf)
+    assert coarse.n_triangles < fine.n_triangles
+    rep = wfbridge.Report()
+    small = dataclasses.replace(DEFAULT_LIMITS, max_tech_grid_lines=8)
+    T.tessellate_surface(surf, stech="cparma 50 50", limits=small, report=rep)
+    assert rep.has(wfbridge.Code.MESH_TESSELLATION_FAILED)   # capped, with a warning

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 from conftest import SPEC
 from wfbridge.converters import tessellate as T
+from wfbridge.converters.tessellate.seams import boundary_edges
 
 import wfbridge
+from wfbridge.geometry import min_scaled_distance, point_segment_distance
 
 pytest.importorskip("pythoncdt")
 
@@ -124,7 +126,7 @@ def closest_distance(points: np.ndarray, mesh_pts: np.ndarray, tris: np.ndarray)
         dplane = np.abs(np.einsum("ij,ij->i", ap, n)) / np.sqrt(np.where(nn > 0, nn, 1))
         best = np.min(np.where(inside, dplane, np.inf))
         for x, y in ((a, b), (b, c), (c, a)):
-            best = min(best, float(T._point_segment_distance(p[None, :], x, y).min()))
+            best = min(best, float(point_segment_distance(p[None, :], x, y).min()))
         out[i] = best
     return out
 
@@ -257,7 +259,7 @@ def test_trimmed_area_and_region():
     # a centroid "outside" the fine loop can only be within the chord sagitta of it
     bad = cen[~inside]
     if len(bad):
-        d = T._min_scaled_distance(bad, np.ones_like(bad), loop[:-1], loop[1:])
+        d = min_scaled_distance(bad, np.ones_like(bad), loop[:-1], loop[1:])
         assert d.max() < 5e-3
 
 
@@ -394,7 +396,7 @@ def test_curve_techniques():
     fine = np.linspace(t[0], t[-1], 5001)
     seg = np.clip(np.searchsorted(t, fine) - 1, 0, len(t) - 2)
     q = g.evaluate(fine)
-    assert T._point_segment_distance(q, p[seg], p[seg + 1]).max() <= 0.01
+    assert point_segment_distance(q, p[seg], p[seg + 1]).max() <= 0.01
 
 
 def test_failing_surface_is_reported_not_fatal():
@@ -411,7 +413,7 @@ def test_failing_surface_is_reported_not_fatal():
 
 def outer_boundary_only(out: wfbridge.Document, ytol: float) -> tuple[int, int]:
     tri = out.faces.corners[:, 0].reshape(-1, 3)
-    be = T._boundary_edges(tri)
+    be = boundary_edges(tri)
     v = out.v[:, :3]
     mid = 0.5 * (v[be[:, 0]] + v[be[:, 1]])
     lo, hi = v.min(axis=0), v.max(axis=0)
@@ -456,3 +458,46 @@ def test_connectivity_different_techniques_per_surface():
     doc = wfbridge.loads("stech cparma 5 5\n" + text)
     out = T.tessellate(doc)
     assert outer_boundary_only(out, 1e-9)[1] == 0
+
+
+def test_options_object_and_keywords():
+    doc = spec("bspline-surface.obj")
+    opts = T.TessellateOptions(stech="cparma 1 1")
+    assert opts.stech == ("cparma", 1.0, 1.0)
+    a = T.tessellate_document(doc, opts)
+    b = T.tessellate_document(doc, stech="cparma 1 1")
+    assert wfbridge.dumps(a.document) == wfbridge.dumps(b.document)
+    c = T.tessellate_document(doc, opts, merge=False)       # keywords override the object
+    assert wfbridge.dumps(c.document) == wfbridge.dumps(a.document)
+    with pytest.raises(TypeError):
+        T.tessellate(doc, stech_override="cparma 1 1")
+    with pytest.raises(ValueError):
+        T.TessellateOptions(stech="bogus 1")
+
+
+def test_left_out_surface_is_located_at_its_element():
+    text = (SPEC / "trimmed-nurbs.obj").read_text() + (SPEC / "cube.obj").read_text()
+    rep = wfbridge.Report()
+    T.tessellate(wfbridge.loads(text), ctech="cparm 0", report=rep)
+    (err,) = rep.errors
+    assert err.code == wfbridge.Code.MESH_TRIM_FAILED
+    assert err.location.element == "surf 1" and err.location.line > 0
+    assert "<string>:" not in err.message                 # the location is not in the text
+
+
+def test_tolerances_and_limits_reach_the_tessellator():
+    import dataclasses
+
+    from wfbridge.limits import DEFAULT_LIMITS
+    from wfbridge.tolerance import DEFAULT
+
+    assert T.MAX_SURFACE_POINTS == DEFAULT_LIMITS.max_surface_points
+    assert T.DEFAULT_RELATIVE_DISTANCE == DEFAULT.default_chord
+    surf = spec("rational-bspline-surface.obj").surfaces[0]    # no stech: the default
+    coarse = T.tessellate_surface(surf, tol=dataclasses.replace(DEFAULT, default_chord=1e-1))
+    fine = T.tessellate_surface(surf)
+    assert coarse.n_triangles < fine.n_triangles
+    rep = wfbridge.Report()
+    small = dataclasses.replace(DEFAULT_LIMITS, max_tech_grid_lines=8)
+    T.tessellate_surface(surf, stech="cparma 50 50", limits=small, report=rep)
+    assert rep.has(wfbridge.Code.MESH_TESSELLATION_FAILED)   # capped, with a warning

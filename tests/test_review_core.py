@@ -167,16 +167,18 @@ def test_unicode_digits_are_not_numbers():
 # --------------------------------------------------------------------------- call
 
 
-def test_argument_substitution_counts_toward_byte_limit(tmp_path, monkeypatch):
+def test_argument_substitution_counts_toward_byte_limit(tmp_path):
     # docs/format.md Safety: at most 1 GiB read in all (808). The limit counts file bytes
     # before $n substitution, so a 3 KB file with 1000 "$1" and a 1 KB argument expands
     # to 1 MB unchecked (and chains multiply).
-    from wfbridge import reader
+    from dataclasses import replace
 
-    monkeypatch.setattr(reader, "MAX_CALL_BYTES", 100_000)
+    from wfbridge.limits import DEFAULT_LIMITS
+
+    limits = replace(DEFAULT_LIMITS, max_call_bytes=100_000)
     (tmp_path / "b.obj").write_text("g" + " $1" * 1000 + "\n")
     (tmp_path / "a.obj").write_text("call b.obj " + "x" * 1000 + "\n")
-    _, rep = wfbridge.read_lenient(tmp_path / "a.obj")
+    _, rep = wfbridge.read_lenient(tmp_path / "a.obj", limits=limits)
     assert rep.has(Code.LIMIT_EXCEEDED)
 
 

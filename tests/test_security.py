@@ -49,14 +49,16 @@ def test_call_depth_bounded(tmp_path):
     assert len(doc.v) == 9
 
 
-def test_call_fan_out_bounded(tmp_path, monkeypatch):
-    from wfbridge import reader
+def test_call_fan_out_bounded(tmp_path):
+    from dataclasses import replace
 
-    monkeypatch.setattr(reader, "MAX_CALLS", 50)
+    from wfbridge.limits import DEFAULT_LIMITS
+
     (tmp_path / "leaf.obj").write_text("v 0 0 0\n")
     (tmp_path / "mid.obj").write_text("call leaf.obj\n" * 10)
     (tmp_path / "top.obj").write_text("call mid.obj\n" * 10)
-    doc, rep = wfbridge.read_lenient(tmp_path / "top.obj")
+    limits = replace(DEFAULT_LIMITS, max_calls=50)
+    doc, rep = wfbridge.read_lenient(tmp_path / "top.obj", limits=limits)
     assert rep.has(Code.LIMIT_EXCEEDED)
     assert len(doc.v) < 50
 

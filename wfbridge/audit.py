@@ -24,19 +24,31 @@ from .diagnostics import (
     WfbridgeError,
     exception_for,
 )
-from .model import Curve, Curve2D, Document, Element, Loop, PolygonData, Surface
+from .freeform import check_direction, check_range
+from .limits import DEFAULT_LIMITS, Limits
+from .model import (
+    Curve,
+    Curve2D,
+    Document,
+    FreeformElement,
+    Loop,
+    PolygonData,
+    Surface,
+    expected_points,
+)
 from .tolerance import DEFAULT, Tolerance
 
-_SAMPLES = 33  # points per loop piece for the inside-the-range check
+_SAMPLES = DEFAULT_LIMITS.loop_check_samples  # the default (the name stays for imports)
 
 
 class _Auditor:
     def __init__(self, doc: Document, report: Report, strict: bool, tol: Tolerance,
-                 counts: dict[str, int] | None = None):
+                 counts: dict[str, int] | None = None, limits: Limits = DEFAULT_LIMITS):
         self.doc = doc
         self.report = report
         self.strict = strict
         self.tol = tol
+        self.limits = limits
         self.counts = counts  # vertex counts while the document is still being read
 
     def emit(self, code: Code, message: str, loc: Location,
@@ -47,10 +59,8 @@ class _Auditor:
             raise exception_for(diag)
 
     # -- elements -------------------------------------------------------------------
-    def element(self, el: Element) -> bool:
+    def element(self, el: FreeformElement) -> bool:
         """Check one element; True when its geometry can be evaluated."""
-        from .freeform import check_direction, check_range
-
         a, loc, kw = el.attrs, el.location, el.keyword
         if el.raw is not None:
             return False  # could not be read: already reported
@@ -79,8 +89,6 @@ class _Auditor:
             return False
         n = len(el.cv)
         if isinstance(el, Surface):
-            from .model import expected_points
-
             du, dv = el.direction("u"), el.direction("v")
             nu, nv = expected_points(du), expected_points(dv)
             if nu * nv != n:
@@ -92,18 +100,18 @@ class _Auditor:
                 problems += check_range(du, el.range[0], el.range[1])
                 problems += check_range(dv, el.range[2], el.range[3])
         else:
-            d = el.direction("u")
-            problems = check_direction(d, n)
+            du = el.direction("u")
+            problems = check_direction(du, n)
             if isinstance(el, Curve) and not problems:
-                problems += check_range(d, el.range[0], el.range[1])
+                problems += check_range(du, el.range[0], el.range[1])
         for code, message in problems:
             self.emit(code, f"{kw}: {message}", loc)
         ok = ok and not problems
         ok = self.references(el) and ok
         return ok
 
-    def references(self, el: Element) -> bool:
-        doc, loc = self.doc, el.location
+    def references(self, el: FreeformElement) -> bool:
+        loc = el.location
         kind = "vp" if isinstance(el, Curve2D) else "v"
         ok = self._in_range(el.cv, self._count(kind), kind, el.keyword, loc)
         if isinstance(el, Surface):
@@ -129,7 +137,7 @@ class _Auditor:
             return False
         return True
 
-    def special_points(self, el: Element, ok: bool) -> None:
+    def special_points(self, el: FreeformElement, ok: bool) -> None:
         doc = self.doc
         for sp in (b for b in el.body if b.__class__.__name__ == "SpecialPoints"):
             if not self._in_range(sp.refs, len(doc.vp), "vp", "sp", sp.location):
@@ -216,11 +224,11 @@ class _Auditor:
         lo, hi = geom.range
         span = max(abs(hi - lo), 1.0)
         for u in (piece.u0, piece.u1):
-            if u < lo - 1e-12 * span or u > hi + 1e-12 * span:
+            if u < lo - self.tol.parameter * span or u > hi + self.tol.parameter * span:
                 self.emit(Code.PIECE_OUTSIDE_CURVE, f"{loop.kind}: parameter {u:g} is outside "
                           f"curv2 {piece.curve + 1}'s range {lo:g}..{hi:g}", loop.location)
                 return None
-        us = np.linspace(piece.u0, piece.u1, _SAMPLES)
+        us = np.linspace(piece.u0, piece.u1, self.limits.loop_check_samples)
         pts = geom.evaluate(us)
         s0, s1, t0, t1 = surf.range
         slo, shi = min(s0, s1), max(s0, s1)
@@ -261,20 +269,23 @@ class _Auditor:
             lo, hi = curves2d[c].range
             span = max(abs(hi - lo), 1.0)
             for q in (q0, q1):
-                if q < lo - 1e-12 * span or q > hi + 1e-12 * span:
+                if q < lo - self.tol.parameter * span or q > hi + self.tol.parameter * span:
                     self.emit(Code.PIECE_OUTSIDE_CURVE, f"con: parameter {q:g} on side {k} is "
                               f"outside curv2 {c + 1}'s range {lo:g}..{hi:g}", loc)
                     return
         try:
-            a = _curve_on_surface(surfaces[con.surf1], curves2d[con.curve1], con.q0_1, con.q1_1)
-            b = _curve_on_surface(surfaces[con.surf2], curves2d[con.curve2], con.q0_2, con.q1_2)
+            n = self.limits.con_check_samples
+            a = _curve_on_surface(surfaces[con.surf1], curves2d[con.curve1], con.q0_1,
+                                  con.q1_1, n)
+            b = _curve_on_surface(surfaces[con.surf2], curves2d[con.curve2], con.q0_2,
+                                  con.q1_2, n)
         except WfbridgeError as exc:
             self.emit(Code.PIECE_NOT_EVALUABLE, f"con: cannot evaluate its sides: {_why(exc)}",
                       loc, Severity.WARNING)
             return
         size = float(np.linalg.norm(np.ptp(np.vstack([a, b]), axis=0))) or 1.0
         res = surfaces[con.surf1].state.merge_resolution
-        eps = max(res, 1e-6 * size)
+        eps = max(res, self.tol.closure * size)
         d_end = max(float(np.linalg.norm(a[0] - b[0])), float(np.linalg.norm(a[-1] - b[-1])))
         # the sides may be parameterised differently: compare as point sets too
         d_set = float(np.max(np.min(np.linalg.norm(a[:, None] - b[None], axis=2), axis=1)))
@@ -357,7 +368,7 @@ def _self_intersection(poly: np.ndarray, closed: bool, eps: float) -> np.ndarray
     # crossing or touching (a loop may not touch itself either); collinear runs are left out
     meet = (o1 * o2 <= tol) & (o3 * o4 <= tol) & ~collinear
     i, j = np.nonzero(np.triu(meet, 2))
-    for ii, jj in zip(i.tolist(), j.tolist()):
+    for ii, jj in zip(i.tolist(), j.tolist(), strict=True):
         if closed and ii == 0 and jj == n - 1:
             continue  # neighbours through the closing point
         den = o1[ii, jj] - o2[ii, jj]
@@ -374,13 +385,14 @@ def _pt(p) -> str:
     return "(" + ", ".join(f"{x:.6g}" for x in p) + ")"
 
 
-def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int = 65):
+def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
     uv = c.geometry().evaluate(np.linspace(q0, q1, n))
     return surf.geometry().evaluate(uv[:, 0], uv[:, 1])
 
 
-def check_element(el: Element, doc: Document, report: Report, counts: dict[str, int], *,
-                  strict: bool = False, tol: Tolerance = DEFAULT) -> bool:
+def check_element(el: FreeformElement, doc: Document, report: Report,
+                  counts: dict[str, int], *, strict: bool = False, tol: Tolerance = DEFAULT,
+                  limits: Limits = DEFAULT_LIMITS) -> bool:
     """Section-4 checks of one element as its ``end`` is read (the reader calls this).
 
     Args:
@@ -389,7 +401,7 @@ def check_element(el: Element, doc: Document, report: Report, counts: dict[str, 
     Returns:
         True when the element is consistent (its geometry can be evaluated).
     """
-    a = _Auditor(doc, report, strict, tol, counts)
+    a = _Auditor(doc, report, strict, tol, counts, limits)
     try:
         return a.element(el)
     except WfbridgeError as exc:
@@ -402,7 +414,7 @@ def check_element(el: Element, doc: Document, report: Report, counts: dict[str, 
 
 def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
           polygons: bool = False, tol: Tolerance = DEFAULT,
-          checked: dict[int, bool] | None = None) -> Report:
+          checked: dict[int, bool] | None = None, limits: Limits = DEFAULT_LIMITS) -> Report:
     """Run the checks; append to ``report`` (a new one if None) and return it.
 
     Args:
@@ -410,12 +422,13 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
         report: where diagnostics go.
         strict: raise at the first error.
         polygons: also check polygon references and forms (the reader already did).
-        tol: tolerances (trim closure).
+        tol: tolerances (trim closure, parameter ends, con).
+        limits: budgets (samples per trim piece and per con side).
         checked: {id(element): consistent} for elements already checked (by the reader,
             when their ``end`` was read); they are not checked again.
     """
     report = report if report is not None else Report()
-    a = _Auditor(doc, report, strict, tol)
+    a = _Auditor(doc, report, strict, tol, limits=limits)
     if polygons:
         a.weights()
         a.polygons("f", doc.faces, 3)
@@ -428,7 +441,7 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
     index2d = {id(c): k for k, c in enumerate(curves2d)}
     indexs = {id(s): k for k, s in enumerate(surfaces)}
     for el in doc.iter_items():
-        if not isinstance(el, Element):
+        if not isinstance(el, FreeformElement):
             continue
         if checked is not None and id(el) in checked:
             ok = checked[id(el)]
@@ -446,17 +459,18 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
             good2d.add(index2d[id(el)])
         if ok and isinstance(el, Surface):
             goods.add(indexs[id(el)])
-    for k, s in enumerate(surfaces):
-        a.loops(s, curves2d, good2d)
+    for surf in surfaces:
+        a.loops(surf, curves2d, good2d)
     for con in doc.connections:
         a.connect(con, surfaces, curves2d, goods, good2d)
     return report
 
 
-def check(doc: Document, *, strict: bool = False, tol: Tolerance = DEFAULT) -> Report:
+def check(doc: Document, *, strict: bool = False, tol: Tolerance = DEFAULT,
+          limits: Limits = DEFAULT_LIMITS) -> Report:
     """Check a document (read or built in code): every audit check, polygons included.
 
     Returns:
         A new report (the document's own read report is not changed).
     """
-    return audit(doc, Report(), strict=strict, polygons=True, tol=tol)
+    return audit(doc, Report(), strict=strict, polygons=True, tol=tol, limits=limits)

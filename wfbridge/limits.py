@@ -26,6 +26,7 @@ class Limits:
         max_statement_args: the most arguments one statement may have.
         max_mtl_bytes: the largest ``.mtl`` file read.
         loop_check_samples: points per trim piece sampled by the audit's loop checks.
+        con_check_samples: points per side sampled by the audit's ``con`` check.
         gather_budget: the most float64 values one vectorised evaluation gathers at
             once (larger requests are done in chunks).
         max_curve_points: points one tessellated curve may have.
@@ -46,6 +47,7 @@ class Limits:
     max_call_bytes: int = 1 << 30
     max_statement_args: int = 10_000_000
     loop_check_samples: int = 33
+    con_check_samples: int = 65
 
     # -- freeform mathematics (wfbridge.freeform)
     max_degree: int = 20

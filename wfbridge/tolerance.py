@@ -23,7 +23,11 @@ class Tolerance:
         knot: two knots closer than ``knot * max(1, max |knot|)`` are one knot of
             higher multiplicity.
         closure: trim loop pieces must join within ``closure * size`` where
-            size is the diagonal of the surface's parameter range.
+            size is the diagonal of the surface's parameter range; the two sides of a
+            ``con`` must meet within ``closure * size`` (size: their extent), or the
+            merge resolution when that is larger.
+        parameter: a parameter may lie ``parameter * max(1, span)`` outside a curve's
+            range (trim pieces, ``con``) before it counts as outside.
         confusion: OCCT confusion (model units), used for edges and vertices.
         merge: default merge resolution for sewing when no ``mg`` gives one.
         convexity: relative turn (cross product over the largest one) below which a
@@ -33,6 +37,7 @@ class Tolerance:
     # -- core: reader, audit
     closure: float = 1e-6
     convexity: float = 1e-15
+    parameter: float = 1e-12
 
     # -- freeform mathematics (wfbridge.freeform)
     knot: float = 1e-10

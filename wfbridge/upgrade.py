@@ -17,6 +17,8 @@ restored after the upgraded patches.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from .diagnostics import Code, Report
@@ -24,18 +26,18 @@ from .model import (
     DEFAULT_STATE,
     Attribute,
     Call,
-    Connect,
+    Connection,
     Curve,
     Document,
-    Element,
     FreeformAttrs,
-    Legacy,
+    FreeformElement,
     Parm,
     PolygonBlock,
+    SupersededElement,
     Surface,
     VertexBlock,
+    apply_attribute,
 )
-from .reader import apply_attribute
 
 _PATCH = {
     "bzp": ("bezier", [0.0, 1.0]),
@@ -49,9 +51,9 @@ PATCH_ORDER = np.array([4 * (3 - j) + i for j in range(4) for i in range(4)])
 
 def _needs(items: list) -> bool:
     for it in items:
-        if isinstance(it, Element) and _needs(it.body):
+        if isinstance(it, FreeformElement) and _needs(it.body):
             return True
-        if isinstance(it, Legacy) or (isinstance(it, Attribute) and it.keyword == "res"):
+        if isinstance(it, SupersededElement) or (isinstance(it, Attribute) and it.keyword == "res"):
             return True
         if isinstance(it, PolygonBlock) and it.kind == "fo":
             return True
@@ -82,7 +84,7 @@ class _Upgrader:
         out: list = []
         saved: tuple | None = None  # (cstype attr values, deg, stech) before a legacy run
         for k, item in enumerate(items):
-            if isinstance(item, Legacy):
+            if isinstance(item, SupersededElement):
                 if saved is None:
                     saved = (self.attrs, self.state.stech)
                 self.legacy(item, out)
@@ -103,7 +105,7 @@ class _Upgrader:
                 self.report.fix(Code.SUPERSEDED, "fo becomes f", item.location)
             elif isinstance(item, Call):
                 item.items = self.items(item.items, (*items[k + 1:], *after))
-            elif isinstance(item, Element):
+            elif isinstance(item, FreeformElement):
                 moved = self.body(item)
                 out.append(item)
                 # 2.11 elements inside a body (read with a 109 warning) move after its end
@@ -114,12 +116,12 @@ class _Upgrader:
             self.restore(saved, list(after), out)
         return out
 
-    def body(self, el: Element) -> list:
+    def body(self, el: FreeformElement) -> list:
         """Upgrade what stands in an element's body; return the legacy items taken out."""
         moved = []
         kept = []
         for b in el.body:
-            if isinstance(b, Legacy):
+            if isinstance(b, SupersededElement):
                 self.report.fix(Code.SUPERSEDED, f"{b.keyword} inside the body of the "
                                 f"{el.keyword} of line {el.location.line} moves after its end",
                                 b.location)
@@ -139,7 +141,7 @@ class _Upgrader:
         el.body = kept
         return moved
 
-    def legacy(self, item: Legacy, out: list) -> None:
+    def legacy(self, item: SupersededElement, out: list) -> None:
         a = self.attrs
         if item.keyword == "cdc":
             if a.cstype != "cardinal" or a.rational:
@@ -147,7 +149,7 @@ class _Upgrader:
             if a.degree != (3,):
                 self.emit(out, "deg", 3)
             n = len(item.cv)
-            el: Element = Curve(self.attrs, item.cv.copy(), [], item.state, item.location,
+            el: FreeformElement = Curve(self.attrs, item.cv.copy(), [], item.state, item.location,
                                 range=(0.0, float(n - 3)))
             el.body.append(Parm("u", np.arange(n - 2, dtype=np.float64)))
             what = f"cstype cardinal, deg 3, curv 0 {n - 3}"
@@ -172,7 +174,7 @@ class _Upgrader:
 
     def restore(self, saved: tuple, rest: list, out: list) -> None:
         """Put back cstype, deg and stech if a later element relies on them."""
-        if not any(isinstance(i, (Element, Call)) for i in rest):
+        if not any(isinstance(i, (FreeformElement, Call)) for i in rest):
             return
         attrs, stech = saved
         if attrs.cstype is not None and (attrs.cstype, attrs.rational) != (
@@ -188,7 +190,7 @@ def _merge_blocks(items: list) -> list:
     out: list = []
     for it in items:
         last = out[-1] if out else None
-        if (isinstance(it, (VertexBlock, PolygonBlock)) and type(last) is type(it)
+        if (isinstance(it, (VertexBlock, PolygonBlock)) and isinstance(last, type(it))
                 and last.kind == it.kind and last.stop == it.start):
             last.stop = it.stop
             continue
@@ -216,18 +218,18 @@ def restate(doc: Document) -> None:
                 data = doc.points if it.kind == "p" else doc.lines if it.kind == "l" \
                     else doc.faces
                 data.state[it.start:it.stop] = doc.intern_state(state)
-            elif isinstance(it, Element):
+            elif isinstance(it, FreeformElement):
                 it.state, it.attrs = state, attrs
                 for b in it.body:
                     if isinstance(b, Attribute):
                         state, attrs = apply_attribute(b, state, attrs)
-            elif isinstance(it, Legacy):
+            elif isinstance(it, SupersededElement):
                 it.state = state
             elif isinstance(it, Call):
                 walk(it.items)
 
     walk(doc.items)
-    doc._state, doc._attrs = state, attrs
+    doc.resume(state, attrs)
 
 
 def upgrade(doc: Document, report: Report | None = None) -> Report:
@@ -244,7 +246,7 @@ def upgrade(doc: Document, report: Report | None = None) -> Report:
     restate(doc)
     new_index = {id(s): k for k, s in enumerate(doc.surfaces)}
     for item in doc.iter_items():
-        if isinstance(item, Connect):
+        if isinstance(item, Connection):
             if 0 <= item.surf1 < len(old_surfaces):
                 item.surf1 = new_index[id(old_surfaces[item.surf1])]
             if 0 <= item.surf2 < len(old_surfaces):
@@ -258,8 +260,6 @@ def upgraded(doc: Document, report: Report | None = None) -> Document:
     the free-form elements."""
     if not doc.legacy:
         return doc
-    import copy
-
     out = copy.deepcopy(doc)
     upgrade(out, report)
     return out

@@ -20,25 +20,31 @@ from .model import (
     Attribute,
     Call,
     Comment,
-    Connect,
+    Connection,
     Csh,
+    Curve,
     Document,
-    Element,
-    Legacy,
+    FreeformElement,
     Loop,
     Parm,
     PolygonBlock,
-    Raw,
+    RawStatement,
     SpecialPoints,
+    SupersededElement,
     Surface,
     VertexBlock,
+    register_text_writer,
 )
+from .reader import scan
 
 
-def fmt(x: float) -> str:
+def format_float(x: float) -> str:
     """Shortest round-trip text of a float (``1`` for 1.0, ``0.5``, ``1e-07``)."""
     s = repr(float(x))
     return s[:-2] if s.endswith(".0") else s
+
+
+fmt = format_float  # the name it had before (kept for existing imports)
 
 
 def _fmt_value(x) -> str:
@@ -47,13 +53,13 @@ def _fmt_value(x) -> str:
     if isinstance(x, (int, np.integer)):
         return str(int(x))
     if isinstance(x, (float, np.floating)):
-        return fmt(x)
+        return format_float(float(x))
     return str(x)
 
 
 def _fmt_rows(arr: np.ndarray) -> list[str]:
     """Rows of floats as space-joined shortest reprs."""
-    flat = [fmt(x) for x in arr.ravel().tolist()] if arr.size else []
+    flat = [format_float(x) for x in arr.ravel().tolist()] if arr.size else []
     w = arr.shape[1] if arr.ndim == 2 else 1
     return [" ".join(flat[i:i + w]) for i in range(0, len(flat), w)]
 
@@ -78,16 +84,16 @@ class _Writer:
             w(" ".join([item.keyword, *(_fmt_value(x) for x in item.values)]) + "\n")
         elif isinstance(item, Comment):
             w("#" + item.text + "\n")
-        elif isinstance(item, Raw):
+        elif isinstance(item, RawStatement):
             w(item.text + "\n")
-        elif isinstance(item, Element):
+        elif isinstance(item, FreeformElement):
             self.element(item)
-        elif isinstance(item, Connect):
+        elif isinstance(item, Connection):
             w("con " + " ".join([
-                str(item.surf1 + 1), fmt(item.q0_1), fmt(item.q1_1), str(item.curve1 + 1),
-                str(item.surf2 + 1), fmt(item.q0_2), fmt(item.q1_2), str(item.curve2 + 1),
+                str(item.surf1 + 1), format_float(item.q0_1), format_float(item.q1_1), str(item.curve1 + 1),
+                str(item.surf2 + 1), format_float(item.q0_2), format_float(item.q1_2), str(item.curve2 + 1),
             ]) + "\n")
-        elif isinstance(item, Legacy):
+        elif isinstance(item, SupersededElement):
             w(item.keyword + " " + " ".join(str(int(i) + 1) for i in item.cv) + "\n")
         elif isinstance(item, Call):
             if self.inline_calls:
@@ -97,10 +103,10 @@ class _Writer:
         elif isinstance(item, Csh):
             w("csh " + item.command + "\n")
         elif isinstance(item, Parm):
-            w("parm " + item.direction + " " + " ".join(fmt(x) for x in item.values.tolist())
+            w("parm " + item.direction + " " + " ".join(format_float(x) for x in item.values.tolist())
               + "\n")
         elif isinstance(item, Loop):
-            w(item.kind + " " + " ".join(f"{fmt(p.u0)} {fmt(p.u1)} {p.curve + 1}"
+            w(item.kind + " " + " ".join(f"{format_float(p.u0)} {format_float(p.u1)} {p.curve + 1}"
                                          for p in item.pieces) + "\n")
         elif isinstance(item, SpecialPoints):
             w("sp " + " ".join(str(int(i) + 1) for i in item.refs) + "\n")
@@ -108,9 +114,7 @@ class _Writer:
             raise TypeError(f"no writer for {type(item).__name__}")
 
     def vertices(self, block: VertexBlock) -> None:
-        from . import fastpath
-
-        if fastpath.native() is None:
+        if scan.native() is None:
             self._vertices_py(block)
             return
         doc, kind = self.doc, block.kind
@@ -123,7 +127,7 @@ class _Writer:
         for stop in [*raw, block.stop]:
             if pos < stop:
                 color = doc.v_color[pos:stop] if kind == "v" else None
-                if not fastpath.write_vertices(self.out, prefix, arr[pos:stop], arity[pos:stop],
+                if not scan.write_vertices(self.out, prefix, arr[pos:stop], arity[pos:stop],
                                                color):
                     self._vertices_py(VertexBlock(kind, pos, stop))
             if stop < block.stop:
@@ -167,11 +171,9 @@ class _Writer:
         self.out.write("".join(out))
 
     def polygons(self, block: PolygonBlock) -> None:
-        from . import fastpath
-
         doc, kind = self.doc, block.kind
         data = doc.points if kind == "p" else doc.lines if kind == "l" else doc.faces
-        if fastpath.write_polygons(self.out, kind + " ", data.corners,
+        if scan.write_polygons(self.out, kind + " ", data.corners,
                                    data.offsets[block.start:block.stop + 1]):
             return
         self._polygons_py(block)
@@ -199,7 +201,7 @@ class _Writer:
         self.out.write("".join(prefix + " ".join(toks[offs[k]:offs[k + 1]]) + "\n"
                                for k in range(len(offs) - 1)))
 
-    def element(self, el: Element) -> None:
+    def element(self, el: FreeformElement) -> None:
         w = self.out.write
         if el.raw is not None:  # could not be read: written back as it was
             w(el.raw + "\n")
@@ -220,9 +222,9 @@ class _Writer:
                     refs.append(f"{i + 1}//{n + 1}")
                 else:
                     refs.append(str(i + 1))
-            head = "surf " + " ".join([*(fmt(x) for x in el.range), *refs])
-        elif el.keyword == "curv":
-            head = "curv " + " ".join([fmt(el.range[0]), fmt(el.range[1]),
+            head = "surf " + " ".join([*(format_float(x) for x in el.range), *refs])
+        elif isinstance(el, Curve):
+            head = "curv " + " ".join([format_float(el.range[0]), format_float(el.range[1]),
                                         *(str(i + 1) for i in el.cv.tolist())])
         else:
             head = "curv2 " + " ".join(str(i + 1) for i in el.cv.tolist())
@@ -249,3 +251,6 @@ def write(doc: Document, path: str | os.PathLike, *, inline_calls: bool = False)
     """Write the document to ``path`` as canonical OBJ 3.0 (UTF-8, ``\\n`` line ends)."""
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         _Writer(doc, fh, inline_calls).items(doc.items)
+
+
+register_text_writer(dumps)  # Document.dumps: the model does not import the writer

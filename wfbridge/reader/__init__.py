@@ -1,0 +1,126 @@
+"""Reader: statements to a :class:`~wfbridge.model.Document`.
+
+Two entry points, as ezdxf has:
+
+* strict: :func:`read` / :func:`loads` raise a :class:`WfbridgeError` subclass
+  at the first error, with ``path:line:column``;
+* lenient: :func:`read_lenient` / :func:`loads_lenient` return the document
+  and a :class:`Report` of errors, fixes and warnings. Whatever cannot be
+  understood is kept as a :class:`~wfbridge.model.RawStatement` and written back out.
+
+Both attach the report to ``doc.report``. After reading, the audit
+(:mod:`wfbridge.audit`) checks every free-form element and ``con``.
+
+Modules: :mod:`~wfbridge.reader.core` (the :class:`Reader` driver),
+:mod:`~wfbridge.reader.statements` (handlers), :mod:`~wfbridge.reader.attributes`
+(attribute validators), :mod:`~wfbridge.reader.calls` (``call``/``csh``: the
+security surface), :mod:`~wfbridge.reader.numbers`, :mod:`~wfbridge.reader.base`
+and :mod:`~wfbridge.reader.scan` (the fast path, also ``wfbridge.fastpath``).
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+from pathlib import Path
+
+from ..diagnostics import Code, Location, ObjFileError, Report, make_error
+from ..keywords import BODY_KEYWORDS, LEGACY_KEYWORDS
+from ..model import Document, apply_attribute
+from . import scan
+from .base import ReaderBase, _Source
+from .base import _Fail as _Fail
+from .calls import MAX_CALL_BYTES, MAX_CALLS
+from .core import Reader
+from .numbers import _INT as _INT
+from .numbers import _NUMBER as _NUMBER
+from .statements import HANDLERS
+
+__all__ = [
+    "BODY_KEYWORDS", "HANDLERS", "LEGACY_KEYWORDS", "MAX_CALLS", "MAX_CALL_BYTES", "Reader",
+    "ReaderBase", "apply_attribute", "loads", "loads_lenient", "read", "read_lenient", "scan",
+]
+
+
+def _map_file(p: Path):
+    """The file's bytes: a read-only memory map for regular files (decoding then makes
+    the text straight from the page cache, with no bytes copy), else the bytes."""
+    with open(p, "rb") as fh:
+        try:
+            if os.fstat(fh.fileno()).st_size > 0:
+                return mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        except (OSError, ValueError):
+            pass  # not mappable (a pipe, a special file): read it
+        return fh.read()
+
+
+def _read_file(path: str | os.PathLike, strict: bool, **options) -> Document:
+    p = Path(path)
+    try:
+        data = _map_file(p)
+    except (OSError, ValueError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise make_error(Code.FILE_UNREADABLE, f"cannot read {p}: {why}",
+                         Location(str(p), 0, 0), cls=ObjFileError) from exc
+    if p.suffix.lower() == ".mod":
+        raise make_error(Code.CALL_MOD_UNSUPPORTED, ".mod files are binary and undocumented; "
+                         "not supported", Location(str(p), 0, 0), cls=ObjFileError)
+    reader = Reader(strict=strict, **options)
+    if reader.root is None:
+        reader.root = p.resolve().parent
+    try:
+        text = _decode_file(reader, data, str(p))
+    finally:
+        if isinstance(data, mmap.mmap):
+            data.close()
+    return reader.read_text(text, str(p), str(p.resolve()), p.resolve().parent)
+
+
+def _decode_file(reader: Reader, data, display: str) -> str:
+    reader._sources.append(_Source(display, None, None))
+    try:
+        return reader._decode(data, None)
+    finally:
+        reader._sources.pop()
+
+
+def read(path: str | os.PathLike, **options) -> Document:
+    """Read an OBJ file strictly: raise at the first error.
+
+    Args:
+        path: the file.
+        **options: ``root`` (folder ``call`` may read from; default the file's
+            folder), ``allow_outside_root``, ``allow_csh`` (run ``csh`` commands;
+            default False), ``max_call_depth``, ``audit`` (default True),
+            ``limits`` (:class:`wfbridge.limits.Limits`), ``tol``
+            (:class:`wfbridge.tolerance.Tolerance`).
+
+    Returns:
+        The document; ``doc.report`` holds the warnings.
+
+    Raises:
+        WfbridgeError: a subclass (ObjSyntaxError, ObjReferenceError, FreeformError,
+            ObjFileError, ObjSecurityError) naming path:line:column and a code.
+    """
+    return _read_file(path, True, **options)
+
+
+def read_lenient(path: str | os.PathLike, **options) -> tuple[Document, Report]:
+    """Read an OBJ file leniently: keep what cannot be read and report it.
+
+    Returns:
+        (document, report). Raises only ObjFileError when the file itself cannot be read.
+    """
+    doc = _read_file(path, False, **options)
+    return doc, doc.report
+
+
+def loads(text: str, *, path: str = "<string>", **options) -> Document:
+    """Read OBJ text strictly (see :func:`read`); ``call`` needs ``root=``."""
+    return Reader(strict=True, **options).read_text(text, path)
+
+
+def loads_lenient(text: str, *, path: str = "<string>", **options) -> tuple[Document, Report]:
+    """Read OBJ text leniently (see :func:`read_lenient`)."""
+    doc = Reader(strict=False, **options).read_text(text, path)
+    return doc, doc.report

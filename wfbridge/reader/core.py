@@ -1,0 +1,222 @@
+"""The reader's driver: text in, statements read in file order, a document out.
+
+:meth:`Reader.read_text` hands the text to the scanner (:mod:`wfbridge.reader.scan`,
+the fast path for runs of v/vt/vn/vp/f/l/p) and reads whatever it hands back with
+the general per-statement code (:mod:`wfbridge.reader.statements`); then the audit
+(:mod:`wfbridge.audit`) checks the document.
+"""
+
+from __future__ import annotations
+
+import gc
+from pathlib import Path
+
+import numpy as np
+
+from ..audit import audit
+from ..diagnostics import Code, Location, Severity
+from ..keywords import scanner_stop_keywords
+from ..lexer import Statement, lex
+from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
+from . import scan
+from .base import _Fail, _Source
+from .statements import StatementsMixin
+
+
+class Reader(StatementsMixin):
+    """Reads statements into a document. Use :func:`~wfbridge.read` /
+    :func:`~wfbridge.loads`.
+
+    Args:
+        strict: raise at the first error (else keep what cannot be read, and report).
+        root: the folder ``call`` may read from.
+        allow_outside_root, allow_csh: see :mod:`wfbridge.reader.calls`.
+        max_call_depth: overrides ``limits.max_call_depth``.
+        audit: run the element checks and the audit.
+        limits: the budgets (:class:`wfbridge.limits.Limits`).
+        tol: the tolerances passed to the audit.
+    """
+
+    # -- entry --------------------------------------------------------------------
+    def read_text(self, text: str, display: str = "<string>", real: str | None = None,
+                  folder: Path | None = None) -> Document:
+        self._display = display
+        self._sources.append(_Source(display, real, folder))
+        self.doc.path = real
+        self._process(text)
+        self._finish_open(None)
+        self._sources.pop()
+        self._finalize()
+        if self.run_audit:
+            audit(self.doc, self.report, strict=self.strict, checked=self._checked,
+                  tol=self.tol, limits=self.limits)
+        self.doc.report = self.report
+        return self.doc
+
+    def _process(self, text: str) -> None:
+        scanner = self._fast_scanner()
+        if scanner is None:
+            for st in lex(text):
+                self._general(st)
+            return
+        # the fast path (wfbridge.reader.scan) reads runs of v/vt/vn/vp/f/l/p straight
+        # into arrays and stops at whatever it does not read exactly as _general
+        # would; that statement (all its continued lines) is read here.
+        view = scan.text_view(scanner, text)
+        pos, line, n = 0, 1, len(text)
+        while pos < n:
+            if self._open is None:
+                self._fast_flush(scanner)
+                pos, line, events = scanner.scan(view, pos, line)
+                self._fast_replay(scanner, text, events)
+                if pos >= n:
+                    break
+            end, lines = scanner.extent(view, pos)
+            self._general_text(text[pos:end], line)
+            pos, line = end, line + lines
+
+    def _general(self, st: Statement) -> None:
+        """Read one statement with the general per-statement code."""
+        if st.continued_at_eof:
+            self.warning(Code.CONTINUATION_AT_EOF,
+                         "the file ends in a continued line ('\\')", st)
+        if st.dangling_backslash:
+            self.warning(Code.DANGLING_BACKSLASH, "a '\\' before a comment does not continue "
+                         "the line; it is dropped", st)
+        if not st.keyword:
+            if st.comment is not None:  # a lone '\' at the end of the file is no comment
+                self._append(Comment(st.comment, self._loc(st)))
+            return
+        if len(st.args) > self.limits.max_statement_args:
+            # reported, then read as usual (the scanner's rows are bounded in _finalize)
+            self.error(Code.LIMIT_EXCEEDED, f"{st.keyword} has {len(st.args)} arguments, "
+                       f"more than {self.limits.max_statement_args} "
+                       "(Limits.max_statement_args)", st)
+        try:
+            self._statement(st)
+        except _Fail:
+            self._append(RawStatement(st.keyword, st.text, self._loc(st)))
+        if st.comment is not None:
+            self._append(Comment(st.comment, self._loc(st)))
+
+    def _general_text(self, text: str, first_line: int) -> None:
+        """Read a region (whole statements) that starts on physical line ``first_line``."""
+        shift = first_line - 1
+        for st in lex(text):
+            if shift:
+                st.line += shift
+                for tok in st.tokens:
+                    tok.line += shift
+            self._general(st)
+
+    # -- fast path ------------------------------------------------------------------
+    def _fast_scanner(self):
+        """This reader's scanner (made on first use), or None when the fast path is off."""
+        try:
+            return self._fast
+        except AttributeError:
+            self._fast = scan.new_scanner(scanner_stop_keywords(scan.FAST_KEYWORDS))
+            return self._fast
+
+    def _fast_flush(self, scanner) -> None:
+        """Move what the general code read into the scanner, which holds all rows before."""
+        for k, kind in enumerate(scan.VERTEX_KINDS):
+            rows = self._vbuf[kind]
+            if rows:
+                width = scan.VWIDTH[k]
+                scanner.add_vertices(k, np.array(rows, dtype=np.float64).reshape(-1, width),
+                                     self._arity[kind])
+                rows.clear()
+                del self._arity[kind][:]
+        for k, short in enumerate(scan.POLYGON_KINDS):
+            flat, sizes, states, lines = self._pbuf[short]
+            if sizes:
+                scanner.add_polygons(k, flat, sizes, states, lines)
+                for buf in (flat, sizes, states, lines):
+                    del buf[:]
+        counts = scanner.counts()
+        assert counts == (*(self._count[k] for k in scan.VERTEX_KINDS),
+                          *(self._pcount[k] for k in scan.POLYGON_KINDS)), counts
+
+    def _fast_replay(self, scanner, text: str, events: list) -> None:
+        """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
+        counts = scanner.counts()
+        self._count.update(zip(scan.VERTEX_KINDS, counts[:4], strict=True))
+        self._pcount.update(zip(scan.POLYGON_KINDS, counts[4:], strict=True))
+        # many short runs (v/vt/vn interleaved per vertex) make one block each, as the
+        # general code does: no cyclic GC passes over them while they are made
+        pause = len(events) > 4096 and gc.isenabled()
+        if pause:
+            gc.disable()
+        try:
+            self._fast_blocks(scanner, text, events)
+        finally:
+            if pause:
+                gc.enable()
+
+    def _fast_blocks(self, scanner, text: str, events: list) -> None:
+        src = self._sources[-1].display if self._sources else "<string>"
+        target = self._target  # deferred statements never open an element or a call
+        kinds = (*scan.VERTEX_KINDS, *scan.POLYGON_KINDS)
+        classes = (VertexBlock,) * 4 + (PolygonBlock,) * 3
+        last = target[-1] if target else None
+        for typ, first, count, line, col in events:
+            if typ == scan.DEFER:
+                self._general_text(text[first:count], line)
+                last = target[-1] if target else None
+                continue
+            cls, kind = classes[typ], kinds[typ]
+            if typ >= 4:
+                scanner.fill_state(typ - 4, first, first + count, self._sid())
+            if type(last) is cls and last.kind == kind and last.stop == first:
+                last.stop = first + count
+            else:
+                last = cls(kind, first, first + count, Location(src, line, col))
+                target.append(last)
+
+    # finish -------------------------------------------------------------------------------
+    def _finalize(self) -> None:
+        doc = self.doc
+        scanner = getattr(self, "_fast", None)
+        if scanner is not None:
+            self._fast_flush(scanner)
+            scan.finalize(doc, scanner, self._vcolor)
+            doc.resume(self._state, self._attrs)
+            self._bound_polygon_args()
+            return
+        for kind in ("v", "vt", "vn", "vp"):
+            width = 4 if kind == "v" else 3
+            rows = self._vbuf[kind]
+            arr = np.array(rows, dtype=np.float64).reshape(len(rows), width)
+            setattr(doc, kind, arr)
+            setattr(doc, kind + "_arity", np.frombuffer(self._arity[kind], dtype=np.uint8)
+                    .copy())
+        color = np.full((len(doc.v), 3), np.nan)
+        for i, c in self._vcolor.items():
+            color[i] = c
+        doc.v_color = color
+        for short, target in (("f", doc.faces), ("l", doc.lines), ("p", doc.points)):
+            flat, sizes, states, lines = self._pbuf[short]
+            target.corners = np.frombuffer(flat, dtype=np.int64).reshape(-1, 3).copy() \
+                if len(flat) else np.zeros((0, 3), dtype=np.int64)
+            target.offsets = np.concatenate([[0], np.cumsum(np.frombuffer(sizes,
+                                             dtype=np.int64))]).astype(np.int64)
+            target.state = np.frombuffer(states, dtype=np.int32).copy()
+            target.line = np.frombuffer(lines, dtype=np.int64).copy()
+        doc.resume(self._state, self._attrs)
+
+    def _bound_polygon_args(self) -> None:
+        """Limits.max_statement_args for the f/l/p rows the scanner read (the general
+        reader checks every statement it reads itself)."""
+        bound = self.limits.max_statement_args
+        doc = self.doc
+        for data, kind in ((doc.faces, "f"), (doc.lines, "l"), (doc.points, "p")):
+            if len(data.corners) <= bound:
+                continue  # no element can have more corners than there are
+            big = np.flatnonzero(data.sizes > bound)
+            for k in big.tolist():
+                src = getattr(self, "_display", "<string>")
+                self.emit(Code.LIMIT_EXCEEDED, Severity.ERROR, f"{kind} has "
+                          f"{int(data.sizes[k])} arguments, more than {bound} "
+                          "(Limits.max_statement_args)", Location(src, int(data.line[k]), 1))
+

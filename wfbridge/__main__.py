@@ -1,3 +1,5 @@
+"""``python -m wfbridge``: the command line (:mod:`wfbridge.cli`)."""
+
 import sys
 
 from .cli import main

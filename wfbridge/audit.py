@@ -158,10 +158,12 @@ class _Auditor:
                 lo = np.array([min(s0, s1), min(t0, t1)])
                 hi = np.array([max(s0, s1), max(t0, t1)])
                 uv = doc.vp[sp.refs, :2]
-            else:
+            elif isinstance(el, (Curve, Curve2D)):
                 r = el.range
                 lo, hi = np.array([min(r)]), np.array([max(r)])
                 uv = doc.vp[sp.refs, :1]
+            else:  # pragma: no cover - the three element kinds are above
+                continue
             out = np.nonzero(((uv < lo) | (uv > hi)).any(axis=1))[0]
             if out.size:
                 k = int(out[0])

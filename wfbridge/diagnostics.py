@@ -114,6 +114,16 @@ class Code(enum.IntEnum):
     CALL_ARGUMENT_MISSING = 810
     CSH_RAN = 811
 
+    # Clearer names for existing codes. These are IntEnum aliases: Code.BMAT_STEP_MISSING
+    # is Code.MISSING_STEP, and .name, the printed diagnostics, the corpus manifest and
+    # the code table keep the first name (iterating Code skips aliases).
+    BMAT_STEP_MISSING = 304  # MISSING_STEP: a bmatrix element without its step
+    BMAT_STEP_INVALID = 318  # STEP_INVALID: the bmatrix step, not the STEP format
+    MIXED_REFERENCE_FORMS = 105  # MIXED_FACE_FORMS: fires for f, l and surf alike
+    PARM_REPEATED = 311  # PARM_NOT_STRICT
+    CONTROL_POINT_COUNT = 306  # COUNT_MISMATCH
+    KNOT_MULTIPLICITY_TOO_HIGH = 312  # KNOT_MULTIPLICITY
+
     @property
     def band(self) -> str:
         return _BANDS[self.value // 100]

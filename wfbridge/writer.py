@@ -89,9 +89,10 @@ class _Writer:
         elif isinstance(item, FreeformElement):
             self.element(item)
         elif isinstance(item, Connection):
+            f = format_float
             w("con " + " ".join([
-                str(item.surf1 + 1), format_float(item.q0_1), format_float(item.q1_1), str(item.curve1 + 1),
-                str(item.surf2 + 1), format_float(item.q0_2), format_float(item.q1_2), str(item.curve2 + 1),
+                str(item.surf1 + 1), f(item.q0_1), f(item.q1_1), str(item.curve1 + 1),
+                str(item.surf2 + 1), f(item.q0_2), f(item.q1_2), str(item.curve2 + 1),
             ]) + "\n")
         elif isinstance(item, SupersededElement):
             w(item.keyword + " " + " ".join(str(int(i) + 1) for i in item.cv) + "\n")
@@ -103,8 +104,8 @@ class _Writer:
         elif isinstance(item, Csh):
             w("csh " + item.command + "\n")
         elif isinstance(item, Parm):
-            w("parm " + item.direction + " " + " ".join(format_float(x) for x in item.values.tolist())
-              + "\n")
+            w("parm " + item.direction + " "
+              + " ".join(format_float(x) for x in item.values.tolist()) + "\n")
         elif isinstance(item, Loop):
             w(item.kind + " " + " ".join(f"{format_float(p.u0)} {format_float(p.u1)} {p.curve + 1}"
                                          for p in item.pieces) + "\n")

@@ -27,7 +27,7 @@ from pathlib import Path
 from ..diagnostics import Code, Location, ObjFileError, Report, make_error
 from ..keywords import BODY_KEYWORDS, LEGACY_KEYWORDS
 from ..model import Document, apply_attribute
-from . import scan
+from . import scan as scan
 from .base import ReaderBase, _Source
 from .base import _Fail as _Fail
 from .calls import MAX_CALL_BYTES, MAX_CALLS

@@ -18,8 +18,17 @@ from ..diagnostics import Code, Location, Severity
 from ..keywords import scanner_stop_keywords
 from ..lexer import Statement, lex
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
-from . import scan
 from .base import _Fail, _Source
+from .scan import (
+    DEFER,
+    FAST_KEYWORDS,
+    SCANNED_POLYGON_KINDS,
+    VERTEX_KINDS,
+    VWIDTH,
+    finalize,
+    new_scanner,
+    text_view,
+)
 from .statements import StatementsMixin
 
 
@@ -62,7 +71,7 @@ class Reader(StatementsMixin):
         # the fast path (wfbridge.reader.scan) reads runs of v/vt/vn/vp/f/l/p straight
         # into arrays and stops at whatever it does not read exactly as _general
         # would; that statement (all its continued lines) is read here.
-        view = scan.text_view(scanner, text)
+        view = text_view(scanner, text)
         pos, line, n = 0, 1, len(text)
         while pos < n:
             if self._open is None:
@@ -115,34 +124,34 @@ class Reader(StatementsMixin):
         try:
             return self._fast
         except AttributeError:
-            self._fast = scan.new_scanner(scanner_stop_keywords(scan.FAST_KEYWORDS))
+            self._fast = new_scanner(scanner_stop_keywords(FAST_KEYWORDS))
             return self._fast
 
     def _fast_flush(self, scanner) -> None:
         """Move what the general code read into the scanner, which holds all rows before."""
-        for k, kind in enumerate(scan.VERTEX_KINDS):
+        for k, kind in enumerate(VERTEX_KINDS):
             rows = self._vbuf[kind]
             if rows:
-                width = scan.VWIDTH[k]
+                width = VWIDTH[k]
                 scanner.add_vertices(k, np.array(rows, dtype=np.float64).reshape(-1, width),
                                      self._arity[kind])
                 rows.clear()
                 del self._arity[kind][:]
-        for k, short in enumerate(scan.POLYGON_KINDS):
+        for k, short in enumerate(SCANNED_POLYGON_KINDS):
             flat, sizes, states, lines = self._pbuf[short]
             if sizes:
                 scanner.add_polygons(k, flat, sizes, states, lines)
                 for buf in (flat, sizes, states, lines):
                     del buf[:]
         counts = scanner.counts()
-        assert counts == (*(self._count[k] for k in scan.VERTEX_KINDS),
-                          *(self._pcount[k] for k in scan.POLYGON_KINDS)), counts
+        assert counts == (*(self._count[k] for k in VERTEX_KINDS),
+                          *(self._pcount[k] for k in SCANNED_POLYGON_KINDS)), counts
 
     def _fast_replay(self, scanner, text: str, events: list) -> None:
         """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
         counts = scanner.counts()
-        self._count.update(zip(scan.VERTEX_KINDS, counts[:4], strict=True))
-        self._pcount.update(zip(scan.POLYGON_KINDS, counts[4:], strict=True))
+        self._count.update(zip(VERTEX_KINDS, counts[:4], strict=True))
+        self._pcount.update(zip(SCANNED_POLYGON_KINDS, counts[4:], strict=True))
         # many short runs (v/vt/vn interleaved per vertex) make one block each, as the
         # general code does: no cyclic GC passes over them while they are made
         pause = len(events) > 4096 and gc.isenabled()
@@ -157,11 +166,11 @@ class Reader(StatementsMixin):
     def _fast_blocks(self, scanner, text: str, events: list) -> None:
         src = self._sources[-1].display if self._sources else "<string>"
         target = self._target  # deferred statements never open an element or a call
-        kinds = (*scan.VERTEX_KINDS, *scan.POLYGON_KINDS)
+        kinds = (*VERTEX_KINDS, *SCANNED_POLYGON_KINDS)
         classes = (VertexBlock,) * 4 + (PolygonBlock,) * 3
         last = target[-1] if target else None
         for typ, first, count, line, col in events:
-            if typ == scan.DEFER:
+            if typ == DEFER:
                 self._general_text(text[first:count], line)
                 last = target[-1] if target else None
                 continue
@@ -180,7 +189,7 @@ class Reader(StatementsMixin):
         scanner = getattr(self, "_fast", None)
         if scanner is not None:
             self._fast_flush(scanner)
-            scan.finalize(doc, scanner, self._vcolor)
+            finalize(doc, scanner, self._vcolor)
             doc.resume(self._state, self._attrs)
             self._bound_polygon_args()
             return

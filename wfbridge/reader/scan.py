@@ -144,17 +144,17 @@ def write_vertices(out, prefix: str, values: np.ndarray, arity: np.ndarray,
     if mod is None or values.ndim != 2 or not 1 <= values.shape[1] <= 4:
         return False
     is_v = color is not None
-    if is_v and (values.shape[1] != 4 or color.shape != (len(values), 3)):
-        return False
+    if color is not None:
+        if values.shape[1] != 4 or color.shape != (len(values), 3):
+            return False
+        color = np.ascontiguousarray(color, dtype=np.float64)
     values = np.ascontiguousarray(values, dtype=np.float64)
     arity = np.ascontiguousarray(arity, dtype=np.uint8)
-    if is_v:
-        color = np.ascontiguousarray(color, dtype=np.float64)
     width, n, nt = values.shape[1], len(values), threads()
     for a in range(0, n, WRITE_ROWS):
         b = min(n, a + WRITE_ROWS)
         out.write(mod.format_vertices(prefix, values[a:b], width, arity[a:b],
-                                      color[a:b] if is_v else None, is_v, nt))
+                                      None if color is None else color[a:b], is_v, nt))
     return True
 
 
@@ -295,7 +295,8 @@ class PyScanner:
                 self._defer(events, pos, nxt, line)
                 pos, line = nxt, line + 1
                 continue
-            kw = _KEYWORD.match(body).group()
+            m = _KEYWORD.match(body)  # body starts with a non-blank: always matches
+            kw = m.group() if m is not None else body
             kind = _FAST.get(kw)
             if kind is None:
                 # stop keywords; a carriage return inside (it may separate tokens: the

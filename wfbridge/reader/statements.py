@@ -126,10 +126,11 @@ class StatementsMixin(CallsMixin):
         self._count[kind] = idx + 1
         self._extend_block(VertexBlock, kind, idx, st)
 
-    def _extend_block(self, cls, kind: str, idx: int, st: Statement) -> None:
+    def _extend_block(self, cls: type[VertexBlock | PolygonBlock], kind: str, idx: int,
+                      st: Statement) -> None:
         target = self._open.body if self._open is not None else self._target
         last = target[-1] if target else None
-        if type(last) is cls and last.kind == kind and last.stop == idx:
+        if isinstance(last, cls) and last.kind == kind and last.stop == idx:
             last.stop = idx + 1
         else:
             target.append(cls(kind, idx, idx + 1, self._loc(st)))

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from ..diagnostics import Code, Location, ObjFileError, Report, make_error
 from ..keywords import BODY_KEYWORDS, LEGACY_KEYWORDS
+from ..limits import MAX_CALL_DEPTH
 from ..model import Document, apply_attribute
 from . import scan as scan
 from .base import ReaderBase, _Source
@@ -37,7 +38,8 @@ from .numbers import _NUMBER as _NUMBER
 from .statements import HANDLERS
 
 __all__ = [
-    "BODY_KEYWORDS", "HANDLERS", "LEGACY_KEYWORDS", "MAX_CALLS", "MAX_CALL_BYTES", "Reader",
+    "BODY_KEYWORDS", "HANDLERS", "LEGACY_KEYWORDS", "MAX_CALLS", "MAX_CALL_BYTES",
+    "MAX_CALL_DEPTH", "Reader",
     "ReaderBase", "apply_attribute", "loads", "loads_lenient", "read", "read_lenient", "scan",
 ]
 

@@ -21,14 +21,23 @@ from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from wfbridge.diagnostics import Code, ConversionError, Diagnostic, Location, Report, Severity
+import wfbridge
+from wfbridge.diagnostics import (
+    Code,
+    ConversionError,
+    Location,
+    Report,
+    WfbridgeError,
+    make_error,
+)
 
-from . import brep as _brep
+from .brep import BrepModel, Part, build, count_shapes, explore, is_kernel_error, ocp
+from .mtl import material_colours
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Document
@@ -38,6 +47,7 @@ __all__ = [
     "UNITS",
     "ExportSummary",
     "check_options",
+    "validate_options",
     "close_xcaf",
     "export",
     "interface_static",
@@ -75,7 +85,7 @@ FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges",
 
 def _init_controllers() -> None:
     """Register the STEP and IGES controllers (their statics exist only afterwards)."""
-    _brep.occ()
+    ocp()
     from OCP.IGESControl import IGESControl_Controller
     from OCP.STEPCAFControl import STEPCAFControl_Controller
     from OCP.STEPControl import STEPControl_Controller
@@ -85,7 +95,7 @@ def _init_controllers() -> None:
     IGESControl_Controller.Init_s()
 
 
-def static_values(names) -> dict[str, Any]:
+def static_values(names: Iterable[str]) -> dict[str, Any]:
     """Current values of ``Interface_Static`` settings (None for unknown names)."""
     _init_controllers()
     from OCP.Interface import Interface_ParamType, Interface_Static
@@ -119,7 +129,8 @@ def _set_static(name: str, value: Any) -> None:
     else:
         ok = Interface_Static.SetCVal_s(name, str(value))
     if not ok:
-        raise ConversionError(f"OCCT setting {name} refused the value {value!r}")
+        raise make_error(Code.BREP_WRITE_FAILED,
+                         f"OCCT setting {name} refused the value {value!r}", cls=ConversionError)
 
 
 @contextmanager
@@ -143,7 +154,8 @@ def interface_static(settings: Mapping[str, Any]) -> Iterator[dict[str, Any]]:
         before = static_values(settings)
         unknown = [n for n, v in before.items() if v is None]
         if unknown:
-            raise ConversionError(f"unknown OCCT settings: {', '.join(unknown)}")
+            raise make_error(Code.BREP_WRITE_FAILED, f"unknown OCCT settings: {', '.join(unknown)}",
+                             cls=ConversionError)
         try:
             for name, value in settings.items():
                 _set_static(name, value)
@@ -156,7 +168,7 @@ def interface_static(settings: Mapping[str, Any]) -> Iterator[dict[str, Any]]:
 @contextmanager
 def quiet_messenger() -> Iterator[None]:
     """Silence OCCT's console printers (transfer statistics) for a block, then restore."""
-    _brep.occ()
+    ocp()
     from OCP.Message import Message, Message_Gravity
 
     with _GLOBAL_LOCK:
@@ -174,7 +186,7 @@ def quiet_messenger() -> Iterator[None]:
 # --------------------------------------------------------------------------- XCAF
 
 
-def _colour(rgb):
+def _colour(rgb: tuple[float, float, float]) -> Any:
     from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
 
     r, g, b = (min(1.0, max(0.0, float(x))) for x in rgb)
@@ -182,19 +194,19 @@ def _colour(rgb):
     return Quantity_Color(r, g, b, Quantity_TypeOfColor.Quantity_TOC_sRGB)
 
 
-def _part_compound(part: _brep.Part, keep_internal: bool):
+def _part_compound(part: Part, keep_internal: bool) -> Any:
     """The part's shapes; with ``keep_internal``, plus copies of the INTERNAL edges and
     vertices of its faces (``scrv``, ``sp``) as free edges and vertices."""
     comp = part.compound()
     if not keep_internal:
         return comp
-    k = _brep.occ()
+    k = ocp()
     extra = []
-    for face in _brep._explore(comp, k.TopAbs_FACE):
-        for e in _brep._explore(face, k.TopAbs_EDGE):
+    for face in explore(comp, k.TopAbs_FACE):
+        for e in explore(face, k.TopAbs_EDGE):
             if e.Orientation() == k.TopAbs_INTERNAL:
                 extra.append(e.Oriented(k.TopAbs_FORWARD))
-        for v in _brep._explore(face, k.TopAbs_VERTEX, k.TopAbs_EDGE):
+        for v in explore(face, k.TopAbs_VERTEX, k.TopAbs_EDGE):
             if v.Orientation() == k.TopAbs_INTERNAL:
                 extra.append(v.Oriented(k.TopAbs_FORWARD))
     if not extra:
@@ -205,8 +217,8 @@ def _part_compound(part: _brep.Part, keep_internal: bool):
     return comp
 
 
-def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, float]],
-              units: str = "mm", keep_internal: bool = True):
+def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]],
+              units: str = "mm", keep_internal: bool = True) -> Any:
     """An XCAF document of a B-rep model: named parts, colours, the length unit.
 
     Structure: a root assembly named after the document; under it one
@@ -224,7 +236,7 @@ def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, 
     Returns:
         TDocStd_Document.
     """
-    _brep.occ()
+    ocp()
     from OCP.TCollection import TCollection_ExtendedString
     from OCP.TDataStd import TDataStd_Name
     from OCP.TDocStd import TDocStd_Document
@@ -244,7 +256,7 @@ def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, 
     ctool = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
     shapes.SetAutoNaming_s(False)
 
-    def name(label, text: str) -> None:
+    def name(label: Any, text: str) -> None:
         TDataStd_Name.Set_s(label, TCollection_ExtendedString(text))
 
     root = shapes.NewShape()
@@ -290,7 +302,7 @@ def make_xcaf(model: _brep.BrepModel, colours: Mapping[str, tuple[float, float, 
     return doc
 
 
-def close_xcaf(doc) -> None:
+def close_xcaf(doc: Any) -> None:
     """Close an XCAF document of :func:`make_xcaf` in the process-wide application
     (else every export leaves one open: a leak in long-lived workers)."""
     from OCP.XCAFApp import XCAFApp_Application
@@ -306,24 +318,41 @@ def close_xcaf(doc) -> None:
 # --------------------------------------------------------------------------- writers
 
 
-def _fail(message: str, path: str) -> ConversionError:
-    d = Diagnostic(Code.BREP_WRITE_FAILED, Severity.ERROR, message, Location(path))
-    return ConversionError(str(d), d)
+def _failure(message: str, path: str | os.PathLike[str]) -> WfbridgeError:
+    return make_error(Code.BREP_WRITE_FAILED, message, Location(os.fspath(path)),
+                      cls=ConversionError)
 
 
-def _transfer(fmt: str, path, transfer, *args) -> None:
+def _transfer(fmt: str, path: str, transfer: Callable[..., Any], *args: Any) -> None:
     """Run a writer's Transfer; a kernel failure or a False result is BREP_WRITE_FAILED."""
     try:
         ok = transfer(*args)
     except Exception as exc:
-        if not _brep.is_kernel_error(exc):
+        if not is_kernel_error(exc):
             raise
-        raise _fail(f"{fmt} transfer failed: {type(exc).__name__}: {exc}", path) from exc
+        raise _failure(f"{fmt} transfer failed: {type(exc).__name__}: {exc}", path) from exc
     if not ok:
-        raise _fail(f"{fmt} transfer failed", path)
+        raise _failure(f"{fmt} transfer failed", path)
 
 
-def write_step(xcaf, path: str, *, schema: str = "AP214", units: str = "mm") -> None:
+def _write_xcaf(fmt: str, xcaf: Any, path: str, settings: Mapping[str, Any],
+                make_writer: Callable[[Any], Any], *transfer_args: Any) -> Any:
+    """What the STEP and IGES writers share: the settings and a quiet messenger for the
+    call, a writer on a new work session (made under the settings), colours and names on,
+    the checked transfer, the write. Returns the writer's ``Write`` status."""
+    from OCP.XSControl import XSControl_WorkSession
+
+    with interface_static(settings), quiet_messenger():
+        writer = make_writer(XSControl_WorkSession())
+        writer.SetColorMode(True)
+        writer.SetNameMode(True)
+        if fmt == "STEP":
+            writer.SetLayerMode(False)
+        _transfer(fmt, path, writer.Transfer, xcaf, *transfer_args)
+        return writer.Write(os.fspath(path))
+
+
+def write_step(xcaf: Any, path: str, *, schema: str = "AP214", units: str = "mm") -> None:
     """Write an XCAF document to STEP with names, colours and p-curves.
 
     Raises:
@@ -333,7 +362,6 @@ def write_step(xcaf, path: str, *, schema: str = "AP214", units: str = "mm") -> 
     from OCP.IFSelect import IFSelect_ReturnStatus
     from OCP.STEPCAFControl import STEPCAFControl_Writer
     from OCP.STEPControl import STEPControl_StepModelType
-    from OCP.XSControl import XSControl_WorkSession
 
     unit, _ = UNITS[units]
     settings = {
@@ -342,20 +370,26 @@ def write_step(xcaf, path: str, *, schema: str = "AP214", units: str = "mm") -> 
         "write.surfacecurve.mode": 1,     # write p-curves
         "write.precision.mode": 1,        # uncertainty = the greatest tolerance
     }
-    with interface_static(settings), quiet_messenger():
-        session = XSControl_WorkSession()
-        writer = STEPCAFControl_Writer(session, False)
-        writer.SetColorMode(True)
-        writer.SetNameMode(True)
-        writer.SetLayerMode(False)
-        _transfer("STEP", path, writer.Transfer, xcaf,
-                  STEPControl_StepModelType.STEPControl_AsIs)
-        status = writer.Write(os.fspath(path))
+    status = _write_xcaf("STEP", xcaf, path, settings,
+                         lambda session: STEPCAFControl_Writer(session, False),
+                         STEPControl_StepModelType.STEPControl_AsIs)
     if status != IFSelect_ReturnStatus.IFSelect_RetDone:
-        raise _fail(f"STEP write failed ({status.name})", path)
+        raise _failure(f"STEP write failed ({status.name})", path)
 
 
-def write_iges(xcaf, path: str, *, units: str = "mm") -> None:
+def _has_geometry(xcaf: Any) -> bool:
+    """True when a free shape of the XCAF document has a vertex."""
+    from OCP.TDF import TDF_LabelSequence
+    from OCP.XCAFDoc import XCAFDoc_DocumentTool
+
+    tool = XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main())
+    free = TDF_LabelSequence()
+    tool.GetFreeShapes(free)
+    return any(count_shapes(tool.GetShape_s(free.Value(i)), ocp().TopAbs_VERTEX) > 0
+               for i in range(1, free.Length() + 1))
+
+
+def write_iges(xcaf: Any, path: str, *, units: str = "mm") -> None:
     """Write an XCAF document to IGES (faces as B-rep, names and colours).
 
     Raises:
@@ -363,45 +397,33 @@ def write_iges(xcaf, path: str, *, units: str = "mm") -> None:
     """
     _init_controllers()
     from OCP.IGESCAFControl import IGESCAFControl_Writer
-    from OCP.XSControl import XSControl_WorkSession
 
     unit, _ = UNITS[units]
     settings = {"write.iges.unit": unit, "write.iges.brep.mode": 1}
-    with interface_static(settings), quiet_messenger():
-        writer = IGESCAFControl_Writer(XSControl_WorkSession(), False)
-        writer.SetColorMode(True)
-        writer.SetNameMode(True)
-        _transfer("IGES", path, writer.Transfer, xcaf)
-        ok = writer.Write(os.fspath(path))
-    if not ok:
-        from OCP.XCAFDoc import XCAFDoc_DocumentTool
-        from OCP.TDF import TDF_LabelSequence
-
-        free = TDF_LabelSequence()
-        XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main()).GetFreeShapes(free)
-        empty = all(_brep._count(XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main()).GetShape_s(
-            free.Value(i)), _brep.occ().TopAbs_VERTEX) == 0 for i in range(1, free.Length() + 1))
-        raise _fail("IGES write failed" + (" (the document has no geometry)" if empty else ""),
-                    path)
+    if not _write_xcaf("IGES", xcaf, path, settings,
+                       lambda session: IGESCAFControl_Writer(session, False)):
+        empty = not _has_geometry(xcaf)
+        raise _failure("IGES write failed" + (" (the document has no geometry)" if empty
+                                              else ""), path)
 
 
-def write_brep(shape, path: str) -> None:
+def write_brep(shape: Any, path: str) -> None:
     """Write a shape to OCCT's native .brep format (no names or colours).
 
     Raises:
         ConversionError: BREP_WRITE_FAILED when the write fails.
     """
-    _brep.occ()
+    ocp()
     from OCP.BRepTools import BRepTools
 
     try:
         ok = BRepTools.Write_s(shape, os.fspath(path))
     except Exception as exc:
-        if not _brep.is_kernel_error(exc):
+        if not is_kernel_error(exc):
             raise
-        raise _fail(f".brep write failed: {type(exc).__name__}: {exc}", path) from exc
+        raise _failure(f".brep write failed: {type(exc).__name__}: {exc}", path) from exc
     if not ok:
-        raise _fail(".brep write failed", path)
+        raise _failure(".brep write failed", path)
 
 
 # --------------------------------------------------------------------------- export
@@ -440,8 +462,8 @@ class ExportSummary:
                 f"warnings, {self.fixes} fixes)")
 
 
-def check_options(out_path: str | os.PathLike, *, schema: str = "AP214", units: str = "mm"
-                  ) -> tuple[str, str, str]:
+def validate_options(out_path: str | os.PathLike[str], *, schema: str = "AP214",
+                     units: str = "mm") -> tuple[str, str, str]:
     """Validate export options before any work: (format, schema, units), normalised.
 
     Used by :func:`export` and by the batch runner (a bad option is a usage error of
@@ -459,6 +481,48 @@ def check_options(out_path: str | os.PathLike, *, schema: str = "AP214", units: 
     if not isinstance(units, str) or units.lower() not in UNITS:
         raise ValueError(f"unknown units {units!r}: use one of {', '.join(UNITS)}")
     return fmt, schema.upper(), units.lower()
+
+
+#: the old name of :func:`validate_options`
+check_options = validate_options
+
+
+def _export_brep(model: BrepModel, doc: Document, out: str, schema: str, units: str,
+                 report: Report) -> None:
+    write_brep(model.compound(), out)
+
+
+@contextmanager
+def _xcaf_of(model: BrepModel, doc: Document, units: str, report: Report) -> Iterator[Any]:
+    """The XCAF document of ``model`` (names; colours from the mtllib libraries) for a
+    block, under the process-wide lock (the XCAF application is process-wide too)."""
+    colours = material_colours(doc, report)
+    with _GLOBAL_LOCK:
+        xcaf = make_xcaf(model, colours, units)
+        try:
+            yield xcaf
+        finally:
+            close_xcaf(xcaf)
+
+
+def _export_step(model: BrepModel, doc: Document, out: str, schema: str, units: str,
+                 report: Report) -> None:
+    with _xcaf_of(model, doc, units, report) as xcaf:
+        write_step(xcaf, out, schema=schema, units=units)
+
+
+def _export_iges(model: BrepModel, doc: Document, out: str, schema: str, units: str,
+                 report: Report) -> None:
+    with _xcaf_of(model, doc, units, report) as xcaf:
+        write_iges(xcaf, out, units=units)
+
+
+#: format (a value of FORMATS) -> exporter(model, doc, out, schema, units, report)
+EXPORTERS: dict[str, Callable[[BrepModel, Document, str, str, str, Report], None]] = {
+    "step": _export_step,
+    "iges": _export_iges,
+    "brep": _export_brep,
+}
 
 
 def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
@@ -492,30 +556,14 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
         MissingExtraError: OCP is not installed.
     """
     out = os.fspath(out_path)
-    fmt, schema, units = check_options(out, schema=schema, units=units)
+    fmt, schema, units = validate_options(out, schema=schema, units=units)
     report = report if report is not None else Report()
-    if not hasattr(doc, "items"):
-        import wfbridge
-
+    if isinstance(doc, (str, os.PathLike)):
         doc, read_report = wfbridge.read_lenient(os.fspath(doc))
         report.extend(read_report)
-    model = _brep.build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
+    model = build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
     try:
-        if fmt == "brep":
-            write_brep(model.compound(), out)
-        else:
-            from .mtl import material_colours
-
-            colours = material_colours(doc, report)
-            with _GLOBAL_LOCK:  # the XCAF application is process-wide too
-                xcaf = make_xcaf(model, colours, units)
-                try:
-                    if fmt == "step":
-                        write_step(xcaf, out, schema=schema, units=units)
-                    else:
-                        write_iges(xcaf, out, units=units)
-                finally:
-                    close_xcaf(xcaf)
+        EXPORTERS[fmt](model, doc, out, schema, units, report)
     except ConversionError as exc:
         if exc.diagnostic is not None:
             report.add(exc.diagnostic)

@@ -15,6 +15,7 @@ from conftest import SPEC  # noqa: E402
 from test_brep_reference import doc_region_area, occ_face_area  # noqa: E402
 from wfbridge.converters import brep  # noqa: E402
 from wfbridge.diagnostics import Code, ConversionError, Location, MissingExtraError  # noqa: E402
+from wfbridge.geometry import triangulate_polygon  # noqa: E402
 from wfbridge.nurbs import NurbsCurve, NurbsSurface  # noqa: E402
 
 K = brep.occ()
@@ -142,7 +143,7 @@ def test_holes_either_way_round_and_holes_before_a_trim_cut_the_range(hole):
     assert not _brep_codes(report)
     (rec,) = model.faces
     assert brep.check_shape(rec.face) == []
-    assert brep._count(rec.face, K.TopAbs_WIRE) == 2
+    assert brep.count_shapes(rec.face, K.TopAbs_WIRE) == 2
     assert occ_face_area(rec.face) == pytest.approx(0.75, rel=1e-13)
 
 
@@ -193,7 +194,7 @@ def test_special_curve_and_points_are_internal():
     doc, model, report = _build((SPEC / "trim-special-curve.obj").read_text())
     (rec,) = model.faces
     assert rec.special_curves == 1
-    internal = [e for e in brep._explore(rec.face, K.TopAbs_EDGE)
+    internal = [e for e in brep.explore(rec.face, K.TopAbs_EDGE)
                 if e.Orientation() == K.TopAbs_INTERNAL]
     assert len(internal) == 1
     assert brep.check_shape(rec.face) == []
@@ -212,21 +213,21 @@ def test_special_curve_and_points_are_internal():
     doc, model, report = _build((SPEC / "trim-special-points.obj").read_text())
     (rec,) = model.faces
     assert rec.special_points == 1 and not _brep_codes(report)
-    verts = [v for v in brep._explore(rec.face, K.TopAbs_VERTEX)
+    verts = [v for v in brep.explore(rec.face, K.TopAbs_VERTEX)
              if v.Orientation() == K.TopAbs_INTERNAL]
     assert len(verts) == 1
     p = K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(verts[0]))
     ref = doc.surfaces[0].evaluate([0.2], [0.95])[0]
     assert np.linalg.norm(ref - [p.X(), p.Y(), p.Z()]) < 1e-12
     # the special points 0.7 and 1.1 of the trim curve split its edge: 3 edges
-    bounding = [e for e in brep._explore(rec.face, K.TopAbs_EDGE)
+    bounding = [e for e in brep.explore(rec.face, K.TopAbs_EDGE)
                 if e.Orientation() != K.TopAbs_INTERNAL]
     assert len(bounding) == 3
     # the curv's special point 0.5 splits it into two edges meeting at C(0.5)
     (wire,) = [s for p in model.parts for s in p.shapes if s.ShapeType() == K.TopAbs_WIRE]
-    assert brep._count(wire, K.TopAbs_EDGE) == 2
+    assert brep.count_shapes(wire, K.TopAbs_EDGE) == 2
     c_half = doc.curves[0].evaluate([0.5])[0]
-    pts = [K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(v)) for v in brep._explore(wire, K.TopAbs_VERTEX)]
+    pts = [K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(v)) for v in brep.explore(wire, K.TopAbs_VERTEX)]
     assert min(np.linalg.norm(c_half - [q.X(), q.Y(), q.Z()]) for q in pts) < 1e-12
 
 
@@ -313,7 +314,7 @@ def test_polygon_cube_becomes_a_solid():
 
 def test_ear_clipping_of_a_concave_polygon():
     pts = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [1, 1, 0], [1, 2, 0], [0, 2, 0]], float)
-    tris = brep._ear_clip(pts, np.array([0, 0, 1.0]))
+    tris = triangulate_polygon(pts)
     assert len(tris) == 4
     area = sum(0.5 * np.cross(pts[b] - pts[a], pts[c] - pts[a])[2] for a, b, c in tris)
     assert area == pytest.approx(3.0)
@@ -339,21 +340,21 @@ def test_unexpected_kernel_exception_is_a_diagnostic_and_the_rest_converts(monke
 
     text = _two_surfaces("trim 0 4 1")
     calls = []
-    original = brep._Builder.piece_edge
+    original = brep.loops.piece_edge
 
-    def flaky(self, rec, p, v0, v1):
+    def flaky(ctx, rec, p, v0, v1):
         calls.append(1)
         if len(calls) == 1:
             raise Standard_Failure("boom")
-        return original(self, rec, p, v0, v1)
+        return original(ctx, rec, p, v0, v1)
 
-    monkeypatch.setattr(brep._Builder, "piece_edge", flaky)
+    monkeypatch.setattr(brep.loops, "piece_edge", flaky)
     doc, model, report = _build(text)
     d = next(d for d in report.errors if d.code == Code.BREP_TRIM_FAILED)
     assert "Standard_Failure" in d.message and "boom" in d.message and "surf 1" in d.message
     assert [r.surface for r in model.faces] == [1]
 
-    monkeypatch.setattr(brep._Builder, "polygon_faces",
+    monkeypatch.setattr(brep.polygons, "polygon_faces",
                         lambda *a: (_ for _ in ()).throw(Standard_Failure("poly")))
     doc, model, report = _build((SPEC / "cube.obj").read_text())
     errs = [d for d in report.errors if d.code == Code.BREP_FACE_INVALID]

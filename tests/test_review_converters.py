@@ -301,7 +301,7 @@ def test_curv2_without_parm_is_a_diagnostic(tmp_path, out, capsys):
     # promise: no traceback; a loop that cannot be built is a diagnostic and the rest
     # of the file (the second, untrimmed surf) still converts.
     # curv2 with no `parm u` (MISSING_PARM in the lenient read): model.geometry() ->
-    # basis.valid_range() raises IndexError on the empty parm; brep._Builder.curve2d
+    # basis.valid_range() raises IndexError on the empty parm; brep.context.BuildContext.curve2d
     # catches only FreeformError/ConversionError, tessellate._geometry_or_fail only
     # WfbridgeError, so IndexError escapes both.
     src = write(tmp_path, "a.obj", CURV2_WITHOUT_PARM)

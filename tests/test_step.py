@@ -212,7 +212,7 @@ def test_special_curves_and_points_reach_step_as_free_edges_and_vertices(tmp_pat
     step.export(doc, out)
     shape = read_step(out)
     (face,) = faces_of(shape)
-    (edge,) = brep._explore(shape, TopAbs_EDGE, TopAbs_FACE)
+    (edge,) = brep.explore(shape, TopAbs_EDGE, TopAbs_FACE)
     c = BRepAdaptor_Curve(TopoDS.Edge_s(edge))
     assert (c.FirstParameter(), c.LastParameter()) == pytest.approx((4.2, 9.7))
     t = np.linspace(4.2, 9.7, 23)
@@ -225,7 +225,7 @@ def test_special_curves_and_points_reach_step_as_free_edges_and_vertices(tmp_pat
     doc = wfbridge.read(SPEC / "trim-special-points.obj")
     step.export(doc, out)
     shape = read_step(out)
-    (vert,) = brep._explore(shape, TopAbs_VERTEX, TopAbs_EDGE)
+    (vert,) = brep.explore(shape, TopAbs_VERTEX, TopAbs_EDGE)
     p = BRep_Tool.Pnt_s(TopoDS.Vertex_s(vert))
     ref = doc.surfaces[0].evaluate([0.2], [0.95])[0]
     assert np.linalg.norm(ref - [p.X(), p.Y(), p.Z()]) < 1e-9
@@ -238,7 +238,7 @@ def test_special_curves_and_points_reach_step_as_free_edges_and_vertices(tmp_pat
     back = TopoDS_Shape()
     BRepTools.Read_s(back, str(tmp_path / "s.brep"), BRep_Builder())
     (face,) = faces_of(back)
-    assert [v.Orientation() for v in brep._explore(face, TopAbs_VERTEX, TopAbs_EDGE)] == \
+    assert [v.Orientation() for v in brep.explore(face, TopAbs_VERTEX, TopAbs_EDGE)] == \
         [TopAbs_INTERNAL]
 
 

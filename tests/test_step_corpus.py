@@ -343,7 +343,7 @@ def test_joined_surfaces_read_back_as_one_shell_with_a_shared_edge(name, tmp_pat
     summary = step.export(doc, out)
     assert (summary.faces, summary.shells) == (2, 1)
     shape = read_step(out)
-    shells = brep._explore(shape, TopAbs_SHELL)
+    shells = brep.explore(shape, TopAbs_SHELL)
     assert len(shells) == 1
     assert len(faces_of(shells[0])) == 2
     assert shared_edges(shells[0]) == 1
@@ -370,7 +370,7 @@ def test_closed_merging_group_reads_back_as_a_solid(tmp_path):
     out = tmp_path / "cube.step"
     summary = step.export(src, out)
     assert (summary.faces, summary.shells, summary.solids) == (6, 1, 1)
-    solids = brep._explore(read_step(out), TopAbs_SOLID)
+    solids = brep.explore(read_step(out), TopAbs_SOLID)
     assert len(solids) == 1
     props = GProp_GProps()
     BRepGProp.VolumeProperties_s(solids[0], props)

@@ -1,0 +1,179 @@
+"""The state one :func:`~wfbridge.converters.brep.build` shares between its phases, and
+the conversions cached across them (curv2 and surf to OCCT geometry)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from wfbridge.diagnostics import Code, ConversionError, FreeformError, Location, Report
+from wfbridge.tolerance import Tolerance
+
+from .kernel import at, curve2d_to_occ, is_kernel_error, kernel_call, plain, surface_to_occ
+from .results import FaceRecord, Part
+
+if TYPE_CHECKING:  # pragma: no cover
+    from wfbridge.model import Document, State
+
+__all__ = ["BuildContext", "LoopError", "SurfaceGeom", "TrimPiece"]
+
+
+class LoopError(Exception):
+    """A loop that cannot become a wire; the message says why.
+
+    Attributes:
+        location: the loop's statement, once known.
+    """
+
+    location: Location | None = None
+
+
+@dataclass
+class TrimPiece:
+    """One validated piece, in traversal order a -> b (a > b: used in reverse)."""
+
+    curve: int
+    a: float
+    b: float
+    nc: Any
+    uv: np.ndarray  # samples from a to b, (m, 2)
+
+
+@dataclass
+class SurfaceGeom:
+    """A ``surf`` as OCCT geometry: its exact NURBS form, the Geom_BSplineSurface, the
+    diagonal of its control points and its statement."""
+
+    ns: Any
+    geom: Any
+    size: float
+    location: Location
+
+
+@dataclass
+class BuildContext:
+    """What the phases share: the input, the options, the results so far and caches."""
+
+    doc: Document
+    report: Report
+    polygons: bool
+    sew_tolerance: float | None
+    tol: Tolerance
+    parts: list[Part] = field(default_factory=list)
+    faces: list[FaceRecord] = field(default_factory=list)
+    #: extra split parameters per (surface, curv2): con end points
+    con_splits: dict[tuple[int, int], list[float]] = field(default_factory=dict)
+    _part_index: dict[tuple[Any, ...], int] = field(default_factory=dict)
+    _c2d: dict[int, tuple[Any, Any]] = field(default_factory=dict)
+    _c2d_failed: dict[int, str] = field(default_factory=dict)
+    _surf: dict[int, SurfaceGeom | None] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.path = self.doc.path or "<string>"
+        pts = self.doc.v[:, :3] if len(self.doc.v) else np.zeros((0, 3))
+        finite = pts[np.all(np.isfinite(pts), axis=1)]
+        self.model_size = float(np.linalg.norm(np.ptp(finite, axis=0))) if len(finite) else 1.0
+
+    # -- helpers ---------------------------------------------------------------------
+    def guard(self, what: str, location: Location, code: Code, fn: Callable[..., Any],
+              *args: Any) -> None:
+        """Run one element's conversion; an OCCT exception the finer handlers did not
+        expect becomes an error diagnostic naming the element, and the file goes on."""
+        try:
+            fn(self, *args)
+        except Exception as exc:
+            if not is_kernel_error(exc):
+                raise
+            self.report.error(code, f"{what}: {type(exc).__name__}: {exc}; skipped", location)
+
+    def loc(self, line: int) -> Location:
+        return Location(self.path, int(line), 0)
+
+    def sew_tolerance_or(self, floor: float = 0.0) -> float:
+        """The sewing tolerance: the one given, else ``max(floor, merge * model size)``."""
+        if self.sew_tolerance is not None:
+            return float(self.sew_tolerance)
+        return max(floor, self.tol.merge * max(1.0, self.model_size))
+
+    def part_for(self, state: State) -> int:
+        key = (state.object, tuple(state.groups))
+        idx = self._part_index.get(key)
+        if idx is None:
+            groups = tuple(state.groups) or ("default",)
+            idx = len(self.parts)
+            self.parts.append(Part(" ".join(groups), state.object, groups))
+            self._part_index[key] = idx
+        return idx
+
+    def register_con_splits(self, c: Any) -> None:
+        for s, q0, q1, cv in ((c.surf1, c.q0_1, c.q1_1, c.curve1),
+                              (c.surf2, c.q0_2, c.q1_2, c.curve2)):
+            self.con_splits.setdefault((s, cv), []).extend([float(q0), float(q1)])
+
+    # -- cached conversions ------------------------------------------------------------
+    def curve2d(self, index: int) -> tuple[Any, Any]:
+        """(NurbsCurve, Geom2d_BSplineCurve) of curv2 ``index``; raises LoopError."""
+        if index in self._c2d:
+            return self._c2d[index]
+        if index in self._c2d_failed:
+            raise LoopError(self._c2d_failed[index])
+        curves2d = self.doc.curves2d
+        if not 0 <= index < len(curves2d):
+            msg = f"curv2 {index + 1} does not exist ({len(curves2d)} curv2 in the file)"
+            self._c2d_failed[index] = msg
+            raise LoopError(msg)
+        el = curves2d[index]
+        what = f"curv2 {index + 1}"
+        try:
+            nc = el.to_nurbs()
+            geom = kernel_call(f"{what}: Geom2d_BSplineCurve", at(el.location, what),
+                               curve2d_to_occ, nc, self.tol, code=Code.BREP_CURVE_FAILED)
+        except (FreeformError, ConversionError) as exc:
+            msg = f"{what} (line {el.location.line}) cannot be converted: {exc}"
+            self._c2d_failed[index] = msg
+            raise LoopError(msg) from exc
+        self._c2d[index] = (nc, geom)
+        return nc, geom
+
+    def curve2d_special_params(self, index: int) -> list[float]:
+        refs = self.doc.curves2d[index].special_points
+        if not len(refs):
+            return []
+        vp = self.doc.vp
+        return [float(vp[r, 0]) for r in refs if 0 <= r < len(vp)]
+
+    def surface_geom(self, index: int) -> SurfaceGeom | None:
+        """The surface ``index`` as OCCT geometry, or None (with an error) when it
+        cannot be converted or its range lies outside its parameters."""
+        if index in self._surf:
+            return self._surf[index]
+        el = self.doc.surfaces[index]
+        what = f"surf {index + 1}"
+        where = at(el.location, what)
+        self._surf[index] = None
+        try:
+            ns = el.to_nurbs()
+            geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ, ns,
+                               self.tol)
+        except (FreeformError, ConversionError) as exc:
+            self.report.error(Code.BREP_SURFACE_FAILED,
+                              f"{what} cannot become a B-spline surface: {plain(exc)}",
+                              el.location)
+            return None
+        u_lo, u_hi, v_lo, v_hi = geom.Bounds()
+        s0, s1, t0, t1 = ns.range
+        eps = self.tol.brep_parameter * max(1.0, abs(u_hi - u_lo), abs(v_hi - v_lo))
+        if not (u_lo - eps <= s0 < s1 <= u_hi + eps and v_lo - eps <= t0 < t1 <= v_hi + eps):
+            self.report.error(
+                Code.BREP_SURFACE_FAILED,
+                f"{what}: range {s0:g} {s1:g} {t0:g} {t1:g} is empty or outside the surface's "
+                f"parameters {u_lo:g}..{u_hi:g}, {v_lo:g}..{v_hi:g}", el.location)
+            return None
+        poles = np.asarray(ns.poles).reshape(-1, 3)
+        size = float(np.linalg.norm(np.ptp(poles, axis=0))) if len(poles) else 1.0
+        rec = SurfaceGeom(ns, geom, max(size, self.tol.brep_tiny), where)
+        self._surf[index] = rec
+        return rec

@@ -1,0 +1,291 @@
+"""``surf`` to trimmed faces: one face per trimming region, checked (and repaired by
+ShapeFix where it can), with the ``scrv`` and ``sp`` of the surface embedded."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from wfbridge.diagnostics import Code, ConversionError, make_error
+
+from .context import BuildContext, LoopError, SurfaceGeom
+from .kernel import (
+    at,
+    check_shape,
+    children,
+    explore,
+    is_kernel_error,
+    kernel_call,
+    max_tolerance,
+    ocp,
+    plain,
+    reemit,
+)
+from .loops import loop_pieces, loop_wire, pieces_wire
+from .results import FaceRecord
+
+if TYPE_CHECKING:  # pragma: no cover
+    from wfbridge.model import Loop, Surface
+
+__all__ = ["region_face", "surface_faces"]
+
+
+def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
+    """The faces of surface ``index`` (one per trimming region) into ``ctx.faces``."""
+    rec = ctx.surface_geom(index)
+    if rec is None:
+        return
+    part = ctx.part_for(el.state)
+    built: list[tuple[Any, int]] = []
+    for r, (outer, holes) in enumerate(el.regions()):
+        face = region_face(ctx, index, el, rec, r, outer, holes)
+        if face is not None:
+            built.append((face, r))
+    if not built:
+        return
+    faces = [f for f, _ in built]
+    try:
+        n_sc, n_sp = embed_specials(ctx, index, el, rec, faces)
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"surf {index + 1}: special curves/points skipped: "
+                           f"{type(exc).__name__}: {exc}", el.location)
+        n_sc, n_sp = [0] * len(faces), [0] * len(faces)
+    for (_, r), face, sc, sp in zip(built, faces, n_sc, n_sp, strict=True):
+        ctx.faces.append(FaceRecord(face, index, r, el.location, max_tolerance(face), part,
+                                    el.state.material, sc, sp))
+
+
+def _region_wires(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, what: str,
+                  outer: Loop | None, holes: list[Loop]) -> list[Any] | None:
+    """The wires of a region's loops, or None (with an error) when one cannot be built."""
+    skipped = "; region skipped"
+    try:
+        wires = []
+        if outer is not None:
+            wires.append(loop_wire(ctx, index, rec, outer, hole=False))
+        for h in holes:
+            wires.append(loop_wire(ctx, index, rec, h, hole=True))
+        return wires
+    except LoopError as exc:
+        ctx.report.error(Code.BREP_TRIM_FAILED, f"{what}: {exc}{skipped}",
+                         exc.location or el.location)
+    except ConversionError as exc:
+        reemit(ctx.report, exc, Code.BREP_TRIM_FAILED, el.location, skipped)
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        ctx.report.error(Code.BREP_TRIM_FAILED, f"{what}: {type(exc).__name__}: {exc}{skipped}",
+                         el.location)
+    return None
+
+
+def region_face(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, r: int,
+                outer: Loop | None, holes: list[Loop]) -> Any:
+    """The checked face of trimming region ``r``, or None (with a diagnostic)."""
+    what = f"surf {index + 1} (line {el.location.line}) region {r + 1}"
+    wires = _region_wires(ctx, index, el, rec, what, outer, holes)
+    if wires is None:
+        return None
+    try:
+        face = kernel_call(f"{what}: face", at(el.location, f"surf {index + 1}"),
+                           _assemble_face, ctx, rec, outer is None, wires,
+                           code=Code.BREP_FACE_INVALID)
+    except ConversionError as exc:
+        reemit(ctx.report, exc, Code.BREP_FACE_INVALID, el.location, "; region skipped")
+        return None
+    problems = check_shape(face)
+    if problems:
+        fixed = _try_fix(face)
+        if fixed is not None:
+            ctx.report.fix(Code.BREP_FIXED,
+                           f"{what}: ShapeFix repaired the face ({', '.join(problems)})",
+                           el.location)
+            return fixed
+        ctx.report.error(Code.BREP_FACE_INVALID,
+                         f"{what}: face fails BRepCheck_Analyzer ({', '.join(problems)}); "
+                         "region skipped", el.location)
+        return None
+    return face
+
+
+def _try_fix(face: Any) -> Any:
+    k = ocp()
+    try:
+        fix = k.ShapeFix_Shape(face)
+        fix.Perform()
+        shape = fix.Shape()
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        return None
+    faces = explore(shape, k.TopAbs_FACE)
+    if len(faces) != 1 or check_shape(shape):
+        return None
+    return k.TopoDS.Face_s(faces[0])
+
+
+def _assemble_face(ctx: BuildContext, rec: SurfaceGeom, range_boundary: bool,
+                   wires: list[Any]) -> Any:
+    k = ocp()
+    b = k.BRep_Builder()
+    face = k.TopoDS_Face()
+    b.MakeFace(face, rec.geom, ctx.tol.confusion)
+    if range_boundary:
+        s0, s1, t0, t1 = rec.ns.range
+        mf = k.BRepBuilderAPI_MakeFace(rec.geom, s0, s1, t0, t1, ctx.tol.confusion)
+        if not mf.IsDone():
+            raise make_error(Code.BREP_FACE_INVALID, f"range face failed: {mf.Error().name}",
+                             rec.location, cls=ConversionError)
+        b.Add(face, k.BRepTools.OuterWire_s(mf.Face()))
+    for w in wires:
+        b.Add(face, w)
+    curves3d(ctx, face, rec)
+    return face
+
+
+def curves3d(ctx: BuildContext, shape: Any, rec: SurfaceGeom) -> None:
+    """Compute the 3D curves of the edges of ``shape`` from their p-curves on ``rec``."""
+    k = ocp()
+    tol3d = max(ctx.tol.confusion, ctx.tol.brep_curve3d * rec.size)
+    if not k.BRepLib.BuildCurves3d_s(shape, tol3d, k.GeomAbs_C1, 14, 200):
+        raise make_error(Code.BREP_TRIM_FAILED,
+                         "BRepLib.BuildCurves3d_s could not compute the 3D edge curves",
+                         rec.location, cls=ConversionError)
+
+
+# --------------------------------------------------------------------------- scrv and sp
+
+
+class _Owners:
+    """Which of a surface's faces contains a (u, v) point (INSIDE or ON)."""
+
+    def __init__(self, ctx: BuildContext, faces: list[Any]):
+        self.tol = ctx.tol.confusion
+        self.classifiers = [ocp().BRepTopAdaptor_FClass2d(f, self.tol) for f in faces]
+
+    def __call__(self, u: float, v: float) -> int | None:
+        k = ocp()
+        for i, c in enumerate(self.classifiers):
+            if c.Perform(k.gp_Pnt2d(u, v)) in (k.TopAbs_IN, k.TopAbs_ON):
+                return i
+        return None
+
+    def update(self, i: int, face: Any) -> None:
+        self.classifiers[i] = ocp().BRepTopAdaptor_FClass2d(face, self.tol)
+
+
+def embed_specials(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom,
+                   faces: list[Any]) -> tuple[list[int], list[int]]:
+    """Add ``scrv`` edges and ``sp`` vertices (INTERNAL) to the faces containing them.
+
+    ``faces`` is updated in place when a face is rebuilt. Returns the number of special
+    curves and of special points embedded in each face.
+    """
+    n_sc = [0] * len(faces)
+    n_sp = [0] * len(faces)
+    if not el.special_curves and not len(el.special_points):
+        return n_sc, n_sp
+    owner = _Owners(ctx, faces)
+    for loop in el.special_curves:
+        i = _embed_curve(ctx, index, rec, faces, owner, loop)
+        if i is not None:
+            n_sc[i] += 1
+    for ref in el.special_points:
+        i = _embed_point(ctx, index, el, rec, faces, owner, int(ref))
+        if i is not None:
+            n_sp[i] += 1
+    return n_sc, n_sp
+
+
+def _embed_curve(ctx: BuildContext, index: int, rec: SurfaceGeom, faces: list[Any],
+                 owner: _Owners, loop: Loop) -> int | None:
+    """Embed one ``scrv``; the index of its face, or None (with a warning)."""
+    k = ocp()
+    what = f"surf {index + 1}"
+    try:
+        pieces = loop_pieces(ctx, index, rec, loop, None)
+    except (LoopError, ConversionError) as exc:
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"{what}: special curve skipped: {plain(exc)}", loop.location)
+        return None
+    mid = pieces[len(pieces) // 2].uv
+    i = owner(*mid[len(mid) // 2])
+    if i is None:
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"{what}: special curve lies outside every trimmed face; skipped",
+                           loop.location)
+        return None
+    try:
+        wire = pieces_wire(ctx, rec, pieces, closed=False, orientation=k.TopAbs_INTERNAL)
+        trial = _with_internal(ctx, faces[i], rec, wire=wire)
+    except (LoopError, ConversionError) as exc:
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"{what}: special curve skipped: {plain(exc)}", loop.location)
+        return None
+    problems = check_shape(trial)
+    if problems:
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"{what}: special curve makes the face invalid "
+                           f"({', '.join(problems)}); skipped", loop.location)
+        return None
+    faces[i] = trial
+    owner.update(i, trial)
+    return i
+
+
+def _embed_point(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom,
+                 faces: list[Any], owner: _Owners, r: int) -> int | None:
+    """Embed one ``sp`` (vp ``r``, 0-based); the index of its face, or None."""
+    k = ocp()
+    what = f"surf {index + 1}"
+    vp = ctx.doc.vp
+    arity = ctx.doc.vp_arity
+    if not 0 <= r < len(vp):
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"{what}: sp references vp {r + 1}, which does not exist; skipped",
+                           el.location)
+        return None
+    if len(arity) > r and arity[r] < 2:
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"{what}: sp vp {r + 1} is 1D; a surface needs (u v); skipped",
+                           el.location)
+        return None
+    u, v = float(vp[r, 0]), float(vp[r, 1])
+    i = owner(u, v)
+    if i is None:
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"{what}: special point ({u:g}, {v:g}) lies outside every trimmed "
+                           "face; skipped", el.location)
+        return None
+    vert = k.TopoDS_Vertex()
+    k.BRep_Builder().MakeVertex(vert, rec.geom.Value(u, v), ctx.tol.confusion)
+    trial = _with_internal(ctx, faces[i], rec, vertex=(vert, u, v))
+    if check_shape(trial):
+        ctx.report.warning(Code.BREP_TRIM_FAILED,
+                           f"{what}: special point ({u:g}, {v:g}) makes the face invalid; "
+                           "skipped", el.location)
+        return None
+    faces[i] = trial
+    return i
+
+
+def _with_internal(ctx: BuildContext, face: Any, rec: SurfaceGeom, wire: Any = None,
+                   vertex: tuple[Any, float, float] | None = None) -> Any:
+    """A copy of ``face`` (same sub-shapes) with an INTERNAL wire or vertex added."""
+    k = ocp()
+    b = k.BRep_Builder()
+    new = k.TopoDS_Face()
+    b.MakeFace(new, rec.geom, ctx.tol.confusion)
+    new.Orientation(face.Orientation())
+    for sub in children(face):
+        b.Add(new, sub)
+    if wire is not None:
+        b.Add(new, wire)
+        curves3d(ctx, wire, rec)
+    if vertex is not None:
+        vert, u, v = vertex
+        b.UpdateVertex(vert, u, v, new, ctx.tol.confusion)
+        b.Add(new, vert.Oriented(k.TopAbs_INTERNAL))
+    return new

@@ -1,0 +1,288 @@
+"""Kernel access: the OCP bindings (imported on first use), OCCT error handling, NURBS
+data to OCCT geometry, shape checks and the small shape queries every phase uses."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from collections.abc import Callable, Iterable
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from wfbridge.diagnostics import (
+    Code,
+    ConversionError,
+    Location,
+    Report,
+    diagnostic_of,
+    make_error,
+    require,
+)
+from wfbridge.tolerance import DEFAULT, Tolerance
+
+if TYPE_CHECKING:  # pragma: no cover
+    from wfbridge.nurbs import NurbsCurve, NurbsSurface
+
+__all__ = [
+    "check_shape",
+    "children",
+    "compound_of",
+    "count_shapes",
+    "curve2d_to_occ",
+    "curve_to_occ",
+    "explore",
+    "is_kernel_error",
+    "kernel_call",
+    "max_tolerance",
+    "occ",
+    "ocp",
+    "surface_to_occ",
+]
+
+
+# --------------------------------------------------------------------------- bindings
+
+
+@functools.cache
+def ocp() -> ModuleType:
+    """The OCP names the B-rep bridge uses (module ``converters.brep._ocp``), imported on
+    first use so that importing wfbridge's converters does not load OCP.
+
+    Raises:
+        MissingExtraError: OCP is not installed (names ``pip install 'wfbridge[cad]'``).
+    """
+    require("OCP", "cad")
+    from . import _ocp
+
+    return _ocp
+
+
+#: the old name of :func:`ocp`
+occ = ocp
+
+
+def is_kernel_error(exc: BaseException) -> bool:
+    """True for exceptions raised by OCCT through OCP (``Standard_Failure`` and kin).
+
+    OCP maps each OCCT exception class to its own Python class (for example
+    ``Standard_ConstructionError`` is not a Python subclass of ``Standard_Failure``),
+    so the test is on the defining module.
+    """
+    return type(exc).__module__.startswith("OCP")
+
+
+def kernel_call(what: str, location: Location, fn: Callable[..., Any], *args: Any,
+                code: Code = Code.BREP_SURFACE_FAILED) -> Any:
+    """Call an OCCT function; an OCCT exception becomes a ConversionError with context.
+
+    Args:
+        what: the element and operation, e.g. ``"surf 3: Geom_BSplineSurface"``.
+        location: where the element is in the file.
+        fn: the callable.
+        code: the diagnostic code of a failure.
+
+    Raises:
+        ConversionError: OCCT raised; the message names ``what``, the OCCT
+            exception class and its message, and the location.
+    """
+    try:
+        return fn(*args)
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        raise make_error(code, f"{what}: {type(exc).__name__}: {exc}", location,
+                         cls=ConversionError) from exc
+
+
+def at(location: Location, element: str) -> Location:
+    """``location`` naming the element it is inside (``"surf 3"``)."""
+    return dataclasses.replace(location, element=element)
+
+
+def reemit(report: Report, exc: BaseException, code: Code, location: Location,
+           suffix: str = "", prefix: str = "") -> None:
+    """Add the error ``exc`` carries to ``report`` (its own code and location; ``code`` and
+    ``location`` only for an exception without a diagnostic), the message between
+    ``prefix`` and ``suffix`` (e.g. ``"; region skipped"``)."""
+    d = diagnostic_of(exc, code, location)
+    report.add(dataclasses.replace(d, message=prefix + d.message + suffix))
+
+
+def plain(exc: BaseException) -> str:
+    """The message of an error without its location prefix."""
+    d = getattr(exc, "diagnostic", None)
+    return d.message if d is not None else str(exc)
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+def _array1(cls: Any, convert: Callable[[Any], Any], values: Iterable[Any]) -> Any:
+    """A 1-based OCCT TColStd array of the given class from Python values."""
+    items = [convert(x) for x in values]
+    arr = cls(1, len(items))
+    for i, x in enumerate(items, 1):
+        arr.SetValue(i, x)
+    return arr
+
+
+def real_array(values: Iterable[float]) -> Any:
+    return _array1(ocp().TColStd_Array1OfReal, float, values)
+
+
+def int_array(values: Iterable[int]) -> Any:
+    return _array1(ocp().TColStd_Array1OfInteger, int, values)
+
+
+def surface_to_occ(ns: NurbsSurface, tol: Tolerance = DEFAULT) -> Any:
+    """``Geom_BSplineSurface`` of an exact NURBS form, in its own parameters.
+
+    Raises:
+        Standard_Failure (OCP): OCCT refuses the data (e.g. non-positive weights).
+            Use :func:`kernel_call` to turn it into a ConversionError.
+    """
+    k = ocp()
+    poles = np.asarray(ns.poles, dtype=np.float64)
+    nu, nv = poles.shape[:2]
+    arr = k.TColgp_Array2OfPnt(1, nu, 1, nv)
+    for i in range(nu):
+        for j in range(nv):
+            x, y, z = poles[i, j, :3]
+            arr.SetValue(i + 1, j + 1, k.gp_Pnt(float(x), float(y), float(z)))
+    ku, mu = ns.multiplicities_u(tol.knot)
+    kv, mv = ns.multiplicities_v(tol.knot)
+    args = (real_array(ku), real_array(kv), int_array(mu), int_array(mv),
+            int(ns.degree_u), int(ns.degree_v))
+    if ns.weights is None:
+        return k.Geom_BSplineSurface(arr, *args)
+    w = np.asarray(ns.weights, dtype=np.float64)
+    warr = k.TColStd_Array2OfReal(1, nu, 1, nv)
+    for i in range(nu):
+        for j in range(nv):
+            warr.SetValue(i + 1, j + 1, float(w[i, j]))
+    return k.Geom_BSplineSurface(arr, warr, *args)
+
+
+def curve_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT, *, dim: int = 3) -> Any:
+    """The OCCT B-spline of an exact NURBS form of a curve: ``Geom_BSplineCurve`` of a
+    curv (poles (n, 3)) for ``dim=3``, ``Geom2d_BSplineCurve`` of a curv2 (poles (n, 2))
+    for ``dim=2``."""
+    k = ocp()
+    if dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, not {dim!r}")
+    point, points, bspline = ((k.gp_Pnt2d, k.TColgp_Array1OfPnt2d, k.Geom2d_BSplineCurve)
+                              if dim == 2 else
+                              (k.gp_Pnt, k.TColgp_Array1OfPnt, k.Geom_BSplineCurve))
+    poles = np.asarray(nc.poles, dtype=np.float64)
+    arr = points(1, len(poles))
+    for i, p in enumerate(poles, 1):
+        arr.SetValue(i, point(*(float(x) for x in p[:dim])))
+    kn, m = nc.multiplicities(tol.knot)
+    if nc.weights is None:
+        return bspline(arr, real_array(kn), int_array(m), int(nc.degree))
+    return bspline(arr, real_array(nc.weights), real_array(kn), int_array(m), int(nc.degree))
+
+
+def curve2d_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> Any:
+    """``Geom2d_BSplineCurve`` of a curv2: :func:`curve_to_occ` with ``dim=2``."""
+    return curve_to_occ(nc, tol, dim=2)
+
+
+# --------------------------------------------------------------------------- shapes
+
+
+def check_shape(shape: Any) -> list[str]:
+    """BRepCheck_Analyzer problems of a shape, as ``"FACE: BRepCheck_..."`` strings.
+
+    Returns:
+        An empty list when the shape is valid.
+    """
+    k = ocp()
+    an = k.BRepCheck_Analyzer(shape)
+    if an.IsValid():
+        return []
+    out: list[str] = []
+    no_error = k.BRepCheck_Status.BRepCheck_NoError
+    for kind, label in ((k.TopAbs_FACE, "FACE"), (k.TopAbs_WIRE, "WIRE"),
+                        (k.TopAbs_EDGE, "EDGE"), (k.TopAbs_VERTEX, "VERTEX")):
+        for sub in explore(shape, kind):
+            res = an.Result(sub)
+            if res is None:
+                continue
+            out.extend(f"{label}: {st.name}" for st in res.Status() if st != no_error)
+            res.InitContextIterator()
+            while res.MoreShapeInContext():
+                out.extend(f"{label} in context: {st.name}" for st in res.StatusOnShape()
+                           if st != no_error)
+                res.NextShapeInContext()
+    return sorted(set(out)) or ["invalid"]
+
+
+def _explorer(shape: Any, kind: Any, avoid: Any = None) -> Any:
+    k = ocp()
+    return k.TopExp_Explorer(shape, kind) if avoid is None else k.TopExp_Explorer(shape, kind,
+                                                                                    avoid)
+
+
+def explore(shape: Any, kind: Any, avoid: Any = None) -> list[Any]:
+    """The sub-shapes of ``shape`` of type ``kind`` (a ``TopAbs_*``), not inside shapes of
+    type ``avoid``, in TopExp_Explorer order."""
+    ex = _explorer(shape, kind, avoid)
+    out = []
+    while ex.More():
+        out.append(ex.Current())
+        ex.Next()
+    return out
+
+
+def count_shapes(shape: Any, kind: Any, avoid: Any = None) -> int:
+    """How many sub-shapes :func:`explore` finds."""
+    ex = _explorer(shape, kind, avoid)
+    n = 0
+    while ex.More():
+        n += 1
+        ex.Next()
+    return n
+
+
+def children(shape: Any) -> list[Any]:
+    """The direct sub-shapes of ``shape`` (orientation and location kept)."""
+    it = ocp().TopoDS_Iterator(shape, False, False)
+    out = []
+    while it.More():
+        out.append(it.Value())
+        it.Next()
+    return out
+
+
+def compound_of(shapes: Iterable[Any]) -> Any:
+    """One TopoDS_Compound of ``shapes``."""
+    k = ocp()
+    comp = k.TopoDS_Compound()
+    b = k.BRep_Builder()
+    b.MakeCompound(comp)
+    for s in shapes:
+        b.Add(comp, s)
+    return comp
+
+
+def xyz(p: Any) -> tuple[float, float, float]:
+    return (p.X(), p.Y(), p.Z())
+
+
+def max_tolerance(shape: Any) -> float:
+    """The largest edge or vertex tolerance of a shape."""
+    k = ocp()
+    t = 0.0
+    for e in explore(shape, k.TopAbs_EDGE):
+        t = max(t, k.BRep_Tool.Tolerance_s(k.TopoDS.Edge_s(e)))
+    for v in explore(shape, k.TopAbs_VERTEX):
+        t = max(t, k.BRep_Tool.Tolerance_s(k.TopoDS.Vertex_s(v)))
+    return t
+
+
+def shape_key(shape: Any) -> int:
+    """Identity of a shape regardless of orientation (OCP hashes TShape and location)."""
+    return hash(shape)

@@ -1,0 +1,197 @@
+"""Trim loops to wires: validated, split and oriented pieces of curv2, and the edges with
+p-curves on the surface that they become."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from wfbridge.diagnostics import Code, ConversionError, FreeformError
+from wfbridge.geometry import signed_area
+
+from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
+from .kernel import curve_to_occ, ocp, plain, xyz
+
+if TYPE_CHECKING:  # pragma: no cover
+    from wfbridge.model import Loop
+
+__all__ = ["loop_pieces", "loop_wire", "piece_edge", "pieces_wire"]
+
+
+def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
+    """The loop's pieces clamped to their curves' ranges and split at special points
+    and ``con`` ends; empty pieces are skipped with a warning."""
+    tol = ctx.tol
+    pieces: list[TrimPiece] = []
+    for p in loop.pieces:
+        nc, _ = ctx.curve2d(p.curve)
+        lo, hi = nc.range
+        span = max(abs(hi - lo), tol.brep_tiny)
+        eps = tol.brep_parameter * max(1.0, abs(lo), abs(hi))
+        a, b = float(p.u0), float(p.u1)
+        if min(a, b) < lo - eps or max(a, b) > hi + eps:
+            raise LoopError(
+                f"piece {a:g} {b:g} of curv2 {p.curve + 1} leaves the curve's range "
+                f"{lo:g}..{hi:g}")
+        a = min(max(a, lo), hi)
+        b = min(max(b, lo), hi)
+        if abs(b - a) <= eps:
+            ctx.report.warning(Code.BREP_TRIM_FAILED,
+                               f"empty piece {p.u0:g} {p.u1:g} of curv2 {p.curve + 1} "
+                               "skipped", loop.location)
+            continue
+        splits = ctx.curve2d_special_params(p.curve) + ctx.con_splits.get((index, p.curve), [])
+        margin = tol.brep_parameter * span
+        inner = sorted({s for s in splits if min(a, b) + margin < s < max(a, b) - margin},
+                       reverse=a > b)
+        cuts = [a, *inner, b]
+        for c0, c1 in zip(cuts[:-1], cuts[1:], strict=False):
+            pieces.append(TrimPiece(p.curve, c0, c1, nc, _sample(nc, c0, c1)))
+    return pieces
+
+
+def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
+                hole: bool | None) -> list[TrimPiece]:
+    """Validated pieces of a loop, split at special points, oriented as wanted.
+
+    hole: False for an outer loop (made CCW), True for a hole (made CW), None for
+    a special curve (kept as written, need not be closed).
+    """
+    pieces = _split_pieces(ctx, index, loop)
+    if not pieces:
+        raise LoopError(f"{loop.kind} loop has no usable pieces")
+    s0, s1, t0, t1 = rec.ns.range
+    diag = math.hypot(s1 - s0, t1 - t0)
+    close_tol = ctx.tol.closure * max(diag, ctx.tol.brep_tiny)
+    closed = hole is not None
+    n = len(pieces)
+    for i in range(n if closed else n - 1):
+        end = pieces[i].uv[-1]
+        start = pieces[(i + 1) % n].uv[0]
+        gap = float(np.hypot(*(end - start)))
+        if gap > close_tol:
+            where = ("between its last and first piece" if i == n - 1 else
+                     f"after piece {i + 1}")
+            raise LoopError(f"{loop.kind} loop is open: gap {gap:.3g} {where} "
+                            f"(tolerance {close_tol:.3g})")
+    allp = np.concatenate([p.uv for p in pieces])
+    out = ((allp[:, 0] < s0 - close_tol) | (allp[:, 0] > s1 + close_tol)
+           | (allp[:, 1] < t0 - close_tol) | (allp[:, 1] > t1 + close_tol))
+    if np.any(out):
+        u, v = allp[np.argmax(out)]
+        raise LoopError(f"{loop.kind} loop leaves the surface range {s0:g}..{s1:g}, "
+                        f"{t0:g}..{t1:g} (at u={u:.6g} v={v:.6g})")
+    if closed:
+        area = signed_area(np.concatenate([p.uv[:-1] for p in pieces]))
+        if abs(area) <= ctx.tol.brep_loop_area * diag * diag:
+            raise LoopError(f"{loop.kind} loop encloses no area")
+        want_ccw = not hole
+        if (area > 0) != want_ccw:
+            pieces = [TrimPiece(p.curve, p.b, p.a, p.nc, p.uv[::-1]) for p in reversed(pieces)]
+    return pieces
+
+
+def _sample(nc: Any, a: float, b: float) -> np.ndarray:
+    lo, hi = min(a, b), max(a, b)
+    knots = np.asarray(nc.knots, dtype=np.float64)
+    inner = knots[(knots > lo) & (knots < hi)]
+    spans = len(np.unique(inner)) + 1
+    m = max(17, 4 * (nc.degree + 1) * spans)
+    t = np.unique(np.concatenate([np.linspace(lo, hi, m), inner]))
+    if a > b:
+        t = t[::-1]
+    t[0], t[-1] = a, b
+    return np.asarray(nc.evaluate(t), dtype=np.float64)[:, :2]
+
+
+def loop_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop, hole: bool) -> Any:
+    """The wire of a trim (``hole`` False) or hole loop; LoopError names the loop."""
+    try:
+        pieces = loop_pieces(ctx, index, rec, loop, hole)
+        return pieces_wire(ctx, rec, pieces, closed=True)
+    except LoopError as exc:
+        exc.location = loop.location
+        raise
+    except ConversionError as exc:
+        err = LoopError(plain(exc))
+        err.location = loop.location
+        raise err from exc
+
+
+def _junction_vertices(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece],
+                       closed: bool) -> list[Any]:
+    """One vertex per junction (end of piece j-1 and start of piece j), at the mean of
+    the surface points, its tolerance covering both."""
+    k = ocp()
+    b = k.BRep_Builder()
+    n = len(pieces)
+    verts = []
+    for j in range(n if closed else n + 1):
+        uvs = []
+        if closed or j > 0:
+            uvs.append(pieces[(j - 1) % n].uv[-1])
+        if closed or j < n:
+            uvs.append(pieces[j % n].uv[0])
+        p3 = np.array([xyz(rec.geom.Value(float(q[0]), float(q[1]))) for q in uvs])
+        mid = p3.mean(axis=0)
+        spread = float(np.max(np.linalg.norm(p3 - mid, axis=1))) if len(p3) > 1 else 0.0
+        vt = max(ctx.tol.confusion, 1.01 * spread + ctx.tol.confusion)
+        v = k.TopoDS_Vertex()
+        b.MakeVertex(v, k.gp_Pnt(*map(float, mid)), vt)
+        verts.append(v)
+    return verts
+
+
+def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], closed: bool,
+                orientation: Any = None) -> Any:
+    """A wire of edges with p-curves on ``rec.geom``; vertices shared at junctions."""
+    k = ocp()
+    b = k.BRep_Builder()
+    verts = _junction_vertices(ctx, rec, pieces, closed)
+    wire = k.TopoDS_Wire()
+    b.MakeWire(wire)
+    for i, p in enumerate(pieces):
+        edge = piece_edge(ctx, rec, p, verts[i], verts[(i + 1) % len(verts)])
+        if orientation is not None:
+            edge = edge.Oriented(orientation)
+        b.Add(wire, edge)
+    if closed:
+        wire.Closed(True)
+    return wire
+
+
+def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
+               v_end: Any) -> Any:
+    """The edge of one piece, its p-curve the curv2 restricted to the piece."""
+    k = ocp()
+    lo, hi = min(p.a, p.b), max(p.a, p.b)
+    c_lo, c_hi = p.nc.range
+    _, full = ctx.curve2d(p.curve)
+    eps = ctx.tol.brep_parameter_exact * max(1.0, abs(c_lo), abs(c_hi))
+    if abs(lo - c_lo) <= eps and abs(hi - c_hi) <= eps:
+        pc = full
+    else:
+        try:
+            pc = curve_to_occ(p.nc.restrict(lo, hi), ctx.tol, dim=2)
+        except FreeformError as exc:
+            raise LoopError(f"piece {p.a:g} {p.b:g} of curv2 {p.curve + 1}: {exc}") from exc
+    forward = p.a < p.b
+    v1, v2 = (v_start, v_end) if forward else (v_end, v_start)
+    me = k.BRepBuilderAPI_MakeEdge(pc, rec.geom, v1, v2, lo, hi)
+    if not me.IsDone():
+        raise LoopError(f"piece {p.a:g} {p.b:g} of curv2 {p.curve + 1}: edge not built "
+                        f"({me.Error().name})")
+    edge = me.Edge()
+    # degenerate piece (collapsed surface side): no 3D extent
+    if (_collapsed(ctx, rec, p.uv[[0, len(p.uv) // 2, -1]])
+            and _collapsed(ctx, rec, p.uv)):
+        k.BRep_Builder().Degenerated(edge, True)
+    return edge if forward else edge.Reversed()
+
+
+def _collapsed(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray) -> bool:
+    """True when the surface maps all these (u, v) points within confusion of one point."""
+    pts = np.array([xyz(rec.geom.Value(float(a), float(b))) for a, b in uv])
+    return float(np.max(np.linalg.norm(pts - pts[0], axis=1))) <= ctx.tol.confusion

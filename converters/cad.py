@@ -23,12 +23,12 @@ from typing import TYPE_CHECKING, Any
 
 from wfbridge.diagnostics import Report, require
 
-from . import brep as _brep
+from .brep import BrepModel, Part, build, compound_of
+from .mtl import material_colours
+from .step import ExportSummary, export
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Document
-
-    from .step import ExportSummary
 
 __all__ = [
     "export_step",
@@ -40,16 +40,15 @@ __all__ = [
 
 
 def _model_and_colours(doc: Document, report: Report | None, polygons: bool,
-                       sew_tolerance: float | None):
-    from .mtl import material_colours
-
+                       sew_tolerance: float | None
+                       ) -> tuple[BrepModel, dict[str, tuple[float, float, float]]]:
     report = report if report is not None else Report()
-    model = _brep.build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
+    model = build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
     return model, material_colours(doc, report)
 
 
 def to_build123d(doc: Document, *, report: Report | None = None, polygons: bool = True,
-                 sew_tolerance: float | None = None):
+                 sew_tolerance: float | None = None) -> Any:
     """A build123d ``Compound`` of the document's exact B-rep, labels and colours kept.
 
     Args:
@@ -69,12 +68,12 @@ def to_build123d(doc: Document, *, report: Report | None = None, polygons: bool 
     b3d = require("build123d", "cad")
     model, colours = _model_and_colours(doc, report, polygons, sew_tolerance)
 
-    def colour(material: str | None):
+    def colour(material: str | None) -> Any:
         if material is None or material not in colours:
             return None
         return b3d.Color(*colours[material])
 
-    def part_node(part: _brep.Part):
+    def part_node(part: Part) -> Any:
         mat = part.material
         if mat is not None or len(part.shapes) == 1:
             return b3d.Compound(part.compound(), label=part.name,
@@ -86,7 +85,7 @@ def to_build123d(doc: Document, *, report: Report | None = None, polygons: bool 
         return b3d.Compound(label=part.name, children=kids)
 
     top: list[Any] = []
-    objects: dict[str, list] = {}
+    objects: dict[str, list[Any]] = {}
     order: list[tuple[str, Any]] = []
     for part in model.parts:
         if not part.shapes:
@@ -109,18 +108,13 @@ def to_build123d(doc: Document, *, report: Report | None = None, polygons: bool 
     return b3d.Compound(label=model.name, children=top)
 
 
-def _single(shape):
+def _single(shape: Any) -> Any:
     """A TopoDS_Compound holding one shape (build123d's Compound wants a compound)."""
-    k = _brep.occ()
-    comp = k.TopoDS_Compound()
-    b = k.BRep_Builder()
-    b.MakeCompound(comp)
-    b.Add(comp, shape)
-    return comp
+    return compound_of([shape])
 
 
 def to_cadquery(doc: Document, *, report: Report | None = None, polygons: bool = True,
-                sew_tolerance: float | None = None):
+                sew_tolerance: float | None = None) -> Any:
     """A cadquery ``Assembly`` of the document's exact B-rep, names and colours kept.
 
     Names are unique in a cadquery assembly: a repeated group name gets ``#2``,
@@ -145,7 +139,7 @@ def to_cadquery(doc: Document, *, report: Report | None = None, polygons: bool =
         used.add(n)
         return n
 
-    def colour(material: str | None):
+    def colour(material: str | None) -> Any:
         if material is None or material not in colours:
             return None
         return cq.Color(*colours[material])
@@ -175,14 +169,14 @@ def to_cadquery(doc: Document, *, report: Report | None = None, polygons: bool =
     return root
 
 
-def to_cadquery_shape(shape):
+def to_cadquery_shape(shape: Any) -> Any:
     """The cadquery wrapper of a build123d shape (or a TopoDS_Shape), sharing the OCCT shape."""
     cq = require("cadquery", "cad")
     wrapped = getattr(shape, "wrapped", shape)
     return cq.Shape.cast(wrapped)
 
 
-def to_build123d_shape(shape):
+def to_build123d_shape(shape: Any) -> Any:
     """The build123d wrapper of a cadquery shape (or a TopoDS_Shape), sharing the OCCT shape."""
     require("build123d", "cad")
     from build123d.topology import Shape
@@ -191,8 +185,7 @@ def to_build123d_shape(shape):
     return Shape.cast(wrapped)
 
 
-def export_step(doc: Document, path: str | os.PathLike, **options) -> ExportSummary:
+def export_step(doc: Document, path: str | os.PathLike[str], **options: Any
+                ) -> ExportSummary:
     """Write STEP straight from a document: :func:`wfbridge.converters.step.export`."""
-    from .step import export
-
     return export(doc, path, **options)

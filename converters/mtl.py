@@ -13,9 +13,11 @@ from __future__ import annotations
 import os
 import stat
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
-from wfbridge.diagnostics import Code, Location, Report
+from wfbridge.diagnostics import Code, Location, ObjFileError, Report, make_error
+from wfbridge.limits import DEFAULT_LIMITS, Limits
+from wfbridge.model import Attribute
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Document
@@ -80,11 +82,19 @@ def parse_mtl(text: str) -> dict[str, Material]:
     return out
 
 
-#: largest ``.mtl`` file read (bytes); a larger one is refused, never read whole.
-MAX_MTL_BYTES = 64 << 20
+#: largest ``.mtl`` file read (bytes; ``Limits.max_mtl_bytes``); a larger one is refused,
+#: never read whole.
+MAX_MTL_BYTES = DEFAULT_LIMITS.max_mtl_bytes
 
 
-def read_mtl(path: str | os.PathLike, max_bytes: int = MAX_MTL_BYTES) -> dict[str, Material]:
+def _refused(path: str | os.PathLike[str], why: str) -> ObjFileError:
+    return cast(ObjFileError, make_error(Code.BREP_MATERIAL_LIBRARY,
+                                         f"{os.fspath(path)!r} {why}",
+                                         Location(os.fspath(path)), cls=ObjFileError))
+
+
+def read_mtl(path: str | os.PathLike[str], max_bytes: int = MAX_MTL_BYTES
+             ) -> dict[str, Material]:
     """Materials of a ``.mtl`` file (UTF-8, undecodable bytes replaced).
 
     Only a regular file of at most ``max_bytes`` is read: a device, FIFO or
@@ -92,16 +102,17 @@ def read_mtl(path: str | os.PathLike, max_bytes: int = MAX_MTL_BYTES) -> dict[st
     read, and the read itself is bounded (a file growing meanwhile).
 
     Raises:
-        OSError: the file cannot be read, is not a regular file or is too large.
+        OSError: the file cannot be read; ObjFileError (an OSError, code
+            BREP_MATERIAL_LIBRARY) when it is not a regular file or is too large.
     """
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
     fd = os.open(path, flags)
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            raise OSError(f"{os.fspath(path)!r} is not a regular file")
+            raise _refused(path, "is not a regular file")
         if st.st_size > max_bytes:
-            raise OSError(f"{os.fspath(path)!r} is larger than {max_bytes} bytes")
+            raise _refused(path, f"is larger than {max_bytes} bytes")
         with os.fdopen(fd, "rb", closefd=True) as fh:
             fd = -1
             data = fh.read(max_bytes + 1)
@@ -109,7 +120,7 @@ def read_mtl(path: str | os.PathLike, max_bytes: int = MAX_MTL_BYTES) -> dict[st
         if fd >= 0:
             os.close(fd)
     if len(data) > max_bytes:
-        raise OSError(f"{os.fspath(path)!r} is larger than {max_bytes} bytes")
+        raise _refused(path, f"is larger than {max_bytes} bytes")
     return parse_mtl(data.decode("utf-8", errors="replace"))
 
 
@@ -130,24 +141,9 @@ def resolve_libraries(names: tuple[str, ...], base: str | None) -> list[str]:
     return out
 
 
-def material_colours(doc: Document, report: Report | None = None, *,
-                     root: str | os.PathLike | None = None,
-                     allow_outside_root: bool = False
-                     ) -> dict[str, tuple[float, float, float]]:
-    """Diffuse colours of the materials a document uses, from its ``mtllib`` libraries.
-
-    Libraries are searched in order (the first that defines a name wins), next
-    to the OBJ file. As for ``call``, only files inside ``root`` (default: the
-    OBJ file's folder) are read unless ``allow_outside_root``; only regular
-    files of at most MAX_MTL_BYTES are read. A library that cannot be read gives a
-    BREP_MATERIAL_LIBRARY warning, never a failure; so does a used material no library defines.
-
-    Returns:
-        {material name: (r, g, b)} for the materials that have a ``Kd`` colour.
-    """
-    from wfbridge.model import Attribute
-
-    report = report if report is not None else Report()
+def _libraries_and_uses(doc: Document
+                        ) -> tuple[list[tuple[tuple[str, ...], Location]], dict[str, Location]]:
+    """The ``mtllib`` statements (names, where) and the materials used (first use)."""
     libs: list[tuple[tuple[str, ...], Location]] = []
     used: dict[str, Location] = {}
     for item in doc.iter_items():
@@ -159,30 +155,67 @@ def material_colours(doc: Document, report: Report | None = None, *,
     for st in doc.states:
         if st.material:
             used.setdefault(st.material, Location(doc.path or "<string>"))
-    materials: dict[str, Material] = {}
-    read_any = False
+    return libs, used
 
-    base = os.path.dirname(os.path.abspath(doc.path)) if doc.path else os.getcwd()
-    top = os.path.realpath(root if root is not None else base)
 
-    def load(path: str) -> bool:
+class _Libraries:
+    """The materials of the libraries read so far; only regular files of bounded size
+    inside ``top`` (unless ``allow_outside_root``) are read."""
+
+    def __init__(self, top: str, allow_outside_root: bool, max_bytes: int):
+        self.top = top
+        self.allow_outside_root = allow_outside_root
+        self.max_bytes = max_bytes
+        self.materials: dict[str, Material] = {}
+        self.read_any = False
+
+    def load(self, path: str) -> bool:
+        """Read one library (the first definition of a name wins); False when refused
+        or unreadable."""
         real = os.path.realpath(path)
-        if not allow_outside_root and os.path.commonpath([top, real]) != top:
+        if not self.allow_outside_root and os.path.commonpath([self.top, real]) != self.top:
             return False
         try:
-            lib = read_mtl(real)
+            lib = read_mtl(real, self.max_bytes)
         except OSError:
             return False
         for key, m in lib.items():
-            materials.setdefault(key, m)
+            self.materials.setdefault(key, m)
         return True
 
-    for names, loc in libs:
-        candidates = resolve_libraries(names, doc.path)
-        ok = [load(p) for p in candidates[:len(names)]]
-        if not any(ok) and len(candidates) > len(names) and load(candidates[-1]):
+    def load_statement(self, names: tuple[str, ...], base: str | None) -> list[bool]:
+        """Read the libraries of one ``mtllib``: which of its names could be read."""
+        candidates = resolve_libraries(names, base)
+        ok = [self.load(p) for p in candidates[:len(names)]]
+        if not any(ok) and len(candidates) > len(names) and self.load(candidates[-1]):
             ok = [True] * len(names)  # one file name with spaces
-        read_any = read_any or any(ok)
+        self.read_any = self.read_any or any(ok)
+        return ok
+
+
+def material_colours(doc: Document, report: Report | None = None, *,
+                     root: str | os.PathLike[str] | None = None,
+                     allow_outside_root: bool = False, limits: Limits = DEFAULT_LIMITS
+                     ) -> dict[str, tuple[float, float, float]]:
+    """Diffuse colours of the materials a document uses, from its ``mtllib`` libraries.
+
+    Libraries are searched in order (the first that defines a name wins), next
+    to the OBJ file. As for ``call``, only files inside ``root`` (default: the
+    OBJ file's folder) are read unless ``allow_outside_root``; only regular
+    files of at most ``limits.max_mtl_bytes`` are read. A library that cannot be read
+    gives a BREP_MATERIAL_LIBRARY warning, never a failure; so does a used material no
+    library defines.
+
+    Returns:
+        {material name: (r, g, b)} for the materials that have a ``Kd`` colour.
+    """
+    report = report if report is not None else Report()
+    libs, used = _libraries_and_uses(doc)
+    base = os.path.dirname(os.path.abspath(doc.path)) if doc.path else os.getcwd()
+    top = os.path.realpath(root if root is not None else base)
+    libraries = _Libraries(top, allow_outside_root, limits.max_mtl_bytes)
+    for names, loc in libs:
+        ok = libraries.load_statement(names, doc.path)
         for n, good in zip(names, ok, strict=True):
             if not good:
                 report.warning(Code.BREP_MATERIAL_LIBRARY,
@@ -191,9 +224,9 @@ def material_colours(doc: Document, report: Report | None = None, *,
                                f"{top} are read); its materials stay uncoloured", loc)
     out: dict[str, tuple[float, float, float]] = {}
     for name, loc in used.items():
-        m = materials.get(name)
+        m = libraries.materials.get(name)
         if m is None:
-            if read_any:
+            if libraries.read_any:
                 report.warning(Code.BREP_MATERIAL_LIBRARY,
                                f"material {name!r} is in no material library", loc)
             continue

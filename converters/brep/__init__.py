@@ -49,6 +49,7 @@ from .curves import space_curve
 from .faces import surface_faces
 from .kernel import (
     check_shape,
+    compound_of,
     count_shapes,
     curve2d_to_occ,
     curve_to_occ,
@@ -72,6 +73,7 @@ __all__ = [
     "Part",
     "build",
     "check_shape",
+    "compound_of",
     "count_shapes",
     "curve2d_to_occ",
     "curve_to_occ",

@@ -25,6 +25,14 @@ class Limits:
             through ``call``.
         max_statement_args: the most arguments one statement may have.
         max_mtl_bytes: the largest ``.mtl`` file read.
+        brep_piece_samples: the fewest (u, v) samples of a trim piece (loop checks and
+            vertices; more for curves of high degree and many spans).
+        brep_con_samples: points of the first side of a ``con`` checked against the
+            second.
+        brep_con_reference_samples: points of the polyline of the second side.
+        brep_curve3d_max_degree: the highest degree of a 3D edge curve computed from
+            a p-curve (``BRepLib.BuildCurves3d_s``).
+        brep_curve3d_max_segments: the most segments of such a curve.
         loop_check_samples: points per trim piece sampled by the audit's loop checks.
         gather_budget: the most float64 values one vectorised evaluation gathers at
             once (larger requests are done in chunks).
@@ -65,6 +73,11 @@ class Limits:
 
     # -- B-rep (converters.brep, converters.step, converters.mtl)
     max_mtl_bytes: int = 64 << 20
+    brep_piece_samples: int = 17
+    brep_con_samples: int = 33
+    brep_con_reference_samples: int = 257
+    brep_curve3d_max_degree: int = 14
+    brep_curve3d_max_segments: int = 200
 
     # -- command line and batch (wfbridge.cli, converters.batch)
 

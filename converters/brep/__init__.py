@@ -41,6 +41,7 @@ import os
 from typing import TYPE_CHECKING
 
 from wfbridge.diagnostics import NOWHERE, Code, Report
+from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 from wfbridge.upgrade import upgraded
 
@@ -87,7 +88,8 @@ __all__ = [
 
 
 def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
-          sew_tolerance: float | None = None, tolerance: Tolerance = DEFAULT) -> BrepModel:
+          sew_tolerance: float | None = None, tolerance: Tolerance = DEFAULT,
+          limits: Limits = DEFAULT_LIMITS) -> BrepModel:
     """Convert a document to an exact B-rep.
 
     Args:
@@ -98,7 +100,9 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
         sew_tolerance: sewing tolerance for every sewing; when None, merging
             groups use their merge resolution and everything else (``con``
             pairs, polygons) ``tolerance.merge * max(1, model size)``.
-        tolerance: the project tolerances.
+        tolerance: the project tolerances (the ``brep_*`` fields and ``confusion``,
+            ``merge``, ``closure``, ``knot``).
+        limits: the sample budgets (the ``brep_*`` fields).
 
     Returns:
         The :class:`BrepModel`; ``model.report`` is ``report``.
@@ -108,7 +112,7 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
     """
     ocp()
     rep = report if report is not None else Report()
-    ctx = BuildContext(upgraded(doc, rep), rep, polygons, sew_tolerance, tolerance)
+    ctx = BuildContext(upgraded(doc, rep), rep, polygons, sew_tolerance, tolerance, limits)
     doc = ctx.doc
     for c in doc.connections:
         ctx.register_con_splits(c)

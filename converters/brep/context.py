@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, FreeformError, Location, Report
+from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import Tolerance
 
 from .kernel import at, curve2d_to_occ, is_kernel_error, kernel_call, plain, surface_to_occ
@@ -62,6 +63,7 @@ class BuildContext:
     polygons: bool
     sew_tolerance: float | None
     tol: Tolerance
+    limits: Limits = DEFAULT_LIMITS
     parts: list[Part] = field(default_factory=list)
     faces: list[FaceRecord] = field(default_factory=list)
     #: extra split parameters per (surface, curv2): con end points

@@ -149,7 +149,9 @@ def curves3d(ctx: BuildContext, shape: Any, rec: SurfaceGeom) -> None:
     """Compute the 3D curves of the edges of ``shape`` from their p-curves on ``rec``."""
     k = ocp()
     tol3d = max(ctx.tol.confusion, ctx.tol.brep_curve3d * rec.size)
-    if not k.BRepLib.BuildCurves3d_s(shape, tol3d, k.GeomAbs_C1, 14, 200):
+    lim = ctx.limits
+    if not k.BRepLib.BuildCurves3d_s(shape, tol3d, k.GeomAbs_C1, lim.brep_curve3d_max_degree,
+                                     lim.brep_curve3d_max_segments):
         raise make_error(Code.BREP_TRIM_FAILED,
                          "BRepLib.BuildCurves3d_s could not compute the 3D edge curves",
                          rec.location, cls=ConversionError)

@@ -48,7 +48,8 @@ def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
                        reverse=a > b)
         cuts = [a, *inner, b]
         for c0, c1 in zip(cuts[:-1], cuts[1:], strict=False):
-            pieces.append(TrimPiece(p.curve, c0, c1, nc, _sample(nc, c0, c1)))
+            pieces.append(TrimPiece(p.curve, c0, c1, nc,
+                                   _sample(nc, c0, c1, ctx.limits.brep_piece_samples)))
     return pieces
 
 
@@ -93,12 +94,14 @@ def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
     return pieces
 
 
-def _sample(nc: Any, a: float, b: float) -> np.ndarray:
+def _sample(nc: Any, a: float, b: float, fewest: int) -> np.ndarray:
+    """(u, v) of the curve from ``a`` to ``b``: at least ``fewest`` points, more for high
+    degree and many knot spans, every inner knot included."""
     lo, hi = min(a, b), max(a, b)
     knots = np.asarray(nc.knots, dtype=np.float64)
     inner = knots[(knots > lo) & (knots < hi)]
     spans = len(np.unique(inner)) + 1
-    m = max(17, 4 * (nc.degree + 1) * spans)
+    m = max(fewest, 4 * (nc.degree + 1) * spans)
     t = np.unique(np.concatenate([np.linspace(lo, hi, m), inner]))
     if a > b:
         t = t[::-1]

@@ -191,8 +191,8 @@ def check_con(ctx: BuildContext, c: Any) -> bool:
         eps = ctx.tol.brep_parameter * max(1.0, abs(lo), abs(hi))
         if min(q0, q1) < lo - eps or max(q0, q1) > hi + eps:
             return refuse(f"{q0:g}..{q1:g} leaves the curv2 range {lo:g}..{hi:g}; not joined")
-    a = _con_points(s1, nc1, c.q0_1, c.q1_1, 33)
-    bpts = _con_points(s2, nc2, c.q0_2, c.q1_2, 257)
+    a = _con_points(s1, nc1, c.q0_1, c.q1_1, ctx.limits.brep_con_samples)
+    bpts = _con_points(s2, nc2, c.q0_2, c.q1_2, ctx.limits.brep_con_reference_samples)
     state = surfaces[c.surf1].state
     tol = ctx.sew_tolerance_or(state.merge_resolution if state.merge_group else 0.0)
     d_ends = max(float(np.linalg.norm(a[0] - bpts[0])), float(np.linalg.norm(a[-1] - bpts[-1])))

@@ -360,3 +360,55 @@ def test_unexpected_kernel_exception_is_a_diagnostic_and_the_rest_converts(monke
     errs = [d for d in report.errors if d.code == Code.BREP_FACE_INVALID]
     assert len(errs) == 6 and errs[0].location.line > 0   # one per face, with its line
     assert model.counts()["faces"] == 0
+
+
+def test_non_planar_convex_polygon_is_fanned_like_the_mesh_path():
+    # one triangulator for STEP and mesh output (wfbridge.geometry.triangulate_polygon)
+    text = "v 0 0 0\nv 1 0 0.2\nv 1 1 0\nv 0 1 0.2\nf 1 2 3 4\n"
+    _, model, report = _build(text)
+    assert report.has(Code.BREP_POLYGON_NONPLANAR)
+    faces = brep.explore(model.compound(), K.TopAbs_FACE)
+    assert len(faces) == 2
+    corners = sorted(sorted(tuple(round(c, 9) for c in (p.X(), p.Y(), p.Z()))
+                            for p in (K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(v))
+                                      for v in brep.explore(f, K.TopAbs_VERTEX)))
+                     for f in faces)
+    # the fan from the first corner: triangles (1 2 3) and (1 3 4), sharing the 1-3 diagonal
+    assert all((0.0, 0.0, 0.0) in c and (1.0, 1.0, 0.0) in c for c in corners)
+
+
+def test_curve_to_occ_dim_2_is_curve2d_to_occ():
+    c2 = NurbsCurve(1, np.array([0, 0, 1, 1], float), np.array([[0, 0], [1, 2]], float), None,
+                    (0.0, 1.0))
+    g = brep.curve_to_occ(c2, dim=2)
+    assert type(g) is type(brep.curve2d_to_occ(c2))
+    assert (g.Value(1.0).X(), g.Value(1.0).Y()) == (1.0, 2.0)
+    with pytest.raises(ValueError):
+        brep.curve_to_occ(c2, dim=4)
+
+
+def test_importing_the_brep_package_does_not_load_ocp():
+    import subprocess
+
+    code = ("import sys, wfbridge.converters.brep, wfbridge.converters.step, "
+            "wfbridge.converters.cad\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'OCP'))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_no_literal_tolerances_in_the_brep_bridge():
+    """Tolerances are Tolerance fields, budgets Limits fields (docs/step.md)."""
+    import ast
+    from pathlib import Path
+
+    root = Path(brep.__file__).parent
+    files = [*root.glob("*.py"), *(root.parent / n for n in ("step.py", "cad.py", "mtl.py"))]
+    found = []
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Constant) and isinstance(node.value, float) \
+                    and 0 < abs(node.value) < 1e-5:
+                found.append(f"{f.name}:{node.lineno}")
+    assert found == []

@@ -260,3 +260,11 @@ def test_concurrent_exports_in_threads_keep_their_own_settings(tmp_path):
     for (_, _, schema_marker, unit_marker), text in zip(jobs, texts, strict=True):
         assert schema_marker in text and unit_marker in text
     assert step.static_values(STATICS) == before
+
+
+def test_validate_options_and_the_exporter_table():
+    from wfbridge.converters import step
+
+    assert step.check_options is step.validate_options
+    assert step.validate_options("a.STP", schema="ap242", units="MM") == ("step", "AP242", "mm")
+    assert set(step.FORMATS.values()) == set(step.EXPORTERS)

@@ -134,7 +134,7 @@ class BuildContext:
             geom = kernel_call(f"{what}: Geom2d_BSplineCurve", at(el.location, what),
                                curve2d_to_occ, nc, self.tol, code=Code.BREP_CURVE_FAILED)
         except (FreeformError, ConversionError) as exc:
-            msg = f"{what} (line {el.location.line}) cannot be converted: {exc}"
+            msg = f"{what} cannot be converted: {plain(exc)}"
             self._c2d_failed[index] = msg
             raise LoopError(msg) from exc
         self._c2d[index] = (nc, geom)

@@ -84,7 +84,7 @@ def _region_wires(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, 
 def region_face(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, r: int,
                 outer: Loop | None, holes: list[Loop]) -> Any:
     """The checked face of trimming region ``r``, or None (with a diagnostic)."""
-    what = f"surf {index + 1} (line {el.location.line}) region {r + 1}"
+    what = f"surf {index + 1} region {r + 1}"
     wires = _region_wires(ctx, index, el, rec, what, outer, holes)
     if wires is None:
         return None

@@ -15,6 +15,7 @@ from conftest import SPEC  # noqa: E402
 from test_brep_reference import doc_region_area, occ_face_area  # noqa: E402
 from wfbridge.converters import brep  # noqa: E402
 from wfbridge.diagnostics import Code, ConversionError, Location, MissingExtraError  # noqa: E402
+from wfbridge.geometry import triangulate_polygon  # noqa: E402
 from wfbridge.nurbs import NurbsCurve, NurbsSurface  # noqa: E402
 
 K = brep.occ()
@@ -142,7 +143,7 @@ def test_holes_either_way_round_and_holes_before_a_trim_cut_the_range(hole):
     assert not _brep_codes(report)
     (rec,) = model.faces
     assert brep.check_shape(rec.face) == []
-    assert brep._count(rec.face, K.TopAbs_WIRE) == 2
+    assert brep.count_shapes(rec.face, K.TopAbs_WIRE) == 2
     assert occ_face_area(rec.face) == pytest.approx(0.75, rel=1e-13)
 
 
@@ -193,7 +194,7 @@ def test_special_curve_and_points_are_internal():
     doc, model, report = _build((SPEC / "trim-special-curve.obj").read_text())
     (rec,) = model.faces
     assert rec.special_curves == 1
-    internal = [e for e in brep._explore(rec.face, K.TopAbs_EDGE)
+    internal = [e for e in brep.explore(rec.face, K.TopAbs_EDGE)
                 if e.Orientation() == K.TopAbs_INTERNAL]
     assert len(internal) == 1
     assert brep.check_shape(rec.face) == []
@@ -212,21 +213,21 @@ def test_special_curve_and_points_are_internal():
     doc, model, report = _build((SPEC / "trim-special-points.obj").read_text())
     (rec,) = model.faces
     assert rec.special_points == 1 and not _brep_codes(report)
-    verts = [v for v in brep._explore(rec.face, K.TopAbs_VERTEX)
+    verts = [v for v in brep.explore(rec.face, K.TopAbs_VERTEX)
              if v.Orientation() == K.TopAbs_INTERNAL]
     assert len(verts) == 1
     p = K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(verts[0]))
     ref = doc.surfaces[0].evaluate([0.2], [0.95])[0]
     assert np.linalg.norm(ref - [p.X(), p.Y(), p.Z()]) < 1e-12
     # the special points 0.7 and 1.1 of the trim curve split its edge: 3 edges
-    bounding = [e for e in brep._explore(rec.face, K.TopAbs_EDGE)
+    bounding = [e for e in brep.explore(rec.face, K.TopAbs_EDGE)
                 if e.Orientation() != K.TopAbs_INTERNAL]
     assert len(bounding) == 3
     # the curv's special point 0.5 splits it into two edges meeting at C(0.5)
     (wire,) = [s for p in model.parts for s in p.shapes if s.ShapeType() == K.TopAbs_WIRE]
-    assert brep._count(wire, K.TopAbs_EDGE) == 2
+    assert brep.count_shapes(wire, K.TopAbs_EDGE) == 2
     c_half = doc.curves[0].evaluate([0.5])[0]
-    pts = [K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(v)) for v in brep._explore(wire, K.TopAbs_VERTEX)]
+    pts = [K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(v)) for v in brep.explore(wire, K.TopAbs_VERTEX)]
     assert min(np.linalg.norm(c_half - [q.X(), q.Y(), q.Z()]) for q in pts) < 1e-12
 
 
@@ -313,7 +314,7 @@ def test_polygon_cube_becomes_a_solid():
 
 def test_ear_clipping_of_a_concave_polygon():
     pts = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [1, 1, 0], [1, 2, 0], [0, 2, 0]], float)
-    tris = brep._ear_clip(pts, np.array([0, 0, 1.0]))
+    tris = triangulate_polygon(pts)
     assert len(tris) == 4
     area = sum(0.5 * np.cross(pts[b] - pts[a], pts[c] - pts[a])[2] for a, b, c in tris)
     assert area == pytest.approx(3.0)
@@ -339,23 +340,75 @@ def test_unexpected_kernel_exception_is_a_diagnostic_and_the_rest_converts(monke
 
     text = _two_surfaces("trim 0 4 1")
     calls = []
-    original = brep._Builder.piece_edge
+    original = brep.loops.piece_edge
 
-    def flaky(self, rec, p, v0, v1):
+    def flaky(ctx, rec, p, v0, v1):
         calls.append(1)
         if len(calls) == 1:
             raise Standard_Failure("boom")
-        return original(self, rec, p, v0, v1)
+        return original(ctx, rec, p, v0, v1)
 
-    monkeypatch.setattr(brep._Builder, "piece_edge", flaky)
+    monkeypatch.setattr(brep.loops, "piece_edge", flaky)
     doc, model, report = _build(text)
     d = next(d for d in report.errors if d.code == Code.BREP_TRIM_FAILED)
     assert "Standard_Failure" in d.message and "boom" in d.message and "surf 1" in d.message
     assert [r.surface for r in model.faces] == [1]
 
-    monkeypatch.setattr(brep._Builder, "polygon_faces",
+    monkeypatch.setattr(brep.polygons, "polygon_faces",
                         lambda *a: (_ for _ in ()).throw(Standard_Failure("poly")))
     doc, model, report = _build((SPEC / "cube.obj").read_text())
     errs = [d for d in report.errors if d.code == Code.BREP_FACE_INVALID]
     assert len(errs) == 6 and errs[0].location.line > 0   # one per face, with its line
     assert model.counts()["faces"] == 0
+
+
+def test_non_planar_convex_polygon_is_fanned_like_the_mesh_path():
+    # one triangulator for STEP and mesh output (wfbridge.geometry.triangulate_polygon)
+    text = "v 0 0 0\nv 1 0 0.2\nv 1 1 0\nv 0 1 0.2\nf 1 2 3 4\n"
+    _, model, report = _build(text)
+    assert report.has(Code.BREP_POLYGON_NONPLANAR)
+    faces = brep.explore(model.compound(), K.TopAbs_FACE)
+    assert len(faces) == 2
+    corners = sorted(sorted(tuple(round(c, 9) for c in (p.X(), p.Y(), p.Z()))
+                            for p in (K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(v))
+                                      for v in brep.explore(f, K.TopAbs_VERTEX)))
+                     for f in faces)
+    # the fan from the first corner: triangles (1 2 3) and (1 3 4), sharing the 1-3 diagonal
+    assert all((0.0, 0.0, 0.0) in c and (1.0, 1.0, 0.0) in c for c in corners)
+
+
+def test_curve_to_occ_dim_2_is_curve2d_to_occ():
+    c2 = NurbsCurve(1, np.array([0, 0, 1, 1], float), np.array([[0, 0], [1, 2]], float), None,
+                    (0.0, 1.0))
+    g = brep.curve_to_occ(c2, dim=2)
+    assert type(g) is type(brep.curve2d_to_occ(c2))
+    assert (g.Value(1.0).X(), g.Value(1.0).Y()) == (1.0, 2.0)
+    with pytest.raises(ValueError):
+        brep.curve_to_occ(c2, dim=4)
+
+
+def test_importing_the_brep_package_does_not_load_ocp():
+    import subprocess
+
+    code = ("import sys, wfbridge.converters.brep, wfbridge.converters.step, "
+            "wfbridge.converters.cad\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'OCP'))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_no_literal_tolerances_in_the_brep_bridge():
+    """Tolerances are Tolerance fields, budgets Limits fields (docs/step.md)."""
+    import ast
+    from pathlib import Path
+
+    root = Path(brep.__file__).parent
+    files = [*root.glob("*.py"), *(root.parent / n for n in ("step.py", "cad.py", "mtl.py"))]
+    found = []
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Constant) and isinstance(node.value, float) \
+                    and 0 < abs(node.value) < 1e-5:
+                found.append(f"{f.name}:{node.lineno}")
+    assert found == []

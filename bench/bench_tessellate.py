@@ -111,6 +111,7 @@ def occt_face(surf, trimmed: bool):
         (rec,) = model.faces
         return rec.face
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+
     from wfbridge.converters.brep import surface_to_occ
 
     gs = surface_to_occ(surf.geometry().to_nurbs())

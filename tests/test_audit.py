@@ -1,10 +1,10 @@
 import json
 
 import pytest
+from conftest import CORPUS, SPEC
 
 import wfbridge
 from wfbridge import Code
-from conftest import CORPUS, SPEC
 
 MANIFEST = json.loads((CORPUS / "manifest.json").read_text())
 
@@ -40,8 +40,10 @@ def test_every_core_code_is_triggered(code):
         f"no corpus file produces {code.name}")
 
 
-@pytest.mark.parametrize("rel", sorted(k for k in MANIFEST["files"] if k.startswith("diagnostics/")
-                                       and k[:3].isdigit() is False and k.split("/")[1][:3].isdigit()))
+@pytest.mark.parametrize("rel", sorted(
+    k for k in MANIFEST["files"]
+    if k.startswith("diagnostics/") and k[:3].isdigit() is False
+    and k.split("/")[1][:3].isdigit()))
 def test_diagnostic_file_produces_its_code(rel):
     code = int(rel.split("/")[1][:3])
     _, rep = wfbridge.read_lenient(CORPUS / rel)

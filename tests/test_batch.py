@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 from conftest import SPEC
-from wfbridge.converters import batch as B
 
 import wfbridge
+from wfbridge.converters import batch as B
 
 
 def make_tree(root: Path, n: int) -> list[Path]:

@@ -10,9 +10,10 @@ import pytest
 
 pytest.importorskip("OCP")
 
-import wfbridge  # noqa: E402
 from conftest import SPEC  # noqa: E402
 from test_brep_reference import doc_region_area, occ_face_area  # noqa: E402
+
+import wfbridge  # noqa: E402
 from wfbridge.converters import brep  # noqa: E402
 from wfbridge.diagnostics import Code, ConversionError, Location, MissingExtraError  # noqa: E402
 from wfbridge.geometry import triangulate_polygon  # noqa: E402
@@ -234,7 +235,8 @@ def test_special_curve_and_points_are_internal():
 def test_special_curve_outside_the_face_is_skipped_with_a_warning():
     text = ("vp 0 0\nvp 1 0\nvp 1 1\nvp 0 1\nvp 0.05 0.05\nvp 0.1 0.05\n"
             "cstype bezier\ndeg 1\ncurv2 1 2 3 4 1\nparm u 0 1 2 3 4\nend\n"
-            "vp 0.3 0.3\nvp 0.7 0.3\nvp 0.7 0.7\nvp 0.3 0.7\ncurv2 7 8 9 10 7\nparm u 0 1 2 3 4\nend\n"
+            "vp 0.3 0.3\nvp 0.7 0.3\nvp 0.7 0.7\nvp 0.3 0.7\n"
+            "curv2 7 8 9 10 7\nparm u 0 1 2 3 4\nend\n"
             "curv2 5 6\nparm u 0 1\nend\n" + SQUARE
             + "surf 0 1 0 1 1 2 3 4\nparm u 0 1\nparm v 0 1\ntrim 0 4 2\nscrv 0 1 3\nend\n")
     doc, model, report = _build(text)
@@ -271,7 +273,8 @@ def test_merging_groups_sew_inside_a_group_only():
 
 
 def test_con_joins_checks_and_never_crosses_merging_groups():
-    vp = "vp 0 0\nvp 1 0\nvp 1 1\nvp 0 1\ncstype bezier\ndeg 1\ncurv2 1 2 3 4 1\nparm u 0 1 2 3 4\nend\n"
+    vp = ("vp 0 0\nvp 1 0\nvp 1 1\nvp 0 1\ncstype bezier\ndeg 1\ncurv2 1 2 3 4 1\n"
+          "parm u 0 1 2 3 4\nend\n")
 
     def text(mg1, mg2, con):
         return vp + _pair(mg1, mg2, con).replace("end\n", "trim 0 4 1\nend\n", 2)

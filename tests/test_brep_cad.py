@@ -8,9 +8,10 @@ import pytest
 b3d = pytest.importorskip("build123d")
 cq = pytest.importorskip("cadquery")
 
-import wfbridge  # noqa: E402
 from conftest import SPEC  # noqa: E402
 from test_brep_reference import occ_face_area, read_step_tree  # noqa: E402
+
+import wfbridge  # noqa: E402
 from wfbridge.converters import brep, cad  # noqa: E402
 
 CUBE = {"front": (1.0, 0.0, 0.0), "back": (0.0, 0.0, 1.0), "right": (0.0, 1.0, 0.0),

@@ -385,9 +385,9 @@ def test_reference_area_of_a_sphere_octant():
 
 
 def test_occ_face_area_matches_the_document_on_the_spec_trimmed_nurb():
-    import wfbridge
     from conftest import SPEC
 
+    import wfbridge
     from wfbridge.converters import brep
 
     doc = wfbridge.read(SPEC / "trimmed-nurbs.obj")

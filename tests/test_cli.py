@@ -168,9 +168,8 @@ def test_cli_imports_no_converter():
 
 
 def test_clean_step_names_match_the_pipeline():
-    from wfbridge.converters import meshlab
-
     from wfbridge.cli import clean
+    from wfbridge.converters import meshlab
 
     assert clean.STEP_NAMES == meshlab.STEP_NAMES
 

@@ -1,12 +1,12 @@
 """Property tests: random documents survive write/read; mutated files never crash."""
 
 import numpy as np
+from conftest import corpus_files
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import wfbridge
 from wfbridge.diagnostics import WfbridgeError
-from conftest import corpus_files
 
 floats = st.floats(allow_nan=False, allow_infinity=False, width=64)
 names = st.text(alphabet="abcdefghijklmnopqrstuvwxyz_0123456789", min_size=1, max_size=8)

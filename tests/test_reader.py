@@ -1,11 +1,10 @@
 import numpy as np
 import pytest
+from conftest import SPEC
 
 import wfbridge
 from wfbridge import Code
 from wfbridge.diagnostics import ObjReferenceError, ObjSyntaxError, WfbridgeError
-
-from conftest import SPEC
 
 
 def test_cube_arrays_and_faces():

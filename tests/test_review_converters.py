@@ -492,6 +492,7 @@ def test_export_leaves_no_xcaf_document_open(tmp_path):
     # closes it: NbDocuments() grows by one per STEP/IGES export (a leak in long-lived
     # batch / dask workers), failed writes included.
     from OCP.XCAFApp import XCAFApp_Application
+
     from wfbridge.converters import step
 
     app = XCAFApp_Application.GetApplication_s()

@@ -141,8 +141,8 @@ def test_utf8_bom_is_not_part_of_first_keyword(tmp_path):
 
 
 def test_canonical_output_has_no_bare_cr():
-    # docs/format.md canonical output: "\n" line ends. A CR-only file (docs/reference.md 1 knows only
-    # \n and \r\n) is one raw statement; its bare CRs were written back into the output.
+    # docs/format.md canonical output: "\n" line ends. A CR-only file (docs/reference.md 1
+    # knows only \n and \r\n) is one raw statement; its bare CRs were written back into the output.
     doc, _ = loads_lenient("v 0 0 0\rv 1 0 0\rv 0 1 0\r")
     assert "\r" not in dumps(doc)
 

@@ -7,9 +7,10 @@ import pytest
 
 pytest.importorskip("OCP")
 
-import wfbridge  # noqa: E402
 from conftest import SPEC  # noqa: E402
 from test_brep_reference import faces_of, read_step, read_step_tree  # noqa: E402
+
+import wfbridge  # noqa: E402
 from wfbridge.converters import step  # noqa: E402
 from wfbridge.diagnostics import Code, ConversionError  # noqa: E402
 
@@ -134,8 +135,8 @@ def test_units_are_declared_and_numbers_written_unscaled(units, marker, tmp_path
 def test_iges_and_brep_outputs_read_back(tmp_path):
     from OCP.BRep import BRep_Builder
     from OCP.BRepTools import BRepTools
-    from OCP.IGESControl import IGESControl_Reader
     from OCP.IFSelect import IFSelect_ReturnStatus
+    from OCP.IGESControl import IGESControl_Reader
     from OCP.TopoDS import TopoDS_Shape
 
     src = SPEC / "two-trim-regions.obj"

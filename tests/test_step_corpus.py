@@ -10,7 +10,6 @@ import pytest
 
 pytest.importorskip("OCP")
 
-import wfbridge  # noqa: E402
 from conftest import SPEC  # noqa: E402
 from test_brep_reference import (  # noqa: E402
     doc_region_area,
@@ -22,6 +21,8 @@ from test_brep_reference import (  # noqa: E402
     shared_edges,
     surface_deviation,
 )
+
+import wfbridge  # noqa: E402
 from wfbridge.converters import brep, step  # noqa: E402
 from wfbridge.diagnostics import Code  # noqa: E402
 

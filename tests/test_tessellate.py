@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import SPEC
-from wfbridge.converters import tessellate as T
-from wfbridge.converters.tessellate.seams import boundary_edges
 
 import wfbridge
+from wfbridge.converters import tessellate as T
+from wfbridge.converters.tessellate.seams import boundary_edges
 from wfbridge.geometry import min_scaled_distance, point_segment_distance
 
 pytest.importorskip("pythoncdt")

@@ -1,9 +1,9 @@
 import numpy as np
+from conftest import CORPUS, SPEC
 
 import wfbridge
 from wfbridge import Code
 from wfbridge.upgrade import PATCH_ORDER
-from conftest import CORPUS, SPEC
 
 
 def test_bezier_patch_equals_spec_30_version():

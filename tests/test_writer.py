@@ -2,10 +2,10 @@ import shutil
 
 import numpy as np
 import pytest
+from conftest import SPEC, corpus_files
 
 import wfbridge
 from wfbridge.writer import fmt
-from conftest import SPEC, corpus_files
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +16,8 @@ def corpus_copy(tmp_path_factory):
     return dst
 
 
-@pytest.mark.parametrize("path", corpus_files(), ids=lambda p: p.relative_to(SPEC.parent).as_posix())
+@pytest.mark.parametrize("path", corpus_files(),
+                         ids=lambda p: p.relative_to(SPEC.parent).as_posix())
 def test_round_trip_and_byte_stability(path, corpus_copy):
     doc, _ = wfbridge.read_lenient(path)
     text = doc.dumps()

@@ -245,3 +245,17 @@ def test_sizes(module):
             if length > MAX_FUNCTION_LINES:
                 long.append(f"{path}:{node.lineno}: {node.name} has {length} lines")
     assert not long, "\n".join(long)
+
+
+def test_no_tolerance_literals_outside_tolerance_and_limits():
+    """Every tolerance is a named field of Tolerance (or Limits): no float literal
+    below 1e-5 anywhere else in the package."""
+    bad = []
+    for module, path in source_files().items():
+        if path.suffix != ".py" or path.name in ("tolerance.py", "limits.py"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (isinstance(node, ast.Constant) and isinstance(node.value, float)
+                    and 0 < abs(node.value) < 1e-5):
+                bad.append(f"{path}:{node.lineno}: {node.value!r} in {module}")
+    assert not bad, "name these in wfbridge/tolerance.py:\n" + "\n".join(bad)

@@ -155,7 +155,7 @@ def triangulate_polygon(pts: np.ndarray, tol: Tolerance = DEFAULT) -> np.ndarray
     q = _plane_coordinates(pts, normal / length)
     d = np.roll(q, -1, axis=0) - q
     turn = d[:, 0] * np.roll(d, -1, axis=0)[:, 1] - d[:, 1] * np.roll(d, -1, axis=0)[:, 0]
-    if np.all(turn >= -tol.convexity * (np.abs(turn).max() + 1e-300)):
+    if np.all(turn >= -tol.convexity * (np.abs(turn).max() + np.finfo(float).tiny)):
         return fan
     tris = _ear_clip(q)
     if tris is None:

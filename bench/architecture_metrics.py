@@ -1,7 +1,7 @@
 """The structure figures of issue 9, from the source tree (not a benchmark of speed).
 
 Prints the largest files and functions, the import cycles (every scope, as
-tests/test_architecture.py sees them), and the ruff and mypy counts.
+tests/core/test_architecture.py sees them), and the ruff and mypy counts.
 
     python bench/architecture_metrics.py [--repo DIR] [--no-tools]
 """
@@ -18,7 +18,7 @@ from pathlib import Path
 
 
 def _load_arch(repo: Path):
-    here = Path(__file__).resolve().parents[1] / "tests" / "test_architecture.py"
+    here = Path(__file__).resolve().parents[1] / "tests" / "core" / "test_architecture.py"
     spec = importlib.util.spec_from_file_location("_arch", here)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

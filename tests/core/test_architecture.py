@@ -1,0 +1,261 @@
+"""The structure of the package, checked on its source (docs/architecture.md).
+
+An AST walk over every module of ``wfbridge/`` and ``converters/`` (installed as
+``wfbridge.converters``), with every import, also those inside functions and under
+``TYPE_CHECKING``: the import graph has no cycle, no module imports a higher
+layer, no private name crosses from one package into another, and no source file
+or function outgrows the sizes docs/architecture.md sets.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# Bottom to top; a module may import its own layer and those below it.
+# The first pattern that matches a module name gives its layer.
+LAYERS: list[tuple[str, list[str]]] = [
+    ("foundation", [r"wfbridge\._typing", r"wfbridge\.diagnostics", r"wfbridge\.tolerance",
+                    r"wfbridge\.limits", r"wfbridge\.keywords", r"wfbridge\.atomic"]),
+    ("geometry", [r"wfbridge\.geometry"]),
+    ("freeform", [r"wfbridge\.freeform(\..*)?", r"wfbridge\.nurbs"]),
+    ("lexer", [r"wfbridge\.lexer"]),
+    ("model", [r"wfbridge\.model(\..*)?"]),
+    ("audit", [r"wfbridge\.audit(\..*)?"]),
+    ("reader", [r"wfbridge\.reader(\..*)?", r"wfbridge\.fastpath", r"wfbridge\._fastobj"]),
+    ("passes", [r"wfbridge\.upgrade", r"wfbridge\.writer"]),
+    ("api", [r"wfbridge", r"wfbridge\.mtl"]),
+    ("converters", [r"wfbridge\.converters(\..*)?"]),
+    ("runner", [r"wfbridge\.converters\.batch(\..*)?"]),
+    ("cli", [r"wfbridge\.cli(\..*)?", r"wfbridge\.__main__"]),
+]
+# a module in several layers takes the last (most specific): batch is the runner
+LAYER_ORDER = [name for name, _ in LAYERS]
+MAX_FILE_LINES = 600
+MAX_FUNCTION_LINES = 100
+
+
+def layer_of(module: str) -> int:
+    best = None
+    for rank, (_, patterns) in enumerate(LAYERS):
+        if any(re.fullmatch(p, module) for p in patterns):
+            best = rank  # the last (highest, most specific) match wins
+    assert best is not None, f"{module} is in no layer of tests/core/test_architecture.py"
+    return best
+
+
+def source_files() -> dict[str, Path]:
+    """Module name -> file, as installed (converters/ is wfbridge.converters)."""
+    out: dict[str, Path] = {}
+    for base, prefix in ((ROOT / "wfbridge", "wfbridge"), (ROOT / "converters",
+                                                          "wfbridge.converters")):
+        for path in sorted(base.rglob("*.py")):
+            rel = path.relative_to(base).with_suffix("")
+            parts = [p for p in rel.parts if p != "__init__"]
+            out[".".join([prefix, *parts])] = path
+    for path in sorted((ROOT / "wfbridge").glob("*.c")):  # native extension modules
+        out[f"wfbridge.{path.stem}"] = path
+    return out
+
+
+def _is_package(path: Path) -> bool:
+    return path.name == "__init__.py"
+
+
+def imports_of(module: str, path: Path, modules: dict[str, Path]
+               ) -> list[tuple[str, list[str], int]]:
+    """(imported module, names taken from it, line) for every import in the file."""
+    if path.suffix != ".py":
+        return []
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    package = module if _is_package(path) else module.rpartition(".")[0]
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                found.append((alias.name, [], node.lineno))
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            names = [a.name for a in node.names]
+            # "from pkg import sub" imports the submodule pkg.sub
+            subs = [n for n in names if f"{target}.{n}" in modules]
+            for n in subs:
+                found.append((f"{target}.{n}", [], node.lineno))
+            rest = [n for n in names if n not in subs]
+            if rest or not subs:
+                found.append((target, rest, node.lineno))
+    return found
+
+
+def graph() -> tuple[dict[str, set[str]], list[tuple[str, str, list[str], int]]]:
+    modules = source_files()
+    edges: dict[str, set[str]] = {m: set() for m in modules}
+    details = []
+    for module, path in modules.items():
+        for target, names, line in imports_of(module, path, modules):
+            if target in modules and target != module:
+                edges[module].add(target)
+                details.append((module, target, names, line))
+    return edges, details
+
+
+def cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+    counter = [0]
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in sorted(edges[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(edges):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_every_module_has_a_layer():
+    for module in source_files():
+        layer_of(module)
+
+
+def test_no_import_cycles():
+    edges, _ = graph()
+    found = cycles(edges)
+    assert not found, "import cycles (imports inside functions count too):\n" + "\n".join(
+        " <-> ".join(c) for c in found)
+
+
+def test_no_import_from_a_higher_layer():
+    _, details = graph()
+    bad = [f"{ROOT / source_files()[m]}:{line}: {m} ({LAYER_ORDER[layer_of(m)]}) imports "
+           f"{t} ({LAYER_ORDER[layer_of(t)]})"
+           for m, t, _, line in details if layer_of(t) > layer_of(m)]
+    assert not bad, "\n".join(bad)
+
+
+def _may_share_private(module: str, target: str) -> bool:
+    """A private name is shared only inside one split package (``wfbridge.model.*``,
+    ``wfbridge.converters.brep.*``), or by a package with its own submodules; never
+    between the top-level modules of ``wfbridge`` or of ``wfbridge.converters``."""
+    if target.startswith(module + "."):
+        return True
+    package = module.rpartition(".")[0]
+    if package in ("wfbridge", "wfbridge.converters", ""):
+        return False
+    return target == package or target.startswith(package + ".")
+
+
+def test_no_private_names_across_modules():
+    _, details = graph()
+    bad = []
+    for module, target, names, line in details:
+        private = [n for n in names if n.startswith("_") and not n.startswith("__")]
+        if private and not _may_share_private(module, target):
+            bad.append(f"{source_files()[module]}:{line}: {module} imports {private} "
+                       f"from {target}")
+    assert not bad, "\n".join(bad)
+
+
+def test_no_private_attributes_of_other_modules():
+    """``from . import brep as _brep`` then ``_brep._explore(...)`` is a private name
+    crossing modules too."""
+    modules = source_files()
+    bad = []
+    for module, path in modules.items():
+        if path.suffix != ".py":
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        aliases: dict[str, str] = {}
+        for target, _names, _line in imports_of(module, path, modules):
+            if target in modules:
+                aliases[target.rpartition(".")[2]] = target
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom | ast.Import):
+                for a in node.names:
+                    if a.asname:
+                        full = next((t for t in aliases.values() if t.endswith("." + a.name)),
+                                    None)
+                        if full:
+                            aliases[a.asname] = full
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id in aliases and node.attr.startswith("_")
+                    and not node.attr.startswith("__")
+                    and not _may_share_private(module, aliases[node.value.id])):
+                bad.append(f"{path}:{node.lineno}: {module} uses "
+                           f"{aliases[node.value.id]}.{node.attr}")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_graph_sees_imports_inside_functions(tmp_path):
+    """The walk must count an import inside a function as an edge (else the cycle test
+    could not fail on the cycles issue 9 removed)."""
+    pkg = tmp_path / "m.py"
+    pkg.write_text("def f():\n    from .other import x\n")
+    found = imports_of("wfbridge.m", pkg, {"wfbridge.m": pkg, "wfbridge.other": pkg})
+    assert ("wfbridge.other", ["x"], 2) in found
+    assert cycles({"a": {"b"}, "b": {"a"}}) == [["a", "b"]]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+@pytest.mark.parametrize("module", sorted(m for m, p in source_files().items()
+                                          if p.suffix == ".py"))
+def test_sizes(module):
+    path = source_files()[module]
+    text = path.read_text(encoding="utf-8")
+    n = text.count("\n")
+    assert n <= MAX_FILE_LINES, f"{path}: {n} lines (at most {MAX_FILE_LINES})"
+    long = []
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            length = (node.end_lineno or node.lineno) - node.lineno + 1
+            if length > MAX_FUNCTION_LINES:
+                long.append(f"{path}:{node.lineno}: {node.name} has {length} lines")
+    assert not long, "\n".join(long)
+
+
+def test_no_tolerance_literals_outside_tolerance_and_limits():
+    """Every tolerance is a named field of Tolerance (or Limits): no float literal
+    below 1e-5 anywhere else in the package."""
+    bad = []
+    for module, path in source_files().items():
+        if path.suffix != ".py" or path.name in ("tolerance.py", "limits.py"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (isinstance(node, ast.Constant) and isinstance(node.value, float)
+                    and 0 < abs(node.value) < 1e-5):
+                bad.append(f"{path}:{node.lineno}: {node.value!r} in {module}")
+    assert not bad, "name these in wfbridge/tolerance.py:\n" + "\n".join(bad)

@@ -9,7 +9,7 @@ from wfbridge import Code
 MANIFEST = json.loads((CORPUS / "manifest.json").read_text())
 
 # codes that need a setting or a file system state no corpus file can carry:
-# each is triggered in tests/core/test_security.py, tests/core/test_reader.py and the other tests named
+# each is triggered by the test named here (checked below)
 ELSEWHERE = {
     Code.CALL_DEPTH: "test_security.test_call_depth_bounded",
     Code.CSH_FAILED: "test_security.test_csh_runs_only_when_allowed",

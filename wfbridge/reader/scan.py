@@ -20,7 +20,8 @@ So the two agree by construction: the fast path only ever handles lines that
 the general code would read without a word, and produces the same numbers
 (float parsing exactly as ``float()``), the same block items and the same
 state per element. ``tests/core/test_fastpath.py`` and
-``tests/properties/test_fastpath_properties.py`` check it on the corpus, on generated and bad input and with Hypothesis property tests. See
+``tests/properties/test_fastpath_properties.py`` check it on the corpus, on
+generated and bad input and with Hypothesis property tests. See
 ``docs/performance.md`` for the design, the measurements and the limits.
 
 Two scanners with one interface:

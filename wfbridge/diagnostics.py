@@ -100,6 +100,8 @@ class Code(enum.IntEnum):
     MESH_CLEAN_STEP = 603
     MESH_NOT_MANIFOLD = 604
     MESH_WRITE_FAILED = 605
+    RENDER_FAILED = 606
+    RENDER_EMPTY = 607
 
     # 8xx files, call, csh, limits
     CALL_OUTSIDE_ROOT = 801

@@ -38,6 +38,10 @@ class Limits:
         min_relative_space: the finest ``cspace`` length, relative to the diagonal.
         min_relative_chord: the finest ``curv`` distance, relative to the diagonal.
         min_angle: the finest ``curv`` angle, in degrees.
+        max_picture_side: the largest width or height of a rendered picture, pixels.
+        domain_samples: points per curv2 piece drawn in a trim diagram.
+        max_report_diagnostics: diagnostics listed per file in an HTML batch report
+            (the rest are counted).
     """
 
     # -- core: reader, call, audit
@@ -67,6 +71,11 @@ class Limits:
     max_mtl_bytes: int = 64 << 20
 
     # -- command line and batch (wfbridge.cli, converters.batch)
+
+    # -- pictures (converters.render, converters.domain, converters.htmlreport)
+    max_picture_side: int = 8192
+    domain_samples: int = 65
+    max_report_diagnostics: int = 500
 
 
 DEFAULT_LIMITS = Limits()

@@ -28,6 +28,9 @@ class Tolerance:
         merge: default merge resolution for sewing when no ``mg`` gives one.
         convexity: relative turn (cross product over the largest one) below which a
             polygon corner still counts as convex.
+        render_deflection: linear deflection of the meshes pictures are made from
+            (CAD files meshed by BRepMesh), relative to the shape's diagonal.
+        render_angle: their angular deflection, in radians.
     """
 
     # -- core: reader, audit
@@ -42,6 +45,10 @@ class Tolerance:
     merge: float = 1e-6
 
     # -- mesh (converters.tessellate, converters.meshlab, converters.manifold)
+
+    # -- pictures (converters.render, converters.domain, converters.htmlreport)
+    render_deflection: float = 1e-3
+    render_angle: float = 0.5
 
 
 DEFAULT = Tolerance()

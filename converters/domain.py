@@ -219,15 +219,17 @@ def _gaps(pic: LoopPicture, eps: float) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 def _outside(pic: LoopPicture, rng, eps: float) -> list[np.ndarray]:
+    """Per piece that leaves the range, its point farthest outside."""
     s0, s1, t0, t1 = rng
+    lo = np.array([min(s0, s1), min(t0, t1)])
+    hi = np.array([max(s0, s1), max(t0, t1)])
     out = []
     for p in pic.pieces:
         if p is None:
             continue
-        bad = ((p[:, 0] < min(s0, s1) - eps) | (p[:, 0] > max(s0, s1) + eps)
-               | (p[:, 1] < min(t0, t1) - eps) | (p[:, 1] > max(t0, t1) + eps))
-        if bad.any():
-            out.append(p[int(np.argmax(bad))])
+        far = np.maximum(lo - p, p - hi).max(axis=1)
+        if (far > eps).any():
+            out.append(p[int(np.argmax(far))])
     return out
 
 
@@ -437,7 +439,8 @@ def _panel_svg(panel: _Panel, y0: float, eps: float, first: int) -> tuple[list[s
     trims = [p for p in panel.loops if p.kind == "trim"]
     fill = "#ffffff" if trims else "#dbe6f7"
     out.append(f'<rect class="range" x="{rx0:.2f}" y="{ry0:.2f}" width="{rx1 - rx0:.2f}" '
-               f'height="{ry1 - ry0:.2f}" fill="{fill}" fill-opacity="0.6" stroke="#555" '
+               f'height="{ry1 - ry0:.2f}" data-range="{s0!r} {s1!r} {t0!r} {t1!r}" '
+               f'fill="{fill}" fill-opacity="0.6" stroke="#555" '
                f'stroke-width="1"><title>parameter range {s0:g}..{s1:g} x {t0:g}..{t1:g}'
                "</title></rect>")
     for label, x, y, anchor in ((f"{s0:g}", rx0, ry1 + 14, "middle"),

@@ -48,7 +48,8 @@ text-align:left;vertical-align:top} th{background:#eef1f5}
 tr.failed td.status,span.failed{color:#b00;font-weight:bold} tr.ok td.status,span.ok{color:#070}
 tr.skipped td.status,span.skipped{color:#777} .controls{margin:.6em 0}
 .controls input,.controls select{font:inherit;padding:2px 4px;margin-right:1em}
-.thumbs{display:flex;gap:1em} figure{margin:0;width:240px} figcaption{font-size:.85em;color:#555}
+.thumbs{display:flex;gap:1em;align-items:flex-start} figure{margin:0;width:240px}
+figure p{margin:0} figcaption{font-size:.85em;color:#555}
 .note{color:#777;font-style:italic} .error{color:#b00} .warning{color:#a60} .fix{color:#067}
 section.file{border-top:1px solid #ddd;margin-top:1em}
 """
@@ -215,10 +216,27 @@ def _thumbs(o: dict, thumbnails: bool, size) -> list[tuple[str, bytes | None, st
     return out
 
 
-def _row(k: int, o: dict) -> str:
+def _base(outcomes: list[dict]) -> str:
+    """The folder all inputs share (names are shown relative to it), or ''."""
+    names = [os.path.abspath(str(o["input"])) for o in outcomes if o.get("input")]
+    if not names:
+        return ""
+    try:
+        base = os.path.commonpath([os.path.dirname(n) for n in names])
+    except ValueError:  # different drives
+        return ""
+    return base if base != os.path.sep else ""
+
+
+def _name(o: dict, base: str) -> str:
+    name = str(o.get("input", ""))
+    return os.path.relpath(os.path.abspath(name), base) if base and name else name
+
+
+def _row(k: int, o: dict, base: str = "") -> str:
     c = _counts(o)
     status = str(o.get("status", ""))
-    name = str(o.get("input", ""))
+    name = _name(o, base)
     msg = (o.get("error") or "").splitlines()[0][:160] if o.get("error") else ""
     text = " ".join([name, status, msg] + [str(d.get("message", ""))
                                            for d in o.get("diagnostics") or []]).lower()
@@ -226,7 +244,8 @@ def _row(k: int, o: dict) -> str:
     code = o.get("code")
     cells = [
         f'<td class="num">{k}</td>',
-        f'<td><a href="#file-{k}">{escape(name)}</a></td>',
+        f'<td><a href="#file-{k}" title="{escape(str(o.get("input", "")))}">'
+        f"{escape(name)}</a></td>",
         f'<td class="status">{escape(status)}</td>',
         f'<td class="num" data-v="{secs if secs is not None else ""}">'
         f'{"" if secs is None else f"{float(secs):.3f}"}</td>',
@@ -290,9 +309,9 @@ def _details(details: dict) -> str:
     return "".join(out)
 
 
-def _section(k: int, o: dict, thumbs, limits: Limits) -> str:
+def _section(k: int, o: dict, thumbs, limits: Limits, base: str = "") -> str:
     status = escape(str(o.get("status", "")))
-    out = [f'<section class="file" id="file-{k}"><h2>{k}. {escape(str(o.get("input", "")))} '
+    out = [f'<section class="file" id="file-{k}"><h2>{k}. {escape(_name(o, base))} '
            f'<span class="{status}">{status}</span></h2>',
            f'<p>output: {escape(str(o.get("output") or "none"))}; '
            f'{float(o.get("seconds") or 0):.3f} s</p>']
@@ -321,11 +340,12 @@ def html_text(results, *, thumbnails: bool = True, title: str | None = None,
     outcomes, head = outcomes_of(results)
     title = title or (f"wfbridge batch: {head['job']}" if head.get("job") else "wfbridge batch")
     rows, sections, nthumb = [], [], 0
+    base = _base(outcomes)
     for k, o in enumerate(outcomes, start=1):
         thumbs = _thumbs(o, thumbnails, size)
         nthumb += sum(1 for _, data, _ in thumbs if data is not None)
-        rows.append(_row(k, o))
-        sections.append(_section(k, o, thumbs, limits))
+        rows.append(_row(k, o, base))
+        sections.append(_section(k, o, thumbs, limits, base))
     totals = {s: sum(1 for o in outcomes if o.get("status") == s)
               for s in ("ok", "failed", "skipped")}
     info = ", ".join(f"{v} {s}" for s, v in totals.items())
@@ -340,7 +360,8 @@ def html_text(results, *, thumbnails: bool = True, title: str | None = None,
         "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; "
         "img-src data:; style-src 'unsafe-inline'; script-src 'unsafe-inline'\">"
         f"<title>{escape(title)}</title><style>{_CSS}</style></head><body>"
-        f"<h1>{escape(title)}</h1><p>{len(outcomes)} file(s): {info}{extra}</p>"
+        f"<h1>{escape(title)}</h1><p>{len(outcomes)} file(s): {info}{extra}"
+        f"{f' (names relative to {escape(base)})' if base else ''}</p>"
         '<div class="controls"><label>filter <input id="q" type="search" '
         'placeholder="file or message"></label><label>status <select id="status">'
         f'<option value="">all</option>{options}</select></label>'

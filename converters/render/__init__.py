@@ -3,7 +3,7 @@
 Public API::
 
     render(path_or_doc, out_png, *, view="iso", size=(800, 600), background=(1, 1, 1),
-           up="auto", edges=True, report=None) -> RenderSummary
+           up="auto", edges=True, wireframe=False, report=None) -> RenderSummary
     render_array(path_or_doc, *, ...) -> (height, width, 3) uint8
     VIEWS                                     # iso, front, right, back, left, top, bottom
     Scene, scene_of_document, scene_of_file   # what is drawn (numpy)
@@ -81,7 +81,7 @@ def _scene(source, report: Report, tol: Tolerance) -> tuple[Scene, str]:
     return scene_of_document(source, report), getattr(source, "path", None) or "<document>"
 
 
-def _draw(scene: Scene, *, view, size, background, up: str, edges: bool):
+def _draw(scene: Scene, *, view, size, background, up: str, edges: bool, wireframe: bool):
     """(pixels, backend class name) of a scene."""
     import vtk
 
@@ -93,7 +93,7 @@ def _draw(scene: Scene, *, view, size, background, up: str, edges: bool):
         ren = vtk.vtkRenderer()
         ren.SetBackground(*background)
         rw.AddRenderer(ren)
-        for actor in scene_actors(scene, edges=edges):
+        for actor in scene_actors(scene, edges=edges, wireframe=wireframe):
             ren.AddActor(actor)
         direction, viewup = camera_frame(view, up)
         _lights(ren)
@@ -119,14 +119,17 @@ def _lights(renderer) -> None:
 
 
 def render_array(path_or_doc, *, view="iso", size=(800, 600), background=(1, 1, 1),
-                 up: str = "auto", edges: bool = True, report: Report | None = None,
-                 tol: Tolerance = DEFAULT, limits: Limits = DEFAULT_LIMITS) -> np.ndarray:
+                 up: str = "auto", edges: bool = True, wireframe: bool = False,
+                 report: Report | None = None, tol: Tolerance = DEFAULT,
+                 limits: Limits = DEFAULT_LIMITS) -> np.ndarray:
     """The picture :func:`render` writes, as a (height, width, 3) uint8 array."""
     return _render(path_or_doc, view=view, size=size, background=background, up=up,
-                   edges=edges, report=report, tol=tol, limits=limits)[0]
+                   edges=edges, wireframe=wireframe, report=report, tol=tol,
+                   limits=limits)[0]
 
 
-def _render(path_or_doc, *, view, size, background, up, edges, report, tol, limits):
+def _render(path_or_doc, *, view, size, background, up, edges, wireframe, report, tol,
+            limits):
     report = report if report is not None else Report()
     w, h, bg = _check_options(size, background, limits)
     if up not in ("auto", "y", "z"):
@@ -143,13 +146,14 @@ def _render(path_or_doc, *, view, size, background, up, edges, report, tol, limi
                          "lines or points that could be tessellated)", Location(name),
                          cls=ConversionError)
     pixels, backend = _draw(scene, view=view, size=(w, h), background=bg,
-                            up=scene.up if up == "auto" else up, edges=edges)
+                            up=scene.up if up == "auto" else up, edges=edges,
+                            wireframe=wireframe)
     return pixels, backend, scene, report
 
 
 def render(path_or_doc, out_png: str | os.PathLike, *, view="iso", size=(800, 600),
            background=(1, 1, 1), up: str = "auto", edges: bool = True,
-           report: Report | None = None, tol: Tolerance = DEFAULT,
+           wireframe: bool = False, report: Report | None = None, tol: Tolerance = DEFAULT,
            limits: Limits = DEFAULT_LIMITS) -> RenderSummary:
     """Render a model to a PNG, offscreen, fitted to its bounding box.
 
@@ -164,6 +168,7 @@ def render(path_or_doc, out_png: str | os.PathLike, *, view="iso", size=(800, 60
         up: ``"y"`` or ``"z"``, the axis drawn upwards; ``"auto"``: y for OBJ and mesh
             files (the Wavefront convention), z for CAD files.
         edges: draw boundary edges (red: holes, cracks) and feature edges.
+        wireframe: draw every triangle's edges (to show a tessellation).
         report: receives the diagnostics of reading and tessellating.
 
     Raises:
@@ -175,7 +180,7 @@ def render(path_or_doc, out_png: str | os.PathLike, *, view="iso", size=(800, 60
     """
     pixels, backend, scene, report = _render(
         path_or_doc, view=view, size=size, background=background, up=up, edges=edges,
-        report=report, tol=tol, limits=limits)
+        wireframe=wireframe, report=report, tol=tol, limits=limits)
     write_png(pixels, out_png)
     return RenderSummary(os.fspath(out_png), pixels.shape[1], pixels.shape[0],
                          len(scene.triangles), len(scene.lines), backend, report)

@@ -161,10 +161,11 @@ def _colour_array(colours: np.ndarray):
     return arr
 
 
-def scene_actors(scene, *, edges: bool = True) -> list:
+def scene_actors(scene, *, edges: bool = True, wireframe: bool = False) -> list:
     """VTK actors of a :class:`Scene`: flat-shaded triangles coloured per triangle,
     and (with ``edges``) their boundary edges in red and feature edges (over 30
-    degrees) in dark grey; polylines and points in their colours."""
+    degrees) in dark grey; with ``wireframe`` every triangle edge too; polylines and
+    points in their colours."""
     import vtk
 
     actors = []
@@ -184,6 +185,10 @@ def scene_actors(scene, *, edges: bool = True) -> list:
         prop.SetDiffuse(0.8)
         prop.SetSpecular(0.0)
         prop.BackfaceCullingOff()
+        if wireframe:
+            prop.EdgeVisibilityOn()
+            prop.SetEdgeColor(0.25, 0.27, 0.32)
+            prop.SetLineWidth(0.6)
         actors.append(actor)
         if edges:
             actors.extend(_edge_actors(pd))

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from typing import Any
 from html import escape
 
 import numpy as np
@@ -161,7 +162,7 @@ class _Panel:
     """One surface: its loops as drawn, its special points, and its diagnostics."""
 
     index: int
-    surface: object
+    surface: Any
     loops: list
     sp: list                   # (u, v, label)
     sp_out: list               # (u, v) of surface special points outside the range
@@ -492,11 +493,11 @@ def domain_svg_text(doc, *, surface=None, report: Report | None = None,
     for panel in panels:
         for line in _surface_lines(panel.surface, doc.curves2d):
             by_line.setdefault(line, panel)
-    loose = []
+    loose: list[Diagnostic] = []
     for d in diags:
-        panel = by_line.get(d.location.line) if d.location.line else None
-        if panel is not None:
-            panel.markers.append(d)
+        owner = by_line.get(d.location.line) if d.location.line else None
+        if owner is not None:
+            owner.markers.append(d)
         elif surface is None:
             loose.append(d)
     name = escape(os.path.basename(doc.path) if doc.path else "<document>")

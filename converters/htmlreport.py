@@ -202,7 +202,7 @@ def _png_bytes(source, size) -> tuple[bytes | None, str]:
 
 def _thumbs(o: dict, thumbnails: bool, size) -> list[tuple[str, bytes | None, str]]:
     given = o.get("thumbnails") or {}
-    out = []
+    out: list[tuple[str, bytes | None, str]] = []
     for label, key, fallback in (("before", "before", o.get("input")),
                                  ("after", "after", o.get("output"))):
         src = given.get(key)

@@ -117,7 +117,7 @@ def scene_of_document(doc, report: Report | None = None) -> Scene:
     corner_v = f.corners[:, 0][fan] if len(fan) else np.zeros((0, 3), dtype=np.int64)
     tri_face = np.searchsorted(f.offsets, fan[:, 0], side="right") - 1 if len(fan) else \
         np.zeros(0, dtype=np.int64)
-    good = ((corner_v >= 0) & (corner_v < len(pts))).all(axis=1)
+    good: np.ndarray = np.asarray(((corner_v >= 0) & (corner_v < len(pts))).all(axis=1))
     good[good] = np.isfinite(pts[corner_v[good]]).all(axis=(1, 2))
     corner_v, tri_face = corner_v[good], tri_face[good]
     scene = Scene(points=pts, triangles=corner_v.astype(np.int64),

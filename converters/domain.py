@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Any
 from html import escape
+from typing import Any
 
 import numpy as np
 
@@ -166,7 +166,8 @@ class _Panel:
     loops: list
     sp: list                   # (u, v, label)
     sp_out: list               # (u, v) of surface special points outside the range
-    markers: list = field(default_factory=list)     # (diagnostic, (u, v) or None, extra)
+    markers: list = field(default_factory=list)     # diagnostics drawn on this panel
+    cons: list = field(default_factory=list)        # (line, (k, 2) samples) of its con
 
 
 def _surface_lines(surf, curves2d: list) -> set[int]:
@@ -234,6 +235,27 @@ def _outside(pic: LoopPicture, rng, eps: float) -> list[np.ndarray]:
     return out
 
 
+def _cons(doc, index: int, limits: Limits) -> list:
+    """The curves along which ``con`` statements join surface ``index`` to another."""
+    out = []
+    curves2d = doc.curves2d
+    for con in doc.connections:
+        for surf, q0, q1, curve in ((con.surf1, con.q0_1, con.q1_1, con.curve1),
+                                    (con.surf2, con.q0_2, con.q1_2, con.curve2)):
+            if surf != index or not 0 <= curve < len(curves2d):
+                continue
+            try:
+                geom = curves2d[curve].geometry()
+                lo, hi = geom.range
+                u0, u1 = float(np.clip(q0, lo, hi)), float(np.clip(q1, lo, hi))
+                pts = np.asarray(geom.evaluate(_params(geom, u0, u1, limits)))[:, :2]
+            except (WfbridgeError, ValueError, IndexError, ZeroDivisionError):
+                continue
+            if np.isfinite(pts).all():
+                out.append((con.location.line, pts))
+    return out
+
+
 def _place(d: Diagnostic, panel: _Panel, used: dict, eps: float):
     """(u, v) and an optional dashed segment for a diagnostic of this surface, or None."""
     line = d.location.line
@@ -243,6 +265,9 @@ def _place(d: Diagnostic, panel: _Panel, used: dict, eps: float):
     if d.code == Code.SP_OUTSIDE_RANGE and panel.sp_out:
         u, v = panel.sp_out[min(nth, len(panel.sp_out) - 1)]
         return np.array([u, v]), None
+    cons = [pts for ln, pts in panel.cons if ln == line]
+    if cons:                       # a con that does not meet: the middle of its curve
+        return cons[0][len(cons[0]) // 2], None
     if not loops:
         return None, None
     pic = loops[0]
@@ -406,7 +431,7 @@ def _build_panels(doc, which, limits: Limits) -> list[_Panel]:
             pics.append(evaluate_loop(loop, curves2d, kind=loop.kind,
                                       number=counts[loop.kind], limits=limits))
         sp, sp_out = _special_points(doc, surf, pics)
-        panels.append(_Panel(i, surf, pics, sp, sp_out))
+        panels.append(_Panel(i, surf, pics, sp, sp_out, cons=_cons(doc, i, limits)))
     return panels
 
 
@@ -414,6 +439,7 @@ def _extent(panel: _Panel) -> tuple[np.ndarray, np.ndarray]:
     s0, s1, t0, t1 = panel.surface.range
     pts = [np.array([[s0, t0], [s1, t1]], dtype=float)]
     pts += [p.points() for p in panel.loops]
+    pts += [c for _, c in panel.cons]
     if panel.sp:
         pts.append(np.array([[u, v] for u, v, _ in panel.sp]))
     allp = np.vstack([p for p in pts if len(p)])
@@ -455,6 +481,10 @@ def _panel_svg(panel: _Panel, y0: float, eps: float, first: int) -> tuple[list[s
             out.append(_loop_path(pic, fr, eps, sid))
     for pic in panel.loops:
         out.extend(_arrows(pic, fr))
+    for line, pts in panel.cons:
+        out.append(f'<path class="con" d="M{fr.path(pts[:1])} L{fr.path(pts[1:])}" '
+                   'fill="none" stroke="#888" stroke-width="3" stroke-dasharray="2 3">'
+                   f"<title>con (line {line})</title></path>")
     for u, v, label in panel.sp:
         x, y = fr.xy((u, v))
         out.append(f'<circle class="sp" cx="{x:.2f}" cy="{y:.2f}" r="4" '
@@ -492,6 +522,8 @@ def domain_svg_text(doc, *, surface=None, report: Report | None = None,
     by_line: dict[int, _Panel] = {}
     for panel in panels:
         for line in _surface_lines(panel.surface, doc.curves2d):
+            by_line.setdefault(line, panel)
+        for line, _ in panel.cons:
             by_line.setdefault(line, panel)
     loose: list[Diagnostic] = []
     for d in diags:

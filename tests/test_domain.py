@@ -190,3 +190,18 @@ def test_report_receives_what_is_drawn():
     domain_svg_text(str(DIAG / "410-sp-outside-range.obj"), report=rep)
     assert {int(c) for c in rep.codes()} == {410}
     assert len(rep) == 2
+
+
+def test_con_mismatch_is_marked_on_the_seam():
+    path = DIAG / "407-con-mismatch.obj"
+    root = _svg(path)
+    (g,) = _markers(root)
+    assert g.get("data-code") == "407"
+    doc = wfbridge.read_lenient(str(path))[0]
+    con = doc.connections[0]
+    seam = doc.curves2d[con.curve1].evaluate(np.linspace(con.q0_1, con.q1_1, 2001))[:, :2]
+    sid = f"s{con.surf1 + 1}"
+    pix = np.array([_to_pixels(root, sid, uv) for uv in seam])
+    assert np.linalg.norm(pix - np.array(_marker_xy(g)), axis=1).min() < 1.0
+    cons = [p for p in root.iter(NS + "path") if "con" in _classes(p)]
+    assert len(cons) == 2                       # the seam on each of the two surfaces

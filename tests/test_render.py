@@ -166,3 +166,28 @@ def test_unknown_extension_and_bad_options(tmp_path):
         with pytest.raises(ValueError):
             render(SPEC / "cube.obj", tmp_path / "x.png", **kw)
     assert not (tmp_path / "x.png").exists()
+
+
+def test_command_line(tmp_path, capsys):
+    from argparse import Namespace
+
+    from wfbridge.converters.render.cli import main_render
+
+    png = tmp_path / "cube.png"
+    assert main_render(Namespace(rest=[str(SPEC / "cube-materials.obj"), str(png),
+                                       "--view", "front", "--size", "200x100",
+                                       "--background", "#000000"])) == 0
+    img = read_png(png)
+    assert img.shape[:2] == (100, 200) and tuple(img[0, 0, :3]) == (0, 0, 0)
+    assert _share_of_colour(img, KD["red"]) > 0.2
+    assert "cube.png: 200x100" in capsys.readouterr().out
+    svg = tmp_path / "gap.svg"
+    assert main_render(Namespace(rest=[str(ROOT / "corpus" / "diagnostics" /
+                                           "402-loop-gap.obj"), str(svg)])) == 0
+    assert svg.read_text().startswith("<svg") and "LOOP_GAP(402)" in capsys.readouterr().err
+    assert main_render(Namespace(rest=[str(SPEC / "cube.obj"), str(png), "--size", "big"])) == 2
+    assert main_render(Namespace(rest=[str(tmp_path / "missing.obj"), str(png)])) == 2
+    empty = tmp_path / "empty.obj"
+    empty.write_text("v 0 0 0\n")
+    assert main_render(Namespace(rest=[str(empty), str(tmp_path / "e.png")])) == 1
+    assert not (tmp_path / "e.png").exists()

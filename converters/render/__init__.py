@@ -7,6 +7,9 @@ Public API::
     render_array(path_or_doc, *, ...) -> (height, width, 3) uint8
     VIEWS                                     # iso, front, right, back, left, top, bottom
     Scene, scene_of_document, scene_of_file   # what is drawn (numpy)
+    write_png(pixels, path), read_png(path)   # PNG through VTK, written atomically
+
+``wfbridge render`` is :func:`wfbridge.converters.render.cli.main_render`.
 
 OBJ documents are tessellated as the file asks (``converters.tessellate``), with
 ``Kd`` colours from the ``.mtl`` libraries; CAD files are read with OCP and meshed
@@ -35,10 +38,12 @@ __all__ = [
     "VIEWS",
     "RenderSummary",
     "Scene",
+    "read_png",
     "render",
     "render_array",
     "scene_of_document",
     "scene_of_file",
+    "write_png",
 ]
 
 

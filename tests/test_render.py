@@ -191,3 +191,14 @@ def test_command_line(tmp_path, capsys):
     empty.write_text("v 0 0 0\n")
     assert main_render(Namespace(rest=[str(empty), str(tmp_path / "e.png")])) == 1
     assert not (tmp_path / "e.png").exists()
+
+
+def test_vertex_colours_colour_their_triangles(tmp_path):
+    path = tmp_path / "colours.obj"
+    path.write_text("v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 1 1 0 0 0 1\nv 0 1 0 1 1 0\n"
+                    "f 1 2 3 4\n")
+    doc = wfbridge.read(str(path))
+    img = render_array(path, view="front", size=(200, 200))
+    # the quad is fanned into (1 2 3) and (1 3 4), each the mean of its corners
+    for tri in ([0, 1, 2], [0, 2, 3]):
+        assert _share_of_colour(img, doc.v_color[tri].mean(axis=0)) > 0.15

@@ -72,13 +72,18 @@ class Scene:
 
 
 def _fan(sizes: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """(t, 3) corner numbers of a fan over each polygon (triangles stay as they are)."""
-    out = []
-    for k in np.nonzero(sizes >= 3)[0].tolist():
-        o, n = int(offsets[k]), int(sizes[k])
-        j = np.arange(1, n - 1)
-        out.append(np.stack([np.full(n - 2, o), o + j, o + j + 1], axis=1))
-    return np.vstack(out) if out else np.zeros((0, 3), dtype=np.int64)
+    """(t, 3) corner numbers of a fan over each polygon (vectorised; triangles stay as
+    they are, polygons of fewer than three corners give none)."""
+    sizes = np.asarray(sizes, dtype=np.int64)
+    per = np.maximum(sizes - 2, 0)
+    total = int(per.sum())
+    if not total:
+        return np.zeros((0, 3), dtype=np.int64)
+    first = np.repeat(np.asarray(offsets[:-1], dtype=np.int64), per)
+    # j = 1 .. n-2 within each polygon
+    starts = np.cumsum(per) - per
+    j = np.arange(total, dtype=np.int64) - np.repeat(starts, per) + 1
+    return np.stack([first, first + j, first + j + 1], axis=1)
 
 
 def _triangle_colours(mesh, tri_face: np.ndarray, corner_v: np.ndarray,

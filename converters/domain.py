@@ -14,9 +14,7 @@ one ``<g class="diagnostic">`` marker per located diagnostic of the lenient read
 and of :func:`wfbridge.check`, drawn where it applies (the gap of a 402, the end
 of a loop that does not close, the crossing of a 409, the first point outside
 the range of a 403, the out-of-range point of a 410, ...), with the code and the
-message in its ``<title>``. Diagnostics that have no place in (u, v) are markers in
-the strip above their surface, or above the first panel when they belong to no
-surface.
+message in its ``<title>``; those with no place in (u, v) in a strip above.
 """
 
 from __future__ import annotations
@@ -444,6 +442,8 @@ def _extent(panel: _Panel) -> tuple[np.ndarray, np.ndarray]:
         pts.append(np.array([[u, v] for u, v, _ in panel.sp]))
     allp = np.vstack([p for p in pts if len(p)])
     allp = allp[np.isfinite(allp).all(axis=1)]
+    if not len(allp):
+        allp = np.array([[0.0, 0.0], [1.0, 1.0]])
     return allp.min(axis=0), allp.max(axis=0)
 
 

@@ -263,6 +263,8 @@ def scene_of_file(path: str | os.PathLike, report: Report | None = None, *,
     if ext == ".obj":
         doc, rep = wfbridge.read_lenient(p)
         report.extend(rep)
+        if doc.legacy:  # 2.11 bzp, bsp, cdp, cdc: drawn as their 3.0 form
+            wfbridge.upgrade(doc, report)
         return scene_of_document(doc, report)
     if ext in CAD_EXTENSIONS:
         require("OCP", "cad")

@@ -202,14 +202,14 @@ def main(argv=None) -> int:
     ns = ap.parse_args(argv)
     if ns.list:
         for name, func in PICTURES.items():
-            print(f"{name}: {func.__name__}")
+            sys.stdout.write(f"{name}: {func.__name__}\n")
         return 0
     out = Path(ns.out)
     out.mkdir(parents=True, exist_ok=True)
     for name in ns.only or PICTURES:
         with tempfile.TemporaryDirectory() as tmp:
             what = PICTURES[name](out / name, Path(tmp))
-        print(f"{out / name}: {what}")
+        sys.stdout.write(f"{out / name}: {what}\n")
     return 0
 
 

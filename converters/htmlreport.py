@@ -2,8 +2,8 @@
 
 Public API::
 
-    html_report(results, out_html, *, thumbnails=True, title=None) -> HtmlSummary
-    html_text(results, *, thumbnails=True, title=None) -> (text, HtmlSummary)
+    html_report(results, out_html, *, thumbnails=True, trim_diagrams=True, title=None)
+    html_text(results, *, thumbnails=True, trim_diagrams=True, title=None) -> (text, summary)
 
 ``results`` is a :class:`converters.batch.BatchResult`, its ``as_dict()`` (the JSON
 report ``--report`` writes, or the path of that file), or a list of per-file outcome
@@ -12,6 +12,7 @@ dicts as ``run_one`` makes them (``input``, ``output``, ``status``, ``error``,
 ``thumbnails``: ``{"before": PNG path or bytes, "after": ...}``; with
 ``thumbnails=True`` the missing ones are rendered from ``input`` and ``output``
 (:func:`converters.render.render_array`; a file that cannot be drawn gets a note).
+An OBJ input with trimming diagnostics (4xx) also gets its trim diagram inline.
 
 The page needs no server and no network: CSS, script and pictures are inline
 (``data:`` URIs), and its Content-Security-Policy forbids loading anything else.
@@ -309,7 +310,25 @@ def _details(details: dict) -> str:
     return "".join(out)
 
 
-def _section(k: int, o: dict, thumbs, limits: Limits, base: str = "") -> str:
+def _trim_diagram(o: dict, k: int) -> str:
+    """The inline SVG trim diagram of an OBJ input with trimming diagnostics (4xx), or ''."""
+    name = str(o.get("input") or "")
+    codes = [int(d.get("code") or 0) for d in o.get("diagnostics") or []]
+    if not name.lower().endswith(".obj") or not any(400 <= c < 500 for c in codes):
+        return ""
+    from .domain import domain_svg_text
+
+    try:
+        svg, _ = domain_svg_text(name)
+    except (WfbridgeError, ValueError, OSError) as exc:
+        return f'<p class="note">no trim diagram ({escape(str(exc)[:200])})</p>'
+    svg = svg.replace(' id="', f' id="file-{k}-')   # ids stay unique on the page
+    return ('<details class="trim" open><summary>trim diagram (hover a marker for its '
+            f"diagnostic)</summary>{svg}</details>")
+
+
+def _section(k: int, o: dict, thumbs, limits: Limits, base: str = "",
+             trims: bool = True) -> str:
     status = escape(str(o.get("status", "")))
     out = [f'<section class="file" id="file-{k}"><h2>{k}. {escape(_name(o, base))} '
            f'<span class="{status}">{status}</span></h2>',
@@ -329,12 +348,15 @@ def _section(k: int, o: dict, thumbs, limits: Limits, base: str = "") -> str:
                            f"({escape(note)})</p></figure>")
         out.append("</div>")
     out.append(_diag_table(list(o.get("diagnostics") or []), limits))
+    if trims:
+        out.append(_trim_diagram(o, k))
     out.append(_details(o.get("details") or {}))
     out.append("</section>")
     return "".join(out)
 
 
-def html_text(results, *, thumbnails: bool = True, title: str | None = None,
+def html_text(results, *, thumbnails: bool = True, trim_diagrams: bool = True,
+              title: str | None = None,
               size=THUMBNAIL_SIZE, limits: Limits = DEFAULT_LIMITS) -> tuple[str, HtmlSummary]:
     """The page as text (see :func:`html_report`)."""
     outcomes, head = outcomes_of(results)
@@ -345,7 +367,7 @@ def html_text(results, *, thumbnails: bool = True, title: str | None = None,
         thumbs = _thumbs(o, thumbnails, size)
         nthumb += sum(1 for _, data, _ in thumbs if data is not None)
         rows.append(_row(k, o, base))
-        sections.append(_section(k, o, thumbs, limits, base))
+        sections.append(_section(k, o, thumbs, limits, base, trim_diagrams))
     totals = {s: sum(1 for o in outcomes if o.get("status") == s)
               for s in ("ok", "failed", "skipped")}
     info = ", ".join(f"{v} {s}" for s, v in totals.items())
@@ -373,6 +395,7 @@ def html_text(results, *, thumbnails: bool = True, title: str | None = None,
 
 
 def html_report(results, out_html: str | os.PathLike, *, thumbnails: bool = True,
+                trim_diagrams: bool = True,
                 title: str | None = None, size=THUMBNAIL_SIZE,
                 limits: Limits = DEFAULT_LIMITS) -> HtmlSummary:
     """Write the batch page, atomically.
@@ -383,10 +406,13 @@ def html_report(results, out_html: str | os.PathLike, *, thumbnails: bool = True
         out_html: the page.
         thumbnails: render the before (``input``) and after (``output``) pictures an
             outcome does not carry (``outcome["thumbnails"]``); False: only those given.
+        trim_diagrams: an OBJ input with trimming diagnostics (4xx) gets its trim
+            diagram (``converters.domain``) inline, markers and all.
         title: the page's heading (default: the job).
         size: thumbnail (width, height) in pixels.
     """
-    page, summary = html_text(results, thumbnails=thumbnails, title=title, size=size,
+    page, summary = html_text(results, thumbnails=thumbnails, trim_diagrams=trim_diagrams,
+                              title=title, size=size,
                               limits=limits)
     with atomic_open(out_html, "w", encoding="utf-8") as fh:
         fh.write(page)

@@ -291,3 +291,32 @@ def test_sorted_filtered_view_from_the_address(browser, tmp_path):
     assert browser.js(ORDER)[0] == "2"
     assert browser.js(VISIBLE) == ["2"]
     assert "1 of 4 shown" in browser.js("document.getElementById('shown').textContent")
+
+
+def test_failed_trim_gets_its_diagram_inline(tmp_path):
+    gap = tmp_path / "gap.obj"
+    shutil.copy(DIAG / "402-loop-gap.obj", gap)
+    o = _outcome(str(gap), "failed", 0.1, [(21, "error", 402, "LOOP_GAP", "trim: gap")],
+                 code=402)
+    text, _ = html_text([o, OUTCOMES[0]], thumbnails=False)
+    assert text.count("<svg") == 1 and text.count('class="diagnostic error"') == 1
+    ids = [m.split('"')[1] for m in text.split(' id="')[1:]]
+    assert len(ids) == len(set(ids))
+    assert "<svg" not in html_text([o], thumbnails=False, trim_diagrams=False)[0]
+
+
+def test_trim_diagram_in_the_browser(browser, tmp_path):
+    gap = tmp_path / "gap.obj"
+    shutil.copy(DIAG / "402-loop-gap.obj", gap)
+    o = _outcome(str(gap), "failed", 0.1, [(21, "error", 402, "LOOP_GAP", "trim: gap")],
+                 code=402)
+    out = tmp_path / "report.html"
+    html_report([o], out, thumbnails=False)
+    _open(browser, out.as_uri())
+    assert browser.errors() == []
+    assert browser.js("document.querySelectorAll('svg path.loop').length") == 1
+    assert "LOOP_GAP(402)" in browser.js(
+        "document.querySelector('svg g.diagnostic title').textContent")
+    # the marker is drawn inside the page (a real box, not collapsed)
+    assert browser.js("document.querySelector('svg g.diagnostic circle')"
+                      ".getBoundingClientRect().width") > 5

@@ -202,3 +202,15 @@ def test_vertex_colours_colour_their_triangles(tmp_path):
     # the quad is fanned into (1 2 3) and (1 3 4), each the mean of its corners
     for tri in ([0, 1, 2], [0, 2, 3]):
         assert _share_of_colour(img, doc.v_color[tri].mean(axis=0)) > 0.15
+
+
+def test_docs_pictures_script_makes_a_picture(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, str(ROOT / "docs" / "make_pictures.py"), "--only",
+                          "render-cube-materials.png", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    img = read_png(tmp_path / "render-cube-materials.png")
+    assert _share_of_colour(img, KD["red"]) > 0.05

@@ -24,6 +24,20 @@ SPEC = ROOT / "corpus" / "spec"
 WHITE = np.array([255, 255, 255])
 
 
+def _offscreen_ok() -> str | None:
+    from wfbridge.converters.render.offscreen import render_window
+
+    try:
+        render_window(8, 8).Finalize()
+    except ConversionError as exc:
+        return str(exc)
+    return None
+
+
+_NO_GL = _offscreen_ok()
+pytestmark = pytest.mark.skipif(_NO_GL is not None, reason=f"no offscreen OpenGL: {_NO_GL}")
+
+
 def _kd_of_mtl(path: Path) -> dict[str, np.ndarray]:
     """Kd of every material, read here from the text (not with converters.mtl)."""
     out, name = {}, None
@@ -121,13 +135,17 @@ def test_document_input_equals_path_input():
     assert np.array_equal(a, b)
 
 
-def test_step_file_keeps_its_colours(tmp_path):
-    pytest.importorskip("OCP", reason="STEP needs OCP (the cad extra)")
+@pytest.mark.parametrize("suffix", [".step", ".brep"])
+def test_cad_file_keeps_its_colours(tmp_path, suffix):
+    pytest.importorskip("OCP", reason="CAD files need OCP (the cad extra)")
     from wfbridge.converters import step
 
-    path = tmp_path / "cube.step"
+    path = tmp_path / f"cube{suffix}"
     step.export(str(SPEC / "cube-materials.obj"), str(path))
     img = render_array(path, size=(300, 300))
+    assert 0.2 < _covered(img).mean() < 0.9
+    if suffix == ".brep":
+        return  # a .brep file carries no colours
     # CAD is z up: iso looks from (+x, -y, +z): right (x = 2, green), bottom
     # (y = 0, purple) and front (z = 2, red)
     for name in ("red", "green", "purple"):

@@ -52,6 +52,10 @@ class Limits:
             evaluates at once (distance tests take half as many point-segment pairs).
         clean_state_passes: passes that give faces added by a clean-up step the state of
             a neighbouring face.
+        max_picture_side: the largest width or height of a rendered picture, pixels.
+        domain_samples: points per curv2 piece drawn in a trim diagram.
+        max_report_diagnostics: diagnostics listed per file in an HTML batch report
+            (the rest are counted).
     """
 
     # -- core: reader, call, audit
@@ -90,6 +94,11 @@ class Limits:
     brep_curve3d_max_segments: int = 200
 
     # -- command line and batch (wfbridge.cli, converters.batch)
+
+    # -- pictures (converters.render, converters.domain, converters.htmlreport)
+    max_picture_side: int = 8192
+    domain_samples: int = 65
+    max_report_diagnostics: int = 500
 
 
 DEFAULT_LIMITS = Limits()

@@ -84,6 +84,12 @@ class Tolerance:
             edge end is welded to that end instead of splitting the edge.
         clean_merge: the default ``merge_close_vertices`` distance of the clean-up,
             relative to the bounding-box diagonal.
+        render_deflection: linear deflection of the meshes pictures are made from
+            (CAD files meshed by BRepMesh), relative to the shape's diagonal.
+        render_angle: their angular deflection, in radians.
+        picture_span: a trim diagram's domain is at least ``picture_span * max(1, |bound|)``
+            wide in each direction.
+        picture_scale: a picture's view is at least ``picture_scale`` times the diagonal.
     """
 
     # -- core: reader, audit
@@ -125,6 +131,12 @@ class Tolerance:
     seam: float = 1e-6
     stitch_snap: float = 0.05
     clean_merge: float = 1e-6
+
+    # -- pictures (converters.render, converters.domain, converters.htmlreport)
+    render_deflection: float = 1e-3
+    render_angle: float = 0.5
+    picture_span: float = 1e-12
+    picture_scale: float = 1e-9
 
 
 DEFAULT = Tolerance()

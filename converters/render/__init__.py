@@ -9,7 +9,7 @@ Public API::
     Scene, scene_of_document, scene_of_file   # what is drawn (numpy)
     write_png(pixels, path), read_png(path)   # PNG through VTK, written atomically
 
-``wfbridge render`` is :func:`wfbridge.converters.render.cli.main_render`.
+``wfbridge render`` is the command :mod:`wfbridge.cli.render`.
 
 OBJ documents are tessellated as the file asks (``converters.tessellate``), with
 ``Kd`` colours from the ``.mtl`` libraries; CAD files are read with OCP and meshed

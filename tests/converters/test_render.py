@@ -187,12 +187,19 @@ def test_unknown_extension_and_bad_options(tmp_path):
 
 
 def test_command_line(tmp_path, capsys):
-    from argparse import Namespace
+    from types import SimpleNamespace as NS
 
-    from wfbridge.converters.render.cli import main_render
+    from wfbridge.cli import main
+    from wfbridge.cli.render import VIEWS as CLI_VIEWS
+    from wfbridge.converters.render.offscreen import VIEWS
+
+    assert set(CLI_VIEWS) == set(VIEWS)
+
+    def main_render(ns):
+        return main(["render", *ns.rest])
 
     png = tmp_path / "cube.png"
-    assert main_render(Namespace(rest=[str(SPEC / "cube-materials.obj"), str(png),
+    assert main_render(NS(rest=[str(SPEC / "cube-materials.obj"), str(png),
                                        "--view", "front", "--size", "200x100",
                                        "--background", "#000000"])) == 0
     img = read_png(png)
@@ -200,14 +207,14 @@ def test_command_line(tmp_path, capsys):
     assert _share_of_colour(img, KD["red"]) > 0.2
     assert "cube.png: 200x100" in capsys.readouterr().out
     svg = tmp_path / "gap.svg"
-    assert main_render(Namespace(rest=[str(ROOT / "corpus" / "diagnostics" /
+    assert main_render(NS(rest=[str(ROOT / "corpus" / "diagnostics" /
                                            "402-loop-gap.obj"), str(svg)])) == 0
     assert svg.read_text().startswith("<svg") and "LOOP_GAP(402)" in capsys.readouterr().err
-    assert main_render(Namespace(rest=[str(SPEC / "cube.obj"), str(png), "--size", "big"])) == 2
-    assert main_render(Namespace(rest=[str(tmp_path / "missing.obj"), str(png)])) == 2
+    assert main_render(NS(rest=[str(SPEC / "cube.obj"), str(png), "--size", "big"])) == 2
+    assert main_render(NS(rest=[str(tmp_path / "missing.obj"), str(png)])) == 2
     empty = tmp_path / "empty.obj"
     empty.write_text("v 0 0 0\n")
-    assert main_render(Namespace(rest=[str(empty), str(tmp_path / "e.png")])) == 1
+    assert main_render(NS(rest=[str(empty), str(tmp_path / "e.png")])) == 1
     assert not (tmp_path / "e.png").exists()
 
 

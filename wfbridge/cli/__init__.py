@@ -1,4 +1,4 @@
-"""Command line: ``wfbridge check|info|upgrade|export|tessellate|clean|batch``.
+"""Command line: ``wfbridge check|info|upgrade|export|tessellate|clean|render|batch``.
 
 One module per verb, each a :class:`~wfbridge.cli.command.Command` added to the
 registry with :func:`~wfbridge.cli.command.register` (ezdxf's pattern).
@@ -19,14 +19,14 @@ from collections.abc import Sequence
 from wfbridge import __version__
 from wfbridge.diagnostics import ObjFileError, WfbridgeError
 
-from . import batch, check, clean, export, info, tessellate, upgrade
+from . import batch, check, clean, export, info, render, tessellate, upgrade
 from .command import EXIT_USAGE, REGISTRY, Command, JobCommand, command_for, register
 
 __all__ = ["REGISTRY", "Command", "JobCommand", "build_parser", "main", "register"]
 
 # the verb modules register themselves on import; this is their order in --help
-_VERBS = (check, info, upgrade, export, tessellate, clean, batch)
-ORDER = ("check", "info", "upgrade", "export", "tessellate", "clean", "batch")
+_VERBS = (check, info, upgrade, export, tessellate, clean, render, batch)
+ORDER = ("check", "info", "upgrade", "export", "tessellate", "clean", "render", "batch")
 
 
 def build_parser() -> argparse.ArgumentParser:

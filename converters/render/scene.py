@@ -135,7 +135,7 @@ def scene_of_document(doc, report: Report | None = None) -> Scene:
         if len(line) >= 2:
             mat = mesh.states[int(mesh.lines.state[k])].material
             scene.lines.append(line)
-            scene.line_colours.append(tuple(kd.get(mat, LINE_COLOUR)))
+            scene.line_colours.append(tuple(kd.get(mat or "", LINE_COLOUR)))
     if len(mesh.points):
         idx = mesh.points.corners[:, 0]
         dots = pts[idx[(idx >= 0) & (idx < len(pts))]]

@@ -71,9 +71,10 @@ def side_by_side(*images: np.ndarray, gap: int = 16) -> np.ndarray:
 
 
 def messy_cube() -> str:
-    """The broken cube of tests/test_mesh_clean.py (one source for the test and the picture)."""
-    sys.path.insert(0, str(ROOT / "tests"))
-    from test_mesh_clean import messy_cube_text
+    """The broken cube of tests/converters/test_meshlab.py (one source for the test and
+    the picture)."""
+    sys.path.insert(0, str(ROOT))
+    from tests.converters.test_meshlab import messy_cube_text
 
     return messy_cube_text()
 
@@ -107,7 +108,7 @@ def mesh_clean(out: Path, tmp: Path) -> str:
     clean(str(before), str(after))
     imgs = [render_array(p, size=(420, 360), view=(35, 30)) for p in (before, after)]
     _write(side_by_side(*imgs), out)
-    return "tests/test_mesh_clean.py messy cube: before | after clean() (boundary edges red)"
+    return "tests/converters/test_meshlab.py messy cube: before | after clean() (boundary edges red)"
 
 
 def step_trimmed(out: Path, tmp: Path) -> str:

@@ -28,6 +28,9 @@ class Tolerance:
         merge: default merge resolution for sewing when no ``mg`` gives one.
         convexity: relative turn (cross product over the largest one) below which a
             polygon corner still counts as convex.
+        import_approx: 3D tolerance (model units) of ``GeomConvert_ApproxSurface`` when
+            the CAD import approximates a surface with no exact NURBS form (only with
+            ``approximate=True`` and no ``tolerance`` given).
     """
 
     # -- core: reader, audit
@@ -42,6 +45,9 @@ class Tolerance:
     merge: float = 1e-6
 
     # -- mesh (converters.tessellate, converters.meshlab, converters.manifold)
+
+    # -- CAD import (converters.cadimport)
+    import_approx: float = 1e-6
 
 
 DEFAULT = Tolerance()

@@ -1,0 +1,408 @@
+"""CAD parts to an OBJ 3.0 document: faces to ``surf``, wires to trim loops,
+shared edges to ``con``, shells to merging groups, names and colours to state.
+
+The shape of each part goes through OCCT's ``BRepBuilderAPI_NurbsConvert``
+(a ``BRepTools_Modifier``: topology and edge sharing are kept), which turns every
+surface into a ``Geom_BSplineSurface`` with ``GeomConvert`` (exact for planes,
+quadrics, tori, surfaces of revolution and extrusion of conics and B-splines,
+B-spline and Bezier surfaces; infinite surfaces are cut to the face's (u, v)
+bounds) and recomputes the p-curves in the new parameters. The data are then
+written exactly as they are (shortest round-trip floats).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wfbridge.diagnostics import Code, Location, Report
+from wfbridge.model import Document, Loop, Piece
+from wfbridge.tolerance import DEFAULT, Tolerance
+
+from . import geometry as g
+from ._occ import explore, occ, unique
+
+
+@dataclass(eq=False)
+class PartSpec:
+    """One part to import: its shape (located), names and colours.
+
+    ``object`` becomes ``o``, ``name`` becomes ``g``; ``colour`` (sRGB 0..1) the
+    material of the part, ``face_colours`` [(face, rgb)] overrides it per face."""
+
+    shape: object
+    name: str | None = None
+    object: str | None = None
+    colour: tuple[float, float, float] | None = None
+    face_colours: list = field(default_factory=list)
+
+
+@dataclass
+class ImportStats:
+    """Counts and figures of one import (see ``ImportSummary``)."""
+
+    parts: int = 0
+    faces_in: int = 0
+    faces: int = 0
+    shells: int = 0
+    curves2d: int = 0
+    connections: int = 0
+    free_edges: int = 0
+    free_vertices: int = 0
+    approximated: int = 0
+    skipped: int = 0
+    tolerance_in: float = 0.0
+    tolerance_out: float = 0.0
+    materials: dict = field(default_factory=dict)
+
+
+def clean_name(name: str | None, what: str, report: Report, where: str) -> str | None:
+    """A name as OBJ can hold it: white space and '#' become '_' (with a warning)."""
+    if name is None:
+        return None
+    text = "_".join(name.replace("#", "_").split())
+    if not text:
+        return None
+    if text != name:
+        report.warning(Code.IMPORT_NAME_CHANGED,
+                       f"{what} name {name!r} written as {text!r} (OBJ names hold no white "
+                       "space or '#')", Location(where))
+    return text
+
+
+class DocBuilder:
+    """Builds one :class:`Document` from :class:`PartSpec` values (see module doc)."""
+
+    def __init__(self, *, path: str, units: str, factor: float, tolerance: float | None,
+                 approximate: bool, report: Report, tol: Tolerance = DEFAULT,
+                 mtllib: str | None = None):
+        self.path = path
+        self.factor = float(factor)
+        self.tolerance = tolerance
+        self.approximate = approximate
+        self.report = report
+        self.tol = tol
+        self.doc = Document()
+        self.stats = ImportStats()
+        self.doc.comment(f"wfbridge import of {path}; units: {units} "
+                         "(OBJ carries no units)")
+        self.mtllib = mtllib
+        self._mg = 0
+        self._face_no = 0
+        self._surfaces = 0
+        self._curves2d = 0
+        # edge index (per part) -> [(surface, curv2, q0, q1)]
+        self._edge_uses: dict[tuple[int, int], list[tuple[int, int, float, float]]] = {}
+
+    # -- helpers -------------------------------------------------------------------
+    def where(self, element: str = "") -> Location:
+        return Location(self.path, 0, 0, element=element)
+
+    def use_material(self, name: str | None) -> None:
+        """``usemtl`` when the material changes; an uncoloured element after a
+        coloured one gets ``default`` (a material with no colour in the .mtl)."""
+        current = self.doc.current_state.material
+        if name is None:
+            if current is None or current == "default":
+                return
+            name = "default"
+            if name not in self.stats.materials:
+                self._register("default", None)
+        if name != current:
+            self.doc.set("usemtl", name)
+
+    def _register(self, name: str, rgb) -> None:
+        if not self.stats.materials and self.mtllib:
+            self.doc.set("mtllib", self.mtllib)
+        self.stats.materials[name] = rgb
+
+    def material(self, rgb) -> str | None:
+        if rgb is None:
+            return None
+        rgb = tuple(float(min(1.0, max(0.0, c))) for c in rgb)
+        for name, value in self.stats.materials.items():
+            if value == rgb:
+                return name
+        base = "colour_" + "".join(f"{round(c * 255):02x}" for c in rgb)
+        name, n = base, 1
+        while name in self.stats.materials:
+            n += 1
+            name = f"{base}_{n}"
+        self._register(name, rgb)
+        return name
+
+    # -- parts ---------------------------------------------------------------------
+    def add_part(self, part: PartSpec) -> None:
+        k = occ()
+        self.stats.parts += 1
+        name = clean_name(part.name, "part", self.report, self.path) or "default"
+        obj = clean_name(part.object, "object", self.report, self.path)
+        mat = self.material(part.colour)
+        self.doc.use(groups=[name], object=obj)
+        shape = part.shape
+        faces_in = explore(shape, k.TopAbs_FACE)
+        self.stats.faces_in += len(unique(faces_in))
+        if faces_in:
+            self.stats.tolerance_in = max(self.stats.tolerance_in, _max_tolerance(shape))
+            converted, modified = self.convert(shape)
+            if converted is not None:
+                self.stats.tolerance_out = max(self.stats.tolerance_out,
+                                               _max_tolerance(converted))
+                self.faces_of(shape, converted, modified, part, mat)
+        self.use_material(mat)
+        self.free_edges(shape)
+        self.free_vertices(shape)
+
+    def convert(self, shape):
+        k = occ()
+        try:
+            nc = k.BRepBuilderAPI_NurbsConvert(shape, True)
+            converted = nc.Shape()
+        except Exception as exc:  # OCCT Standard_Failure
+            self.report.error(Code.IMPORT_NOT_CONVERTED,
+                              f"NurbsConvert failed on a part: {exc}; its faces are left out",
+                              self.where())
+            return None, None
+        return converted, nc.ModifiedShape
+
+    def faces_of(self, shape, converted, modified, part: PartSpec, mat: str | None) -> None:
+        k = occ()
+        self._edge_uses = {}
+        emap = k.TopTools_IndexedMapOfShape()
+        k.TopExp.MapShapes_s(converted, k.TopAbs_EDGE, emap)
+        colours = [(f, self.material(rgb)) for f, rgb in part.face_colours]
+        groups = [(s, explore(s, k.TopAbs_FACE)) for s in unique(explore(shape, k.TopAbs_SHELL))]
+        groups.append((None, explore(shape, k.TopAbs_FACE, k.TopAbs_SHELL)))
+        for shell, faces in groups:
+            if not faces:
+                continue
+            if shell is not None:
+                self._mg += 1
+                self.stats.shells += 1
+                res = self.tolerance if self.tolerance is not None else \
+                    max(_max_tolerance(modified(shell)), self.tol.confusion)
+                self.doc.set("mg", self._mg, float(res) * self.factor)
+            elif self._mg:
+                self.doc.set("mg", "off")
+            for face in faces:
+                face = k.TopoDS.Face_s(face)
+                self.use_material(next((m for f, m in colours if f.IsSame(face)), mat))
+                self.face(face, k.TopoDS.Face_s(modified(face)), emap)
+        self.connections()
+
+    # -- one face ------------------------------------------------------------------
+    def face(self, orig, conv, emap) -> None:
+        k = occ()
+        self._face_no += 1
+        where = self.where(f"face {self._face_no}")
+        reversed_ = orig.Orientation() == k.TopAbs_REVERSED
+        fwd = k.TopoDS.Face_s(conv.Oriented(k.TopAbs_FORWARD))
+        data = self.surface_data(orig, fwd, where)
+        if data is None:
+            self.stats.skipped += 1
+            return
+        loops, uses, outer_curves = [], [], None
+        outer = k.BRepTools.OuterWire_s(fwd)
+        for wire in explore(fwd, k.TopAbs_WIRE):
+            kind = "trim" if wire.IsSame(outer) else "hole"
+            found = self.wire_pieces(k.TopoDS.Wire_s(wire), fwd, reversed_, emap, uses, where)
+            if found is None:
+                self.stats.skipped += 1
+                return
+            pieces, curves, degenerate = found
+            if kind == "trim" and degenerate:
+                outer_curves = curves
+            if pieces:
+                loops.append(Loop(kind, pieces))
+        if outer_curves is not None and on_range_boundary(outer_curves, data.range, self.tol):
+            # a loop with a degenerate edge (a pole) that is the whole (u, v) range: the
+            # surface untrimmed is the same face, and its range sides are the exact
+            # boundary (the holes, if any, are cut from the range)
+            loops = [lp for lp in loops if lp.kind != "trim"]
+        if reversed_:
+            # u and v swap: the normal flips to the face's side, the loops run the
+            # other way round; reverse them so that outer loops stay counter-clockwise
+            data = data.transposed()
+            loops = [Loop(lp.kind, [Piece(p.u1, p.u0, p.curve) for p in reversed(lp.pieces)])
+                     for lp in loops]
+        self.write_surface(data, loops)
+        for edge, c2, q0, q1 in uses:
+            self._edge_uses.setdefault(edge, []).append((self._surfaces - 1, c2, q0, q1))
+        self.stats.faces += 1
+
+    def surface_data(self, orig, fwd, where: Location) -> g.SurfaceData | None:
+        k = occ()
+        surf_orig = k.BRep_Tool.Surface_s(orig)
+        bounds = k.BRepTools.UVBounds_s(fwd)
+        reason = g.inexact_reason(surf_orig)
+        if reason is not None:
+            if not self.approximate:
+                self.report.error(Code.IMPORT_SURFACE_INEXACT,
+                                  f"{reason}: left out (approximate=True / --approximate "
+                                  "writes an approximation)", where)
+                return None
+            tol3d = self.tolerance if self.tolerance is not None else self.tol.import_approx
+            data = g.approximate_surface(surf_orig, bounds, tol3d)
+            if data is None:
+                self.report.error(Code.IMPORT_SURFACE_INEXACT,
+                                  f"{reason}: OCCT found no approximation within {tol3d}",
+                                  where)
+                return None
+            self.stats.approximated += 1
+            self.report.warning(Code.IMPORT_SURFACE_INEXACT,
+                                f"{reason}: approximated, error {data.approximated:.3g}", where)
+            return data
+        surf = k.BRep_Tool.Surface_s(fwd)
+        if g.type_name(surf) != "Geom_BSplineSurface":
+            self.report.error(Code.IMPORT_NOT_CONVERTED,
+                              f"NurbsConvert left a {g.type_name(surf)}: left out", where)
+            return None
+        base = surf_orig.BasisSurface() if g.type_name(surf_orig) == \
+            "Geom_RectangularTrimmedSurface" else surf_orig
+        data = g.bspline_surface(surf, bounds)
+        if g.type_name(base) == "Geom_BezierSurface" and len(np.unique(data.knots_u)) == 2 \
+                and len(np.unique(data.knots_v)) == 2:
+            data.kind = "bezier"
+        return data
+
+    def wire_pieces(self, wire, face, reversed_: bool, emap, uses: list, where: Location
+                    ) -> tuple[list[Piece], list[g.CurveData], bool] | None:
+        """The loop of one wire: one curv2 per edge, run backwards for a REVERSED
+        edge. A closed edge (one vertex) becomes two pieces of its curv2, split at
+        the middle of the edge's range, so that every piece has two end points."""
+        k = occ()
+        pieces: list[Piece] = []
+        curves: list[g.CurveData] = []
+        any_degenerate = False
+        ex = k.BRepTools_WireExplorer(wire, face)
+        while ex.More():
+            edge = ex.Current()
+            ex.Next()
+            c2 = self.pcurve(edge, face, where)
+            if c2 is None:
+                return None
+            data, c2d, first, last = c2
+            if reversed_:
+                data = data.swapped()
+            index = self.write_curve2d(data)
+            curves.append(data)
+            a, b = data.range
+            cuts = [a, b]
+            degenerate = k.BRep_Tool.Degenerated_s(edge)
+            any_degenerate = any_degenerate or degenerate
+            if not degenerate and k.TopExp.FirstVertex_s(edge).IsSame(
+                    k.TopExp.LastVertex_s(edge)):
+                cuts = [a, g.curve_parameter(data, c2d, 0.5 * (first + last)), b]
+            spans = list(zip(cuts[:-1], cuts[1:], strict=True))
+            if edge.Orientation() == k.TopAbs_REVERSED:
+                pieces.extend(Piece(q1, q0, index) for q0, q1 in reversed(spans))
+            else:
+                pieces.extend(Piece(q0, q1, index) for q0, q1 in spans)
+            if not degenerate:
+                e = emap.FindIndex(edge)
+                uses.extend(((e, n), index, q0, q1) for n, (q0, q1) in enumerate(spans))
+        return pieces, curves, any_degenerate
+
+    def pcurve(self, edge, face, where: Location):
+        """(CurveData, first, last) of the edge's p-curve on the face; one is computed
+        (ShapeFix_Edge) when the edge has none, with the achieved tolerance reported."""
+        k = occ()
+        c2 = k.BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
+        if c2 is None:
+            from OCP.ShapeFix import ShapeFix_Edge
+
+            fixer = ShapeFix_Edge()
+            tol = self.tolerance if self.tolerance is not None else self.tol.confusion
+            fixer.FixAddPCurve(edge, face, False, tol)
+            c2 = k.BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
+            if c2 is None:
+                self.report.error(Code.IMPORT_PCURVE_COMPUTED,
+                                  "an edge has no p-curve and none could be computed: "
+                                  "face left out", where)
+                return None
+            self.report.warning(Code.IMPORT_PCURVE_COMPUTED,
+                                "an edge had no p-curve: computed, edge tolerance "
+                                f"{k.BRep_Tool.Tolerance_s(edge):.3g}", where)
+        first, last = k.BRep_Tool.Range_s(edge, face)
+        return g.curve2d(c2, first, last), c2, first, last
+
+    # -- writing ---------------------------------------------------------------------
+    def write_curve2d(self, data: g.CurveData) -> int:
+        rows = data.poles if data.weights is None else \
+            np.column_stack([data.poles, data.weights])
+        start, stop = self.doc.add_vertices("vp", rows)
+        self.doc.add_curve2d("bspline", int(data.degree), np.arange(start, stop), data.knots,
+                             rational=data.weights is not None)
+        self._curves2d += 1
+        self.stats.curves2d += 1
+        return self._curves2d - 1
+
+    def write_surface(self, data: g.SurfaceData, loops: list[Loop]) -> None:
+        pts = data.poles.transpose(1, 0, 2).reshape(-1, 3) * self.factor
+        rational = data.weights is not None
+        rows = np.column_stack([pts, data.weights.T.reshape(-1)]) if rational else pts
+        start, stop = self.doc.add_vertices("v", rows)
+        if data.kind == "bezier":
+            pu, pv = (data.knots_u[0], data.knots_u[-1]), (data.knots_v[0], data.knots_v[-1])
+        else:
+            pu, pv = data.knots_u, data.knots_v
+        self.doc.add_surface(data.kind, data.degree, np.arange(start, stop), pu, pv,
+                             data.range, rational=rational, trims=loops)
+        self._surfaces += 1
+
+    def connections(self) -> None:
+        """``con`` for every edge used exactly twice (two faces, or a seam)."""
+        for uses in self._edge_uses.values():
+            if len(uses) != 2:
+                continue
+            (s1, c1, a1, b1), (s2, c2, a2, b2) = uses
+            self.doc.add_connect(s1, a1, b1, c1, s2, a2, b2, c2)
+            self.stats.connections += 1
+
+    # -- free edges and vertices ---------------------------------------------------
+    def free_edges(self, shape) -> None:
+        k = occ()
+        for edge in unique(explore(shape, k.TopAbs_EDGE, k.TopAbs_FACE)):
+            edge = k.TopoDS.Edge_s(edge)
+            if k.BRep_Tool.Degenerated_s(edge):
+                continue
+            c3 = k.BRep_Tool.Curve_s(edge, 0.0, 0.0)
+            if c3 is None:
+                continue
+            first, last = k.BRep_Tool.Range_s(edge)
+            data = g.curve3d(c3, first, last)
+            rows = data.poles * self.factor
+            if data.weights is not None:
+                rows = np.column_stack([rows, data.weights])
+            start, stop = self.doc.add_vertices("v", rows)
+            self.doc.add_curve("bspline", int(data.degree), np.arange(start, stop), data.knots,
+                               data.range, rational=data.weights is not None)
+            self.stats.free_edges += 1
+
+    def free_vertices(self, shape) -> None:
+        k = occ()
+        for vertex in unique(explore(shape, k.TopAbs_VERTEX, k.TopAbs_EDGE)):
+            p = k.BRep_Tool.Pnt_s(k.TopoDS.Vertex_s(vertex))
+            start, _ = self.doc.add_vertices("v", [[p.X() * self.factor, p.Y() * self.factor,
+                                                    p.Z() * self.factor]])
+            self.doc.add_points([start])
+            self.stats.free_vertices += 1
+
+
+def on_range_boundary(curves: list[g.CurveData], rng, tol: Tolerance) -> bool:
+    """True when every curve lies on one side of the (u, v) range rectangle (its
+    control points within ``tol.closure`` times the range diagonal of that side)."""
+    s0, s1, t0, t1 = rng
+    eps = tol.closure * float(np.hypot(s1 - s0, t1 - t0))
+    for c in curves:
+        u, v = c.poles[:, 0], c.poles[:, 1]
+        if not any(bool(np.all(np.abs(x - side) <= eps))
+                   for x, side in ((u, s0), (u, s1), (v, t0), (v, t1))):
+            return False
+    return True
+
+
+def _max_tolerance(shape) -> float:
+    k = occ()
+    return float(k.ShapeAnalysis_ShapeTolerance().Tolerance(shape, 1))

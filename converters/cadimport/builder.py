@@ -210,15 +210,16 @@ class DocBuilder:
             if found is None:
                 self.stats.skipped += 1
                 return
-            pieces, curves, degenerate = found
-            if kind == "trim" and degenerate:
+            pieces, curves, _ = found
+            if kind == "trim":
                 outer_curves = curves
             if pieces:
                 loops.append(Loop(kind, pieces))
         if outer_curves is not None and on_range_boundary(outer_curves, data.range, self.tol):
-            # a loop with a degenerate edge (a pole) that is the whole (u, v) range: the
-            # surface untrimmed is the same face, and its range sides are the exact
-            # boundary (the holes, if any, are cut from the range)
+            # the outer loop is the whole (u, v) range: the surface untrimmed is the same
+            # face, its range sides the exact boundary (degenerate sides at poles
+            # included); holes, if any, are cut from the range. The curv2 of its edges
+            # stay in the file for the con statements
             loops = [lp for lp in loops if lp.kind != "trim"]
         if reversed_:
             # u and v swap: the normal flips to the face's side, the loops run the

@@ -79,6 +79,8 @@ def read_xcaf(path: str, fmt: str):
 def _name(label) -> str | None:
     from OCP.TDataStd import TDataStd_Name
 
+    if label.IsNull() or not label.IsAttribute(TDataStd_Name.GetID_s()):
+        return None
     attr = TDataStd_Name()
     if label.FindAttribute(TDataStd_Name.GetID_s(), attr):
         text = attr.Get().ToExtString()

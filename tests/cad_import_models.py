@@ -103,8 +103,8 @@ def explore(shape, kind, avoid=None) -> list:
 
 
 def count(shape, kind) -> int:
-    from OCP.TopTools import TopTools_IndexedMapOfShape
     from OCP.TopExp import TopExp
+    from OCP.TopTools import TopTools_IndexedMapOfShape
 
     m = TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(shape, kind, m)

@@ -13,6 +13,7 @@ pytest.importorskip("OCP")
 pytest.importorskip("build123d")
 
 import cad_import_models as m  # noqa: E402
+
 import wfbridge  # noqa: E402
 from wfbridge.converters import cadimport, step  # noqa: E402
 from wfbridge.diagnostics import Code, ConversionError, ObjFileError  # noqa: E402

@@ -1,0 +1,83 @@
+"""OBJ -> STEP -> OBJ for every free-form corpus file: the existing export
+(wfbridge.converters.step) and the import (wfbridge.converters.cadimport) in turn.
+Every re-imported surface equals the surface it came from to 1e-12 relative at
+sampled (u, v), and the trims and holes come back."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("OCP")
+
+import wfbridge  # noqa: E402
+from conftest import SPEC  # noqa: E402
+from wfbridge.converters import cadimport, step  # noqa: E402
+
+FREEFORM = sorted(p for p in SPEC.glob("*.obj") if "\nsurf " in "\n" + p.read_text())
+
+# What the round trip changes on purpose, per file (everything else must be equal):
+# merge-group.obj's two surfaces are 0.066 apart; the export sews them (mg 0.5), so
+# in the STEP one face is bounded by the sewn edge, no longer by its range: one
+# trim more, and the shared edge is a con.
+CHANGES = {"merge-group.obj": {"trims": 1, "con": 1}}
+# connectivity-as-printed.obj: the spec's con has an empty range (406): not joined,
+# so there is no shared edge to read back.
+CHANGES["connectivity-as-printed.obj"] = {"con": -1}
+
+
+def _grid(surface, n: int = 9):
+    u0, u1, v0, v1 = surface.range
+    u, v = np.meshgrid(np.linspace(u0, u1, n), np.linspace(v0, v1, n))
+    return u.ravel(), v.ravel()
+
+
+def _deviation(original, back) -> float:
+    """Largest distance of the two surfaces over the re-imported surface's range,
+    relative to its size."""
+    u, v = _grid(back)
+    pa, pb = original.evaluate(u, v), back.evaluate(u, v)
+    size = max(1.0, float(np.ptp(pa, axis=0).max()))
+    return float(np.abs(pa - pb).max()) / size
+
+
+def _faces_of(doc) -> list[tuple[int, int, int]]:
+    """(surface, trims, holes) of every face the export makes: one per region."""
+    out = []
+    for i, s in enumerate(doc.surfaces):
+        regions = s.regions() or [(None, [])]
+        for outer, holes in regions:
+            out.append((i, 0 if outer is None else 1, len(holes)))
+    return out
+
+
+@pytest.mark.parametrize("path", FREEFORM, ids=lambda p: p.name)
+def test_obj_step_obj(path, tmp_path):
+    doc, report = wfbridge.read_lenient(path)
+    out = tmp_path / (path.stem + ".step")
+    exported = step.export(doc, out, report=report)
+    back = cadimport.read_cad(out)
+    assert back.report.ok, list(back.report)
+    faces = _faces_of(doc)
+    assert exported.faces == len(faces) == len(back.surfaces)
+    # each re-imported surface: the original surface it equals, to 1e-12 relative
+    matched: dict[int, int] = {}
+    for s in back.surfaces:
+        dev = [_deviation(o, s) for o in doc.surfaces]
+        best = int(np.argmin(dev))
+        assert dev[best] <= 1e-12, (path.name, dev[best])
+        matched[best] = matched.get(best, 0) + 1
+    assert matched == {i: sum(1 for f in faces if f[0] == i) for i in {f[0] for f in faces}}
+    change = CHANGES.get(path.name, {})
+    trims = sum(len(s.trims) for s in back.surfaces)
+    holes = sum(len(s.holes) for s in back.surfaces)
+    assert trims == sum(f[1] for f in faces) + change.get("trims", 0)
+    assert holes == sum(f[2] for f in faces) + change.get("holes", 0)
+    assert len(back.connections) == len(doc.connections) + change.get("con", 0)
+
+
+def test_every_freeform_file_is_covered():
+    names = {p.name for p in FREEFORM}
+    assert {"trimmed-nurbs.obj", "two-trim-regions.obj", "merge-group.obj",
+            "connectivity.obj", "trim-special-curve.obj"} <= names
+    assert set(CHANGES) <= names

@@ -60,7 +60,7 @@ def convert_parts(parts: list[PartSpec], *, path: str, units: str = "mm",
                    approximate=approximate, report=report, tol=tol, mtllib=mtllib)
     for part in parts:
         b.add_part(part)
-    return b.doc, b.stats, report
+    return b.finish(), b.stats, report
 
 
 def _format(path: str) -> str:

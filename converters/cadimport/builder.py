@@ -22,6 +22,7 @@ from wfbridge.tolerance import DEFAULT, Tolerance
 
 from . import geometry as g
 from ._occ import explore, occ, unique
+from .deferred import DeferredDocument
 
 
 @dataclass(eq=False)
@@ -83,7 +84,7 @@ class DocBuilder:
         self.approximate = approximate
         self.report = report
         self.tol = tol
-        self.doc = Document()
+        self.doc = DeferredDocument()
         self.stats = ImportStats()
         self.doc.comment(f"wfbridge import of {path}; units: {units} "
                          "(OBJ carries no units)")
@@ -95,6 +96,10 @@ class DocBuilder:
         # edge index (per part) -> [(surface, curv2, q0, q1)]
         self._edge_uses: dict[tuple[int, int], list[tuple[int, int, float, float]]] = {}
 
+    def finish(self) -> Document:
+        """The document (vertices first, then the statements in order)."""
+        return self.doc.build()
+
     # -- helpers -------------------------------------------------------------------
     def where(self, element: str = "") -> Location:
         return Location(self.path, 0, 0, element=element)
@@ -102,7 +107,7 @@ class DocBuilder:
     def use_material(self, name: str | None) -> None:
         """``usemtl`` when the material changes; an uncoloured element after a
         coloured one gets ``default`` (a material with no colour in the .mtl)."""
-        current = self.doc.current_state.material
+        current = self.doc.material
         if name is None:
             if current is None or current == "default":
                 return
@@ -332,9 +337,9 @@ class DocBuilder:
     def write_curve2d(self, data: g.CurveData) -> int:
         rows = data.poles if data.weights is None else \
             np.column_stack([data.poles, data.weights])
-        start, stop = self.doc.add_vertices("vp", rows)
-        self.doc.add_curve2d("bspline", int(data.degree), np.arange(start, stop), data.knots,
-                             rational=data.weights is not None)
+        refs = self.doc.rows("vp", rows)
+        self.doc.call("add_curve2d", "bspline", int(data.degree), refs, data.knots,
+                      rational=data.weights is not None)
         self._curves2d += 1
         self.stats.curves2d += 1
         return self._curves2d - 1
@@ -343,13 +348,13 @@ class DocBuilder:
         pts = data.poles.transpose(1, 0, 2).reshape(-1, 3) * self.factor
         rational = data.weights is not None
         rows = np.column_stack([pts, data.weights.T.reshape(-1)]) if rational else pts
-        start, stop = self.doc.add_vertices("v", rows)
+        refs = self.doc.rows("v", rows)
         if data.kind == "bezier":
             pu, pv = (data.knots_u[0], data.knots_u[-1]), (data.knots_v[0], data.knots_v[-1])
         else:
             pu, pv = data.knots_u, data.knots_v
-        self.doc.add_surface(data.kind, data.degree, np.arange(start, stop), pu, pv,
-                             data.range, rational=rational, trims=loops)
+        self.doc.call("add_surface", data.kind, data.degree, refs, pu, pv, data.range,
+                      rational=rational, trims=loops)
         self._surfaces += 1
 
     def connections(self) -> None:
@@ -358,7 +363,7 @@ class DocBuilder:
             if len(uses) != 2:
                 continue
             (s1, c1, a1, b1), (s2, c2, a2, b2) = uses
-            self.doc.add_connect(s1, a1, b1, c1, s2, a2, b2, c2)
+            self.doc.call("add_connect", s1, a1, b1, c1, s2, a2, b2, c2)
             self.stats.connections += 1
 
     # -- free edges and vertices ---------------------------------------------------
@@ -376,18 +381,18 @@ class DocBuilder:
             rows = data.poles * self.factor
             if data.weights is not None:
                 rows = np.column_stack([rows, data.weights])
-            start, stop = self.doc.add_vertices("v", rows)
-            self.doc.add_curve("bspline", int(data.degree), np.arange(start, stop), data.knots,
-                               data.range, rational=data.weights is not None)
+            refs = self.doc.rows("v", rows)
+            self.doc.call("add_curve", "bspline", int(data.degree), refs, data.knots,
+                          data.range, rational=data.weights is not None)
             self.stats.free_edges += 1
 
     def free_vertices(self, shape) -> None:
         k = occ()
         for vertex in unique(explore(shape, k.TopAbs_VERTEX, k.TopAbs_EDGE)):
             p = k.BRep_Tool.Pnt_s(k.TopoDS.Vertex_s(vertex))
-            start, _ = self.doc.add_vertices("v", [[p.X() * self.factor, p.Y() * self.factor,
-                                                    p.Z() * self.factor]])
-            self.doc.add_points([start])
+            refs = self.doc.rows("v", [[p.X() * self.factor, p.Y() * self.factor,
+                                        p.Z() * self.factor]])
+            self.doc.call("add_points", refs)
             self.stats.free_vertices += 1
 
 

@@ -54,8 +54,9 @@ def occt_plain(path: str):
 
 
 def stages(path: str, out: str) -> dict[str, float]:
-    import wfbridge
     from OCP.BRepBuilderAPI import BRepBuilderAPI_NurbsConvert
+
+    import wfbridge
     from wfbridge.converters.cadimport import api, sources
 
     t = {}

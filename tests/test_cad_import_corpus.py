@@ -10,8 +10,9 @@ import pytest
 
 pytest.importorskip("OCP")
 
-import wfbridge  # noqa: E402
 from conftest import SPEC  # noqa: E402
+
+import wfbridge  # noqa: E402
 from wfbridge.converters import cadimport, step  # noqa: E402
 
 FREEFORM = sorted(p for p in SPEC.glob("*.obj") if "\nsurf " in "\n" + p.read_text())

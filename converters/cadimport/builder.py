@@ -207,7 +207,9 @@ class DocBuilder:
         if data is None:
             self.stats.skipped += 1
             return
-        loops, uses, outer_curves = [], [], None
+        loops: list[Loop] = []
+        uses: list[tuple[tuple[int, int], int, float, float]] = []
+        outer_curves: list[g.CurveData] | None = None
         outer = k.BRepTools.OuterWire_s(fwd)
         for wire in explore(fwd, k.TopAbs_WIRE):
             kind = "trim" if wire.IsSame(outer) else "hole"
@@ -347,12 +349,12 @@ class DocBuilder:
     def write_surface(self, data: g.SurfaceData, loops: list[Loop]) -> None:
         pts = data.poles.transpose(1, 0, 2).reshape(-1, 3) * self.factor
         rational = data.weights is not None
-        rows = np.column_stack([pts, data.weights.T.reshape(-1)]) if rational else pts
+        rows = pts if data.weights is None else \
+            np.column_stack([pts, data.weights.T.reshape(-1)])
         refs = self.doc.rows("v", rows)
+        pu, pv = data.knots_u, data.knots_v
         if data.kind == "bezier":
-            pu, pv = (data.knots_u[0], data.knots_u[-1]), (data.knots_v[0], data.knots_v[-1])
-        else:
-            pu, pv = data.knots_u, data.knots_v
+            pu, pv = pu[[0, -1]], pv[[0, -1]]
         self.doc.call("add_surface", data.kind, data.degree, refs, pu, pv, data.range,
                       rational=rational, trims=loops)
         self._surfaces += 1

@@ -43,8 +43,10 @@ def read_parts(path: str, fmt: str) -> list[PartSpec]:
 
 
 def _failed(path: str, why: str) -> ConversionError:
-    return make_error(Code.IMPORT_READ_FAILED, f"{path}: {why}", Location(path),  # type: ignore[return-value]
-                      cls=ConversionError)
+    err = make_error(Code.IMPORT_READ_FAILED, f"{path}: {why}", Location(path),
+                     cls=ConversionError)
+    assert isinstance(err, ConversionError)
+    return err
 
 
 def read_xcaf(path: str, fmt: str):
@@ -98,7 +100,7 @@ def _colour(ctool, what) -> tuple[float, float, float] | None:
     get = XCAFDoc_ColorTool.GetColor_s if isinstance(what, TDF_Label) else ctool.GetColor
     for kind in (XCAFDoc_ColorType.XCAFDoc_ColorSurf, XCAFDoc_ColorType.XCAFDoc_ColorGen):
         if get(what, kind, c):
-            return tuple(c.Values(Quantity_TypeOfColor.Quantity_TOC_sRGB))  # type: ignore[return-value]
+            return tuple(c.Values(Quantity_TypeOfColor.Quantity_TOC_sRGB))
     return None
 
 
@@ -141,7 +143,7 @@ def _walk(stool, ctool, label, loc, obj: str | None, colour, depth: int,
     shape = stool.GetShape_s(label)
     if shape.IsNull():
         return
-    faces = []
+    faces: list = []
     subs = TDF_LabelSequence()
     stool.GetSubShapes_s(label, subs)
     for i in range(1, subs.Length() + 1):
@@ -190,7 +192,7 @@ def _rgb(color) -> tuple[float, float, float] | None:
 
     wrapped = getattr(color, "wrapped", color)
     rgb = wrapped.GetRGB() if hasattr(wrapped, "GetRGB") else wrapped
-    return tuple(rgb.Values(Quantity_TypeOfColor.Quantity_TOC_sRGB))  # type: ignore[return-value]
+    return tuple(rgb.Values(Quantity_TypeOfColor.Quantity_TOC_sRGB))
 
 
 def _build123d_parts(shape, loc, obj: str | None, colour, depth: int) -> list[PartSpec]:

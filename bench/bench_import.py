@@ -17,6 +17,14 @@ runs:
   OBJ writer.
 
 Prints faces per second of each and the ratio import / OCCT read. Not a test.
+
+    python bench/bench_import.py --accuracy
+
+prints instead the round-trip figures of docs/import.md: for each model of
+tests/cad_import_models.py, STEP -> OBJ -> STEP (faces, solids, the worst distance
+of an OBJ surface point from its CAD face, area and volume deviations with
+BRepGProp at eps 1e-9), and for each free-form corpus file OBJ -> STEP -> OBJ (the
+worst surface deviation).
 """
 
 from __future__ import annotations
@@ -87,11 +95,78 @@ def whole(path: str, out: str) -> float:
     return time.perf_counter() - t0
 
 
+def accuracy() -> None:
+    """The round-trip table (see the module doc)."""
+    import numpy as np
+    from build123d import export_step
+    from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID
+
+    import wfbridge
+    from wfbridge.converters import cadimport, step
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    sys.path.insert(0, os.path.join(root, "tests"))
+    import cad_import_models as m
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_NurbsConvert
+
+    print("model                    faces  solids  surface dev  area dev   volume dev"
+          "  (vs NurbsConvert: area, volume)")
+    with tempfile.TemporaryDirectory() as d:
+        for name, shape in m.models().items():
+            p1, obj, p2 = (os.path.join(d, name + x) for x in (".step", ".obj", "-2.step"))
+            export_step(shape, p1)
+            s1 = m.read_step(p1)
+            cadimport.import_cad(p1, obj)
+            doc = wfbridge.read(obj)
+            faces = m.faces_in_import_order(s1)
+            dev = 0.0
+            for surf in doc.surfaces:
+                pts = surf.evaluate(*m.grid(surf))
+                size = max(1.0, float(np.ptp(pts, axis=0).max()))
+                dev = max(dev, min(float(m.surface_distance(f, pts).max()) for f in faces)
+                          / size)
+            step.export(doc, p2)
+            s2 = m.read_step(p2)
+            (a1, v1), (a2, v2) = m.area_volume(s1), m.area_volume(s2)
+            an, vn = m.area_volume(BRepBuilderAPI_NurbsConvert(s1, True).Shape())
+            print(f"{name:24s} {m.count(s1, TopAbs_FACE):3d}->{m.count(s2, TopAbs_FACE):<3d}"
+                  f" {m.count(s1, TopAbs_SOLID)}->{m.count(s2, TopAbs_SOLID)}   {dev:9.1e}"
+                  f"  {abs(a2 - a1) / a1:9.1e}  {abs(v2 - v1) / abs(v1):9.1e}"
+                  f"  {abs(a2 - an) / an:9.1e} {abs(v2 - vn) / abs(vn):9.1e}")
+        print("corpus file (OBJ -> STEP -> OBJ)    surfaces  worst surface dev")
+        spec = os.path.join(root, "corpus", "spec")
+        for fname in sorted(os.listdir(spec)):
+            path = os.path.join(spec, fname)
+            if not fname.endswith(".obj") or "\nsurf " not in "\n" + open(path).read():
+                continue
+            doc, rep = wfbridge.read_lenient(path)
+            out = os.path.join(d, fname + ".step")
+            step.export(doc, out, report=rep)
+            back = cadimport.read_cad(out)
+            worst = 0.0
+            for s in back.surfaces:
+                u0, u1, v0, v1 = s.range
+                u, v = (x.ravel() for x in np.meshgrid(np.linspace(u0, u1, 9),
+                                                       np.linspace(v0, v1, 9)))
+                pb = s.evaluate(u, v)
+                devs = []
+                for o in doc.surfaces:
+                    pa = o.evaluate(u, v)
+                    size = max(1.0, float(np.ptp(pa, axis=0).max()))
+                    devs.append(float(np.abs(pa - pb).max()) / size)
+                worst = max(worst, min(devs))
+            print(f"  {fname:34s} {len(back.surfaces):3d}       {worst:9.1e}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", type=int, default=60, help="number of blocks (11 faces each)")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--accuracy", action="store_true", help="print the round-trip table")
     args = ap.parse_args(argv)
+    if args.accuracy:
+        accuracy()
+        return 0
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "blocks.step")
         out = os.path.join(d, "blocks.obj")

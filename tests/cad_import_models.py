@@ -7,8 +7,8 @@ import numpy as np
 
 # BRepGProp with its default settings integrates rational B-spline faces coarsely:
 # the very same geometry (NurbsConvert of a filleted box) gives areas 1e-3 apart
-# (docs/import.md). The round trips measure with eps = 1e-9 instead.
-GPROP_EPS = 1e-9
+# (docs/import.md). The round trips measure with eps = 1e-12 instead.
+GPROP_EPS = 1e-12
 
 
 def models() -> dict:

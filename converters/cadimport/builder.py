@@ -152,8 +152,13 @@ class DocBuilder:
             self.stats.tolerance_in = max(self.stats.tolerance_in, _max_tolerance(shape))
             converted, modified = self.convert(shape)
             if converted is not None:
-                self.stats.tolerance_out = max(self.stats.tolerance_out,
-                                               _max_tolerance(converted))
+                before, after = _max_tolerance(shape), _max_tolerance(converted)
+                self.stats.tolerance_out = max(self.stats.tolerance_out, after)
+                if after > before * (1.0 + 1e-9):
+                    self.report.warning(
+                        Code.IMPORT_PCURVE_COMPUTED,
+                        f"part {name}: p-curves recomputed on the B-spline surfaces need a "
+                        f"larger edge tolerance: {before:.3g} -> {after:.3g}", self.where())
                 self.faces_of(shape, converted, modified, part, mat)
         self.use_material(mat)
         self.free_edges(shape)

@@ -62,9 +62,48 @@ def models() -> dict:
             Rectangle(10, 16)
         loft()
     out["loft"] = lo.part
+    out["sweep"] = swept()
+    out["threaded_bolt"] = bolt()
     out["assembly"] = assembly()
     del Color, Compound, Cone, Location
     return out
+
+
+def swept():
+    """A hollow square-holed tube swept along a line, a tangent arc and a spline."""
+    from build123d import (
+        BuildLine,
+        BuildPart,
+        BuildSketch,
+        Circle,
+        Line,
+        Mode,
+        Plane,
+        Rectangle,
+        Spline,
+        TangentArc,
+        sweep,
+    )
+
+    with BuildPart() as sw:
+        with BuildLine() as path:
+            l1 = Line((0, 0, 0), (0, 0, 20))
+            a1 = TangentArc(l1 @ 1, (10, 0, 30), tangent=l1 % 1)
+            Spline(a1 @ 1, (30, 5, 35), (40, 0, 30), tangents=(a1 % 1, (1, 0, -0.5)))
+        with BuildSketch(Plane.XY):
+            Circle(3)
+            Rectangle(2, 2, mode=Mode.SUBTRACT)
+        sweep(path=path.wires()[0])
+    return sw.part
+
+
+def bolt():
+    """A shank with a helical thread (a circle swept along a helix, Frenet frame)."""
+    from build123d import Circle, Cylinder, Edge, Plane, Wire, sweep
+
+    helix = Edge.make_helix(pitch=2, height=12, radius=4.2, center=(0, 0, -6))
+    profile = Plane(origin=helix @ 0, x_dir=(1, 0, 0), z_dir=helix % 0) * Circle(0.6)
+    return Cylinder(4, 20) + sweep(profile, path=Wire([helix]), is_frenet=True)
 
 
 def assembly():
@@ -162,7 +201,11 @@ def surface_distance(face, points: np.ndarray) -> np.ndarray:
 
 def on_boundary(face, points: np.ndarray, tol: float) -> bool:
     """True when every point lies within ``tol`` of one of the face's edges
-    (BRepExtrema_DistShapeShape)."""
+    (BRepExtrema_DistShapeShape), or within the face's own largest edge tolerance
+    when the CAD model is less precise than that (the threaded bolt: 5.7e-5)."""
+    from OCP.ShapeAnalysis import ShapeAnalysis_ShapeTolerance
+
+    tol = max(tol, 1.01 * ShapeAnalysis_ShapeTolerance().Tolerance(face, 1))
     from OCP.BRep import BRep_Builder
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
     from OCP.BRepExtrema import BRepExtrema_DistShapeShape

@@ -18,7 +18,8 @@ import wfbridge  # noqa: E402
 from wfbridge.converters import cadimport, step  # noqa: E402
 from wfbridge.diagnostics import Code, ConversionError, ObjFileError  # noqa: E402
 
-NAMES = ["box", "filleted_box_hole", "revolved_torus_sphere", "loft", "assembly"]
+NAMES = ["box", "filleted_box_hole", "revolved_torus_sphere", "loft", "sweep",
+         "threaded_bolt", "assembly"]
 
 
 @pytest.fixture(scope="module")

@@ -117,11 +117,7 @@ def bspline_surface(bs, bounds: tuple[float, float, float, float] | None = None,
     non-periodic form, which is the same surface). ``bounds`` (the face's (u, v) box)
     becomes the element range, clipped to the surface's own valid range."""
     if bs.IsUPeriodic() or bs.IsVPeriodic():
-        bs = bs.Copy()
-        if bs.IsUPeriodic():
-            bs.SetUNotPeriodic()
-        if bs.IsVPeriodic():
-            bs.SetVNotPeriodic()
+        bs = _not_periodic(bs, bounds)
     nu, nv = bs.NbUPoles(), bs.NbVPoles()
     poles = np.empty((nu, nv, 3))
     for i in range(nu):
@@ -142,6 +138,28 @@ def bspline_surface(bs, bounds: tuple[float, float, float, float] | None = None,
     return SurfaceData(kind, (bs.UDegree(), bs.VDegree()), _reals(bs.UKnotSequence()),
                        _reals(bs.VKnotSequence()), poles, weights,
                        tuple(float(x) for x in rng))  # type: ignore[arg-type]
+
+
+def _not_periodic(bs, bounds):
+    """A non-periodic copy of a periodic B-spline surface: its clamped form, or,
+    when the face's (u, v) bounds cross the period's ends (a loop over the seam),
+    the segment over those bounds (``Segment`` of a periodic surface, knot
+    insertion: the same surface, shifted parameters kept)."""
+    bs = bs.Copy()
+    u0, u1, v0, v1 = bs.Bounds()
+    if bounds is not None:
+        bu0, bu1, bv0, bv1 = bounds
+        eps = 1e-12 * max(1.0, abs(u0), abs(u1), abs(v0), abs(v1))
+        su = bs.IsUPeriodic() and (bu0 < u0 - eps or bu1 > u1 + eps)
+        sv = bs.IsVPeriodic() and (bv0 < v0 - eps or bv1 > v1 + eps)
+        if su or sv:
+            bs.Segment(bu0 if su else u0, bu1 if su else u1,
+                       bv0 if sv else v0, bv1 if sv else v1)
+    if bs.IsUPeriodic():
+        bs.SetUNotPeriodic()
+    if bs.IsVPeriodic():
+        bs.SetVNotPeriodic()
+    return bs
 
 
 def approximate_surface(surface, bounds, tol3d: float, max_degree: int = 9,

@@ -282,3 +282,40 @@ def test_output_is_not_the_input(cad, tmp_path):
         cadimport.import_cad(copy, copy)
     assert e.value.code == Code.OUTPUT_IS_INPUT
     assert copy.read_bytes() == path.read_bytes()
+
+
+def _open_edges(doc) -> int:
+    """Triangle edges used by one triangle only, after tessellating the document
+    (converters.tessellate welds the seams given by con and mg)."""
+    from collections import Counter
+
+    pytest.importorskip("pythoncdt")
+    from wfbridge.converters import tessellate
+
+    mesh = tessellate.tessellate_document(doc, triangulate=True).document
+    edges: Counter = Counter()
+    for f in mesh.faces:
+        idx = np.asarray(f[:, 0])
+        for a, b in zip(idx, np.roll(idx, -1), strict=True):
+            edges[(min(a, b), max(a, b))] += 1
+    return sum(1 for n in edges.values() if n == 1)
+
+
+@pytest.mark.parametrize("name", ["box", "filleted_box_hole", "threaded_bolt"])
+def test_tessellation_is_watertight(cad, name):
+    """STEP -> OBJ -> tessellate: the mesh of a closed solid has no open edge."""
+    path, _ = cad[name]
+    assert _open_edges(cadimport.read_cad(path)) == 0
+
+
+@pytest.mark.xfail(strict=True, reason="converters/tessellate leaves these seams open "
+                   "(the torus's own u and v seams, con of a surface with itself; the "
+                   "cone's two circles shared with its end discs) although the OBJ has "
+                   "their con and mg; the cylinder and the drilled box weld. Not "
+                   "investigated yet")
+@pytest.mark.parametrize("which", ["torus", "cone"])
+def test_tessellation_of_torus_and_cone_is_watertight(which):
+    from build123d import Cone, Torus
+
+    shape = Torus(10, 2) if which == "torus" else Cone(3, 1, 5)
+    assert _open_edges(cadimport.from_shape(shape)) == 0

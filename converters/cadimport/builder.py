@@ -227,18 +227,19 @@ class DocBuilder:
                 outer_curves = curves
             if pieces:
                 loops.append(Loop(kind, pieces))
+        if reversed_:
+            # u and v swap: the normal flips to the face's side, the loops run the
+            # other way round; reverse them so that outer loops stay counter-clockwise
+            # (the curv2 coordinates were swapped as they were written)
+            data = data.transposed()
+            loops = [Loop(lp.kind, [Piece(p.u1, p.u0, p.curve) for p in reversed(lp.pieces)])
+                     for lp in loops]
         if outer_curves is not None and on_range_boundary(outer_curves, data.range, self.tol):
             # the outer loop is the whole (u, v) range: the surface untrimmed is the same
             # face, its range sides the exact boundary (degenerate sides at poles
             # included); holes, if any, are cut from the range. The curv2 of its edges
             # stay in the file for the con statements
             loops = [lp for lp in loops if lp.kind != "trim"]
-        if reversed_:
-            # u and v swap: the normal flips to the face's side, the loops run the
-            # other way round; reverse them so that outer loops stay counter-clockwise
-            data = data.transposed()
-            loops = [Loop(lp.kind, [Piece(p.u1, p.u0, p.curve) for p in reversed(lp.pieces)])
-                     for lp in loops]
         self.write_surface(data, loops)
         for edge, c2, q0, q1 in uses:
             self._edge_uses.setdefault(edge, []).append((self._surfaces - 1, c2, q0, q1))

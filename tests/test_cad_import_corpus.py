@@ -1,7 +1,8 @@
 """OBJ -> STEP -> OBJ for every free-form corpus file: the existing export
 (wfbridge.converters.step) and the import (wfbridge.converters.cadimport) in turn.
 Every re-imported surface equals the surface it came from to 1e-12 relative at
-sampled (u, v), and the trims and holes come back."""
+sampled (u, v), the trims and holes come back, and the trimmed areas (Green's
+theorem on each document alone) agree to 1e-9."""
 
 from __future__ import annotations
 
@@ -42,6 +43,22 @@ def _deviation(original, back) -> float:
     return float(np.abs(pa - pb).max()) / size
 
 
+def _area(doc, index: int) -> list[float]:
+    """The areas of a surface's faces (one per region; the range when it has none),
+    from the document alone (Green's theorem, tests/test_brep_reference.py)."""
+    from test_brep_reference import _Line, _loop_integral, doc_region_area
+
+    el = doc.surfaces[index]
+    if el.regions():
+        return [doc_region_area(doc, index, r) for r in range(len(el.regions()))]
+    geom = el.geometry()
+    s0, s1, t0, t1 = el.range
+    uk = np.unique(np.clip(el.to_nurbs().knots_u, s0, s1))
+    corners = [(s0, t0), (s1, t0), (s1, t1), (s0, t1)]
+    rect = [(0.0, 1.0, _Line(corners[i], corners[(i + 1) % 4])) for i in range(4)]
+    return [abs(_loop_integral(lambda u, v: geom.derivatives(u, v)[1:], uk, s0, rect))]
+
+
 def _faces_of(doc) -> list[tuple[int, int, int]]:
     """(surface, trims, holes) of every face the export makes: one per region."""
     out = []
@@ -70,6 +87,15 @@ def test_obj_step_obj(path, tmp_path):
         matched[best] = matched.get(best, 0) + 1
     assert matched == {i: sum(1 for f in faces if f[0] == i) for i in {f[0] for f in faces}}
     change = CHANGES.get(path.name, {})
+    if change.get("areas", True):
+        # the trimmed areas of each source surface's faces come back to 1e-9
+        back_areas: dict[int, list[float]] = {}
+        for k, s in enumerate(back.surfaces):
+            best = int(np.argmin([_deviation(o, s) for o in doc.surfaces]))
+            back_areas.setdefault(best, []).extend(_area(back, k))
+        for i, areas in back_areas.items():
+            want = sorted(_area(doc, i))
+            assert np.allclose(sorted(areas), want, rtol=1e-9, atol=0), (path.name, i)
     trims = sum(len(s.trims) for s in back.surfaces)
     holes = sum(len(s.holes) for s in back.surfaces)
     assert trims == sum(f[1] for f in faces) + change.get("trims", 0)

@@ -319,3 +319,25 @@ def test_tessellation_of_torus_and_cone_is_watertight(which):
 
     shape = Torus(10, 2) if which == "torus" else Cone(3, 1, 5)
     assert _open_edges(cadimport.from_shape(shape)) == 0
+
+
+def test_face_colours_come_back(tmp_path):
+    """Faces of one part with different materials: the export colours them as
+    sub-shapes, the import gives each face its own usemtl again."""
+    from build123d import Box
+
+    text = cadimport.from_shape(Box(1, 2, 3)).dumps()
+    lines, n = [], 0
+    for line in text.splitlines():
+        if line.startswith("surf "):   # the first face red, the others blue
+            lines.append(f"usemtl {'red' if n == 0 else 'blue'}")
+            n += 1
+        lines.append(line)
+    (tmp_path / "c.mtl").write_text("newmtl red\nKd 1 0 0\nnewmtl blue\nKd 0 0 1\n")
+    obj = tmp_path / "c.obj"
+    obj.write_text("mtllib c.mtl\n" + "\n".join(lines) + "\n")
+    doc = wfbridge.read(obj)
+    step.export(doc, tmp_path / "c.step")
+    back = cadimport.read_cad(tmp_path / "c.step")
+    mats = [s.state.material for s in back.surfaces]
+    assert mats.count("colour_ff0000") == 1 and mats.count("colour_0000ff") == 5

@@ -341,3 +341,14 @@ def test_face_colours_come_back(tmp_path):
     back = cadimport.read_cad(tmp_path / "c.step")
     mats = [s.state.material for s in back.surfaces]
     assert mats.count("colour_ff0000") == 1 and mats.count("colour_0000ff") == 5
+
+
+def test_a_step_file_in_inches_is_read_in_the_units_asked(tmp_path):
+    from conftest import SPEC
+
+    doc = wfbridge.read(SPEC / "cube.obj")            # a 2 x 2 x 2 cube
+    step.export(doc, tmp_path / "cube.step", units="in")
+    mm = cadimport.read_cad(tmp_path / "cube.step")
+    assert np.allclose(np.ptp(mm.v[:, :3], axis=0), 50.8, rtol=1e-14)
+    inch = cadimport.read_cad(tmp_path / "cube.step", units="in")
+    assert np.allclose(np.ptp(inch.v[:, :3], axis=0), 2.0, rtol=1e-14)

@@ -108,3 +108,26 @@ def test_every_freeform_file_is_covered():
     assert {"trimmed-nurbs.obj", "two-trim-regions.obj", "merge-group.obj",
             "connectivity.obj", "trim-special-curve.obj"} <= names
     assert set(CHANGES) <= names
+
+
+def test_special_curves_and_points_come_back_from_brep(tmp_path):
+    """``.brep`` keeps the export's INTERNAL edges and vertices of a face (scrv, sp):
+    they come back as scrv and a 2D sp at the same (u, v)."""
+    doc, report = wfbridge.read_lenient(SPEC / "trim-special-curve.obj")
+    step.export(doc, tmp_path / "curve.brep", report=report)
+    back = cadimport.read_cad(tmp_path / "curve.brep")
+    (s,) = back.surfaces
+    assert [lp.kind for lp in s.loops].count("scrv") == 1 and len(s.trims) == 1
+    scrv = next(lp for lp in s.loops if lp.kind == "scrv").pieces[0]
+    want = doc.surfaces[0].special_curves[0].pieces[0]
+    ends = back.curves2d[scrv.curve].evaluate([scrv.u0, scrv.u1])
+    orig = doc.curves2d[want.curve].evaluate([want.u0, want.u1])
+    assert np.allclose(sorted(map(tuple, ends)), sorted(map(tuple, orig)), atol=1e-12)
+
+    doc, report = wfbridge.read_lenient(SPEC / "trim-special-points.obj")
+    step.export(doc, tmp_path / "points.brep", report=report)
+    back = cadimport.read_cad(tmp_path / "points.brep")
+    (s,) = back.surfaces
+    want = doc.vp[doc.surfaces[0].special_points][:, :2]
+    assert np.allclose(back.vp[s.special_points][:, :2], want, atol=1e-12)
+    assert wfbridge.check(back).ok

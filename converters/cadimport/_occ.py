@@ -37,8 +37,8 @@ _NAMES = {
     "GeomAbs": "GeomAbs_C2",
     "GeomConvert": "GeomConvert GeomConvert_ApproxSurface",
     "ShapeAnalysis": "ShapeAnalysis_ShapeTolerance",
-    "TopAbs": "TopAbs_EDGE TopAbs_FACE TopAbs_FORWARD TopAbs_REVERSED TopAbs_SHELL "
-              "TopAbs_VERTEX TopAbs_WIRE",
+    "TopAbs": "TopAbs_EDGE TopAbs_EXTERNAL TopAbs_FACE TopAbs_FORWARD TopAbs_INTERNAL "
+              "TopAbs_REVERSED TopAbs_SHELL TopAbs_VERTEX TopAbs_WIRE",
     "TopExp": "TopExp TopExp_Explorer",
     "TopoDS": "TopoDS",
     "TopTools": "TopTools_IndexedMapOfShape",

@@ -217,6 +217,10 @@ class DocBuilder:
         outer_curves: list[g.CurveData] | None = None
         outer = k.BRepTools.OuterWire_s(fwd)
         for wire in explore(fwd, k.TopAbs_WIRE):
+            special = self.special_curves(wire, fwd, reversed_, where)
+            if special is not None:
+                loops.extend(special)
+                continue
             kind = "trim" if wire.IsSame(outer) else "hole"
             found = self.wire_pieces(k.TopoDS.Wire_s(wire), fwd, reversed_, emap, uses, where)
             if found is None:
@@ -240,7 +244,7 @@ class DocBuilder:
             # included); holes, if any, are cut from the range. The curv2 of its edges
             # stay in the file for the con statements
             loops = [lp for lp in loops if lp.kind != "trim"]
-        self.write_surface(data, loops)
+        self.write_surface(data, loops, self.special_points(fwd, reversed_))
         for edge, c2, q0, q1 in uses:
             self._edge_uses.setdefault(edge, []).append((self._surfaces - 1, c2, q0, q1))
         self.stats.faces += 1
@@ -318,6 +322,35 @@ class DocBuilder:
                 uses.extend(((e, n), index, q0, q1) for n, (q0, q1) in enumerate(spans))
         return pieces, curves, any_degenerate
 
+    def special_curves(self, wire, face, reversed_: bool, where: Location
+                       ) -> list[Loop] | None:
+        """A wire of INTERNAL / EXTERNAL edges (what the export makes of ``scrv``):
+        one ``scrv`` per edge, or None for an ordinary wire."""
+        k = occ()
+        edges = [k.TopoDS.Edge_s(e) for e in explore(wire, k.TopAbs_EDGE)]
+        inside = (k.TopAbs_INTERNAL, k.TopAbs_EXTERNAL)
+        if not edges or any(e.Orientation() not in inside for e in edges):
+            return None
+        loops = []
+        for edge in edges:
+            found = self.pcurve(edge, face, where)
+            if found is None:
+                continue
+            data = found[0].swapped() if reversed_ else found[0]
+            index = self.write_curve2d(data)
+            loops.append(Loop("scrv", [Piece(data.range[0], data.range[1], index)]))
+        return loops
+
+    def special_points(self, face, reversed_: bool):
+        """References of ``vp`` rows for the INTERNAL vertices of a face (``sp``)."""
+        k = occ()
+        uv = []
+        for vertex in explore(face, k.TopAbs_VERTEX, k.TopAbs_EDGE):
+            if vertex.Orientation() == k.TopAbs_INTERNAL:
+                p = k.BRep_Tool.Parameters_s(k.TopoDS.Vertex_s(vertex), face)
+                uv.append((p.Y(), p.X()) if reversed_ else (p.X(), p.Y()))
+        return self.doc.rows("vp", uv) if uv else None
+
     def pcurve(self, edge, face, where: Location):
         """(CurveData, first, last) of the edge's p-curve on the face; one is computed
         (ShapeFix_Edge) when the edge has none, with the achieved tolerance reported."""
@@ -352,7 +385,7 @@ class DocBuilder:
         self.stats.curves2d += 1
         return self._curves2d - 1
 
-    def write_surface(self, data: g.SurfaceData, loops: list[Loop]) -> None:
+    def write_surface(self, data: g.SurfaceData, loops: list[Loop], points=None) -> None:
         pts = data.poles.transpose(1, 0, 2).reshape(-1, 3) * self.factor
         rational = data.weights is not None
         rows = pts if data.weights is None else \
@@ -362,7 +395,7 @@ class DocBuilder:
         if data.kind == "bezier":
             pu, pv = pu[[0, -1]], pv[[0, -1]]
         self.doc.call("add_surface", data.kind, data.degree, refs, pu, pv, data.range,
-                      rational=rational, trims=loops)
+                      rational=rational, trims=loops, special_points=points)
         self._surfaces += 1
 
     def connections(self) -> None:

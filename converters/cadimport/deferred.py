@@ -73,9 +73,13 @@ class DeferredDocument:
         for kind in ("v", "vp"):
             for key in sorted(k for k in self._rows if k[0] == kind):
                 offsets[key], _ = doc.add_vertices(kind, np.concatenate(self._rows[key]))
+        def refs(a):
+            if not isinstance(a, Rows):
+                return a
+            start = offsets[(a.kind, a.arity)]
+            return np.arange(start + a.start, start + a.stop)
+
         for method, args, kw in self._ops:
-            real = tuple(np.arange(offsets[(a.kind, a.arity)] + a.start,
-                                   offsets[(a.kind, a.arity)] + a.stop)
-                         if isinstance(a, Rows) else a for a in args)
-            getattr(doc, method)(*real, **kw)
+            getattr(doc, method)(*(refs(a) for a in args),
+                                 **{key: refs(v) for key, v in kw.items()})
         return doc

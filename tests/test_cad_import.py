@@ -352,3 +352,26 @@ def test_a_step_file_in_inches_is_read_in_the_units_asked(tmp_path):
     assert np.allclose(np.ptp(mm.v[:, :3], axis=0), 50.8, rtol=1e-14)
     inch = cadimport.read_cad(tmp_path / "cube.step", units="in")
     assert np.allclose(np.ptp(inch.v[:, :3], axis=0), 2.0, rtol=1e-14)
+
+
+def test_an_occt_failure_on_one_face_is_a_diagnostic(monkeypatch):
+    """An OCCT exception while one face is converted: that face is left out with
+    IMPORT_NOT_CONVERTED, the others are written."""
+    from build123d import Box
+    from OCP.Standard import Standard_Failure
+
+    from wfbridge.converters.cadimport import geometry
+
+    real, calls = geometry.curve2d, []
+
+    def failing(c2d, first, last):
+        calls.append(1)
+        if len(calls) == 1:
+            raise Standard_Failure("boom")
+        return real(c2d, first, last)
+
+    monkeypatch.setattr(geometry, "curve2d", failing)
+    doc = cadimport.from_shape(Box(1, 2, 3))
+    assert len(doc.surfaces) == 5
+    (err,) = doc.report.errors
+    assert err.code == Code.IMPORT_NOT_CONVERTED and err.location.element == "face 1"

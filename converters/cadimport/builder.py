@@ -198,8 +198,23 @@ class DocBuilder:
             for face in faces:
                 face = k.TopoDS.Face_s(face)
                 self.use_material(next((m for f, m in colours if f.IsSame(face)), mat))
-                self.face(face, k.TopoDS.Face_s(modified(face)), emap)
+                self.guarded(self.face, face, k.TopoDS.Face_s(modified(face)), emap)
         self.connections()
+
+    def guarded(self, fn, *args) -> None:
+        """``fn(*args)``; an OCCT exception becomes an IMPORT_NOT_CONVERTED error for
+        that face or edge (the rest of the model is converted)."""
+        from wfbridge.converters.brep import is_kernel_error
+
+        try:
+            fn(*args)
+        except Exception as exc:
+            if not is_kernel_error(exc):
+                raise
+            self.stats.skipped += 1
+            self.report.error(Code.IMPORT_NOT_CONVERTED,
+                              f"OCCT failed ({type(exc).__name__}: {exc}); left out",
+                              self.where(f"face {self._face_no}"))
 
     # -- one face ------------------------------------------------------------------
     def face(self, orig, conv, emap) -> None:

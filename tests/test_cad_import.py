@@ -375,3 +375,12 @@ def test_an_occt_failure_on_one_face_is_a_diagnostic(monkeypatch):
     assert len(doc.surfaces) == 5
     (err,) = doc.report.errors
     assert err.code == Code.IMPORT_NOT_CONVERTED and err.location.element == "face 1"
+
+
+def test_tolerance_is_in_the_units_of_the_obj(cad):
+    path, _ = cad["box"]
+    doc = cadimport.read_cad(path, units="m", tolerance=1e-5)
+    assert {s.state.merge_resolution for s in doc.surfaces} == {1e-5}
+    default = cadimport.read_cad(path, units="m")
+    (res,) = {s.state.merge_resolution for s in default.surfaces}
+    assert res == pytest.approx(1e-10, rel=1e-12)     # the shell's 1e-7 mm

@@ -81,8 +81,9 @@ def read_cad(path: str | os.PathLike, *, units: str = "mm", tolerance: float | N
     Args:
         units: the unit of the OBJ numbers (STEP and IGES are converted to it;
             a .brep's numbers are kept).
-        tolerance: the merge resolution of every ``mg`` (default: each shell's
-            largest OCCT tolerance) and the approximation tolerance.
+        tolerance: in the OBJ's units: the merge resolution of every ``mg``
+            (default: each shell's largest OCCT tolerance) and the tolerance of
+            approximations and computed p-curves.
         approximate: approximate surfaces with no exact NURBS form instead of
             leaving them out (error IMPORT_SURFACE_INEXACT).
         report: collects the diagnostics (default: a new one, kept in ``doc.report``).

@@ -149,10 +149,11 @@ class DocBuilder:
         faces_in = explore(shape, k.TopAbs_FACE)
         self.stats.faces_in += len(unique(faces_in))
         if faces_in:
-            self.stats.tolerance_in = max(self.stats.tolerance_in, _max_tolerance(shape))
+            before = _max_tolerance(shape)
+            self.stats.tolerance_in = max(self.stats.tolerance_in, before)
             converted, modified = self.convert(shape)
             if converted is not None:
-                before, after = _max_tolerance(shape), _max_tolerance(converted)
+                after = _max_tolerance(converted)
                 self.stats.tolerance_out = max(self.stats.tolerance_out, after)
                 if after > before * (1.0 + 1e-9):
                     self.report.warning(
@@ -169,7 +170,11 @@ class DocBuilder:
         try:
             nc = k.BRepBuilderAPI_NurbsConvert(shape, True)
             converted = nc.Shape()
-        except Exception as exc:  # OCCT Standard_Failure
+        except Exception as exc:
+            from wfbridge.converters.brep import is_kernel_error
+
+            if not is_kernel_error(exc):
+                raise
             self.report.error(Code.IMPORT_NOT_CONVERTED,
                               f"NurbsConvert failed on a part: {exc}; its faces are left out",
                               self.where())
@@ -191,8 +196,8 @@ class DocBuilder:
                 self._mg += 1
                 self.stats.shells += 1
                 res = self.tolerance if self.tolerance is not None else \
-                    max(_max_tolerance(modified(shell)), self.tol.confusion)
-                self.doc.set("mg", self._mg, float(res) * self.factor)
+                    max(_max_tolerance(modified(shell)), self.tol.confusion) * self.factor
+                self.doc.set("mg", self._mg, float(res))
             elif self._mg:
                 self.doc.set("mg", "off")
             for face in faces:
@@ -275,7 +280,8 @@ class DocBuilder:
                                   f"{reason}: left out (approximate=True / --approximate "
                                   "writes an approximation)", where)
                 return None
-            tol3d = self.tolerance if self.tolerance is not None else self.tol.import_approx
+            tol3d = self.tol.import_approx if self.tolerance is None else \
+                self.tolerance / self.factor      # in the CAD model's units
             data = g.approximate_surface(surf_orig, bounds, tol3d)
             if data is None:
                 self.report.error(Code.IMPORT_SURFACE_INEXACT,
@@ -375,7 +381,7 @@ class DocBuilder:
             from OCP.ShapeFix import ShapeFix_Edge
 
             fixer = ShapeFix_Edge()
-            tol = self.tolerance if self.tolerance is not None else self.tol.confusion
+            tol = self.tol.confusion if self.tolerance is None else self.tolerance / self.factor
             fixer.FixAddPCurve(edge, face, False, tol)
             c2 = k.BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
             if c2 is None:

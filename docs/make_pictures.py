@@ -108,7 +108,8 @@ def mesh_clean(out: Path, tmp: Path) -> str:
     clean(str(before), str(after))
     imgs = [render_array(p, size=(420, 360), view=(35, 30)) for p in (before, after)]
     _write(side_by_side(*imgs), out)
-    return "tests/converters/test_meshlab.py messy cube: before | after clean() (boundary edges red)"
+    return ("tests/converters/test_meshlab.py messy cube: before | after clean() "
+            "(boundary edges red)")
 
 
 def step_trimmed(out: Path, tmp: Path) -> str:

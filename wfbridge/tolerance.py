@@ -90,6 +90,13 @@ class Tolerance:
         picture_span: a trim diagram's domain is at least ``picture_span * max(1, |bound|)``
             wide in each direction.
         picture_scale: a picture's view is at least ``picture_scale`` times the diagonal.
+        import_approx: 3D tolerance (model units) of ``GeomConvert_ApproxSurface`` when
+            the CAD import approximates a surface with no exact NURBS form (only with
+            ``approximate=True`` and no ``tolerance`` given).
+        import_growth: an edge tolerance grown by more than this relative amount in the
+            NURBS conversion is reported (IMPORT_PCURVE_COMPUTED).
+        import_bounds: a face's (u, v) bounds cross a periodic surface's ends when they
+            pass them by more than ``import_bounds * max(1, |bound|)``.
     """
 
     # -- core: reader, audit
@@ -137,6 +144,11 @@ class Tolerance:
     render_angle: float = 0.5
     picture_span: float = 1e-12
     picture_scale: float = 1e-9
+
+    # -- CAD import (converters.cadimport)
+    import_approx: float = 1e-6
+    import_growth: float = 1e-9
+    import_bounds: float = 1e-12
 
 
 DEFAULT = Tolerance()

@@ -17,10 +17,8 @@ diagnostics, and the others go on. ``scheduler`` (a ``tcp://`` address, a dask
 
 from __future__ import annotations
 
-import glob
 import json
 import os
-import stat
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -30,16 +28,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from wfbridge.atomic import atomic_open
 from wfbridge.diagnostics import (
     Code,
     Location,
     ObjFileError,
-    Report,
     WfbridgeError,
     make_error,
 )
+from wfbridge.limits import DEFAULT_LIMITS
 
 from . import jobs as builtin_jobs
+from .batchfiles import (
+    check_input,
+    check_report_path,
+    check_run,
+    expand_inputs_for,
+    refuse_overlap,
+    shorten,
+    sweep_temporaries,
+)
+from .batchoutput import Progress, produce_output, upgrade_in_place
 from .executors import cluster_workers, executor
 
 __all__ = [
@@ -51,10 +60,6 @@ __all__ = [
     "run_batch",
     "run_one",
 ]
-
-
-def _diagnostics(report: Report) -> list[dict]:
-    return [d.as_dict() for d in report]
 
 
 # --------------------------------------------------------------------------- jobs
@@ -124,28 +129,36 @@ def _outcome(in_path: str, out_path: str | None, status: str,
             "seconds": 0.0}
 
 
+#: The key of ``options`` that carries the runner's own settings to run_one (taken out
+#: before the job sees the options): ``keep_failed`` and ``in_place``.
+POLICY_KEY = "batch_policy"
+
+
 def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
     """Run one file; never raises (a failure is an outcome).
 
     ``job`` is a :class:`Job` or a name in this process's JOBS. run_batch passes the
     Job itself, so that a job registered in the parent also runs in spawned worker
     processes (its function must be importable there, i.e. defined in a module).
+    The output is written to a temporary file beside ``out_path`` and renamed only
+    when the file did not fail and the output is not empty; with
+    ``options[POLICY_KEY]["in_place"]`` the input is replaced and ``out_path`` is
+    its backup.
     """
     t0 = time.perf_counter()
-    out = _outcome(in_path, out_path, "ok")
+    options = dict(options or {})
+    policy = options.pop(POLICY_KEY, None) or {}
+    in_place = bool(policy.get("in_place"))
+    out = _outcome(in_path, in_path if in_place else out_path, "ok")
     try:
         func = _job(job).func
-        _check_input(in_path)
+        check_input(in_path)
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
-        res = func(in_path, out_path, dict(options or {})) or {}
-        report = res.get("report")
-        if report is not None:
-            out["diagnostics"] = _diagnostics(report)
-            if report.errors:
-                out["status"] = "failed"
-                out["error"] = str(report.errors[0])
-                out["code"] = int(report.errors[0].code)
-        out["details"] = res.get("details", {})
+        if in_place:
+            upgrade_in_place(func, in_path, out_path, options, out)
+        else:
+            produce_output(func, in_path, out_path, options, out,
+                           bool(policy.get("keep_failed")))
     except Exception as exc:  # noqa: BLE001 - one file never stops the batch
         out["status"] = "failed"
         out["error"] = str(exc) or type(exc).__name__
@@ -155,26 +168,9 @@ def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
             if exc.diagnostic is not None:
                 out["diagnostics"].append(exc.diagnostic.as_dict())
     out["seconds"] = round(time.perf_counter() - t0, 4)
-    if not os.path.exists(out_path):
+    if out["status"] == "failed" or not os.path.exists(out["output"]):
         out["output"] = None
     return out
-
-
-def _check_input(in_path: str) -> None:
-    """Refuse what is not a regular file before a job opens it: a dangling link, a
-    folder, a FIFO (whose open would block the worker forever) or a device.
-
-    Raises:
-        ObjFileError: FILE_UNREADABLE, missing, dangling or not a regular file.
-    """
-    try:
-        st = os.stat(in_path)  # follows links; a dangling one raises FileNotFoundError
-        why = None if stat.S_ISREG(st.st_mode) else "not a regular file"
-    except OSError as exc:
-        why = exc.strerror or str(exc)
-    if why is not None:
-        raise make_error(Code.FILE_UNREADABLE, f"cannot read {in_path}: {why}",
-                         Location(str(in_path), 0, 0), cls=ObjFileError)
 
 
 # --------------------------------------------------------------------------- inputs
@@ -186,84 +182,16 @@ def expand_inputs(inputs: Iterable[str | os.PathLike], job: str | Job = "upgrade
 
     Returns:
         [(path, output stem)] in a stable order, without duplicates; the stem keeps
-        the folder structure below a folder input, else it is the file name.
+        the folder structure below a folder input (or the literal folder of a glob),
+        else it is the file name; stems never collide (see
+        :func:`wfbridge.converters.batchfiles.distinct_stems`).
     """
     exts = job.extensions if isinstance(job, Job) else FOLDER_EXTENSIONS.get(
         job, JOBS[job].extensions if job in JOBS else (".obj",))
-    seen: set[str] = set()
-    out: list[tuple[str, str]] = []
-
-    def add(path: Path, stem: str) -> None:
-        key = os.path.abspath(path)
-        if key not in seen:
-            seen.add(key)
-            out.append((str(path), stem))
-
-    for item in inputs:
-        s = str(item)
-        p = Path(s)
-        if p.is_dir():
-            # everything but folders: a dangling link, a FIFO or an unreadable file is
-            # kept and becomes a failed outcome, never dropped silently
-            files = sorted(f for f in p.rglob("*")
-                           if f.suffix.lower() in exts and not f.is_dir())
-            for f in files:
-                add(f, str(f.relative_to(p).with_suffix("")))
-        elif any(ch in s for ch in "*?["):
-            for name in sorted(glob.glob(s, recursive=True)):
-                fp = Path(name)
-                if not fp.is_dir():
-                    add(fp, fp.stem)
-        else:
-            add(p, p.stem)       # a missing file is reported as a failure later
-    return _distinct_stems(out)
-
-
-def _distinct_stems(files: list[tuple[str, str]]) -> list[tuple[str, str]]:
-    """The same files with a ``-N`` added to a repeated output stem."""
-    used: dict[str, int] = {}
-    final = []
-    for path, stem in files:
-        n = used.get(stem, 0)
-        used[stem] = n + 1
-        final.append((path, stem if n == 0 else f"{stem}-{n}"))
-    return final
+    return expand_inputs_for(inputs, exts)
 
 
 # --------------------------------------------------------------------------- progress
-
-
-class _Progress:
-    """A small progress bar for a stream: bar, counts, failures, ETA, current file."""
-
-    def __init__(self, total: int, stream, width: int = 28):
-        self.total = total
-        self.stream = stream
-        self.width = width
-        self.t0 = time.perf_counter()
-        self.tty = bool(getattr(stream, "isatty", lambda: False)())
-        self._last = 0.0
-
-    def update(self, done: int, failed: int, current: str, force: bool = False) -> None:
-        now = time.perf_counter()
-        if not force and not self.tty and now - self._last < 1.0 and done < self.total:
-            return
-        self._last = now
-        frac = done / self.total if self.total else 1.0
-        fill = int(round(frac * self.width))
-        elapsed = now - self.t0
-        eta = elapsed / done * (self.total - done) if done else 0.0
-        name = current if len(current) <= 40 else "..." + current[-37:]
-        line = (f"[{'#' * fill}{'.' * (self.width - fill)}] {done}/{self.total} "
-                f"{frac * 100:3.0f}% failed {failed} ETA {_hms(eta)} {name}")
-        end = "\r" if self.tty and done < self.total else "\n"
-        self.stream.write(line.ljust(100)[:120] + end)
-        self.stream.flush()
-
-
-def _hms(seconds: float) -> str:
-    s = int(round(seconds))
-    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
 # --------------------------------------------------------------------------- results
@@ -281,7 +209,7 @@ class BatchResult:
 
     @property
     def totals(self) -> dict[str, int]:
-        t = {"ok": 0, "failed": 0, "skipped": 0}
+        t = {"ok": 0, "failed": 0, "skipped": 0}  # "not run" after an interruption
         for o in self.outcomes:
             t[o["status"]] = t.get(o["status"], 0) + 1
         t["total"] = len(self.outcomes)
@@ -293,18 +221,29 @@ class BatchResult:
 
     @property
     def exit_code(self) -> int:
-        """0 when every file was done or skipped, 1 when any failed."""
-        return 1 if self.failed else 0
+        """0 when every file was done or skipped, 1 when any failed or did not run."""
+        return 1 if self.failed or self.totals.get("not run") else 0
 
     def as_dict(self) -> dict:
         return {"job": self.job, "seconds": round(self.seconds, 3), "workers": self.workers,
                 "scheduler": self.scheduler, "totals": self.totals, "files": self.outcomes}
 
     def write_report(self, path: str | os.PathLike) -> None:
+        """Write the JSON report atomically (the old report or the complete new one).
+
+        Raises:
+            ObjFileError: FILE_UNWRITABLE, the report cannot be written.
+        """
+        check_report_path(path)
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "w", encoding="utf-8") as fh:
-            json.dump(self.as_dict(), fh, indent=1, default=str)
-            fh.write("\n")
+        try:
+            with atomic_open(path, "w", encoding="utf-8") as fh:
+                json.dump(self.as_dict(), fh, indent=1, default=str)
+                fh.write("\n")
+        except OSError as exc:
+            raise make_error(Code.FILE_UNWRITABLE, f"cannot write the report {path}: "
+                             f"{exc.strerror or exc}", Location(str(path)),
+                             cls=ObjFileError) from exc
 
     def summary(self, max_failures: int = 20) -> str:
         """A plain-text summary table (the CLI prints it)."""
@@ -313,12 +252,15 @@ class BatchResult:
                 f"with {self.workers} worker(s)",
                 f"  {'ok':<8}{t['ok']:>7}", f"  {'failed':<8}{t['failed']:>7}",
                 f"  {'skipped':<8}{t['skipped']:>7}"]
+        if t.get("not run"):
+            rows.append(f"  {'not run':<8}{t['not run']:>7}  (interrupted)")
         fails = self.failed
         if fails:
             rows.append("failed files:")
             w = min(60, max(len(o["input"]) for o in fails[:max_failures]))
             for o in fails[:max_failures]:
-                msg = (o["error"] or "").splitlines()[0][:100] if o["error"] else ""
+                msg = shorten((o["error"] or "").splitlines()[0] if o["error"] else "",
+                              DEFAULT_LIMITS.max_message_chars)
                 rows.append(f"  {o['input'][-w:]:<{w}}  {msg}")
             if len(fails) > max_failures:
                 rows.append(f"  ... and {len(fails) - max_failures} more (see the report)")
@@ -398,14 +340,24 @@ def _run_isolated(job_ref: Job, items, options):
 _Item = tuple[int, str, str]  # (index in the input order, input path, output path)
 
 
-def _plan(files: list[tuple[str, str]], outdir: Path, suffix: str, skip_existing: bool
+def _plan(files: list[tuple[str, str]], outdir: Path | None, suffix: str,
+          skip_existing: bool, backup_dir: str | None = None
           ) -> tuple[list[dict | None], list[_Item]]:
-    """(outcomes with the skipped files filled in, the files to run)."""
+    """(outcomes with the skipped files filled in, the files to run).
+
+    Without ``outdir`` (in place) each item's output path is the backup of its input:
+    ``IN.bak`` beside it, or the input's stem under ``backup_dir``."""
     outcomes: list[dict | None] = [None] * len(files)
     todo: list[_Item] = []
     for k, (path, stem) in enumerate(files):
+        if outdir is None:
+            todo.append((k, path, str(Path(backup_dir) / (stem + Path(path).suffix))
+                         if backup_dir else path + ".bak"))
+            continue
         out_path = str(outdir / (stem + suffix))
-        # a file whose previous run failed is never skipped, even if it left an output
+        sweep_temporaries(out_path)
+        # a file whose previous run failed is never skipped, even if it left an output;
+        # an output under the final name is complete (it is renamed only when done)
         if skip_existing and os.path.exists(out_path) and not os.path.exists(
                 _failed_marker(out_path)):
             outcomes[k] = _outcome(path, out_path, "skipped")
@@ -417,7 +369,7 @@ def _plan(files: list[tuple[str, str]], outdir: Path, suffix: str, skip_existing
 class _Recorder:
     """Collects outcomes as they arrive: marker files, callback, progress bar."""
 
-    def __init__(self, outcomes: list[dict | None], todo: list[_Item], bar: _Progress | None,
+    def __init__(self, outcomes: list[dict | None], todo: list[_Item], bar: Progress | None,
                  on_result: Callable[[dict], None] | None):
         self.outcomes = outcomes
         self.out_paths = {k: out_path for k, _, out_path in todo}
@@ -425,12 +377,14 @@ class _Recorder:
         self.on_result = on_result
         self.done = len(outcomes) - len(todo)
         self.failed = 0
+        self.in_place = False
 
     def __call__(self, k: int, o: dict) -> None:
         self.outcomes[k] = o
         self.done += 1
         self.failed += o["status"] == "failed"
-        _mark(self.out_paths[k], o)
+        if not self.in_place:
+            _mark(self.out_paths[k], o)
         if self.on_result is not None:
             self.on_result(o)
         if self.bar is not None:
@@ -473,8 +427,15 @@ def _rerun_lost(job: Job, lost: list[_Item], options: dict, record: _Recorder) -
 
 
 def _write_report(result: BatchResult, outcomes: list[dict | None], t0: float,
-                  report_path: str | os.PathLike | None) -> BatchResult:
-    """Fill in the outcomes and the time, and write the JSON report when asked."""
+                  report_path: str | os.PathLike | None,
+                  files: list[tuple[str, str]] | None = None) -> BatchResult:
+    """Fill in the outcomes and the time, and write the JSON report when asked.
+
+    With ``files`` (an interrupted run), the files that did not run are listed as
+    ``not run``."""
+    if files is not None:
+        outcomes = [o if o is not None else _outcome(files[k][0], None, "not run")
+                    for k, o in enumerate(outcomes)]
     result.outcomes = [o for o in outcomes if o is not None]
     result.seconds = time.perf_counter() - t0
     if report_path is not None:
@@ -491,10 +452,32 @@ def _suffix(job: Job, options: dict, suffix: str | None) -> str:
     return ("." + fmt.lstrip(".")) if fmt else job.suffix
 
 
+def _connect(jobs: int, scheduler):
+    """``executor(jobs, scheduler)`` with a short connect timeout for a dask address.
+
+    Raises:
+        OptionError: the scheduler cannot be reached (a usage error).
+    """
+    if scheduler is None or not isinstance(scheduler, str) or scheduler == "local":
+        return executor(jobs, scheduler)
+    seconds = DEFAULT_LIMITS.scheduler_connect_seconds
+    try:
+        import dask
+    except ImportError:
+        return executor(jobs, scheduler)  # executor() says which extra is missing
+    try:
+        with dask.config.set({"distributed.comm.timeouts.connect": f"{seconds}s"}):
+            return executor(jobs, scheduler)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise builtin_jobs.option_error(
+            f"cannot reach the dask scheduler {scheduler!r} within {seconds:g} s "
+            f"(Limits.scheduler_connect_seconds): {shorten(str(exc), 200)}") from exc
+
+
 def run_batch(
     job: str | Job,
     inputs: list[str],
-    outdir: str | os.PathLike,
+    outdir: str | os.PathLike | None,
     *,
     jobs: int = 2,
     skip_existing: bool = False,
@@ -504,6 +487,9 @@ def run_batch(
     options: dict | None = None,
     suffix: str | None = None,
     on_result: Callable[[dict], None] | None = None,
+    keep_failed: bool = False,
+    in_place: bool = False,
+    backup_dir: str | os.PathLike | None = None,
 ) -> BatchResult:
     """Run a job over files, folders and globs; one failing file never stops the others.
 
@@ -511,12 +497,15 @@ def run_batch(
         job: ``export``, ``upgrade``, ``tessellate``, ``clean``, a registered job's
             name, or a :class:`Job`.
         inputs: files, folders (searched recursively) and glob patterns.
-        outdir: output folder; outputs keep the folder structure of folder inputs.
+        outdir: output folder (created); outputs keep the folder structure of folder
+            inputs and globs, and never collide. None with ``in_place``.
         jobs: worker processes (1 runs in this process).
         skip_existing: leave out files whose output exists (outcome ``skipped``),
             unless their last run failed (a hidden ``.NAME.wfbridge-failed`` marker
-            next to the output records that).
-        report_path: write the JSON report (each file's outcome and diagnostics) here.
+            next to the output records that). Outputs appear under their final name
+            only when complete, so an existing output is a complete one.
+        report_path: write the JSON report (each file's outcome and diagnostics) here,
+            atomically, also when the run is interrupted (Ctrl-C).
         scheduler: dask scheduler address ``tcp://host:port``, a ``Client``, or
             ``"local"`` for an in-process cluster; None uses worker processes.
         progress: True (stderr) or a text stream for the progress bar; False for none.
@@ -524,40 +513,60 @@ def run_batch(
         suffix: output suffix (default: the job's, e.g. ``.step`` for export;
             ``options["format"]`` also sets it for tessellate and clean).
         on_result: called with each outcome as it arrives (in completion order).
+        keep_failed: keep the output of a failed file as ``OUT.failed``.
+        in_place: replace each input (``upgrade`` only), keeping a backup
+            (``IN.bak``, or under ``backup_dir``).
 
     Returns:
         BatchResult (``exit_code`` is 1 when any file failed).
 
     Raises:
-        ValueError: unknown job, or an option the job's ``check`` refuses
-            (an :class:`~wfbridge.converters.jobs.OptionError`, code OPTION_INVALID).
+        ValueError: unknown job, a bad option value, an option the job's ``check``
+            refuses, or an unreachable scheduler (an
+            :class:`~wfbridge.converters.jobs.OptionError`, code OPTION_INVALID).
+        ObjFileError: OUTPUT_IS_INPUT (an output folder inside an input folder, an
+            output that is an input) or FILE_UNWRITABLE (the report path).
         MissingExtraError: a dask scheduler without dask installed.
     """
     job_ref = _job(job)
     options = dict(options or {})
     suffix = _suffix(job_ref, options, suffix)
+    check_run(job_ref.name, jobs, suffix, in_place, outdir, skip_existing)
     if job_ref.check is not None:
         job_ref.check(options, suffix)
+    if report_path is not None:
+        check_report_path(report_path)
     files = expand_inputs(inputs, job_ref)
+    out_root = None if in_place else Path(outdir)  # type: ignore[arg-type]
+    outcomes, todo = _plan(files, out_root, suffix, skip_existing,
+                           None if backup_dir is None else str(backup_dir))
+    if out_root is not None:
+        refuse_overlap(inputs, out_root, [(files[k][0], o) for k, _, o in todo])
+    options[POLICY_KEY] = {"keep_failed": keep_failed, "in_place": in_place}
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()
-    outcomes, todo = _plan(files, Path(outdir), suffix, skip_existing)
-    bar = _Progress(len(files), stream) if stream is not None else None
+    bar = Progress(len(files), stream) if stream is not None else None
     workers = 1 if jobs <= 1 and scheduler is None else max(1, jobs)
     result = BatchResult(job_ref.name, [], 0.0, workers, None)
     record = _Recorder(outcomes, todo, bar, on_result)
+    record.in_place = in_place
     if not todo:
         if bar is not None:
             bar.update(record.done, record.failed, "", force=True)
         return _write_report(result, outcomes, t0, report_path)
-    ex, close, desc = executor(jobs, scheduler)
+    ex, close, desc = _connect(jobs, scheduler)
     result.scheduler = desc
     if scheduler is not None:
         result.workers = cluster_workers(ex) or result.workers
     try:
-        lost = _run_pool(ex, job_ref, todo, options, record)
-    finally:
-        close()
-    if lost:
-        _rerun_lost(job_ref, lost, options, record)
+        try:
+            lost = _run_pool(ex, job_ref, todo, options, record)
+        finally:
+            close()
+        if lost:
+            _rerun_lost(job_ref, lost, options, record)
+    except KeyboardInterrupt:
+        if report_path is not None:
+            _write_report(result, outcomes, t0, report_path, files)
+        raise
     return _write_report(result, outcomes, t0, report_path)

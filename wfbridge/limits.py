@@ -52,6 +52,11 @@ class Limits:
             evaluates at once (distance tests take half as many point-segment pairs).
         clean_state_passes: passes that give faces added by a clean-up step the state of
             a neighbouring face.
+        max_stdin_bytes: the most bytes ``check -``/``info -`` read from standard input.
+        scheduler_connect_seconds: how long ``batch --scheduler`` waits for the dask
+            scheduler to answer before a clear error.
+        max_message_chars: the width of a failure message in the batch summary (cut
+            at a word, never mid-word; the report has the whole message).
     """
 
     # -- core: reader, call, audit
@@ -90,6 +95,9 @@ class Limits:
     brep_curve3d_max_segments: int = 200
 
     # -- command line and batch (wfbridge.cli, converters.batch)
+    max_stdin_bytes: int = 1 << 30
+    scheduler_connect_seconds: float = 5.0
+    max_message_chars: int = 100
 
 
 DEFAULT_LIMITS = Limits()

@@ -1,0 +1,145 @@
+"""What a batch writes for one file, and its progress bar.
+
+:func:`produce_output` runs a job into a temporary beside the output and renames it
+only when the file did not fail and the output is complete; :func:`upgrade_in_place`
+replaces an input keeping a backup first. Used by :mod:`wfbridge.converters.batch`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from wfbridge.atomic import atomic_path, replace_with_backup
+from wfbridge.diagnostics import Code, Report
+
+from .batchfiles import copy_materials
+
+__all__ = ["Abandon", "Progress", "fill_outcome", "produce_output", "untemp",
+           "upgrade_in_place"]
+
+
+def _diagnostics(report: Report) -> list[dict]:
+    return [d.as_dict() for d in report]
+
+
+class Abandon(Exception):
+    """Leave the temporary output uncommitted (the file failed)."""
+
+
+def untemp(value: Any, tmp: str, final: str) -> Any:
+    """``value`` with the temporary output's name written as the final one."""
+    if isinstance(value, str):
+        return value.replace(tmp, final)
+    if isinstance(value, dict):
+        return {k: untemp(v, tmp, final) for k, v in value.items()}
+    if isinstance(value, list):
+        return [untemp(v, tmp, final) for v in value]
+    return value
+
+
+def fill_outcome(out: dict, res: dict) -> None:
+    """Copy a job's report and details into the outcome."""
+    report = res.get("report")
+    if report is not None:
+        out["diagnostics"] = _diagnostics(report)
+        if report.errors:
+            out["status"] = "failed"
+            out["error"] = str(report.errors[0])
+            out["code"] = int(report.errors[0].code)
+    out["details"] = res.get("details", {})
+
+
+def produce_output(func: Callable[..., dict], in_path: str, out_path: str, options: dict,
+             out: dict, keep_failed: bool) -> None:
+    """Run the job into a temporary beside ``out_path``; only a complete output of a
+    file that did not fail is renamed to the final name (``keep_failed``: a failed
+    one is kept as ``OUT.failed``)."""
+    try:
+        with atomic_path(out_path) as tmp:
+            try:
+                fill_outcome(out, func(in_path, tmp, options) or {})
+            finally:
+                out.update(untemp({k: out[k] for k in ("error", "diagnostics", "details")},
+                                   tmp, out_path))
+            if out["status"] == "ok" and os.path.getsize(tmp) == 0:
+                out.update(status="failed", code=int(Code.FILE_UNWRITABLE),
+                           error=f"the job wrote nothing to {out_path}")
+            if out["status"] == "failed":
+                if keep_failed and os.path.getsize(tmp) > 0:
+                    with atomic_path(out_path + ".failed") as kept:
+                        shutil.copyfile(tmp, kept)
+                    out["details"]["kept_failed"] = out_path + ".failed"
+                raise Abandon
+    except Abandon:
+        return
+    if out_path.lower().endswith(".obj"):
+        copied, warnings = copy_materials(in_path, out_path)
+        if copied:
+            out["details"]["copied"] = copied
+        for w in warnings:
+            out["diagnostics"].append({"path": in_path, "line": 0, "col": 0,
+                                       "severity": "warning", "code": None,
+                                       "name": "NOT_COPIED", "message": w})
+
+
+def upgrade_in_place(func: Callable[..., dict], in_path: str, backup: str, options: dict,
+              out: dict) -> None:
+    """Upgrade ``in_path`` in place, keeping the original as ``backup`` first; a file
+    that fails (or has errors) is left as it is."""
+    folder = os.path.dirname(os.path.abspath(in_path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(in_path)}.wfb-new-",
+                               suffix=Path(in_path).suffix, dir=folder)
+    os.close(fd)
+    try:
+        fill_outcome(out, func(in_path, tmp, options) or {})
+        out.update(untemp({k: out[k] for k in ("error", "diagnostics")}, tmp, in_path))
+        if out["status"] == "ok" and os.path.getsize(tmp) == 0:
+            out.update(status="failed", error=f"nothing was written for {in_path}")
+        if out["status"] == "ok":
+            Path(backup).parent.mkdir(parents=True, exist_ok=True)
+            replace_with_backup(in_path, tmp, backup)
+            out["details"]["backup"] = backup
+    finally:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+
+
+
+class Progress:
+    """A small progress bar for a stream: bar, counts, failures, ETA, current file."""
+
+    def __init__(self, total: int, stream, width: int = 28):
+        self.total = total
+        self.stream = stream
+        self.width = width
+        self.t0 = time.perf_counter()
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._last = 0.0
+
+    def update(self, done: int, failed: int, current: str, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not force and not self.tty and now - self._last < 1.0 and done < self.total:
+            return
+        self._last = now
+        frac = done / self.total if self.total else 1.0
+        fill = int(round(frac * self.width))
+        elapsed = now - self.t0
+        eta = elapsed / done * (self.total - done) if done else 0.0
+        name = current if len(current) <= 40 else "..." + current[-37:]
+        line = (f"[{'#' * fill}{'.' * (self.width - fill)}] {done}/{self.total} "
+                f"{frac * 100:3.0f}% failed {failed} ETA {_hms(eta)} {name}")
+        end = "\r" if self.tty and done < self.total else "\n"
+        self.stream.write(line.ljust(100)[:120] + end)
+        self.stream.flush()
+
+
+def _hms(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"

@@ -1,0 +1,100 @@
+"""Paths from the command line: folders, globs and ``-`` expanded to files, NUL bytes
+refused, diagnostics of temporary files renamed to what the user named.
+
+Nothing here imports a converter.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import glob
+import os
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+from wfbridge.diagnostics import Code, Location, ObjFileError, Report, make_error
+from wfbridge.limits import DEFAULT_LIMITS
+
+__all__ = ["STDIN", "expand_files", "nul_in_paths", "renamed", "stdin_file"]
+
+#: The name ``check``/``info`` accept for standard input, and its name in diagnostics.
+STDIN, STDIN_NAME = "-", "<stdin>"
+
+_MAGIC = "*?["
+
+
+def nul_in_paths(values: Iterable[object]) -> str | None:
+    """The first argument with a NUL byte (which no file name can hold), or None."""
+    for value in values:
+        items = value if isinstance(value, (list, tuple)) else [value]
+        for item in items:
+            if isinstance(item, str) and "\x00" in item:
+                return item
+    return None
+
+
+def expand_files(items: Iterable[str], extensions: tuple[str, ...] = (".obj",)
+                 ) -> list[str]:
+    """Files for folders (recursively, by extension), globs, files and ``-``, in order
+    and without duplicates. A glob that matches nothing is kept as it is, so that it
+    is reported as a missing file instead of being dropped."""
+    out: list[str] = []
+    seen: set[str] = set()
+
+    def add(path: str) -> None:
+        key = path if path == STDIN else os.path.abspath(path)
+        if key not in seen:
+            seen.add(key)
+            out.append(path)
+
+    for item in items:
+        if item != STDIN and os.path.isdir(item):
+            for f in sorted(Path(item).rglob("*")):
+                if f.suffix.lower() in extensions and not f.is_dir():
+                    add(str(f))
+        elif item != STDIN and any(ch in item for ch in _MAGIC):
+            names = [n for n in sorted(glob.glob(item, recursive=True))
+                     if not os.path.isdir(n)]
+            for name in names or [item]:
+                add(name)
+        else:
+            add(item)
+    return out
+
+
+@contextlib.contextmanager
+def stdin_file(max_bytes: int = DEFAULT_LIMITS.max_stdin_bytes) -> Iterator[str]:
+    """Standard input copied to a temporary file (read by the same reader as any file),
+    at most ``max_bytes``; the file is removed afterwards.
+
+    Raises:
+        ObjFileError: LIMIT_EXCEEDED when standard input holds more than ``max_bytes``.
+    """
+    data = sys.stdin.buffer.read(max_bytes + 1)
+    if len(data) > max_bytes:
+        raise make_error(Code.LIMIT_EXCEEDED,
+                         f"standard input holds more than {max_bytes} bytes (the limit "
+                         f"max_stdin_bytes); pass a file instead",
+                         Location(STDIN_NAME), cls=ObjFileError)
+    with tempfile.TemporaryDirectory(prefix="wfbridge-stdin-") as folder:
+        path = os.path.join(folder, "stdin.obj")
+        with open(path, "wb") as fh:
+            fh.write(data)
+        yield path
+
+
+def renamed(report: Report, old: str, new: str) -> Report:
+    """The report with the path ``old`` (a temporary file) written as ``new`` in the
+    locations and messages."""
+    if old == new:
+        return report
+    out = Report()
+    for d in report:
+        loc = d.location
+        if loc.path == old:
+            loc = dataclasses.replace(loc, path=new)
+        out.add(dataclasses.replace(d, location=loc, message=d.message.replace(old, new)))
+    return out

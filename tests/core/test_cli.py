@@ -188,8 +188,13 @@ def test_one_read_policy_upgrade_and_batch_upgrade(tmp_path):
     assert main(["upgrade", str(bad), "-o", str(tmp_path / "u.obj")]) == 1
     assert (tmp_path / "u.obj").exists()
     args = ["batch", "upgrade", str(bad.parent), "--jobs", "1", "--no-progress"]
+    # in a batch a file with errors has failed: nothing under the final name (issue 10),
+    # its output kept as OUT.failed on request
     assert main(args + ["-o", str(tmp_path / "b")]) == 1
-    assert (tmp_path / "b" / "bad.obj").exists()
+    assert not (tmp_path / "b" / "bad.obj").exists()
+    assert main(args + ["-o", str(tmp_path / "k"), "--keep-failed"]) == 1
+    assert not (tmp_path / "k" / "bad.obj").exists()
+    assert (tmp_path / "k" / "bad.obj.failed").read_text().startswith("v 0 0 0")
     assert main(args + ["-o", str(tmp_path / "old"), "--lenient"]) == 1  # old spelling
     # --strict refuses: nothing written
     assert main(["upgrade", "--strict", str(bad), "-o", str(tmp_path / "s.obj")]) == 1

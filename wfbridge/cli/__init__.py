@@ -5,9 +5,11 @@ registry with :func:`~wfbridge.cli.command.register` (ezdxf's pattern).
 Converters are imported inside the commands, so ``wfbridge --version`` and
 ``import wfbridge.cli`` need no engine.
 
-Exit codes: 0 clean, 1 problems found (errors in a file, a failed conversion),
-2 unreadable input, unwritable output or usage error. No Python traceback reaches
-the user for a bad file: every :class:`WfbridgeError` becomes a diagnostic line.
+Exit codes (one rule for every command, :data:`~wfbridge.cli.command.EXIT_RULE`):
+0 clean, 1 the file has errors or a conversion failed, 2 usage error, unreadable
+input or unwritable output. No Python traceback reaches the user for anything typed
+or held by a file: every :class:`WfbridgeError` becomes a diagnostic line, an
+``OSError`` a message naming the file.
 """
 
 from __future__ import annotations
@@ -17,10 +19,20 @@ import sys
 from collections.abc import Sequence
 
 from wfbridge import __version__
-from wfbridge.diagnostics import ObjFileError, WfbridgeError
+from wfbridge.diagnostics import Code, ObjFileError, WfbridgeError
 
 from . import batch, check, clean, export, info, tessellate, upgrade
-from .command import EXIT_USAGE, REGISTRY, Command, JobCommand, command_for, register
+from .command import (
+    EXIT_RULE,
+    EXIT_USAGE,
+    REGISTRY,
+    Command,
+    JobCommand,
+    command_for,
+    register,
+    thread_warning,
+)
+from .paths import nul_in_paths
 
 __all__ = ["REGISTRY", "Command", "JobCommand", "build_parser", "main", "register"]
 
@@ -32,7 +44,8 @@ ORDER = ("check", "info", "upgrade", "export", "tessellate", "clean", "batch")
 def build_parser() -> argparse.ArgumentParser:
     """The parser of ``wfbridge``: one sub-parser per registered command."""
     p = argparse.ArgumentParser(prog="wfbridge", description=(
-        "Read, check, upgrade and convert Wavefront OBJ 3.0 files, free-form included."))
+        "Read, check, upgrade and convert Wavefront OBJ 3.0 files, free-form included."),
+        epilog=EXIT_RULE + "; `wfbridge COMMAND --help` for each command")
     p.add_argument("--version", action="version", version=f"wfbridge {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     names = sorted(REGISTRY, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
@@ -52,15 +65,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     if cls is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    bad = nul_in_paths(vars(ns).values())
+    if bad is not None:
+        sys.stderr.write(f"wfbridge {ns.command}: {bad!r} holds a NUL byte, which no "
+                         f"file name can hold\n")
+        return EXIT_USAGE
+    warning = thread_warning()
+    if warning:
+        sys.stderr.write(warning + "\n")
     try:
         return cls().run(ns)
     except WfbridgeError as exc:
-        sys.stderr.write(f"wfbridge: {exc}\n")
-        return EXIT_USAGE if isinstance(exc, (ObjFileError, ImportError)) else 1
-    except KeyboardInterrupt:  # pragma: no cover
-        return 130
-    except BrokenPipeError:  # pragma: no cover
+        sys.stderr.write(f"wfbridge: {getattr(exc, 'diagnostic', None) or exc}\n")
+        usage = isinstance(exc, (ObjFileError, ImportError)) or exc.code is Code.OPTION_INVALID
+        return EXIT_USAGE if usage else 1
+    except BrokenPipeError:  # pragma: no cover - e.g. `wfbridge info x | head`
         return 0
+    except OSError as exc:  # a file the command could not open or write
+        name = f"{exc.filename}: " if exc.filename else ""
+        sys.stderr.write(f"wfbridge {ns.command}: {name}{exc.strerror or exc}\n")
+        return EXIT_USAGE
+    except KeyboardInterrupt:  # pragma: no cover
+        sys.stderr.write("wfbridge: interrupted\n")
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

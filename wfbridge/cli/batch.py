@@ -12,13 +12,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from wfbridge.diagnostics import MissingExtraError
+from wfbridge.diagnostics import MissingExtraError, ObjFileError
 
 from .command import (
     REGISTRY,
     Command,
     JobCommand,
     add_reader_options,
+    format_name,
+    positive_int,
+    print_unreadable,
     reader_options,
     register,
     usage_error,
@@ -34,25 +37,54 @@ def job_commands() -> dict[str, type[JobCommand]]:
 class Batch(Command):
     NAME = "batch"
     HELP = "run a job over many files"
-    DESCRIPTION = ("Run one job over many files, folders and globs, in worker processes "
-                   "or on a dask cluster; one failing file never stops the others.")
+    DESCRIPTION = (
+        "Run one job over many files, folders and globs, in worker processes or on a "
+        "dask cluster; one failing file never stops the others. Outputs keep the folder "
+        "structure of folder and glob inputs under OUTDIR (created), never collide, and "
+        "appear under their final name only when complete; a failed file leaves no "
+        "output there. An OUTDIR inside an input folder, or an output that is an input, "
+        "is refused. The .mtl files an OBJ output names (and their texture maps) are "
+        "copied beside it. Exit 1 when any file failed.")
+    EXTRAS = ("needs: what the job needs (export: the cad extra; clean: the mesh extra); "
+              "--scheduler needs the cluster extra (dask)")
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
         names = sorted(job_commands())
         p.add_argument("job", metavar="JOB", help="one of " + ", ".join(names)
                        + " (or a job added with register_job)")
-        p.add_argument("inputs", nargs="+", metavar="INPUT", help="files, folders, globs")
-        p.add_argument("-o", "--outdir", required=True, metavar="OUTDIR")
-        p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+        p.add_argument("inputs", nargs="+", metavar="INPUT",
+                       help="files, folders (searched recursively), globs")
+        p.add_argument("-o", "--outdir", default=None, metavar="OUTDIR",
+                       help="output folder, created if missing (required unless "
+                            "--in-place)")
+        p.add_argument("--jobs", type=positive_int, default=2, metavar="N",
+                       help="worker processes, at least 1; 1 runs in this process "
+                            "(default 2)")
         p.add_argument("--skip-existing", action="store_true",
-                       help="leave out files whose output exists (unless their last run "
-                            "failed)")
-        p.add_argument("--report", default=None, metavar="FILE", help="JSON report")
-        p.add_argument("--scheduler", default=None,
-                       help="dask scheduler tcp://host:port (or 'local')")
-        p.add_argument("--no-progress", action="store_true", help="no progress bar")
-        p.add_argument("--format", default=None, help="output format/suffix, e.g. ply, step")
+                       help="leave out files whose (complete) output exists, unless their "
+                            "last run failed (default: off)")
+        p.add_argument("--keep-failed", action="store_true",
+                       help="keep the output of a failed file as OUT.failed (default: "
+                            "off, nothing kept)")
+        p.add_argument("--in-place", action="store_true",
+                       help="upgrade only: replace each input, keeping a backup first "
+                            "(default: off)")
+        p.add_argument("--backup-dir", default=None, metavar="DIR",
+                       help="with --in-place: keep the originals under DIR (default: "
+                            "NAME.obj.bak beside each input)")
+        p.add_argument("--report", default=None, metavar="FILE",
+                       help="write the JSON report here, also after Ctrl-C (default: "
+                            "none)")
+        p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="dask scheduler tcp://host:port or 'local' (default: worker "
+                            "processes); an address that does not answer within 5 s is "
+                            "an error")
+        p.add_argument("--no-progress", action="store_true",
+                       help="no progress bar (default: a bar on standard error)")
+        p.add_argument("--format", default=None, type=format_name, metavar="SUFFIX",
+                       help="output format/suffix, e.g. ply, step (default: the job's: "
+                            ".obj, export .step)")
         add_reader_options(p)
         p.add_argument("--lenient", action="store_true", help=argparse.SUPPRESS)  # the default
         for name, job_cls in sorted(job_commands().items()):
@@ -78,7 +110,10 @@ class Batch(Command):
             res = run_batch(job, ns.inputs, ns.outdir, jobs=ns.jobs,
                             skip_existing=ns.skip_existing, report_path=ns.report,
                             scheduler=ns.scheduler, progress=not ns.no_progress,
-                            options=options)
+                            options=options, keep_failed=ns.keep_failed,
+                            in_place=ns.in_place, backup_dir=ns.backup_dir)
+        except ObjFileError as exc:
+            return print_unreadable(exc)
         except (ValueError, MissingExtraError) as exc:
             return usage_error(self.NAME, exc)
         sys.stdout.write(res.summary() + "\n")

@@ -15,6 +15,8 @@ from .command import (
     EXIT_USAGE,
     JobCommand,
     add_reader_options,
+    positive_float,
+    positive_int,
     register,
     usage_error,
 )
@@ -39,13 +41,34 @@ def _step_list(value: str) -> list[str]:
     return [s.strip() for s in value.split(",") if s.strip()]
 
 
+def clean_step(value: str) -> str:
+    """An argparse type: one clean-up step name."""
+    name = value.strip()
+    if name not in STEP_NAMES:
+        raise argparse.ArgumentTypeError(f"unknown clean step {value!r}; steps are "
+                                         f"{', '.join(STEP_NAMES)}")
+    return name
+
+
+def clean_steps(value: str) -> str:
+    """An argparse type: comma-separated clean-up step names (at least one)."""
+    names = _step_list(value)
+    if not names:
+        raise argparse.ArgumentTypeError("name at least one clean step")
+    for name in names:
+        clean_step(name)
+    return value
+
+
 @register
 class Clean(JobCommand):
     NAME = "clean"
     HELP = "mesh clean-up through pymeshlab"
     DESCRIPTION = ("Clean a mesh with pymeshlab and report what each step changed. OBJ "
                    "input is read strictly (free-form is tessellated); other formats "
-                   "are read by pymeshlab. Needs the mesh extra.")
+                   "are read by pymeshlab. Without OUT nothing is written; OUT is "
+                   "written atomically and never replaces IN.")
+    EXTRAS = "needs: the mesh extra (pip install 'wfbridge[mesh]': pymeshlab)"
     EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".3mf")
 
     @classmethod
@@ -55,30 +78,33 @@ class Clean(JobCommand):
         p.add_argument("output", metavar="OUT", nargs="?", default=None,
                        help=".obj (groups and materials kept) or .ply/.stl/.off/.3mf ...")
         cls.add_job_options(p)
-        p.add_argument("--json", action="store_true", help="print the result as JSON")
+        p.add_argument("--json", action="store_true",
+                       help="print the result as JSON (default: a text summary)")
         add_reader_options(p, strict=False)
 
     @classmethod
     def add_job_options(cls, p) -> None:
         p.add_argument("--skip-clean-step", action="append", dest="skip_clean_step",
-                       default=None, metavar="STEP",
-                       help="a clean-up step to leave out (repeatable); steps: "
+                       default=None, metavar="STEP", type=clean_step,
+                       help="a clean-up step to leave out (repeatable; default: none); steps: "
                             + ", ".join(STEP_NAMES))
         p.add_argument("--only-clean-steps", dest="only_clean_steps", default=None,
-                       metavar="STEP,STEP", help="comma-separated steps to run (the others "
-                                                 "are left out)")
+                       metavar="STEP,STEP", type=clean_steps,
+                       help="comma-separated steps to run, the others left out (default: "
+                            "every step)")
         # the old spellings, kept working: --no-<step>, --only (clean), --skip-step (batch)
         for name in STEP_NAMES:
             p.add_argument(f"--no-{name.replace('_', '-')}", dest="skip_clean_step",
                            action="append_const", const=name, help=argparse.SUPPRESS)
-        p.add_argument("--only", dest="only_clean_steps", help=argparse.SUPPRESS)
-        p.add_argument("--skip-step", action="append", dest="skip_clean_step",
+        p.add_argument("--only", dest="only_clean_steps", type=clean_steps,
                        help=argparse.SUPPRESS)
-        p.add_argument("--merge-tolerance", type=float, default=None,
-                       help="absolute distance for merge_close_vertices "
+        p.add_argument("--skip-step", action="append", dest="skip_clean_step",
+                       type=clean_step, help=argparse.SUPPRESS)
+        p.add_argument("--merge-tolerance", type=positive_float, default=None, metavar="X",
+                       help="merge_close_vertices distance, above 0, in the file's units "
                             "(default 1e-6 x bounding-box diagonal)")
-        p.add_argument("--max-hole-size", type=int, default=None,
-                       help="close holes of at most this many edges (default 30)")
+        p.add_argument("--max-hole-size", type=positive_int, default=None, metavar="N",
+                       help="close holes of at most N edges (default 30)")
         p.add_argument("--non-manifold", choices=sorted(_METHODS), default=None,
                        help="repair non-manifold edges by removing faces (default) or "
                             "splitting vertices")

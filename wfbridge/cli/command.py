@@ -15,6 +15,7 @@ and ``wfbridge --version`` need no engine.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -22,12 +23,18 @@ from typing import TYPE_CHECKING, ClassVar, TextIO
 
 from wfbridge.diagnostics import Diagnostic, ObjFileError, Report, Severity
 
+from .paths import renamed
+
 if TYPE_CHECKING:  # pragma: no cover - types only
     from wfbridge.converters.batch import Job
 
 #: Exit codes: done and clean; problems found (errors in a file, a failed
 #: conversion); usage error, unreadable input or unwritable output.
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
+
+#: The exit-code rule, at the end of every command's --help.
+EXIT_RULE = ("exit codes: 0 clean; 1 the file has errors or a conversion failed; "
+             "2 usage error, unreadable input or unwritable output")
 
 #: name -> command class, in the order the commands were registered.
 REGISTRY: dict[str, type[Command]] = {}
@@ -41,18 +48,22 @@ class Command:
         ALIASES: other verbs that run it (``brep`` for ``export``).
         HELP: the line in ``wfbridge --help``.
         DESCRIPTION: the text of ``wfbridge NAME --help``.
+        EXTRAS: what the command needs beyond the core, in its --help.
     """
 
     NAME: ClassVar[str] = ""
     ALIASES: ClassVar[tuple[str, ...]] = ()
     HELP: ClassVar[str] = ""
     DESCRIPTION: ClassVar[str] = ""
+    EXTRAS: ClassVar[str] = "needs: nothing beyond the core (numpy)"
 
     @classmethod
     def add_parser(cls, subparsers) -> argparse.ArgumentParser:
         """Add this command's sub-parser to ``subparsers`` (of ``wfbridge``)."""
         p = subparsers.add_parser(cls.NAME, aliases=list(cls.ALIASES), help=cls.HELP,
-                                  description=cls.DESCRIPTION or cls.HELP)
+                                  description=cls.DESCRIPTION or cls.HELP,
+                                  epilog=f"{cls.EXTRAS}\n{EXIT_RULE}",
+                                  formatter_class=argparse.RawDescriptionHelpFormatter)
         cls.add_arguments(p)
         p.set_defaults(command=cls.NAME)
         return p
@@ -80,21 +91,80 @@ def command_for(name: str) -> type[Command] | None:
     return None
 
 
+# --------------------------------------------------------------------------- option types
+
+
+def _number(kind: Callable[[str], float], text: str) -> float:
+    try:
+        value = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number above 0 (a tolerance, a distance)."""
+    value = _number(float, text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be above 0")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number of at least 1 (a count)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
+    return value
+
+
+def format_name(text: str) -> str:
+    """An argparse type: an output format or suffix (``ply``, ``.step``), not empty."""
+    name = text.strip().lstrip(".")
+    if not name or not name.replace("_", "").replace("-", "").isalnum():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a format name such as obj, "
+                                         f"ply or step")
+    return name
+
+
+def thread_warning(environ: dict | None = None) -> str | None:
+    """Check ``WFBRIDGE_THREADS``: a bad value is dropped (the default applies) and the
+    warning returned."""
+    env = os.environ if environ is None else environ
+    value = env.get("WFBRIDGE_THREADS")
+    if value is None or not value.strip():
+        return None
+    try:
+        if int(value) >= 1:
+            return None
+    except ValueError:
+        pass
+    del env["WFBRIDGE_THREADS"]
+    return (f"wfbridge: warning: WFBRIDGE_THREADS={value!r} is not a whole number of at "
+            f"least 1; using the default thread count")
+
+
 # --------------------------------------------------------------------------- reading
 
 
 def add_reader_options(p, strict: bool = True) -> None:
     """``--root``, ``--allow-outside-root``, ``--allow-csh`` (every command that reads
     OBJ) and, with ``strict``, ``--strict``."""
-    p.add_argument("--root", help="folder that `call` may read from (default: the file's folder)")
+    p.add_argument("--root", metavar="DIR",
+                   help="folder that `call` may read from (default: the file's folder)")
     p.add_argument("--allow-outside-root", action="store_true",
-                   help="let `call` read files outside the root")
+                   help="let `call` read files outside the root (default: off)")
     p.add_argument("--allow-csh", action="store_true",
-                   help="run `csh` shell commands found in the file (off by default: unsafe)")
+                   help="run `csh` shell commands found in the file (default: off; unsafe)")
     if strict:
         p.add_argument("--strict", action="store_true",
-                       help="refuse a file at its first error (default: read leniently "
-                            "and report every problem)")
+                       help="refuse a file at its first error (default: off, read "
+                            "leniently and report every problem)")
 
 
 def reader_options(ns: argparse.Namespace) -> dict:
@@ -207,18 +277,45 @@ class JobCommand(Command):
             check(options, suffix)
 
     def run_file(self, ns: argparse.Namespace, in_path: str, out_path: str | None) -> int:
-        """Validate, run the job, print: the single-file run of every job command."""
+        """Validate, run the job, print: the single-file run of every job command.
+
+        The output is refused before any work when it is the input (or cannot be
+        written: a folder, a missing folder, a device), and is written through a
+        temporary in its folder renamed over it only when the job succeeded."""
+        from wfbridge.atomic import atomic_path
+
+        from .paths import check_output
+
         options = self.job_options(ns)
         try:
             self.validate(options, os.path.splitext(out_path or "")[1].lower())
         except ValueError as exc:
             return usage_error(self.NAME, exc)
+        if out_path is not None:
+            try:
+                check_output(out_path, [in_path])
+            except ObjFileError as exc:
+                return print_unreadable(exc)
         report = Report()
+        tmp = out_path
         try:
-            res = self.job(in_path, out_path, options, report)
+            if out_path is None:
+                res = self.job(in_path, None, options, report)
+            else:
+                with atomic_path(out_path) as tmp:
+                    res = self.job(in_path, tmp, options, report)
+                    self.complete(res, report, tmp)
         except Exception as exc:  # noqa: BLE001 - failed() re-raises what it does not know
-            return self.failed(ns, exc, report)
-        return self.report(ns, res, report)
+            return self.failed(ns, exc, renamed(report, str(tmp), str(out_path)))
+        return self.report(ns, res, renamed(report, str(tmp), str(out_path)))
+
+    def complete(self, res: dict, report: Report, tmp: str) -> None:
+        """Refuse to put an empty output in place (raises ConversionError)."""
+        from wfbridge.diagnostics import Code, ConversionError, Location, make_error
+
+        if os.path.getsize(tmp) == 0:
+            raise make_error(Code.FILE_UNWRITABLE, "nothing was written: the input has "
+                             "nothing to convert", Location(tmp), cls=ConversionError)
 
     def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
         """The exit code for a job that raised; an unreadable input exits 2, anything

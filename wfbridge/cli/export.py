@@ -12,6 +12,7 @@ from .command import (
     EXIT_PROBLEMS,
     JobCommand,
     add_reader_options,
+    positive_float,
     print_report,
     print_unreadable,
     register,
@@ -26,13 +27,14 @@ class Export(JobCommand):
     ALIASES = ("brep",)
     HELP = "exact B-rep: STEP (.step/.stp), .brep, IGES (.iges/.igs)"
     DESCRIPTION = ("Convert to an exact B-rep and write STEP, IGES or .brep (by the "
-                   "extension of OUT). Needs the cad extra.")
+                   "extension of OUT). OUT is written atomically and never replaces IN.")
+    EXTRAS = "needs: the cad extra (pip install 'wfbridge[cad]': OCP)"
     SUFFIX = ".step"
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
-        p.add_argument("input", metavar="IN")
-        p.add_argument("output", metavar="OUT")
+        p.add_argument("input", metavar="IN", help="the OBJ file")
+        p.add_argument("output", metavar="OUT", help=".step/.stp, .iges/.igs or .brep")
         cls.add_job_options(p)
         add_reader_options(p)
 
@@ -40,10 +42,14 @@ class Export(JobCommand):
     def add_job_options(cls, p) -> None:
         p.add_argument("--schema", default=None, type=str.upper, choices=SCHEMAS,
                        help="STEP schema (default AP214)")
-        p.add_argument("--units", default=None, help="mm, m, cm, in, ft (default mm)")
-        p.add_argument("--sew-tolerance", type=float, default=None,
-                       help="sewing tolerance (default: from the model size)")
-        p.add_argument("--no-polygons", action="store_true", help="leave polygon data out")
+        p.add_argument("--units", default=None,
+                       help="the length unit of the file's numbers: mm, m, cm, in, ft "
+                            "(default mm)")
+        p.add_argument("--sew-tolerance", type=positive_float, default=None, metavar="X",
+                       help="sewing tolerance, a distance above 0 in the file's units "
+                            "(default: from the model size)")
+        p.add_argument("--no-polygons", action="store_true",
+                       help="leave polygon data out (default: off, polygons exported)")
 
     @classmethod
     def own_options(cls, ns: argparse.Namespace) -> dict:

@@ -5,17 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from wfbridge.diagnostics import ObjFileError
-
 from .command import (
     EXIT_OK,
     EXIT_PROBLEMS,
     Command,
     add_reader_options,
     print_unreadable,
-    read_file,
     register,
 )
+from .reading import read_each
 
 
 def _freeform_kinds(doc) -> dict[str, int]:
@@ -33,20 +31,21 @@ class Info(Command):
     NAME = "info"
     HELP = "counts per statement kind, free-form types and degrees"
     DESCRIPTION = ("Counts per statement kind, the free-form types and degrees, the groups "
-                   "and materials, and the number of diagnostics of each file.")
+                   "and materials, and the number of diagnostics of each file. FILE may "
+                   "be a file, a folder (its .obj files, recursively), a glob or - "
+                   "(standard input).")
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
-        p.add_argument("files", nargs="+", metavar="FILE")
+        p.add_argument("files", nargs="+", metavar="FILE",
+                       help="OBJ files, folders, globs, or - for standard input")
         add_reader_options(p, strict=False)
 
     def run(self, ns: argparse.Namespace) -> int:
         status = EXIT_OK
         out = sys.stdout
-        for path in ns.files:
-            try:
-                doc, rep = read_file(path, ns, strict=False)
-            except ObjFileError as exc:
+        for path, doc, rep, exc in read_each(ns, strict=False):
+            if exc is not None or doc is None or rep is None:
                 status = print_unreadable(exc)
                 continue
             out.write(f"{path}\n")

@@ -18,7 +18,8 @@ from pathlib import Path
 from wfbridge.diagnostics import Code, Location, ObjFileError, Report, make_error
 from wfbridge.limits import DEFAULT_LIMITS
 
-__all__ = ["STDIN", "expand_files", "nul_in_paths", "renamed", "stdin_file"]
+__all__ = ["STDIN", "check_output", "expand_files", "nul_in_paths", "renamed",
+           "stdin_file"]
 
 #: The name ``check``/``info`` accept for standard input, and its name in diagnostics.
 STDIN, STDIN_NAME = "-", "<stdin>"
@@ -84,6 +85,32 @@ def stdin_file(max_bytes: int = DEFAULT_LIMITS.max_stdin_bytes) -> Iterator[str]
         with open(path, "wb") as fh:
             fh.write(data)
         yield path
+
+
+def check_output(output: str, inputs: Iterable[str]) -> None:
+    """Refuse, before any work, an output that is one of the inputs, a folder, in a
+    missing folder, or an existing file that is not a regular file (a device such as
+    ``/dev/full`` or a FIFO, which a rename would replace).
+
+    Raises:
+        ObjFileError: OUTPUT_IS_INPUT or FILE_UNWRITABLE (exit 2).
+    """
+    from wfbridge.atomic import refuse_overwrite_of_input
+
+    refuse_overwrite_of_input(output, [i for i in inputs if i != STDIN])
+    folder = os.path.dirname(os.path.abspath(output))
+    why = None
+    if os.path.isdir(output):
+        why = "it is a folder; name a file"
+    elif os.path.lexists(output) and not os.path.isfile(output):
+        why = "it exists and is not a regular file"
+    elif not os.path.isdir(folder):
+        why = f"the folder {folder} does not exist"
+    elif not os.access(folder, os.W_OK):
+        why = f"the folder {folder} is not writable"
+    if why is not None:
+        raise make_error(Code.FILE_UNWRITABLE, f"cannot write {output}: {why}",
+                         Location(str(output)), cls=ObjFileError)
 
 
 def renamed(report: Report, old: str, new: str) -> Report:

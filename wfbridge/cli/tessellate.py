@@ -13,11 +13,14 @@ class Tessellate(JobCommand):
     NAME = "tessellate"
     HELP = "free-form to polylines and triangles, as ctech/stech ask"
     DESCRIPTION = ("Tessellate free-form curves and surfaces as the file's ctech/stech "
-                   "ask (or the overrides) and write .obj or any format pymeshlab writes.")
+                   "ask (or the overrides) and write .obj or any format pymeshlab writes. "
+                   "OUT is written atomically and never replaces IN.")
+    EXTRAS = ("needs: nothing beyond the core for .obj output; the mesh extra "
+              "(pip install 'wfbridge[mesh]': pymeshlab) for other formats")
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
-        p.add_argument("input", metavar="IN")
+        p.add_argument("input", metavar="IN", help="the OBJ file")
         p.add_argument("output", metavar="OUT", help=".obj, or any format pymeshlab writes")
         cls.add_job_options(p)
         add_reader_options(p)
@@ -25,11 +28,13 @@ class Tessellate(JobCommand):
     @classmethod
     def add_job_options(cls, p) -> None:
         p.add_argument("--stech", default=None,
-                       help="override the file's surface technique, e.g. 'cparma 2 2'")
+                       help="override the file's surface technique, e.g. 'cparma 2 2' "
+                            "(default: the file's stech)")
         p.add_argument("--ctech", default=None,
-                       help="override the file's curve technique, e.g. 'cparm 4'")
+                       help="override the file's curve technique, e.g. 'cparm 4' "
+                            "(default: the file's ctech)")
         p.add_argument("--triangulate", action="store_true", default=None,
-                       help="triangulate polygons too")
+                       help="triangulate polygons too (default: off, polygons kept)")
 
     @classmethod
     def own_options(cls, ns: argparse.Namespace) -> dict:

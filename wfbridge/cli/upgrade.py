@@ -1,9 +1,12 @@
-"""``wfbridge upgrade IN [-o OUT]``: canonical 3.0 with the 2.11 statements upgraded."""
+"""``wfbridge upgrade IN... [-o OUT | -o DIR | --in-place]``: canonical 3.0 with the 2.11
+statements upgraded."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 from collections.abc import Callable
 
 from wfbridge.diagnostics import ObjFileError, Report
@@ -11,6 +14,7 @@ from wfbridge.diagnostics import ObjFileError, Report
 from .command import (
     EXIT_OK,
     EXIT_PROBLEMS,
+    EXIT_USAGE,
     JobCommand,
     add_reader_options,
     not_superseded,
@@ -19,27 +23,43 @@ from .command import (
     register,
     usage_error,
 )
+from .paths import check_output, expand_files
 
 
 @register
 class Upgrade(JobCommand):
     NAME = "upgrade"
     HELP = "write canonical 3.0 with 2.11 statements upgraded"
-    DESCRIPTION = ("Write canonical 3.0 with the 2.11 statements upgraded (to standard "
-                   "output without -o). The file is read leniently; --strict refuses a "
-                   "file with errors.")
+    DESCRIPTION = (
+        "Write canonical 3.0 with the 2.11 statements upgraded. One IN without -o goes "
+        "to standard output; -o OUT names the output file; several inputs (files, "
+        "folders, globs) need -o DIR (an existing folder: DIR/NAME.obj each) or "
+        "--in-place (each input replaced, its original kept as NAME.obj.bak or under "
+        "--backup-dir; a file with errors is left as it is). An output that is an "
+        "input is refused. Outputs are written atomically: the old file or the "
+        "complete new one. The file is read leniently; --strict refuses a file with "
+        "errors.")
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
-        p.add_argument("input", metavar="IN")
-        p.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
+        p.add_argument("inputs", nargs="+", metavar="IN",
+                       help="OBJ files, folders (their .obj files, recursively) or globs")
+        p.add_argument("-o", "--output", metavar="OUT",
+                       help="output file, or an existing folder for several inputs "
+                            "(default: standard output)")
+        p.add_argument("--in-place", action="store_true",
+                       help="replace each input, keeping a backup first (default: off)")
+        p.add_argument("--backup-dir", metavar="DIR", default=None,
+                       help="with --in-place: keep the originals in this folder "
+                            "(default: NAME.obj.bak beside each input)")
         cls.add_job_options(p)
         add_reader_options(p)
 
     @classmethod
     def add_job_options(cls, p) -> None:
         p.add_argument("--inline-calls", action="store_true",
-                       help="write what `call` reads in place of the call")
+                       help="write what `call` reads in place of the call (default: off, "
+                            "the call is kept)")
 
     @classmethod
     def own_options(cls, ns: argparse.Namespace) -> dict:
@@ -52,22 +72,111 @@ class Upgrade(JobCommand):
         return upgrade
 
     def run(self, ns: argparse.Namespace) -> int:
-        return self.run_file(ns, ns.input, ns.output)
+        files = expand_files(ns.inputs)
+        to_dir = ns.output is not None and os.path.isdir(ns.output)
+        if ns.in_place and ns.output is not None:
+            return usage_error(self.NAME, "--in-place replaces the inputs: give no -o")
+        if ns.backup_dir is not None and not ns.in_place:
+            return usage_error(self.NAME, "--backup-dir is for --in-place")
+        if ns.backup_dir is not None and not os.path.isdir(ns.backup_dir):
+            return usage_error(self.NAME, f"the backup folder {ns.backup_dir} does not exist")
+        if len(files) > 1 and not (ns.in_place or to_dir):
+            return usage_error(self.NAME, f"{len(files)} inputs need -o DIR (an existing "
+                                          f"folder) or --in-place")
+        targets = self._targets(ns, files, to_dir)
+        if isinstance(targets, int):
+            return targets
+        status = EXIT_OK
+        for path, out in targets:
+            status = max(status, self._one(ns, path, out))
+        return status
 
-    def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
-        if isinstance(exc, ObjFileError):
-            return print_unreadable(exc)
-        if isinstance(exc, OSError):  # the output cannot be written
-            print_report(report, keep=not_superseded)
-            return usage_error(self.NAME, f"cannot write {ns.output}: "
-                                          f"{exc.strerror or exc}")
-        raise exc
+    def _targets(self, ns: argparse.Namespace, files: list[str], to_dir: bool
+                 ) -> list[tuple[str, str | None]] | int:
+        """(input, output) pairs, every output checked before any file is read."""
+        if ns.in_place:
+            if ns.backup_dir is not None:
+                names = [os.path.normcase(os.path.basename(f)) for f in files]
+                if len(set(names)) < len(names):
+                    return usage_error(self.NAME, "two inputs have the same name and would "
+                                                  "share one backup in --backup-dir")
+            return [(f, f) for f in files]
+        if not to_dir:
+            outs: list[str | None] = [ns.output]
+        else:
+            outs = [os.path.join(ns.output, os.path.basename(f)) for f in files]
+            names = [os.path.normcase(str(o)) for o in outs]
+            if len(set(names)) < len(names):
+                return usage_error(self.NAME, "two inputs have the same name and would be "
+                                              "written to one file of -o; upgrade them "
+                                              "one folder at a time (or use batch, which "
+                                              "keeps the folder structure)")
+        for out in outs:
+            if out is not None:
+                try:
+                    check_output(out, files)
+                except ObjFileError as exc:
+                    return print_unreadable(exc)
+        return list(zip(files, outs, strict=True))
 
-    def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
+    def _one(self, ns: argparse.Namespace, path: str, out: str | None) -> int:
+        """Upgrade one file to ``out`` (None: standard output)."""
         from wfbridge.writer import dumps
 
+        report = Report()
+        try:
+            res = self.job(path, None, self.job_options(ns), report)
+        except ObjFileError as exc:
+            return print_unreadable(exc)
         print_report(report, keep=not_superseded)
         doc = res.get("result")
-        if ns.output is None and doc is not None:
-            sys.stdout.write(dumps(doc, inline_calls=ns.inline_calls))
-        return EXIT_PROBLEMS if report.errors else EXIT_OK
+        status = EXIT_PROBLEMS if report.errors else EXIT_OK
+        if doc is None:
+            return status
+        text = dumps(doc, inline_calls=ns.inline_calls)
+        if out is None:
+            sys.stdout.write(text)
+            return status
+        if ns.in_place and report.errors:
+            sys.stderr.write(f"wfbridge upgrade: {path} has errors; left as it is\n")
+            return status
+        try:
+            if ns.in_place:
+                self._replace(path, text, ns.backup_dir)
+            else:
+                _write_text(out, text)
+        except OSError as exc:  # ObjFileError included: the output cannot be written
+            msg = getattr(exc, "diagnostic", None) or f"cannot write {out}: " \
+                                                       f"{exc.strerror or exc}"
+            sys.stderr.write(f"wfbridge upgrade: {msg}\n")
+            return EXIT_USAGE
+        return status
+
+    @staticmethod
+    def _replace(path: str, text: str, backup_dir: str | None) -> None:
+        """Put ``text`` in place of ``path``, the original kept as a backup first."""
+        from wfbridge.atomic import replace_with_backup
+
+        backup = (os.path.join(backup_dir, os.path.basename(path)) if backup_dir
+                  else path + ".bak")
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.wfb-new-",
+                                   suffix=".obj", dir=folder)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8", errors="surrogateescape",
+                           newline="\n") as fh:
+                fh.write(text)
+            replace_with_backup(path, tmp, backup)
+        finally:
+            if os.path.lexists(tmp):
+                os.remove(tmp)
+        sys.stderr.write(f"{path}: upgraded in place; the original is {backup}\n")
+
+
+def _write_text(out: str, text: str) -> None:
+    """Write ``text`` to ``out`` atomically (UTF-8, ``\\n`` line ends)."""
+    from wfbridge.atomic import atomic_open
+
+    with atomic_open(out, "w", encoding="utf-8", errors="surrogateescape",
+                     newline="\n") as fh:
+        fh.write(text)

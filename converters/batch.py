@@ -468,7 +468,7 @@ def _connect(jobs: int, scheduler):
     try:
         with dask.config.set({"distributed.comm.timeouts.connect": f"{seconds}s"}):
             return executor(jobs, scheduler)
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+    except Exception as exc:  # noqa: BLE001 - dask raises many kinds; each is "unreachable"
         raise builtin_jobs.option_error(
             f"cannot reach the dask scheduler {scheduler!r} within {seconds:g} s "
             f"(Limits.scheduler_connect_seconds): {shorten(str(exc), 200)}") from exc

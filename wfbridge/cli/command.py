@@ -62,8 +62,7 @@ class Command:
         """Add this command's sub-parser to ``subparsers`` (of ``wfbridge``)."""
         p = subparsers.add_parser(cls.NAME, aliases=list(cls.ALIASES), help=cls.HELP,
                                   description=cls.DESCRIPTION or cls.HELP,
-                                  epilog=f"{cls.EXTRAS}\n{EXIT_RULE}",
-                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+                                  epilog=f"{cls.EXTRAS}. {EXIT_RULE}.")
         cls.add_arguments(p)
         p.set_defaults(command=cls.NAME)
         return p
@@ -193,7 +192,11 @@ def print_unreadable(exc: BaseException) -> int:
 
 
 def usage_error(name: str, message: object) -> int:
-    """``wfbridge NAME: message`` on stderr; returns EXIT_USAGE."""
+    """``wfbridge NAME: message`` on stderr (an error's own message, without the
+    ``<string>:0:0`` of a diagnostic that has no place in a file); returns EXIT_USAGE."""
+    diag = getattr(message, "diagnostic", None)
+    if diag is not None and diag.location.line == 0 and diag.location.path == "<string>":
+        message = diag.message
     sys.stderr.write(f"wfbridge {name}: {message}\n")
     return EXIT_USAGE
 
@@ -284,18 +287,19 @@ class JobCommand(Command):
         temporary in its folder renamed over it only when the job succeeded."""
         from wfbridge.atomic import atomic_path
 
-        from .paths import check_output
+        from .paths import check_input, check_output
 
         options = self.job_options(ns)
         try:
             self.validate(options, os.path.splitext(out_path or "")[1].lower())
         except ValueError as exc:
             return usage_error(self.NAME, exc)
-        if out_path is not None:
-            try:
-                check_output(out_path, [in_path])
-            except ObjFileError as exc:
-                return print_unreadable(exc)
+        try:
+            check_input(in_path)
+            if out_path is not None:
+                check_output(out_path, [in_path], in_place_hint=False)
+        except ObjFileError as exc:
+            return print_unreadable(exc)
         report = Report()
         tmp = out_path
         try:

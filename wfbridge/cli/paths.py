@@ -10,6 +10,7 @@ import contextlib
 import dataclasses
 import glob
 import os
+import stat
 import sys
 import tempfile
 from collections.abc import Iterable, Iterator
@@ -18,7 +19,7 @@ from pathlib import Path
 from wfbridge.diagnostics import Code, Location, ObjFileError, Report, make_error
 from wfbridge.limits import DEFAULT_LIMITS
 
-__all__ = ["STDIN", "check_output", "expand_files", "nul_in_paths", "renamed",
+__all__ = ["STDIN", "check_input", "check_output", "expand_files", "nul_in_paths", "renamed",
            "stdin_file"]
 
 #: The name ``check``/``info`` accept for standard input, and its name in diagnostics.
@@ -87,17 +88,49 @@ def stdin_file(max_bytes: int = DEFAULT_LIMITS.max_stdin_bytes) -> Iterator[str]
         yield path
 
 
-def check_output(output: str, inputs: Iterable[str]) -> None:
+def check_input(path: str) -> None:
+    """Refuse a main input that is not a regular file (a FIFO, whose open blocks for
+    ever; a device such as ``/dev/zero``, which never ends; a folder; a dangling
+    link), before it is opened. Links to regular files are fine.
+
+    Raises:
+        ObjFileError: FILE_UNREADABLE (exit 2).
+    """
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        why = exc.strerror or str(exc)
+    else:
+        why = None
+        if stat.S_ISDIR(st.st_mode):
+            why = "it is a folder"
+        elif not stat.S_ISREG(st.st_mode):
+            why = "it is not a regular file (a FIFO, socket or device)"
+    if why is not None:
+        raise make_error(Code.FILE_UNREADABLE, f"cannot read {path}: {why}",
+                         Location(str(path)), cls=ObjFileError)
+
+
+def check_output(output: str, inputs: Iterable[str], in_place_hint: bool = True) -> None:
     """Refuse, before any work, an output that is one of the inputs, a folder, in a
     missing folder, or an existing file that is not a regular file (a device such as
     ``/dev/full`` or a FIFO, which a rename would replace).
+
+    ``in_place_hint``: the refusal mentions ``--in-place`` (upgrade only).
 
     Raises:
         ObjFileError: OUTPUT_IS_INPUT or FILE_UNWRITABLE (exit 2).
     """
     from wfbridge.atomic import refuse_overwrite_of_input
 
-    refuse_overwrite_of_input(output, [i for i in inputs if i != STDIN])
+    try:
+        refuse_overwrite_of_input(output, [i for i in inputs if i != STDIN])
+    except ObjFileError as exc:
+        if in_place_hint or exc.diagnostic is None:
+            raise
+        raise make_error(Code.OUTPUT_IS_INPUT, exc.diagnostic.message.split(";")[0]
+                         + "; name another output (this command never replaces its "
+                           "input)", exc.diagnostic.location, cls=ObjFileError) from None
     folder = os.path.dirname(os.path.abspath(output))
     why = None
     if os.path.isdir(output):

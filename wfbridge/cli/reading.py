@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from wfbridge.diagnostics import ObjFileError, Report
 
 from .command import read_file
-from .paths import STDIN, STDIN_NAME, expand_files, renamed, stdin_file
+from .paths import STDIN, STDIN_NAME, check_input, expand_files, renamed, stdin_file
 
 __all__ = ["read_each"]
 
@@ -27,6 +27,7 @@ def read_each(ns: argparse.Namespace, strict: bool | None = None
                     doc, rep = read_file(tmp, here, strict=strict)
                 yield STDIN_NAME, doc, renamed(rep, tmp, STDIN_NAME), None
             else:
+                check_input(path)
                 doc, rep = read_file(path, ns, strict=strict)
                 yield path, doc, rep, None
         except ObjFileError as exc:

@@ -23,7 +23,7 @@ from .command import (
     register,
     usage_error,
 )
-from .paths import check_output, expand_files
+from .paths import check_input, check_output, expand_files
 
 
 @register
@@ -125,6 +125,7 @@ class Upgrade(JobCommand):
 
         report = Report()
         try:
+            check_input(path)
             res = self.job(path, None, self.job_options(ns), report)
         except ObjFileError as exc:
             return print_unreadable(exc)

@@ -56,8 +56,8 @@ class Batch(Command):
         p.add_argument("inputs", nargs="+", metavar="INPUT",
                        help="files, folders (searched recursively), globs")
         p.add_argument("-o", "--outdir", default=None, metavar="OUTDIR",
-                       help="output folder, created if missing (required unless "
-                            "--in-place)")
+                       help="output folder, created if missing (default: none; required "
+                            "unless --in-place)")
         p.add_argument("--jobs", type=positive_int, default=2, metavar="N",
                        help="worker processes, at least 1; 1 runs in this process "
                             "(default 2)")

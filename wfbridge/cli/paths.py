@@ -42,7 +42,8 @@ def expand_files(items: Iterable[str], extensions: tuple[str, ...] = (".obj",)
                  ) -> list[str]:
     """Files for folders (recursively, by extension), globs, files and ``-``, in order
     and without duplicates. A glob that matches nothing is kept as it is, so that it
-    is reported as a missing file instead of being dropped."""
+    is reported as a missing file instead of being dropped, and so is a folder with no
+    file of the extensions."""
     out: list[str] = []
     seen: set[str] = set()
 
@@ -54,9 +55,10 @@ def expand_files(items: Iterable[str], extensions: tuple[str, ...] = (".obj",)
 
     for item in items:
         if item != STDIN and os.path.isdir(item):
-            for f in sorted(Path(item).rglob("*")):
-                if f.suffix.lower() in extensions and not f.is_dir():
-                    add(str(f))
+            found = [str(f) for f in sorted(Path(item).rglob("*"))
+                     if f.suffix.lower() in extensions and not f.is_dir()]
+            for name in found or [item]:  # an empty folder is reported, not dropped
+                add(name)
         elif item != STDIN and any(ch in item for ch in _MAGIC):
             names = [n for n in sorted(glob.glob(item, recursive=True))
                      if not os.path.isdir(n)]
@@ -103,7 +105,7 @@ def check_input(path: str) -> None:
     else:
         why = None
         if stat.S_ISDIR(st.st_mode):
-            why = "it is a folder"
+            why = "it is a folder with no OBJ file to read"
         elif not stat.S_ISREG(st.st_mode):
             why = "it is not a regular file (a FIFO, socket or device)"
     if why is not None:

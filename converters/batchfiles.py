@@ -249,7 +249,7 @@ _MAPS = re.compile(rb"(?m)^[ \t]*(?:map_\w+|bump|disp|decal|refl)[ \t]+([^\r\n#]
 
 
 def _names(data: bytes, pattern: re.Pattern[bytes], last_only: bool) -> list[str]:
-    names = []
+    names: list[str] = []
     for m in pattern.finditer(data):
         words = m.group(1).decode("utf-8", "surrogateescape").split()
         names.extend(words[-1:] if last_only else words)

@@ -433,3 +433,10 @@ def test_help_has_descriptions_defaults_extras_and_exit_codes():
             if action.option_strings[0] in ("-h", "--version"):
                 continue
             assert "default" in action.help, (name, action.option_strings)
+
+
+def test_terminal_escapes_from_a_file_never_reach_the_terminal(tmp_path):
+    (tmp_path / "e.obj").write_bytes(b"v 0 0 0\ncall \x1b[31mx.obj\n")
+    p = _run("check", "e.obj", cwd=tmp_path)
+    assert p.returncode == 1 and b"\x1b" not in p.stdout + p.stderr
+    assert b"\\x1b[31mx.obj" in p.stdout + p.stderr

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 
 from wfbridge import __version__
@@ -29,6 +30,7 @@ from .command import (
     Command,
     JobCommand,
     command_for,
+    printable,
     register,
     thread_warning,
 )
@@ -74,16 +76,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     if warning:
         sys.stderr.write(warning + "\n")
     try:
-        return cls().run(ns)
+        with warnings.catch_warnings():
+            # numpy's overflow/invalid-value notes on garbage numbers: what they mean
+            # reaches the user as diagnostics, not as RuntimeWarning lines
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return cls().run(ns)
     except WfbridgeError as exc:
-        sys.stderr.write(f"wfbridge: {getattr(exc, 'diagnostic', None) or exc}\n")
+        sys.stderr.write(f"wfbridge: {printable(getattr(exc, 'diagnostic', None) or exc)}\n")
         usage = isinstance(exc, (ObjFileError, ImportError)) or exc.code is Code.OPTION_INVALID
         return EXIT_USAGE if usage else 1
     except BrokenPipeError:  # pragma: no cover - e.g. `wfbridge info x | head`
         return 0
     except OSError as exc:  # a file the command could not open or write
         name = f"{exc.filename}: " if exc.filename else ""
-        sys.stderr.write(f"wfbridge {ns.command}: {name}{exc.strerror or exc}\n")
+        sys.stderr.write(printable(f"wfbridge {ns.command}: {name}{exc.strerror or exc}")
+                         + "\n")
         return EXIT_USAGE
     except KeyboardInterrupt:  # pragma: no cover
         sys.stderr.write("wfbridge: interrupted\n")

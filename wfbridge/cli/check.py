@@ -15,6 +15,7 @@ from .command import (
     Command,
     add_reader_options,
     print_report,
+    printable,
     register,
 )
 from .reading import read_each
@@ -61,7 +62,7 @@ class Check(Command):
                                     "diagnostics": [diag.as_dict()] if diag else [],
                                     "error": str(diag or exc)})
                 else:
-                    sys.stderr.write(f"{diag or exc}\n")
+                    sys.stderr.write(printable(diag or exc) + "\n")
                 continue
             totals["errors"] += len(rep.errors)
             totals["warnings"] += len(rep.warnings)

@@ -176,18 +176,28 @@ def reader_options(ns: argparse.Namespace) -> dict:
     return opts
 
 
+_CONTROL = {c: f"\\x{c:02x}" for c in (*range(0x20), 0x7f) if c != 0x09}
+
+
+def printable(text: object) -> str:
+    """``text`` with control characters (terminal escapes from names in a file, line
+    breaks inside a message) written as ``\\xNN``, so one diagnostic is one line and
+    never drives the terminal."""
+    return str(text).translate(_CONTROL)
+
+
 def print_report(report: Report, stream: TextIO | None = None,
                  keep: Callable[[Diagnostic], bool] | None = None) -> None:
     """One ``PATH:LINE:COL: severity NAME(CODE): message`` line per diagnostic."""
     stream = stream if stream is not None else sys.stderr
     for d in report:
         if keep is None or keep(d):
-            stream.write(f"{d}\n")
+            stream.write(printable(d) + "\n")
 
 
 def print_unreadable(exc: BaseException) -> int:
     """Say why a file cannot be read (its diagnostic); returns EXIT_USAGE."""
-    sys.stderr.write(f"{getattr(exc, 'diagnostic', None) or exc}\n")
+    sys.stderr.write(printable(getattr(exc, "diagnostic", None) or exc) + "\n")
     return EXIT_USAGE
 
 
@@ -197,7 +207,7 @@ def usage_error(name: str, message: object) -> int:
     diag = getattr(message, "diagnostic", None)
     if diag is not None and diag.location.line == 0 and diag.location.path == "<string>":
         message = diag.message
-    sys.stderr.write(f"wfbridge {name}: {message}\n")
+    sys.stderr.write(f"wfbridge {name}: {printable(message)}\n")
     return EXIT_USAGE
 
 

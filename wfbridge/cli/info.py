@@ -11,6 +11,7 @@ from .command import (
     Command,
     add_reader_options,
     print_unreadable,
+    printable,
     register,
 )
 from .reading import read_each
@@ -45,10 +46,10 @@ class Info(Command):
         status = EXIT_OK
         out = sys.stdout
         for path, doc, rep, exc in read_each(ns, strict=False):
-            if exc is not None or doc is None or rep is None:
-                status = print_unreadable(exc)
+            if doc is None or rep is None:
+                status = print_unreadable(exc or ValueError(f"{path}: nothing read"))
                 continue
-            out.write(f"{path}\n")
+            out.write(printable(path) + "\n")
             for kind, n in sorted(doc.counts().items()):
                 out.write(f"  {kind:10s} {n}\n")
             kinds = _freeform_kinds(doc)
@@ -58,9 +59,9 @@ class Info(Command):
                     out.write(f"    {key}: {n}\n")
             groups = sorted({g for s in doc.states for g in s.groups})
             materials = sorted({s.material for s in doc.states if s.material})
-            out.write(f"  groups: {', '.join(groups)}\n")
+            out.write(printable(f"  groups: {', '.join(groups)}") + "\n")
             if materials:
-                out.write(f"  materials: {', '.join(materials)}\n")
+                out.write(printable(f"  materials: {', '.join(materials)}") + "\n")
             out.write(f"  diagnostics: {len(rep.errors)} error(s), "
                       f"{len(rep.warnings)} warning(s)\n")
             if rep.errors:

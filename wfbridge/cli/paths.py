@@ -98,14 +98,14 @@ def check_input(path: str) -> None:
     Raises:
         ObjFileError: FILE_UNREADABLE (exit 2).
     """
+    why: str | None = None
     try:
         st = os.stat(path)
     except OSError as exc:
         why = exc.strerror or str(exc)
     else:
-        why = None
         if stat.S_ISDIR(st.st_mode):
-            why = "it is a folder with no OBJ file to read"
+            why = "it is a folder, not a file (with no OBJ file in it to read)"
         elif not stat.S_ISREG(st.st_mode):
             why = "it is not a regular file (a FIFO, socket or device)"
     if why is not None:

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 from wfbridge.diagnostics import ObjFileError, Report
+
+if TYPE_CHECKING:  # pragma: no cover - types only
+    from wfbridge.model import Document
 
 from .command import read_file
 from .paths import STDIN, STDIN_NAME, check_input, expand_files, renamed, stdin_file
@@ -14,7 +18,7 @@ __all__ = ["read_each"]
 
 
 def read_each(ns: argparse.Namespace, strict: bool | None = None
-              ) -> Iterator[tuple[str, object, Report | None, ObjFileError | None]]:
+              ) -> Iterator[tuple[str, Document | None, Report | None, ObjFileError | None]]:
     """(name, document, report, None) for each file the arguments name, or
     (name, None, None, error) for one that cannot be read. Standard input (``-``) is
     read once, as ``<stdin>``, with ``call`` relative to the current folder."""

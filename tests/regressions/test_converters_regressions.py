@@ -296,7 +296,7 @@ end
 """
 
 
-@pytest.mark.parametrize("out", ["a.step", "a.obj"])
+@pytest.mark.parametrize("out", ["a.step", "b.obj"])  # a.obj is the input (issue 10: refused)
 def test_curv2_without_parm_is_a_diagnostic(tmp_path, out, capsys):
     # promise: no traceback; a loop that cannot be built is a diagnostic and the rest
     # of the file (the second, untrimmed surf) still converts.
@@ -344,10 +344,12 @@ def test_export_write_failure_still_prints_element_diagnostics(tmp_path, capsys)
         "curv2 -4 -3 -2 -1 -4", "curv2 -4 -3 -2 -1")
     text = text.replace("parm u 0 1 2 3 4", "parm u 0 1 2 3").replace("trim 0 4 1", "trim 0 3 1")
     src = write(tmp_path, "a.obj", text)
+    # issue 10: a missing output folder is refused before any work, exit 2 everywhere
     rc = main(["export", str(src), str(tmp_path / "missing-dir" / "a.step")])
     err = capsys.readouterr().err
-    assert rc == 1
-    assert "BREP_WRITE_FAILED" in err
+    assert rc == 2 and "FILE_UNWRITABLE" in err, err
+    rc = main(["export", str(src), str(tmp_path / "a.step")])
+    err = capsys.readouterr().err
     assert "BREP_TRIM_FAILED" in err, err
 
 

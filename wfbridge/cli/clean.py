@@ -149,9 +149,10 @@ class Clean(JobCommand):
     def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
         r = res["result"]
         if ns.json:
-            sys.stdout.write(json.dumps(r.as_dict(), indent=1, default=str) + "\n")
+            sys.stdout.write(self.final_names(json.dumps(r.as_dict(), indent=1,
+                                                         default=str)) + "\n")
         else:
-            sys.stdout.write(r.summary() + "\n")
+            sys.stdout.write(self.final_names(r.summary()) + "\n")
             for d in report:
                 if d.severity.value != "fix":
                     sys.stderr.write(f"{d}\n")

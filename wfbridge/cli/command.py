@@ -237,6 +237,10 @@ def not_superseded(d: Diagnostic) -> bool:
 # --------------------------------------------------------------------------- jobs
 
 
+class _NothingWritten(Exception):
+    """The job wrote an empty output: it is not put in place."""
+
+
 class JobCommand(Command):
     """A command that converts one file with a job of :mod:`wfbridge.converters.jobs`.
 
@@ -248,6 +252,13 @@ class JobCommand(Command):
 
     SUFFIX: ClassVar[str] = ".obj"
     EXTENSIONS: ClassVar[tuple[str, ...]] = (".obj",)
+    #: (temporary output, final output) of the last run_file, for what is printed
+    temporary: tuple[str, str] = ("", "")
+
+    def final_names(self, text: object) -> str:
+        """``text`` with the temporary output's name written as the final one."""
+        tmp, final = self.temporary
+        return str(text).replace(tmp, final) if tmp else str(text)
 
     @classmethod
     def add_job_options(cls, p) -> None:
@@ -312,24 +323,27 @@ class JobCommand(Command):
             return print_unreadable(exc)
         report = Report()
         tmp = out_path
+        empty = False
         try:
             if out_path is None:
                 res = self.job(in_path, None, options, report)
             else:
-                with atomic_path(out_path) as tmp:
-                    res = self.job(in_path, tmp, options, report)
-                    self.complete(res, report, tmp)
+                try:
+                    with atomic_path(out_path) as tmp:
+                        res = self.job(in_path, tmp, options, report)
+                        if os.path.getsize(tmp) == 0:  # nothing to put in place
+                            raise _NothingWritten
+                except _NothingWritten:
+                    empty = True
         except Exception as exc:  # noqa: BLE001 - failed() re-raises what it does not know
             return self.failed(ns, exc, renamed(report, str(tmp), str(out_path)))
-        return self.report(ns, res, renamed(report, str(tmp), str(out_path)))
-
-    def complete(self, res: dict, report: Report, tmp: str) -> None:
-        """Refuse to put an empty output in place (raises ConversionError)."""
-        from wfbridge.diagnostics import Code, ConversionError, Location, make_error
-
-        if os.path.getsize(tmp) == 0:
-            raise make_error(Code.FILE_UNWRITABLE, "nothing was written: the input has "
-                             "nothing to convert", Location(tmp), cls=ConversionError)
+        self.temporary = (str(tmp), str(out_path))
+        status = self.report(ns, res, renamed(report, str(tmp), str(out_path)))
+        if empty:
+            sys.stderr.write(f"wfbridge {self.NAME}: nothing was written to {out_path}: "
+                             f"the input has nothing to convert\n")
+            status = max(status, EXIT_PROBLEMS)
+        return status
 
     def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
         """The exit code for a job that raised; an unreadable input exits 2, anything
@@ -342,5 +356,5 @@ class JobCommand(Command):
         """Print the diagnostics and the result; 1 when there are errors."""
         print_report(report)
         if res.get("result") is not None:
-            sys.stdout.write(f"{res['result']}\n")
+            sys.stdout.write(printable(self.final_names(res["result"])) + "\n")
         return EXIT_PROBLEMS if report.errors else EXIT_OK

@@ -33,7 +33,6 @@ from wfbridge.diagnostics import (
     Code,
     Location,
     ObjFileError,
-    WfbridgeError,
     make_error,
 )
 from wfbridge.limits import DEFAULT_LIMITS
@@ -48,7 +47,7 @@ from .batchfiles import (
     shorten,
     sweep_temporaries,
 )
-from .batchoutput import Progress, produce_output, upgrade_in_place
+from .batchoutput import Progress, fail_outcome, produce_output, upgrade_in_place
 from .executors import cluster_workers, executor
 
 __all__ = [
@@ -160,13 +159,7 @@ def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
             produce_output(func, in_path, out_path, options, out,
                            bool(policy.get("keep_failed")))
     except Exception as exc:  # noqa: BLE001 - one file never stops the batch
-        out["status"] = "failed"
-        out["error"] = str(exc) or type(exc).__name__
-        out["error_type"] = type(exc).__name__
-        if isinstance(exc, WfbridgeError) and exc.code is not None:
-            out["code"] = int(exc.code)
-            if exc.diagnostic is not None:
-                out["diagnostics"].append(exc.diagnostic.as_dict())
+        fail_outcome(out, exc)
     out["seconds"] = round(time.perf_counter() - t0, 4)
     if out["status"] == "failed" or not os.path.exists(out["output"]):
         out["output"] = None

@@ -17,11 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from wfbridge.atomic import atomic_path, replace_with_backup
-from wfbridge.diagnostics import Code, Report
+from wfbridge.diagnostics import Code, Report, WfbridgeError
 
 from .batchfiles import copy_materials
 
-__all__ = ["Abandon", "Progress", "fill_outcome", "produce_output", "untemp",
+__all__ = ["Abandon", "Progress", "fail_outcome", "fill_outcome", "produce_output", "untemp",
            "upgrade_in_place"]
 
 
@@ -56,6 +56,17 @@ def fill_outcome(out: dict, res: dict) -> None:
     out["details"] = res.get("details", {})
 
 
+def fail_outcome(out: dict, exc: BaseException) -> None:
+    """Record an exception as the file's failure (its code and diagnostic)."""
+    out["status"] = "failed"
+    out["error"] = str(exc) or type(exc).__name__
+    out["error_type"] = type(exc).__name__
+    if isinstance(exc, WfbridgeError) and exc.code is not None:
+        out["code"] = int(exc.code)
+        if exc.diagnostic is not None:
+            out["diagnostics"].append(exc.diagnostic.as_dict())
+
+
 def produce_output(func: Callable[..., dict], in_path: str, out_path: str, options: dict,
              out: dict, keep_failed: bool) -> None:
     """Run the job into a temporary beside ``out_path``; only a complete output of a
@@ -65,9 +76,10 @@ def produce_output(func: Callable[..., dict], in_path: str, out_path: str, optio
         with atomic_path(out_path) as tmp:
             try:
                 fill_outcome(out, func(in_path, tmp, options) or {})
-            finally:
-                out.update(untemp({k: out[k] for k in ("error", "diagnostics", "details")},
-                                   tmp, out_path))
+            except Exception as exc:  # noqa: BLE001 - the file's outcome, named finally
+                fail_outcome(out, exc)
+            out.update(untemp({k: out[k] for k in ("error", "diagnostics", "details")},
+                              tmp, out_path))
             if out["status"] == "ok" and os.path.getsize(tmp) == 0:
                 out.update(status="failed", code=int(Code.FILE_UNWRITABLE),
                            error=f"the job wrote nothing to {out_path}")
@@ -98,7 +110,10 @@ def upgrade_in_place(func: Callable[..., dict], in_path: str, backup: str, optio
                                suffix=Path(in_path).suffix, dir=folder)
     os.close(fd)
     try:
-        fill_outcome(out, func(in_path, tmp, options) or {})
+        try:
+            fill_outcome(out, func(in_path, tmp, options) or {})
+        except Exception as exc:  # noqa: BLE001 - the file's outcome, named below
+            fail_outcome(out, exc)
         out.update(untemp({k: out[k] for k in ("error", "diagnostics")}, tmp, in_path))
         if out["status"] == "ok" and os.path.getsize(tmp) == 0:
             out.update(status="failed", error=f"nothing was written for {in_path}")

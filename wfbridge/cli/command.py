@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, ClassVar, TextIO
 
 from wfbridge.diagnostics import Diagnostic, ObjFileError, Report, Severity
 
-from .paths import renamed
+from .paths import renamed, renamed_error
 
 if TYPE_CHECKING:  # pragma: no cover - types only
     from wfbridge.converters.batch import Job
@@ -311,8 +311,12 @@ class JobCommand(Command):
         from .paths import check_input, check_output
 
         options = self.job_options(ns)
+        suffix = os.path.splitext(out_path or "")[1].lower()
+        if out_path is not None and suffix in ("", "."):
+            return usage_error(self.NAME, f"{out_path} has no suffix to name its format "
+                                          f"(for example .obj, .ply, .step)")
         try:
-            self.validate(options, os.path.splitext(out_path or "")[1].lower())
+            self.validate(options, suffix)
         except ValueError as exc:
             return usage_error(self.NAME, exc)
         try:
@@ -336,7 +340,8 @@ class JobCommand(Command):
                 except _NothingWritten:
                     empty = True
         except Exception as exc:  # noqa: BLE001 - failed() re-raises what it does not know
-            return self.failed(ns, exc, renamed(report, str(tmp), str(out_path)))
+            return self.failed(ns, renamed_error(exc, str(tmp), str(out_path)),
+                               renamed(report, str(tmp), str(out_path)))
         self.temporary = (str(tmp), str(out_path))
         status = self.report(ns, res, renamed(report, str(tmp), str(out_path)))
         if empty:

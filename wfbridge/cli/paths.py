@@ -20,7 +20,7 @@ from wfbridge.diagnostics import Code, Location, ObjFileError, Report, make_erro
 from wfbridge.limits import DEFAULT_LIMITS
 
 __all__ = ["STDIN", "check_input", "check_output", "expand_files", "nul_in_paths", "renamed",
-           "stdin_file"]
+           "renamed_error", "stdin_file"]
 
 #: The name ``check``/``info`` accept for standard input, and its name in diagnostics.
 STDIN, STDIN_NAME = "-", "<stdin>"
@@ -160,3 +160,19 @@ def renamed(report: Report, old: str, new: str) -> Report:
             loc = dataclasses.replace(loc, path=new)
         out.add(dataclasses.replace(d, location=loc, message=d.message.replace(old, new)))
     return out
+
+
+def renamed_error(exc: Exception, old: str, new: str) -> Exception:
+    """The same error with the path ``old`` (a temporary output) written as ``new``."""
+    from wfbridge.diagnostics import WfbridgeError
+
+    diag = getattr(exc, "diagnostic", None)
+    if old == new or not isinstance(exc, WfbridgeError) or diag is None:
+        return exc
+    loc = diag.location
+    if loc.path == old:
+        loc = dataclasses.replace(loc, path=new)
+    try:
+        return make_error(diag.code, diag.message.replace(old, new), loc, cls=type(exc))
+    except TypeError:  # a class that cannot be built from a diagnostic: keep the error
+        return exc

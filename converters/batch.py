@@ -276,14 +276,14 @@ def _mark(out_path: str, o: dict) -> None:
     try:
         if o["status"] == "failed":
             if os.path.exists(out_path):
-                with open(marker, "w", encoding="utf-8") as fh:
+                with atomic_open(marker, "w", encoding="utf-8") as fh:
                     json.dump({"input": o["input"], "error": o["error"]}, fh, default=str)
                     fh.write("\n")
             elif os.path.lexists(marker):
                 os.remove(marker)
         elif o["status"] == "ok" and os.path.lexists(marker):
             os.remove(marker)
-    except OSError:  # the marker is advisory; the outcome itself is what counts
+    except OSError:  # the marker is advisory (ObjFileError included); the outcome counts
         pass
 
 

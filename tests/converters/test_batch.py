@@ -12,6 +12,7 @@ import pytest
 import wfbridge
 from tests.helpers import SPEC
 from wfbridge.converters import batch as B
+from wfbridge.diagnostics import ObjFileError
 
 
 def make_tree(root: Path, n: int) -> list[Path]:
@@ -163,3 +164,40 @@ def test_main_batch_cli(tmp_path, capsys):
     assert "failed" in out and files[2].name in out
     assert json.loads((tmp_path / "r.json").read_text())["totals"]["ok"] == 5
     assert main(["batch", "polish", "x", "-o", "y"]) == 2
+
+
+def test_distinct_stems_never_collide(tmp_path):
+    from wfbridge.converters.batchfiles import distinct_stems
+
+    files = [("x/a.obj", "a"), ("y/a.obj", "a"), ("a-1.obj", "a-1"), ("z/A.obj", "A"),
+             ("m/b.obj", "b"), ("m/b.ply", "b")]
+    stems = [s for _, s in distinct_stems(files)]
+    assert len({s.casefold() for s in stems}) == len(stems)
+    assert stems[:3] == ["x/a", "y/a", "a-1"] and stems[3].casefold() == "z/a"
+    assert stems[4:] == ["b", "b.ply"]
+    # the last resort is the first free number, checked against every stem in use
+    same = [("p/q.obj", "q"), ("p/q.obj2", "q"), ("q-1.obj", "q-1")]
+    assert [s for _, s in distinct_stems(same)] == ["q", "q.obj2", "q-1"]
+
+
+def test_shorten_cuts_at_a_word():
+    from wfbridge.converters.batchfiles import shorten
+
+    assert shorten("short", 10) == "short"
+    text = "alpha beta gamma delta"
+    assert shorten(text, 15) == "alpha beta..."
+    assert all(len(shorten(text, w)) <= max(w, 4) for w in range(4, 30))
+
+
+def test_run_batch_refuses_bad_settings_before_any_file(tmp_path):
+    src = tmp_path / "a.obj"
+    src.write_bytes((SPEC / "cube.obj").read_bytes())
+    for kwargs in ({"jobs": 0}, {"jobs": -3}, {"suffix": "."}, {"in_place": True}):
+        with pytest.raises(ValueError):
+            B.run_batch("tessellate" if kwargs.get("in_place") else "upgrade", [str(src)],
+                        tmp_path / "o", **kwargs)
+    with pytest.raises(ObjFileError):
+        B.run_batch("upgrade", [str(tmp_path)], tmp_path / "o")  # inside the input
+    with pytest.raises(ObjFileError):
+        B.run_batch("upgrade", [str(src)], tmp_path / "o", report_path=tmp_path)
+    assert not (tmp_path / "o").exists()

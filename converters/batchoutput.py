@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from wfbridge.atomic import atomic_path, replace_with_backup
-from wfbridge.diagnostics import Code, Report, WfbridgeError
+from wfbridge.diagnostics import Code, Diagnostic, Location, Report, Severity, WfbridgeError
 
 from .batchfiles import copy_materials
 
@@ -96,9 +96,8 @@ def produce_output(func: Callable[..., dict], in_path: str, out_path: str, optio
         if copied:
             out["details"]["copied"] = copied
         for w in warnings:
-            out["diagnostics"].append({"path": in_path, "line": 0, "col": 0,
-                                       "severity": "warning", "code": None,
-                                       "name": "NOT_COPIED", "message": w})
+            out["diagnostics"].append(Diagnostic(Code.FILE_NOT_COPIED, Severity.WARNING, w,
+                                                 Location(in_path)).as_dict())
 
 
 def upgrade_in_place(func: Callable[..., dict], in_path: str, backup: str, options: dict,

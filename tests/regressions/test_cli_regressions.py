@@ -266,6 +266,12 @@ def test_batch_copies_mtl_and_texture_maps(tmp_path):
     assert (out / "tex" / "red.png").read_bytes() == b"\x89PNG"
     files = json.loads((tmp_path / "r.json").read_text())["files"]
     assert files[0]["details"]["copied"] == ["mats.mtl", "tex/red.png"]
+    # a .mtl that is not there is a located warning with its code, never silent
+    (src / "t.obj").write_text("mtllib gone.mtl\nv 0 0 0\n")
+    p = _run("batch", "upgrade", "src", "-o", "out2", "--jobs", "1", "--no-progress",
+             "--report", "r2.json", cwd=tmp_path)
+    (entry,) = json.loads((tmp_path / "r2.json").read_text())["files"]
+    assert [d["code"] for d in entry["diagnostics"] if d["code"] == 817] == [817]
 
 
 # --------------------------------------------------------------------------- 3. exit codes

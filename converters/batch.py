@@ -535,6 +535,8 @@ def run_batch(
                            None if backup_dir is None else str(backup_dir))
     if out_root is not None:
         refuse_overlap(inputs, out_root, [(files[k][0], o) for k, _, o in todo])
+    elif backup_dir is not None:  # backups inside an input folder would be read next time
+        refuse_overlap(inputs, backup_dir, [])
     options[POLICY_KEY] = {"keep_failed": keep_failed, "in_place": in_place}
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()

@@ -80,6 +80,14 @@ class Upgrade(JobCommand):
             return usage_error(self.NAME, "--backup-dir is for --in-place")
         if ns.backup_dir is not None and not os.path.isdir(ns.backup_dir):
             return usage_error(self.NAME, f"the backup folder {ns.backup_dir} does not exist")
+        if ns.backup_dir is not None:
+            from wfbridge.atomic import refuse_overwrite_of_input
+
+            try:  # backups inside an input folder would be upgraded by the next run
+                refuse_overwrite_of_input(ns.backup_dir, [i for i in ns.inputs
+                                                          if os.path.isdir(i)])
+            except ObjFileError as exc:
+                return print_unreadable(exc)
         if len(files) > 1 and not (ns.in_place or to_dir):
             return usage_error(self.NAME, f"{len(files)} inputs need -o DIR (an existing "
                                           f"folder) or --in-place")

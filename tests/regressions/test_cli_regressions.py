@@ -446,3 +446,13 @@ def test_terminal_escapes_from_a_file_never_reach_the_terminal(tmp_path):
     p = _run("check", "e.obj", cwd=tmp_path)
     assert p.returncode == 1 and b"\x1b" not in p.stdout + p.stderr
     assert b"\\x1b[31mx.obj" in p.stdout + p.stderr
+
+
+def test_a_name_the_writer_refuses_is_no_traceback(tmp_path):
+    # found by the fuzz run: the lenient reader keeps a group name with \x1e (white
+    # space to Python) that the OBJ writer refuses with a ValueError
+    (tmp_path / "w.obj").write_bytes("v 0 0 0\nv 1 0 0\nv 0 1 0\ng a\x1eb\nf 1 2 3\n".encode())
+    p = _run("tessellate", "w.obj", "out.obj", cwd=tmp_path)
+    assert p.returncode in (0, 1), _err(p)
+    if p.returncode == 1:
+        assert not (tmp_path / "out.obj").exists()

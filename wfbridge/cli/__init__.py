@@ -15,6 +15,7 @@ or held by a file: every :class:`WfbridgeError` becomes a diagnostic line, an
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -95,6 +96,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # pragma: no cover
         sys.stderr.write("wfbridge: interrupted\n")
         return 130
+    except Exception as exc:  # a bug: one line, not a traceback (WFBRIDGE_DEBUG=1 shows it)
+        if os.environ.get("WFBRIDGE_DEBUG"):
+            raise
+        sys.stderr.write(printable(f"wfbridge {ns.command}: internal error "
+                                   f"({type(exc).__name__}: {exc}); please report it "
+                                   f"(WFBRIDGE_DEBUG=1 shows the traceback)") + "\n")
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

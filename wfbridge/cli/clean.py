@@ -144,7 +144,7 @@ class Clean(JobCommand):
         if isinstance(exc, (OSError, WfbridgeError)):
             sys.stderr.write(f"{getattr(exc, 'diagnostic', None) or exc}\n")
             return EXIT_PROBLEMS if isinstance(exc, ConversionError) else EXIT_USAGE
-        raise exc
+        return super().failed(ns, exc, report)
 
     def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
         r = res["result"]

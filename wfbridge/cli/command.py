@@ -351,11 +351,20 @@ class JobCommand(Command):
         return status
 
     def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
-        """The exit code for a job that raised; an unreadable input exits 2, anything
-        else goes up to :func:`wfbridge.cli.main`."""
+        """The exit code for a job that raised: an unreadable input exits 2; wfbridge's
+        own errors and OSError go up to :func:`wfbridge.cli.main`; anything else an
+        engine or a pass raised on what a file holds is a failed conversion (exit 1),
+        printed after the diagnostics found so far, without a traceback."""
+        from wfbridge.diagnostics import WfbridgeError
+
         if isinstance(exc, ObjFileError):
             return print_unreadable(exc)
-        raise exc
+        if isinstance(exc, (WfbridgeError, OSError)):
+            raise exc
+        print_report(report)
+        sys.stderr.write(printable(f"wfbridge {self.NAME}: the conversion failed: "
+                                   f"{type(exc).__name__}: {exc}") + "\n")
+        return EXIT_PROBLEMS
 
     def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
         """Print the diagnostics and the result; 1 when there are errors."""

@@ -84,4 +84,4 @@ class Export(JobCommand):
             if exc.diagnostic is None or exc.diagnostic not in report.errors:
                 sys.stderr.write(f"wfbridge: {exc}\n")
             return EXIT_PROBLEMS
-        raise exc
+        return super().failed(ns, exc, report)

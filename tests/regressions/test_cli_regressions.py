@@ -307,6 +307,8 @@ def test_unwritable_output_is_2_everywhere(tmp_path, args):
     ["batch", "clean", CUBE, "-o", "o", "--skip-step", "bogus"],
     ["batch", "tessellate", CUBE, "-o", "o", "--stech", "bogus"],
     ["batch", "upgrade", CUBE],
+    ["check", "--root", "nowhere", CUBE],
+    ["batch", "upgrade", CUBE, "-o", "o", "--root", "nowhere"],
 ])
 def test_bad_option_values_are_refused_before_any_file(tmp_path, args):
     p = _run(*args, cwd=tmp_path)
@@ -451,7 +453,7 @@ def test_terminal_escapes_from_a_file_never_reach_the_terminal(tmp_path):
 def test_a_name_the_writer_refuses_is_no_traceback(tmp_path):
     # found by the fuzz run: the lenient reader keeps a group name with \x1e (white
     # space to Python) that the OBJ writer refuses with a ValueError
-    (tmp_path / "w.obj").write_bytes("v 0 0 0\nv 1 0 0\nv 0 1 0\ng a\x1eb\nf 1 2 3\n".encode())
+    (tmp_path / "w.obj").write_bytes(b"v 0 0 0\nv 1 0 0\nv 0 1 0\ng a\x1eb\nf 1 2 3\n")
     p = _run("tessellate", "w.obj", "out.obj", cwd=tmp_path)
     assert p.returncode in (0, 1), _err(p)
     if p.returncode == 1:

@@ -131,6 +131,13 @@ def format_name(text: str) -> str:
     return name
 
 
+def existing_folder(text: str) -> str:
+    """An argparse type: a folder that exists (``--root``, checked before any file)."""
+    if "\x00" in text or not os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not an existing folder")
+    return text
+
+
 def thread_warning(environ: dict | None = None) -> str | None:
     """Check ``WFBRIDGE_THREADS``: a bad value is dropped (the default applies) and the
     warning returned."""
@@ -154,7 +161,7 @@ def thread_warning(environ: dict | None = None) -> str | None:
 def add_reader_options(p, strict: bool = True) -> None:
     """``--root``, ``--allow-outside-root``, ``--allow-csh`` (every command that reads
     OBJ) and, with ``strict``, ``--strict``."""
-    p.add_argument("--root", metavar="DIR",
+    p.add_argument("--root", metavar="DIR", type=existing_folder,
                    help="folder that `call` may read from (default: the file's folder)")
     p.add_argument("--allow-outside-root", action="store_true",
                    help="let `call` read files outside the root (default: off)")

@@ -68,7 +68,7 @@ def fail_outcome(out: dict, exc: BaseException) -> None:
 
 
 def produce_output(func: Callable[..., dict], in_path: str, out_path: str, options: dict,
-             out: dict, keep_failed: bool) -> None:
+                   out: dict, keep_failed: bool) -> None:
     """Run the job into a temporary beside ``out_path``; only a complete output of a
     file that did not fail is renamed to the final name (``keep_failed``: a failed
     one is kept as ``OUT.failed``)."""
@@ -76,7 +76,7 @@ def produce_output(func: Callable[..., dict], in_path: str, out_path: str, optio
         with atomic_path(out_path) as tmp:
             try:
                 fill_outcome(out, func(in_path, tmp, options) or {})
-            except Exception as exc:  # noqa: BLE001 - the file's outcome, named finally
+            except Exception as exc:  # noqa: BLE001 - the file's outcome, named below
                 fail_outcome(out, exc)
             out.update(untemp({k: out[k] for k in ("error", "diagnostics", "details")},
                               tmp, out_path))
@@ -101,7 +101,7 @@ def produce_output(func: Callable[..., dict], in_path: str, out_path: str, optio
 
 
 def upgrade_in_place(func: Callable[..., dict], in_path: str, backup: str, options: dict,
-              out: dict) -> None:
+                     out: dict) -> None:
     """Upgrade ``in_path`` in place, keeping the original as ``backup`` first; a file
     that fails (or has errors) is left as it is."""
     folder = os.path.dirname(os.path.abspath(in_path))
@@ -123,7 +123,6 @@ def upgrade_in_place(func: Callable[..., dict], in_path: str, backup: str, optio
     finally:
         with contextlib.suppress(OSError):
             os.remove(tmp)
-
 
 
 class Progress:

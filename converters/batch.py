@@ -534,7 +534,8 @@ def run_batch(
     outcomes, todo = _plan(files, out_root, suffix, skip_existing,
                            None if backup_dir is None else str(backup_dir))
     if out_root is not None:
-        refuse_overlap(inputs, out_root, [(files[k][0], o) for k, _, o in todo])
+        refuse_overlap(inputs, out_root, [(path, str(out_root / (stem + suffix)))
+                                          for path, stem in files])
     elif backup_dir is not None:  # backups inside an input folder would be read next time
         refuse_overlap(inputs, backup_dir, [])
     options[POLICY_KEY] = {"keep_failed": keep_failed, "in_place": in_place}

@@ -23,6 +23,7 @@ ELSEWHERE = {
     Code.EXTRA_MISSING: "test_batch.test_batch_scheduler_without_dask_is_extra_missing",
     Code.WORKER_FAILED: ("test_converters_regressions."
                          "test_batch_worker_death_does_not_fail_the_other_files"),
+    Code.FILE_NOT_COPIED: "test_cli_regressions.test_batch_copies_mtl_and_texture_maps",
 }
 
 

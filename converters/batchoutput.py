@@ -91,6 +91,8 @@ def produce_output(func: Callable[..., dict], in_path: str, out_path: str, optio
                 raise Abandon
     except Abandon:
         return
+    with contextlib.suppress(OSError):  # a kept failure of an earlier run is out of date
+        os.remove(out_path + ".failed")
     if out_path.lower().endswith(".obj"):
         copied, warnings = copy_materials(in_path, out_path)
         if copied:

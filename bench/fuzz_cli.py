@@ -6,7 +6,7 @@ through ``wfbridge.cli.main`` as ``check``, ``info``, ``upgrade -o`` and
 ``tessellate --stech 'cparma 1 1'``. A run that raises, returns an exit code
 outside 0/1/2, or takes over 10 s is counted and its file kept.
 
-    python bench/fuzz_cli.py --files 10000 --seed 10
+    python bench/fuzz_cli.py            (10,000 files, seed 10)
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def run(n: int, seed: int, keep: Path) -> dict:
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--files", type=int, default=1000)
+    ap.add_argument("--files", type=int, default=10_000)
     ap.add_argument("--seed", type=int, default=10)
     ap.add_argument("--keep", default=tempfile.gettempdir(), help="folder for failing files")
     a = ap.parse_args()

@@ -56,6 +56,11 @@ class Limits:
         domain_samples: points per curv2 piece drawn in a trim diagram.
         max_report_diagnostics: diagnostics listed per file in an HTML batch report
             (the rest are counted).
+        max_stdin_bytes: the most bytes ``check -``/``info -`` read from standard input.
+        scheduler_connect_seconds: how long ``batch --scheduler`` waits for the dask
+            scheduler to answer before a clear error.
+        max_message_chars: the width of a failure message in the batch summary (cut
+            at a word, never mid-word; the report has the whole message).
     """
 
     # -- core: reader, call, audit
@@ -94,6 +99,9 @@ class Limits:
     brep_curve3d_max_segments: int = 200
 
     # -- command line and batch (wfbridge.cli, converters.batch)
+    max_stdin_bytes: int = 1 << 30
+    scheduler_connect_seconds: float = 5.0
+    max_message_chars: int = 100
 
     # -- pictures (converters.render, converters.domain, converters.htmlreport)
     max_picture_side: int = 8192

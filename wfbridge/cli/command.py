@@ -15,6 +15,7 @@ and ``wfbridge --version`` need no engine.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -22,12 +23,18 @@ from typing import TYPE_CHECKING, ClassVar, TextIO
 
 from wfbridge.diagnostics import Diagnostic, ObjFileError, Report, Severity
 
+from .paths import renamed, renamed_error
+
 if TYPE_CHECKING:  # pragma: no cover - types only
     from wfbridge.converters.batch import Job
 
 #: Exit codes: done and clean; problems found (errors in a file, a failed
 #: conversion); usage error, unreadable input or unwritable output.
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
+
+#: The exit-code rule, at the end of every command's --help.
+EXIT_RULE = ("exit codes: 0 clean; 1 the file has errors or a conversion failed; "
+             "2 usage error, unreadable input or unwritable output")
 
 #: name -> command class, in the order the commands were registered.
 REGISTRY: dict[str, type[Command]] = {}
@@ -41,18 +48,21 @@ class Command:
         ALIASES: other verbs that run it (``brep`` for ``export``).
         HELP: the line in ``wfbridge --help``.
         DESCRIPTION: the text of ``wfbridge NAME --help``.
+        EXTRAS: what the command needs beyond the core, in its --help.
     """
 
     NAME: ClassVar[str] = ""
     ALIASES: ClassVar[tuple[str, ...]] = ()
     HELP: ClassVar[str] = ""
     DESCRIPTION: ClassVar[str] = ""
+    EXTRAS: ClassVar[str] = "needs: nothing beyond the core (numpy)"
 
     @classmethod
     def add_parser(cls, subparsers) -> argparse.ArgumentParser:
         """Add this command's sub-parser to ``subparsers`` (of ``wfbridge``)."""
         p = subparsers.add_parser(cls.NAME, aliases=list(cls.ALIASES), help=cls.HELP,
-                                  description=cls.DESCRIPTION or cls.HELP)
+                                  description=cls.DESCRIPTION or cls.HELP,
+                                  epilog=f"{cls.EXTRAS}. {EXIT_RULE}.")
         cls.add_arguments(p)
         p.set_defaults(command=cls.NAME)
         return p
@@ -80,21 +90,87 @@ def command_for(name: str) -> type[Command] | None:
     return None
 
 
+# --------------------------------------------------------------------------- option types
+
+
+def _number(kind: Callable[[str], float], text: str) -> float:
+    try:
+        value = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number above 0 (a tolerance, a distance)."""
+    value = _number(float, text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be above 0")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number of at least 1 (a count)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
+    return value
+
+
+def format_name(text: str) -> str:
+    """An argparse type: an output format or suffix (``ply``, ``.step``), not empty."""
+    name = text.strip().lstrip(".")
+    if not name or not name.replace("_", "").replace("-", "").isalnum():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a format name such as obj, "
+                                         f"ply or step")
+    return name
+
+
+def existing_folder(text: str) -> str:
+    """An argparse type: a folder that exists (``--root``, checked before any file)."""
+    if "\x00" in text or not os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not an existing folder")
+    return text
+
+
+def thread_warning(environ: dict | None = None) -> str | None:
+    """Check ``WFBRIDGE_THREADS``: a bad value is dropped (the default applies) and the
+    warning returned."""
+    env = os.environ if environ is None else environ
+    value = env.get("WFBRIDGE_THREADS")
+    if value is None or not value.strip():
+        return None
+    try:
+        if int(value) >= 1:
+            return None
+    except ValueError:
+        pass
+    del env["WFBRIDGE_THREADS"]
+    return (f"wfbridge: warning: WFBRIDGE_THREADS={value!r} is not a whole number of at "
+            f"least 1; using the default thread count")
+
+
 # --------------------------------------------------------------------------- reading
 
 
 def add_reader_options(p, strict: bool = True) -> None:
     """``--root``, ``--allow-outside-root``, ``--allow-csh`` (every command that reads
     OBJ) and, with ``strict``, ``--strict``."""
-    p.add_argument("--root", help="folder that `call` may read from (default: the file's folder)")
+    p.add_argument("--root", metavar="DIR", type=existing_folder,
+                   help="folder that `call` may read from (default: the file's folder)")
     p.add_argument("--allow-outside-root", action="store_true",
-                   help="let `call` read files outside the root")
+                   help="let `call` read files outside the root (default: off)")
     p.add_argument("--allow-csh", action="store_true",
-                   help="run `csh` shell commands found in the file (off by default: unsafe)")
+                   help="run `csh` shell commands found in the file (default: off; unsafe)")
     if strict:
         p.add_argument("--strict", action="store_true",
-                       help="refuse a file at its first error (default: read leniently "
-                            "and report every problem)")
+                       help="refuse a file at its first error (default: off, read "
+                            "leniently and report every problem)")
 
 
 def reader_options(ns: argparse.Namespace) -> dict:
@@ -107,24 +183,38 @@ def reader_options(ns: argparse.Namespace) -> dict:
     return opts
 
 
+_CONTROL = {c: f"\\x{c:02x}" for c in (*range(0x20), 0x7f) if c != 0x09}
+
+
+def printable(text: object) -> str:
+    """``text`` with control characters (terminal escapes from names in a file, line
+    breaks inside a message) written as ``\\xNN``, so one diagnostic is one line and
+    never drives the terminal."""
+    return str(text).translate(_CONTROL)
+
+
 def print_report(report: Report, stream: TextIO | None = None,
                  keep: Callable[[Diagnostic], bool] | None = None) -> None:
     """One ``PATH:LINE:COL: severity NAME(CODE): message`` line per diagnostic."""
     stream = stream if stream is not None else sys.stderr
     for d in report:
         if keep is None or keep(d):
-            stream.write(f"{d}\n")
+            stream.write(printable(d) + "\n")
 
 
 def print_unreadable(exc: BaseException) -> int:
     """Say why a file cannot be read (its diagnostic); returns EXIT_USAGE."""
-    sys.stderr.write(f"{getattr(exc, 'diagnostic', None) or exc}\n")
+    sys.stderr.write(printable(getattr(exc, "diagnostic", None) or exc) + "\n")
     return EXIT_USAGE
 
 
 def usage_error(name: str, message: object) -> int:
-    """``wfbridge NAME: message`` on stderr; returns EXIT_USAGE."""
-    sys.stderr.write(f"wfbridge {name}: {message}\n")
+    """``wfbridge NAME: message`` on stderr (an error's own message, without the
+    ``<string>:0:0`` of a diagnostic that has no place in a file); returns EXIT_USAGE."""
+    diag = getattr(message, "diagnostic", None)
+    if diag is not None and diag.location.line == 0 and diag.location.path == "<string>":
+        message = diag.message
+    sys.stderr.write(f"wfbridge {name}: {printable(message)}\n")
     return EXIT_USAGE
 
 
@@ -154,6 +244,10 @@ def not_superseded(d: Diagnostic) -> bool:
 # --------------------------------------------------------------------------- jobs
 
 
+class _NothingWritten(Exception):
+    """The job wrote an empty output: it is not put in place."""
+
+
 class JobCommand(Command):
     """A command that converts one file with a job of :mod:`wfbridge.converters.jobs`.
 
@@ -165,6 +259,13 @@ class JobCommand(Command):
 
     SUFFIX: ClassVar[str] = ".obj"
     EXTENSIONS: ClassVar[tuple[str, ...]] = (".obj",)
+    #: (temporary output, final output) of the last run_file, for what is printed
+    temporary: tuple[str, str] = ("", "")
+
+    def final_names(self, text: object) -> str:
+        """``text`` with the temporary output's name written as the final one."""
+        tmp, final = self.temporary
+        return str(text).replace(tmp, final) if tmp else str(text)
 
     @classmethod
     def add_job_options(cls, p) -> None:
@@ -207,29 +308,74 @@ class JobCommand(Command):
             check(options, suffix)
 
     def run_file(self, ns: argparse.Namespace, in_path: str, out_path: str | None) -> int:
-        """Validate, run the job, print: the single-file run of every job command."""
+        """Validate, run the job, print: the single-file run of every job command.
+
+        The output is refused before any work when it is the input (or cannot be
+        written: a folder, a missing folder, a device), and is written through a
+        temporary in its folder renamed over it only when the job succeeded."""
+        from wfbridge.atomic import atomic_path
+
+        from .paths import check_input, check_output
+
         options = self.job_options(ns)
+        suffix = os.path.splitext(out_path or "")[1].lower()
+        if out_path is not None and suffix in ("", "."):
+            return usage_error(self.NAME, f"{out_path} has no suffix to name its format "
+                                          f"(for example .obj, .ply, .step)")
         try:
-            self.validate(options, os.path.splitext(out_path or "")[1].lower())
+            self.validate(options, suffix)
         except ValueError as exc:
             return usage_error(self.NAME, exc)
-        report = Report()
         try:
-            res = self.job(in_path, out_path, options, report)
+            check_input(in_path)
+            if out_path is not None:
+                check_output(out_path, [in_path], in_place_hint=False)
+        except ObjFileError as exc:
+            return print_unreadable(exc)
+        report = Report()
+        tmp = out_path
+        empty = False
+        try:
+            if out_path is None:
+                res = self.job(in_path, None, options, report)
+            else:
+                try:
+                    with atomic_path(out_path) as tmp:
+                        res = self.job(in_path, tmp, options, report)
+                        if os.path.getsize(tmp) == 0:  # nothing to put in place
+                            raise _NothingWritten
+                except _NothingWritten:
+                    empty = True
         except Exception as exc:  # noqa: BLE001 - failed() re-raises what it does not know
-            return self.failed(ns, exc, report)
-        return self.report(ns, res, report)
+            return self.failed(ns, renamed_error(exc, str(tmp), str(out_path)),
+                               renamed(report, str(tmp), str(out_path)))
+        self.temporary = (str(tmp), str(out_path))
+        status = self.report(ns, res, renamed(report, str(tmp), str(out_path)))
+        if empty:
+            sys.stderr.write(f"wfbridge {self.NAME}: nothing was written to {out_path}: "
+                             f"the input has nothing to convert\n")
+            status = max(status, EXIT_PROBLEMS)
+        return status
 
     def failed(self, ns: argparse.Namespace, exc: Exception, report: Report) -> int:
-        """The exit code for a job that raised; an unreadable input exits 2, anything
-        else goes up to :func:`wfbridge.cli.main`."""
+        """The exit code for a job that raised: an unreadable input exits 2; wfbridge's
+        own errors and OSError go up to :func:`wfbridge.cli.main`; anything else an
+        engine or a pass raised on what a file holds is a failed conversion (exit 1),
+        printed after the diagnostics found so far, without a traceback."""
+        from wfbridge.diagnostics import WfbridgeError
+
         if isinstance(exc, ObjFileError):
             return print_unreadable(exc)
-        raise exc
+        if isinstance(exc, (WfbridgeError, OSError)):
+            raise exc
+        print_report(report)
+        sys.stderr.write(printable(f"wfbridge {self.NAME}: the conversion failed: "
+                                   f"{type(exc).__name__}: {exc}") + "\n")
+        return EXIT_PROBLEMS
 
     def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:
         """Print the diagnostics and the result; 1 when there are errors."""
         print_report(report)
         if res.get("result") is not None:
-            sys.stdout.write(f"{res['result']}\n")
+            sys.stdout.write(printable(self.final_names(res["result"])) + "\n")
         return EXIT_PROBLEMS if report.errors else EXIT_OK

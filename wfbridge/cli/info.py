@@ -5,17 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from wfbridge.diagnostics import ObjFileError
-
 from .command import (
     EXIT_OK,
     EXIT_PROBLEMS,
     Command,
     add_reader_options,
     print_unreadable,
-    read_file,
+    printable,
     register,
 )
+from .reading import read_each
 
 
 def _freeform_kinds(doc) -> dict[str, int]:
@@ -33,23 +32,24 @@ class Info(Command):
     NAME = "info"
     HELP = "counts per statement kind, free-form types and degrees"
     DESCRIPTION = ("Counts per statement kind, the free-form types and degrees, the groups "
-                   "and materials, and the number of diagnostics of each file.")
+                   "and materials, and the number of diagnostics of each file. FILE may "
+                   "be a file, a folder (its .obj files, recursively), a glob or - "
+                   "(standard input).")
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
-        p.add_argument("files", nargs="+", metavar="FILE")
+        p.add_argument("files", nargs="+", metavar="FILE",
+                       help="OBJ files, folders, globs, or - for standard input")
         add_reader_options(p, strict=False)
 
     def run(self, ns: argparse.Namespace) -> int:
         status = EXIT_OK
         out = sys.stdout
-        for path in ns.files:
-            try:
-                doc, rep = read_file(path, ns, strict=False)
-            except ObjFileError as exc:
-                status = print_unreadable(exc)
+        for path, doc, rep, exc in read_each(ns, strict=False):
+            if doc is None or rep is None:
+                status = print_unreadable(exc or ValueError(f"{path}: nothing read"))
                 continue
-            out.write(f"{path}\n")
+            out.write(printable(path) + "\n")
             for kind, n in sorted(doc.counts().items()):
                 out.write(f"  {kind:10s} {n}\n")
             kinds = _freeform_kinds(doc)
@@ -59,9 +59,9 @@ class Info(Command):
                     out.write(f"    {key}: {n}\n")
             groups = sorted({g for s in doc.states for g in s.groups})
             materials = sorted({s.material for s in doc.states if s.material})
-            out.write(f"  groups: {', '.join(groups)}\n")
+            out.write(printable(f"  groups: {', '.join(groups)}") + "\n")
             if materials:
-                out.write(f"  materials: {', '.join(materials)}\n")
+                out.write(printable(f"  materials: {', '.join(materials)}") + "\n")
             out.write(f"  diagnostics: {len(rep.errors)} error(s), "
                       f"{len(rep.warnings)} warning(s)\n")
             if rep.errors:

@@ -69,6 +69,8 @@ class Render(Command):
                    "its surfaces' parameter domains with every located diagnostic drawn "
                    "where it applies. Pictures need the cad extra (VTK); trim diagrams "
                    "need none.")
+    EXTRAS = ("needs: the cad extra for pictures (pip install 'wfbridge[cad]': VTK, OCP); "
+              "nothing beyond the core for trim diagrams")
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
@@ -85,12 +87,13 @@ class Render(Command):
                        help="the axis drawn upwards (default auto: y for OBJ and meshes, "
                             "z for CAD)")
         p.add_argument("--no-edges", action="store_true",
-                       help="draw no boundary or feature edges")
-        p.add_argument("--wireframe", action="store_true", help="draw every triangle's edges")
+                       help="draw no boundary or feature edges (default: drawn)")
+        p.add_argument("--wireframe", action="store_true",
+                       help="draw every triangle's edges (default: shaded only)")
         p.add_argument("--domain", action="store_true",
-                       help="the trim diagram as SVG (also chosen by an .svg OUT)")
+                       help="the trim diagram as SVG (default: chosen by an .svg OUT)")
         p.add_argument("--surface", type=int, action="append", default=None, metavar="N",
-                       help="with --domain: only surface N (from 1; repeatable)")
+                       help="with --domain: only surface N (from 1; repeatable; default: all)")
 
     def run(self, ns: argparse.Namespace) -> int:
         if ns.view not in VIEWS and not isinstance(ns.view, tuple):

@@ -118,6 +118,7 @@ class Code(enum.IntEnum):
     WORKER_FAILED = 814
     FILE_UNWRITABLE = 815
     OUTPUT_IS_INPUT = 816
+    FILE_NOT_TEXT = 817
 
     # Clearer names for existing codes. These are IntEnum aliases: Code.BMAT_STEP_MISSING
     # is Code.MISSING_STEP, and .name, the printed diagnostics, the corpus manifest and

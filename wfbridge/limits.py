@@ -52,6 +52,22 @@ class Limits:
             evaluates at once (distance tests take half as many point-segment pairs).
         clean_state_passes: passes that give faces added by a clean-up step the state of
             a neighbouring face.
+        max_file_bytes: the largest main input file read (checked before it is mapped).
+        text_sniff_bytes: how many leading bytes of an input are looked at to tell text
+            from binary data.
+        max_control_share: the largest share of control bytes (not tab, line feed,
+            carriage return, form feed, vertical tab or escape) in those bytes for a
+            text file; a NUL byte is never text.
+        max_encoding_warnings: BAD_ENCODING warnings given one by one per read (one more
+            counts the rest).
+        max_control_points: control point references of all free-form elements of a
+            document together (the audit checks it before its loop and con checks).
+        max_trim_pieces: ``trim``/``hole``/``scrv`` pieces of a document together.
+        max_elements: free-form elements (``curv``, ``curv2``, ``surf``) of a document.
+        max_substitution_bytes: how many bytes ``$n`` substitution may add to the text of
+            called files in all (counted before the text is built).
+        max_loop_pairs: segment pairs one loop self-intersection check may test (after
+            its sweep); a loop that needs more is reported as not checked.
     """
 
     # -- core: reader, call, audit
@@ -90,6 +106,17 @@ class Limits:
     brep_curve3d_max_segments: int = 200
 
     # -- command line and batch (wfbridge.cli, converters.batch)
+
+    # -- core, issue 10: main inputs and per-document budgets (reader, audit)
+    max_file_bytes: int = 8 << 30
+    text_sniff_bytes: int = 1 << 16
+    max_control_share: float = 0.1
+    max_encoding_warnings: int = 1_000
+    max_control_points: int = 10_000_000
+    max_trim_pieces: int = 1_000_000
+    max_elements: int = 1_000_000
+    max_loop_pairs: int = 50_000_000
+    max_substitution_bytes: int = 64 << 20
 
 
 DEFAULT_LIMITS = Limits()

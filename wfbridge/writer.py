@@ -6,6 +6,19 @@ numbers in the shortest form that reads back to the same float64 (``repr``
 without a trailing ``.0``); references as positive 1-based numbers; comments
 on their own lines. Writing a written file again gives the same bytes, and
 ``read(write(doc))`` equals ``doc``.
+
+Two rules keep what is written read back as it was:
+
+* a statement whose last token ends in a backslash (``g a\\\\`` read as the name
+  ``a\\``) would join the next line; it is written with one more backslash and an
+  empty line after it, which the reader reads back as the same statement
+  (:func:`statement_line`);
+* lines that were not UTF-8 hold their bytes as ``surrogateescape`` characters
+  (:mod:`wfbridge.reader.inputs`); :func:`write` and :func:`dump_bytes` write them
+  back as the same bytes. ``dumps`` returns the text itself: encode it with
+  ``text.encode("utf-8", "surrogateescape")``.
+
+:func:`write` replaces its target all or nothing (:func:`wfbridge.atomic.atomic_open`).
 """
 
 from __future__ import annotations
@@ -16,6 +29,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from .atomic import atomic_open
 from .model import (
     Attribute,
     Call,
@@ -57,6 +71,19 @@ def _fmt_value(x) -> str:
     return str(x)
 
 
+def statement_line(text: str) -> str:
+    """One statement as a line the reader reads back as the same statement.
+
+    A last token ending in ``\\`` would continue onto the next line: it gets one more
+    backslash (the reader takes one off) and an empty line follows, where the
+    continued statement ends.
+    """
+    body = text.rstrip(" \t\f\v\r")
+    if body.endswith("\\"):
+        return body + "\\\n\n"
+    return text + "\n"
+
+
 def _fmt_rows(arr: np.ndarray) -> list[str]:
     """Rows of floats as space-joined shortest reprs."""
     flat = [format_float(x) for x in arr.ravel().tolist()] if arr.size else []
@@ -81,11 +108,11 @@ class _Writer:
         elif isinstance(item, PolygonBlock):
             self.polygons(item)
         elif isinstance(item, Attribute):
-            w(" ".join([item.keyword, *(_fmt_value(x) for x in item.values)]) + "\n")
+            w(statement_line(" ".join([item.keyword, *(_fmt_value(x) for x in item.values)])))
         elif isinstance(item, Comment):
             w("#" + item.text + "\n")
         elif isinstance(item, RawStatement):
-            w(item.text + "\n")
+            w(statement_line(item.text))
         elif isinstance(item, FreeformElement):
             self.element(item)
         elif isinstance(item, Connection):
@@ -100,9 +127,9 @@ class _Writer:
             if self.inline_calls:
                 self.items(item.items)
             else:
-                w(" ".join(["call", item.filename, *item.args]) + "\n")
+                w(statement_line(" ".join(["call", item.filename, *item.args])))
         elif isinstance(item, Csh):
-            w("csh " + item.command + "\n")
+            w(statement_line("csh " + item.command))
         elif isinstance(item, Parm):
             w("parm " + item.direction + " "
               + " ".join(format_float(x) for x in item.values.tolist()) + "\n")
@@ -132,7 +159,7 @@ class _Writer:
                                                color):
                     self._vertices_py(VertexBlock(kind, pos, stop))
             if stop < block.stop:
-                self.out.write((prefix + text[(kind, stop)]).rstrip() + "\n")
+                self.out.write(statement_line((prefix + text[(kind, stop)]).rstrip()))
             pos = stop + 1
 
     def _vertices_py(self, block: VertexBlock) -> None:
@@ -166,7 +193,7 @@ class _Writer:
             if text:
                 raw = text.get((kind, block.start + k))
                 if raw is not None:
-                    out.append((prefix + raw).rstrip() + "\n")
+                    out.append(statement_line((prefix + raw).rstrip()))
                     continue
             out.append(prefix + line + "\n")
         self.out.write("".join(out))
@@ -205,7 +232,7 @@ class _Writer:
     def element(self, el: FreeformElement) -> None:
         w = self.out.write
         if el.raw is not None:  # could not be read: written back as it was
-            w(el.raw + "\n")
+            w(statement_line(el.raw))
             self.items(el.body)
             if el.closed:
                 w("end\n")
@@ -248,9 +275,22 @@ def dumps(doc: Document, *, inline_calls: bool = False) -> str:
     return buf.getvalue()
 
 
+def dump_bytes(doc: Document, *, inline_calls: bool = False) -> bytes:
+    """The document as the bytes :func:`write` writes (UTF-8; lines that were not
+    UTF-8 as their original bytes)."""
+    return dumps(doc, inline_calls=inline_calls).encode("utf-8", "surrogateescape")
+
+
 def write(doc: Document, path: str | os.PathLike, *, inline_calls: bool = False) -> None:
-    """Write the document to ``path`` as canonical OBJ 3.0 (UTF-8, ``\\n`` line ends)."""
-    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+    """Write the document to ``path`` as canonical OBJ 3.0 (UTF-8, ``\\n`` line ends;
+    lines read from non-UTF-8 bytes as those bytes), all or nothing: a failure (a full
+    disk, a kill) leaves ``path`` as it was.
+
+    Raises:
+        ObjFileError: FILE_UNWRITABLE when the folder is missing or ``path`` is a folder.
+    """
+    with atomic_open(path, "w", encoding="utf-8", errors="surrogateescape",
+                     newline="\n") as fh:
         _Writer(doc, fh, inline_calls).items(doc.items)
 
 

@@ -72,7 +72,8 @@ def test_no_traceback_on_garbage(tmp_path):
         r = subprocess.run([sys.executable, "-m", "wfbridge", *cmd, str(bad)],
                            capture_output=True, text=True)
         assert "Traceback" not in r.stderr + r.stdout
-        assert r.returncode in (0, 1)
+        # a NUL byte: not a text file (FILE_NOT_TEXT), refused as unreadable input
+        assert r.returncode == 2 and "FILE_NOT_TEXT" in r.stderr
 
 
 def test_export_tessellate_clean_batch_commands(tmp_path, capsys):

@@ -22,7 +22,7 @@ def test_round_trip_and_byte_stability(path, corpus_copy):
     doc, _ = wfbridge.read_lenient(path)
     text = doc.dumps()
     target = corpus_copy / path.relative_to(SPEC.parent)
-    target.write_text(text, encoding="utf-8")
+    wfbridge.write(doc, target)  # lines that are not UTF-8 keep their bytes
     back, _ = wfbridge.read_lenient(target)
     assert back.equals(doc), "read(write(doc)) differs from doc"
     assert back.dumps() == text, "writing a written file again changed the bytes"

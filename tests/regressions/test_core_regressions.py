@@ -37,14 +37,20 @@ def _main(argv, capsys):
 def test_call_name_with_nul_byte_is_a_diagnostic(tmp_path, capsys):
     # docs/reference.md 2 [wfbridge] call safety + docs/cli.md "a bad file never gives a Python
     # traceback": a NUL byte in a call name raised ValueError("embedded null byte").
+    # Since issue 10 a file with a NUL byte is not text: one FILE_NOT_TEXT error at the byte.
     f = tmp_path / "a.obj"
     f.write_bytes(b"v 0 0 0\ncall a\x00b.obj\n")
-    doc, rep = wfbridge.read_lenient(f)
-    assert rep.errors and len(doc.v) == 1
-    with pytest.raises(WfbridgeError):
-        wfbridge.read(f)
+    for read in (wfbridge.read_lenient, wfbridge.read):
+        with pytest.raises(WfbridgeError) as err:
+            read(f)
+        diag = err.value.diagnostic
+        assert diag.code is Code.FILE_NOT_TEXT
+        assert (diag.location.line, diag.location.col) == (2, 7)
     rc, _, _ = _main(["check", f], capsys)
     assert rc in (1, 2)
+    # the same text given as a string: the call itself is the diagnostic
+    doc, rep = loads_lenient("v 0 0 0\ncall a\x00b.obj\n", root=tmp_path)
+    assert rep.errors and len(doc.v) == 1
 
 
 def test_call_name_too_long_is_a_diagnostic(tmp_path, capsys):

@@ -33,6 +33,7 @@ from .base import ReaderBase, _Source
 from .base import _Fail as _Fail
 from .calls import MAX_CALL_BYTES, MAX_CALLS
 from .core import Reader
+from .inputs import open_input, refuse_binary
 from .numbers import _INT as _INT
 from .numbers import _NUMBER as _NUMBER
 from .statements import HANDLERS
@@ -44,38 +45,27 @@ __all__ = [
 ]
 
 
-def _map_file(p: Path):
-    """The file's bytes: a read-only memory map for regular files (decoding then makes
-    the text straight from the page cache, with no bytes copy), else the bytes."""
-    with open(p, "rb") as fh:
-        try:
-            if os.fstat(fh.fileno()).st_size > 0:
-                return mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
-        except (OSError, ValueError):
-            pass  # not mappable (a pipe, a special file): read it
-        return fh.read()
-
-
 def _read_file(path: str | os.PathLike, strict: bool, **options) -> Document:
-    p = Path(path)
     try:
-        data = _map_file(p)
-    except (OSError, ValueError) as exc:
-        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise make_error(Code.FILE_UNREADABLE, f"cannot read {p}: {why}",
-                         Location(str(p), 0, 0), cls=ObjFileError) from exc
+        p = Path(path)
+    except TypeError as exc:
+        raise make_error(Code.FILE_UNREADABLE, f"cannot read {path!r}: not a path",
+                         Location(str(path), 0, 0), cls=ObjFileError) from exc
     if p.suffix.lower() == ".mod":
         raise make_error(Code.CALL_MOD_UNSUPPORTED, ".mod files are binary and undocumented; "
                          "not supported", Location(str(p), 0, 0), cls=ObjFileError)
     reader = Reader(strict=strict, **options)
-    if reader.root is None:
-        reader.root = p.resolve().parent
+    data = open_input(p, reader.limits)
     try:
+        refuse_binary(data, str(p), reader.limits)
+        real = p.resolve()
+        if reader.root is None:
+            reader.root = real.parent
         text = _decode_file(reader, data, str(p))
     finally:
         if isinstance(data, mmap.mmap):
             data.close()
-    return reader.read_text(text, str(p), str(p.resolve()), p.resolve().parent)
+    return reader.read_text(text, str(p), str(real), real.parent)
 
 
 def _decode_file(reader: Reader, data, display: str) -> str:

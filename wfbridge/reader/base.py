@@ -21,7 +21,7 @@ from ..lexer import Statement
 from ..limits import DEFAULT_LIMITS, Limits
 from ..model import DEFAULT_STATE, Document, FreeformAttrs, FreeformElement
 from ..tolerance import DEFAULT, Tolerance
-from .numbers import _INT, _NUMBER, INF
+from .numbers import _INT, _NUMBER, INF, parse_int, show
 
 
 class _Fail(Exception):
@@ -74,6 +74,7 @@ class ReaderBase:
         self._sources: list[_Source] = []
         self._calls = 0
         self._call_bytes = 0
+        self._substituted = 0
 
     # -- what the driver provides ---------------------------------------------------
     def _process(self, text: str) -> None:  # pragma: no cover - the driver has it
@@ -128,26 +129,34 @@ class ReaderBase:
     def _float(self, st: Statement, i: int) -> float:
         tok = st.args[i]
         if not _NUMBER.match(tok):
-            self.fail(Code.BAD_NUMBER, f"{st.keyword}: {tok!r} is not a number", st, i)
+            self.fail(Code.BAD_NUMBER, f"{st.keyword}: {show(tok)} is not a number", st, i)
         x = float(tok)
         if x in (INF, -INF):
-            self.fail(Code.BAD_NUMBER, f"{st.keyword}: {tok!r} is outside the float64 range",
-                      st, i)
+            self.fail(Code.BAD_NUMBER, f"{st.keyword}: {show(tok)} is outside the float64 "
+                      "range", st, i)
         return x
 
     def _int(self, st: Statement, i: int) -> int:
         tok = st.args[i]
         if _INT.match(tok):
-            return int(tok)
-        if _NUMBER.match(tok) and float(tok).is_integer():
-            return int(float(tok))
-        self.fail(Code.BAD_NUMBER, f"{st.keyword}: {tok!r} is not a whole number", st, i)
+            n = parse_int(tok)
+            if n is None:
+                self.fail(Code.BAD_NUMBER, f"{st.keyword}: {show(tok)} has too many digits "
+                          "for a whole number", st, i)
+            return n  # type: ignore[return-value]
+        if _NUMBER.match(tok):
+            x = float(tok)
+            if x not in (INF, -INF) and x.is_integer():
+                return int(x)
+        self.fail(Code.BAD_NUMBER, f"{st.keyword}: {show(tok)} is not a whole number", st, i)
         raise AssertionError  # unreachable
 
     def _number(self, st: Statement, i: int) -> int | float:
         tok = st.args[i]
         if _INT.match(tok):
-            return int(tok)
+            n = parse_int(tok)
+            if n is not None:
+                return n
         return self._float(st, i)
 
     def _nargs(self, st: Statement, lo: int, hi: int | None = None) -> None:
@@ -160,9 +169,13 @@ class ReaderBase:
     def _resolve(self, st: Statement, i: int, tok: str, count: int, what: str,
                  code: Code = Code.REF_OUT_OF_RANGE) -> int:
         if not _INT.match(tok):
-            self.fail(Code.BAD_REFERENCE, f"{st.keyword}: {tok!r} is not a {what} reference",
+            self.fail(Code.BAD_REFERENCE, f"{st.keyword}: {show(tok)} is not a {what} "
+                      "reference", st, i)
+        n = parse_int(tok)
+        if n is None:
+            self.fail(code, f"{st.keyword}: {what} {show(tok)} does not exist ({count} so far)",
                       st, i)
-        n = int(tok)
+            raise AssertionError  # unreachable
         if n == 0:
             self.fail(Code.REF_ZERO, f"{st.keyword}: reference 0 is invalid ({what} numbers "
                       "start at 1)", st, i)
@@ -189,14 +202,14 @@ class ReaderBase:
             tok = args[i]
             parts = tok.split("/")
             if len(parts) > max_parts or parts[0] == "":
-                self.fail(Code.BAD_REFERENCE, f"{st.keyword}: {tok!r} is not a reference of "
+                self.fail(Code.BAD_REFERENCE, f"{st.keyword}: {show(tok)} is not a reference of "
                           f"the forms {'|'.join(kinds)}", st, i)
             form = 0
             for j, part in enumerate(parts):
                 if part == "":
                     if j == 1 and len(parts) == 3:
                         continue
-                    self.fail(Code.BAD_REFERENCE, f"{st.keyword}: {tok!r} has an empty "
+                    self.fail(Code.BAD_REFERENCE, f"{st.keyword}: {show(tok)} has an empty "
                               "reference", st, i)
                 kind = names[j]
                 out[k, j] = self._resolve(st, i, part, count[kind], kind)

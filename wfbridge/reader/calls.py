@@ -12,8 +12,9 @@ What a file may make the reader do beyond reading its own text:
 * ``csh command``: kept, and run only with ``allow_csh=True`` (806 otherwise);
   a command that fails is 807 unless it starts with ``-``.
 
-Text is UTF-8 (a byte order mark is dropped); other bytes are read as Latin-1
-with a warning (BAD_ENCODING).
+Called files are refused when they are not text (FILE_NOT_TEXT, as main inputs);
+text is decoded per line (:mod:`wfbridge.reader.inputs`): UTF-8 where it is, the
+bytes kept as they are, with a located BAD_ENCODING warning, where it is not.
 """
 
 from __future__ import annotations
@@ -23,17 +24,22 @@ import re
 import subprocess
 from pathlib import Path
 
-from ..diagnostics import Code, Severity
+from ..diagnostics import Code, Location, Severity, WfbridgeError
 from ..lexer import Statement
 from ..limits import DEFAULT_LIMITS
 from ..model import Call, Csh
 from .base import ReaderBase, _Fail, _Source
+from .inputs import decode, not_text, refuse_binary
 
 # the defaults, kept as module names for existing imports (pass limits= to change them)
 MAX_CALLS = DEFAULT_LIMITS.max_calls
 MAX_CALL_BYTES = DEFAULT_LIMITS.max_call_bytes
 
 _DOLLAR = re.compile(r"\$(\d+)")
+
+
+def _display(src: _Source, name: str) -> str:
+    return os.path.normpath(os.path.join(os.path.dirname(src.display), name))
 
 
 def _size(n: int) -> str:
@@ -55,52 +61,94 @@ class CallsMixin(ReaderBase):
         src = self._sources[-1]
         try:
             path = self._call_path(st, name, src)
+            text = self._call_text(st, name, path, src)
         except _Fail:
             return
-        self._calls += 1
-        max_calls, max_bytes = self.limits.max_calls, self.limits.max_call_bytes
-        if self._calls > max_calls:
-            self.error(Code.LIMIT_EXCEEDED, f"more than {max_calls} call statements "
-                       "(Limits.max_calls)", st)
-            return
-        try:
-            if self._call_bytes + path.stat().st_size > max_bytes:
-                self.error(Code.LIMIT_EXCEEDED, f"called files exceed {_size(max_bytes)} in "
-                           "all (Limits.max_call_bytes)", st)
-                return
-            data = path.read_bytes()
-        except OSError as exc:
-            self.error(Code.CALL_NOT_FOUND, f"call {name}: cannot read {path}: "
-                       f"{exc.strerror or exc}", st, 0)
-            return
-        text = self._decode(data, st)
-
-        def sub(m: re.Match) -> str:
-            k = int(m.group(1))
-            if 1 <= k <= len(args):
-                return args[k - 1]
-            self.warning(Code.CALL_ARGUMENT_MISSING, f"call {name}: ${k} has no argument "
-                         "(left as it is)", st)
-            return m.group(0)
-
-        if "$" in text:
-            text = _DOLLAR.sub(sub, text)
-        self._call_bytes += len(text)  # after substitution: $1 cannot multiply past the limit
-        if self._call_bytes > max_bytes:
-            self.error(Code.LIMIT_EXCEEDED, f"called files exceed {_size(max_bytes)} in all "
-                       "(after $ substitution; Limits.max_call_bytes)", st)
-            return
         call.resolved = str(path)
-        display = os.path.normpath(os.path.join(os.path.dirname(src.display), name))
         saved_target, saved_open = self._target, self._open
         self._target, self._open = call.items, None
-        self._sources.append(_Source(display, str(path), path.parent))
+        self._sources.append(_Source(_display(src, name), str(path), path.parent))
         try:
             self._process(text)
             self._finish_open(None)
         finally:
             self._sources.pop()
             self._target, self._open = saved_target, saved_open
+
+    def _call_text(self, st: Statement, name: str, path: Path, src: _Source) -> str:
+        """The called file's text after ``$n`` substitution, within the budgets."""
+        self._calls += 1
+        limits = self.limits
+        max_bytes = limits.max_call_bytes
+        if self._calls > limits.max_calls:
+            self.fail(Code.LIMIT_EXCEEDED, f"more than {limits.max_calls} call statements "
+                      "(Limits.max_calls; raise it with limits=)", st)
+        try:
+            if self._call_bytes + path.stat().st_size > max_bytes:
+                self.fail(Code.LIMIT_EXCEEDED, f"called files exceed {_size(max_bytes)} in "
+                          "all (Limits.max_call_bytes; raise it with limits=)", st)
+            data = path.read_bytes()
+        except OSError as exc:
+            self.fail(Code.CALL_NOT_FOUND, f"call {name}: cannot read {path}: "
+                      f"{exc.strerror or exc}", st, 0)
+        display = _display(src, name)
+        if not_text(data, limits) is not None:
+            try:
+                refuse_binary(data, display, limits)
+            except WfbridgeError as exc:
+                assert exc.diagnostic is not None
+                self.fail(Code.FILE_NOT_TEXT, f"call {name}: {exc.diagnostic.message}", st, 0)
+        self._sources.append(_Source(display, str(path), path.parent))
+        try:
+            text = self._decode(data, st)
+        finally:
+            self._sources.pop()
+        if "$" in text:
+            text = self._substitute(st, name, text, args=tuple(st.args[1:]))
+        self._call_bytes += len(text)  # after substitution: $1 cannot multiply past the limit
+        if self._call_bytes > max_bytes:
+            self.fail(Code.LIMIT_EXCEEDED, f"called files exceed {_size(max_bytes)} in all "
+                      "(after $ substitution; Limits.max_call_bytes; raise it with limits=)",
+                      st)
+        return text
+
+    def _substitute(self, st: Statement, name: str, text: str, args: tuple[str, ...]) -> str:
+        """``$n`` replaced by the call's arguments, the size counted before the text is
+        built: the growth is bounded by ``Limits.max_substitution_bytes`` and the
+        result by what ``Limits.max_call_bytes`` leaves."""
+        limits = self.limits
+        room = limits.max_call_bytes - self._call_bytes
+        growth_room = limits.max_substitution_bytes - self._substituted
+        size = len(text)
+        growth = 0
+        spans: list[tuple[int, int, str]] = []
+        missing: set[str] = set()
+        for m in _DOLLAR.finditer(text):
+            digits = m.group(1)
+            k = int(digits) if len(digits) <= 6 else 0
+            if not 1 <= k <= len(args):
+                missing.add(m.group(0) if len(digits) <= 20 else "$" + digits[:20] + "...")
+                continue
+            value = args[k - 1]
+            growth += len(value) - len(m.group(0))
+            if size + growth > room or growth > growth_room:
+                field = "max_call_bytes" if size + growth > room else "max_substitution_bytes"
+                bound = room if field == "max_call_bytes" else growth_room
+                self.fail(Code.LIMIT_EXCEEDED, f"call {name}: $n substitution grows the "
+                          f"text past {_size(bound)} (stopped before building it; "
+                          f"Limits.{field}; raise it with limits=)", st)
+            spans.append((m.start(), m.end(), value))
+        for ref in sorted(missing):
+            self.warning(Code.CALL_ARGUMENT_MISSING, f"call {name}: {ref} has no argument "
+                         "(left as it is)", st)
+        self._substituted += max(growth, 0)
+        parts, pos = [], 0
+        for a, b, value in spans:
+            parts.append(text[pos:a])
+            parts.append(value)
+            pos = b
+        parts.append(text[pos:])
+        return "".join(parts)
 
     def _call_path(self, st: Statement, name: str, src: _Source) -> Path:
         if name.lower().endswith(".mod"):
@@ -139,16 +187,23 @@ class CallsMixin(ReaderBase):
         return path
 
     def _decode(self, data, st: Statement | None) -> str:
-        """Text of a file's bytes (bytes or a memory map; decoded without a copy)."""
-        view = memoryview(data)
-        if view[:3].tobytes() == b"\xef\xbb\xbf":  # a UTF-8 byte order mark is not content
-            view = view[3:]
-        try:
-            return str(view, "utf-8")
-        except UnicodeDecodeError as exc:
-            self.emit(Code.BAD_ENCODING, Severity.WARNING, f"not UTF-8 (byte {exc.start}); "
-                      "read as Latin-1", self._loc(st))
-            return str(view, "latin-1")
+        """Text of a file's bytes, decoded per line (see :mod:`wfbridge.reader.inputs`):
+        a located BAD_ENCODING warning for each line that is not UTF-8."""
+        text, bad = decode(data)
+        if not bad:
+            return text
+        where = self._sources[-1].display if self._sources else "<string>"
+        bound = self.limits.max_encoding_warnings
+        for line, col, byte in bad[:bound]:
+            self.emit(Code.BAD_ENCODING, Severity.WARNING, f"line {line} is not UTF-8 "
+                      f"(byte 0x{byte:02x} at column {col}); its bytes are kept as they are",
+                      Location(where, line, col))
+        if len(bad) > bound:
+            line, col, _ = bad[bound]
+            self.emit(Code.BAD_ENCODING, Severity.WARNING, f"{len(bad) - bound} more lines "
+                      f"are not UTF-8 (first at line {line}; Limits.max_encoding_warnings "
+                      f"is {bound})", Location(where, line, col))
+        return text
 
     def _csh(self, st: Statement) -> None:
         command = st.rest()

@@ -19,6 +19,24 @@ INT = _INT
 INF = float("inf")
 
 
+def parse_int(tok: str) -> int | None:
+    """The value of an OBJ integer token, or None when Python would refuse it (more
+    digits than ``sys.get_int_max_str_digits()``; leading zeros do not count)."""
+    sign = "-" if tok[:1] == "-" else ""
+    digits = tok.lstrip("+-").lstrip("0") or "0"
+    try:
+        return int(sign + digits)
+    except ValueError:
+        return None
+
+
+def show(tok: str, width: int = 40) -> str:
+    """A token as messages quote it: repr, cut to ``width`` characters with its length."""
+    if len(tok) <= width:
+        return repr(tok)
+    return repr(tok[:width]) + f"... ({len(tok)} characters)"
+
+
 def is_number(tok: str) -> bool:
     """``tok`` is an OBJ number (ASCII decimal, optional exponent)."""
     return _NUMBER.match(tok) is not None

@@ -491,6 +491,8 @@ class PyScanner:
                     if j == 1 and len(parts) == 3:
                         continue
                     return False
+                if len(part) > 19:
+                    return False  # far out of range (and maybe past int()'s digit bound)
                 ref = int(part)
                 cnt = counts[j]
                 idx = ref - 1 if ref > 0 else cnt + ref

@@ -1,0 +1,150 @@
+"""Input files: what may be read, how it is opened, and how its bytes become text.
+
+* Main inputs are regular files only (after links): a FIFO, a device (``/dev/zero``),
+  a socket or a folder is refused with FILE_UNREADABLE before any byte is read, and
+  the file is opened non-blocking, so that nothing can make the reader wait. A file
+  larger than ``Limits.max_file_bytes`` is refused before it is mapped (LIMIT_EXCEEDED);
+  a path with a NUL byte is refused with a clear message.
+* Binary data is refused early with one error, FILE_NOT_TEXT: a NUL byte, or more
+  than ``Limits.max_control_share`` control bytes, in the first
+  ``Limits.text_sniff_bytes`` bytes (``/bin/ls`` renamed ``x.obj``; a UTF-16 file).
+* Text is decoded per line: UTF-8 where it is UTF-8 (a byte order mark is dropped);
+  each line that is not gets a located BAD_ENCODING warning and its bytes are kept
+  as they are (``surrogateescape``), so the writer writes the original bytes back.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import re
+import stat
+from pathlib import Path
+
+from ..diagnostics import Code, Location, ObjFileError, make_error
+from ..limits import Limits
+
+# bytes that do not occur in text: C0 controls but tab, LF, VT, FF, CR and ESC, and DEL
+_CONTROL = bytes(b for b in range(32) if b not in (9, 10, 11, 12, 13, 27)) + b"\x7f"
+_ESCAPED = re.compile("[\udc80-\udcff]")  # the bytes surrogateescape kept
+
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
+
+
+def _refuse(code: Code, message: str, path: str, line: int = 0, col: int = 0,
+            cls: type = ObjFileError):
+    return make_error(code, message, Location(path, line, col), cls=cls)
+
+
+def _kind(mode: int) -> str:
+    for test, name in _KINDS:
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def open_input(path: Path, limits: Limits):
+    """The bytes of a main input: a read-only memory map (or bytes for an empty file).
+
+    Raises:
+        ObjFileError: FILE_UNREADABLE (missing, unreadable, not a regular file, a NUL
+            byte in the path), LIMIT_EXCEEDED (over ``Limits.max_file_bytes``).
+    """
+    shown = str(path)
+    if "\x00" in shown:
+        raise _refuse(Code.FILE_UNREADABLE, f"cannot read {shown!r}: the path contains a "
+                      "NUL byte", shown.replace("\x00", "\\0"))
+    try:
+        # O_NONBLOCK: opening a FIFO must not wait for a writer; refused just below
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+    except (OSError, ValueError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise _refuse(Code.FILE_UNREADABLE, f"cannot read {shown}: {why}", shown) from exc
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise _refuse(Code.FILE_UNREADABLE, f"cannot read {shown}: it is "
+                          f"{_kind(info.st_mode)}; only regular files are read", shown)
+        if info.st_size > limits.max_file_bytes:
+            raise _refuse(Code.LIMIT_EXCEEDED, f"{shown} has {info.st_size} bytes, more than "
+                          f"{limits.max_file_bytes} (Limits.max_file_bytes; raise it with "
+                          "limits=dataclasses.replace(DEFAULT_LIMITS, max_file_bytes=...))",
+                          shown)
+        if info.st_size > 0:
+            try:
+                return mmap.mmap(fd, 0, access=mmap.ACCESS_READ)
+            except (OSError, ValueError):
+                pass  # not mappable: read it, bounded
+        with os.fdopen(os.dup(fd), "rb") as fh:
+            data = fh.read(limits.max_file_bytes + 1)
+        if len(data) > limits.max_file_bytes:
+            raise _refuse(Code.LIMIT_EXCEEDED, f"{shown} has more than "
+                          f"{limits.max_file_bytes} bytes (Limits.max_file_bytes)", shown)
+        return data
+    except OSError as exc:
+        raise _refuse(Code.FILE_UNREADABLE, f"cannot read {shown}: "
+                      f"{exc.strerror or exc}", shown) from exc
+    finally:
+        os.close(fd)
+
+
+def not_text(data, limits: Limits) -> tuple[int, str] | None:
+    """(offset, why) when the leading bytes are not text, else None."""
+    head = bytes(memoryview(data)[:limits.text_sniff_bytes])
+    nul = head.find(b"\x00")
+    if nul >= 0:
+        return nul, "a NUL byte"
+    if head:
+        controls = len(head) - len(head.translate(None, _CONTROL))
+        if controls > limits.max_control_share * len(head):
+            first = min(i for i in (head.find(bytes([b])) for b in _CONTROL) if i >= 0)
+            return first, (f"{controls} control bytes in its first {len(head)} "
+                           f"(more than {limits.max_control_share:.0%}, "
+                           "Limits.max_control_share)")
+    return None
+
+
+def refuse_binary(data, display: str, limits: Limits, cls: type = ObjFileError) -> None:
+    """Raise FILE_NOT_TEXT at the first offending byte when ``data`` is not text."""
+    found = not_text(data, limits)
+    if found is None:
+        return
+    pos, why = found
+    head = bytes(memoryview(data)[:pos])
+    line = head.count(b"\n") + 1
+    col = pos - (head.rfind(b"\n") + 1) + 1
+    raise _refuse(Code.FILE_NOT_TEXT, f"{display} is not an OBJ text file ({why}; binary "
+                  "data, or a UTF-16/UTF-32 file)", display, line, col, cls)
+
+
+def decode(data) -> tuple[str, list[tuple[int, int, int]]]:
+    """Text of bytes (bytes or a memory map; no copy when it is all UTF-8).
+
+    Returns:
+        (text, bad): ``bad`` lists (line, column, byte) for each line that is not UTF-8,
+        whose bytes are kept in the text as ``surrogateescape`` characters (the writer
+        writes them back as the same bytes).
+    """
+    view = memoryview(data)
+    if view[:3].tobytes() == b"\xef\xbb\xbf":  # a UTF-8 byte order mark is not content
+        view = view[3:]
+    try:
+        return str(view, "utf-8"), []
+    except UnicodeDecodeError:
+        pass
+    text = str(view, "utf-8", "surrogateescape")
+    bad = []
+    line, start, last = 1, 0, -1
+    pos = 0
+    for m in _ESCAPED.finditer(text):
+        at = m.start()
+        line += text.count("\n", pos, at)
+        pos = at
+        if line == last:
+            continue
+        start = text.rfind("\n", 0, at) + 1
+        bad.append((line, at - start + 1, ord(m.group()) - 0xDC00))
+        last = line
+    return text, bad

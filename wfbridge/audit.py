@@ -170,6 +170,35 @@ class _Auditor:
                 self.emit(Code.SP_OUTSIDE_RANGE, f"sp: vp {int(sp.refs[k]) + 1} at "
                           f"{_pt(uv[k])} is outside the {el.keyword} range", sp.location)
 
+    # -- per-document budgets -------------------------------------------------------
+    def budgets(self) -> bool:
+        """Limits.max_elements, max_control_points and max_trim_pieces for the whole
+        document (called files included); each excess is a LIMIT_EXCEEDED error at the
+        element that crosses it. False when one is exceeded."""
+        lim = self.limits
+        bounds = {"max_elements": lim.max_elements, "max_control_points": lim.max_control_points,
+                  "max_trim_pieces": lim.max_trim_pieces}
+        what = {"max_elements": "free-form elements", "max_control_points":
+                "control point references", "max_trim_pieces": "trim, hole and scrv pieces"}
+        total = dict.fromkeys(bounds, 0)
+        over: set[str] = set()
+        for el in self.doc.iter_items():
+            if not isinstance(el, FreeformElement):
+                continue
+            total["max_elements"] += 1
+            total["max_control_points"] += len(el.cv)
+            if isinstance(el, Surface):
+                total["max_trim_pieces"] += sum(len(loop.pieces) for loop in el.loops)
+            for field, bound in bounds.items():
+                if field not in over and total[field] > bound:
+                    over.add(field)
+                    self.emit(Code.LIMIT_EXCEEDED, f"the document has more than {bound} "
+                              f"{what[field]} (at this {el.keyword}; Limits.{field}; raise "
+                              "it with limits=dataclasses.replace(DEFAULT_LIMITS, "
+                              f"{field}=...)); the loop and con checks are not run",
+                              el.location)
+        return not over
+
     # -- loops ----------------------------------------------------------------------
     def loops(self, surf: Surface, curves2d: list[Curve2D], good2d: set[int]) -> None:
         s0, s1, t0, t1 = surf.range
@@ -199,7 +228,13 @@ class _Auditor:
                               f"{_pt(ends[0][0])}", loop.location)
             if joined:
                 poly = np.vstack([e[:-1] for e in ends] + [ends[-1][-1:]])
-                hit = _self_intersection(poly, closed, eps)
+                hit, complete = _self_intersection(poly, closed, eps,
+                                                   self.limits.max_loop_pairs)
+                if not complete:
+                    self.emit(Code.LIMIT_EXCEEDED, f"{loop.kind} loop: the self-intersection "
+                              f"check needs more than {self.limits.max_loop_pairs} segment "
+                              "pairs (Limits.max_loop_pairs; raise it with limits=); not "
+                              "checked", loop.location, Severity.WARNING)
                 if hit is not None:
                     self.emit(Code.LOOP_SELF_INTERSECTS, f"{loop.kind} loop crosses itself near "
                               f"{_pt(hit)} (sampled at {_SAMPLES} points a piece)",
@@ -342,8 +377,54 @@ class _Auditor:
                       Location(path, int(data.line[k]), 1))
 
 
-def _self_intersection(poly: np.ndarray, closed: bool, eps: float) -> np.ndarray | None:
-    """A point where two non-adjacent segments of a polyline cross properly, or None."""
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+_PAIR_CHUNK = 1 << 20  # candidate pairs tested per vectorised step (memory: ~100 MB)
+
+
+def _candidate_pairs(lo: np.ndarray, hi: np.ndarray, max_pairs: int):
+    """Pairs (i, j) of segments whose boxes overlap in x and y, in chunks: a sweep over
+    the boxes sorted by their left end (never n x n). None when there are more than
+    ``max_pairs`` pairs that overlap in x."""
+    n = len(lo)
+    order = np.argsort(lo[:, 0], kind="stable")
+    xlo, xhi = lo[order, 0], hi[order, 0]
+    stop = np.searchsorted(xlo, xhi, side="right")
+    first = np.arange(1, n + 1)
+    count = np.maximum(stop - first, 0)
+    if int(count.sum()) > max_pairs:
+        return None
+    bounds = np.cumsum(count)
+
+    def chunks():
+        row = 0
+        while row < n:
+            base = int(bounds[row - 1]) if row else 0
+            last = int(np.searchsorted(bounds, base + _PAIR_CHUNK, side="right"))
+            last = min(max(last, row + 1), n)
+            rows = np.arange(row, last)
+            cnt = count[row:last]
+            total = int(cnt.sum())
+            if total:
+                ii = np.repeat(rows, cnt)
+                start = np.repeat(np.cumsum(cnt) - cnt, cnt)
+                jj = np.repeat(first[row:last], cnt) + (np.arange(total) - start)
+                i, j = order[ii], order[jj]
+                keep = (lo[j, 1] <= hi[i, 1]) & (lo[i, 1] <= hi[j, 1])
+                i, j = i[keep], j[keep]
+                yield np.minimum(i, j), np.maximum(i, j)
+            row = last
+
+    return chunks()
+
+
+def _self_intersection(poly: np.ndarray, closed: bool, eps: float,
+                       max_pairs: int) -> tuple[np.ndarray | None, bool]:
+    """(a point where two non-adjacent segments of a polyline cross or touch, or None;
+    False when the loop has too many candidate pairs to be checked). A sweep over the
+    segments' boxes finds the candidates; memory stays linear in the segments."""
     keep = np.ones(len(poly), dtype=bool)
     keep[1:] = np.linalg.norm(np.diff(poly, axis=0), axis=1) > eps
     poly = poly[keep]
@@ -354,29 +435,36 @@ def _self_intersection(poly: np.ndarray, closed: bool, eps: float) -> np.ndarray
     a = a[:len(b)]
     n = len(a)
     if n < 4:
-        return None
+        return None, True
     d = b - a
-    # orientation of the end points of segment j with respect to segment i
-    def cross(u, v):
-        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-    o1 = cross(d[:, None], a[None] - a[:, None])
-    o2 = cross(d[:, None], b[None] - a[:, None])
-    o3 = cross(d[None], a[:, None] - a[None])
-    o4 = cross(d[None], b[:, None] - a[None])
+    lo, hi = np.minimum(a, b) - eps, np.maximum(a, b) + eps
+    pairs = _candidate_pairs(lo, hi, max_pairs)
+    if pairs is None:
+        return None, False
     tol = eps * eps
-    collinear = ((np.abs(o1) <= tol) & (np.abs(o2) <= tol) & (np.abs(o3) <= tol)
-                 & (np.abs(o4) <= tol))
-    # crossing or touching (a loop may not touch itself either); collinear runs are left out
-    meet = (o1 * o2 <= tol) & (o3 * o4 <= tol) & ~collinear
-    i, j = np.nonzero(np.triu(meet, 2))
-    for ii, jj in zip(i.tolist(), j.tolist(), strict=True):
-        if closed and ii == 0 and jj == n - 1:
-            continue  # neighbours through the closing point
-        den = o1[ii, jj] - o2[ii, jj]
-        t = o1[ii, jj] / den if den else 0.0
-        return a[jj] + t * d[jj]
-    return None
+    best: tuple[int, int, float] | None = None
+    for i, j in pairs:
+        near = j - i >= 2
+        if closed:
+            near &= ~((i == 0) & (j == n - 1))  # neighbours through the closing point
+        i, j = i[near], j[near]
+        o1 = _cross(d[i], a[j] - a[i])
+        o2 = _cross(d[i], b[j] - a[i])
+        o3 = _cross(d[j], a[i] - a[j])
+        o4 = _cross(d[j], b[i] - a[j])
+        collinear = ((np.abs(o1) <= tol) & (np.abs(o2) <= tol) & (np.abs(o3) <= tol)
+                     & (np.abs(o4) <= tol))
+        # crossing or touching (a loop may not touch itself either); collinear runs left out
+        hit = np.flatnonzero((o1 * o2 <= tol) & (o3 * o4 <= tol) & ~collinear)
+        if not len(hit):
+            continue
+        k = hit[np.lexsort((j[hit], i[hit]))[0]]  # the first pair in segment order
+        if best is None or (int(i[k]), int(j[k])) < best[:2]:
+            den = float(o1[k] - o2[k])
+            best = (int(i[k]), int(j[k]), float(o1[k]) / den if den else 0.0)
+    if best is None:
+        return None, True
+    return a[best[1]] + best[2] * d[best[1]], True
 
 
 def _why(exc: WfbridgeError) -> str:
@@ -461,6 +549,8 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
             good2d.add(index2d[id(el)])
         if ok and isinstance(el, Surface):
             goods.add(indexs[id(el)])
+    if not a.budgets():
+        return report  # over a per-document budget: the loop and con checks are not run
     for surf in surfaces:
         a.loops(surf, curves2d, good2d)
     for con in doc.connections:

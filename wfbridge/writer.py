@@ -26,6 +26,7 @@ from __future__ import annotations
 import io
 import os
 from collections.abc import Iterable
+from typing import IO
 
 import numpy as np
 
@@ -92,7 +93,7 @@ def _fmt_rows(arr: np.ndarray) -> list[str]:
 
 
 class _Writer:
-    def __init__(self, doc: Document, out: io.TextIOBase, inline_calls: bool):
+    def __init__(self, doc: Document, out: IO[str], inline_calls: bool):
         self.doc = doc
         self.out = out
         self.inline_calls = inline_calls

@@ -83,6 +83,8 @@ def open_input(path: Path, limits: Limits):
             raise _refuse(Code.LIMIT_EXCEEDED, f"{shown} has more than "
                           f"{limits.max_file_bytes} bytes (Limits.max_file_bytes)", shown)
         return data
+    except ObjFileError:
+        raise
     except OSError as exc:
         raise _refuse(Code.FILE_UNREADABLE, f"cannot read {shown}: "
                       f"{exc.strerror or exc}", shown) from exc

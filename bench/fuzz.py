@@ -153,6 +153,7 @@ def run_one(args: tuple[str, int, int, bool]) -> dict:
     finally:
         signal.alarm(0)
     out["seconds"] = time.perf_counter() - start
+    out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
 
 
@@ -183,6 +184,7 @@ def main() -> int:
     start = time.perf_counter()
     counts = {"ok": 0, "crash": 0, "slow": 0, "memory": 0, "worker-died": 0}
     findings = []
+    slowest, peak = (0.0, ""), 0.0
     with ProcessPoolExecutor(ns.jobs, initializer=_limit, initargs=(ns.memory,)) as ex:
         futures = [ex.submit(run_one, (p, ns.timeout, ns.memory, ns.engines)) for p in paths]
         for fut in futures:
@@ -191,6 +193,8 @@ def main() -> int:
             except Exception as exc:  # the worker died
                 r = {"outcome": "worker-died", "error": repr(exc)}
             counts[r["outcome"]] += 1
+            slowest = max(slowest, (r.get("seconds", 0.0), r.get("path", "")))
+            peak = max(peak, r.get("peak_mb", 0.0))
             if r["outcome"] != "ok":
                 findings.append(r)
     wall = time.perf_counter() - start
@@ -198,6 +202,8 @@ def main() -> int:
     print(f"{ns.n} mutated files of {len(sources)} corpus files, seed {ns.seed}, "
           f"{'with' if ns.engines else 'without'} engines, {wall:.0f} s on {ns.jobs} workers")
     print(" ".join(f"{k}: {v}" for k, v in counts.items()))
+    print(f"slowest file {slowest[0]:.2f} s ({Path(slowest[1]).name}); "
+          f"peak worker memory {peak:.0f} MB (resident)")
     for f in findings[:10]:
         print(f.get("path"), f["outcome"], (f.get("error") or "").strip().splitlines()[-1:])
     return 0 if counts["ok"] == ns.n else 1

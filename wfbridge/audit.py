@@ -381,19 +381,26 @@ def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
-_PAIR_CHUNK = 1 << 20  # candidate pairs tested per vectorised step (memory: ~100 MB)
+_PAIR_CHUNK = 1 << 18  # candidate pairs tested per vectorised step (memory: ~30 MB)
 
 
 def _candidate_pairs(lo: np.ndarray, hi: np.ndarray, max_pairs: int):
     """Pairs (i, j) of segments whose boxes overlap in x and y, in chunks: a sweep over
-    the boxes sorted by their left end (never n x n). None when there are more than
-    ``max_pairs`` pairs that overlap in x."""
+    the boxes sorted by their low end along x or y, whichever has fewer overlaps
+    (never n x n). None when there are more than ``max_pairs`` pairs that overlap
+    along that axis."""
     n = len(lo)
-    order = np.argsort(lo[:, 0], kind="stable")
-    xlo, xhi = lo[order, 0], hi[order, 0]
-    stop = np.searchsorted(xlo, xhi, side="right")
     first = np.arange(1, n + 1)
-    count = np.maximum(stop - first, 0)
+    best = None
+    for axis in (0, 1):  # sweep along the axis where fewer boxes overlap
+        order = np.argsort(lo[:, axis], kind="stable")
+        stop = np.searchsorted(lo[order, axis], hi[order, axis], side="right")
+        count = np.maximum(stop - first, 0)
+        if best is None or int(count.sum()) < int(best[1].sum()):
+            best = (order, count, axis)
+    assert best is not None
+    order, count, axis = best
+    other = 1 - axis
     if int(count.sum()) > max_pairs:
         return None
     bounds = np.cumsum(count)
@@ -412,7 +419,7 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray, max_pairs: int):
                 start = np.repeat(np.cumsum(cnt) - cnt, cnt)
                 jj = np.repeat(first[row:last], cnt) + (np.arange(total) - start)
                 i, j = order[ii], order[jj]
-                keep = (lo[j, 1] <= hi[i, 1]) & (lo[i, 1] <= hi[j, 1])
+                keep = (lo[j, other] <= hi[i, other]) & (lo[i, other] <= hi[j, other])
                 i, j = i[keep], j[keep]
                 yield np.minimum(i, j), np.maximum(i, j)
             row = last

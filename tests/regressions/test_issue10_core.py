@@ -142,6 +142,21 @@ def test_file_size_bound_is_checked_before_reading(tmp_path):
     wfbridge.read(f)
 
 
+def test_empty_and_unsized_files_read_in_bounded_memory(tmp_path):
+    # a file whose size is 0 (empty, or /proc) is read in pieces: no buffer of
+    # Limits.max_file_bytes is allocated up front
+    empty = tmp_path / "empty.obj"
+    empty.write_bytes(b"")
+    out = bounded(f"""
+        import wfbridge
+        doc, rep = wfbridge.read_lenient({str(empty)!r})
+        print(len(doc.items), len(rep.errors))
+        doc, rep = wfbridge.read_lenient("/proc/self/status")
+        print(len(doc.items) > 0)
+    """, memory_mb=400, seconds=30)
+    assert out.split() == ["0", "0", "True"]
+
+
 def test_nul_byte_in_the_path_is_a_clear_error():
     for read in (wfbridge.read, wfbridge.read_lenient):
         with pytest.raises(ObjFileError) as err:
@@ -307,11 +322,11 @@ def _brute_force(poly: np.ndarray, closed: bool, eps: float):
             d3 = cross(b[j] - a[j], a[i] - a[j])
             d4 = cross(b[j] - a[j], b[i] - a[j])
             if ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and d1 and d2 and d3 and d4:
-                return i, j
+                return a[j] + d1 / (d1 - d2) * (b[j] - a[j])  # the crossing, on segment j
     return None
 
 
-@pytest.mark.parametrize("seed", range(12))
+@pytest.mark.parametrize("seed", range(24))
 def test_self_intersection_sweep_agrees_with_brute_force(seed):
     from wfbridge.audit import _self_intersection  # noqa: PLC2701 - the unit under test
 
@@ -328,6 +343,8 @@ def test_self_intersection_sweep_agrees_with_brute_force(seed):
     ref = _brute_force(poly, closed, 1e-9)
     assert complete
     assert (hit is None) == (ref is None), (hit, ref)
+    if ref is not None:  # the first crossing in segment order, at the same place
+        assert np.allclose(hit, ref, atol=1e-9)
 
 
 def test_loop_of_1000_pieces_checks_fast_and_small():

@@ -45,6 +45,19 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
+def _read_bounded(fd: int, bound: int) -> bytes:
+    """Up to ``bound + 1`` bytes, read in pieces (an empty file, or a regular file whose
+    size is not known in advance, as in /proc)."""
+    parts, total = [], 0
+    while total <= bound:
+        piece = os.read(fd, min(1 << 20, bound + 1 - total))
+        if not piece:
+            break
+        parts.append(piece)
+        total += len(piece)
+    return b"".join(parts)
+
+
 def open_input(path: Path, limits: Limits):
     """The bytes of a main input: a read-only memory map (or bytes for an empty file).
 
@@ -77,8 +90,7 @@ def open_input(path: Path, limits: Limits):
                 return mmap.mmap(fd, 0, access=mmap.ACCESS_READ)
             except (OSError, ValueError):
                 pass  # not mappable: read it, bounded
-        with os.fdopen(os.dup(fd), "rb") as fh:
-            data = fh.read(limits.max_file_bytes + 1)
+        data = _read_bounded(fd, limits.max_file_bytes)
         if len(data) > limits.max_file_bytes:
             raise _refuse(Code.LIMIT_EXCEEDED, f"{shown} has more than "
                           f"{limits.max_file_bytes} bytes (Limits.max_file_bytes)", shown)

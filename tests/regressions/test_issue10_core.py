@@ -406,3 +406,19 @@ def test_budgets_bound_a_call_fan_out(tmp_path):
         print(len(doc.surfaces), [d.code.name for d in rep.errors])
     """, memory_mb=800, seconds=60)
     assert out.split(maxsplit=1) == ["9000", "['LIMIT_EXCEEDED']\n"]
+
+
+# --------------------------------------------------------------------------- environment
+
+
+@pytest.mark.parametrize("value", ["abc", "0", "-3", "9" * 30, "1.5"])
+def test_bad_threads_variable_is_a_clear_error(value, monkeypatch):
+    # WFBRIDGE_THREADS=abc ended in a ValueError traceback
+    monkeypatch.setenv("WFBRIDGE_THREADS", value)
+    monkeypatch.setenv("WFBRIDGE_NO_NATIVE", "0")
+    with pytest.raises(WfbridgeError) as err:
+        loads(TRI)
+    assert err.value.diagnostic.code is Code.OPTION_INVALID
+    assert "WFBRIDGE_THREADS" in err.value.diagnostic.message
+    monkeypatch.setenv("WFBRIDGE_THREADS", "2")
+    assert len(loads(TRI).v) == 3

@@ -48,8 +48,9 @@ from typing import Any
 
 import numpy as np
 
+from ..diagnostics import Code, Location, WfbridgeError, make_error
 from ..keywords import VERTEX_KEYWORDS
-from .numbers import INT_PATTERN, NUMBER_PATTERN
+from .numbers import INT, INT_PATTERN, NUMBER_PATTERN, parse_int, show
 
 _native_module: Any
 try:
@@ -78,10 +79,21 @@ def enabled() -> bool:
 
 
 def threads() -> int:
-    """Threads for the native code: ``WFBRIDGE_THREADS``, else the usable cores (at most 2)."""
+    """Threads for the native code: ``WFBRIDGE_THREADS``, else the usable cores (at most 2).
+
+    Raises:
+        WfbridgeError: OPTION_INVALID (812) when ``WFBRIDGE_THREADS`` is not a whole
+            number from 1 to 1024.
+    """
     env = os.environ.get("WFBRIDGE_THREADS", "")
     if env.strip():
-        return max(1, int(env))
+        value = parse_int(env.strip()) if INT.match(env.strip()) else None
+        if value is None or not 1 <= value <= 1024:
+            raise make_error(Code.OPTION_INVALID, f"WFBRIDGE_THREADS={show(env)} is not a "
+                             "thread count (a whole number from 1 to 1024); unset it or "
+                             "set e.g. WFBRIDGE_THREADS=2", Location("WFBRIDGE_THREADS"),
+                             cls=WfbridgeError)
+        return value
     try:
         cores = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - not Linux

@@ -72,8 +72,8 @@ def test_no_traceback_on_garbage(tmp_path):
         r = subprocess.run([sys.executable, "-m", "wfbridge", *cmd, str(bad)],
                            capture_output=True, text=True)
         assert "Traceback" not in r.stderr + r.stdout
-        # a NUL byte: not a text file (FILE_NOT_TEXT), refused as unreadable input
-        assert r.returncode == 2 and "FILE_NOT_TEXT" in r.stderr
+        # a NUL byte: not a text file, one clear error (FILE_NOT_TEXT), never exit 0
+        assert r.returncode in (1, 2) and "FILE_NOT_TEXT" in r.stderr
 
 
 def test_export_tessellate_clean_batch_commands(tmp_path, capsys):

@@ -34,6 +34,7 @@ from .model import (
     Loop,
     PolygonData,
     Surface,
+    VertexBlock,
     expected_points,
 )
 from .tolerance import DEFAULT, Tolerance
@@ -340,9 +341,17 @@ class _Auditor:
             arity = getattr(self.doc, kind + "_arity")
             given = (arity == 4) | (arity == 7) if kind == "v" else arity == 3
             bad = np.nonzero(given & (arr[:, col] <= 0))[0]
+            if not len(bad):
+                continue
+            blocks = [b for b in self.doc.iter_items()
+                      if isinstance(b, VertexBlock) and b.kind == kind]
             for k in bad[:20].tolist():
+                block = next((b for b in blocks if b.start <= k < b.stop), None)
+                loc = Location(path, 0, 0) if block is None else block.location
+                where = "" if block is None or block.stop - block.start == 1 or \
+                    loc.line == 0 else f" (in the {kind} lines from line {loc.line})"
                 self.emit(Code.WEIGHT_NONPOSITIVE, f"{kind} {k + 1}: weight {arr[k, col]:g} is "
-                          "not positive", Location(path, 0, 0), Severity.WARNING)
+                          f"not positive{where}", loc, Severity.WARNING)
 
     # -- polygons -------------------------------------------------------------------
     def polygons(self, name: str, data: PolygonData, minimum: int) -> None:

@@ -13,10 +13,10 @@ Two rules keep what is written read back as it was:
   ``a\\``) would join the next line; it is written with one more backslash and an
   empty line after it, which the reader reads back as the same statement
   (:func:`statement_line`);
-* lines that were not UTF-8 hold their bytes as ``surrogateescape`` characters
-  (:mod:`wfbridge.reader.inputs`); :func:`write` and :func:`dump_bytes` write them
-  back as the same bytes. ``dumps`` returns the text itself: encode it with
-  ``text.encode("utf-8", "surrogateescape")``.
+* lines that were not UTF-8 were read as Latin-1 (:mod:`wfbridge.reader.inputs`,
+  ``Document.latin1_lines``); :func:`write` and :func:`dump_bytes` write them back
+  as the same bytes. ``dumps`` returns text (those lines in UTF-8), which any
+  stream can take.
 
 :func:`write` replaces its target all or nothing (:func:`wfbridge.atomic.atomic_open`).
 """
@@ -51,6 +51,7 @@ from .model import (
     register_text_writer,
 )
 from .reader import scan
+from .reader.inputs import original_bytes_text
 
 
 def format_float(x: float) -> str:
@@ -93,10 +94,18 @@ def _fmt_rows(arr: np.ndarray) -> list[str]:
 
 
 class _Writer:
-    def __init__(self, doc: Document, out: IO[str], inline_calls: bool):
+    def __init__(self, doc: Document, out: IO[str], inline_calls: bool,
+                 original_bytes: bool = False):
         self.doc = doc
         self.out = out
         self.inline_calls = inline_calls
+        # lines read as Latin-1, written as their original bytes (write, dump_bytes)
+        self.latin1 = doc.latin1_lines if original_bytes else set()
+        self.latin1_vertices = doc.latin1_vertices if original_bytes else set()
+
+    def _was_latin1(self, item) -> bool:
+        loc = getattr(item, "location", None)
+        return loc is not None and (loc.path, loc.line) in self.latin1
 
     def items(self, items: Iterable) -> None:
         for item in items:
@@ -104,6 +113,10 @@ class _Writer:
 
     def item(self, item) -> None:
         w = self.out.write
+        if self.latin1 and self._was_latin1(item) and not isinstance(
+                item, (VertexBlock, PolygonBlock, FreeformElement, Call)):
+            def w(text: str) -> int:
+                return self.out.write(original_bytes_text(text))
         if isinstance(item, VertexBlock):
             self.vertices(item)
         elif isinstance(item, PolygonBlock):
@@ -128,7 +141,8 @@ class _Writer:
             if self.inline_calls:
                 self.items(item.items)
             else:
-                w(statement_line(" ".join(["call", item.filename, *item.args])))
+                line = statement_line(" ".join(["call", item.filename, *item.args]))
+                w(original_bytes_text(line) if self._was_latin1(item) else line)
         elif isinstance(item, Csh):
             w(statement_line("csh " + item.command))
         elif isinstance(item, Parm):
@@ -160,8 +174,13 @@ class _Writer:
                                                color):
                     self._vertices_py(VertexBlock(kind, pos, stop))
             if stop < block.stop:
-                self.out.write(statement_line((prefix + text[(kind, stop)]).rstrip()))
+                self.out.write(self._vertex_line(prefix, kind, stop))
             pos = stop + 1
+
+    def _vertex_line(self, prefix: str, kind: str, index: int) -> str:
+        """A vertex statement that could not be read, as it was."""
+        line = statement_line((prefix + self.doc.vertex_text[(kind, index)]).rstrip())
+        return original_bytes_text(line) if (kind, index) in self.latin1_vertices else line
 
     def _vertices_py(self, block: VertexBlock) -> None:
         doc, kind = self.doc, block.kind
@@ -194,7 +213,7 @@ class _Writer:
             if text:
                 raw = text.get((kind, block.start + k))
                 if raw is not None:
-                    out.append(statement_line((prefix + raw).rstrip()))
+                    out.append(self._vertex_line(prefix, kind, block.start + k))
                     continue
             out.append(prefix + line + "\n")
         self.out.write("".join(out))
@@ -233,7 +252,8 @@ class _Writer:
     def element(self, el: FreeformElement) -> None:
         w = self.out.write
         if el.raw is not None:  # could not be read: written back as it was
-            w(statement_line(el.raw))
+            line = statement_line(el.raw)
+            w(original_bytes_text(line) if self.latin1 and self._was_latin1(el) else line)
             self.items(el.body)
             if el.closed:
                 w("end\n")
@@ -277,9 +297,11 @@ def dumps(doc: Document, *, inline_calls: bool = False) -> str:
 
 
 def dump_bytes(doc: Document, *, inline_calls: bool = False) -> bytes:
-    """The document as the bytes :func:`write` writes (UTF-8; lines that were not
-    UTF-8 as their original bytes)."""
-    return dumps(doc, inline_calls=inline_calls).encode("utf-8", "surrogateescape")
+    """The document as the bytes :func:`write` writes: UTF-8, and the lines that were
+    read as Latin-1 (not UTF-8) as their original bytes."""
+    buf = io.StringIO()
+    _Writer(doc, buf, inline_calls, original_bytes=True).items(doc.items)
+    return buf.getvalue().encode("utf-8", "surrogateescape")
 
 
 def write(doc: Document, path: str | os.PathLike, *, inline_calls: bool = False) -> None:
@@ -292,7 +314,7 @@ def write(doc: Document, path: str | os.PathLike, *, inline_calls: bool = False)
     """
     with atomic_open(path, "w", encoding="utf-8", errors="surrogateescape",
                      newline="\n") as fh:
-        _Writer(doc, fh, inline_calls).items(doc.items)
+        _Writer(doc, fh, inline_calls, original_bytes=True).items(doc.items)
 
 
 register_text_writer(dumps)  # Document.dumps: the model does not import the writer

@@ -174,8 +174,8 @@ def test_latin1_fallback(tmp_path):
     p.write_bytes(b"g caf\xe9\nv 0 0 0\n")
     doc = wfbridge.read(p)
     assert doc.report.has(Code.BAD_ENCODING)
-    # the line is not UTF-8: its bytes are kept (surrogateescape) and written back as read
-    assert doc.attribute("g").values == ("caf\udce9",)
+    # the line is not UTF-8: read as Latin-1, and written back as the same bytes
+    assert doc.attribute("g").values == ("caf\u00e9",)
     (diag,) = [d for d in doc.report if d.code is Code.BAD_ENCODING]
     assert (diag.location.line, diag.location.col) == (1, 6)
     out = tmp_path / "out.obj"

@@ -96,7 +96,9 @@ def every_reader_path(path: Path) -> None:
     text = wfbridge.dumps(doc)
     out = folder / "written.obj"
     wfbridge.write(doc, out)
-    assert out.read_bytes() == text.encode("utf-8", "surrogateescape")
+    assert out.read_bytes() == wfbridge.writer.dump_bytes(doc)
+    again, _ = wfbridge.read_lenient(out, root=folder)
+    assert again.equals(doc)
     wfbridge.loads_lenient(text)
     try:
         wfbridge.loads(text)

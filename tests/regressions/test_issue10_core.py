@@ -217,11 +217,27 @@ def test_text_is_decoded_per_line_and_written_back_as_read(tmp_path):
     bad = [d for d in doc.report if d.code is Code.BAD_ENCODING]
     assert [(d.location.line, d.location.col) for d in bad] == [(5, 6), (7, 8), (9, 3)]
     assert all(d.location.path == str(f) for d in bad)
-    assert "g Grün\n" in doc.dumps()
+    # names are ordinary text (Latin-1 where the line is not UTF-8) for every engine
+    groups = [i.values[0] for i in doc.items if getattr(i, "keyword", "") == "g"]
+    assert groups == ["Grün", "café"]
+    assert "usemtl été\n" in doc.dumps()  # dumps: text, those lines in UTF-8
     out = tmp_path / "b.obj"
     wfbridge.write(doc, out)
-    assert out.read_bytes() == data
+    assert out.read_bytes() == data  # write: the original bytes, line by line
     assert wfbridge.writer.dump_bytes(doc) == data
+    again = wfbridge.read(out)
+    assert again.equals(doc) and wfbridge.writer.dump_bytes(again) == data
+
+
+def test_latin1_lines_in_called_files_and_unreadable_vertices_keep_their_bytes(tmp_path):
+    (tmp_path / "b.obj").write_bytes(b"g \xe9\nv 1 2 \xe9\n# \xff\n")
+    (tmp_path / "a.obj").write_bytes(b"v 0 0 0\ncall b.obj\ng \xc3\xa9\n")
+    doc, rep = wfbridge.read_lenient(tmp_path / "a.obj")
+    assert {(d.location.path.rsplit("/", 1)[-1], d.location.line)
+            for d in rep if d.code is Code.BAD_ENCODING} == {("b.obj", 1), ("b.obj", 2),
+                                                            ("b.obj", 3)}
+    assert wfbridge.writer.dump_bytes(doc, inline_calls=True) == (
+        b"v 0 0 0\ng \xe9\nv 1 2 \xe9\n# \xff\ng \xc3\xa9\n")
 
 
 def test_encoding_warnings_are_bounded(tmp_path):

@@ -61,6 +61,10 @@ class Document(DocumentBuilder):
             each statement had, so that the writer loses nothing.
         vertex_text: {(kind, index): text} for vertex statements that could not
             be read (lenient mode); the writer puts the text back.
+        latin1_lines: {(path, line)} of the lines that were not UTF-8 and were read
+            as Latin-1 (the path as in locations); the writer writes the statements
+            located there as their original bytes. Not compared by :meth:`equals`.
+        latin1_vertices: the ``vertex_text`` keys whose text was read as Latin-1.
         faces, lines, points: :class:`PolygonData`.
         states: the distinct :class:`State` values, indexed by ``PolygonData.state``.
         items: every statement in file order.
@@ -81,6 +85,8 @@ class Document(DocumentBuilder):
         self.vn_arity = np.zeros(0, dtype=np.uint8)
         self.vp_arity = np.zeros(0, dtype=np.uint8)
         self.vertex_text: dict[tuple[str, int], str] = {}
+        self.latin1_lines: set[tuple[str, int]] = set()
+        self.latin1_vertices: set[tuple[str, int]] = set()
         self.faces = PolygonData()
         self.lines = PolygonData()
         self.points = PolygonData()

@@ -13,8 +13,9 @@ What a file may make the reader do beyond reading its own text:
   a command that fails is 807 unless it starts with ``-``.
 
 Called files are refused when they are not text (FILE_NOT_TEXT, as main inputs);
-text is decoded per line (:mod:`wfbridge.reader.inputs`): UTF-8 where it is, the
-bytes kept as they are, with a located BAD_ENCODING warning, where it is not.
+text is decoded per line (:mod:`wfbridge.reader.inputs`): UTF-8 where it is,
+Latin-1 with a located BAD_ENCODING warning where it is not (the writer puts the
+original bytes back).
 """
 
 from __future__ import annotations
@@ -193,11 +194,12 @@ class CallsMixin(ReaderBase):
         if not bad:
             return text
         where = self._sources[-1].display if self._sources else "<string>"
+        self.doc.latin1_lines.update((where, line) for line, _, _ in bad)
         bound = self.limits.max_encoding_warnings
         for line, col, byte in bad[:bound]:
             self.emit(Code.BAD_ENCODING, Severity.WARNING, f"line {line} is not UTF-8 "
-                      f"(byte 0x{byte:02x} at column {col}); its bytes are kept as they are",
-                      Location(where, line, col))
+                      f"(byte 0x{byte:02x} at column {col}); read as Latin-1, written back "
+                      "as the same bytes", Location(where, line, col))
         if len(bad) > bound:
             line, col, _ = bad[bound]
             self.emit(Code.BAD_ENCODING, Severity.WARNING, f"{len(bad) - bound} more lines "

@@ -9,8 +9,9 @@
   than ``Limits.max_control_share`` control bytes, in the first
   ``Limits.text_sniff_bytes`` bytes (``/bin/ls`` renamed ``x.obj``; a UTF-16 file).
 * Text is decoded per line: UTF-8 where it is UTF-8 (a byte order mark is dropped);
-  each line that is not gets a located BAD_ENCODING warning and its bytes are kept
-  as they are (``surrogateescape``), so the writer writes the original bytes back.
+  each line that is not gets a located BAD_ENCODING warning and is read as Latin-1
+  (names stay ordinary text for every engine), and the document records the line
+  (``Document.latin1_lines``), so that the writer writes its original bytes back.
 """
 
 from __future__ import annotations
@@ -133,13 +134,23 @@ def refuse_binary(data, display: str, limits: Limits, cls: type = ObjFileError) 
                   "data, or a UTF-16/UTF-32 file)", display, line, col, cls)
 
 
+def original_bytes_text(line: str) -> str:
+    """A line read as Latin-1 in the form whose UTF-8 encoding (``surrogateescape``)
+    is its original bytes; the line itself when it holds a character beyond U+00FF
+    (changed since it was read: written as UTF-8)."""
+    try:
+        return line.encode("latin-1").decode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:
+        return line
+
+
 def decode(data) -> tuple[str, list[tuple[int, int, int]]]:
     """Text of bytes (bytes or a memory map; no copy when it is all UTF-8).
 
     Returns:
-        (text, bad): ``bad`` lists (line, column, byte) for each line that is not UTF-8,
-        whose bytes are kept in the text as ``surrogateescape`` characters (the writer
-        writes them back as the same bytes).
+        (text, bad): ``bad`` lists (line, byte column, byte) for each line that is not
+        UTF-8; such a line is read as Latin-1 (every byte one character, so the
+        columns are byte columns and the writer can put the same bytes back).
     """
     view = memoryview(data)
     if view[:3].tobytes() == b"\xef\xbb\xbf":  # a UTF-8 byte order mark is not content
@@ -150,15 +161,20 @@ def decode(data) -> tuple[str, list[tuple[int, int, int]]]:
         pass
     text = str(view, "utf-8", "surrogateescape")
     bad = []
-    line, start, last = 1, 0, -1
-    pos = 0
+    parts = []
+    line, pos, done = 1, 0, 0
     for m in _ESCAPED.finditer(text):
         at = m.start()
+        if at < done:
+            continue  # a later bad byte of a line already read as Latin-1
         line += text.count("\n", pos, at)
-        pos = at
-        if line == last:
-            continue
         start = text.rfind("\n", 0, at) + 1
-        bad.append((line, at - start + 1, ord(m.group()) - 0xDC00))
-        last = line
-    return text, bad
+        end = text.find("\n", at)
+        end = len(text) if end < 0 else end
+        raw = text[start:end].encode("utf-8", "surrogateescape")
+        col = len(text[start:at].encode("utf-8", "surrogateescape")) + 1
+        bad.append((line, col, ord(m.group()) - 0xDC00))
+        parts += [text[done:start], raw.decode("latin-1")]
+        pos = done = end
+    parts.append(text[done:])
+    return "".join(parts), bad

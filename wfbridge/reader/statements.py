@@ -93,6 +93,8 @@ class StatementsMixin(CallsMixin):
         if bad:
             # keep numbering: the vertex exists, its text is written back as it was
             self.doc.vertex_text[(kind, idx)] = st.rest()
+            if self.doc.latin1_lines and (self._loc(st).path, st.line) in self.doc.latin1_lines:
+                self.doc.latin1_vertices.add((kind, idx))
             values = []
             arity = 0
         else:

@@ -72,7 +72,7 @@ def open_input(path: Path, limits: Limits):
                       "NUL byte", shown.replace("\x00", "\\0"))
     try:
         # O_NONBLOCK: opening a FIFO must not wait for a writer; refused just below
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
     except (OSError, ValueError) as exc:
         why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise _refuse(Code.FILE_UNREADABLE, f"cannot read {shown}: {why}", shown) from exc

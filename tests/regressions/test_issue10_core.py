@@ -438,3 +438,12 @@ def test_bad_threads_variable_is_a_clear_error(value, monkeypatch):
     assert "WFBRIDGE_THREADS" in err.value.diagnostic.message
     monkeypatch.setenv("WFBRIDGE_THREADS", "2")
     assert len(loads(TRI).v) == 3
+
+
+def test_builder_comment_with_a_line_break_is_refused():
+    # a comment holding "\n" would be written as a comment and a statement
+    doc = wfbridge.Document()
+    with pytest.raises(ValueError, match="one line"):
+        doc.comment("note\nf 1 2 3")
+    doc.comment("note")
+    assert dumps(doc) == "# note\n"

@@ -82,6 +82,10 @@ class DocumentBuilder:
         self.items.append(item)
 
     def comment(self, text: str) -> None:
+        """Append a comment line (``# text``); ValueError for a line break in it."""
+        if "\n" in text or "\r" in text:
+            raise ValueError(f"comment {text[:40]!r}: a comment is one line (no line "
+                             "breaks); add one comment per line")
         self.append(Comment(text if text.startswith(" ") or not text else " " + text))
 
     def set(self, keyword: str, *values) -> None:

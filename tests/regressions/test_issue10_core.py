@@ -447,3 +447,23 @@ def test_builder_comment_with_a_line_break_is_refused():
         doc.comment("note\nf 1 2 3")
     doc.comment("note")
     assert dumps(doc) == "# note\n"
+
+
+@pytest.mark.parametrize("native", ["0", "1"])
+def test_long_digit_runs_do_not_make_the_number_regex_backtrack(native):
+    # found by tests/properties/test_fuzz_commands.py: "[0-9]+\.?[0-9]*" split a run of
+    # digits in n ways; a line of 5,000-digit tokens that did not match took 2.4 s per
+    # match in the pure-Python scanner (18 s for a 10 KB file)
+    out = bounded(f"""
+        import os, time
+        os.environ["WFBRIDGE_NO_NATIVE"] = "{'0' if native == '1' else '1'}"
+        import wfbridge
+        big = "9" * 5000
+        text = "".join(f"v {{big}} {{big}} {{big}}x\\n" for _ in range(10))
+        text += f"vp {{big}}5.{{big}} {{big}} 1e\\nv 1 2 3\\n"
+        t = time.perf_counter()
+        doc, rep = wfbridge.loads_lenient(text)
+        print(round(time.perf_counter() - t, 3), len(rep.errors), len(doc.v))
+    """, memory_mb=400, seconds=60)
+    seconds, errors, nv = out.split()
+    assert float(seconds) < 1.0 and int(errors) == 11 and int(nv) == 11

@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import re
 
-NUMBER_PATTERN = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+# unambiguous (each digit has one place in a match): "[0-9]+\.?[0-9]*" can split a run
+# of digits in n ways, and a 5,000-digit token that fails made the regex backtrack for
+# seconds (the pure-Python scanner matched whole lines with it: 18 s for a 10 KB file)
+NUMBER_PATTERN = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
 INT_PATTERN = r"[+-]?[0-9]+"
 
 _NUMBER = re.compile(NUMBER_PATTERN + r"\Z")

@@ -375,8 +375,11 @@ def test_loop_of_1000_pieces_checks_fast_and_small():
             doc, rep = wfbridge.loads_lenient(text)
             print(cross, round(time.perf_counter() - t, 3),
                   sorted({d.code.name for d in rep}))
-    """, memory_mb=400, seconds=60)
-    simple, crossing = out.splitlines()
+        status = dict(line.split(":", 1) for line in open("/proc/self/status"))
+        print(int(status["VmHWM"].split()[0]) // 1024)  # peak resident MB
+    """, memory_mb=300, seconds=60)  # about 200 MB above what the imports map
+    simple, crossing, peak = out.splitlines()
+    assert int(peak) < 200
     assert simple.split()[2:] == ["[]"]
     assert "LOOP_SELF_INTERSECTS" in crossing
     assert float(simple.split()[1]) < 3.0 and float(crossing.split()[1]) < 3.0

@@ -470,3 +470,16 @@ def test_long_digit_runs_do_not_make_the_number_regex_backtrack(native):
     """, memory_mb=400, seconds=60)
     seconds, errors, nv = out.split()
     assert float(seconds) < 1.0 and int(errors) == 11 and int(nv) == 11
+
+
+def test_called_fifo_is_refused_without_blocking(tmp_path):
+    os.mkfifo(tmp_path / "b.obj")
+    (tmp_path / "a.obj").write_text(TRI + "call b.obj\n")
+    out = bounded(f"""
+        import wfbridge
+        doc, rep = wfbridge.read_lenient({str(tmp_path / "a.obj")!r})
+        print(len(doc.v), [(d.code.name, d.location.line) for d in rep.errors])
+        print(rep.errors[0].message)
+    """, memory_mb=400, seconds=30)
+    first, message = out.splitlines()
+    assert first == "3 [('CALL_NOT_FOUND', 4)]" and "not a regular file" in message

@@ -20,6 +20,7 @@ original bytes back).
 
 from __future__ import annotations
 
+import mmap
 import os
 import re
 import subprocess
@@ -27,10 +28,10 @@ from pathlib import Path
 
 from ..diagnostics import Code, Location, Severity, WfbridgeError
 from ..lexer import Statement
-from ..limits import DEFAULT_LIMITS
+from ..limits import DEFAULT_LIMITS, Limits
 from ..model import Call, Csh
 from .base import ReaderBase, _Fail, _Source
-from .inputs import decode, not_text, refuse_binary
+from .inputs import decode, not_text, open_input, refuse_binary
 
 # the defaults, kept as module names for existing imports (pass limits= to change them)
 MAX_CALLS = DEFAULT_LIMITS.max_calls
@@ -41,6 +42,16 @@ _DOLLAR = re.compile(r"\$(\d+)")
 
 def _display(src: _Source, name: str) -> str:
     return os.path.normpath(os.path.join(os.path.dirname(src.display), name))
+
+
+def _read_called(path: Path, limits: Limits) -> bytes:
+    data = open_input(path, limits)
+    if isinstance(data, mmap.mmap):
+        try:
+            return data[:]
+        finally:
+            data.close()
+    return data
 
 
 def _size(n: int) -> str:
@@ -88,7 +99,10 @@ class CallsMixin(ReaderBase):
             if self._call_bytes + path.stat().st_size > max_bytes:
                 self.fail(Code.LIMIT_EXCEEDED, f"called files exceed {_size(max_bytes)} in "
                           "all (Limits.max_call_bytes; raise it with limits=)", st)
-            data = path.read_bytes()
+            data = _read_called(path, limits)  # regular files only, never blocking
+        except WfbridgeError as exc:
+            assert exc.diagnostic is not None
+            self.fail(Code.CALL_NOT_FOUND, f"call {name}: {exc.diagnostic.message}", st, 0)
         except OSError as exc:
             self.fail(Code.CALL_NOT_FOUND, f"call {name}: cannot read {path}: "
                       f"{exc.strerror or exc}", st, 0)
@@ -182,7 +196,8 @@ class CallsMixin(ReaderBase):
             found = False
             why = str(exc)
         else:
-            why = "does not exist"
+            why = "is not a regular file" if not found and os.path.lexists(path) else \
+                "does not exist"
         if not found:
             self.fail(Code.CALL_NOT_FOUND, f"call {name}: {path} {why}", st, 0)
         return path

@@ -126,6 +126,7 @@ class Code(enum.IntEnum):
     FILE_UNWRITABLE = 815
     OUTPUT_IS_INPUT = 816
     FILE_NOT_COPIED = 817  # batch: an .mtl or texture map an output names, not copied
+    FILE_NOT_TEXT = 818  # an input that is not text (binary data)
 
     # Clearer names for existing codes. These are IntEnum aliases: Code.BMAT_STEP_MISSING
     # is Code.MISSING_STEP, and .name, the printed diagnostics, the corpus manifest and

@@ -61,6 +61,22 @@ class Limits:
             scheduler to answer before a clear error.
         max_message_chars: the width of a failure message in the batch summary (cut
             at a word, never mid-word; the report has the whole message).
+        max_file_bytes: the largest main input file read (checked before it is mapped).
+        text_sniff_bytes: how many leading bytes of an input are looked at to tell text
+            from binary data.
+        max_control_share: the largest share of control bytes (not tab, line feed,
+            carriage return, form feed, vertical tab or escape) in those bytes for a
+            text file; a NUL byte is never text.
+        max_encoding_warnings: BAD_ENCODING warnings given one by one per read (one more
+            counts the rest).
+        max_control_points: control point references of all free-form elements of a
+            document together (the audit checks it before its loop and con checks).
+        max_trim_pieces: ``trim``/``hole``/``scrv`` pieces of a document together.
+        max_elements: free-form elements (``curv``, ``curv2``, ``surf``) of a document.
+        max_substitution_bytes: how many bytes ``$n`` substitution may add to the text of
+            called files in all (counted before the text is built).
+        max_loop_pairs: segment pairs one loop self-intersection check may test (after
+            its sweep); a loop that needs more is reported as not checked.
     """
 
     # -- core: reader, call, audit
@@ -107,6 +123,17 @@ class Limits:
     max_picture_side: int = 8192
     domain_samples: int = 65
     max_report_diagnostics: int = 500
+
+    # -- core, issue 10: main inputs and per-document budgets (reader, audit)
+    max_file_bytes: int = 8 << 30
+    text_sniff_bytes: int = 1 << 16
+    max_control_share: float = 0.1
+    max_encoding_warnings: int = 1_000
+    max_control_points: int = 10_000_000
+    max_trim_pieces: int = 1_000_000
+    max_elements: int = 1_000_000
+    max_loop_pairs: int = 50_000_000
+    max_substitution_bytes: int = 64 << 20
 
 
 DEFAULT_LIMITS = Limits()

@@ -19,6 +19,7 @@ does the same for the trace level of OCCT's console printers.
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import wfbridge
+from wfbridge.atomic import atomic_path
 from wfbridge.diagnostics import (
     Code,
     ConversionError,
@@ -35,8 +37,11 @@ from wfbridge.diagnostics import (
     WfbridgeError,
     make_error,
 )
+from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .brep import BrepModel, Part, build, count_shapes, explore, is_kernel_error, ocp
+from .brep import BrepModel, build, count_shapes, is_kernel_error, ocp
+from .brep.kernel import max_tolerance
+from .brep.xcaf import UNITS, close_xcaf, make_xcaf
 from .mtl import material_colours
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -61,16 +66,6 @@ __all__ = [
 #: schema option -> ``write.step.schema`` value
 SCHEMAS = {"AP203": "AP203", "AP214": "AP214IS", "AP242": "AP242DIS"}
 
-#: units option -> (STEP/IGES unit name, metres per unit)
-UNITS = {
-    "mm": ("MM", 0.001),
-    "cm": ("CM", 0.01),
-    "m": ("M", 1.0),
-    "in": ("INCH", 0.0254),
-    "inch": ("INCH", 0.0254),
-    "ft": ("FT", 0.3048),
-    "foot": ("FT", 0.3048),
-}
 
 # Interface_Static and the messenger are process-wide: one writer at a time per process
 # (threads of a dask worker, for example), so that no write sees another's settings.
@@ -183,138 +178,6 @@ def quiet_messenger() -> Iterator[None]:
                 p.SetTraceLevel(level)
 
 
-# --------------------------------------------------------------------------- XCAF
-
-
-def _colour(rgb: tuple[float, float, float]) -> Any:
-    from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
-
-    r, g, b = (min(1.0, max(0.0, float(x))) for x in rgb)
-    # Kd values are written to STEP as they are in the .mtl: sRGB, as build123d does
-    return Quantity_Color(r, g, b, Quantity_TypeOfColor.Quantity_TOC_sRGB)
-
-
-def _part_compound(part: Part, keep_internal: bool) -> Any:
-    """The part's shapes; with ``keep_internal``, plus copies of the INTERNAL edges and
-    vertices of its faces (``scrv``, ``sp``) as free edges and vertices."""
-    comp = part.compound()
-    if not keep_internal:
-        return comp
-    k = ocp()
-    extra = []
-    for face in explore(comp, k.TopAbs_FACE):
-        for e in explore(face, k.TopAbs_EDGE):
-            if e.Orientation() == k.TopAbs_INTERNAL:
-                extra.append(e.Oriented(k.TopAbs_FORWARD))
-        for v in explore(face, k.TopAbs_VERTEX, k.TopAbs_EDGE):
-            if v.Orientation() == k.TopAbs_INTERNAL:
-                extra.append(v.Oriented(k.TopAbs_FORWARD))
-    if not extra:
-        return comp
-    b = k.BRep_Builder()
-    for sh in extra:
-        b.Add(comp, sh)
-    return comp
-
-
-def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]],
-              units: str = "mm", keep_internal: bool = True) -> Any:
-    """An XCAF document of a B-rep model: named parts, colours, the length unit.
-
-    Structure: a root assembly named after the document; under it one
-    assembly per ``o`` object (named by it) holding that object's parts; parts
-    of elements before any ``o`` hang from the root. Each part is a compound
-    named by its group names. A part whose shapes share one material gets that
-    colour; otherwise each shape (or face of a sewn shell) is coloured as a
-    sub-shape.
-
-    STEP and IGES have no internal edges or vertices inside a face, and OCCT's
-    writers drop them; with ``keep_internal`` (default) the special curves
-    (``scrv``) and points (``sp``) embedded in faces are also added to their part
-    as free edges and vertices, so that they reach the file.
-
-    Returns:
-        TDocStd_Document.
-    """
-    ocp()
-    from OCP.TCollection import TCollection_ExtendedString
-    from OCP.TDataStd import TDataStd_Name
-    from OCP.TDocStd import TDocStd_Document
-    from OCP.TopLoc import TopLoc_Location
-    from OCP.XCAFApp import XCAFApp_Application
-    from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool
-
-    _, metres = UNITS[units]
-    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
-    app = XCAFApp_Application.GetApplication_s()
-    # not app.NewDocument(): through OCP its Handle& output is a *new* document that
-    # stays registered (open) in the process-wide application and is never used;
-    # InitDocument sets up the XCAF tools on our own, unregistered document.
-    app.InitDocument(doc)
-    XCAFDoc_DocumentTool.SetLengthUnit_s(doc, metres)
-    shapes = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
-    ctool = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
-    shapes.SetAutoNaming_s(False)
-
-    def name(label: Any, text: str) -> None:
-        TDataStd_Name.Set_s(label, TCollection_ExtendedString(text))
-
-    root = shapes.NewShape()
-    name(root, model.name)
-    objects: dict[str, Any] = {}
-    surf = XCAFDoc_ColorType.XCAFDoc_ColorSurf
-    curv = XCAFDoc_ColorType.XCAFDoc_ColorCurv
-    gen = XCAFDoc_ColorType.XCAFDoc_ColorGen
-    for part in model.parts:
-        if not part.shapes:
-            continue
-        label = shapes.AddShape(_part_compound(part, keep_internal), False, False)
-        name(label, part.name)
-        parent = root
-        if part.object is not None:
-            if part.object not in objects:
-                ob = shapes.NewShape()
-                name(ob, part.object)
-                objects[part.object] = ob
-                comp = shapes.AddComponent(root, ob, TopLoc_Location())
-                name(comp, part.object)
-            parent = objects[part.object]
-        comp = shapes.AddComponent(parent, label, TopLoc_Location())
-        name(comp, part.name)
-        mat = part.material
-        if mat is not None:
-            if mat in colours:
-                c = _colour(colours[mat])
-                ctool.SetColor(label, c, gen)
-                ctool.SetColor(label, c, surf)
-                ctool.SetColor(label, c, curv)
-            continue
-        for shape, m in list(zip(part.shapes, part.materials, strict=True)) + part.face_materials:
-            if m is None or m not in colours:
-                continue
-            sub = shapes.AddSubShape(label, shape)
-            if sub.IsNull():
-                continue
-            c = _colour(colours[m])
-            ctool.SetColor(sub, c, surf)
-            ctool.SetColor(sub, c, curv)
-    shapes.UpdateAssemblies()
-    return doc
-
-
-def close_xcaf(doc: Any) -> None:
-    """Close an XCAF document of :func:`make_xcaf` in the process-wide application
-    (else every export leaves one open: a leak in long-lived workers)."""
-    from OCP.XCAFApp import XCAFApp_Application
-
-    app = XCAFApp_Application.GetApplication_s()
-    try:
-        if doc.IsOpened():
-            app.Close(doc)
-    except Exception:  # noqa: BLE001 - closing never hides the export's own outcome
-        pass
-
-
 # --------------------------------------------------------------------------- writers
 
 
@@ -338,12 +201,17 @@ def _transfer(fmt: str, path: str, transfer: Callable[..., Any], *args: Any) -> 
 def _write_xcaf(fmt: str, xcaf: Any, path: str, settings: Mapping[str, Any],
                 make_writer: Callable[[Any], Any], *transfer_args: Any) -> Any:
     """What the STEP and IGES writers share: the settings and a quiet messenger for the
-    call, a writer on a new work session (made under the settings), colours and names on,
-    the checked transfer, the write. Returns the writer's ``Write`` status."""
+    call, a writer on a new work session of the format's norm (selected before the
+    writer is made: an IGES session without it writes unit flag 0 and an infinite
+    resolution, every coordinate NAN), colours and names on, the checked transfer, the
+    write. Returns the writer's ``Write`` status."""
     from OCP.XSControl import XSControl_WorkSession
 
     with interface_static(settings), quiet_messenger():
-        writer = make_writer(XSControl_WorkSession())
+        session = XSControl_WorkSession()
+        if not session.SelectNorm(fmt):
+            raise _failure(f"OCCT has no {fmt} norm", path)
+        writer = make_writer(session)
         writer.SetColorMode(True)
         writer.SetNameMode(True)
         if fmt == "STEP":
@@ -377,20 +245,39 @@ def write_step(xcaf: Any, path: str, *, schema: str = "AP214", units: str = "mm"
         raise _failure(f"STEP write failed ({status.name})", path)
 
 
-def _has_geometry(xcaf: Any) -> bool:
-    """True when a free shape of the XCAF document has a vertex."""
+def _free_shapes(xcaf: Any) -> list[Any]:
+    """The shapes of the free (top) labels of an XCAF document."""
     from OCP.TDF import TDF_LabelSequence
     from OCP.XCAFDoc import XCAFDoc_DocumentTool
 
     tool = XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main())
     free = TDF_LabelSequence()
     tool.GetFreeShapes(free)
-    return any(count_shapes(tool.GetShape_s(free.Value(i)), ocp().TopAbs_VERTEX) > 0
-               for i in range(1, free.Length() + 1))
+    return [tool.GetShape_s(free.Value(i)) for i in range(1, free.Length() + 1)]
 
 
-def write_iges(xcaf: Any, path: str, *, units: str = "mm") -> None:
-    """Write an XCAF document to IGES (faces as B-rep, names and colours).
+def iges_resolution(xcaf: Any, tol: Tolerance = DEFAULT) -> float:
+    """The resolution of an IGES global section for the shapes of ``xcaf``: the greatest
+    edge or vertex tolerance, at least ``tol.brep_iges_resolution * max(1, model size)``
+    (the bounding-box diagonal). IGES readers take it as the precision of the file."""
+    ocp()
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    box = Bnd_Box()
+    greatest = 0.0
+    for shape in _free_shapes(xcaf):
+        if count_shapes(shape, ocp().TopAbs_VERTEX):
+            BRepBndLib.Add_s(shape, box, False)
+            greatest = max(greatest, max_tolerance(shape))
+    size = 0.0 if box.IsVoid() else math.sqrt(box.SquareExtent())
+    return max(greatest, tol.brep_iges_resolution * max(1.0, size))
+
+
+def write_iges(xcaf: Any, path: str, *, units: str = "mm", tol: Tolerance = DEFAULT) -> None:
+    """Write an XCAF document to IGES (faces as B-rep, names as entity labels, colours),
+    under the IGES norm, with the unit declared and the resolution of
+    :func:`iges_resolution`.
 
     Raises:
         ConversionError: BREP_WRITE_FAILED when the transfer or the write fails.
@@ -399,12 +286,12 @@ def write_iges(xcaf: Any, path: str, *, units: str = "mm") -> None:
     from OCP.IGESCAFControl import IGESCAFControl_Writer
 
     unit, _ = UNITS[units]
-    settings = {"write.iges.unit": unit, "write.iges.brep.mode": 1}
+    settings = {"write.iges.unit": unit, "write.iges.brep.mode": 1,
+                "write.precision.mode": 2,        # the resolution given here
+                "write.precision.val": iges_resolution(xcaf, tol)}
     if not _write_xcaf("IGES", xcaf, path, settings,
                        lambda session: IGESCAFControl_Writer(session, False)):
-        empty = not _has_geometry(xcaf)
-        raise _failure("IGES write failed" + (" (the document has no geometry)" if empty
-                                              else ""), path)
+        raise _failure("IGES write failed", path)
 
 
 def write_brep(shape: Any, path: str) -> None:
@@ -552,7 +439,12 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
 
     Raises:
         ValueError: unknown extension, schema or units.
-        ConversionError: BREP_WRITE_FAILED when the writer fails (also in the report).
+        ConversionError: BREP_EMPTY when nothing converts to a shape (no file is
+            written, for every format), BREP_WRITE_FAILED when the writer fails (also in
+            the report).
+        ObjFileError: FILE_UNWRITABLE when the output's folder is missing or the rename
+            fails (also in the report). The file is written through a temporary in its folder and
+            renamed: it is either the old file or the complete new one.
         MissingExtraError: OCP is not installed.
     """
     out = os.fspath(out_path)
@@ -563,8 +455,12 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
         report.extend(read_report)
     model = build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
     try:
-        EXPORTERS[fmt](model, doc, out, schema, units, report)
-    except ConversionError as exc:
+        if not any(model.counts().values()):
+            raise make_error(Code.BREP_EMPTY, f"no geometry to convert; {out} not written",
+                             Location(doc.path or "<string>"), cls=ConversionError)
+        with atomic_path(out) as tmp:
+            EXPORTERS[fmt](model, doc, tmp, schema, units, report)
+    except WfbridgeError as exc:
         if exc.diagnostic is not None:
             report.add(exc.diagnostic)
         raise

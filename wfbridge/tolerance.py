@@ -84,6 +84,9 @@ class Tolerance:
             edge end is welded to that end instead of splitting the edge.
         clean_merge: the default ``merge_close_vertices`` distance of the clean-up,
             relative to the bounding-box diagonal.
+        brep_iges_resolution: the resolution of an IGES file is at least
+            ``brep_iges_resolution * max(1, model size)`` (and at least the greatest edge
+            or vertex tolerance).
     """
 
     # -- core: reader, audit
@@ -125,6 +128,9 @@ class Tolerance:
     seam: float = 1e-6
     stitch_snap: float = 0.05
     clean_merge: float = 1e-6
+
+    # -- B-rep exchange, issue 11 (converters.brep, converters.step)
+    brep_iges_resolution: float = 1e-7
 
 
 DEFAULT = Tolerance()

@@ -9,7 +9,7 @@ import wfbridge
 from tests.helpers import SPEC
 from tests.reference.brep import faces_of, read_step, read_step_tree
 from wfbridge.converters import step
-from wfbridge.diagnostics import Code, ConversionError
+from wfbridge.diagnostics import Code, ConversionError, WfbridgeError
 
 pytest.importorskip("OCP")
 
@@ -155,8 +155,9 @@ def test_iges_and_brep_outputs_read_back(tmp_path):
 def test_options_polygons_off_and_sew_tolerance(tmp_path):
     s = step.export(SPEC / "cube.obj", tmp_path / "a.step")
     assert (s.faces, s.shells, s.solids) == (6, 1, 1)
-    s = step.export(SPEC / "cube.obj", tmp_path / "b.step", polygons=False)
-    assert (s.faces, s.shells, s.solids) == (0, 0, 0)
+    with pytest.raises(ConversionError) as info:
+        step.export(SPEC / "cube.obj", tmp_path / "b.step", polygons=False)
+    assert info.value.code == Code.BREP_EMPTY and not (tmp_path / "b.step").exists()
     # merge-group.obj's gap is 0.066: a sewing tolerance below it leaves two faces
     s = step.export(SPEC / "merge-group.obj", tmp_path / "c.step", sew_tolerance=0.01)
     assert (s.faces, s.shells) == (2, 0)
@@ -183,10 +184,10 @@ def test_bad_arguments_and_write_failures(tmp_path):
         step.export(doc, tmp_path / "x.step", units="furlong")
     report = wfbridge.Report()
     for name in ("x.step", "x.igs", "x.brep"):
-        with pytest.raises(ConversionError) as info:
+        with pytest.raises(WfbridgeError) as info:
             step.export(doc, tmp_path / "missing-dir" / name, report=report)
-        assert info.value.code == Code.BREP_WRITE_FAILED
-    assert sum(d.code == Code.BREP_WRITE_FAILED for d in report) == 3
+        assert info.value.code == Code.FILE_UNWRITABLE
+    assert sum(d.code == Code.FILE_UNWRITABLE for d in report) == 3
 
 
 def test_export_does_not_change_the_document(tmp_path):

@@ -222,6 +222,23 @@ def gprop_area(shape, eps: float = 1e-12) -> float:
     return props.Mass()
 
 
+def default_area(shape) -> float:
+    """Area by OCCT's DEFAULT integration, ``BRepGProp.SurfaceProperties_s(shape, props)``:
+    what FreeCAD's ``Shape.Area``, build123d's and cadquery's ``Area()`` return."""
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(shape, props)
+    return props.Mass()
+
+
+def is_valid(shape) -> bool:
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    return BRepCheck_Analyzer(shape).IsValid()
+
+
 def surface_deviation(face, surfaces, grid: int = 9) -> float:
     """Smallest, over the document surfaces, of the largest distance between the
     face's surface and ``surface.evaluate`` on a grid over the face's (u, v) box."""
@@ -261,6 +278,28 @@ def read_step(path):
     assert r.ReadFile(str(path)) == IFSelect_ReturnStatus.IFSelect_RetDone
     assert r.TransferRoots() > 0
     return r.OneShape()
+
+
+def read_iges(path):
+    """The shape of an IGES file (``IGESControl_Reader``, default settings)."""
+    from OCP.IFSelect import IFSelect_ReturnStatus
+    from OCP.IGESControl import IGESControl_Reader
+
+    r = IGESControl_Reader()
+    assert r.ReadFile(str(path)) == IFSelect_ReturnStatus.IFSelect_RetDone
+    assert r.TransferRoots() > 0
+    return r.OneShape()
+
+
+def read_brep(path):
+    """The shape of a .brep file (``BRepTools.Read_s``)."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepTools import BRepTools
+    from OCP.TopoDS import TopoDS_Shape
+
+    shape = TopoDS_Shape()
+    assert BRepTools.Read_s(shape, str(path), BRep_Builder())
+    return shape
 
 
 def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None, tuple | None]]:

@@ -1,0 +1,153 @@
+"""The XCAF document of a B-rep model: the part tree of the STEP and IGES writers and of
+the build123d and cadquery bridges (names, colours, the length unit)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from .kernel import explore, ocp
+from .results import BrepModel, Part
+
+__all__ = ["UNITS", "close_xcaf", "make_xcaf"]
+
+#: units option -> (STEP/IGES unit name, metres per unit)
+UNITS = {
+    "mm": ("MM", 0.001),
+    "cm": ("CM", 0.01),
+    "m": ("M", 1.0),
+    "in": ("INCH", 0.0254),
+    "inch": ("INCH", 0.0254),
+    "ft": ("FT", 0.3048),
+    "foot": ("FT", 0.3048),
+}
+
+
+def _colour(rgb: tuple[float, float, float]) -> Any:
+    from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
+
+    r, g, b = (min(1.0, max(0.0, float(x))) for x in rgb)
+    # Kd values are written to STEP as they are in the .mtl: sRGB, as build123d does
+    return Quantity_Color(r, g, b, Quantity_TypeOfColor.Quantity_TOC_sRGB)
+
+
+def _part_compound(part: Part, keep_internal: bool) -> Any:
+    """The part's shapes; with ``keep_internal``, plus copies of the INTERNAL edges and
+    vertices of its faces (``scrv``, ``sp``) as free edges and vertices."""
+    comp = part.compound()
+    if not keep_internal:
+        return comp
+    k = ocp()
+    extra = []
+    for face in explore(comp, k.TopAbs_FACE):
+        for e in explore(face, k.TopAbs_EDGE):
+            if e.Orientation() == k.TopAbs_INTERNAL:
+                extra.append(e.Oriented(k.TopAbs_FORWARD))
+        for v in explore(face, k.TopAbs_VERTEX, k.TopAbs_EDGE):
+            if v.Orientation() == k.TopAbs_INTERNAL:
+                extra.append(v.Oriented(k.TopAbs_FORWARD))
+    if not extra:
+        return comp
+    b = k.BRep_Builder()
+    for sh in extra:
+        b.Add(comp, sh)
+    return comp
+
+
+def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]],
+              units: str = "mm", keep_internal: bool = True) -> Any:
+    """An XCAF document of a B-rep model: named parts, colours, the length unit.
+
+    Structure: a root assembly named after the document; under it one
+    assembly per ``o`` object (named by it) holding that object's parts; parts
+    of elements before any ``o`` hang from the root. Each part is a compound
+    named by its group names. A part whose shapes share one material gets that
+    colour; otherwise each shape (or face of a sewn shell) is coloured as a
+    sub-shape.
+
+    STEP and IGES have no internal edges or vertices inside a face, and OCCT's
+    writers drop them; with ``keep_internal`` (default) the special curves
+    (``scrv``) and points (``sp``) embedded in faces are also added to their part
+    as free edges and vertices, so that they reach the file.
+
+    Returns:
+        TDocStd_Document.
+    """
+    ocp()
+    from OCP.TCollection import TCollection_ExtendedString
+    from OCP.TDataStd import TDataStd_Name
+    from OCP.TDocStd import TDocStd_Document
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.XCAFApp import XCAFApp_Application
+    from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool
+
+    _, metres = UNITS[units]
+    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
+    app = XCAFApp_Application.GetApplication_s()
+    # not app.NewDocument(): through OCP its Handle& output is a *new* document that
+    # stays registered (open) in the process-wide application and is never used;
+    # InitDocument sets up the XCAF tools on our own, unregistered document.
+    app.InitDocument(doc)
+    XCAFDoc_DocumentTool.SetLengthUnit_s(doc, metres)
+    shapes = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    ctool = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
+    shapes.SetAutoNaming_s(False)
+
+    def name(label: Any, text: str) -> None:
+        TDataStd_Name.Set_s(label, TCollection_ExtendedString(text))
+
+    root = shapes.NewShape()
+    name(root, model.name)
+    objects: dict[str, Any] = {}
+    surf = XCAFDoc_ColorType.XCAFDoc_ColorSurf
+    curv = XCAFDoc_ColorType.XCAFDoc_ColorCurv
+    gen = XCAFDoc_ColorType.XCAFDoc_ColorGen
+    for part in model.parts:
+        if not part.shapes:
+            continue
+        label = shapes.AddShape(_part_compound(part, keep_internal), False, False)
+        name(label, part.name)
+        parent = root
+        if part.object is not None:
+            if part.object not in objects:
+                ob = shapes.NewShape()
+                name(ob, part.object)
+                objects[part.object] = ob
+                comp = shapes.AddComponent(root, ob, TopLoc_Location())
+                name(comp, part.object)
+            parent = objects[part.object]
+        comp = shapes.AddComponent(parent, label, TopLoc_Location())
+        name(comp, part.name)
+        mat = part.material
+        if mat is not None:
+            if mat in colours:
+                c = _colour(colours[mat])
+                ctool.SetColor(label, c, gen)
+                ctool.SetColor(label, c, surf)
+                ctool.SetColor(label, c, curv)
+            continue
+        for shape, m in list(zip(part.shapes, part.materials, strict=True)) + part.face_materials:
+            if m is None or m not in colours:
+                continue
+            sub = shapes.AddSubShape(label, shape)
+            if sub.IsNull():
+                continue
+            c = _colour(colours[m])
+            ctool.SetColor(sub, c, surf)
+            ctool.SetColor(sub, c, curv)
+    shapes.UpdateAssemblies()
+    return doc
+
+
+def close_xcaf(doc: Any) -> None:
+    """Close an XCAF document of :func:`make_xcaf` in the process-wide application
+    (else every export leaves one open: a leak in long-lived workers)."""
+    from OCP.XCAFApp import XCAFApp_Application
+
+    app = XCAFApp_Application.GetApplication_s()
+    try:
+        if doc.IsOpened():
+            app.Close(doc)
+    except Exception:  # noqa: BLE001 - closing never hides the export's own outcome
+        pass
+

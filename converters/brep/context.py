@@ -72,6 +72,8 @@ class BuildContext:
     _c2d: dict[int, tuple[Any, Any]] = field(default_factory=dict)
     _c2d_failed: dict[int, str] = field(default_factory=dict)
     _surf: dict[int, SurfaceGeom | None] = field(default_factory=dict)
+    #: surfaces cut at their discontinuities into several faces (sewn together)
+    split: set[int] = field(default_factory=set)
 
     def __post_init__(self) -> None:
         self.path = self.doc.path or "<string>"

@@ -3,11 +3,15 @@ ShapeFix where it can), with the ``scrv`` and ``sp`` of the surface embedded."""
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
-from wfbridge.diagnostics import Code, ConversionError, make_error
+import numpy as np
+
+from wfbridge.diagnostics import Code, ConversionError, FreeformError, make_error
 
 from .context import BuildContext, LoopError, SurfaceGeom
+from .jumps import split_surface, surface_jumps
 from .kernel import (
     at,
     check_shape,
@@ -19,18 +23,27 @@ from .kernel import (
     ocp,
     plain,
     reemit,
+    surface_to_occ,
 )
-from .loops import loop_pieces, loop_wire, pieces_wire
+from .loops import _split_pieces, loop_pieces, loop_wire, pieces_wire
 from .results import FaceRecord
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop, Surface
 
-__all__ = ["region_face", "surface_faces"]
+__all__ = ["region_face", "split_surface_faces", "surface_faces"]
 
 
 def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
-    """The faces of surface ``index`` (one per trimming region) into ``ctx.faces``."""
+    """The faces of surface ``index`` (one per trimming region) into ``ctx.faces``; a
+    surface with discontinuities goes to :func:`split_surface_faces`."""
+    try:
+        ns = el.to_nurbs()
+    except FreeformError:
+        ns = None                      # ctx.surface_geom reports it
+    if ns is not None and any(surface_jumps(ns, ctx.tol)):
+        split_surface_faces(ctx, index, el, ns)
+        return
     rec = ctx.surface_geom(index)
     if rec is None:
         return
@@ -55,6 +68,69 @@ def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
     for (_, r), face, sc, sp in zip(built, faces, n_sc, n_sp, strict=True):
         ctx.faces.append(FaceRecord(face, index, r, el.location, max_tolerance(face), part,
                                     el.state.material, sc, sp))
+
+
+def split_surface_faces(ctx: BuildContext, index: int, el: Surface, ns: Any) -> None:
+    """A surface whose segments do not join: one exact B-spline piece per cell between
+    the jumps (a located BREP_DISCONTINUOUS warning names them), a face per cell for an
+    untrimmed region, the trimmed face on the one cell that holds all of a region's
+    loops (a region whose loops cross a jump is an error: not split yet). The faces of
+    the cells are sewn where they meet (``ctx.split``)."""
+    what = f"surf {index + 1}"
+    where = at(el.location, what)
+    ju, jv = surface_jumps(ns, ctx.tol)
+    names = [f"u={t:.17g}" for t in ju] + [f"v={t:.17g}" for t in jv]
+    cells = []
+    try:
+        for box, piece in split_surface(ns, ctx.tol):
+            geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ, piece,
+                               ctx.tol)
+            poles = np.asarray(piece.poles).reshape(-1, 3)
+            size = max(float(np.linalg.norm(np.ptp(poles, axis=0))), ctx.tol.brep_tiny)
+            cells.append((box, SurfaceGeom(piece, geom, size, where)))
+    except (FreeformError, ConversionError) as exc:
+        ctx.report.error(Code.BREP_SURFACE_FAILED,
+                         f"{what} cannot become B-spline surfaces: {plain(exc)}", el.location)
+        return
+    ctx.report.warning(Code.BREP_DISCONTINUOUS,
+                       f"{what}: discontinuous at {', '.join(names)}; written as "
+                       f"{len(cells)} exact faces, sewn where they meet", el.location)
+    if el.special_curves or len(el.special_points):
+        ctx.report.warning(Code.BREP_DISCONTINUOUS,
+                           f"{what}: special curves and points of a discontinuous surface "
+                           "are not embedded; skipped", el.location)
+    part = ctx.part_for(el.state)
+    for r, (outer, holes) in enumerate(el.regions()):
+        targets = cells if outer is None and not holes else \
+            _cell_of(ctx, index, cells, [outer, *holes] if outer else holes)
+        if not targets:
+            ctx.report.error(Code.BREP_TRIM_FAILED,
+                             f"{what} region {r + 1}: its trim loops cross the "
+                             f"discontinuity at {', '.join(names)}; splitting trims along a "
+                             "jump is not supported; region skipped", el.location)
+            continue
+        for _, rec in targets:
+            face = region_face(ctx, index, el, rec, r, outer, holes)
+            if face is not None:
+                ctx.faces.append(FaceRecord(face, index, r, el.location, max_tolerance(face),
+                                            part, el.state.material))
+    ctx.split.add(index)
+
+
+def _cell_of(ctx: BuildContext, index: int, cells: list[Any], loops: list[Loop]
+             ) -> list[Any]:
+    """[the cell whose box holds every sample of ``loops``], or []."""
+    try:
+        uv = np.concatenate([p.uv for loop in loops for p in _split_pieces(ctx, index, loop)])
+    except (LoopError, ConversionError, FreeformError):
+        return cells[:1]               # region_face reports the loop's own problem
+    for box, rec in cells:
+        s0, s1, t0, t1 = box
+        eps = ctx.tol.closure * max(math.hypot(s1 - s0, t1 - t0), ctx.tol.brep_tiny)
+        if np.all((uv[:, 0] >= s0 - eps) & (uv[:, 0] <= s1 + eps)
+                  & (uv[:, 1] >= t0 - eps) & (uv[:, 1] <= t1 + eps)):
+            return [(box, rec)]
+    return []
 
 
 def _region_wires(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, what: str,

@@ -56,7 +56,7 @@ def sew_freeform(ctx: BuildContext) -> None:
     for recs in _clusters(ctx).values():
         members = {r.surface for r in recs}
         part = ctx.parts[recs[0].part]
-        if len(members) == 1:
+        if len(members) == 1 and (len(recs) < 2 or recs[0].surface not in ctx.split):
             # one surface (maybe several trimming regions): nothing to sew
             for r in recs:
                 part.add(r.face, r.material)

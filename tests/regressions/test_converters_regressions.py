@@ -347,7 +347,9 @@ def test_export_write_failure_still_prints_element_diagnostics(tmp_path, capsys)
     rc = main(["export", str(src), str(tmp_path / "missing-dir" / "a.step")])
     err = capsys.readouterr().err
     assert rc == 1
-    assert "BREP_WRITE_FAILED" in err
+    # issue 11: with its only region skipped the file has no geometry: BREP_EMPTY,
+    # raised before any writer runs, and the element diagnostics are still printed
+    assert "BREP_EMPTY" in err
     assert "BREP_TRIM_FAILED" in err, err
 
 
@@ -499,6 +501,7 @@ def test_export_leaves_no_xcaf_document_open(tmp_path):
     before = app.NbDocuments()
     step.export(SPEC / "cube-materials.obj", tmp_path / "a.step")
     step.export(SPEC / "cube-materials.obj", tmp_path / "a.iges")
-    with pytest.raises(wfbridge.diagnostics.ConversionError):
+    # issue 11: outputs go through wfbridge.atomic, a missing folder is FILE_UNWRITABLE
+    with pytest.raises(wfbridge.diagnostics.WfbridgeError):
         step.export(SPEC / "cube-materials.obj", tmp_path / "nodir" / "a.step")
     assert app.NbDocuments() == before

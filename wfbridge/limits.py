@@ -52,6 +52,9 @@ class Limits:
             evaluates at once (distance tests take half as many point-segment pairs).
         clean_state_passes: passes that give faces added by a clean-up step the state of
             a neighbouring face.
+        brep_pcurve_refine: knots inserted (exactly) into every span of a trim edge's
+            p-curve, so that fixed-order area integrations (``BRepGProp`` without a
+            tolerance: FreeCAD, build123d, cadquery) have enough intervals.
     """
 
     # -- core: reader, call, audit
@@ -90,6 +93,9 @@ class Limits:
     brep_curve3d_max_segments: int = 200
 
     # -- command line and batch (wfbridge.cli, converters.batch)
+
+    # -- B-rep exchange, issue 11 (converters.brep)
+    brep_pcurve_refine: int = 3
 
 
 DEFAULT_LIMITS = Limits()

@@ -87,6 +87,10 @@ class Tolerance:
         brep_iges_resolution: the resolution of an IGES file is at least
             ``brep_iges_resolution * max(1, model size)`` (and at least the greatest edge
             or vertex tolerance).
+        brep_weight_ratio: a rational p-curve or edge curve whose end weights differ by
+            more than this (relative) is re-parametrised to end weights 1 (exact Moebius).
+        brep_corner: a C0 knot of a trim p-curve or a ``curv`` is a corner (an edge ends
+            there) when 1 - cos of the angle between its one-sided tangents exceeds this.
     """
 
     # -- core: reader, audit
@@ -131,6 +135,8 @@ class Tolerance:
 
     # -- B-rep exchange, issue 11 (converters.brep, converters.step)
     brep_iges_resolution: float = 1e-7
+    brep_weight_ratio: float = 1e-12
+    brep_corner: float = 1e-9
 
 
 DEFAULT = Tolerance()

@@ -11,6 +11,7 @@ from wfbridge.diagnostics import Code, ConversionError, FreeformError
 from .context import BuildContext
 from .jumps import jump_gaps, split_curve
 from .kernel import at, curve_to_occ, kernel_call, ocp, plain, reemit
+from .reparam import corner_params, normalise_end_weights
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Curve
@@ -78,7 +79,8 @@ def space_curve(ctx: BuildContext, idx: int, el: Curve) -> None:
 def _piece_edges(ctx: BuildContext, what: str, where: Any, el: Curve, pieces: list[Any],
                  geoms: list[Any], sps: list[float], gaps: list[tuple[float, float]],
                  join: float) -> list[list[Any]] | None:
-    """The edges of every piece (split at the special points inside it); consecutive
+    """The edges of every piece (split at the special points and the C0 corners inside
+    it; a rational piece's edges each with their own curve, end weights 1); consecutive
     pieces whose ends meet within ``join`` share their vertex. None after an error."""
     k = ocp()
     b = k.BRep_Builder()
@@ -86,7 +88,8 @@ def _piece_edges(ctx: BuildContext, what: str, where: Any, el: Curve, pieces: li
     prev_end: Any = None
     for i, (piece, geom) in enumerate(zip(pieces, geoms, strict=True)):
         a, c = float(piece.range[0]), float(piece.range[1])
-        cuts = [a, *[s for s in sps if a < s < c], c]
+        inner = sorted({*[s for s in sps if a < s < c], *corner_params(piece, ctx.tol)})
+        cuts = [a, *inner, c]
         verts = []
         for j, t in enumerate(cuts):
             if j == 0 and prev_end is not None and gaps[i - 1][1] <= join:
@@ -103,10 +106,16 @@ def _piece_edges(ctx: BuildContext, what: str, where: Any, el: Curve, pieces: li
         edges = []
         for j in range(len(cuts) - 1):
             try:
+                g = geom
+                if piece.rational:     # own curve with end weights 1 (see .reparam)
+                    sub = normalise_end_weights(piece.restrict(cuts[j], cuts[j + 1], ctx.tol),
+                                                ctx.tol)
+                    g = kernel_call(f"{what}: Geom_BSplineCurve", where, curve_to_occ, sub,
+                                    ctx.tol, code=Code.BREP_CURVE_FAILED)
                 me = kernel_call(f"{what}: edge", where, k.BRepBuilderAPI_MakeEdge,
-                                 geom, verts[j], verts[j + 1], cuts[j], cuts[j + 1],
+                                 g, verts[j], verts[j + 1], cuts[j], cuts[j + 1],
                                  code=Code.BREP_CURVE_FAILED)
-            except ConversionError as exc:
+            except (ConversionError, FreeformError) as exc:
                 reemit(ctx.report, exc, Code.BREP_CURVE_FAILED, el.location)
                 return None
             if not me.IsDone():

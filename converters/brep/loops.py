@@ -13,6 +13,7 @@ from wfbridge.geometry import signed_area
 
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
 from .kernel import curve_to_occ, ocp, plain, xyz
+from .reparam import corner_params, normalise_end_weights, refine_knots
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
@@ -21,8 +22,9 @@ __all__ = ["loop_pieces", "loop_wire", "piece_edge", "pieces_wire"]
 
 
 def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
-    """The loop's pieces clamped to their curves' ranges and split at special points
-    and ``con`` ends; empty pieces are skipped with a warning."""
+    """The loop's pieces clamped to their curves' ranges and split at special points,
+    ``con`` ends and C0 corners (knots of multiplicity >= degree); empty pieces are
+    skipped with a warning."""
     tol = ctx.tol
     pieces: list[TrimPiece] = []
     for p in loop.pieces:
@@ -42,7 +44,8 @@ def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
                                f"empty piece {p.u0:g} {p.u1:g} of curv2 {p.curve + 1} "
                                "skipped", loop.location)
             continue
-        splits = ctx.curve2d_special_params(p.curve) + ctx.con_splits.get((index, p.curve), [])
+        splits = (ctx.curve2d_special_params(p.curve) + ctx.con_splits.get((index, p.curve), [])
+                  + corner_params(nc, tol))
         margin = tol.brep_parameter * span
         inner = sorted({s for s in splits if min(a, b) + margin < s < max(a, b) - margin},
                        reverse=a > b)
@@ -167,19 +170,24 @@ def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], cl
 
 def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
                v_end: Any) -> Any:
-    """The edge of one piece, its p-curve the curv2 restricted to the piece."""
+    """The edge of one piece, its p-curve the curv2 restricted to the piece (rational:
+    with end weights 1, see :mod:`.reparam`; the ends keep their parameters), refined by
+    ``limits.brep_pcurve_refine`` exact knot insertions per span."""
     k = ocp()
     lo, hi = min(p.a, p.b), max(p.a, p.b)
     c_lo, c_hi = p.nc.range
     _, full = ctx.curve2d(p.curve)
     eps = ctx.tol.brep_parameter_exact * max(1.0, abs(c_lo), abs(c_hi))
-    if abs(lo - c_lo) <= eps and abs(hi - c_hi) <= eps:
-        pc = full
-    else:
-        try:
-            pc = curve_to_occ(p.nc.restrict(lo, hi), ctx.tol, dim=2)
-        except FreeformError as exc:
-            raise LoopError(f"piece {p.a:g} {p.b:g} of curv2 {p.curve + 1}: {exc}") from exc
+    whole = abs(lo - c_lo) <= eps and abs(hi - c_hi) <= eps
+    try:
+        nc = p.nc if whole else p.nc.restrict(lo, hi, ctx.tol)
+        normal = normalise_end_weights(nc, ctx.tol)
+        refine = ctx.limits.brep_pcurve_refine
+        pc = full if whole and normal is nc and not refine else \
+            curve_to_occ(normal, ctx.tol, dim=2)
+    except FreeformError as exc:
+        raise LoopError(f"piece {p.a:g} {p.b:g} of curv2 {p.curve + 1}: {exc}") from exc
+    refine_knots(pc, refine, ctx.tol)
     forward = p.a < p.b
     v1, v2 = (v_start, v_end) if forward else (v_end, v_start)
     me = k.BRepBuilderAPI_MakeEdge(pc, rec.geom, v1, v2, lo, hi)

@@ -219,10 +219,11 @@ def test_special_curve_and_points_are_internal():
     p = K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(verts[0]))
     ref = doc.surfaces[0].evaluate([0.2], [0.95])[0]
     assert np.linalg.norm(ref - [p.X(), p.Y(), p.Z()]) < 1e-12
-    # the special points 0.7 and 1.1 of the trim curve split its edge: 3 edges
+    # the special points 0.7 and 1.1 of the trim curve split its edge, and so does its
+    # corner at the C0 knot 1 (issue 11: no corner inside an edge): 4 edges
     bounding = [e for e in brep.explore(rec.face, K.TopAbs_EDGE)
                 if e.Orientation() != K.TopAbs_INTERNAL]
-    assert len(bounding) == 3
+    assert len(bounding) == 4
     # the curv's special point 0.5 splits it into two edges meeting at C(0.5)
     (wire,) = [s for p in model.parts for s in p.shapes if s.ShapeType() == K.TopAbs_WIRE]
     assert brep.count_shapes(wire, K.TopAbs_EDGE) == 2

@@ -111,11 +111,45 @@ def test_discontinuous_curve_is_split_into_exact_edges(case, tmp_path):
         a, b = parm[i], parm[i + 1]
         assert BRep_Tool.Range_s(e) == pytest.approx((a, b))
         ts = np.linspace(a, b, 9)[:-1]
-        ref = ref_curve(spec, pts, w, ts)
-        assert np.abs(_edge_points(e, ts) - ref).max() < 1e-9 * size
+        got = _edge_points(e, ts)
+        if rational:    # end weights made 1: same points, parameter remapped inside
+            assert _distance_to_curve(got, spec, pts, w, a, b) < 1e-9 * size
+        else:
+            assert np.abs(got - ref_curve(spec, pts, w, ts)).max() < 1e-9 * size
+        assert np.abs(got[0] - ref_curve(spec, pts, w, [a])[0]).max() < 1e-9 * size
         # the piece ends at its one-sided (left) limit, not at the next segment's start
         left = ref_curve(spec, pts, w, [b - 1e-9 * (b - a)])
         assert np.abs(_edge_points(e, [b]) - left).max() < 1e-6 * size
+
+
+def _distance_to_curve(points, spec, pts, w, a, b) -> float:
+    """Largest distance of ``points`` to the reference curve on [a, b]: each projected by
+    a root of (C(t) - q) . C'(t) (C' by central differences) near its closest sample."""
+    from scipy.optimize import brentq
+
+    def c(t):
+        return ref_curve(spec, pts, w, [t])[0]
+
+    h = 1e-6 * (b - a)
+
+    def g(t, q):
+        return float((c(t) - q) @ (c(t + h) - c(t - h)))
+
+    worst = 0.0
+    grid = np.linspace(a, b, 401)
+    dense = ref_curve(spec, pts, w, grid)
+    for q in points:
+        i = int(np.argmin(np.linalg.norm(dense - q, axis=1)))
+        if np.linalg.norm(dense[i] - q) == 0.0:
+            continue
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+        if g(lo, q) * g(hi, q) > 0:      # the foot is an end of [a, b]
+            d = float(np.linalg.norm(dense[i] - q))
+        else:
+            t = brentq(g, lo, hi, args=(q,), xtol=1e-15)
+            d = float(np.linalg.norm(c(t) - q))
+        worst = max(worst, d)
+    return worst
 
 
 def test_rational_segments_meeting_in_space_only_become_one_wire():

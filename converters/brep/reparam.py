@@ -1,0 +1,102 @@
+"""Exact re-parametrisations of trim p-curves and edge curves for the clients' fixed-order
+integration: the C0 corners where an edge must end, and a Moebius (linear rational)
+re-parametrisation that makes the end weights of a rational piece 1.
+
+For a clamped NURBS of degree p on [a, b] and the map u = f(s) that fixes a and b,
+with t = (s - a) / (b - a), x = (u - a) / (b - a) and x = lam t / (1 - t + lam t),
+the same curve in s has the knots s_j = f^-1(u_j) and the weights
+w_i * prod_{j=i+1..i+p} D(s_j), D(s) = 1 - t + lam t (D(a) = 1, D(b) = lam).
+lam = (w_0 / w_n) ** (1 / p) gives equal end weights; dividing by w_0 makes them 1.
+The end parameters do not move, so the vertices, the ``sp`` and ``con`` split points
+(always edge ends) and the face's parameters are unchanged; only the parameter inside
+one edge is remapped, consistently for its p-curve and its 3D curve (built from it)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from wfbridge.freeform.knots import merge_knots
+from wfbridge.nurbs import NurbsCurve
+from wfbridge.tolerance import DEFAULT, Tolerance
+
+__all__ = ["corner_params", "normalise_end_weights", "refine_knots"]
+
+
+def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> list[float]:
+    """Interior knots inside the curve's range where it has a corner: multiplicity above
+    the degree (a jump), or equal to it (the curve passes through pole P[j-1], j the
+    knot's first index) with one-sided tangents P[j-1] - P[j-2] and P[j] - P[j-1] whose
+    directions differ by more than ``tol.brep_corner`` (1 - cos of the angle; a
+    zero-length leg counts as a corner). A C0 knot where the curve is smooth (G1, as
+    the spec's bezier curve with collinear poles) is not a corner."""
+    u0, u1 = nc.range
+    lo, hi = min(u0, u1), max(u0, u1)
+    knots = np.asarray(nc.knots, dtype=np.float64)
+    kn, mult = merge_knots(knots, tol.knot)
+    eps = tol.brep_parameter * max(1.0, abs(lo), abs(hi))
+    p = int(nc.degree)
+    poles = np.asarray(nc.poles, dtype=np.float64)
+    out = []
+    for k, m in zip(kn, mult, strict=True):
+        if m < p or not lo + eps < k < hi - eps:
+            continue
+        j = int(np.argmin(np.abs(knots - k)))
+        while j > 0 and abs(knots[j - 1] - k) <= eps:
+            j -= 1
+        if m > p or j < 2 or j >= len(poles):
+            out.append(float(k))
+            continue
+        a = poles[j - 1] - poles[j - 2]
+        b = poles[j] - poles[j - 1]
+        na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+        if na <= tol.brep_tiny or nb <= tol.brep_tiny or \
+                1.0 - float(a @ b) / (na * nb) > tol.brep_corner:
+            out.append(float(k))
+    return out
+
+
+def normalise_end_weights(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> NurbsCurve:
+    """The same rational curve with end weights 1 (the Moebius re-parametrisation of the
+    module docstring) on the same range; ``nc`` itself when it is not rational, its end
+    weights are already equal within ``tol.brep_weight_ratio``, or it is not clamped."""
+    if nc.weights is None:
+        return nc
+    p = int(nc.degree)
+    w = np.asarray(nc.weights, dtype=np.float64)
+    kn = np.asarray(nc.knots, dtype=np.float64)
+    a, b = float(kn[p]), float(kn[-p - 1])
+    clamped = np.all(kn[:p + 1] == a) and np.all(kn[-p - 1:] == b) and b > a
+    if not clamped or p < 1:
+        return nc
+    ratio = w[0] / w[-1]
+    if abs(ratio - 1.0) <= tol.brep_weight_ratio:
+        if w[0] == 1.0:
+            return nc
+        return NurbsCurve(p, kn.copy(), np.asarray(nc.poles), w / w[0], nc.range)
+    lam = ratio ** (1.0 / p)
+    x = (kn - a) / (b - a)
+    t = x / (lam - lam * x + x)
+    s = a + t * (b - a)
+    s[:p + 1], s[-p - 1:] = a, b
+    d = 1.0 - t + lam * t
+    n = len(w)
+    logw = np.log(w) + np.array([np.sum(np.log(d[i + 1:i + p + 1])) for i in range(n)])
+    neww = np.exp(logw - logw[0])
+    neww[0], neww[-1] = 1.0, 1.0
+    return NurbsCurve(p, s, np.asarray(nc.poles), neww, nc.range)
+
+
+def refine_knots(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
+    """Insert ``per_span`` evenly spaced knots into every knot span of an OCCT B-spline
+    curve (2D or 3D), in place. Knot insertion is exact (the curve does not change); it
+    gives the clients' fixed-order integration (``BRepGProp`` without a tolerance: FreeCAD,
+    build123d, cadquery) more intervals: the area of the spec's trimmed NURB goes from
+    -6.4% to within 3e-6 with 3 knots per span."""
+    if per_span <= 0:
+        return
+    knots = [geom.Knot(i) for i in range(1, geom.NbKnots() + 1)]
+    for a, b in zip(knots[:-1], knots[1:], strict=True):
+        for t in np.linspace(a, b, per_span + 2)[1:-1]:
+            geom.InsertKnot(float(t), 1, tol.knot * max(1.0, abs(a), abs(b)))

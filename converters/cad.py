@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 from wfbridge.diagnostics import Report, require
 
 from .brep import BrepModel, Part, build, compound_of
+from .brep.kernel import shape_key
 from .mtl import material_colours
 from .step import ExportSummary, export
 
@@ -75,6 +76,18 @@ def to_build123d(doc: Document, *, report: Report | None = None, polygons: bool 
 
     def part_node(part: Part) -> Any:
         mat = part.material
+        named = _named_faces(part)
+        if named:   # build123d keeps no per-face label: one child per group, its faces
+            groups: dict[str, list[Any]] = {}
+            gmat: dict[str, set[str | None]] = {}
+            for face, name, m in named:
+                groups.setdefault(name, []).append(face)
+                gmat.setdefault(name, set()).add(m)
+            kids = [b3d.Compound(compound_of(faces), label=name,
+                                 color=colour(next(iter(gmat[name])) if len(gmat[name]) == 1
+                                              else None))
+                     for name, faces in groups.items()]
+            return b3d.Compound(label=part.name, children=kids)
         if mat is not None or len(part.shapes) == 1:
             return b3d.Compound(part.compound(), label=part.name,
                                 color=colour(mat if mat is not None else part.materials[0]))
@@ -106,6 +119,20 @@ def to_build123d(doc: Document, *, report: Report | None = None, polygons: bool 
     if not top:
         return b3d.Compound(label=model.name)
     return b3d.Compound(label=model.name, children=top)
+
+
+def _named_faces(part: Part) -> list[tuple[Any, str, str | None]]:
+    """(face, group names, material) of a polygon part whose faces carry group names
+    other than the part's own (the polygons of an object sewn together); [] otherwise."""
+    names = {n for _, n in part.face_names}
+    if not names or names == {part.name}:
+        return []
+    mats = {shape_key(f): m for f, m in part.face_materials}
+    default = part.material
+    out = []
+    for face, name in part.face_names:
+        out.append((face, name, mats.get(shape_key(face), default)))
+    return out
 
 
 def _single(shape: Any) -> Any:
@@ -156,8 +183,11 @@ def to_cadquery(doc: Document, *, report: Report | None = None, polygons: bool =
             parent = objects[part.object]
         mat = part.material
         if mat is not None or len(part.shapes) == 1:
-            parent.add(cq.Shape.cast(part.compound()), name=unique(part.name),
+            pname = unique(part.name)
+            parent.add(cq.Shape.cast(part.compound()), name=pname,
                        color=colour(mat if mat is not None else part.materials[0]))
+            for face, fname, m in _named_faces(part):   # face names and colours
+                parent[pname].addSubshape(cq.Shape.cast(face), name=fname, color=colour(m))
         else:
             sub = cq.Assembly(name=unique(part.name))
             for i, (shape, m) in enumerate(zip(part.shapes, part.materials, strict=True)):

@@ -237,6 +237,7 @@ def write_step(xcaf: Any, path: str, *, schema: str = "AP214", units: str = "mm"
         "write.step.unit": unit,
         "write.surfacecurve.mode": 1,     # write p-curves
         "write.precision.mode": 1,        # uncertainty = the greatest tolerance
+        "write.stepcaf.subshapes.name": 1,    # face names (groups of sewn polygons)
     }
     status = _write_xcaf("STEP", xcaf, path, settings,
                          lambda session: STEPCAFControl_Writer(session, False),

@@ -3,6 +3,7 @@ the conversions cached across them (curv2 and surf to OCCT geometry)."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -80,6 +81,8 @@ class BuildContext:
         pts = self.doc.v[:, :3] if len(self.doc.v) else np.zeros((0, 3))
         finite = pts[np.all(np.isfinite(pts), axis=1)]
         self.model_size = float(np.linalg.norm(np.ptp(finite, axis=0))) if len(finite) else 1.0
+        base = os.path.splitext(os.path.basename(self.doc.path))[0] if self.doc.path else ""
+        self.name = base or "wfbridge"
 
     # -- helpers ---------------------------------------------------------------------
     def guard(self, what: str, location: Location, code: Code, fn: Callable[..., Any],
@@ -110,6 +113,24 @@ class BuildContext:
             idx = len(self.parts)
             self.parts.append(Part(" ".join(groups), state.object, groups))
             self._part_index[key] = idx
+        return idx
+
+    def polygon_part_for(self, state: State) -> int:
+        """The part of the polygon faces of ``state``'s object (the whole file without
+        ``o``), named by the object, else ``polygons`` (not the file's name: a part named
+        as the root is taken for an extra root by ``cadquery.Assembly.importStep`` and
+        dropped); its groups are every group seen."""
+        key = ("\0polygons", state.object)
+        idx = self._part_index.get(key)
+        if idx is None:
+            name = state.object if state.object is not None else "polygons"
+            idx = len(self.parts)
+            self.parts.append(Part(name, state.object, ()))
+            self._part_index[key] = idx
+        part = self.parts[idx]
+        new = tuple(g for g in state.groups if g not in part.groups)
+        if new:
+            part.groups = part.groups + new
         return idx
 
     def register_con_splits(self, c: Any) -> None:

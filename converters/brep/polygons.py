@@ -1,4 +1,5 @@
-"""Polygons: ``f`` to planar faces sewn per part (non-planar ones triangulated with
+"""Polygons: ``f`` to planar faces sewn per object (``o``, else the whole file; group
+names and materials kept per face) (non-planar ones triangulated with
 :func:`wfbridge.geometry.triangulate_polygon`, as the mesh path does), ``l`` to polyline
 wires, ``p`` to vertices."""
 
@@ -12,7 +13,7 @@ from wfbridge.diagnostics import NOWHERE, Code, ConversionError, Location
 from wfbridge.geometry import newell_normal, triangulate_polygon
 
 from .context import BuildContext
-from .kernel import check_shape, is_kernel_error, kernel_call, ocp, plain, shape_key
+from .kernel import check_shape, explore, is_kernel_error, kernel_call, ocp, plain, shape_key
 from .sewing import sew_faces, shells_to_part
 
 __all__ = ["polygon_elements", "polygon_faces", "polyline", "sew_polygons"]
@@ -22,7 +23,7 @@ def polygon_elements(ctx: BuildContext) -> None:
     """Every ``f``, ``l`` and ``p`` of the document into its part."""
     doc = ctx.doc
     v = doc.v[:, :3]
-    by_part: dict[int, list[tuple[Any, str | None]]] = {}
+    by_part: dict[int, list[tuple[Any, str | None, str]]] = {}
     faces = doc.faces
     for e in range(len(faces)):
         state = doc.states[int(faces.state[e])]
@@ -35,12 +36,16 @@ def polygon_elements(ctx: BuildContext) -> None:
             ctx.report.error(Code.BREP_FACE_INVALID, f"f: {type(exc).__name__}: {exc}; skipped",
                              loc)
             continue
+        group = " ".join(state.groups) or "default"
         for face in made:
-            by_part.setdefault(ctx.part_for(state), []).append((face, state.material))
+            by_part.setdefault(ctx.polygon_part_for(state), []).append(
+                (face, state.material, group))
     for pi, items in by_part.items():
         part = ctx.parts[pi]
         if len(items) == 1:
-            part.add(*items[0])
+            face, material, group = items[0]
+            part.add(face, material)
+            part.face_names.append((face, group))
             continue
         sew_polygons(ctx, pi, items, ctx.sew_tolerance_or())
     lines = doc.lines
@@ -61,21 +66,30 @@ def polygon_elements(ctx: BuildContext) -> None:
             part.add(vert, state.material)
 
 
-def sew_polygons(ctx: BuildContext, part_index: int, items: list[tuple[Any, str | None]],
-                 tol: float) -> None:
-    """Sew the planar faces of one part (closed shells become solids)."""
+def sew_polygons(ctx: BuildContext, part_index: int,
+                 items: list[tuple[Any, str | None, str]], tol: float) -> None:
+    """Sew the planar faces of one object (closed shells become solids); each face
+    keeps its material and its group names (``part.face_names``)."""
     k = ocp()
     part = ctx.parts[part_index]
-    faces = [f for f, _ in items]
-    sew = sew_faces(ctx, part, faces, [m for _, m in items], tol, NOWHERE,
+    faces = [f for f, _, _ in items]
+    sew = sew_faces(ctx, part, faces, [m for _, m, _ in items], tol, NOWHERE,
                     what="polygon sewing", prefix=f"part {part.label}: ")
     if sew is None:
+        part.face_names.extend((f, g) for f, _, g in items)
         return
-    mats = {}
-    for f, m in items:
+    mats: dict[int, str | None] = {}
+    names: dict[int, str] = {}
+    for f, m, g in items:
         new = k.TopoDS.Face_s(sew.Modified(f)) if sew.IsModified(f) else f
         mats[shape_key(new)] = m
-    shells_to_part(ctx, part, sew.SewedShape(), lambda f: mats.get(shape_key(f)), tol, NOWHERE)
+        names[shape_key(new)] = g
+    result = sew.SewedShape()
+    shells_to_part(ctx, part, result, lambda f: mats.get(shape_key(f)), tol, NOWHERE)
+    for f in explore(result, k.TopAbs_FACE):
+        group = names.get(shape_key(f))
+        if group is not None:
+            part.face_names.append((k.TopoDS.Face_s(f), group))
 
 
 def _distinct_corners(ctx: BuildContext, pts: np.ndarray) -> np.ndarray:

@@ -41,7 +41,9 @@ class FaceRecord:
 
 @dataclass
 class Part:
-    """A named part: every element of one ``o`` object and ``g`` group set.
+    """A named part: every free-form element, line and point of one ``o`` object and
+    ``g`` group set; the polygon faces of one object (``o``, else the whole file) sewn
+    together, named by the object (else the file), their groups as face names.
 
     Attributes:
         name: the group names joined by a space (``default`` when none).
@@ -51,6 +53,8 @@ class Part:
         materials: the material of each top-level shape (None when mixed or none).
         face_materials: (face, material) for faces inside shells and solids whose
             material differs within the shape (colours go on those sub-shapes).
+        face_names: (face, group names) of the polygon faces of a part sewn per
+            object (names of those sub-shapes).
     """
 
     name: str
@@ -59,6 +63,7 @@ class Part:
     shapes: list[Any] = field(default_factory=list)
     materials: list[str | None] = field(default_factory=list)
     face_materials: list[tuple[Any, str | None]] = field(default_factory=list)
+    face_names: list[tuple[Any, str]] = field(default_factory=list)
 
     @property
     def label(self) -> str:

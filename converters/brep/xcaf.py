@@ -3,10 +3,10 @@ the build123d and cadquery bridges (names, colours, the length unit)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
-from .kernel import explore, ocp
+from .kernel import explore, ocp, shape_key
 from .results import BrepModel, Part
 
 __all__ = ["UNITS", "close_xcaf", "make_xcaf"]
@@ -61,9 +61,12 @@ def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]
     Structure: a root assembly named after the document; under it one
     assembly per ``o`` object (named by it) holding that object's parts; parts
     of elements before any ``o`` hang from the root. Each part is a compound
-    named by its group names. A part whose shapes share one material gets that
-    colour; otherwise each shape (or face of a sewn shell) is coloured as a
-    sub-shape.
+    named by its group names; the polygon faces of an object (of the file without
+    ``o``) are one part named by it, sewn (a solid when closed), an object holding
+    only that part is that part (no assembly level). A part whose shapes share one
+    material gets that colour on the part and on its instance; otherwise each shape
+    (or face of a sewn shell) is coloured as a sub-shape. Faces of a polygon part
+    carry their group names as sub-shape names.
 
     STEP and IGES have no internal edges or vertices inside a face, and OCCT's
     writers drop them; with ``keep_internal`` (default) the special curves
@@ -79,7 +82,7 @@ def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]
     from OCP.TDocStd import TDocStd_Document
     from OCP.TopLoc import TopLoc_Location
     from OCP.XCAFApp import XCAFApp_Application
-    from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool
+    from OCP.XCAFDoc import XCAFDoc_DocumentTool
 
     _, metres = UNITS[units]
     doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
@@ -99,16 +102,16 @@ def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]
     root = shapes.NewShape()
     name(root, model.name)
     objects: dict[str, Any] = {}
-    surf = XCAFDoc_ColorType.XCAFDoc_ColorSurf
-    curv = XCAFDoc_ColorType.XCAFDoc_ColorCurv
-    gen = XCAFDoc_ColorType.XCAFDoc_ColorGen
-    for part in model.parts:
-        if not part.shapes:
-            continue
+    live = [p for p in model.parts if p.shapes]
+    per_object: dict[str | None, int] = {}
+    for part in live:
+        per_object[part.object] = per_object.get(part.object, 0) + 1
+    for part in live:
         label = shapes.AddShape(_part_compound(part, keep_internal), False, False)
         name(label, part.name)
         parent = root
-        if part.object is not None:
+        alone = per_object[part.object] == 1 and part.name == part.object
+        if part.object is not None and not alone:
             if part.object not in objects:
                 ob = shapes.NewShape()
                 name(ob, part.object)
@@ -118,25 +121,55 @@ def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]
             parent = objects[part.object]
         comp = shapes.AddComponent(parent, label, TopLoc_Location())
         name(comp, part.name)
-        mat = part.material
-        if mat is not None:
-            if mat in colours:
-                c = _colour(colours[mat])
-                ctool.SetColor(label, c, gen)
-                ctool.SetColor(label, c, surf)
-                ctool.SetColor(label, c, curv)
-            continue
-        for shape, m in list(zip(part.shapes, part.materials, strict=True)) + part.face_materials:
-            if m is None or m not in colours:
-                continue
-            sub = shapes.AddSubShape(label, shape)
-            if sub.IsNull():
-                continue
-            c = _colour(colours[m])
-            ctool.SetColor(sub, c, surf)
-            ctool.SetColor(sub, c, curv)
+        _part_colours_and_names(shapes, ctool, label, comp, part, colours, name)
     shapes.UpdateAssemblies()
     return doc
+
+
+def _part_colours_and_names(shapes: Any, ctool: Any, label: Any, comp: Any, part: Part,
+                            colours: Mapping[str, tuple[float, float, float]],
+                            name: Callable[[Any, str], None]) -> None:
+    """Colours where CAD looks: a part whose shapes share one material gets its colour
+    on the part and on its instance (``cadquery.Assembly.importStep`` reads those),
+    otherwise each shape or face its own; face names (the groups of polygon faces sewn
+    per object) on face sub-shapes."""
+    from OCP.XCAFDoc import XCAFDoc_ColorType
+
+    surf = XCAFDoc_ColorType.XCAFDoc_ColorSurf
+    curv = XCAFDoc_ColorType.XCAFDoc_ColorCurv
+    gen = XCAFDoc_ColorType.XCAFDoc_ColorGen
+    subs: dict[int, Any] = {}
+
+    def sub_of(shape: Any) -> Any:
+        key = shape_key(shape)
+        if key not in subs:
+            found = shapes.AddSubShape(label, shape)
+            subs[key] = None if found.IsNull() else found
+        return subs[key]
+
+    distinct = {n for _, n in part.face_names}
+    if len(distinct) > 1 or (distinct and distinct != {part.name}):
+        for face, text in part.face_names:
+            sub = sub_of(face)
+            if sub is not None:
+                name(sub, text)
+    mat = part.material
+    if mat is not None:
+        if mat in colours:
+            c = _colour(colours[mat])
+            for t in (gen, surf, curv):
+                ctool.SetColor(label, c, t)
+            ctool.SetColor(comp, c, surf)
+        return
+    for shape, m in list(zip(part.shapes, part.materials, strict=True)) + part.face_materials:
+        if m is None or m not in colours:
+            continue
+        sub = sub_of(shape)
+        if sub is None:
+            continue
+        c = _colour(colours[m])
+        ctool.SetColor(sub, c, surf)
+        ctool.SetColor(sub, c, curv)
 
 
 def close_xcaf(doc: Any) -> None:

@@ -326,8 +326,15 @@ def test_ear_clipping_of_a_concave_polygon():
 def test_parts_follow_objects_and_groups():
     text = ("v 0 0 0\nv 1 0 0\nv 1 1 0\no a\ng x y\nf 1 2 3\ng z\nf 1 2 3\no b\nf 3 2 1\n")
     _, model, _ = _build(text)
-    assert [(p.object, p.name) for p in model.parts] == [("a", "x y"), ("a", "z"), ("b", "z")]
-    assert [p.label for p in model.parts] == ["a/x y", "a/z", "b/z"]
+    # issue 11: polygon faces are sewn per object, groups kept as face names
+    assert [(p.object, p.name) for p in model.parts] == [("a", "a"), ("b", "b")]
+    assert [p.label for p in model.parts] == ["a/a", "b/b"]
+    assert [sorted(n for _, n in p.face_names) for p in model.parts] == [["x y", "z"], ["z"]]
+    assert model.parts[0].groups == ("x", "y", "z")
+    # free-form elements and lines keep one part per object and group set
+    text += "l 1 2\ng w\nl 2 3\n"
+    _, model, _ = _build(text)
+    assert [p.label for p in model.parts] == ["a/a", "b/b", "b/z", "b/w"]
 
 
 def test_legacy_patches_are_converted_without_touching_the_document():

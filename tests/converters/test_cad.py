@@ -7,7 +7,7 @@ import pytest
 
 import wfbridge
 from tests.helpers import SPEC
-from tests.reference.brep import occ_face_area, read_step_tree
+from tests.reference.brep import occ_face_area
 from wfbridge.converters import brep, cad
 
 b3d = pytest.importorskip("build123d")
@@ -18,10 +18,14 @@ CUBE = {"front": (1.0, 0.0, 0.0), "back": (0.0, 0.0, 1.0), "right": (0.0, 1.0, 0
 
 
 def test_to_build123d_keeps_labels_and_colours():
+    """The cube's faces are one object (sewn); build123d keeps no per-face label, so the
+    part holds one child per group (its faces), labelled and coloured."""
     doc = wfbridge.read(SPEC / "cube-materials.obj")
     part = cad.to_build123d(doc)
     assert isinstance(part, b3d.Compound) and part.label == "cube-materials"
-    got = {c.label: c.color for c in part.children}
+    (poly,) = part.children
+    assert poly.label == "polygons"
+    got = {c.label: c.color for c in poly.children}
     assert set(got) == set(CUBE)
     for name, rgb in CUBE.items():
         assert tuple(got[name])[:3] == pytest.approx(rgb, abs=1e-6)
@@ -37,25 +41,28 @@ def test_to_build123d_objects_and_mixed_materials(tmp_path):
     part = cad.to_build123d(wfbridge.read(obj))
     (body,) = part.children
     assert body.label == "body"
-    (g1,) = body.children
-    assert g1.label == "g1"
-    kids = {c.label: tuple(c.color)[:3] for c in g1.children}
-    # face (a), polyline (b), point (a): shapes in the order f, l, p
-    assert kids == {"g1:1": pytest.approx((1, 0, 0)), "g1:2": pytest.approx((0, 1, 0)),
-                    "g1:3": pytest.approx((1, 0, 0))}
+    # the face is the object's polygon part "body" (inside the object's node, with
+    # the group part g1 holding the polyline and the point)
+    kids = {c.label: c for c in body.children}
+    assert set(kids) == {"body", "g1"}
+    (faces,) = kids["body"].children          # its faces of group g1, material a
+    assert faces.label == "g1" and tuple(faces.color)[:3] == pytest.approx((1, 0, 0))
+    g1 = {c.label: tuple(c.color)[:3] for c in kids["g1"].children}
+    assert g1 == {"g1:1": pytest.approx((0, 1, 0)), "g1:2": pytest.approx((1, 0, 0))}  # l, p
 
 
 def test_to_cadquery_assembly_keeps_names_and_colours(tmp_path):
     doc = wfbridge.read(SPEC / "cube-materials.obj")
     assy = cad.to_cadquery(doc)
     assert isinstance(assy, cq.Assembly) and assy.name == "cube-materials"
-    got = {c.name: c.color.toTuple()[:3] for c in assy.children}
+    (poly,) = assy.children
+    assert poly.name == "polygons" and len(poly.obj.Solids()) == 1
+    names = sorted(poly._subshape_names.values())
+    assert names == sorted(CUBE)
+    by_name = {poly._subshape_names[f]: poly._subshape_colors[f].toTuple()[:3]
+               for f in poly._subshape_names}
     for name, rgb in CUBE.items():
-        assert got[name] == pytest.approx(rgb, abs=1e-6)
-    out = tmp_path / "cq.step"
-    assy.export(str(out))
-    names = {n for _, n, _ in read_step_tree(out)}
-    assert set(CUBE) <= names
+        assert by_name[name] == pytest.approx(rgb, abs=1e-6)
 
 
 def test_exact_trimmed_face_passes_between_the_libraries():

@@ -26,28 +26,32 @@ CUBE_COLOURS = {
 
 
 def test_names_and_colours_of_cube_materials_read_back_through_xcaf(tmp_path):
+    """Issue 11: a cube with one group per face is ONE solid (polygons sewn per object,
+    here the whole file), its groups the names of its faces, its materials their
+    colours."""
     out = tmp_path / "cube.step"
     summary = step.export(SPEC / "cube-materials.obj", out)
-    assert summary.faces == 6 and summary.parts == 6
-    tree = read_step_tree(out)
-    assert tree[0][:2] == (0, "cube-materials")
-    got = {name: col for depth, name, col in tree if depth == 1}
+    assert (summary.faces, summary.solids, summary.parts) == (6, 1, 1)
+    tree = read_step_tree(out, subshapes=True, subshape_names=True)
+    assert [t[:2] for t in tree if t[0] < 2] == [(0, "cube-materials"), (1, "polygons")]
+    got = {name: col for depth, name, col in tree if depth == 2}
     assert set(got) == set(CUBE_COLOURS)
     for name, rgb in CUBE_COLOURS.items():
         assert got[name] == pytest.approx(rgb, abs=1e-6), name
 
 
-def test_objects_become_assemblies_of_their_group_parts(tmp_path):
+def test_objects_become_parts_named_by_them_with_group_face_names(tmp_path):
     text = (
         "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\n"
         "o wheel\ng rim\nf 1 2 3 4\ng hub\nf 1 2 6 5\n"
         "o frame\ng rim\nf 4 3 2 1\n")
     doc = wfbridge.loads(text)
     out = tmp_path / "a.step"
-    step.export(doc, out)
-    tree = [(d, n) for d, n, _ in read_step_tree(out)]
-    assert tree == [(0, "wfbridge"), (1, "wheel"), (2, "rim"), (2, "hub"),
-                    (1, "frame"), (2, "rim")]
+    s = step.export(doc, out)
+    assert (s.faces, s.shells, s.parts) == (3, 1, 2)
+    tree = read_step_tree(out, subshapes=True, subshape_names=True)
+    assert [(d, n) for d, n, _ in tree] == [(0, "wfbridge"), (1, "wheel"), (2, "rim"),
+                                            (2, "hub"), (1, "frame"), (2, "rim")]
 
 
 def test_mixed_materials_in_one_part_colour_the_faces(tmp_path):
@@ -61,7 +65,7 @@ def test_mixed_materials_in_one_part_colour_the_faces(tmp_path):
     assert (summary.faces, summary.shells, summary.parts) == (2, 1, 1)
     tree = read_step_tree(out, subshapes=True)
     part = [t for t in tree if t[0] == 1]
-    assert [n for _, n, _ in part] == ["default"]
+    assert [n for _, n, _ in part] == ["polygons"]
     subs = {c for d, n, c in tree if n == "<sub>"}
     assert subs == {(1.0, 0.0, 0.0), (0.0, 0.0, 1.0)}
 
@@ -77,7 +81,8 @@ def test_missing_material_library_is_a_warning_not_a_failure(tmp_path):
     assert not report.errors
     d = next(d for d in report if d.code == Code.BREP_MATERIAL_LIBRARY)
     assert d.location.line == 2
-    names = {n for _, n, _ in read_step_tree(tmp_path / "c.step")}
+    names = {n for _, n, _ in read_step_tree(tmp_path / "c.step", subshapes=True,
+                                              subshape_names=True)}
     assert "front" in names
 
 

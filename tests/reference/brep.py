@@ -302,12 +302,14 @@ def read_brep(path):
     return shape
 
 
-def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None, tuple | None]]:
+def read_step_tree(path, subshapes: bool = False, subshape_names: bool = False
+                   ) -> list[tuple[int, str | None, tuple | None]]:
     """(depth, name, sRGB colour or None) of every label of a STEP file read with XCAF.
 
     Colours of a part found only on its faces are reported on the part. With
-    ``subshapes``, the sub-shape labels (coloured faces) are listed too, with the
-    name ``"<sub>"`` one level below their part.
+    ``subshapes``, the sub-shape labels (coloured or named faces) are listed too, one
+    level below their part, named ``"<sub>"`` or, with ``subshape_names``, by the name
+    the file gives them (``read.stepcaf.subshapes.name``, as cadquery reads).
     """
     from OCP.IFSelect import IFSelect_ReturnStatus
     from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
@@ -327,11 +329,14 @@ def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None,
     doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
     app = XCAFApp_Application.GetApplication_s()
     app.NewDocument(TCollection_ExtendedString("MDTV-XCAF"), doc)
+    from wfbridge.converters.step import interface_static
+
     reader = STEPCAFControl_Reader()
     reader.SetColorMode(True)
     reader.SetNameMode(True)
-    assert reader.ReadFile(str(path)) == IFSelect_ReturnStatus.IFSelect_RetDone
-    assert reader.Transfer(doc)
+    with interface_static({"read.stepcaf.subshapes.name": int(subshape_names)}):
+        assert reader.ReadFile(str(path)) == IFSelect_ReturnStatus.IFSelect_RetDone
+        assert reader.Transfer(doc)
     tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     types = (XCAFDoc_ColorType.XCAFDoc_ColorGen, XCAFDoc_ColorType.XCAFDoc_ColorSurf,
              XCAFDoc_ColorType.XCAFDoc_ColorCurv)
@@ -358,6 +363,9 @@ def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None,
 
     out: list = []
 
+    def sub_name(label):
+        return name(label) if subshape_names else "<sub>"
+
     def walk(label, depth):
         target = label
         if XCAFDoc_ShapeTool.IsReference_s(label):
@@ -374,7 +382,7 @@ def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None,
             subs = TDF_LabelSequence()
             XCAFDoc_ShapeTool.GetSubShapes_s(target, subs)
             for i in range(1, subs.Length() + 1):
-                out.append((depth + 1, "<sub>", colour(subs.Value(i))))
+                out.append((depth + 1, sub_name(subs.Value(i)), colour(subs.Value(i))))
 
     free = TDF_LabelSequence()
     tool.GetFreeShapes(free)

@@ -55,6 +55,7 @@ class Limits:
         brep_pcurve_refine: knots inserted (exactly) into every span of a trim edge's
             p-curve, so that fixed-order area integrations (``BRepGProp`` without a
             tolerance: FreeCAD, build123d, cadquery) have enough intervals.
+        brep_surface_refine: the same for both directions of a rational surface.
     """
 
     # -- core: reader, call, audit
@@ -96,6 +97,7 @@ class Limits:
 
     # -- B-rep exchange, issue 11 (converters.brep)
     brep_pcurve_refine: int = 3
+    brep_surface_refine: int = 3
 
 
 DEFAULT_LIMITS = Limits()

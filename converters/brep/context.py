@@ -15,6 +15,7 @@ from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import Tolerance
 
 from .kernel import at, curve2d_to_occ, is_kernel_error, kernel_call, plain, surface_to_occ
+from .reparam import refine_surface
 from .results import FaceRecord, Part
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -183,6 +184,7 @@ class BuildContext:
             ns = el.to_nurbs()
             geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ, ns,
                                self.tol)
+            refine_surface(geom, self.limits.brep_surface_refine, self.tol)
         except (FreeformError, ConversionError) as exc:
             self.report.error(Code.BREP_SURFACE_FAILED,
                               f"{what} cannot become a B-spline surface: {plain(exc)}",

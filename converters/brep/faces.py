@@ -26,6 +26,7 @@ from .kernel import (
     surface_to_occ,
 )
 from .loops import _split_pieces, loop_pieces, loop_wire, pieces_wire
+from .reparam import refine_surface
 from .results import FaceRecord
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -85,6 +86,7 @@ def split_surface_faces(ctx: BuildContext, index: int, el: Surface, ns: Any) -> 
         for box, piece in split_surface(ns, ctx.tol):
             geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ, piece,
                                ctx.tol)
+            refine_surface(geom, ctx.limits.brep_surface_refine, ctx.tol)
             poles = np.asarray(piece.poles).reshape(-1, 3)
             size = max(float(np.linalg.norm(np.ptp(poles, axis=0))), ctx.tol.brep_tiny)
             cells.append((box, SurfaceGeom(piece, geom, size, where)))

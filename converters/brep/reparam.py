@@ -21,7 +21,7 @@ from wfbridge.freeform.knots import merge_knots
 from wfbridge.nurbs import NurbsCurve
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-__all__ = ["corner_params", "normalise_end_weights", "refine_knots"]
+__all__ = ["corner_params", "normalise_end_weights", "refine_knots", "refine_surface"]
 
 
 def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> list[float]:
@@ -100,3 +100,17 @@ def refine_knots(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
     for a, b in zip(knots[:-1], knots[1:], strict=True):
         for t in np.linspace(a, b, per_span + 2)[1:-1]:
             geom.InsertKnot(float(t), 1, tol.knot * max(1.0, abs(a), abs(b)))
+
+
+def refine_surface(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
+    """:func:`refine_knots` for both directions of a ``Geom_BSplineSurface``, in place
+    (exact). A rational surface only: its fixed-order integration is what needs the
+    intervals (the spec's rational B-spline patch: -5.5e-4 without, see docs/step.md)."""
+    if per_span <= 0 or not (geom.IsURational() or geom.IsVRational()):
+        return
+    for nb, knot, insert in ((geom.NbUKnots, geom.UKnot, geom.InsertUKnot),
+                             (geom.NbVKnots, geom.VKnot, geom.InsertVKnot)):
+        knots = [knot(i) for i in range(1, nb() + 1)]
+        for a, b in zip(knots[:-1], knots[1:], strict=True):
+            for t in np.linspace(a, b, per_span + 2)[1:-1]:
+                insert(float(t), 1, tol.knot * max(1.0, abs(a), abs(b)), True)

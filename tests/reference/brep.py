@@ -302,14 +302,15 @@ def read_brep(path):
     return shape
 
 
-def read_step_tree(path, subshapes: bool = False, subshape_names: bool = False
-                   ) -> list[tuple[int, str | None, tuple | None]]:
+def read_step_tree(path, subshapes: bool = False, subshape_names: bool = False,
+                   iges: bool = False) -> list[tuple[int, str | None, tuple | None]]:
     """(depth, name, sRGB colour or None) of every label of a STEP file read with XCAF.
 
     Colours of a part found only on its faces are reported on the part. With
     ``subshapes``, the sub-shape labels (coloured or named faces) are listed too, one
     level below their part, named ``"<sub>"`` or, with ``subshape_names``, by the name
-    the file gives them (``read.stepcaf.subshapes.name``, as cadquery reads).
+    the file gives them (``read.stepcaf.subshapes.name``, as cadquery reads). With
+    ``iges`` the file is IGES (``IGESCAFControl_Reader``).
     """
     from OCP.IFSelect import IFSelect_ReturnStatus
     from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
@@ -331,7 +332,12 @@ def read_step_tree(path, subshapes: bool = False, subshape_names: bool = False
     app.NewDocument(TCollection_ExtendedString("MDTV-XCAF"), doc)
     from wfbridge.converters.step import interface_static
 
-    reader = STEPCAFControl_Reader()
+    if iges:
+        from OCP.IGESCAFControl import IGESCAFControl_Reader
+
+        reader = IGESCAFControl_Reader()
+    else:
+        reader = STEPCAFControl_Reader()
     reader.SetColorMode(True)
     reader.SetNameMode(True)
     with interface_static({"read.stepcaf.subshapes.name": int(subshape_names)}):
@@ -400,3 +406,95 @@ def shared_edges(shape) -> int:
     m = TopTools_IndexedDataMapOfShapeListOfShape()
     TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, m)
     return sum(1 for i in range(1, m.Extent() + 1) if m.FindFromIndex(i).Size() >= 2)
+
+
+# --------------------------------------------------------------------------- clients
+
+
+def polygon_area(doc) -> float:
+    """Sum of the Newell areas of the document's ``f`` polygons (planar ones)."""
+    v = doc.v[:, :3]
+    total = 0.0
+    faces = doc.faces
+    for e in range(len(faces)):
+        p = v[faces.element(e)[:, 0]]
+        n = np.sum(np.cross(p, np.roll(p, -1, axis=0)), axis=0)
+        total += 0.5 * float(np.linalg.norm(n))
+    return total
+
+
+def reference_area(doc) -> float:
+    """Every trimming region of every surface (Green's theorem) plus every polygon."""
+    return sum(doc_region_area(doc, i, r) for i, s in enumerate(doc.surfaces)
+               for r in range(len(s.regions()))) + polygon_area(doc)
+
+
+def _b3d_step(path):
+    import build123d as bd
+
+    return bd.import_step(str(path)).wrapped
+
+
+def _b3d_brep(path):
+    import build123d as bd
+
+    return bd.import_brep(str(path)).wrapped
+
+
+def _cq_step(path):
+    import cadquery as cq
+
+    return cq.Assembly.importStep(str(path)).toCompound().wrapped
+
+
+def _cq_brep(path):
+    import cadquery as cq
+
+    return cq.importers.importBrep(str(path)).val().wrapped
+
+
+#: (format, client) -> reader of the shape; IGES has no build123d or cadquery importer
+CLIENTS = {
+    ("step", "OCP"): read_step, ("iges", "OCP"): read_iges, ("brep", "OCP"): read_brep,
+    ("step", "build123d"): _b3d_step, ("brep", "build123d"): _b3d_brep,
+    ("step", "cadquery"): _cq_step, ("brep", "cadquery"): _cq_brep,
+}
+
+
+def cadquery_names_and_colours(path) -> tuple[dict[str, tuple], dict[str, tuple]]:
+    """What ``cadquery.Assembly.importStep`` finds: {part name: colour} over the tree
+    (parts without a colour left out) and {face name: colour or None} of sub-shapes."""
+    import cadquery as cq
+
+    assy = cq.Assembly.importStep(str(path))
+    parts: dict[str, tuple] = {}
+    faces: dict[str, tuple] = {}
+
+    def walk(a):
+        if a.color is not None:
+            parts[a.name] = tuple(round(x, 6) for x in a.color.toTuple()[:3])
+        for shape, name in a._subshape_names.items():
+            c = a._subshape_colors.get(shape)
+            faces[name] = None if c is None else tuple(round(x, 6) for x in c.toTuple()[:3])
+        for c in a.children:
+            walk(c)
+
+    walk(assy)
+    return parts, faces
+
+
+def build123d_names_and_colours(path) -> dict[str, tuple | None]:
+    """{label: colour or None} of every node ``build123d.import_step`` gives."""
+    import build123d as bd
+
+    out: dict[str, tuple | None] = {}
+
+    def walk(s):
+        if s.label:
+            out[s.label] = None if s.color is None else tuple(round(x, 6)
+                                                             for x in tuple(s.color)[:3])
+        for c in getattr(s, "children", ()):
+            walk(c)
+
+    walk(bd.import_step(str(path)))
+    return out

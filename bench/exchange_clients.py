@@ -8,6 +8,7 @@ two probe files carry (cube-materials: 6 face names and colours; two objects wit
 material each: 2 part names and colours).
 
     python bench/exchange_clients.py
+    python bench/exchange_clients.py --export DIR     # files for bench/freecad_read.py
 """
 
 from __future__ import annotations
@@ -66,7 +67,24 @@ def names_and_colours(fmt: str, client: str, cube: Path, two: Path) -> str:
     return f"{len(found)}/8 names, {colours}/8 colours"
 
 
+def export_for_freecad(folder: Path) -> None:
+    """Write every file in every format and ``references.json`` for bench/freecad_read.py."""
+    import json
+
+    folder.mkdir(parents=True, exist_ok=True)
+    refs = {}
+    for name in FILES:
+        d = wfbridge.read(ROOT / "corpus" / "spec" / name)
+        refs[name[:-4]] = reference_area(d)
+        for fmt in ("step", "iges", "brep"):
+            step.export(d, folder / f"{name[:-4]}.{fmt}")
+    (folder / "references.json").write_text(json.dumps(refs, indent=1))
+
+
 def main() -> None:
+    if len(sys.argv) == 3 and sys.argv[1] == "--export":
+        export_for_freecad(Path(sys.argv[2]))
+        return
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

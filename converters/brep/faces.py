@@ -10,6 +10,7 @@ import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, FreeformError, make_error
 
+from .clip import clipped_faces
 from .context import BuildContext, LoopError, SurfaceGeom
 from .jumps import split_surface, surface_jumps
 from .kernel import (
@@ -105,18 +106,44 @@ def split_surface_faces(ctx: BuildContext, index: int, el: Surface, ns: Any) -> 
     for r, (outer, holes) in enumerate(el.regions()):
         targets = cells if outer is None and not holes else \
             _cell_of(ctx, index, cells, [outer, *holes] if outer else holes)
-        if not targets:
-            ctx.report.error(Code.BREP_TRIM_FAILED,
-                             f"{what} region {r + 1}: its trim loops cross the "
-                             f"discontinuity at {', '.join(names)}; splitting trims along a "
-                             "jump is not supported; region skipped", el.location)
-            continue
-        for _, rec in targets:
-            face = region_face(ctx, index, el, rec, r, outer, holes)
+        if targets:
+            made = [region_face(ctx, index, el, rec, r, outer, holes) for _, rec in targets]
+        else:
+            made = _clipped(ctx, index, el, ns, cells, r, outer, holes, names)
+        for face in made:
             if face is not None:
                 ctx.faces.append(FaceRecord(face, index, r, el.location, max_tolerance(face),
                                             part, el.state.material))
     ctx.split.add(index)
+
+
+def _clipped(ctx: BuildContext, index: int, el: Surface, ns: Any, cells: list[Any], r: int,
+             outer: Loop | None, holes: list[Loop], names: list[str]) -> list[Any]:
+    """Region ``r`` whose loops cross a jump: its trims split along the cuts
+    (:mod:`.clip`), one face per piece; [] with a BREP_TRIM_FAILED error when that
+    fails."""
+    what = f"surf {index + 1} region {r + 1}"
+    full = SurfaceGeom(ns, None, cells[0][1].size, cells[0][1].location)
+    try:
+        faces = clipped_faces(ctx, index, full, cells, outer, holes, curves3d)
+    except (LoopError, ConversionError, FreeformError, ValueError) as exc:
+        ctx.report.error(Code.BREP_TRIM_FAILED,
+                         f"{what}: its trims cross the discontinuity at {', '.join(names)} "
+                         f"and could not be split along it ({plain(exc)}); region skipped",
+                         el.location)
+        return []
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        ctx.report.error(Code.BREP_TRIM_FAILED,
+                         f"{what}: splitting its trims along the discontinuity failed "
+                         f"({type(exc).__name__}: {exc}); region skipped", el.location)
+        return []
+    if not faces:
+        ctx.report.error(Code.BREP_TRIM_FAILED,
+                         f"{what}: splitting its trims along the discontinuity at "
+                         f"{', '.join(names)} gave no valid face; region skipped", el.location)
+    return faces
 
 
 def _cell_of(ctx: BuildContext, index: int, cells: list[Any], loops: list[Loop]

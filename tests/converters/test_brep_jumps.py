@@ -245,19 +245,32 @@ def test_split_surface_pieces_that_meet_are_sewn():
 
 
 def test_trimmed_discontinuous_surface(tmp_path):
-    """A trim inside one cell trims that cell's face; a trim across the jump is a
-    located error (splitting trims along a jump is not done), nothing else is lost."""
+    """A trim inside one cell trims that cell's face; a trim across the jump is split
+    along it: one face per side, valid, their areas summing to the independent
+    reference (Green's theorem over the document's own trim, split at the knots)."""
+    from tests.reference.brep import default_area, doc_region_area, occ_face_area
+
     text, *_ = _surface_case("taylor", False, meet=False)
-    n = text.count("\nv ") + 1
     body = text.replace("end\n", "")
     inside = ("vp 0.2 0.2\nvp 0.8 0.2\nvp 0.8 0.8\nvp 0.2 0.8\nvp 0.2 0.2\n"
               "cstype bspline\ndeg 1\ncurv2 1 2 3 4 5\nparm u 0 0 1 2 3 4 4\nend\n")
     doc = wfbridge.loads(inside + body + "trim 0 4 1\nend\n")
     m = build(doc)
     assert not m.report.errors and m.counts()["faces"] == 1
-    assert n > 0
     across = inside.replace("vp 0.8 0.2\nvp 0.8 0.8", "vp 1.8 0.2\nvp 1.8 0.8")
-    doc = wfbridge.loads(across + body + "trim 0 4 1\nend\n")
-    m = build(doc)
-    assert [d.code for d in m.report.errors] == [Code.BREP_TRIM_FAILED]
-    assert m.report.errors[0].location.line > 0
+    curved = ("vp 0.6 0.5\nvp 0.6 0.1\nvp 1.0 0.1\nvp 1.4 0.1\nvp 1.4 0.5\nvp 1.4 0.9\n"
+              "vp 1.0 0.9\nvp 0.6 0.9\nvp 0.6 0.5\n"
+              "cstype bezier\ndeg 2\ncurv2 1 2 3 4 5 6 7 8 9\nparm u 0 1 2 3 4\nend\n")
+    for trim in (across, curved):
+        doc = wfbridge.loads(trim + body + "trim 0 4 1\nend\n")
+        m = build(doc)
+        assert not m.report.errors, m.report.errors
+        faces = faces_of(m.compound())
+        assert len(faces) == 2 and all(is_valid(f) for f in faces)
+        ref = doc_region_area(doc, 0, 0)
+        assert sum(occ_face_area(f) for f in faces) == pytest.approx(ref, rel=1e-10)
+        # default integration: 1e-11 on the straight trim, 8.4e-5 on the curved one
+        assert default_area(m.compound()) == pytest.approx(ref, rel=1e-3)
+        out = tmp_path / "t.step"
+        step.export(doc, out)
+        assert len(faces_of(read_step(out))) == 2

@@ -1,0 +1,124 @@
+"""Trims across a jump of a discontinuous surface: the region's loops, drawn in the
+(u, v) plane as exact curves (the p-curves carried to the plane z = 0 by
+``GeomAPI.To3d_s``), are cut by each cell of the split surface with a boolean common
+(``BRepAlgoAPI_Common``) and the pieces brought back as p-curves on that cell's exact
+B-spline piece (``GeomAPI.To2d_s``): the trims are split along the cut, the new edges
+along the jump line are straight lines in (u, v)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from .context import BuildContext, SurfaceGeom
+from .kernel import check_shape, curve_to_occ, explore, ocp, shape_key
+from .loops import loop_pieces
+from .reparam import refine_knots
+
+if TYPE_CHECKING:  # pragma: no cover
+    from wfbridge.model import Loop
+
+__all__ = ["clipped_faces"]
+
+
+def _plane_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
+                hole: bool) -> Any:
+    """The loop as a wire of the (u, v) plane z = 0 (exact curves)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeWire
+    from OCP.GeomAPI import GeomAPI
+
+    k = ocp()
+    mw = BRepBuilderAPI_MakeWire()
+    for p in loop_pieces(ctx, index, rec, loop, hole):
+        lo, hi = min(p.a, p.b), max(p.a, p.b)
+        c2 = curve_to_occ(p.nc.restrict(lo, hi, ctx.tol), ctx.tol, dim=2)
+        c3 = GeomAPI.To3d_s(c2, k.gp_Pln())
+        e = k.BRepBuilderAPI_MakeEdge(c3, lo, hi).Edge()
+        mw.Add(e if p.a < p.b else e.Reversed())
+    if not mw.IsDone():
+        raise ValueError("loop wire in the (u, v) plane not built")
+    return mw.Wire()
+
+
+def _region_plane_face(ctx: BuildContext, index: int, rec: SurfaceGeom,
+                       outer: Loop | None, holes: list[Loop]) -> Any:
+    k = ocp()
+    if outer is None:
+        s0, s1, t0, t1 = rec.ns.range
+        mf = k.BRepBuilderAPI_MakeFace(k.gp_Pln(), s0, s1, t0, t1)
+    else:
+        mf = k.BRepBuilderAPI_MakeFace(k.gp_Pln(), _plane_wire(ctx, index, rec, outer, False))
+    for h in holes:
+        mf.Add(_plane_wire(ctx, index, rec, h, True))
+    return mf.Face()
+
+
+def _lift(ctx: BuildContext, cell: SurfaceGeom, pface: Any,
+          finish: Callable[[BuildContext, Any, SurfaceGeom], None]) -> Any:
+    """A planar (u, v) face as a face of the cell's surface with the same p-curves."""
+    from OCP.BRepTools import BRepTools_WireExplorer
+    from OCP.Geom2d import Geom2d_TrimmedCurve
+    from OCP.Geom2dConvert import Geom2dConvert
+    from OCP.GeomAPI import GeomAPI
+    from OCP.TopExp import TopExp
+
+    k = ocp()
+    b = k.BRep_Builder()
+    face = k.TopoDS_Face()
+    b.MakeFace(face, cell.geom, ctx.tol.confusion)
+    verts: dict[int, Any] = {}
+
+    def vertex(v: Any) -> Any:
+        key = shape_key(v)
+        if key not in verts:
+            p = k.BRep_Tool.Pnt_s(k.TopoDS.Vertex_s(v))
+            nv = k.TopoDS_Vertex()
+            b.MakeVertex(nv, cell.geom.Value(p.X(), p.Y()), 10 * ctx.tol.confusion)
+            verts[key] = nv
+        return verts[key]
+
+    for w in explore(pface, k.TopAbs_WIRE):
+        wire = k.TopoDS_Wire()
+        b.MakeWire(wire)
+        ex = BRepTools_WireExplorer(k.TopoDS.Wire_s(w), pface)
+        while ex.More():
+            e = ex.Current()
+            c3 = k.BRep_Tool.Curve_s(e, 0.0, 0.0)
+            first, last = k.BRep_Tool.Range_s(e)
+            # exact B-spline of the (trimmed) piece, refined as every p-curve
+            c2 = Geom2dConvert.CurveToBSplineCurve_s(
+                Geom2d_TrimmedCurve(GeomAPI.To2d_s(c3, k.gp_Pln()), first, last))
+            refine_knots(c2, ctx.limits.brep_pcurve_refine, ctx.tol)
+            v1 = vertex(TopExp.FirstVertex_s(e, False))
+            v2 = vertex(TopExp.LastVertex_s(e, False))
+            me = k.BRepBuilderAPI_MakeEdge(c2, cell.geom, v1, v2, first, last)
+            ne = me.Edge()
+            b.Add(wire, ne if e.Orientation() == k.TopAbs_FORWARD else ne.Reversed())
+            ex.Next()
+        wire.Closed(True)
+        b.Add(face, wire)
+    finish(ctx, face, cell)
+    return face
+
+
+def clipped_faces(ctx: BuildContext, index: int, full: SurfaceGeom,
+                  cells: list[tuple[tuple[float, float, float, float], SurfaceGeom]],
+                  outer: Loop | None, holes: list[Loop],
+                  finish: Callable[[BuildContext, Any, SurfaceGeom], None]) -> list[Any]:
+    """The faces of one region cut by the cells (``finish`` computes their 3D edge
+    curves); valid faces only (the caller reports a region that gives none)."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Common
+
+    k = ocp()
+    region = _region_plane_face(ctx, index, full, outer, holes)
+    out = []
+    for (s0, s1, t0, t1), cell in cells:
+        rect = k.BRepBuilderAPI_MakeFace(k.gp_Pln(), s0, s1, t0, t1).Face()
+        common = BRepAlgoAPI_Common(region, rect)
+        if not common.IsDone():
+            continue
+        for pf in explore(common.Shape(), k.TopAbs_FACE):
+            face = _lift(ctx, cell, k.TopoDS.Face_s(pf), finish)
+            if not check_shape(face):
+                out.append(face)
+    return out

@@ -125,7 +125,7 @@ def _named_faces(part: Part) -> list[tuple[Any, str, str | None]]:
     """(face, group names, material) of a polygon part whose faces carry group names
     other than the part's own (the polygons of an object sewn together); [] otherwise."""
     names = {n for _, n in part.face_names}
-    if not names or names == {part.name}:
+    if len(names) < 2 and not names - {part.name, "default"}:
         return []
     mats = {shape_key(f): m for f, m in part.face_materials}
     default = part.material

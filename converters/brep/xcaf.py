@@ -148,7 +148,7 @@ def _part_colours_and_names(shapes: Any, ctool: Any, label: Any, comp: Any, part
         return subs[key]
 
     distinct = {n for _, n in part.face_names}
-    if len(distinct) > 1 or (distinct and distinct != {part.name}):
+    if len(distinct) > 1 or (distinct and distinct - {part.name, "default"}):
         for face, text in part.face_names:
             sub = sub_of(face)
             if sub is not None:

@@ -39,6 +39,7 @@ from OCP.TopAbs import (
     TopAbs_WIRE,
 )
 from OCP.TopExp import TopExp_Explorer
+from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import (
     TopoDS,
     TopoDS_Compound,
@@ -86,6 +87,7 @@ __all__ = [
     "TopAbs_VERTEX",
     "TopAbs_WIRE",
     "TopExp_Explorer",
+    "TopLoc_Location",
     "TopoDS",
     "TopoDS_Compound",
     "TopoDS_Edge",

@@ -255,11 +255,16 @@ def curves3d(ctx: BuildContext, shape: Any, rec: SurfaceGeom) -> None:
     k = ocp()
     tol3d = max(ctx.tol.confusion, ctx.tol.brep_curve3d * rec.size)
     lim = ctx.limits
-    if not k.BRepLib.BuildCurves3d_s(shape, tol3d, k.GeomAbs_C1, lim.brep_curve3d_max_degree,
-                                     lim.brep_curve3d_max_segments):
-        raise make_error(Code.BREP_TRIM_FAILED,
-                         "BRepLib.BuildCurves3d_s could not compute the 3D edge curves",
-                         rec.location, cls=ConversionError)
+    for e in explore(shape, k.TopAbs_EDGE):
+        edge = k.TopoDS.Edge_s(e)
+        if k.BRep_Tool.Degenerated_s(edge):
+            continue                   # a pole: no 3D curve
+        if not k.BRepLib.BuildCurve3d_s(edge, tol3d, k.GeomAbs_C1,
+                                        lim.brep_curve3d_max_degree,
+                                        lim.brep_curve3d_max_segments):
+            raise make_error(Code.BREP_TRIM_FAILED,
+                             "BRepLib.BuildCurve3d_s could not compute a 3D edge curve",
+                             rec.location, cls=ConversionError)
 
 
 # --------------------------------------------------------------------------- scrv and sp

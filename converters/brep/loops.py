@@ -156,6 +156,11 @@ def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], cl
     k = ocp()
     b = k.BRep_Builder()
     verts = _junction_vertices(ctx, rec, pieces, closed)
+    # a piece along a pole (a collapsed row of control points) starts and ends at one
+    # vertex: its edge is degenerate
+    for i, p in enumerate(pieces):
+        if len(pieces) > 1 and _collapsed(ctx, rec, p.uv):
+            verts[(i + 1) % len(verts)] = verts[i]
     wire = k.TopoDS_Wire()
     b.MakeWire(wire)
     for i, p in enumerate(pieces):
@@ -190,6 +195,8 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
     refine_knots(pc, refine, ctx.tol)
     forward = p.a < p.b
     v1, v2 = (v_start, v_end) if forward else (v_end, v_start)
+    if v1.IsSame(v2) and _collapsed(ctx, rec, p.uv):
+        return _degenerate_edge(ctx, rec, pc, v1, lo, hi, forward)
     me = k.BRepBuilderAPI_MakeEdge(pc, rec.geom, v1, v2, lo, hi)
     if not me.IsDone():
         raise LoopError(f"piece {p.a:g} {p.b:g} of curv2 {p.curve + 1}: edge not built "
@@ -199,6 +206,22 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
     if (_collapsed(ctx, rec, p.uv[[0, len(p.uv) // 2, -1]])
             and _collapsed(ctx, rec, p.uv)):
         k.BRep_Builder().Degenerated(edge, True)
+    return edge if forward else edge.Reversed()
+
+
+def _degenerate_edge(ctx: BuildContext, rec: SurfaceGeom, pc: Any, vertex: Any, lo: float,
+                     hi: float, forward: bool) -> Any:
+    """A degenerate edge (no 3D curve) with p-curve ``pc`` on [lo, hi], starting and
+    ending at ``vertex``."""
+    k = ocp()
+    b = k.BRep_Builder()
+    edge = k.TopoDS_Edge()
+    b.MakeEdge(edge)
+    b.UpdateEdge(edge, pc, rec.geom, k.TopLoc_Location(), ctx.tol.confusion)
+    b.Range(edge, lo, hi)
+    b.Add(edge, vertex.Oriented(k.TopAbs_FORWARD))
+    b.Add(edge, vertex.Oriented(k.TopAbs_REVERSED))
+    b.Degenerated(edge, True)
     return edge if forward else edge.Reversed()
 
 

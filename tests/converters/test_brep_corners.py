@@ -147,3 +147,38 @@ def test_corner_of_a_trim_curve_ends_an_edge():
         ex.Next()
     assert n == 4
     assert default_area(face) == pytest.approx(0.36, rel=1e-12)
+
+
+POLE = ("v 0 0 0\nv 1 0 0\nv 0.5 1 0\nv 0.5 1 0\n"
+        "vp 0 0\nvp 1 0\nvp 1 1\nvp 0 1\nvp 0 0\n"
+        "cstype bspline\ndeg 1\ncurv2 1 2 3 4 5\nparm u 0 0 1 2 3 4 4\nend\n"
+        "cstype bezier\ndeg 1 1\nsurf 0 1 0 1 1 2 3 4\nparm u 0 1\nparm v 0 1\n")
+
+
+@pytest.mark.parametrize("trim", ["", "trim 0 4 1\n"], ids=["range", "trimmed"])
+def test_loop_through_a_pole_has_a_degenerate_edge(trim, tmp_path):
+    """A collapsed row of control points (v = 1: a pole): the side of the range or of a
+    trim loop running along it is a degenerate edge, the face is valid and its area
+    (a triangle, 0.5) right in every format."""
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    doc = wfbridge.loads(POLE + trim + "end\n")
+    m = build(doc)
+    assert not m.report.errors
+    (face,) = faces_of(m.compound())
+    assert is_valid(face)
+    ex, degenerate = TopExp_Explorer(face, TopAbs_EDGE), 0
+    while ex.More():
+        degenerate += BRep_Tool.Degenerated_s(TopoDS.Edge_s(ex.Current()))
+        ex.Next()
+    assert degenerate == 1
+    assert reference_area(doc) == pytest.approx(0.5, rel=1e-12)
+    for fmt, read in READERS.items():
+        out = tmp_path / f"p.{fmt}"
+        step.export(doc, out)
+        shape = read(out)
+        assert all(is_valid(f) for f in faces_of(shape)), fmt
+        assert default_area(shape) == pytest.approx(0.5, rel=1e-9), fmt

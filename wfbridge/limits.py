@@ -77,6 +77,10 @@ class Limits:
             called files in all (counted before the text is built).
         max_loop_pairs: segment pairs one loop self-intersection check may test (after
             its sweep); a loop that needs more is reported as not checked.
+        brep_pcurve_refine: knots inserted (exactly) into every span of a trim edge's
+            p-curve, so that fixed-order area integrations (``BRepGProp`` without a
+            tolerance: FreeCAD, build123d, cadquery) have enough intervals.
+        brep_surface_refine: the same for both directions of a rational surface.
     """
 
     # -- core: reader, call, audit
@@ -134,6 +138,10 @@ class Limits:
     max_elements: int = 1_000_000
     max_loop_pairs: int = 50_000_000
     max_substitution_bytes: int = 64 << 20
+
+    # -- B-rep exchange, issue 11 (converters.brep)
+    brep_pcurve_refine: int = 3
+    brep_surface_refine: int = 3
 
 
 DEFAULT_LIMITS = Limits()

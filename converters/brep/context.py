@@ -3,6 +3,7 @@ the conversions cached across them (curv2 and surf to OCCT geometry)."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -14,6 +15,7 @@ from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import Tolerance
 
 from .kernel import at, curve2d_to_occ, is_kernel_error, kernel_call, plain, surface_to_occ
+from .reparam import refine_surface
 from .results import FaceRecord, Part
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -72,12 +74,16 @@ class BuildContext:
     _c2d: dict[int, tuple[Any, Any]] = field(default_factory=dict)
     _c2d_failed: dict[int, str] = field(default_factory=dict)
     _surf: dict[int, SurfaceGeom | None] = field(default_factory=dict)
+    #: surfaces cut at their discontinuities into several faces (sewn together)
+    split: set[int] = field(default_factory=set)
 
     def __post_init__(self) -> None:
         self.path = self.doc.path or "<string>"
         pts = self.doc.v[:, :3] if len(self.doc.v) else np.zeros((0, 3))
         finite = pts[np.all(np.isfinite(pts), axis=1)]
         self.model_size = float(np.linalg.norm(np.ptp(finite, axis=0))) if len(finite) else 1.0
+        base = os.path.splitext(os.path.basename(self.doc.path))[0] if self.doc.path else ""
+        self.name = base or "wfbridge"
 
     # -- helpers ---------------------------------------------------------------------
     def guard(self, what: str, location: Location, code: Code, fn: Callable[..., Any],
@@ -108,6 +114,24 @@ class BuildContext:
             idx = len(self.parts)
             self.parts.append(Part(" ".join(groups), state.object, groups))
             self._part_index[key] = idx
+        return idx
+
+    def polygon_part_for(self, state: State) -> int:
+        """The part of the polygon faces of ``state``'s object (the whole file without
+        ``o``), named by the object, else ``polygons`` (not the file's name: a part named
+        as the root is taken for an extra root by ``cadquery.Assembly.importStep`` and
+        dropped); its groups are every group seen."""
+        key = ("\0polygons", state.object)
+        idx = self._part_index.get(key)
+        if idx is None:
+            name = state.object if state.object is not None else "polygons"
+            idx = len(self.parts)
+            self.parts.append(Part(name, state.object, ()))
+            self._part_index[key] = idx
+        part = self.parts[idx]
+        new = tuple(g for g in state.groups if g not in part.groups)
+        if new:
+            part.groups = part.groups + new
         return idx
 
     def register_con_splits(self, c: Any) -> None:
@@ -160,6 +184,7 @@ class BuildContext:
             ns = el.to_nurbs()
             geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ, ns,
                                self.tol)
+            refine_surface(geom, self.limits.brep_surface_refine, self.tol)
         except (FreeformError, ConversionError) as exc:
             self.report.error(Code.BREP_SURFACE_FAILED,
                               f"{what} cannot become a B-spline surface: {plain(exc)}",

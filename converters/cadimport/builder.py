@@ -258,11 +258,15 @@ class DocBuilder:
             data = data.transposed()
             loops = [Loop(lp.kind, [Piece(p.u1, p.u0, p.curve) for p in reversed(lp.pieces)])
                      for lp in loops]
-        if outer_curves is not None and on_range_boundary(outer_curves, data.range, self.tol):
-            # the outer loop is the whole (u, v) range: the surface untrimmed is the same
-            # face, its range sides the exact boundary (degenerate sides at poles
-            # included); holes, if any, are cut from the range. The curv2 of its edges
-            # stay in the file for the con statements
+        s0, s1, t0, t1 = data.range
+        eps = self.tol.closure * float(np.hypot(s1 - s0, t1 - t0))
+        if (outer_curves is not None and data.covers_natural_range(eps)
+                and on_range_boundary(outer_curves, data.range, self.tol)):
+            # the outer loop is the boundary of the whole surface: the surface untrimmed
+            # is the same face, its range sides the exact boundary (degenerate sides at
+            # poles included); holes, if any, are cut from the range. The curv2 of its
+            # edges stay in the file for the con statements. A trim that only lies on
+            # its own (u, v) box inside a larger surface is kept as a trim
             loops = [lp for lp in loops if lp.kind != "trim"]
         self.write_surface(data, loops, self.special_points(fwd, reversed_))
         for edge, c2, q0, q1 in uses:

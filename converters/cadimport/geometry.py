@@ -42,6 +42,18 @@ class SurfaceData:
     range: tuple[float, float, float, float]
     approximated: float | None = None   # the approximation's error, when not exact
 
+    def natural_range(self) -> tuple[float, float, float, float]:
+        """The surface's own (u, v) range, from its clamped knot vectors."""
+        p, q = self.degree
+        return (float(self.knots_u[p]), float(self.knots_u[-p - 1]),
+                float(self.knots_v[q]), float(self.knots_v[-q - 1]))
+
+    def covers_natural_range(self, eps: float) -> bool:
+        """True when the element range is the whole surface (the face is not cut
+        inside it)."""
+        return all(abs(a - b) <= eps for a, b in zip(self.range, self.natural_range(),
+                                                     strict=True))
+
     def transposed(self) -> SurfaceData:
         """The same surface with u and v swapped (its normal flips: S_v x S_u)."""
         s0, s1, t0, t1 = self.range

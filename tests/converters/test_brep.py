@@ -219,10 +219,11 @@ def test_special_curve_and_points_are_internal():
     p = K.BRep_Tool.Pnt_s(K.TopoDS.Vertex_s(verts[0]))
     ref = doc.surfaces[0].evaluate([0.2], [0.95])[0]
     assert np.linalg.norm(ref - [p.X(), p.Y(), p.Z()]) < 1e-12
-    # the special points 0.7 and 1.1 of the trim curve split its edge: 3 edges
+    # the special points 0.7 and 1.1 of the trim curve split its edge, and so does its
+    # corner at the C0 knot 1 (issue 11: no corner inside an edge): 4 edges
     bounding = [e for e in brep.explore(rec.face, K.TopAbs_EDGE)
                 if e.Orientation() != K.TopAbs_INTERNAL]
-    assert len(bounding) == 3
+    assert len(bounding) == 4
     # the curv's special point 0.5 splits it into two edges meeting at C(0.5)
     (wire,) = [s for p in model.parts for s in p.shapes if s.ShapeType() == K.TopAbs_WIRE]
     assert brep.count_shapes(wire, K.TopAbs_EDGE) == 2
@@ -325,8 +326,15 @@ def test_ear_clipping_of_a_concave_polygon():
 def test_parts_follow_objects_and_groups():
     text = ("v 0 0 0\nv 1 0 0\nv 1 1 0\no a\ng x y\nf 1 2 3\ng z\nf 1 2 3\no b\nf 3 2 1\n")
     _, model, _ = _build(text)
-    assert [(p.object, p.name) for p in model.parts] == [("a", "x y"), ("a", "z"), ("b", "z")]
-    assert [p.label for p in model.parts] == ["a/x y", "a/z", "b/z"]
+    # issue 11: polygon faces are sewn per object, groups kept as face names
+    assert [(p.object, p.name) for p in model.parts] == [("a", "a"), ("b", "b")]
+    assert [p.label for p in model.parts] == ["a/a", "b/b"]
+    assert [sorted(n for _, n in p.face_names) for p in model.parts] == [["x y", "z"], ["z"]]
+    assert model.parts[0].groups == ("x", "y", "z")
+    # free-form elements and lines keep one part per object and group set
+    text += "l 1 2\ng w\nl 2 3\n"
+    _, model, _ = _build(text)
+    assert [p.label for p in model.parts] == ["a/a", "b/b", "b/z", "b/w"]
 
 
 def test_legacy_patches_are_converted_without_touching_the_document():

@@ -24,7 +24,12 @@ FREEFORM = sorted(p for p in SPEC.glob("*.obj") if "\nsurf " in "\n" + p.read_te
 CHANGES = {"merge-group.obj": {"trims": 1, "con": 1}}
 # connectivity-as-printed.obj: the spec's con has an empty range (406): not joined,
 # so there is no shared edge to read back.
-CHANGES["connectivity-as-printed.obj"] = {"con": -1}
+CHANGES["connectivity-as-printed.obj"] = {"con": -1, "trims": -2}
+# connectivity*.obj: each trim is the whole range of its surface. The export writes
+# one edge per straight side (edges end at corners, issue 11), so the face read back
+# is bounded by its surface's own boundary and is imported as the untrimmed surface,
+# the same face (docs/import.md): no trim comes back.
+CHANGES["connectivity.obj"] = {"trims": -2}
 
 
 def _grid(surface, n: int = 9):

@@ -222,6 +222,23 @@ def gprop_area(shape, eps: float = 1e-12) -> float:
     return props.Mass()
 
 
+def default_area(shape) -> float:
+    """Area by OCCT's DEFAULT integration, ``BRepGProp.SurfaceProperties_s(shape, props)``:
+    what FreeCAD's ``Shape.Area``, build123d's and cadquery's ``Area()`` return."""
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(shape, props)
+    return props.Mass()
+
+
+def is_valid(shape) -> bool:
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    return BRepCheck_Analyzer(shape).IsValid()
+
+
 def surface_deviation(face, surfaces, grid: int = 9) -> float:
     """Smallest, over the document surfaces, of the largest distance between the
     face's surface and ``surface.evaluate`` on a grid over the face's (u, v) box."""
@@ -263,12 +280,37 @@ def read_step(path):
     return r.OneShape()
 
 
-def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None, tuple | None]]:
+def read_iges(path):
+    """The shape of an IGES file (``IGESControl_Reader``, default settings)."""
+    from OCP.IFSelect import IFSelect_ReturnStatus
+    from OCP.IGESControl import IGESControl_Reader
+
+    r = IGESControl_Reader()
+    assert r.ReadFile(str(path)) == IFSelect_ReturnStatus.IFSelect_RetDone
+    assert r.TransferRoots() > 0
+    return r.OneShape()
+
+
+def read_brep(path):
+    """The shape of a .brep file (``BRepTools.Read_s``)."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepTools import BRepTools
+    from OCP.TopoDS import TopoDS_Shape
+
+    shape = TopoDS_Shape()
+    assert BRepTools.Read_s(shape, str(path), BRep_Builder())
+    return shape
+
+
+def read_step_tree(path, subshapes: bool = False, subshape_names: bool = False,
+                   iges: bool = False) -> list[tuple[int, str | None, tuple | None]]:
     """(depth, name, sRGB colour or None) of every label of a STEP file read with XCAF.
 
     Colours of a part found only on its faces are reported on the part. With
-    ``subshapes``, the sub-shape labels (coloured faces) are listed too, with the
-    name ``"<sub>"`` one level below their part.
+    ``subshapes``, the sub-shape labels (coloured or named faces) are listed too, one
+    level below their part, named ``"<sub>"`` or, with ``subshape_names``, by the name
+    the file gives them (``read.stepcaf.subshapes.name``, as cadquery reads). With
+    ``iges`` the file is IGES (``IGESCAFControl_Reader``).
     """
     from OCP.IFSelect import IFSelect_ReturnStatus
     from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
@@ -288,11 +330,19 @@ def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None,
     doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
     app = XCAFApp_Application.GetApplication_s()
     app.NewDocument(TCollection_ExtendedString("MDTV-XCAF"), doc)
-    reader = STEPCAFControl_Reader()
+    from wfbridge.converters.step import interface_static
+
+    if iges:
+        from OCP.IGESCAFControl import IGESCAFControl_Reader
+
+        reader = IGESCAFControl_Reader()
+    else:
+        reader = STEPCAFControl_Reader()
     reader.SetColorMode(True)
     reader.SetNameMode(True)
-    assert reader.ReadFile(str(path)) == IFSelect_ReturnStatus.IFSelect_RetDone
-    assert reader.Transfer(doc)
+    with interface_static({"read.stepcaf.subshapes.name": int(subshape_names)}):
+        assert reader.ReadFile(str(path)) == IFSelect_ReturnStatus.IFSelect_RetDone
+        assert reader.Transfer(doc)
     tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     types = (XCAFDoc_ColorType.XCAFDoc_ColorGen, XCAFDoc_ColorType.XCAFDoc_ColorSurf,
              XCAFDoc_ColorType.XCAFDoc_ColorCurv)
@@ -319,6 +369,9 @@ def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None,
 
     out: list = []
 
+    def sub_name(label):
+        return name(label) if subshape_names else "<sub>"
+
     def walk(label, depth):
         target = label
         if XCAFDoc_ShapeTool.IsReference_s(label):
@@ -335,7 +388,7 @@ def read_step_tree(path, subshapes: bool = False) -> list[tuple[int, str | None,
             subs = TDF_LabelSequence()
             XCAFDoc_ShapeTool.GetSubShapes_s(target, subs)
             for i in range(1, subs.Length() + 1):
-                out.append((depth + 1, "<sub>", colour(subs.Value(i))))
+                out.append((depth + 1, sub_name(subs.Value(i)), colour(subs.Value(i))))
 
     free = TDF_LabelSequence()
     tool.GetFreeShapes(free)
@@ -353,3 +406,95 @@ def shared_edges(shape) -> int:
     m = TopTools_IndexedDataMapOfShapeListOfShape()
     TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, m)
     return sum(1 for i in range(1, m.Extent() + 1) if m.FindFromIndex(i).Size() >= 2)
+
+
+# --------------------------------------------------------------------------- clients
+
+
+def polygon_area(doc) -> float:
+    """Sum of the Newell areas of the document's ``f`` polygons (planar ones)."""
+    v = doc.v[:, :3]
+    total = 0.0
+    faces = doc.faces
+    for e in range(len(faces)):
+        p = v[faces.element(e)[:, 0]]
+        n = np.sum(np.cross(p, np.roll(p, -1, axis=0)), axis=0)
+        total += 0.5 * float(np.linalg.norm(n))
+    return total
+
+
+def reference_area(doc) -> float:
+    """Every trimming region of every surface (Green's theorem) plus every polygon."""
+    return sum(doc_region_area(doc, i, r) for i, s in enumerate(doc.surfaces)
+               for r in range(len(s.regions()))) + polygon_area(doc)
+
+
+def _b3d_step(path):
+    import build123d as bd
+
+    return bd.import_step(str(path)).wrapped
+
+
+def _b3d_brep(path):
+    import build123d as bd
+
+    return bd.import_brep(str(path)).wrapped
+
+
+def _cq_step(path):
+    import cadquery as cq
+
+    return cq.Assembly.importStep(str(path)).toCompound().wrapped
+
+
+def _cq_brep(path):
+    import cadquery as cq
+
+    return cq.importers.importBrep(str(path)).val().wrapped
+
+
+#: (format, client) -> reader of the shape; IGES has no build123d or cadquery importer
+CLIENTS = {
+    ("step", "OCP"): read_step, ("iges", "OCP"): read_iges, ("brep", "OCP"): read_brep,
+    ("step", "build123d"): _b3d_step, ("brep", "build123d"): _b3d_brep,
+    ("step", "cadquery"): _cq_step, ("brep", "cadquery"): _cq_brep,
+}
+
+
+def cadquery_names_and_colours(path) -> tuple[dict[str, tuple], dict[str, tuple]]:
+    """What ``cadquery.Assembly.importStep`` finds: {part name: colour} over the tree
+    (parts without a colour left out) and {face name: colour or None} of sub-shapes."""
+    import cadquery as cq
+
+    assy = cq.Assembly.importStep(str(path))
+    parts: dict[str, tuple] = {}
+    faces: dict[str, tuple] = {}
+
+    def walk(a):
+        if a.color is not None:
+            parts[a.name] = tuple(round(x, 6) for x in a.color.toTuple()[:3])
+        for shape, name in a._subshape_names.items():
+            c = a._subshape_colors.get(shape)
+            faces[name] = None if c is None else tuple(round(x, 6) for x in c.toTuple()[:3])
+        for c in a.children:
+            walk(c)
+
+    walk(assy)
+    return parts, faces
+
+
+def build123d_names_and_colours(path) -> dict[str, tuple | None]:
+    """{label: colour or None} of every node ``build123d.import_step`` gives."""
+    import build123d as bd
+
+    out: dict[str, tuple | None] = {}
+
+    def walk(s):
+        if s.label:
+            out[s.label] = None if s.color is None else tuple(round(x, 6)
+                                                             for x in tuple(s.color)[:3])
+        for c in getattr(s, "children", ()):
+            walk(c)
+
+    walk(bd.import_step(str(path)))
+    return out

@@ -162,6 +162,35 @@ def area_volume(shape) -> tuple[float, float]:
     return a, g.Mass()
 
 
+def face_areas(shape) -> list[tuple[float, float]]:
+    """Per face, in order: (BRepGProp at eps = 1e-12, the independent Green's-theorem
+    quadrature of tests/reference/brep.py). Neither is right everywhere: BRepGProp is
+    off by up to 1e-4 on some swept rational faces (one face read twice: 661.46 and
+    661.50; the quadrature 661.3079359726 for both), the quadrature does not handle
+    faces whose loops run along a seam or a pole."""
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+    from OCP.TopAbs import TopAbs_FACE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    from tests.reference.brep import occ_face_area
+
+    out = []
+    e = TopExp_Explorer(shape, TopAbs_FACE)
+    while e.More():
+        face = TopoDS.Face_s(e.Current())
+        g = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(face, g, GPROP_EPS)
+        try:
+            q = occ_face_area(face)
+        except Exception:  # noqa: BLE001 - a face the quadrature cannot take
+            q = float("nan")
+        out.append((g.Mass(), q))
+        e.Next()
+    return out
+
+
 def invalid_faces(shape) -> int:
     from OCP.BRepCheck import BRepCheck_Analyzer
     from OCP.TopAbs import TopAbs_FACE

@@ -13,12 +13,15 @@ replaces a writer (a callable or such a name).
 
 from __future__ import annotations
 
+import functools
 import importlib
 import os
 from collections.abc import Callable
 
 import wfbridge
+from wfbridge.atomic import atomic_path
 from wfbridge.diagnostics import Code, ConversionError, Location, Report, make_error
+from wfbridge.geometry import printable
 
 Writer = Callable[..., None]
 
@@ -30,8 +33,8 @@ WRITERS: dict[str, Writer | str] = {
 
 def write_failed(path: str, exc: BaseException, report: Report | None) -> ConversionError:
     """The MESH_WRITE_FAILED error for ``path`` (also added to ``report``), to raise."""
-    err = make_error(Code.MESH_WRITE_FAILED, f"cannot write {path}: {exc}", Location(path),
-                     cls=ConversionError)
+    err = make_error(Code.MESH_WRITE_FAILED, f"cannot write {printable(path)}: "
+                     f"{printable(exc)}", Location(path), cls=ConversionError)
     assert isinstance(err, ConversionError) and err.diagnostic is not None
     if report is not None:
         report.add(err.diagnostic)
@@ -39,15 +42,37 @@ def write_failed(path: str, exc: BaseException, report: Report | None) -> Conver
 
 
 def write_obj(doc, path: str | os.PathLike, *, report: Report | None = None) -> None:
-    """Write OBJ with :func:`wfbridge.write`.
+    """Write OBJ with :func:`wfbridge.write`, all or nothing (a temporary file beside
+    ``path``, fsynced, renamed over it).
 
     Raises:
         ConversionError: the file cannot be written (MESH_WRITE_FAILED).
+        ObjFileError: the target is a folder or its folder is missing (FILE_UNWRITABLE).
     """
     try:
-        wfbridge.write(doc, path)
+        with atomic_path(path) as tmp:
+            wfbridge.write(doc, tmp)
     except OSError as exc:
+        if getattr(exc, "diagnostic", None) is not None:
+            raise               # FILE_UNWRITABLE from atomic_path: already located
         raise write_failed(str(path), exc, report) from exc
+
+
+def atomic_writer(writer: Writer) -> Writer:
+    """``writer`` made all or nothing: it writes to a temporary path with the target's
+    suffix, renamed over the target when it returns."""
+
+    @functools.wraps(writer)
+    def write(doc, path: str | os.PathLike, *, report: Report | None = None) -> None:
+        try:
+            with atomic_path(path) as tmp:
+                writer(doc, tmp, report=report)
+        except OSError as exc:
+            if getattr(exc, "diagnostic", None) is not None:
+                raise
+            raise write_failed(str(path), exc, report) from exc
+
+    return write
 
 
 WRITERS["obj"] = write_obj
@@ -55,8 +80,10 @@ WRITERS["obj"] = write_obj
 
 def register_writer(suffix: str, writer: Writer | str) -> None:
     """Write files ending in ``suffix`` (``"ply"`` or ``".ply"``; ``"*"`` for every
-    other) with ``writer``: a callable or ``"module:function"``."""
-    WRITERS[suffix.lower().lstrip(".")] = writer
+    other) with ``writer``: a callable (wrapped by :func:`atomic_writer`) or
+    ``"module:function"`` (a writer that is atomic itself, as the built-in ones)."""
+    WRITERS[suffix.lower().lstrip(".")] = writer if isinstance(writer, str) else \
+        atomic_writer(writer)
 
 
 def suffix_of(path: str | os.PathLike) -> str:

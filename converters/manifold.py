@@ -14,12 +14,15 @@ surfaces is tessellated first (``wfbridge.converters.tessellate.tessellate``, as
 
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from wfbridge.atomic import atomic_open
 from wfbridge.diagnostics import Code, ConversionError, Location, Report, make_error, require
-from wfbridge.geometry import UnionFind, triangulate_polygon
+from wfbridge.geometry import UnionFind, numpy_quiet, triangulate_polygon
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 __all__ = ["ManifoldInfo", "ManifoldReport", "check", "edge_topology", "inspect",
@@ -57,11 +60,23 @@ class ManifoldInfo:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    def write_json(self, path: str | os.PathLike) -> None:
+        """Write :meth:`as_dict` as JSON, all or nothing (:func:`wfbridge.atomic.atomic_open`).
+
+        Raises:
+            ObjFileError: the folder is missing or the target is a folder (FILE_UNWRITABLE).
+            OSError: the disk is full (the target is untouched).
+        """
+        with atomic_open(path, "w", encoding="utf-8") as fh:
+            json.dump(self.as_dict(), fh, indent=1)
+            fh.write("\n")
+
 
 #: The old name of :class:`ManifoldInfo`.
 ManifoldReport = ManifoldInfo
 
 
+@numpy_quiet
 def triangles_of(doc, tol: Tolerance = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (n, 3) and triangles (m, 3) of a polygon document's faces (polygons split
     by :func:`wfbridge.geometry.triangulate_polygon`).
@@ -114,6 +129,7 @@ def edge_topology(triangles: np.ndarray) -> tuple[int, int, int]:
     return int((cnt == 1).sum()), int((cnt > 2).sum()), comps
 
 
+@numpy_quiet
 def inspect(mesh, *, report: Report | None = None, location: Location | None = None
             ) -> ManifoldInfo:
     """Ask manifold3d whether a triangle mesh is a closed manifold, with genus and volume.

@@ -21,12 +21,14 @@ with normals, texture coordinates and colours where the format carries them.
 from __future__ import annotations
 
 import errno
+import json
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
 import wfbridge
+from wfbridge.atomic import atomic_open, atomic_path
 from wfbridge.diagnostics import (
     Code,
     ConversionError,
@@ -36,7 +38,7 @@ from wfbridge.diagnostics import (
     make_error,
     require,
 )
-from wfbridge.geometry import triangulate_polygon
+from wfbridge.geometry import numpy_quiet, printable, triangulate_polygon
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.model import Document
 from wfbridge.tolerance import DEFAULT, Tolerance
@@ -173,6 +175,17 @@ class CleanResult:
                 "after": self.after.as_dict(),
                 "diagnostics": [d.as_dict() for d in self.report]}
 
+    def write_json(self, path: str | os.PathLike) -> None:
+        """Write :meth:`as_dict` as JSON, all or nothing (:func:`wfbridge.atomic.atomic_open`).
+
+        Raises:
+            ObjFileError: the folder is missing or the target is a folder (FILE_UNWRITABLE).
+            OSError: the disk is full (the target is untouched).
+        """
+        with atomic_open(path, "w", encoding="utf-8") as fh:
+            json.dump(self.as_dict(), fh, indent=1, default=str)
+            fh.write("\n")
+
 
 # --------------------------------------------------------------------------- conversion
 
@@ -194,6 +207,7 @@ def _face_triangles(doc, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     return corners, fstate
 
 
+@numpy_quiet
 def to_meshset(doc, *, code: Code = Code.MESH_CLEAN_STEP, tol: Tolerance = DEFAULT):
     """A pymeshlab MeshSet with the document's faces as triangles (free-form is
     tessellated first; faces of more than three corners are split by
@@ -204,7 +218,8 @@ def to_meshset(doc, *, code: Code = Code.MESH_CLEAN_STEP, tol: Tolerance = DEFAU
     index of each face travels as the per-face quality (index + 1).
 
     Raises:
-        ConversionError: no faces, or pymeshlab refuses the mesh (``code``).
+        ConversionError: no faces (MESH_NOTHING_TO_CONVERT), or pymeshlab refuses the
+            mesh (``code``).
     """
     pm = require("pymeshlab", EXTRA)
     if doc.surfaces or doc.curves:
@@ -233,20 +248,22 @@ def to_meshset(doc, *, code: Code = Code.MESH_CLEAN_STEP, tol: Tolerance = DEFAU
         kw["v_color_matrix"] = np.concatenate([col, np.ones((len(v), 1))], axis=1)
     where = Location(getattr(doc, "path", None) or "<document>")
     if len(v) == 0 or len(corners) == 0:
-        raise make_error(code, "no faces to work on (the input has no polygons, or every "
-                         "free-form surface was left out)", where, cls=ConversionError)
+        raise make_error(Code.MESH_NOTHING_TO_CONVERT, "no faces to work on (the input "
+                         "has no polygons, or every free-form surface was left out); "
+                         "nothing was written", where, cls=ConversionError)
     try:
         mesh = pm.Mesh(vertex_matrix=np.ascontiguousarray(v),
                        face_matrix=np.ascontiguousarray(corners[:, :, 0], dtype=np.int32),
                        f_scalar_array=fstate.astype(np.float64) + 1.0, **kw)
     except Exception as exc:  # PyMeshLabException: not a Python error of ours
-        raise make_error(code, f"pymeshlab cannot build the mesh: {exc}", where,
+        raise make_error(code, f"pymeshlab cannot build the mesh: {printable(exc)}", where,
                          cls=ConversionError) from exc
     ms = pm.MeshSet()
     ms.add_mesh(mesh)
     return ms, info
 
 
+@numpy_quiet
 def from_meshset(ms, info: MeshInfo | None = None, *, limits: Limits = DEFAULT_LIMITS
                  ) -> Document:
     """A Document from the current mesh of a MeshSet (or a pymeshlab Mesh)."""
@@ -318,6 +335,7 @@ def _fill_new_face_states(f: np.ndarray, sid: np.ndarray, passes: int) -> np.nda
 # --------------------------------------------------------------------------- load / save
 
 
+@numpy_quiet
 def load(path: str | os.PathLike) -> Document:
     """A polygon Document from an OBJ (read with wfbridge, free-form tessellated) or any
     mesh format pymeshlab reads.
@@ -340,7 +358,8 @@ def load(path: str | os.PathLike) -> Document:
     try:
         ms.load_new_mesh(p)
     except Exception as exc:
-        raise make_error(Code.FILE_UNREADABLE, f"pymeshlab cannot read {p}: {exc}",
+        raise make_error(Code.FILE_UNREADABLE,
+                         f"pymeshlab cannot read {printable(p)}: {printable(exc)}",
                          Location(p), cls=ConversionError) from exc
     m = ms.current_mesh()
     info = MeshInfo(has_texcoords=m.has_wedge_tex_coord(), has_normals=True,
@@ -348,6 +367,7 @@ def load(path: str | os.PathLike) -> Document:
     return from_meshset(ms, info)
 
 
+@numpy_quiet
 def save(doc, path: str | os.PathLike, *, binary: bool = True,
          report: Report | None = None) -> None:
     """Write a polygon document: OBJ with wfbridge (state kept), other formats with
@@ -380,8 +400,11 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
             }
             kw = {k: v for k, v in want.items() if k in allowed}
         del mesh
-        ms.save_current_mesh(p, **kw)
+        with atomic_path(p) as tmp:   # all or nothing; the temporary keeps the suffix
+            ms.save_current_mesh(tmp, **kw)
     except OSError as exc:
+        if getattr(exc, "diagnostic", None) is not None:
+            raise               # FILE_UNWRITABLE from atomic_path: already located
         raise write_failed(p, exc, report) from exc
     except WfbridgeError:
         raise
@@ -395,6 +418,7 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
 # --------------------------------------------------------------------------- clean
 
 
+@numpy_quiet
 def clean(
     source,
     destination: str | os.PathLike | None = None,
@@ -467,8 +491,8 @@ def clean(
                     r.details = {k: (v.item() if hasattr(v, "item") else v)
                                  for k, v in out.items()}
             except Exception as exc:  # a failing filter is reported, the rest still run
-                r.error = str(exc)
-                report.warning(Code.MESH_CLEAN_STEP, f"{name} failed: {exc}", loc)
+                r.error = printable(exc)
+                report.warning(Code.MESH_CLEAN_STEP, f"{name} failed: {printable(exc)}", loc)
         cur = ms.current_mesh()
         r.vertices_after, r.faces_after = cur.vertex_number(), cur.face_number()
         if r.enabled and r.changed and not r.error:

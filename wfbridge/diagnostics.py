@@ -100,6 +100,9 @@ class Code(enum.IntEnum):
     MESH_CLEAN_STEP = 603
     MESH_NOT_MANIFOLD = 604
     MESH_WRITE_FAILED = 605
+    MESH_NOTHING_TO_CONVERT = 606
+    MESH_VERTEX_UNREADABLE = 607
+    MESH_BUDGET_EXCEEDED = 608
 
     # 8xx files, call, csh, limits
     CALL_OUTSIDE_ROOT = 801

@@ -8,6 +8,10 @@ is triangulated the same way in a STEP file and in a mesh.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+from typing import Any, TypeVar
+
 import numpy as np
 
 from .limits import DEFAULT_LIMITS
@@ -18,12 +22,39 @@ __all__ = [
     "angle_between",
     "min_scaled_distance",
     "newell_normal",
+    "numpy_quiet",
+    "printable",
     "point_polyline_distance",
     "point_segment_distance",
     "points_in_polygon",
     "signed_area",
     "triangulate_polygon",
 ]
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def numpy_quiet(fn: F) -> F:
+    """Run ``fn`` under ``np.errstate(all="ignore")``: the mesh code checks its results
+    for finite values itself, so numpy's RuntimeWarnings never reach a user's stderr."""
+
+    @functools.wraps(fn)
+    def quiet(*args: Any, **kwargs: Any) -> Any:
+        with np.errstate(all="ignore"):
+            return fn(*args, **kwargs)
+
+    return quiet  # type: ignore[return-value]
+
+
+def printable(text: object) -> str:
+    """``str(text)`` with every control or non-printable character escaped (``\\x1b``),
+    so that a name from a file cannot drive a terminal when a message is printed."""
+    s = str(text)
+    if s.isprintable():
+        return s
+    return "".join(c if c.isprintable() else repr(c)[1:-1] if c not in "'\"" else c
+                   for c in s)
 
 
 class UnionFind:

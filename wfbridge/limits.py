@@ -52,6 +52,13 @@ class Limits:
             evaluates at once (distance tests take half as many point-segment pairs).
         clean_state_passes: passes that give faces added by a clean-up step the state of
             a neighbouring face.
+        max_document_points: mesh vertices one tessellation may make in all, over every
+            surface and curve of the document (code 608 beyond it).
+        max_document_triangles: triangles one tessellation may make in all.
+        max_document_seconds: wall-clock seconds one tessellation may take (a monotonic
+            deadline checked between surfaces and between refinement steps).
+        max_surface_pairs: point-segment pairs one surface's point-in-region and
+            distance tests may evaluate in all (the inputs are reduced by a sweep first).
     """
 
     # -- core: reader, call, audit
@@ -90,6 +97,12 @@ class Limits:
     brep_curve3d_max_segments: int = 200
 
     # -- command line and batch (wfbridge.cli, converters.batch)
+
+    # -- mesh: whole-document budgets (converters.tessellate, issue 10)
+    max_document_points: int = 2_000_000
+    max_document_triangles: int = 4_000_000
+    max_document_seconds: float = 60.0
+    max_surface_pairs: int = 400_000_000
 
 
 DEFAULT_LIMITS = Limits()

@@ -13,6 +13,7 @@ from wfbridge.diagnostics import (
     WfbridgeError,
     diagnostic_of,
 )
+from wfbridge.geometry import numpy_quiet, printable
 from wfbridge.model import Attribute, Curve, Document, Legacy, PolygonBlock, Surface
 from wfbridge.upgrade import upgraded
 
@@ -27,7 +28,7 @@ from .surface import surface_mesh
 def _left_out(exc: Exception, code: Code, location) -> Diagnostic:
     """The error of an element that was left out: the one its exception carries."""
     d = diagnostic_of(exc, code, location)
-    return Diagnostic(d.code, d.severity, f"left out: {d.message}", d.location)
+    return Diagnostic(d.code, d.severity, f"left out: {printable(d.message)}", d.location)
 
 
 def _surface_meshes(doc: Document, surfaces: list, options: TessellateOptions,
@@ -73,7 +74,7 @@ class _Emitter:
         self.doc, self.meshes, self.offsets = doc, meshes, offsets
         self.rep, self.merged_pts, self.options, self.report = rep, merged_pts, options, report
         self.out = Document()
-        self.polygons = PolygonCopier(doc, self.out, options.triangulate, options.tol)
+        self.polygons = PolygonCopier(doc, self.out, options.triangulate, options.tol, report)
         self.outv = np.full(len(rep), -1, dtype=np.int64)  # global mesh vertex -> out v
         self.vertex_maps: list = []
         self.curves: list = []
@@ -112,6 +113,10 @@ class _Emitter:
         except (WfbridgeError, ValueError) as exc:
             self.report.add(_left_out(exc, Code.MESH_TESSELLATION_FAILED, loc))
             return
+        if not np.isfinite(p).all():
+            self.report.error(Code.MESH_TESSELLATION_FAILED, "left out: the curve does not "
+                              "evaluate to finite points", loc)
+            return
         use_state(self.out, item.state)
         start, stop = self.out.add_vertices("v", p)
         self.out.add_line(np.arange(start, stop))
@@ -131,10 +136,12 @@ class _Emitter:
                     self.curve(item, n_curves)
             elif isinstance(item, Legacy):
                 self.report.warning(Code.MESH_TESSELLATION_FAILED,
-                                    f"{item.keyword} could not be upgraded and was left out",
+                                    f"{printable(item.keyword)} could not be upgraded "
+                                    "and was left out",
                                     item.location)
 
 
+@numpy_quiet
 def tessellate_document(doc: Document, options: TessellateOptions | None = None, *,
                         report: Report | None = None, **keywords) -> Tessellation:
     """Tessellate every free-form element of a document into a polygon document.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wfbridge.diagnostics import Code, Report
 from wfbridge.geometry import triangulate_polygon
 from wfbridge.model import Document, State
 from wfbridge.tolerance import DEFAULT, Tolerance
@@ -58,11 +59,55 @@ class PolygonCopier:
     copied once); ``triangulate`` splits faces of more than three corners."""
 
     def __init__(self, doc: Document, out: Document, triangulate: bool,
-                 tol: Tolerance = DEFAULT):
+                 tol: Tolerance = DEFAULT, report: Report | None = None):
         self.doc, self.out, self.triangulate, self.tol = doc, out, triangulate, tol
         self.vmap = np.full(len(doc.v), -1, dtype=np.int64)
         self.vtmap = np.full(len(doc.vt), -1, dtype=np.int64)
         self.vnmap = np.full(len(doc.vn), -1, dtype=np.int64)
+        self.report = report
+        # rows the reader could not read (kept as NaN by a lenient read)
+        self.bad = {name: ~np.isfinite(np.asarray(arr, dtype=np.float64)).all(axis=1)
+                    if len(arr) else np.zeros(0, dtype=bool)
+                    for name, arr in (("v", doc.v[:, :3]), ("vt", doc.vt), ("vn", doc.vn))}
+
+    def _screen(self, block, kind: str, corners: np.ndarray, offs: np.ndarray) -> tuple[
+            np.ndarray, np.ndarray]:
+        """(elements to keep, corners with unreadable vt/vn references dropped): an element
+        that uses a vertex whose coordinates could not be read is left out (one located
+        error per block); an unreadable vt or vn drops that reference of the element."""
+        sizes = np.diff(offs)
+        elem = np.repeat(np.arange(len(sizes)), sizes)
+
+        def uses_bad(col: int, name: str) -> np.ndarray:
+            idx = corners[:, col]
+            hit = np.zeros(len(idx), dtype=bool)
+            ok = idx >= 0
+            hit[ok] = self.bad[name][idx[ok]]
+            per = np.zeros(len(sizes), dtype=bool)
+            per[elem[hit]] = True
+            return per
+
+        drop = uses_bad(0, "v")
+        where = block.location
+        if drop.any() and self.report is not None:
+            rows = np.unique(corners[np.repeat(drop, sizes), 0])
+            rows = rows[self.bad["v"][rows]]
+            named = ", ".join(str(int(r) + 1) for r in rows[:5]) + (" ..." if len(rows) > 5
+                                                                  else "")
+            self.report.error(Code.MESH_VERTEX_UNREADABLE,
+                              f"{int(drop.sum())} {kind} element(s) left out: they use "
+                              f"vertices whose coordinates could not be read (v {named})",
+                              where)
+        corners = corners.copy()
+        for col, name in ((1, "vt"), (2, "vn")):
+            bad = uses_bad(col, name) & ~drop
+            if bad.any():
+                corners[np.repeat(bad, sizes), col] = -1
+                if self.report is not None:
+                    self.report.warning(Code.MESH_VERTEX_UNREADABLE,
+                                        f"{int(bad.sum())} {kind} element(s) lost their "
+                                        f"{name} references ({name} not readable)", where)
+        return ~drop, corners
 
     def copy(self, block) -> None:
         doc, out = self.doc, self.out
@@ -72,21 +117,25 @@ class PolygonCopier:
         if hi <= lo:
             return
         c0, c1 = data.offsets[lo], data.offsets[hi]
-        corners = data.corners[c0:c1]
-        _lazy_map(doc.v, self.vmap, corners[:, 0], out, "v", doc.v_color, doc.v_arity)
-        _lazy_map(doc.vt, self.vtmap, corners[:, 1], out, "vt", arity=doc.vt_arity)
-        _lazy_map(doc.vn, self.vnmap, corners[:, 2], out, "vn")
+        offs = data.offsets[lo:hi + 1] - c0
+        keep, corners = self._screen(block, kind, data.corners[c0:c1], offs)
+        used = corners[np.repeat(keep, np.diff(offs))]
+        _lazy_map(doc.v, self.vmap, used[:, 0], out, "v", doc.v_color, doc.v_arity)
+        _lazy_map(doc.vt, self.vtmap, used[:, 1], out, "vt", arity=doc.vt_arity)
+        _lazy_map(doc.vn, self.vnmap, used[:, 2], out, "vn")
         mapped = np.stack([_look(self.vmap, corners[:, 0]), _look(self.vtmap, corners[:, 1]),
                            _look(self.vnmap, corners[:, 2])], 1)
-        offs = data.offsets[lo:hi + 1] - c0
         k = lo
         while k < hi:
             j = k
             while j < hi and data.state[j] == data.state[k]:
                 j += 1
-            use_state(out, doc.states[int(data.state[k])])
             rows: list[np.ndarray] = []
+            if keep[k - lo:j - lo].any():
+                use_state(out, doc.states[int(data.state[k])])
             for e in range(k, j):
+                if not keep[e - lo]:
+                    continue
                 r = mapped[offs[e - lo]:offs[e - lo + 1]]
                 if kind == "f" and self.triangulate and len(r) > 3:
                     c = corners[offs[e - lo]:offs[e - lo + 1]]
@@ -94,7 +143,8 @@ class PolygonCopier:
                     rows.extend(r[t] for t in tris)
                 else:
                     rows.append(r)
-            add_rows(out, kind, rows)
+            if rows:
+                add_rows(out, kind, rows)
             k = j
 
 

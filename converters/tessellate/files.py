@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 
 import wfbridge
-from wfbridge.diagnostics import Report
+from wfbridge.diagnostics import Code, ConversionError, Location, Report, make_error
+from wfbridge.geometry import numpy_quiet
 
 from ..formats import write_mesh
 from .document import tessellate_document
@@ -13,6 +14,7 @@ from .options import TessellateOptions
 from .results import TessellateSummary
 
 
+@numpy_quiet
 def tessellate_file(source, out_path: str | os.PathLike,
                     options: TessellateOptions | None = None, *,
                     report: Report | None = None, **keywords) -> TessellateSummary:
@@ -32,13 +34,25 @@ def tessellate_file(source, out_path: str | os.PathLike,
         TessellateSummary (``.report`` has the diagnostics: errors for surfaces that
         were left out, MESH_WRITE_FAILED when writing failed).
 
+    The output is written all or nothing (a temporary beside it, renamed over it), and
+    only when there is something in it.
+
     Raises:
-        ConversionError: the output cannot be written (MESH_WRITE_FAILED).
+        ConversionError: the output cannot be written (MESH_WRITE_FAILED); the input has
+            nothing to convert, or every element of it was left out
+            (MESH_NOTHING_TO_CONVERT, nothing written).
     """
     report = report if report is not None else Report()
     doc = source if hasattr(source, "items") else wfbridge.read(source)
     tess = tessellate_document(doc, options, report=report, **keywords)
     out = tess.document
+    if len(out.faces) == 0 and len(out.lines) == 0 and len(out.points) == 0:
+        named = source if not hasattr(source, "items") else "<document>"
+        where = Location(str(getattr(doc, "path", None) or named))
+        why = ("every element was left out (see the errors above)" if report.errors
+               else "it has no surfaces, curves or polygons")
+        raise make_error(Code.MESH_NOTHING_TO_CONVERT, f"nothing to tessellate: {why}; "
+                         f"{out_path} was not written", where, cls=ConversionError)
     write_mesh(out, out_path, report=report)
     ok = [m for m in tess.surfaces if m is not None]
     return TessellateSummary(str(out_path), len(ok), len(tess.surfaces) - len(ok),

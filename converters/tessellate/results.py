@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from wfbridge.diagnostics import Report
+from wfbridge.geometry import printable
 from wfbridge.model import Document
 
 
@@ -103,6 +104,7 @@ class TessellateSummary:
 
     def __str__(self) -> str:
         left = f", {self.failed} left out" if self.failed else ""
-        return (f"{self.output}: {self.surfaces} surface(s){left}, {self.curves} curve(s), "
+        return (f"{printable(self.output)}: {self.surfaces} surface(s){left}, "
+                f"{self.curves} curve(s), "
                 f"{self.vertices} vertices, {self.faces} faces ({self.triangles} triangles "
                 "from surfaces)")

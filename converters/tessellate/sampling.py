@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, Location, Report, WfbridgeError, make_error
-from wfbridge.geometry import angle_between, point_segment_distance
+from wfbridge.geometry import angle_between, numpy_quiet, point_segment_distance
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
@@ -180,6 +180,7 @@ def sample(
     return (t[::-1].copy() if reverse else t), capped
 
 
+@numpy_quiet
 def tessellate_curve(curve, *, ctech=None, default_ctech=None, report: Report | None = None,
                      tol: Tolerance = DEFAULT, limits: Limits = DEFAULT_LIMITS,
                      location: Location | None = None):

@@ -23,7 +23,7 @@ from wfbridge.diagnostics import (
     Report,
     make_error,
 )
-from wfbridge.geometry import min_scaled_distance
+from wfbridge.geometry import min_scaled_distance, numpy_quiet
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
@@ -306,6 +306,7 @@ def surface_mesh(surface, location: Location, *, stech=None, ctech=None, default
     return finish(job, vv, tris, False, tags, [p.uv for p in polys], [p.kind for p in polys])
 
 
+@numpy_quiet
 def tessellate_surface(
     surface,
     *,

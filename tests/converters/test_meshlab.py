@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+from pathlib import Path
+
 import pytest
 
 import wfbridge
@@ -207,9 +209,18 @@ def test_writer_registry(tmp_path):
     assert formats.writer_for("a.OBJ") is formats.write_obj
     assert formats.writer_for("a.ply") is ML.save          # named lazily, not imported
     seen = []
-    formats.register_writer(".xyz", lambda doc, path, report=None: seen.append(path))
+
+    def xyz(doc, path, report=None):
+        seen.append(Path(path))
+        Path(path).write_text("xyz\n")
+
+    formats.register_writer(".xyz", xyz)
     try:
         T.tessellate_file(SPEC / "cube.obj", tmp_path / "a.xyz")
     finally:
         del formats.WRITERS["xyz"]
-    assert seen == [tmp_path / "a.xyz"]
+    # a registered writer writes to a temporary beside the target (same suffix), renamed
+    # over the target when it returns: all or nothing
+    assert len(seen) == 1 and seen[0].parent == tmp_path and seen[0].suffix == ".xyz"
+    assert seen[0] != tmp_path / "a.xyz" and not seen[0].exists()
+    assert (tmp_path / "a.xyz").read_text() == "xyz\n"

@@ -27,6 +27,8 @@ __all__ = [
     "point_polyline_distance",
     "point_segment_distance",
     "points_in_polygon",
+    "points_in_polygon_sweep",
+    "points_near_segments",
     "signed_area",
     "triangulate_polygon",
 ]
@@ -246,3 +248,154 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         c = dot / (na * nb)
     c = np.where((na > 0) & (nb > 0), np.clip(c, -1.0, 1.0), 1.0)
     return np.degrees(np.arccos(c))
+
+
+# --------------------------------------------------------------------------- sweeps
+# The point-in-polygon and near-segment tests of a surface's grid compare every grid
+# point with the constraint polylines. Done pair by pair that is n x k work (10^5 grid
+# points x 10^4 polyline points is 10^9 pairs); these versions bucket first (slabs of
+# the loop's edges, cells of the segments' pieces) so that each point meets only the
+# few edges or pieces near it.
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For owners with item ranges ``starts[i] .. starts[i] + counts[i]``: the owner and
+    the item of every pair."""
+    counts = np.asarray(counts, dtype=np.int64)
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(len(counts)), counts)
+    if total == 0:
+        return owner, np.zeros(0, dtype=np.int64)
+    first = np.cumsum(counts) - counts
+    item = np.arange(total, dtype=np.int64) - np.repeat(first - starts, counts)
+    return owner, item
+
+
+def _chunks(counts: np.ndarray, budget: int) -> list[tuple[int, int]]:
+    """Consecutive owner ranges whose pair counts add up to about ``budget`` each."""
+    ends = np.cumsum(counts)
+    out = []
+    start, base = 0, 0
+    while start < len(counts):
+        stop = int(np.searchsorted(ends, base + max(1, budget), side="right"))
+        stop = max(stop, start + 1)
+        out.append((start, stop))
+        base = int(ends[stop - 1])
+        start = stop
+    return out
+
+
+def points_in_polygon_sweep(points: np.ndarray, loop: np.ndarray, *,
+                            budget: int = DEFAULT_LIMITS.pair_budget) -> np.ndarray:
+    """:func:`points_in_polygon` (even-odd, the same answer) with the loop's edges put in
+    horizontal slabs first: a point is tested against the edges of its slab only."""
+    n, k = len(points), len(loop)
+    if k < 3 or n == 0:
+        return np.zeros(n, dtype=bool)
+    a = np.asarray(loop, dtype=np.float64)
+    b = np.roll(a, -1, axis=0)
+    keep = a[:, 1] != b[:, 1]          # horizontal edges are never crossed
+    a, b = a[keep], b[keep]
+    y = points[:, 1]
+    ylo, yhi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    y0, y1 = float(ylo.min()), float(yhi.max())
+    out = np.zeros(n, dtype=bool)
+    if len(a) == 0 or not y1 > y0:
+        return out
+    slabs = max(1, min(len(a), 1 << 20))
+    h = (y1 - y0) / slabs
+    s_lo = np.clip(((ylo - y0) / h).astype(np.int64), 0, slabs - 1)
+    s_hi = np.clip(((yhi - y0) / h).astype(np.int64), 0, slabs - 1)
+    e_owner, e_off = _ranges(s_lo, s_hi - s_lo + 1)
+    reg_slab = e_off                     # the slab of each registration
+    order = np.argsort(reg_slab, kind="stable")
+    reg_edge, reg_slab = e_owner[order], reg_slab[order]
+    inside = (y >= y0) & (y <= y1)
+    pid = np.nonzero(inside)[0]
+    ps = np.clip(((y[pid] - y0) / h).astype(np.int64), 0, slabs - 1)
+    lo = np.searchsorted(reg_slab, ps, side="left")
+    hi = np.searchsorted(reg_slab, ps, side="right")
+    cnt = hi - lo
+    for c0, c1 in _chunks(cnt, budget):
+        own, it = _ranges(lo[c0:c1], cnt[c0:c1])
+        e = reg_edge[it]
+        p = points[pid[c0:c1][own]]
+        ay, by, ax, bx = a[e, 1], b[e, 1], a[e, 0], b[e, 0]
+        cond = (ay > p[:, 1]) != (by > p[:, 1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            xi = ax + (p[:, 1] - ay) * (bx - ax) / (by - ay)
+        hits = np.bincount(own[cond & (p[:, 0] < xi)], minlength=c1 - c0)
+        out[pid[c0:c1]] = (hits % 2) == 1
+    return out
+
+
+def points_near_segments(points: np.ndarray, scale: np.ndarray, a: np.ndarray,
+                         b: np.ndarray, reach: float, *,
+                         budget: int = DEFAULT_LIMITS.pair_budget // 2) -> np.ndarray:
+    """Which 2D points lie closer than ``reach`` to one of the segments ``a``-``b``,
+    distances measured in coordinates divided by the point's ``scale`` (n, 2) (as
+    :func:`min_scaled_distance` ``< reach``). Points are grouped by scale (powers of two),
+    the segments cut into pieces no longer than a group's reach and put in a grid of
+    cells that size; a point meets the pieces of its cell and the cells around it only.
+    Falls back to the pairwise test when the pieces would exceed ``budget``."""
+    n = len(points)
+    out = np.zeros(n, dtype=bool)
+    if n == 0 or len(a) == 0 or not reach > 0:
+        return out
+    with np.errstate(divide="ignore", invalid="ignore"):
+        level = np.floor(np.log2(scale)).astype(np.int64) if np.all(scale > 0) else None
+    if level is None or not np.isfinite(points).all():
+        return min_scaled_distance(points, scale, a, b, budget=budget) < reach
+    groups, ginv = np.unique(level, axis=0, return_inverse=True)
+    ginv = ginv.ravel()
+    for g in range(len(groups)):
+        idx = np.nonzero(ginv == g)[0]
+        cell = reach * np.max(scale[idx], axis=0)
+        out[idx] = _near_in_cells(points[idx], scale[idx], a, b, reach, cell, budget)
+    return out
+
+
+def _near_in_cells(p: np.ndarray, sc: np.ndarray, a: np.ndarray, b: np.ndarray,
+                   reach: float, cell: np.ndarray, budget: int) -> np.ndarray:
+    """:func:`points_near_segments` for points whose scale is at most ``cell / reach``."""
+    d = b - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = np.ceil(np.max(np.abs(d) / cell, axis=1))
+    m = np.where(np.isfinite(m), np.maximum(m, 1), -1).astype(np.int64)
+    if (m < 0).any() or int(m.sum()) > budget:
+        return min_scaled_distance(p, sc, a, b, budget=budget) < reach
+    seg, k = _ranges(np.zeros(len(m), dtype=np.int64), m)
+    f0 = (k / m[seg])[:, None]
+    f1 = ((k + 1) / m[seg])[:, None]
+    pa, pb = a[seg] + f0 * d[seg], a[seg] + f1 * d[seg]
+    base = np.floor(np.minimum(pa, pb) / cell).astype(np.int64) - 1
+    top = np.floor(np.maximum(pa, pb) / cell).astype(np.int64) + 1
+    pc = np.floor(p / cell).astype(np.int64)
+    lo = np.minimum(base.min(axis=0), pc.min(axis=0))
+    span = np.maximum(top.max(axis=0), pc.max(axis=0)) - lo + 1
+    if float(span[0]) * float(span[1]) >= 2.0 ** 62:
+        return min_scaled_distance(p, sc, a, b, budget=budget) < reach
+    # every piece in each cell of its box (at most 4 x 4: a piece spans one cell)
+    regs_piece, regs_key = [], []
+    for du in range(4):
+        for dv in range(4):
+            cu, cv = base[:, 0] + du, base[:, 1] + dv
+            ok = (cu <= top[:, 0]) & (cv <= top[:, 1])
+            regs_piece.append(np.nonzero(ok)[0])
+            regs_key.append((cu[ok] - lo[0]) * span[1] + (cv[ok] - lo[1]))
+    piece = np.concatenate(regs_piece)
+    key = np.concatenate(regs_key)
+    order = np.argsort(key, kind="stable")
+    piece, key = piece[order], key[order]
+    pkey = (pc[:, 0] - lo[0]) * span[1] + (pc[:, 1] - lo[1])
+    s = np.searchsorted(key, pkey, side="left")
+    cnt = np.searchsorted(key, pkey, side="right") - s
+    near = np.zeros(len(p), dtype=bool)
+    for c0, c1 in _chunks(cnt, budget):
+        own, it = _ranges(s[c0:c1], cnt[c0:c1])
+        q = own + c0
+        pp = piece[it]
+        dist = point_segment_distance(np.zeros((len(q), 2)), (pa[pp] - p[q]) / sc[q],
+                                      (pb[pp] - p[q]) / sc[q])
+        near[np.unique(q[dist < reach])] = True
+    return near

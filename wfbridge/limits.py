@@ -75,10 +75,10 @@ class Limits:
 
     # -- mesh (converters.tessellate)
     max_curve_points: int = 5_000
-    max_surface_points: int = 400_000
+    max_surface_points: int = 100_000
     max_refine_passes: int = 10
     max_quadtree_depth: int = 14
-    max_quadtree_leaves: int = 100_000
+    max_quadtree_leaves: int = 25_000
     max_tech_curve_points: int = 1_000
     max_tech_grid_lines: int = 300
     min_relative_space: float = 1e-2
@@ -99,9 +99,9 @@ class Limits:
     # -- command line and batch (wfbridge.cli, converters.batch)
 
     # -- mesh: whole-document budgets (converters.tessellate, issue 10)
-    max_document_points: int = 2_000_000
-    max_document_triangles: int = 4_000_000
-    max_document_seconds: float = 60.0
+    max_document_points: int = 500_000
+    max_document_triangles: int = 1_000_000
+    max_document_seconds: float = 10.0
     max_surface_pairs: int = 400_000_000
 
 

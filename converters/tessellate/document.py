@@ -3,11 +3,14 @@ through, into one polygon document."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from wfbridge.diagnostics import (
     Code,
     Diagnostic,
+    Location,
     MissingExtraError,
     Report,
     WfbridgeError,
@@ -17,7 +20,8 @@ from wfbridge.geometry import numpy_quiet, printable
 from wfbridge.model import Attribute, Curve, Document, Legacy, PolygonBlock, Surface
 from wfbridge.upgrade import upgraded
 
-from .emit import PolygonCopier, use_state
+from .budget import Budget
+from .emit import PolygonCopier, add_triangles, use_state
 from .options import TessellateOptions
 from .results import SurfaceMesh, Tessellation
 from .sampling import element_location, tessellate_curve
@@ -32,24 +36,40 @@ def _left_out(exc: Exception, code: Code, location) -> Diagnostic:
 
 
 def _surface_meshes(doc: Document, surfaces: list, options: TessellateOptions,
-                    report: Report) -> list[SurfaceMesh | None]:
-    """One mesh per surface (None where it failed: reported and left out)."""
+                    report: Report, budget: Budget) -> list[SurfaceMesh | None]:
+    """One mesh per surface (None where it failed: reported and left out). Each surface
+    gets its share of the document's budget before it is tessellated; once the budget
+    is spent, the surfaces left are reported in one error."""
     forced = con_forced(doc, surfaces, options, report) if options.merge else {}
     meshes: list[SurfaceMesh | None] = []
+    skipped: list[Location] = []
     for si, s in enumerate(surfaces):
         loc = element_location(s, si + 1)
+        m: SurfaceMesh | None = None
+        if budget.spent is not None:
+            skipped.append(loc)
+            meshes.append(None)
+            continue
         try:
-            m: SurfaceMesh | None = surface_mesh(
+            budget.check_left(loc)
+            limits, field = budget.limits_for(options.limits)
+            m = surface_mesh(
                 s, loc, stech=options.stech, ctech=options.ctech,
                 default_stech=options.default_stech, default_ctech=options.default_ctech,
                 forced=forced.get(si, ()), report=report, tol=options.tol,
-                limits=options.limits)
+                limits=limits, budget=budget, budget_field=field)
+            budget.charge(m.n_vertices, m.n_triangles, loc)
         except MissingExtraError:
             raise                       # not the surface's fault: no mesh without it
         except (WfbridgeError, ValueError) as exc:
             report.add(_left_out(exc, Code.MESH_TESSELLATION_FAILED, loc))
             m = None
         meshes.append(m)
+    if skipped:
+        field = budget.spent or "max_document_points"
+        report.error(Code.MESH_BUDGET_EXCEEDED,
+                     f"{len(skipped)} more surface(s) left out ({skipped[0].element} to "
+                     f"{skipped[-1].element}): Limits.{field} is spent", skipped[0])
     return meshes
 
 
@@ -70,8 +90,8 @@ class _Emitter:
 
     def __init__(self, doc: Document, meshes: list[SurfaceMesh | None], offsets: np.ndarray,
                  rep: np.ndarray, merged_pts: np.ndarray, options: TessellateOptions,
-                 report: Report):
-        self.doc, self.meshes, self.offsets = doc, meshes, offsets
+                 report: Report, budget: Budget):
+        self.doc, self.meshes, self.offsets, self.budget = doc, meshes, offsets, budget
         self.rep, self.merged_pts, self.options, self.report = rep, merged_pts, options, report
         self.out = Document()
         self.polygons = PolygonCopier(doc, self.out, options.triangulate, options.tol, report)
@@ -98,16 +118,22 @@ class _Emitter:
         ok = (fv[:, 0] != fv[:, 1]) & (fv[:, 1] != fv[:, 2]) & (fv[:, 0] != fv[:, 2])
         tri, fv = tri[ok], fv[ok]
         if len(tri):
-            out.add_faces(fv, tri + t0, tri + n0)
+            add_triangles(out, np.stack([fv, tri + t0, tri + n0], axis=2))
         self.vertex_maps.append(vi)
 
     def curve(self, item: Curve, number: int) -> None:
         o = self.options
         loc = element_location(item, number)
         try:
+            self.budget.check_left(loc)
+            pts, _ = self.budget.share()
+            limits = dataclasses.replace(
+                o.limits, max_curve_points=max(2, min(o.limits.max_curve_points, pts)),
+                max_tech_curve_points=max(2, min(o.limits.max_tech_curve_points, pts)))
             t, p = tessellate_curve(item, ctech=o.ctech, default_ctech=o.default_ctech,
-                                    report=self.report, tol=o.tol, limits=o.limits,
+                                    report=self.report, tol=o.tol, limits=limits,
                                     location=loc)
+            self.budget.charge(len(p), 0, loc)
         except MissingExtraError:
             raise
         except (WfbridgeError, ValueError) as exc:
@@ -167,14 +193,16 @@ def tessellate_document(doc: Document, options: TessellateOptions | None = None,
     report = report if report is not None else Report()
     doc = upgraded(doc, report)
     surfaces = doc.surfaces
-    meshes = _surface_meshes(doc, surfaces, opts, report)
+    n_curves = len(doc.curves) if opts.curves else 0
+    budget = Budget(opts.limits, len(surfaces) + n_curves)
+    meshes = _surface_meshes(doc, surfaces, opts, report, budget)
     originals = [None if m is None else m.copy() for m in meshes]
     if opts.merge:
-        offsets, pairs = merge_seams(doc, surfaces, meshes, opts.tol)
+        offsets, pairs = merge_seams(doc, surfaces, meshes, opts.tol, budget, report)
     else:
         offsets, pairs = vertex_offsets(meshes), []
     rep, merged_pts = weld(meshes, pairs)
-    emitter = _Emitter(doc, meshes, offsets, rep, merged_pts, opts, report)
+    emitter = _Emitter(doc, meshes, offsets, rep, merged_pts, opts, report, budget)
     _libraries(doc, emitter.out)
     emitter.run(surfaces)
     return Tessellation(emitter.out, originals, emitter.curves, emitter.vertex_maps, report)

@@ -6,7 +6,7 @@ import numpy as np
 
 from wfbridge.diagnostics import Code, Report
 from wfbridge.geometry import triangulate_polygon
-from wfbridge.model import Document, State
+from wfbridge.model import Document, PolygonBlock, State
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 
@@ -161,3 +161,19 @@ def add_rows(out: Document, kind: str, rows: list) -> None:
             out.add_line(r[:, 0], r[:, 1])
         else:
             out.add_points(r[:, 0])
+
+
+def add_triangles(out: Document, corners: np.ndarray) -> None:
+    """Append triangles (m, 3, 3) of v/vt/vn corner references in the current state, in
+    one block (the model's ``add_faces`` builds one small array per face)."""
+    m = len(corners)
+    if m == 0:
+        return
+    sid = out.intern_state(out.current_state)
+    start, stop = out.faces.extend(np.asarray(corners, dtype=np.int64).reshape(-1, 3),
+                                   np.full(m, 3), np.full(m, sid), np.zeros(m))
+    last = out.items[-1] if out.items else None
+    if isinstance(last, PolygonBlock) and last.kind == "f" and last.stop == start:
+        last.stop = stop
+    else:
+        out.append(PolygonBlock("f", start, stop))

@@ -49,7 +49,8 @@ def tessellate_file(source, out_path: str | os.PathLike,
     if len(out.faces) == 0 and len(out.lines) == 0 and len(out.points) == 0:
         named = source if not hasattr(source, "items") else "<document>"
         where = Location(str(getattr(doc, "path", None) or named))
-        why = ("every element was left out (see the errors above)" if report.errors
+        why = (f"every element was left out ({len(report.errors)} error(s), the first: "
+               f"{report.errors[0]})" if report.errors
                else "it has no surfaces, curves or polygons")
         raise make_error(Code.MESH_NOTHING_TO_CONVERT, f"nothing to tessellate: {why}; "
                          f"{out_path} was not written", where, cls=ConversionError)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from wfbridge.diagnostics import Code
-from wfbridge.geometry import angle_between, points_in_polygon
+from wfbridge.geometry import angle_between, points_in_polygon_sweep
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 
 from .job import SurfaceJob
@@ -31,9 +31,9 @@ def in_domain(points: np.ndarray, regions: list[Region],
     """Which points lie in one of the regions (inside its outer loop, outside its holes)."""
     inside = np.zeros(len(points), dtype=bool)
     for outer, holes in regions:
-        r = points_in_polygon(points, outer, budget=limits.pair_budget)
+        r = points_in_polygon_sweep(points, outer, budget=limits.pair_budget)
         for h in holes:
-            r &= ~points_in_polygon(points, h, budget=limits.pair_budget)
+            r &= ~points_in_polygon_sweep(points, h, budget=limits.pair_budget)
         inside |= r
     return inside
 
@@ -137,6 +137,7 @@ def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarra
     for _depth in range(limits.max_quadtree_depth + 1):
         if len(active) == 0:
             break
+        job.check_time()
         split_u, split_v = _cell_splits(job, active, ub, vb)
         done.append(active[~(split_u | split_v)])
         active = _children(active, split_u, split_v)

@@ -24,6 +24,8 @@ class SurfaceJob:
         uv_scale: the ``cparmb`` parameter lengths (u, v); ``extra_len`` the ``cspace``
             length that the boundary curves must also meet.
         capped: a curve sampling hit its point budget.
+        budget: the document's :class:`~.budget.Budget` (its deadline is checked between
+            refinement steps), or None.
     """
 
     surface: Any
@@ -39,6 +41,13 @@ class SurfaceJob:
     uv_scale: tuple[float, float] | None = None
     extra_len: float | None = None
     capped: bool = False
+    budget: Any = None
+
+    def check_time(self) -> None:
+        """Raise MESH_BUDGET_EXCEEDED when the document's seconds are spent (a
+        :class:`~.budget.Budget` deadline; nothing without a budget)."""
+        if self.budget is not None:
+            self.budget.check_time(self.location)
 
     def warn(self, code, message: str, location: Location | None = None) -> None:
         """A warning at the surface (or ``location``), when there is a report."""

@@ -15,7 +15,7 @@ from .boundary import curve_sp_params, surface_curve_funcs
 from .cdt import cdt
 from .options import TessellateOptions
 from .results import SurfaceMesh
-from .sampling import sample
+from .sampling import element_location, sample
 from .techniques import bbox_diagonal, cap_surface_techniques, surface_techniques
 
 
@@ -228,25 +228,41 @@ def _stitch_jobs(doc, surfaces, meshes: list, tol: Tolerance) -> list[tuple[int,
     jobs = []
     for members in groups.values():
         res = max(surfaces[members[0]].state.merge_resolution, 0.0)
+        # only pairs whose bounding boxes come within the resolution can share a seam
+        box = np.array([np.concatenate([meshes[m].points.min(axis=0) - res,
+                                        meshes[m].points.max(axis=0) + res])
+                        for m in members]).reshape(-1, 6)
         for x in range(len(members)):
-            for y in range(x + 1, len(members)):
-                jobs.append((members[x], members[y], res))
+            near = np.all((box[x + 1:, :3] <= box[x, 3:]) & (box[x + 1:, 3:] >= box[x, :3]),
+                          axis=1)
+            jobs += [(members[x], members[x + 1 + int(y)], res) for y in np.nonzero(near)[0]]
     for a, b in sorted(con_pairs):
         diag = max(bbox_diagonal(meshes[a].points), bbox_diagonal(meshes[b].points))
         jobs.append((a, b, tol.seam * diag))
     return jobs
 
 
-def merge_seams(doc, surfaces, meshes: list[SurfaceMesh | None], tol: Tolerance = DEFAULT
-                ) -> tuple[np.ndarray, list[tuple[int, int]]]:
-    """Stitch the meshes along their seams (splitting boundary edges where needed).
+def merge_seams(doc, surfaces, meshes: list[SurfaceMesh | None], tol: Tolerance = DEFAULT,
+                budget=None, report=None) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """Stitch the meshes along their seams (splitting boundary edges where needed). With a
+    :class:`~.budget.Budget`, its deadline is checked between pairs: when it is spent the
+    remaining seams are left open, with a MESH_BUDGET_EXCEEDED warning in ``report``.
 
     Returns:
         (vertex offsets of the meshes in one global numbering (len + 1), the pairs of
         global vertex indices to weld: stitched vertices and shared ``con`` tags).
     """
     local_pairs = []
-    for a, b, dist in _stitch_jobs(doc, surfaces, meshes, tol):
+    jobs = _stitch_jobs(doc, surfaces, meshes, tol)
+    for k, (a, b, dist) in enumerate(jobs):
+        if budget is not None and budget.out_of_time():
+            if report is not None:
+                report.warning(Code.MESH_BUDGET_EXCEEDED,
+                               f"{len(jobs) - k} of {len(jobs)} seam(s) left open: the "
+                               f"tessellation took more than Limits.max_document_seconds = "
+                               f"{budget.limits.max_document_seconds:g} s",
+                               element_location(surfaces[a], a + 1))
+            break
         ma, mb = meshes[a], meshes[b]
         if a == b or dist <= 0 or ma is None or mb is None:
             continue

@@ -23,7 +23,7 @@ from wfbridge.diagnostics import (
     Report,
     make_error,
 )
-from wfbridge.geometry import min_scaled_distance, numpy_quiet
+from wfbridge.geometry import numpy_quiet, points_near_segments
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
@@ -48,7 +48,8 @@ def _fail(job_or_loc, message: str, code: Code = Code.MESH_TESSELLATION_FAILED
 
 
 def _techniques_for(surface, loc: Location, stech, ctech, default_stech, default_ctech,
-                    report: Report | None, tol: Tolerance, limits: Limits) -> SurfaceJob:
+                    report: Report | None, tol: Tolerance, limits: Limits,
+                    budget=None, budget_field: str | None = None) -> SurfaceJob:
     """The job of one surface: its geometry and its (capped) techniques.
 
     Raises:
@@ -68,13 +69,27 @@ def _techniques_for(surface, loc: Location, stech, ctech, default_stech, default
                                                         default_stech, default_ctech, tol)
     except ValueError as exc:       # a technique of the file
         raise _fail(loc, f"invalid technique: {exc}") from exc
-    stech_t, ctech_t = cap_surface_techniques(stech_t, ctech_t, geom, report, loc, explicit,
-                                              limits)
+    if budget_field is None or budget is None:
+        stech_t, ctech_t = cap_surface_techniques(stech_t, ctech_t, geom, report, loc,
+                                                  explicit, limits)
+    else:
+        # the file's own excess is reported against the per-surface caps, then the
+        # document's share, when it cuts further, with the budget field to raise
+        base = cap_surface_techniques(stech_t, ctech_t, geom, report, loc, explicit,
+                                      budget.limits)
+        stech_t, ctech_t = cap_surface_techniques(stech_t, ctech_t, geom, None, loc,
+                                                  explicit, limits)
+        if (stech_t, ctech_t) != base and report is not None:
+            report.warning(Code.MESH_BUDGET_EXCEEDED,
+                           f"this surface's share of the document's budget "
+                           f"(Limits.{budget_field}) is {limits.max_surface_points:,} "
+                           f"points: stech {' '.join(f'{x:g}' for x in base[0][1:])} cut "
+                           f"to {' '.join(f'{x:g}' for x in stech_t[1:])}", loc)
     s0, s1, t0, t1 = geom.range
     if not (s1 > s0 and t1 > t0):
         raise _fail(loc, f"empty range {geom.range}")
     job = SurfaceJob(surface, surface.doc, geom, loc, stech_t, ctech_t, explicit, report,
-                     tol, limits)
+                     tol, limits, budget=budget)
     ub, vb = (np.asarray(b, dtype=np.float64) for b in geom.patches)
     if stech_t[0] == "cparmb":
         n = max(1.0, stech_t[1] * max(geom.degrees))
@@ -217,9 +232,9 @@ def _interior_grid(job: SurfaceJob, grid: _Grid, region_loops: list[Region],
     if len(cand) and (len(bsegs) or len(sp_uv)):
         a = np.concatenate([bpts[bsegs[:, 0]], sp_uv])
         b = np.concatenate([bpts[bsegs[:, 1]], sp_uv])
-        d = min_scaled_distance(gpts[cand], gscale[cand], a, b,
-                                budget=job.limits.pair_budget // 2)
-        keep[cand[d < job.tol.grid_gap]] = False
+        near = points_near_segments(gpts[cand], gscale[cand], a, b, job.tol.grid_gap,
+                                    budget=job.limits.pair_budget // 2)
+        keep[cand[near]] = False
     newidx = np.full(len(gpts), -1, dtype=np.int64)
     newidx[keep] = np.arange(int(keep.sum()))
     if len(gsegs):
@@ -240,6 +255,7 @@ def _triangulate_and_refine(job: SurfaceJob, upts: np.ndarray, segs: np.ndarray,
     vv = upts
     tris = np.zeros((0, 3), dtype=np.int64)
     for _pass in range(limits.max_refine_passes + 1):
+        job.check_time()
         verts = np.concatenate([upts, steiner])
         try:
             vv, tris, osegs = cdt(verts, segs, tol=job.tol, location=job.location)
@@ -269,10 +285,13 @@ def _triangulate_and_refine(job: SurfaceJob, upts: np.ndarray, segs: np.ndarray,
 
 def surface_mesh(surface, location: Location, *, stech=None, ctech=None, default_stech=None,
                  default_ctech=None, forced: Forced = (), report: Report | None = None,
-                 tol: Tolerance = DEFAULT, limits: Limits = DEFAULT_LIMITS) -> SurfaceMesh:
-    """:func:`tessellate_surface` with the surface's location given (``element`` named)."""
+                 tol: Tolerance = DEFAULT, limits: Limits = DEFAULT_LIMITS, budget=None,
+                 budget_field: str | None = None) -> SurfaceMesh:
+    """:func:`tessellate_surface` with the surface's location given (``element`` named);
+    ``budget`` the document's :class:`~.budget.Budget` (deadline), ``budget_field`` the
+    document field that lowered ``limits`` to this surface's share (for the warning)."""
     job = _techniques_for(surface, location, stech, ctech, default_stech, default_ctech,
-                          report, tol, limits)
+                          report, tol, limits, budget, budget_field)
     regions = surface.regions()
     trimmed = any(o is not None or h for o, h in regions)
     grid = _technique_grid(job)
@@ -280,14 +299,15 @@ def surface_mesh(surface, location: Location, *, stech=None, ctech=None, default
             and len(surface.special_points) == 0 and not forced and not job.explicit_ctech):
         assert grid.ulines is not None and grid.vlines is not None
         if len(grid.ulines) * len(grid.vlines) > limits.max_surface_points:
-            raise _fail(job, f"{len(grid.ulines) * len(grid.vlines)} grid points exceed the "
-                        "limit")
+            raise _fail(job, f"{len(grid.ulines) * len(grid.vlines):,} grid points exceed "
+                        f"Limits.max_surface_points = {limits.max_surface_points:,}")
         uv, tris = structured(grid.ulines, grid.vlines)
         return finish(job, uv, tris, True, {}, [], [])
     polys, region_idx = _boundary_polylines(job, grid, regions, forced)
     region_loops = [(polys[o].uv, [polys[h].uv for h in hs]) for o, hs in region_idx]
     sp_uv = _special_points(job, region_loops)
     bpts, bsegs, btags = _constraint_segments(polys)
+    job.check_time()
     gpts, gsegs = _interior_grid(job, grid, region_loops, bpts, bsegs, sp_uv)
     s0, s1, t0, t1 = job.geom.range
     n_b = len(bpts)

@@ -22,11 +22,11 @@ import numpy as np
 
 from wfbridge.atomic import atomic_open
 from wfbridge.diagnostics import Code, ConversionError, Location, Report, make_error, require
-from wfbridge.geometry import UnionFind, numpy_quiet, triangulate_polygon
+from wfbridge.geometry import component_labels, numpy_quiet, triangulate_polygon
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-__all__ = ["ManifoldInfo", "ManifoldReport", "check", "edge_topology", "inspect",
-           "triangles_of"]
+__all__ = ["ManifoldInfo", "ManifoldReport", "boundary_loops", "check", "edge_topology",
+           "inspect", "triangles_of", "why_not"]
 
 EXTRA = "mesh"
 
@@ -113,19 +113,18 @@ def edge_topology(triangles: np.ndarray) -> tuple[int, int, int]:
     if len(tri) == 0:
         return 0, 0, 0
     e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    e.sort(axis=1)
-    uniq, inv, cnt = np.unique(e, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
+    lo, hi = e.min(axis=1), e.max(axis=1)
+    key = lo * (int(hi.max()) + 1) + hi          # one int64 per undirected edge
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    start = np.concatenate([[True], sk[1:] != sk[:-1]])
+    cnt = np.diff(np.append(np.nonzero(start)[0], len(sk)))
     # components over triangles sharing an edge
     n = len(tri)
-    uf = UnionFind(n)
-    face_of = np.tile(np.arange(n), 3)
-    order = np.argsort(inv, kind="stable")
-    s_inv, s_face = inv[order], face_of[order]
-    same = s_inv[1:] == s_inv[:-1]
-    for a, b in zip(s_face[:-1][same], s_face[1:][same], strict=True):
-        uf.union(int(a), int(b))
-    comps = uf.count()
+    face = np.tile(np.arange(n), 3)[order]
+    same = ~start[1:]
+    labels = component_labels(n, face[:-1][same], face[1:][same])
+    comps = int(np.count_nonzero(labels == np.arange(n)))
     return int((cnt == 1).sum()), int((cnt > 2).sum()), comps
 
 
@@ -157,7 +156,9 @@ def inspect(mesh, *, report: Report | None = None, location: Location | None = N
     status = "Empty"
     genus = volume = area = None
     ok = False
-    if len(t):
+    if len(t) and (boundary or nonmanifold):
+        status = "NotManifold"          # open or branching: no solid, manifold3d not asked
+    elif len(t):
         # manifold3d wants only referenced vertices
         remap = np.full(len(v), -1, dtype=np.int64)
         remap[used] = np.arange(len(used))
@@ -181,11 +182,91 @@ def inspect(mesh, *, report: Report | None = None, location: Location | None = N
     if report is not None and not ok:
         if location is None:
             location = Location(getattr(mesh, "path", None) or "<mesh>")
-        report.warning(Code.MESH_NOT_MANIFOLD,
-                       f"not a closed manifold ({status}): {boundary} boundary edge(s), "
-                       f"{nonmanifold} non-manifold edge(s)", location)
+        report.warning(Code.MESH_NOT_MANIFOLD, f"not a closed manifold: {why_not(out)}",
+                       location)
     return out
+
+
+def why_not(info: ManifoldInfo) -> str:
+    """Why a mesh is not a closed manifold, in words that agree with its counts."""
+    if info.triangles == 0:
+        return "no triangles"
+    if info.boundary_edges or info.nonmanifold_edges:
+        return (f"{info.boundary_edges} boundary edge(s), {info.nonmanifold_edges} "
+                f"non-manifold edge(s)")
+    if info.status == "NoError":
+        return ("every edge joins two triangles, but they enclose no volume (a flat or "
+                "double-sided sheet)")
+    return (f"every edge joins two triangles, but manifold3d refuses it ({info.status}: "
+            "inconsistent orientation or a pinched vertex)")
 
 
 #: The old name of :func:`inspect`.
 check = inspect
+
+
+def boundary_loops(triangles: np.ndarray, components: bool = True
+                   ) -> tuple[list[np.ndarray], np.ndarray]:
+    """The boundary loops of a triangle mesh and the edge-connected component of each.
+
+    Returns:
+        (loops, component per loop): each loop the vertex indices in the order of its
+        boundary edges as their triangles run them (a hole is filled by the reverse
+        order); components are labelled by their smallest triangle index (all 0 when
+        ``components`` is False: not computed).
+    """
+    tri = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    if len(tri) == 0:
+        return [], np.zeros(0, dtype=np.int64)
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    lo, hi = e.min(axis=1), e.max(axis=1)
+    key = lo * (int(hi.max()) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    start = np.concatenate([[True], sk[1:] != sk[:-1]])
+    group = np.cumsum(start) - 1
+    cnt = np.diff(np.append(np.nonzero(start)[0], len(sk)))
+    single = np.zeros(len(e), dtype=bool)
+    single[order] = cnt[group] == 1
+    bnd = np.nonzero(single)[0]
+    if len(bnd) == 0:
+        return [], np.zeros(0, dtype=np.int64)
+    loops = _walk(e, bnd)
+    n = len(tri)
+    face = np.tile(np.arange(n), 3)
+    if not components:
+        return [lp for lp, _ in loops], np.zeros(len(loops), dtype=np.int64)
+    same = ~start[1:]
+    labels = component_labels(n, face[order][:-1][same], face[order][1:][same])
+    return [lp for lp, _ in loops], np.array([labels[face[k]] for _, k in loops],
+                                             dtype=np.int64)
+
+
+def _walk(e: np.ndarray, bnd: np.ndarray) -> list[tuple[np.ndarray, int]]:
+    """Chain the boundary half-edges ``e[bnd]`` into loops: (vertices, first edge)."""
+    starts = e[bnd, 0]
+    by_start = np.argsort(starts, kind="stable")
+    sorted_starts = starts[by_start]
+    used = np.zeros(len(bnd), dtype=bool)
+    out: list[tuple[np.ndarray, int]] = []
+    for k0 in range(len(bnd)):
+        if used[k0]:
+            continue
+        loop = []
+        k = k0
+        while not used[k]:
+            used[k] = True
+            a, b = e[bnd[k]]
+            loop.append(int(a))
+            i = int(np.searchsorted(sorted_starts, b))
+            nxt = -1
+            while i < len(sorted_starts) and sorted_starts[i] == b:
+                if not used[by_start[i]]:
+                    nxt = int(by_start[i])
+                    break
+                i += 1
+            if nxt < 0:
+                break
+            k = nxt
+        out.append((np.asarray(loop, dtype=np.int64), int(bnd[k0])))
+    return out

@@ -23,6 +23,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,8 +45,9 @@ from wfbridge.model import Document
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 from .formats import write_failed, write_obj
+from .holes import close_holes
 from .manifold import ManifoldInfo, inspect, triangles_of
-from .tessellate import tessellate, use_state
+from .tessellate import add_triangles, tessellate, use_state
 
 __all__ = [
     "CLEAN_STEPS",
@@ -194,6 +196,10 @@ def _face_triangles(doc, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     """(corners (m, 3, 3) of the triangles of every face, state index per triangle)."""
     v = np.asarray(doc.v[:, :3], dtype=np.float64)
     faces = doc.faces
+    sizes = faces.sizes
+    if len(faces) and np.all(sizes == 3):      # a triangle mesh: no loop over faces
+        return (faces.corners.reshape(-1, 3, 3).astype(np.int64),
+                np.asarray(faces.state, dtype=np.int64))
     rows = []
     state = []
     for k, f in enumerate(faces):
@@ -297,16 +303,19 @@ def from_meshset(ms, info: MeshInfo | None = None, *, limits: Limits = DEFAULT_L
         sid = _fill_new_face_states(f, sid, limits.clean_state_passes)
     else:
         sid = np.zeros(len(f), dtype=np.int64)
-    k = 0
-    while k < len(f):
-        j = k
-        while j < len(f) and sid[j] == sid[k]:
-            j += 1
+    corners = np.full((len(f), 3, 3), -1, dtype=np.int64)
+    corners[:, :, 0] = f
+    if vt_idx is not None:
+        corners[:, :, 1] = vt_idx
+    if vn_idx is not None:
+        corners[:, :, 2] = vn_idx
+    cuts = np.concatenate([[0], np.nonzero(sid[1:] != sid[:-1])[0] + 1, [len(f)]])
+    for k, j in zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True):
+        if j <= k:
+            continue
         if states and 0 <= sid[k] < len(states):
             use_state(out, states[int(sid[k])])
-        out.add_faces(f[k:j], None if vt_idx is None else vt_idx[k:j],
-                      None if vn_idx is None else vn_idx[k:j])
-        k = j
+        add_triangles(out, corners[k:j])
     return out
 
 
@@ -431,6 +440,7 @@ def clean(
     report: Report | None = None,
     tol: Tolerance = DEFAULT,
     limits: Limits = DEFAULT_LIMITS,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> CleanResult:
     """Run the clean-up pipeline on a mesh and report what each step changed.
 
@@ -441,11 +451,15 @@ def clean(
         skip: step names to leave out.
         merge_tolerance: absolute distance for ``merge_close_vertices``; default
             ``tol.clean_merge`` (1e-6) x the bounding-box diagonal.
-        max_hole_size: ``close_holes`` closes holes of at most this many boundary edges.
+        max_hole_size: ``close_holes`` closes holes of at most this many boundary edges,
+            and never the longest boundary of a component (its outer boundary; see
+            :mod:`wfbridge.converters.holes`).
         non_manifold_method: ``"Remove Faces"`` or ``"Split Vertices"``.
         report: collects MESH_CLEAN_STEP fixes (one per step that changed something)
             and a MESH_NOT_MANIFOLD warning when the result is not a closed manifold.
         tol, limits: the tolerances and budgets (mesh sections).
+        progress: called as ``progress(step, vertices, faces)`` before each step runs
+            (and with ``"load"``, ``"inspect"``, ``"write"``), for a progress line.
 
     Returns:
         CleanResult.
@@ -462,13 +476,20 @@ def clean(
                          f"steps are {', '.join(CLEAN_STEP_NAMES)}")
     enabled -= set(skip)
     path = None
+
+    def step(name: str, m=None) -> None:
+        if progress is not None:
+            progress(name, m.vertex_number() if m else 0, m.face_number() if m else 0)
+
     if isinstance(source, (str, os.PathLike)):
         path = str(source)
+        step("load")
         doc = load(path)
     else:
         doc = source
     ms, info = to_meshset(doc, tol=tol)
     m0 = ms.current_mesh()
+    step("inspect", m0)
     before = inspect((m0.vertex_matrix(), m0.face_matrix()))
     bbox = m0.bounding_box()
     diag = float(bbox.diagonal()) if m0.vertex_number() else 1.0
@@ -485,8 +506,13 @@ def clean(
         cur = ms.current_mesh()
         r = CleanStepResult(name, name in enabled, cur.vertex_number(), cur.face_number())
         if r.enabled and cur.face_number():
+            if progress is not None:
+                progress(name, cur.vertex_number(), cur.face_number())
             try:
-                out = getattr(ms, filt)(**args.get(name, {}))
+                if name == "close_holes":   # never the outer boundary of an open sheet
+                    out = close_holes(pm, ms, info, int(max_hole_size), tol)
+                else:
+                    out = getattr(ms, filt)(**args.get(name, {}))
                 if isinstance(out, dict):
                     r.details = {k: (v.item() if hasattr(v, "item") else v)
                                  for k, v in out.items()}
@@ -504,9 +530,11 @@ def clean(
     except Exception:  # pragma: no cover
         pass
     cur = ms.current_mesh()
+    step("inspect", cur)
     after = inspect((cur.vertex_matrix(), cur.face_matrix()), report=report, location=loc)
     out_doc = from_meshset(ms, info, limits=limits)
     if destination is not None:
+        step("write", cur)
         save(out_doc, destination, report=report)
     return CleanResult(out_doc, results, before, after, report)
 

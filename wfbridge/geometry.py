@@ -20,6 +20,7 @@ from .tolerance import DEFAULT, Tolerance
 __all__ = [
     "UnionFind",
     "angle_between",
+    "component_labels",
     "min_scaled_distance",
     "newell_normal",
     "numpy_quiet",
@@ -399,3 +400,26 @@ def _near_in_cells(p: np.ndarray, sc: np.ndarray, a: np.ndarray, b: np.ndarray,
                                       (pb[pp] - p[q]) / sc[q])
         near[np.unique(q[dist < reach])] = True
     return near
+
+
+def component_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Connected components of ``n`` nodes joined by the pairs ``a[k]``-``b[k]``: per node
+    the smallest node of its component (vectorised hooking and pointer jumping, the
+    component count at least halves each round; :class:`UnionFind` one pair at a time)."""
+    labels = np.arange(n, dtype=np.int64)
+    a = np.asarray(a, dtype=np.int64)
+    b = np.asarray(b, dtype=np.int64)
+    while len(a):
+        la, lb = labels[a], labels[b]
+        diff = la != lb
+        if not diff.any():
+            break
+        la, lb = la[diff], lb[diff]
+        a, b = a[diff], b[diff]
+        np.minimum.at(labels, np.maximum(la, lb), np.minimum(la, lb))
+        while True:
+            nxt = labels[labels]
+            if np.array_equal(nxt, labels):
+                break
+            labels = nxt
+    return labels

@@ -84,6 +84,9 @@ class Tolerance:
             edge end is welded to that end instead of splitting the edge.
         clean_merge: the default ``merge_close_vertices`` distance of the clean-up,
             relative to the bounding-box diagonal.
+        hole_outer: a boundary loop whose length is within ``hole_outer`` (relative) of
+            the longest loop of its component is an outer boundary: ``close_holes``
+            leaves it open.
     """
 
     # -- core: reader, audit
@@ -125,6 +128,9 @@ class Tolerance:
     seam: float = 1e-6
     stitch_snap: float = 0.05
     clean_merge: float = 1e-6
+
+    # -- mesh: clean-up holes (converters.holes, issue 10)
+    hole_outer: float = 1e-9
 
 
 DEFAULT = Tolerance()

@@ -28,7 +28,7 @@ defaults, caps), ``sampling`` (curves), ``boundary`` (constraint polylines), ``g
 from __future__ import annotations
 
 from .document import tessellate, tessellate_document
-from .emit import use_state
+from .emit import add_triangles, use_state
 from .files import tessellate_file
 from .options import TessellateOptions
 from .results import SurfaceMesh, TessellateSummary, Tessellation
@@ -68,6 +68,7 @@ __all__ = [
     "SurfaceMesh",
     "TessellateOptions",
     "TessellateSummary",
+    "add_triangles",
     "Tessellation",
     "parse_technique",
     "tessellate",

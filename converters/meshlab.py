@@ -427,6 +427,35 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
 # --------------------------------------------------------------------------- clean
 
 
+def _run_steps(pm, ms, info: MeshInfo, enabled: set, args: dict, max_hole_size: int,
+               report: Report, loc: Location, tol: Tolerance, progress) -> list:
+    """Run the enabled steps of :data:`CLEAN_STEPS` in order: one result each."""
+    results = []
+    for name, filt in CLEAN_STEPS:
+        cur = ms.current_mesh()
+        r = CleanStepResult(name, name in enabled, cur.vertex_number(), cur.face_number())
+        if r.enabled and cur.face_number():
+            if progress is not None:
+                progress(name, cur.vertex_number(), cur.face_number())
+            try:
+                if name == "close_holes":   # never the outer boundary of an open sheet
+                    out = close_holes(pm, ms, info, max_hole_size, tol)
+                else:
+                    out = getattr(ms, filt)(**args.get(name, {}))
+                if isinstance(out, dict):
+                    r.details = {k: (v.item() if hasattr(v, "item") else v)
+                                 for k, v in out.items()}
+            except Exception as exc:  # a failing filter is reported, the rest still run
+                r.error = printable(exc)
+                report.warning(Code.MESH_CLEAN_STEP, f"{name} failed: {printable(exc)}", loc)
+        cur = ms.current_mesh()
+        r.vertices_after, r.faces_after = cur.vertex_number(), cur.face_number()
+        if r.enabled and r.changed and not r.error:
+            report.fix(Code.MESH_CLEAN_STEP, f"{name}: {r.describe()}", loc)
+        results.append(r)
+    return results
+
+
 @numpy_quiet
 def clean(
     source,
@@ -500,30 +529,9 @@ def clean(
         "close_holes": {"maxholesize": int(max_hole_size)},
         "repair_non_manifold_edges": {"method": non_manifold_method},
     }
-    results = []
     loc = Location(path or "<document>")
-    for name, filt in CLEAN_STEPS:
-        cur = ms.current_mesh()
-        r = CleanStepResult(name, name in enabled, cur.vertex_number(), cur.face_number())
-        if r.enabled and cur.face_number():
-            if progress is not None:
-                progress(name, cur.vertex_number(), cur.face_number())
-            try:
-                if name == "close_holes":   # never the outer boundary of an open sheet
-                    out = close_holes(pm, ms, info, int(max_hole_size), tol)
-                else:
-                    out = getattr(ms, filt)(**args.get(name, {}))
-                if isinstance(out, dict):
-                    r.details = {k: (v.item() if hasattr(v, "item") else v)
-                                 for k, v in out.items()}
-            except Exception as exc:  # a failing filter is reported, the rest still run
-                r.error = printable(exc)
-                report.warning(Code.MESH_CLEAN_STEP, f"{name} failed: {printable(exc)}", loc)
-        cur = ms.current_mesh()
-        r.vertices_after, r.faces_after = cur.vertex_number(), cur.face_number()
-        if r.enabled and r.changed and not r.error:
-            report.fix(Code.MESH_CLEAN_STEP, f"{name}: {r.describe()}", loc)
-        results.append(r)
+    results = _run_steps(pm, ms, info, enabled, args, int(max_hole_size), report, loc, tol,
+                         progress)
     # drop what the repairs left unreferenced
     try:
         ms.meshing_remove_unreferenced_vertices()

@@ -102,10 +102,12 @@ def test_clean_messy_cube_reports_each_step(tmp_path):
     step = {s.name: s for s in res.steps}
     assert step["merge_close_vertices"].changed               # the 1e-9 jitter
     assert step["remove_duplicate_faces"].changed
-    assert step["close_holes"].details.get("closed_holes") == 1
+    # the missing face is the only boundary of the box: by itself it is the outer
+    # boundary of an open tray, which close_holes never closes (issue 10)
+    assert step["close_holes"].details == {"closed_holes": 0, "new_faces": 0,
+                                           "kept_open": 1}
     assert not res.before.manifold
-    assert res.after.manifold and res.after.genus == 0
-    assert res.after.volume == pytest.approx(8.0, rel=1e-6)
+    assert not res.after.manifold and res.after.boundary_edges == 4
     assert res.after.vertices == 8
     # OBJ output keeps groups and materials
     text = (tmp_path / "clean.obj").read_text()
@@ -116,7 +118,7 @@ def test_clean_messy_cube_reports_each_step(tmp_path):
     mats = {back.states[i].material for i in back.faces.state}
     assert mats == {"red", "blue"}
     summary = res.summary()
-    assert "close_holes" in summary and "manifold=True" in summary
+    assert "close_holes" in summary and "manifold=False" in summary
 
 
 def test_clean_non_manifold_edge():

@@ -66,9 +66,10 @@ class PolygonCopier:
         self.vnmap = np.full(len(doc.vn), -1, dtype=np.int64)
         self.report = report
         # rows the reader could not read (kept as NaN by a lenient read)
-        self.bad = {name: ~np.isfinite(np.asarray(arr, dtype=np.float64)).all(axis=1)
-                    if len(arr) else np.zeros(0, dtype=bool)
-                    for name, arr in (("v", doc.v[:, :3]), ("vt", doc.vt), ("vn", doc.vn))}
+        self.bad: dict[str, np.ndarray] = {
+            name: (~np.isfinite(np.asarray(arr, dtype=np.float64)).all(axis=1)
+                   if len(arr) else np.zeros(0, dtype=bool)).astype(bool)
+            for name, arr in (("v", doc.v[:, :3]), ("vt", doc.vt), ("vn", doc.vn))}
 
     def _screen(self, block, kind: str, corners: np.ndarray, offs: np.ndarray) -> tuple[
             np.ndarray, np.ndarray]:

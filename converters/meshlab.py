@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import wfbridge
-from wfbridge.atomic import atomic_open, atomic_path
+from wfbridge.atomic import atomic_open, atomic_path, refuse_overwrite_of_input
 from wfbridge.diagnostics import (
     Code,
     ConversionError,
@@ -495,6 +495,7 @@ def clean(
 
     Raises:
         ValueError: an unknown step name.
+        ObjFileError: ``destination`` is ``source`` (OUTPUT_IS_INPUT).
     """
     pm = require("pymeshlab", EXTRA)
     report = report if report is not None else Report()
@@ -512,6 +513,8 @@ def clean(
 
     if isinstance(source, (str, os.PathLike)):
         path = str(source)
+        if destination is not None:
+            refuse_overwrite_of_input(destination, [path])   # OUTPUT_IS_INPUT
         step("load")
         doc = load(path)
     else:

@@ -49,9 +49,15 @@ class Budget:
         assert isinstance(err, ConversionError)
         return err
 
-    def out_of_time(self) -> bool:
-        """The document's seconds are spent."""
-        return time.monotonic() > self.deadline
+    def out_of_time(self, until: float | None = None) -> bool:
+        """The document's seconds are spent (or the moment ``until``, when given)."""
+        return time.monotonic() > (self.deadline if until is None else until)
+
+    def part(self, fraction: float) -> float:
+        """A moment ``fraction`` of the way from now to the deadline: a stage that others
+        follow (the seams, before welding and writing) stops there."""
+        now = time.monotonic()
+        return now + max(0.0, self.deadline - now) * fraction
 
     def check_time(self, location: Location) -> None:
         """Raise MESH_BUDGET_EXCEEDED when the document's seconds are spent."""

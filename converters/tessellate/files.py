@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 import wfbridge
+from wfbridge.atomic import refuse_overwrite_of_input
 from wfbridge.diagnostics import Code, ConversionError, Location, Report, make_error
 from wfbridge.geometry import numpy_quiet
 
@@ -38,11 +39,15 @@ def tessellate_file(source, out_path: str | os.PathLike,
     only when there is something in it.
 
     Raises:
+        ObjFileError: the output is the input (OUTPUT_IS_INPUT, a usage error).
         ConversionError: the output cannot be written (MESH_WRITE_FAILED); the input has
             nothing to convert, or every element of it was left out
             (MESH_NOTHING_TO_CONVERT, nothing written).
     """
     report = report if report is not None else Report()
+    input_path = getattr(source, "path", None) if hasattr(source, "items") else source
+    if input_path:
+        refuse_overwrite_of_input(out_path, [input_path])    # never replace the exact input
     doc = source if hasattr(source, "items") else wfbridge.read(source)
     tess = tessellate_document(doc, options, report=report, **keywords)
     out = tess.document

@@ -254,12 +254,15 @@ def merge_seams(doc, surfaces, meshes: list[SurfaceMesh | None], tol: Tolerance 
     """
     local_pairs = []
     jobs = _stitch_jobs(doc, surfaces, meshes, tol)
+    # the seams get half the time left: welding, emitting and writing come after them
+    until = budget.part(0.5) if budget is not None else None
     for k, (a, b, dist) in enumerate(jobs):
-        if budget is not None and budget.out_of_time():
+        if budget is not None and budget.out_of_time(until):
             if report is not None:
                 report.warning(Code.MESH_BUDGET_EXCEEDED,
                                f"{len(jobs) - k} of {len(jobs)} seam(s) left open: the "
-                               f"tessellation took more than Limits.max_document_seconds = "
+                               f"seams used their half of the time left of "
+                               f"Limits.max_document_seconds = "
                                f"{budget.limits.max_document_seconds:g} s",
                                element_location(surfaces[a], a + 1))
             break

@@ -304,7 +304,7 @@ def test_curv2_without_parm_is_a_diagnostic(tmp_path, out, capsys):
     # basis.valid_range() raises IndexError on the empty parm; brep.context.BuildContext.curve2d
     # catches only FreeformError/ConversionError, tessellate._geometry_or_fail only
     # WfbridgeError, so IndexError escapes both.
-    src = write(tmp_path, "a.obj", CURV2_WITHOUT_PARM)
+    src = write(tmp_path, "in.obj", CURV2_WITHOUT_PARM)   # not the output: that is refused
     cmd = "export" if out.endswith(".step") else "tessellate"
     rc = main([cmd, str(src), str(tmp_path / out)])
     err = capsys.readouterr().err

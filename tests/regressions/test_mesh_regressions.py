@@ -334,3 +334,13 @@ def test_component_labels_match_union_find():
         lab = component_labels(n, a, b)
         assert len(set(lab.tolist())) == uf.count()
         assert all(lab[x] == lab[y] for x, y in zip(a.tolist(), b.tolist(), strict=True))
+
+
+@pytest.mark.parametrize("verb", ["tessellate", "clean"])
+def test_output_that_is_the_input_is_refused(tmp_path, verb):
+    # finding: `tessellate ff.obj ff.obj` and `clean ff.obj ff.obj` replaced the input
+    src = write(tmp_path, "a.obj", grid_obj(4))
+    before = src.read_text()
+    rc, _, err, _ = cli(verb, src, src)
+    assert rc == 2 and "OUTPUT_IS_INPUT" in err and "Traceback" not in err, err
+    assert src.read_text() == before

@@ -20,10 +20,12 @@ with normals, texture coordinates and colours where the format carries them.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
+import locale
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -344,6 +346,18 @@ def _fill_new_face_states(f: np.ndarray, sid: np.ndarray, passes: int) -> np.nda
 # --------------------------------------------------------------------------- load / save
 
 
+@contextlib.contextmanager
+def kept_locale() -> Iterator[None]:
+    """Restore the process locale after a pymeshlab call: its 3MF writer sets the C
+    locale for the whole process, after which Python's default text encoding is ASCII."""
+    saved = locale.setlocale(locale.LC_ALL)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(locale.Error):
+            locale.setlocale(locale.LC_ALL, saved)
+
+
 @numpy_quiet
 def load(path: str | os.PathLike) -> Document:
     """A polygon Document from an OBJ (read with wfbridge, free-form tessellated) or any
@@ -365,7 +379,8 @@ def load(path: str | os.PathLike) -> Document:
     pm = require("pymeshlab", EXTRA)
     ms = pm.MeshSet()
     try:
-        ms.load_new_mesh(p)
+        with kept_locale():
+            ms.load_new_mesh(p)
     except Exception as exc:
         raise make_error(Code.FILE_UNREADABLE,
                          f"pymeshlab cannot read {printable(p)}: {printable(exc)}",
@@ -409,7 +424,7 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
             }
             kw = {k: v for k, v in want.items() if k in allowed}
         del mesh
-        with atomic_path(p) as tmp:   # all or nothing; the temporary keeps the suffix
+        with atomic_path(p) as tmp, kept_locale():   # all or nothing, same suffix
             ms.save_current_mesh(tmp, **kw)
     except OSError as exc:
         if getattr(exc, "diagnostic", None) is not None:

@@ -344,3 +344,15 @@ def test_output_that_is_the_input_is_refused(tmp_path, verb):
     rc, _, err, _ = cli(verb, src, src)
     assert rc == 2 and "OUTPUT_IS_INPUT" in err and "Traceback" not in err, err
     assert src.read_text() == before
+
+
+def test_saving_3mf_keeps_the_process_locale(tmp_path):
+    # found here: pymeshlab's 3MF writer set the C locale for the whole process, after
+    # which Python's default text encoding was ASCII (later read_text() calls failed)
+    import locale
+
+    from wfbridge.converters.meshlab import save
+
+    before = locale.getpreferredencoding(False)
+    save(wfbridge.loads(grid_obj(3)), tmp_path / "a.3mf")
+    assert locale.getpreferredencoding(False) == before

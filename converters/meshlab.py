@@ -20,13 +20,18 @@ with normals, texture coordinates and colours where the format carries them.
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import json
+import locale
 import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
 import wfbridge
+from wfbridge.atomic import atomic_open, atomic_path, refuse_overwrite_of_input
 from wfbridge.diagnostics import (
     Code,
     ConversionError,
@@ -36,14 +41,15 @@ from wfbridge.diagnostics import (
     make_error,
     require,
 )
-from wfbridge.geometry import triangulate_polygon
+from wfbridge.geometry import numpy_quiet, printable, triangulate_polygon
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.model import Document
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 from .formats import write_failed, write_obj
+from .holes import close_holes
 from .manifold import ManifoldInfo, inspect, triangles_of
-from .tessellate import tessellate, use_state
+from .tessellate import add_triangles, tessellate, use_state
 
 __all__ = [
     "CLEAN_STEPS",
@@ -173,6 +179,17 @@ class CleanResult:
                 "after": self.after.as_dict(),
                 "diagnostics": [d.as_dict() for d in self.report]}
 
+    def write_json(self, path: str | os.PathLike) -> None:
+        """Write :meth:`as_dict` as JSON, all or nothing (:func:`wfbridge.atomic.atomic_open`).
+
+        Raises:
+            ObjFileError: the folder is missing or the target is a folder (FILE_UNWRITABLE).
+            OSError: the disk is full (the target is untouched).
+        """
+        with atomic_open(path, "w", encoding="utf-8") as fh:
+            json.dump(self.as_dict(), fh, indent=1, default=str)
+            fh.write("\n")
+
 
 # --------------------------------------------------------------------------- conversion
 
@@ -181,6 +198,10 @@ def _face_triangles(doc, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     """(corners (m, 3, 3) of the triangles of every face, state index per triangle)."""
     v = np.asarray(doc.v[:, :3], dtype=np.float64)
     faces = doc.faces
+    sizes = faces.sizes
+    if len(faces) and np.all(sizes == 3):      # a triangle mesh: no loop over faces
+        return (faces.corners.reshape(-1, 3, 3).astype(np.int64),
+                np.asarray(faces.state, dtype=np.int64))
     rows = []
     state = []
     for k, f in enumerate(faces):
@@ -194,6 +215,7 @@ def _face_triangles(doc, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
     return corners, fstate
 
 
+@numpy_quiet
 def to_meshset(doc, *, code: Code = Code.MESH_CLEAN_STEP, tol: Tolerance = DEFAULT):
     """A pymeshlab MeshSet with the document's faces as triangles (free-form is
     tessellated first; faces of more than three corners are split by
@@ -204,7 +226,8 @@ def to_meshset(doc, *, code: Code = Code.MESH_CLEAN_STEP, tol: Tolerance = DEFAU
     index of each face travels as the per-face quality (index + 1).
 
     Raises:
-        ConversionError: no faces, or pymeshlab refuses the mesh (``code``).
+        ConversionError: no faces (MESH_NOTHING_TO_CONVERT), or pymeshlab refuses the
+            mesh (``code``).
     """
     pm = require("pymeshlab", EXTRA)
     if doc.surfaces or doc.curves:
@@ -233,20 +256,22 @@ def to_meshset(doc, *, code: Code = Code.MESH_CLEAN_STEP, tol: Tolerance = DEFAU
         kw["v_color_matrix"] = np.concatenate([col, np.ones((len(v), 1))], axis=1)
     where = Location(getattr(doc, "path", None) or "<document>")
     if len(v) == 0 or len(corners) == 0:
-        raise make_error(code, "no faces to work on (the input has no polygons, or every "
-                         "free-form surface was left out)", where, cls=ConversionError)
+        raise make_error(Code.MESH_NOTHING_TO_CONVERT, "no faces to work on (the input "
+                         "has no polygons, or every free-form surface was left out); "
+                         "nothing was written", where, cls=ConversionError)
     try:
         mesh = pm.Mesh(vertex_matrix=np.ascontiguousarray(v),
                        face_matrix=np.ascontiguousarray(corners[:, :, 0], dtype=np.int32),
                        f_scalar_array=fstate.astype(np.float64) + 1.0, **kw)
     except Exception as exc:  # PyMeshLabException: not a Python error of ours
-        raise make_error(code, f"pymeshlab cannot build the mesh: {exc}", where,
+        raise make_error(code, f"pymeshlab cannot build the mesh: {printable(exc)}", where,
                          cls=ConversionError) from exc
     ms = pm.MeshSet()
     ms.add_mesh(mesh)
     return ms, info
 
 
+@numpy_quiet
 def from_meshset(ms, info: MeshInfo | None = None, *, limits: Limits = DEFAULT_LIMITS
                  ) -> Document:
     """A Document from the current mesh of a MeshSet (or a pymeshlab Mesh)."""
@@ -280,16 +305,19 @@ def from_meshset(ms, info: MeshInfo | None = None, *, limits: Limits = DEFAULT_L
         sid = _fill_new_face_states(f, sid, limits.clean_state_passes)
     else:
         sid = np.zeros(len(f), dtype=np.int64)
-    k = 0
-    while k < len(f):
-        j = k
-        while j < len(f) and sid[j] == sid[k]:
-            j += 1
+    corners = np.full((len(f), 3, 3), -1, dtype=np.int64)
+    corners[:, :, 0] = f
+    if vt_idx is not None:
+        corners[:, :, 1] = vt_idx
+    if vn_idx is not None:
+        corners[:, :, 2] = vn_idx
+    cuts = np.concatenate([[0], np.nonzero(sid[1:] != sid[:-1])[0] + 1, [len(f)]])
+    for k, j in zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True):
+        if j <= k:
+            continue
         if states and 0 <= sid[k] < len(states):
             use_state(out, states[int(sid[k])])
-        out.add_faces(f[k:j], None if vt_idx is None else vt_idx[k:j],
-                      None if vn_idx is None else vn_idx[k:j])
-        k = j
+        add_triangles(out, corners[k:j])
     return out
 
 
@@ -318,6 +346,19 @@ def _fill_new_face_states(f: np.ndarray, sid: np.ndarray, passes: int) -> np.nda
 # --------------------------------------------------------------------------- load / save
 
 
+@contextlib.contextmanager
+def kept_locale() -> Iterator[None]:
+    """Restore the process locale after a pymeshlab call: its 3MF writer sets the C
+    locale for the whole process, after which Python's default text encoding is ASCII."""
+    saved = locale.setlocale(locale.LC_ALL)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(locale.Error):
+            locale.setlocale(locale.LC_ALL, saved)
+
+
+@numpy_quiet
 def load(path: str | os.PathLike) -> Document:
     """A polygon Document from an OBJ (read with wfbridge, free-form tessellated) or any
     mesh format pymeshlab reads.
@@ -338,9 +379,11 @@ def load(path: str | os.PathLike) -> Document:
     pm = require("pymeshlab", EXTRA)
     ms = pm.MeshSet()
     try:
-        ms.load_new_mesh(p)
+        with kept_locale():
+            ms.load_new_mesh(p)
     except Exception as exc:
-        raise make_error(Code.FILE_UNREADABLE, f"pymeshlab cannot read {p}: {exc}",
+        raise make_error(Code.FILE_UNREADABLE,
+                         f"pymeshlab cannot read {printable(p)}: {printable(exc)}",
                          Location(p), cls=ConversionError) from exc
     m = ms.current_mesh()
     info = MeshInfo(has_texcoords=m.has_wedge_tex_coord(), has_normals=True,
@@ -348,6 +391,7 @@ def load(path: str | os.PathLike) -> Document:
     return from_meshset(ms, info)
 
 
+@numpy_quiet
 def save(doc, path: str | os.PathLike, *, binary: bool = True,
          report: Report | None = None) -> None:
     """Write a polygon document: OBJ with wfbridge (state kept), other formats with
@@ -380,8 +424,11 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
             }
             kw = {k: v for k, v in want.items() if k in allowed}
         del mesh
-        ms.save_current_mesh(p, **kw)
+        with atomic_path(p) as tmp, kept_locale():   # all or nothing, same suffix
+            ms.save_current_mesh(tmp, **kw)
     except OSError as exc:
+        if getattr(exc, "diagnostic", None) is not None:
+            raise               # FILE_UNWRITABLE from atomic_path: already located
         raise write_failed(p, exc, report) from exc
     except WfbridgeError:
         raise
@@ -395,6 +442,36 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
 # --------------------------------------------------------------------------- clean
 
 
+def _run_steps(pm, ms, info: MeshInfo, enabled: set, args: dict, max_hole_size: int,
+               report: Report, loc: Location, tol: Tolerance, progress) -> list:
+    """Run the enabled steps of :data:`CLEAN_STEPS` in order: one result each."""
+    results = []
+    for name, filt in CLEAN_STEPS:
+        cur = ms.current_mesh()
+        r = CleanStepResult(name, name in enabled, cur.vertex_number(), cur.face_number())
+        if r.enabled and cur.face_number():
+            if progress is not None:
+                progress(name, cur.vertex_number(), cur.face_number())
+            try:
+                if name == "close_holes":   # never the outer boundary of an open sheet
+                    out = close_holes(pm, ms, info, max_hole_size, tol)
+                else:
+                    out = getattr(ms, filt)(**args.get(name, {}))
+                if isinstance(out, dict):
+                    r.details = {k: (v.item() if hasattr(v, "item") else v)
+                                 for k, v in out.items()}
+            except Exception as exc:  # a failing filter is reported, the rest still run
+                r.error = printable(exc)
+                report.warning(Code.MESH_CLEAN_STEP, f"{name} failed: {printable(exc)}", loc)
+        cur = ms.current_mesh()
+        r.vertices_after, r.faces_after = cur.vertex_number(), cur.face_number()
+        if r.enabled and r.changed and not r.error:
+            report.fix(Code.MESH_CLEAN_STEP, f"{name}: {r.describe()}", loc)
+        results.append(r)
+    return results
+
+
+@numpy_quiet
 def clean(
     source,
     destination: str | os.PathLike | None = None,
@@ -407,6 +484,7 @@ def clean(
     report: Report | None = None,
     tol: Tolerance = DEFAULT,
     limits: Limits = DEFAULT_LIMITS,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> CleanResult:
     """Run the clean-up pipeline on a mesh and report what each step changed.
 
@@ -417,17 +495,22 @@ def clean(
         skip: step names to leave out.
         merge_tolerance: absolute distance for ``merge_close_vertices``; default
             ``tol.clean_merge`` (1e-6) x the bounding-box diagonal.
-        max_hole_size: ``close_holes`` closes holes of at most this many boundary edges.
+        max_hole_size: ``close_holes`` closes holes of at most this many boundary edges,
+            and never the longest boundary of a component (its outer boundary; see
+            :mod:`wfbridge.converters.holes`).
         non_manifold_method: ``"Remove Faces"`` or ``"Split Vertices"``.
         report: collects MESH_CLEAN_STEP fixes (one per step that changed something)
             and a MESH_NOT_MANIFOLD warning when the result is not a closed manifold.
         tol, limits: the tolerances and budgets (mesh sections).
+        progress: called as ``progress(step, vertices, faces)`` before each step runs
+            (and with ``"load"``, ``"inspect"``, ``"write"``), for a progress line.
 
     Returns:
         CleanResult.
 
     Raises:
         ValueError: an unknown step name.
+        ObjFileError: ``destination`` is ``source`` (OUTPUT_IS_INPUT).
     """
     pm = require("pymeshlab", EXTRA)
     report = report if report is not None else Report()
@@ -438,13 +521,22 @@ def clean(
                          f"steps are {', '.join(CLEAN_STEP_NAMES)}")
     enabled -= set(skip)
     path = None
+
+    def step(name: str, m=None) -> None:
+        if progress is not None:
+            progress(name, m.vertex_number() if m else 0, m.face_number() if m else 0)
+
     if isinstance(source, (str, os.PathLike)):
         path = str(source)
+        if destination is not None:
+            refuse_overwrite_of_input(destination, [path])   # OUTPUT_IS_INPUT
+        step("load")
         doc = load(path)
     else:
         doc = source
     ms, info = to_meshset(doc, tol=tol)
     m0 = ms.current_mesh()
+    step("inspect", m0)
     before = inspect((m0.vertex_matrix(), m0.face_matrix()))
     bbox = m0.bounding_box()
     diag = float(bbox.diagonal()) if m0.vertex_number() else 1.0
@@ -455,34 +547,20 @@ def clean(
         "close_holes": {"maxholesize": int(max_hole_size)},
         "repair_non_manifold_edges": {"method": non_manifold_method},
     }
-    results = []
     loc = Location(path or "<document>")
-    for name, filt in CLEAN_STEPS:
-        cur = ms.current_mesh()
-        r = CleanStepResult(name, name in enabled, cur.vertex_number(), cur.face_number())
-        if r.enabled and cur.face_number():
-            try:
-                out = getattr(ms, filt)(**args.get(name, {}))
-                if isinstance(out, dict):
-                    r.details = {k: (v.item() if hasattr(v, "item") else v)
-                                 for k, v in out.items()}
-            except Exception as exc:  # a failing filter is reported, the rest still run
-                r.error = str(exc)
-                report.warning(Code.MESH_CLEAN_STEP, f"{name} failed: {exc}", loc)
-        cur = ms.current_mesh()
-        r.vertices_after, r.faces_after = cur.vertex_number(), cur.face_number()
-        if r.enabled and r.changed and not r.error:
-            report.fix(Code.MESH_CLEAN_STEP, f"{name}: {r.describe()}", loc)
-        results.append(r)
+    results = _run_steps(pm, ms, info, enabled, args, int(max_hole_size), report, loc, tol,
+                         progress)
     # drop what the repairs left unreferenced
     try:
         ms.meshing_remove_unreferenced_vertices()
     except Exception:  # pragma: no cover
         pass
     cur = ms.current_mesh()
+    step("inspect", cur)
     after = inspect((cur.vertex_matrix(), cur.face_matrix()), report=report, location=loc)
     out_doc = from_meshset(ms, info, limits=limits)
     if destination is not None:
+        step("write", cur)
         save(out_doc, destination, report=report)
     return CleanResult(out_doc, results, before, after, report)
 

@@ -109,6 +109,9 @@ class Code(enum.IntEnum):
     MESH_WRITE_FAILED = 605
     RENDER_FAILED = 606
     RENDER_EMPTY = 607
+    MESH_NOTHING_TO_CONVERT = 608
+    MESH_VERTEX_UNREADABLE = 609
+    MESH_BUDGET_EXCEEDED = 610
 
     # 8xx files, call, csh, limits
     CALL_OUTSIDE_ROOT = 801

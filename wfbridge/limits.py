@@ -81,6 +81,13 @@ class Limits:
             p-curve, so that fixed-order area integrations (``BRepGProp`` without a
             tolerance: FreeCAD, build123d, cadquery) have enough intervals.
         brep_surface_refine: the same for both directions of a rational surface.
+        max_document_points: mesh vertices one tessellation may make in all, over every
+            surface and curve of the document (code 608 beyond it).
+        max_document_triangles: triangles one tessellation may make in all.
+        max_document_seconds: wall-clock seconds one tessellation may take (a monotonic
+            deadline checked between surfaces and between refinement steps).
+        max_surface_pairs: point-segment pairs one surface's point-in-region and
+            distance tests may evaluate in all (the inputs are reduced by a sweep first).
     """
 
     # -- core: reader, call, audit
@@ -97,10 +104,10 @@ class Limits:
 
     # -- mesh (converters.tessellate)
     max_curve_points: int = 5_000
-    max_surface_points: int = 400_000
+    max_surface_points: int = 100_000
     max_refine_passes: int = 10
     max_quadtree_depth: int = 14
-    max_quadtree_leaves: int = 100_000
+    max_quadtree_leaves: int = 25_000
     max_tech_curve_points: int = 1_000
     max_tech_grid_lines: int = 300
     min_relative_space: float = 1e-2
@@ -142,6 +149,12 @@ class Limits:
     # -- B-rep exchange, issue 11 (converters.brep)
     brep_pcurve_refine: int = 3
     brep_surface_refine: int = 3
+
+    # -- mesh: whole-document budgets (converters.tessellate, issue 10)
+    max_document_points: int = 500_000
+    max_document_triangles: int = 1_000_000
+    max_document_seconds: float = 10.0
+    max_surface_pairs: int = 400_000_000
 
 
 DEFAULT_LIMITS = Limits()

@@ -104,6 +104,9 @@ class Tolerance:
             more than this (relative) is re-parametrised to end weights 1 (exact Moebius).
         brep_corner: a C0 knot of a trim p-curve or a ``curv`` is a corner (an edge ends
             there) when 1 - cos of the angle between its one-sided tangents exceeds this.
+        hole_outer: a boundary loop whose length is within ``hole_outer`` (relative) of
+            the longest loop of its component is an outer boundary: ``close_holes``
+            leaves it open.
     """
 
     # -- core: reader, audit
@@ -160,6 +163,8 @@ class Tolerance:
     brep_iges_resolution: float = 1e-7
     brep_weight_ratio: float = 1e-12
     brep_corner: float = 1e-9
+    # -- mesh: clean-up holes (converters.holes, issue 10)
+    hole_outer: float = 1e-9
 
 
 DEFAULT = Tolerance()

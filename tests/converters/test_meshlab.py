@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -100,10 +102,12 @@ def test_clean_messy_cube_reports_each_step(tmp_path):
     step = {s.name: s for s in res.steps}
     assert step["merge_close_vertices"].changed               # the 1e-9 jitter
     assert step["remove_duplicate_faces"].changed
-    assert step["close_holes"].details.get("closed_holes") == 1
+    # the missing face is the only boundary of the box: by itself it is the outer
+    # boundary of an open tray, which close_holes never closes (issue 10)
+    assert step["close_holes"].details == {"closed_holes": 0, "new_faces": 0,
+                                           "kept_open": 1}
     assert not res.before.manifold
-    assert res.after.manifold and res.after.genus == 0
-    assert res.after.volume == pytest.approx(8.0, rel=1e-6)
+    assert not res.after.manifold and res.after.boundary_edges == 4
     assert res.after.vertices == 8
     # OBJ output keeps groups and materials
     text = (tmp_path / "clean.obj").read_text()
@@ -114,7 +118,7 @@ def test_clean_messy_cube_reports_each_step(tmp_path):
     mats = {back.states[i].material for i in back.faces.state}
     assert mats == {"red", "blue"}
     summary = res.summary()
-    assert "close_holes" in summary and "manifold=True" in summary
+    assert "close_holes" in summary and "manifold=False" in summary
 
 
 def test_clean_non_manifold_edge():
@@ -207,9 +211,18 @@ def test_writer_registry(tmp_path):
     assert formats.writer_for("a.OBJ") is formats.write_obj
     assert formats.writer_for("a.ply") is ML.save          # named lazily, not imported
     seen = []
-    formats.register_writer(".xyz", lambda doc, path, report=None: seen.append(path))
+
+    def xyz(doc, path, report=None):
+        seen.append(Path(path))
+        Path(path).write_text("xyz\n")
+
+    formats.register_writer(".xyz", xyz)
     try:
         T.tessellate_file(SPEC / "cube.obj", tmp_path / "a.xyz")
     finally:
         del formats.WRITERS["xyz"]
-    assert seen == [tmp_path / "a.xyz"]
+    # a registered writer writes to a temporary beside the target (same suffix), renamed
+    # over the target when it returns: all or nothing
+    assert len(seen) == 1 and seen[0].parent == tmp_path and seen[0].suffix == ".xyz"
+    assert seen[0] != tmp_path / "a.xyz" and not seen[0].exists()
+    assert (tmp_path / "a.xyz").read_text() == "xyz\n"

@@ -234,3 +234,40 @@ def clean(in_path: str, out_path: str | None, options: dict,
             "details": {"steps": {s.name: s.describe() for s in res.steps},
                         "manifold": res.after.manifold, "genus": res.after.genus,
                         "volume": res.after.volume}}
+
+
+# --------------------------------------------------------------------------- import
+
+#: the CAD files ``batch import`` picks up in folders
+CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
+_IMPORT_KEYS = ("units", "tolerance", "approximate")
+
+
+def validate_import(options: dict, suffix: str) -> None:
+    """Refuse an output that is not .obj, unknown units or a bad tolerance."""
+    if suffix not in ("", ".obj"):
+        raise option_error(f"import writes OBJ: the output must be .obj, not {suffix!r}")
+    units = options.get("units")
+    if units is not None and units.lower() not in ("mm", "cm", "m", "in", "ft"):
+        raise option_error(f"--units: {units!r} is not one of mm, cm, m, in, ft")
+    tol = options.get("tolerance")
+    if tol is not None and not (isinstance(tol, float | int) and tol > 0):
+        raise option_error(f"--tolerance: {tol!r} must be a positive number")
+
+
+def import_cad(in_path: str, out_path: str, options: dict,
+               report: Report | None = None) -> dict:
+    """CAD (STEP, IGES, BRep) to exact OBJ 3.0 free-form, with a .mtl for colours."""
+    try:
+        from . import cadimport
+    except ImportError as exc:  # pragma: no cover - the cad extra is missing
+        raise make_error(Code.EXTRA_MISSING,
+                         f"import needs the cad extra: pip install 'wfbridge[cad]' ({exc})",
+                         cls=MissingExtraError) from exc
+    report = report if report is not None else Report()
+    picked = _picked(options, _IMPORT_KEYS)
+    if "units" in picked:
+        picked["units"] = picked["units"].lower()
+    summary = cadimport.import_cad(in_path, out_path, report=report, **picked)
+    return {"report": report, "result": summary,
+            "details": {"faces": summary.stats.faces, "mtl": summary.mtl}}

@@ -29,6 +29,7 @@ from .diagnostics import Code, Location, ObjFileError, make_error
 __all__ = [
     "atomic_open",
     "atomic_path",
+    "final_name",
     "refuse_overwrite_of_input",
     "replace_with_backup",
     "same_file",
@@ -122,6 +123,18 @@ def atomic_open(target: str | os.PathLike[str], mode: str = "w", **kwargs: Any
     with atomic_path(target) as tmp, open(tmp, mode.replace("x", "w"), **kwargs) as fh:
         yield fh
         fh.flush()
+
+
+def final_name(path: str | os.PathLike[str]) -> str:
+    """The target a temporary of :func:`atomic_path` stands for (``.NAME.wfb-XXXX.sfx``
+    -> ``NAME``), or the path itself. A job that writes files beside its output (an
+    ``.mtl``) names them after the final name, not after the temporary."""
+    p = Path(path)
+    name = p.name
+    at = name.rfind(TEMP_MARK)
+    if name.startswith(".") and at > 1:
+        return str(p.with_name(name[1:at]))
+    return str(p)
 
 
 def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:

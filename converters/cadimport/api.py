@@ -158,7 +158,10 @@ def import_cad(in_path: str | os.PathLike, out_path: str | os.PathLike, *,
 
         raise make_error(Code.OUTPUT_IS_INPUT, f"{out_path} is the input file",
                          Location(out_path), cls=ObjFileError)
-    mtl = str(Path(out_path).with_suffix(".mtl"))
+    from wfbridge.atomic import final_name
+
+    # named after the final OBJ (a command may hand this function a temporary path)
+    mtl = str(Path(final_name(out_path)).with_suffix(".mtl"))
     doc, stats, report = _read(in_path, units, tolerance, approximate, report,
                                os.path.basename(mtl))
     if stats.materials:

@@ -386,3 +386,33 @@ def test_tolerance_is_in_the_units_of_the_obj(cad):
     default = cadimport.read_cad(path, units="m")
     (res,) = {s.state.merge_resolution for s in default.surfaces}
     assert res == pytest.approx(1e-10, rel=1e-12)     # the shell's 1e-7 mm
+
+
+def test_import_command_and_batch_import(cad, tmp_path, capsys):
+    """`wfbridge import` and `wfbridge batch import` run the same job: an exact OBJ
+    whose .mtl is named after the final OBJ (not after the temporary the command
+    writes through), and an export of it back."""
+    from wfbridge.cli import main
+
+    path, _ = cad["assembly"]
+    out = tmp_path / "asm.obj"
+    assert main(["import", str(path), str(out)]) == 0
+    text = out.read_text()
+    assert "mtllib asm.mtl" in text and (tmp_path / "asm.mtl").is_file()
+    assert not [p for p in tmp_path.iterdir() if ".wfb-" in p.name]
+    assert wfbridge.check(wfbridge.read(out)).ok
+    assert main(["import", str(path), str(tmp_path / "x.ply")]) == 2      # OBJ only
+    assert main(["import", str(path), str(out), "--units", "parsec"]) == 2
+    src = tmp_path / "cad"
+    src.mkdir()
+    (src / "a.step").write_bytes(path.read_bytes())
+    (src / "ignored.txt").write_text("not CAD")
+    capsys.readouterr()
+    assert main(["batch", "import", str(src), "-o", str(tmp_path / "objs"), "--jobs", "1",
+                 "--no-progress", "--units", "cm", "--html", str(tmp_path / "r.html"),
+                 "--no-thumbnails"]) == 0
+    objs = sorted(p.name for p in (tmp_path / "objs").iterdir())
+    assert objs == ["a.mtl", "a.obj"], objs
+    assert "units: cm" in (tmp_path / "objs" / "a.obj").read_text().splitlines()[0]
+    page = (tmp_path / "r.html").read_text()
+    assert "a.step" in page and "<table" in page

@@ -159,3 +159,14 @@ def test_replace_with_backup(tmp_path):
     replace_with_backup(a, new, tmp_path / "a.obj.bak")
     assert a.read_text() == "upgraded\n"
     assert (tmp_path / "a.obj.bak").read_text() == "original\n"
+
+
+def test_final_name_of_a_temporary(tmp_path):
+    from wfbridge.atomic import final_name
+
+    t = tmp_path / "part.obj"
+    with atomic_path(t) as tmp:
+        assert final_name(tmp) == str(t)
+        open(tmp, "w").close()
+    assert final_name(t) == str(t)
+    assert final_name(tmp_path / ".hidden") == str(tmp_path / ".hidden")

@@ -1,4 +1,4 @@
-"""Command line: ``wfbridge check|info|upgrade|export|tessellate|clean|render|batch``.
+"""Command line: ``wfbridge check|info|upgrade|export|import|tessellate|clean|render|batch``.
 
 One module per verb, each a :class:`~wfbridge.cli.command.Command` added to the
 registry with :func:`~wfbridge.cli.command.register` (ezdxf's pattern).
@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from wfbridge import __version__
 from wfbridge.diagnostics import Code, ObjFileError, WfbridgeError
 
-from . import batch, check, clean, export, info, render, tessellate, upgrade
+from . import batch, cadimport, check, clean, export, info, render, tessellate, upgrade
 from .command import (
     EXIT_RULE,
     EXIT_USAGE,
@@ -40,8 +40,9 @@ from .paths import nul_in_paths
 __all__ = ["REGISTRY", "Command", "JobCommand", "build_parser", "main", "register"]
 
 # the verb modules register themselves on import; this is their order in --help
-_VERBS = (check, info, upgrade, export, tessellate, clean, render, batch)
-ORDER = ("check", "info", "upgrade", "export", "tessellate", "clean", "render", "batch")
+_VERBS = (check, info, upgrade, export, cadimport, tessellate, clean, render, batch)
+ORDER = ("check", "info", "upgrade", "export", "import", "tessellate", "clean", "render",
+         "batch")
 
 
 def build_parser() -> argparse.ArgumentParser:

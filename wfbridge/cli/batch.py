@@ -12,9 +12,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from wfbridge.diagnostics import MissingExtraError, ObjFileError
+from wfbridge.diagnostics import MissingExtraError, ObjFileError, WfbridgeError
 
 from .command import (
+    EXIT_USAGE,
     REGISTRY,
     Command,
     JobCommand,
@@ -22,6 +23,7 @@ from .command import (
     format_name,
     positive_int,
     print_unreadable,
+    printable,
     reader_options,
     register,
     usage_error,
@@ -76,6 +78,13 @@ class Batch(Command):
         p.add_argument("--report", default=None, metavar="FILE",
                        help="write the JSON report here, also after Ctrl-C (default: "
                             "none)")
+        p.add_argument("--html", default=None, metavar="FILE",
+                       help="also write a self-contained HTML page of the run: status, "
+                            "time, diagnostics, before/after thumbnails, a table that "
+                            "sorts and filters (default: none)")
+        p.add_argument("--no-thumbnails", action="store_true",
+                       help="with --html: no pictures, which is faster (default: "
+                            "thumbnails where the cad extra renders them)")
         p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="dask scheduler tcp://host:port or 'local' (default: worker "
                             "processes); an address that does not answer within 5 s is "
@@ -117,4 +126,19 @@ class Batch(Command):
         except (ValueError, MissingExtraError) as exc:
             return usage_error(self.NAME, exc)
         sys.stdout.write(res.summary() + "\n")
+        if ns.html:
+            return max(res.exit_code, self._html(res, ns))
         return res.exit_code
+
+    @staticmethod
+    def _html(res, ns: argparse.Namespace) -> int:
+        from wfbridge.converters.htmlreport import html_report
+
+        try:
+            page = html_report(res, ns.html, thumbnails=not ns.no_thumbnails)
+        except (OSError, WfbridgeError) as exc:
+            sys.stderr.write(printable(f"wfbridge batch: the HTML report was not written: "
+                                       f"{exc}") + "\n")
+            return EXIT_USAGE
+        sys.stdout.write(f"{page}\n")
+        return 0

@@ -28,6 +28,7 @@ import numpy as np
 
 from wfbridge.atomic import atomic_open
 from wfbridge.diagnostics import Code, Diagnostic, Report, WfbridgeError
+from wfbridge.geometry import polyline_crossing
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
@@ -118,38 +119,6 @@ def evaluate_loop(surface_loop, curves2d: list, *, kind: str, number: int,
         pic.pieces.append(pts[ok] if ok.any() else None)
         pic.used.append((u0, u1))
     return pic
-
-
-def _crossing(poly: np.ndarray, closed: bool, eps: float) -> np.ndarray | None:
-    """Where two non-adjacent segments of a polyline cross (or touch), or None."""
-    keep = np.ones(len(poly), dtype=bool)
-    keep[1:] = np.linalg.norm(np.diff(poly, axis=0), axis=1) > eps
-    p = poly[keep]
-    if closed and len(p) > 2 and np.linalg.norm(p[-1] - p[0]) <= eps:
-        p = p[:-1]
-    a = p
-    b = np.roll(p, -1, axis=0) if closed else p[1:]
-    a = a[:len(b)]
-    n = len(a)
-    if n < 4:
-        return None
-    d = b - a
-    for i in range(n - 2):
-        j = np.arange(i + 2, n)
-        if closed and i == 0:
-            j = j[j != n - 1]
-        if not len(j):
-            continue
-        den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
-        w = a[j] - a[i]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / den
-            t = (w[:, 0] * d[i, 1] - w[:, 1] * d[i, 0]) / den
-        hit = (np.abs(den) > 0) & (s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)
-        if hit.any():
-            k = int(np.argmax(hit))
-            return a[i] + s[k] * d[i]
-    return None
 
 
 # --------------------------------------------------------------------------- placing
@@ -284,7 +253,8 @@ def _place(d: Diagnostic, panel: _Panel, used: dict, eps: float):
         if out:
             return out[min(nth, len(out) - 1)], None
     elif d.code == Code.LOOP_SELF_INTERSECTS and len(pts):
-        hit = _crossing(pts, pic.kind in ("trim", "hole"), eps)
+        hit, _ = polyline_crossing(pts, pic.kind in ("trim", "hole"), eps,
+                                   DEFAULT_LIMITS.max_loop_pairs)
         if hit is not None:
             return hit, None
     elif d.code == Code.PIECE_OUTSIDE_CURVE:

@@ -109,6 +109,22 @@ def _picked(options: dict, keys: tuple[str, ...]) -> dict:
     return {k: options[k] for k in keys if options.get(k) is not None}
 
 
+#: the document budgets a command line may raise (option key -> Limits field)
+BUDGET_KEYS = {"max_points": "max_document_points", "max_triangles": "max_document_triangles",
+               "max_seconds": "max_document_seconds"}
+
+
+def budget_limits(options: dict):
+    """The Limits for a job: the defaults with the budgets the options raise."""
+    from dataclasses import replace
+
+    from wfbridge.limits import DEFAULT_LIMITS
+
+    changes = {field: options[key] for key, field in BUDGET_KEYS.items()
+               if options.get(key) is not None}
+    return replace(DEFAULT_LIMITS, **changes) if changes else DEFAULT_LIMITS
+
+
 # --------------------------------------------------------------------------- upgrade
 
 
@@ -188,7 +204,8 @@ def tessellate(in_path: str, out_path: str, options: dict,
     doc, report = read_input(in_path, options, report)
     if doc is None:
         return {"report": report, "result": None}
-    res = tessellate_file(doc, out_path, report=report, **_picked(options, _TESSELLATE_KEYS))
+    res = tessellate_file(doc, out_path, report=report, limits=budget_limits(options),
+                          **_picked(options, _TESSELLATE_KEYS))
     return {"report": report, "result": res,
             "details": {"surfaces": res.surfaces, "left_out": res.failed,
                         "triangles": res.triangles, "vertices": res.vertices}}

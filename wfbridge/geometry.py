@@ -27,6 +27,7 @@ __all__ = [
     "printable",
     "point_polyline_distance",
     "point_segment_distance",
+    "polyline_crossing",
     "points_in_polygon",
     "points_in_polygon_sweep",
     "points_near_segments",
@@ -423,3 +424,103 @@ def component_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
                 break
             labels = nxt
     return labels
+
+
+# --------------------------------------------------------------------------- crossings
+
+
+def _cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+_PAIR_CHUNK = 1 << 18  # candidate pairs tested per vectorised step (memory: ~30 MB)
+
+
+def _candidate_pairs(lo: np.ndarray, hi: np.ndarray, max_pairs: int):
+    """Pairs (i, j) of segments whose boxes overlap in x and y, in chunks: a sweep over
+    the boxes sorted by their low end along x or y, whichever has fewer overlaps
+    (never n x n). None when there are more than ``max_pairs`` pairs that overlap
+    along that axis."""
+    n = len(lo)
+    first = np.arange(1, n + 1)
+    best = None
+    for axis in (0, 1):  # sweep along the axis where fewer boxes overlap
+        order = np.argsort(lo[:, axis], kind="stable")
+        stop = np.searchsorted(lo[order, axis], hi[order, axis], side="right")
+        count = np.maximum(stop - first, 0)
+        if best is None or int(count.sum()) < int(best[1].sum()):
+            best = (order, count, axis)
+    assert best is not None
+    order, count, axis = best
+    other = 1 - axis
+    if int(count.sum()) > max_pairs:
+        return None
+    bounds = np.cumsum(count)
+
+    def chunks():
+        row = 0
+        while row < n:
+            base = int(bounds[row - 1]) if row else 0
+            last = int(np.searchsorted(bounds, base + _PAIR_CHUNK, side="right"))
+            last = min(max(last, row + 1), n)
+            rows = np.arange(row, last)
+            cnt = count[row:last]
+            total = int(cnt.sum())
+            if total:
+                ii = np.repeat(rows, cnt)
+                start = np.repeat(np.cumsum(cnt) - cnt, cnt)
+                jj = np.repeat(first[row:last], cnt) + (np.arange(total) - start)
+                i, j = order[ii], order[jj]
+                keep = (lo[j, other] <= hi[i, other]) & (lo[i, other] <= hi[j, other])
+                i, j = i[keep], j[keep]
+                yield np.minimum(i, j), np.maximum(i, j)
+            row = last
+
+    return chunks()
+
+
+def polyline_crossing(poly: np.ndarray, closed: bool, eps: float,
+                       max_pairs: int) -> tuple[np.ndarray | None, bool]:
+    """(a point where two non-adjacent segments of a polyline cross or touch, or None;
+    False when the loop has too many candidate pairs to be checked). A sweep over the
+    segments' boxes finds the candidates; memory stays linear in the segments."""
+    keep = np.ones(len(poly), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(poly, axis=0), axis=1) > eps
+    poly = poly[keep]
+    if closed and len(poly) > 1 and np.linalg.norm(poly[-1] - poly[0]) <= eps:
+        poly = poly[:-1]
+    a = poly
+    b = np.roll(poly, -1, axis=0) if closed else poly[1:]
+    a = a[:len(b)]
+    n = len(a)
+    if n < 4:
+        return None, True
+    d = b - a
+    lo, hi = np.minimum(a, b) - eps, np.maximum(a, b) + eps
+    pairs = _candidate_pairs(lo, hi, max_pairs)
+    if pairs is None:
+        return None, False
+    tol = eps * eps
+    best: tuple[int, int, float] | None = None
+    for i, j in pairs:
+        near = j - i >= 2
+        if closed:
+            near &= ~((i == 0) & (j == n - 1))  # neighbours through the closing point
+        i, j = i[near], j[near]
+        o1 = _cross_rows(d[i], a[j] - a[i])
+        o2 = _cross_rows(d[i], b[j] - a[i])
+        o3 = _cross_rows(d[j], a[i] - a[j])
+        o4 = _cross_rows(d[j], b[i] - a[j])
+        collinear = ((np.abs(o1) <= tol) & (np.abs(o2) <= tol) & (np.abs(o3) <= tol)
+                     & (np.abs(o4) <= tol))
+        # crossing or touching (a loop may not touch itself either); collinear runs left out
+        hit = np.flatnonzero((o1 * o2 <= tol) & (o3 * o4 <= tol) & ~collinear)
+        if not len(hit):
+            continue
+        k = hit[np.lexsort((j[hit], i[hit]))[0]]  # the first pair in segment order
+        if best is None or (int(i[k]), int(j[k])) < best[:2]:
+            den = float(o1[k] - o2[k])
+            best = (int(i[k]), int(j[k]), float(o1[k]) / den if den else 0.0)
+    if best is None:
+        return None, True
+    return a[best[1]] + best[2] * d[best[1]], True

@@ -293,9 +293,15 @@ def _open_edges(doc) -> int:
     from collections import Counter
 
     pytest.importorskip("pythoncdt")
-    from wfbridge.converters import tessellate
+    from dataclasses import replace
 
-    mesh = tessellate.tessellate_document(doc, triangulate=True).document
+    from wfbridge.converters import tessellate
+    from wfbridge.limits import DEFAULT_LIMITS
+
+    # a correctness test: the document's time budget must not decide the result on a
+    # loaded machine (the budget itself is tested in tests/regressions)
+    limits = replace(DEFAULT_LIMITS, max_document_seconds=600.0)
+    mesh = tessellate.tessellate_document(doc, triangulate=True, limits=limits).document
     edges: Counter = Counter()
     for f in mesh.faces:
         idx = np.asarray(f[:, 0])

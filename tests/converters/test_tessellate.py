@@ -501,3 +501,15 @@ def test_tolerances_and_limits_reach_the_tessellator():
     small = dataclasses.replace(DEFAULT_LIMITS, max_tech_grid_lines=8)
     T.tessellate_surface(surf, stech="cparma 50 50", limits=small, report=rep)
     assert rep.has(wfbridge.Code.MESH_TESSELLATION_FAILED)   # capped, with a warning
+
+
+def test_command_line_raises_and_lowers_the_document_budgets(tmp_path, capsys):
+    from wfbridge.cli import main
+
+    src, out = SPEC / "trimmed-nurbs.obj", tmp_path / "t.obj"
+    assert main(["tessellate", str(src), str(out), "--max-points", "10"]) == 1
+    assert "MESH_BUDGET_EXCEEDED(610)" in capsys.readouterr().err and not out.exists()
+    assert main(["tessellate", str(src), str(out), "--max-points", "1000000",
+                 "--max-seconds", "600"]) == 0
+    assert out.read_text().count("\nf ") > 100
+    assert main(["tessellate", str(src), str(out), "--max-seconds", "-1"]) == 2

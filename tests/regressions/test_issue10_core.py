@@ -344,7 +344,7 @@ def _brute_force(poly: np.ndarray, closed: bool, eps: float):
 
 @pytest.mark.parametrize("seed", range(24))
 def test_self_intersection_sweep_agrees_with_brute_force(seed):
-    from wfbridge.audit import _self_intersection  # noqa: PLC2701 - the unit under test
+    from wfbridge.geometry import polyline_crossing
 
     rng = np.random.default_rng(seed)
     n = int(rng.integers(5, 60))
@@ -355,7 +355,7 @@ def test_self_intersection_sweep_agrees_with_brute_force(seed):
     else:  # a random walk: crosses itself most of the time
         poly = np.cumsum(rng.normal(size=(n, 2)), axis=0)
     closed = seed % 2 == 0
-    hit, complete = _self_intersection(poly, closed, 1e-9, 10**9)
+    hit, complete = polyline_crossing(poly, closed, 1e-9, 10**9)
     ref = _brute_force(poly, closed, 1e-9)
     assert complete
     assert (hit is None) == (ref is None), (hit, ref)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
-from .command import JobCommand, add_reader_options, register
+from .command import JobCommand, add_reader_options, positive_float, positive_int, register
 
 
 @register
@@ -33,12 +33,20 @@ class Tessellate(JobCommand):
         p.add_argument("--ctech", default=None,
                        help="override the file's curve technique, e.g. 'cparm 4' "
                             "(default: the file's ctech)")
+        p.add_argument("--max-points", type=positive_int, default=None, metavar="N",
+                       help="mesh vertices the whole document may make (default 500000)")
+        p.add_argument("--max-triangles", type=positive_int, default=None, metavar="N",
+                       help="triangles the whole document may make (default 1000000)")
+        p.add_argument("--max-seconds", type=positive_float, default=None, metavar="S",
+                       help="seconds the whole document may take, in seconds (default "
+                            "10; raise it for big files)")
         p.add_argument("--triangulate", action="store_true", default=None,
                        help="triangulate polygons too (default: off, polygons kept)")
 
     @classmethod
     def own_options(cls, ns: argparse.Namespace) -> dict:
-        opts = {k: getattr(ns, k) for k in ("stech", "ctech")
+        opts = {k: getattr(ns, k) for k in ("stech", "ctech", "max_points",
+                                            "max_triangles", "max_seconds")
                 if getattr(ns, k, None) is not None}
         if getattr(ns, "triangulate", None):
             opts["triangulate"] = True

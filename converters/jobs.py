@@ -245,8 +245,10 @@ def clean(in_path: str, out_path: str | None, options: dict,
     from .meshlab import clean as clean_mesh
 
     report = report if report is not None else Report()
+    # a progress callback comes from the single-file command only (batch options
+    # cross process boundaries and carry none)
     res = clean_mesh(_clean_source(in_path, options), out_path, report=report,
-                     **_picked(options, _CLEAN_KEYS))
+                     progress=options.get("progress"), **_picked(options, _CLEAN_KEYS))
     return {"report": report, "result": res,
             "details": {"steps": {s.name: s.describe() for s in res.steps},
                         "manifold": res.after.manifold, "genus": res.after.genus,

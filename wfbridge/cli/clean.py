@@ -80,6 +80,9 @@ class Clean(JobCommand):
         cls.add_job_options(p)
         p.add_argument("--json", action="store_true",
                        help="print the result as JSON (default: a text summary)")
+        p.add_argument("--no-progress", dest="quiet_progress", action="store_true",
+                       help="no progress line per step on standard error (default: one "
+                            "line before each step)")
         add_reader_options(p, strict=False)
 
     @classmethod
@@ -134,6 +137,18 @@ class Clean(JobCommand):
         from wfbridge.converters.jobs import validate_clean
 
         return validate_clean
+
+    @classmethod
+    def job_options(cls, ns: argparse.Namespace) -> dict:
+        opts = super().job_options(ns)
+        if not getattr(ns, "quiet_progress", False):
+            def progress(step: str, vertices: int, faces: int) -> None:
+                sys.stderr.write(f"wfbridge clean: {step} ({vertices} vertices, "
+                                 f"{faces} faces)\n")
+                sys.stderr.flush()
+
+            opts["progress"] = progress
+        return opts
 
     def run(self, ns: argparse.Namespace) -> int:
         return self.run_file(ns, ns.input, ns.output)

@@ -71,10 +71,13 @@ def read_xcaf(path: str, fmt: str):
         reader = IGESCAFControl_Reader()
     reader.SetNameMode(True)
     reader.SetColorMode(True)
-    if reader.ReadFile(path) != IFSelect_ReturnStatus.IFSelect_RetDone:
-        raise _failed(path, f"the {fmt.upper()} reader could not read the file")
-    if not reader.Transfer(doc):
-        raise _failed(path, f"the {fmt.upper()} reader transferred nothing")
+    from ..step import quiet_messenger
+
+    with quiet_messenger():  # OCCT's readers print their statistics otherwise
+        if reader.ReadFile(path) != IFSelect_ReturnStatus.IFSelect_RetDone:
+            raise _failed(path, f"the {fmt.upper()} reader could not read the file")
+        if not reader.Transfer(doc):
+            raise _failed(path, f"the {fmt.upper()} reader transferred nothing")
     return doc
 
 

@@ -169,10 +169,13 @@ def _xcaf_of(path: str, ext: str):
     reader = Reader()
     reader.SetColorMode(True)
     reader.SetNameMode(True)
-    if reader.ReadFile(path) != IFSelect_ReturnStatus.IFSelect_RetDone:
-        raise OSError(f"OCCT cannot read {path}")
-    if not reader.Transfer(doc):
-        raise OSError(f"OCCT read {path} but could not transfer its shapes")
+    from ..step import quiet_messenger
+
+    with quiet_messenger():  # OCCT's readers print their statistics otherwise
+        if reader.ReadFile(path) != IFSelect_ReturnStatus.IFSelect_RetDone:
+            raise OSError(f"OCCT cannot read {path}")
+        if not reader.Transfer(doc):
+            raise OSError(f"OCCT read {path} but could not transfer its shapes")
     return doc
 
 

@@ -8,19 +8,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("vtk", reason="rendering needs VTK (the cad extra)")
-
-import wfbridge  # noqa: E402
-from wfbridge.converters.render import (  # noqa: E402
+import wfbridge
+from tests.helpers import ROOT, SPEC
+from wfbridge.converters.render import (
     read_png,
     render,
     render_array,
 )
-from wfbridge.converters.render.offscreen import BACKENDS  # noqa: E402
-from wfbridge.diagnostics import Code, ConversionError  # noqa: E402
+from wfbridge.converters.render.offscreen import BACKENDS
+from wfbridge.diagnostics import Code, ConversionError
 
-ROOT = Path(__file__).resolve().parents[2]
-SPEC = ROOT / "corpus" / "spec"
+pytest.importorskip("vtk", reason="rendering needs VTK (the cad extra)")
 WHITE = np.array([255, 255, 255])
 
 
@@ -239,3 +237,22 @@ def test_docs_pictures_script_makes_a_picture(tmp_path):
     assert out.returncode == 0, out.stderr
     img = read_png(tmp_path / "render-cube-materials.png")
     assert _share_of_colour(img, KD["red"]) > 0.05
+
+
+def test_cad_readers_print_nothing_of_their_own(tmp_path):
+    """OCCT's IGES reader prints its statistics (with terminal colours) unless it is
+    quietened: the command's standard output is its summary line only."""
+    import subprocess
+    import sys
+
+    from wfbridge.converters import step
+
+    iges = tmp_path / "c.iges"
+    step.export(wfbridge.read(SPEC / "cube-materials.obj"), iges)
+    for args in (["render", str(iges), str(tmp_path / "c.png"), "--size", "120x90"],
+                 ["import", str(iges), str(tmp_path / "c.obj")]):
+        p = subprocess.run([sys.executable, "-m", "wfbridge", *args], capture_output=True,
+                           text=True, timeout=120)
+        assert p.returncode == 0, p.stderr
+        assert "loaded entities" not in p.stdout + p.stderr and "\x1b" not in p.stdout
+        assert len(p.stdout.strip().splitlines()) == 1, p.stdout

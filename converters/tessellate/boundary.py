@@ -228,3 +228,61 @@ def insert_forced(job: SurfaceJob, polys: list[Polyline],
         else:
             pl.uv = np.insert(pl.uv, j + 1, uv, axis=0)
             pl.tags.insert(j + 1, tag)
+    for pl in polys:
+        _drop_between_seam_points(job, pl)
+
+
+def _seam_neighbours(t1, t2) -> bool:
+    """Tags of consecutive seam points of one side of one ``con``."""
+    return (isinstance(t1, tuple) and isinstance(t2, tuple) and t1[:1] == ("con",)
+            and t2[:1] == ("con",) and t1[1] == t2[1] and t1[3] == t2[3]
+            and abs(t1[2] - t2[2]) == 1)
+
+
+def _tag_clusters(job: SurfaceJob, pl: Polyline) -> list[list[int]]:
+    """The polyline's seam points, in order, grouped where several lie at one place (the
+    end of one ``con`` and the start of the next one)."""
+    clusters: list[list[int]] = []
+    for i in range(len(pl.uv)):
+        if pl.tags[i] is None:
+            continue
+        last = clusters[-1][-1] if clusters else None
+        if (last == i - 1 and last is not None
+                and np.linalg.norm(pl.uv[i] - pl.uv[last]) <= job.tol.snap_floor):
+            clusters[-1].append(i)
+        else:
+            clusters.append([i])
+    return clusters
+
+
+def _drop_between_seam_points(job: SurfaceJob, pl: Polyline) -> None:
+    """Remove the polyline's own points between two consecutive seam points of one ``con``
+    (e.g. a range side's grid points): the seam is sampled once, so that both sides of it
+    have the same points (a point the other side lacks would leave the seam open)."""
+    k = len(pl.uv)
+    clusters = _tag_clusters(job, pl)
+    if len(clusters) < 2:
+        return
+    drop = np.zeros(k, dtype=bool)
+    ends = [(c1[-1], c2[0], c1, c2) for c1, c2 in zip(clusters, clusters[1:], strict=False)]
+    if pl.closed:
+        ends.append((clusters[-1][-1], clusters[0][0] + k, clusters[-1], clusters[0]))
+    for i, j, c1, c2 in ends:
+        if j - i < 2 or not any(_seam_neighbours(pl.tags[x], pl.tags[y])
+                                for x in c1 for y in c2):
+            continue
+        a, b = pl.uv[i], pl.uv[j % k]
+        ab = b - a
+        L2 = float(ab @ ab)
+        if L2 == 0.0:
+            continue
+        run = np.arange(i + 1, j) % k
+        p = pl.uv[run]
+        s = np.clip((p - a) @ ab / L2, 0.0, 1.0)
+        d = np.linalg.norm(p - (a + s[:, None] * ab), axis=1)
+        # only points on that seam segment (insert_forced's reach), never another way round
+        if np.all(d <= 0.25 * np.sqrt(L2) + job.tol.seam_reach):
+            drop[run] = True
+    if drop.any():
+        pl.uv = pl.uv[~drop]
+        pl.tags = [t for t, x in zip(pl.tags, drop, strict=True) if not x]

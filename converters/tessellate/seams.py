@@ -77,10 +77,11 @@ def con_forced(doc, surfaces, options: TessellateOptions, report: Report | None
         uv1 = k1.evaluate(t)[:, :2]
         to2 = con.q0_2 + (t - con.q0_1) * (con.q1_2 - con.q0_2) / (con.q1_1 - con.q0_1)
         uv2 = k2.evaluate(to2)[:, :2]
+        # each side has its own tag (a con of a surface with itself puts both sides in one
+        # mesh, whose tags are one vertex each); merge_seams welds the two sides' vertices
         for k in range(len(t)):
-            tag = ("con", ci, k)
-            forced.setdefault(con.surf1, []).append((uv1[k], tag))
-            forced.setdefault(con.surf2, []).append((uv2[k], tag))
+            forced.setdefault(con.surf1, []).append((uv1[k], ("con", ci, k, 1)))
+            forced.setdefault(con.surf2, []).append((uv2[k], ("con", ci, k, 2)))
     return forced
 
 
@@ -284,7 +285,9 @@ def merge_seams(doc, surfaces, meshes: list[SurfaceMesh | None], tol: Tolerance 
         if m is None:
             continue
         for tag, vi in m.tags.items():
-            tagged.setdefault(tag, []).append(int(offsets[si] + vi))
+            # ("con", ci, k, side): both sides of one seam point are welded
+            key = tag[:3] if isinstance(tag, tuple) and tag[:1] == ("con",) else tag
+            tagged.setdefault(key, []).append(int(offsets[si] + vi))
     for ids in tagged.values():
         pair_list += [(ids[0], x) for x in ids[1:]]
     return offsets, pair_list

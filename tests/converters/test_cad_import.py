@@ -317,11 +317,6 @@ def test_tessellation_is_watertight(cad, name):
     assert _open_edges(cadimport.read_cad(path)) == 0
 
 
-@pytest.mark.xfail(strict=True, reason="converters/tessellate leaves these seams open "
-                   "(the torus's own u and v seams, con of a surface with itself; the "
-                   "cone's two circles shared with its end discs) although the OBJ has "
-                   "their con and mg; the cylinder and the drilled box weld. Not "
-                   "investigated yet")
 @pytest.mark.parametrize("which", ["torus", "cone"])
 def test_tessellation_of_torus_and_cone_is_watertight(which):
     from build123d import Cone, Torus

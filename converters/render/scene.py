@@ -144,38 +144,26 @@ def scene_of_document(doc, report: Report | None = None) -> Scene:
 
 
 def _xcaf_of(path: str, ext: str):
-    """An XCAF document of a STEP, IGES or BRep file (BRep: one uncoloured shape)."""
+    """An XCAF document of a STEP, IGES or BRep file (BRep: one uncoloured shape).
+    STEP and IGES are read as the CAD import reads them (one reader for both)."""
     from OCP.BRep import BRep_Builder
     from OCP.BRepTools import BRepTools
-    from OCP.IFSelect import IFSelect_ReturnStatus
     from OCP.TCollection import TCollection_ExtendedString
     from OCP.TDocStd import TDocStd_Document
     from OCP.TopoDS import TopoDS_Shape
     from OCP.XCAFApp import XCAFApp_Application
     from OCP.XCAFDoc import XCAFDoc_DocumentTool
 
+    if ext not in (".brep", ".brp"):
+        from ..cadimport.sources import read_xcaf
+
+        return read_xcaf(path, "step" if ext in (".step", ".stp") else "iges")
     doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
     XCAFApp_Application.GetApplication_s().InitDocument(doc)
-    if ext in (".brep", ".brp"):
-        shape = TopoDS_Shape()
-        if not BRepTools.Read_s(shape, path, BRep_Builder()) or shape.IsNull():
-            raise OSError(f"OCCT cannot read the BRep file {path}")
-        XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()).AddShape(shape, False)
-        return doc
-    if ext in (".step", ".stp"):
-        from OCP.STEPCAFControl import STEPCAFControl_Reader as Reader
-    else:
-        from OCP.IGESCAFControl import IGESCAFControl_Reader as Reader
-    reader = Reader()
-    reader.SetColorMode(True)
-    reader.SetNameMode(True)
-    from ..step import quiet_messenger
-
-    with quiet_messenger():  # OCCT's readers print their statistics otherwise
-        if reader.ReadFile(path) != IFSelect_ReturnStatus.IFSelect_RetDone:
-            raise OSError(f"OCCT cannot read {path}")
-        if not reader.Transfer(doc):
-            raise OSError(f"OCCT read {path} but could not transfer its shapes")
+    shape = TopoDS_Shape()
+    if not BRepTools.Read_s(shape, path, BRep_Builder()) or shape.IsNull():
+        raise OSError(f"OCCT cannot read the BRep file {path}")
+    XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()).AddShape(shape, False)
     return doc
 
 
@@ -275,8 +263,10 @@ def scene_of_file(path: str | os.PathLike, report: Report | None = None, *,
             xdoc = _xcaf_of(p, ext)
             _mesh_xcaf(xdoc, tol)
             return _scene_of_xcaf(xdoc)
-        except OSError as exc:
-            raise make_error(Code.RENDER_FAILED, str(exc), loc, cls=ConversionError) from exc
+        except (OSError, ConversionError) as exc:
+            why = exc.diagnostic.message if isinstance(exc, ConversionError) and \
+                exc.diagnostic is not None else str(exc)
+            raise make_error(Code.RENDER_FAILED, why, loc, cls=ConversionError) from exc
     if ext in MESH_EXTENSIONS:
         from ..meshlab import load
 

@@ -97,3 +97,23 @@ con 1 0 1 1 2 0 1 1
     con = doc.connections[0]
     assert (con.surf1, con.surf2) == (1, 2)  # the patch became surface 1
     assert "con 2 0 1 1 3 0 1 1" in doc.dumps()
+
+
+def test_upgrade_writes_latin1_lines_back_as_their_bytes(tmp_path):
+    # to a file, to standard output and in place: a line that is not UTF-8 is written
+    # back as the bytes it was read from (not re-encoded as UTF-8)
+    import subprocess
+    import sys
+
+    data = b"g caf\xe9\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+    src = tmp_path / "a.obj"
+    src.write_bytes(data)
+    run = [sys.executable, "-m", "wfbridge", "upgrade"]
+    out = tmp_path / "b.obj"
+    assert subprocess.run([*run, str(src), "-o", str(out)], capture_output=True).returncode == 0
+    assert out.read_bytes() == data
+    res = subprocess.run([*run, str(src)], capture_output=True)
+    assert res.returncode == 0 and res.stdout == data
+    res = subprocess.run([*run, str(src), "--in-place"], capture_output=True)
+    assert res.returncode == 0, res.stderr
+    assert src.read_bytes() == data and (tmp_path / "a.obj.bak").read_bytes() == data

@@ -129,7 +129,7 @@ class Upgrade(JobCommand):
 
     def _one(self, ns: argparse.Namespace, path: str, out: str | None) -> int:
         """Upgrade one file to ``out`` (None: standard output)."""
-        from wfbridge.writer import dumps
+        from wfbridge.writer import dump_bytes
 
         report = Report()
         try:
@@ -142,18 +142,21 @@ class Upgrade(JobCommand):
         status = EXIT_PROBLEMS if report.errors else EXIT_OK
         if doc is None:
             return status
-        text = dumps(doc, inline_calls=ns.inline_calls)
+        # the bytes the writer writes: lines read as Latin-1 go back as their bytes
+        data = dump_bytes(doc, inline_calls=ns.inline_calls)
         if out is None:
-            sys.stdout.write(text)
+            sys.stdout.flush()
+            sys.stdout.buffer.write(data)
+            sys.stdout.buffer.flush()
             return status
         if ns.in_place and report.errors:
             sys.stderr.write(f"wfbridge upgrade: {path} has errors; left as it is\n")
             return status
         try:
             if ns.in_place:
-                self._replace(path, text, ns.backup_dir)
+                self._replace(path, data, ns.backup_dir)
             else:
-                _write_text(out, text)
+                _write_bytes(out, data)
         except OSError as exc:  # ObjFileError included: the output cannot be written
             msg = getattr(exc, "diagnostic", None) or f"cannot write {out}: " \
                                                        f"{exc.strerror or exc}"
@@ -162,8 +165,8 @@ class Upgrade(JobCommand):
         return status
 
     @staticmethod
-    def _replace(path: str, text: str, backup_dir: str | None) -> None:
-        """Put ``text`` in place of ``path``, the original kept as a backup first."""
+    def _replace(path: str, data: bytes, backup_dir: str | None) -> None:
+        """Put ``data`` in place of ``path``, the original kept as a backup first."""
         from wfbridge.atomic import replace_with_backup
 
         backup = (os.path.join(backup_dir, os.path.basename(path)) if backup_dir
@@ -172,9 +175,8 @@ class Upgrade(JobCommand):
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.wfb-new-",
                                    suffix=".obj", dir=folder)
         try:
-            with os.fdopen(fd, "w", encoding="utf-8", errors="surrogateescape",
-                           newline="\n") as fh:
-                fh.write(text)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
             replace_with_backup(path, tmp, backup)
         finally:
             if os.path.lexists(tmp):
@@ -182,10 +184,9 @@ class Upgrade(JobCommand):
         sys.stderr.write(f"{path}: upgraded in place; the original is {backup}\n")
 
 
-def _write_text(out: str, text: str) -> None:
-    """Write ``text`` to ``out`` atomically (UTF-8, ``\\n`` line ends)."""
+def _write_bytes(out: str, data: bytes) -> None:
+    """Write ``data`` to ``out`` atomically."""
     from wfbridge.atomic import atomic_open
 
-    with atomic_open(out, "w", encoding="utf-8", errors="surrogateescape",
-                     newline="\n") as fh:
-        fh.write(text)
+    with atomic_open(out, "wb") as fh:
+        fh.write(data)

@@ -6,6 +6,10 @@ sheet becomes a double-sided pillow of no volume. Here a boundary loop is a hole
 only when it has at most ``max_hole_size`` edges *and* is shorter than the longest
 boundary loop of its component (that one is the component's outer boundary and
 stays open; a component whose loops are all equally long, a tube, keeps them all).
+A component with one boundary loop only is a closed surface with one hole when the
+loop is small: its filling covers at most ``Tolerance.hole_single_area`` of the
+component's area (a sphere with a missing triangle is closed; an open box, a tray,
+whose rim would cover a fifth of it, stays open).
 Each hole is filled by :func:`wfbridge.geometry.triangulate_polygon` of the loop in
 reverse order, so the new triangles run the loop's edges the other way, as a
 consistently oriented surface must; ``closed_holes`` counts the loops filled.
@@ -18,7 +22,7 @@ import numpy as np
 from wfbridge.geometry import numpy_quiet, triangulate_polygon
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .manifold import boundary_loops
+from .manifold import boundary_loops, face_components
 
 __all__ = ["close_holes", "hole_fill"]
 
@@ -35,11 +39,13 @@ def hole_fill(vertices: np.ndarray, triangles: np.ndarray, max_hole_size: int,
     v = np.asarray(vertices, dtype=np.float64)[:, :3]
     loops, comp = boundary_loops(triangles, components=False)
     sizes = np.array([len(lp) for lp in loops], dtype=np.int64)
-    if len(loops) < 2 or not np.any((sizes <= max_hole_size) & (sizes >= 3)):
-        # one loop is its component's outer boundary; none small enough: nothing to do
+    if not np.any((sizes <= max_hole_size) & (sizes >= 3)):
+        # none small enough: nothing to do
         return np.zeros((0, 3), dtype=np.int64), {"closed_holes": 0, "new_faces": 0,
                                                   "kept_open": len(loops)}
     loops, comp = boundary_loops(triangles)
+    single = _single_holes(v, np.asarray(triangles, dtype=np.int64).reshape(-1, 3),
+                           loops, comp, tol)
     perim = np.array([float(np.linalg.norm(v[lp] - v[np.roll(lp, -1)], axis=1).sum())
                       for lp in loops])
     longest: dict[int, float] = {}
@@ -49,14 +55,45 @@ def hole_fill(vertices: np.ndarray, triangles: np.ndarray, max_hole_size: int,
     closed = 0
     for k, lp in enumerate(loops):
         outer = perim[k] >= longest[int(comp[k])] * (1.0 - tol.hole_outer)
-        if outer or sizes[k] > max_hole_size or sizes[k] < 3:
+        if (outer and k not in single) or sizes[k] > max_hole_size or sizes[k] < 3:
             continue
-        ring = lp[::-1]
-        new.append(ring[triangulate_polygon(v[ring], tol)])
+        new.append(single[k] if k in single else _fill(v, lp, tol))
         closed += 1
     tris = np.concatenate(new) if new else np.zeros((0, 3), dtype=np.int64)
     return tris.astype(np.int64), {"closed_holes": closed, "new_faces": int(len(tris)),
                                    "kept_open": len(loops) - closed}
+
+
+def _fill(v: np.ndarray, loop: np.ndarray, tol: Tolerance) -> np.ndarray:
+    """The triangles closing one loop, run against the loop's own edges."""
+    ring = loop[::-1]
+    return ring[triangulate_polygon(v[ring], tol)]
+
+
+def _area(v: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """The area of each triangle."""
+    a, b, c = v[tri[:, 0]], v[tri[:, 1]], v[tri[:, 2]]
+    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
+def _single_holes(v: np.ndarray, tri: np.ndarray, loops: list[np.ndarray],
+                  comp: np.ndarray, tol: Tolerance) -> dict[int, np.ndarray]:
+    """The fillings of the loops that are the only loop of their component and small
+    against it (see the module), by loop index."""
+    counts: dict[int, int] = {}
+    for c in comp.tolist():
+        counts[c] = counts.get(c, 0) + 1
+    alone = [k for k, c in enumerate(comp.tolist()) if counts[c] == 1 and len(loops[k]) >= 3]
+    if not alone:
+        return {}
+    labels = face_components(tri)
+    area = np.bincount(labels, weights=_area(v, tri), minlength=len(tri))
+    out: dict[int, np.ndarray] = {}
+    for k in alone:
+        fill = _fill(v, loops[k], tol)
+        if float(_area(v, fill).sum()) <= tol.hole_single_area * float(area[int(comp[k])]):
+            out[k] = fill
+    return out
 
 
 def close_holes(pm, ms, info, max_hole_size: int, tol: Tolerance = DEFAULT) -> dict:

@@ -26,7 +26,7 @@ from wfbridge.geometry import component_labels, numpy_quiet, triangulate_polygon
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 __all__ = ["ManifoldInfo", "ManifoldReport", "boundary_loops", "check", "edge_topology",
-           "inspect", "triangles_of", "why_not"]
+           "face_components", "inspect", "triangles_of", "why_not"]
 
 EXTRA = "mesh"
 
@@ -119,13 +119,31 @@ def edge_topology(triangles: np.ndarray) -> tuple[int, int, int]:
     sk = key[order]
     start = np.concatenate([[True], sk[1:] != sk[:-1]])
     cnt = np.diff(np.append(np.nonzero(start)[0], len(sk)))
-    # components over triangles sharing an edge
-    n = len(tri)
+    labels = _labels(len(tri), order, start)
+    comps = int(np.count_nonzero(labels == np.arange(len(tri))))
+    return int((cnt == 1).sum()), int((cnt > 2).sum()), comps
+
+
+def face_components(triangles: np.ndarray) -> np.ndarray:
+    """The edge-connected component of each triangle, labelled by its smallest
+    triangle index (the labels of :func:`boundary_loops`)."""
+    tri = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    if len(tri) == 0:
+        return np.zeros(0, dtype=np.int64)
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    lo, hi = e.min(axis=1), e.max(axis=1)
+    key = lo * (int(hi.max()) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    return _labels(len(tri), order, np.concatenate([[True], sk[1:] != sk[:-1]]))
+
+
+def _labels(n: int, order: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Components over triangles sharing an edge, from the edges sorted by key
+    (``order``) and the first edge of each key (``start``)."""
     face = np.tile(np.arange(n), 3)[order]
     same = ~start[1:]
-    labels = component_labels(n, face[:-1][same], face[1:][same])
-    comps = int(np.count_nonzero(labels == np.arange(n)))
-    return int((cnt == 1).sum()), int((cnt > 2).sum()), comps
+    return component_labels(n, face[:-1][same], face[1:][same])
 
 
 @numpy_quiet
@@ -232,12 +250,11 @@ def boundary_loops(triangles: np.ndarray, components: bool = True
     if len(bnd) == 0:
         return [], np.zeros(0, dtype=np.int64)
     loops = _walk(e, bnd)
-    n = len(tri)
-    face = np.tile(np.arange(n), 3)
     if not components:
         return [lp for lp, _ in loops], np.zeros(len(loops), dtype=np.int64)
-    same = ~start[1:]
-    labels = component_labels(n, face[order][:-1][same], face[order][1:][same])
+    n = len(tri)
+    face = np.tile(np.arange(n), 3)
+    labels = _labels(n, order, start)
     return [lp for lp, _ in loops], np.array([labels[face[k]] for _, k in loops],
                                              dtype=np.int64)
 

@@ -107,6 +107,9 @@ class Tolerance:
         hole_outer: a boundary loop whose length is within ``hole_outer`` (relative) of
             the longest loop of its component is an outer boundary: ``close_holes``
             leaves it open.
+        hole_single_area: the one boundary loop of a component is a hole (closed by
+            ``close_holes``) when its filling covers at most this fraction of the
+            component's area; else it is the rim of an open sheet and stays open.
     """
 
     # -- core: reader, audit
@@ -165,6 +168,7 @@ class Tolerance:
     brep_corner: float = 1e-9
     # -- mesh: clean-up holes (converters.holes, issue 10)
     hole_outer: float = 1e-9
+    hole_single_area: float = 0.05
 
 
 DEFAULT = Tolerance()

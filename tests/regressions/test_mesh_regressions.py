@@ -356,3 +356,41 @@ def test_saving_3mf_keeps_the_process_locale(tmp_path):
     before = locale.getpreferredencoding(False)
     save(wfbridge.loads(grid_obj(3)), tmp_path / "a.3mf")
     assert locale.getpreferredencoding(False) == before
+
+
+def test_close_holes_closes_the_one_hole_of_a_closed_surface():
+    # a closed mesh with one small hole (an octahedron-refined sphere without one
+    # triangle) has one boundary loop only: it is a hole, not the rim of a tray
+    from wfbridge.converters.holes import hole_fill
+    from wfbridge.converters.manifold import edge_topology
+
+    v = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+                 float)
+    t = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4],
+                  [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    for _ in range(3):                     # subdivide: 512 triangles on the unit sphere
+        mid: dict = {}
+        pts = list(v)
+
+        def m(a, b, mid=mid, pts=pts):
+            key = (min(a, b), max(a, b))
+            if key not in mid:
+                p = (pts[a] + pts[b]) / 2
+                pts.append(p / np.linalg.norm(p))
+                mid[key] = len(pts) - 1
+            return mid[key]
+        t = np.array([q for a, b, c in t for q in
+                      ((a, m(a, b), m(c, a)), (b, m(b, c), m(a, b)),
+                       (c, m(c, a), m(b, c)), (m(a, b), m(b, c), m(c, a)))])
+        v = np.array(pts)
+    open_t = t[1:]
+    add, details = hole_fill(v, open_t, 30)
+    assert details == {"closed_holes": 1, "new_faces": 1, "kept_open": 0}
+    b, nm, comps = edge_topology(np.concatenate([open_t, add]))
+    assert (b, nm, comps) == (0, 0, 1)
+    # a box without its lid: the rim would cover a fifth of the area, it stays open
+    box = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    quads = [(4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    tray = np.array([t for q in quads for t in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))])
+    add, details = hole_fill(box, tray, 30)
+    assert len(add) == 0 and details["kept_open"] == 1

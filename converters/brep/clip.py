@@ -3,17 +3,29 @@
 ``GeomAPI.To3d_s``), are cut by each cell of the split surface with a boolean common
 (``BRepAlgoAPI_Common``) and the pieces brought back as p-curves on that cell's exact
 B-spline piece (``GeomAPI.To2d_s``): the trims are split along the cut, the new edges
-along the jump line are straight lines in (u, v)."""
+along the jump line are straight lines in (u, v).
+
+The pieces get what every trim edge gets for the clients' fixed-order integration
+(``BRepGProp`` without a tolerance integrates one Gauss rule over a whole edge): an edge
+ends at every C0 knot of its p-curve (multiplicity >= degree, also where the curve is
+only G1: the integrand's kink there costs 4e-4 on a curved trim), and each p-curve,
+cut where the boolean cut it, is re-parametrised to end weights 1
+(:func:`.reparam.normalise_end_weights`, exact)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from wfbridge.freeform.knots import merge_knots
+from wfbridge.nurbs import NurbsCurve
+
 from .context import BuildContext, SurfaceGeom
 from .kernel import check_shape, curve_to_occ, explore, ocp, shape_key
 from .loops import loop_pieces
-from .reparam import refine_knots
+from .reparam import normalise_end_weights, refine_knots
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
@@ -31,13 +43,38 @@ def _plane_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
     mw = BRepBuilderAPI_MakeWire()
     for p in loop_pieces(ctx, index, rec, loop, hole):
         lo, hi = min(p.a, p.b), max(p.a, p.b)
-        c2 = curve_to_occ(p.nc.restrict(lo, hi, ctx.tol), ctx.tol, dim=2)
-        c3 = GeomAPI.To3d_s(c2, k.gp_Pln())
-        e = k.BRepBuilderAPI_MakeEdge(c3, lo, hi).Edge()
-        mw.Add(e if p.a < p.b else e.Reversed())
+        cuts = [lo, *_c0_knots(p.nc, lo, hi, ctx), hi]
+        edges = []
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+            nc = normalise_end_weights(p.nc.restrict(a, b, ctx.tol), ctx.tol)
+            c3 = GeomAPI.To3d_s(curve_to_occ(nc, ctx.tol, dim=2), k.gp_Pln())
+            edges.append(k.BRepBuilderAPI_MakeEdge(c3, a, b).Edge())
+        for e in (edges if p.a < p.b else [e.Reversed() for e in reversed(edges)]):
+            mw.Add(e)
     if not mw.IsDone():
         raise ValueError("loop wire in the (u, v) plane not built")
     return mw.Wire()
+
+
+def _c0_knots(nc: NurbsCurve, lo: float, hi: float, ctx: BuildContext) -> list[float]:
+    """The knots strictly inside (lo, hi) where the curve is at most C0 (multiplicity
+    >= degree), ascending."""
+    kn, mult = merge_knots(np.asarray(nc.knots, dtype=np.float64), ctx.tol.knot)
+    margin = ctx.tol.brep_parameter * max(hi - lo, ctx.tol.brep_tiny)
+    return [float(t) for t, m in zip(kn, mult, strict=True)
+            if m >= nc.degree and lo + margin < t < hi - margin]
+
+
+def _occ_nurbs(c2: Any) -> NurbsCurve:
+    """A ``Geom2d_BSplineCurve`` as a :class:`NurbsCurve` (same knots, poles, weights)."""
+    n = c2.NbPoles()
+    poles = np.array([(c2.Pole(i).X(), c2.Pole(i).Y()) for i in range(1, n + 1)])
+    weights = np.array([c2.Weight(i) for i in range(1, n + 1)]) if c2.IsRational() \
+        else None
+    knots = np.concatenate([[c2.Knot(i)] * c2.Multiplicity(i)
+                            for i in range(1, c2.NbKnots() + 1)])
+    return NurbsCurve(int(c2.Degree()), knots, poles, weights,
+                      (float(c2.FirstParameter()), float(c2.LastParameter())))
 
 
 def _region_plane_face(ctx: BuildContext, index: int, rec: SurfaceGeom,
@@ -88,6 +125,9 @@ def _lift(ctx: BuildContext, cell: SurfaceGeom, pface: Any,
             # exact B-spline of the (trimmed) piece, refined as every p-curve
             c2 = Geom2dConvert.CurveToBSplineCurve_s(
                 Geom2d_TrimmedCurve(GeomAPI.To2d_s(c3, k.gp_Pln()), first, last))
+            if c2.IsRational():
+                c2 = curve_to_occ(normalise_end_weights(_occ_nurbs(c2), ctx.tol), ctx.tol,
+                                  dim=2)
             refine_knots(c2, ctx.limits.brep_pcurve_refine, ctx.tol)
             v1 = vertex(TopExp.FirstVertex_s(e, False))
             v2 = vertex(TopExp.LastVertex_s(e, False))

@@ -261,7 +261,11 @@ def test_trimmed_discontinuous_surface(tmp_path):
     curved = ("vp 0.6 0.5\nvp 0.6 0.1\nvp 1.0 0.1\nvp 1.4 0.1\nvp 1.4 0.5\nvp 1.4 0.9\n"
               "vp 1.0 0.9\nvp 0.6 0.9\nvp 0.6 0.5\n"
               "cstype bezier\ndeg 2\ncurv2 1 2 3 4 5 6 7 8 9\nparm u 0 1 2 3 4\nend\n")
-    for trim in (across, curved):
+    weights = (1.0, 2.5, 3.0, 0.7, 2.0, 1.5, 0.8, 2.2, 1.6)
+    lines = curved.splitlines()
+    rational = "\n".join([f"{ln} {w:g}" for ln, w in zip(lines[:9], weights, strict=True)]
+                         + [lines[9].replace("bezier", "rat bezier"), *lines[10:]]) + "\n"
+    for trim in (across, curved, rational):
         doc = wfbridge.loads(trim + body + "trim 0 4 1\nend\n")
         m = build(doc)
         assert not m.report.errors, m.report.errors
@@ -269,8 +273,9 @@ def test_trimmed_discontinuous_surface(tmp_path):
         assert len(faces) == 2 and all(is_valid(f) for f in faces)
         ref = doc_region_area(doc, 0, 0)
         assert sum(occ_face_area(f) for f in faces) == pytest.approx(ref, rel=1e-10)
-        # default integration: 1e-11 on the straight trim, 8.4e-5 on the curved one
-        assert default_area(m.compound()) == pytest.approx(ref, rel=1e-3)
+        # default integration (one Gauss rule per edge): exact to 1e-6 with the edges
+        # ended at every C0 knot (also G1 ones) and end weights 1; 8.4e-5 off without
+        assert default_area(m.compound()) == pytest.approx(ref, rel=1e-6)
         out = tmp_path / "t.step"
         step.export(doc, out)
         assert len(faces_of(read_step(out))) == 2

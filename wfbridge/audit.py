@@ -38,6 +38,7 @@ from .model import (
     VertexBlock,
     expected_points,
 )
+from .model.seams import seam_shifts
 from .tolerance import DEFAULT, Tolerance
 
 _SAMPLES = DEFAULT_LIMITS.loop_check_samples  # the default (the name stays for imports)
@@ -212,6 +213,7 @@ class _Auditor:
                 ends.append(self.piece(loop, piece, curves2d, good2d, surf))
             if any(e is None for e in ends) or not ends:
                 continue
+            ends = self.across_seam(surf, loop, ends, eps)
             joined = True
             for k in range(len(ends) - 1):
                 gap = float(np.linalg.norm(ends[k][-1] - ends[k + 1][0]))
@@ -241,6 +243,27 @@ class _Auditor:
                     self.emit(Code.LOOP_SELF_INTERSECTS, f"{loop.kind} loop crosses itself near "
                               f"{_pt(hit)} (sampled at {_SAMPLES} points a piece)",
                               loop.location, Severity.WARNING)
+
+    def across_seam(self, surf: Surface, loop: Loop, ends: list[np.ndarray], eps: float
+                    ) -> list[np.ndarray]:
+        """The pieces' samples unwrapped across the seams of a closed surface (project
+        decision, docs/reference.md: a loop whose consecutive pieces meet in 3D across
+        the seam is closed; a LOOP_ACROSS_SEAM warning names each crossing); ``ends``
+        itself when no gap is a seam crossing or the loop does not come back across
+        (the gap checks then report it as before)."""
+        shifts = seam_shifts(surf, [(e[0], e[-1]) for e in ends],
+                             loop.kind in ("trim", "hole"), eps, self.tol,
+                             self.limits.loop_check_samples)
+        if shifts is None:
+            return ends
+        where = [f"after piece {k + 1}" if k < len(ends) - 1 else
+                 "between its last and first piece"
+                 for k in range(len(ends))
+                 if not np.array_equal(shifts[(k + 1) % len(ends)], shifts[k])]
+        self.emit(Code.LOOP_ACROSS_SEAM, f"{loop.kind} loop crosses the seam of the closed "
+                  f"surface {', '.join(where)}; joined across it (split at the seam in "
+                  "B-rep output)", loop.location, Severity.WARNING)
+        return [e + d for e, d in zip(ends, shifts, strict=True)]
 
     def piece(self, loop: Loop, piece, curves2d, good2d, surf: Surface):
         if not 0 <= piece.curve < len(curves2d):

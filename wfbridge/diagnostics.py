@@ -81,6 +81,7 @@ class Code(enum.IntEnum):
     PIECE_NOT_EVALUABLE = 408
     LOOP_SELF_INTERSECTS = 409
     SP_OUTSIDE_RANGE = 410
+    LOOP_ACROSS_SEAM = 411
 
     # 5xx B-rep kernel
     BREP_SURFACE_FAILED = 501

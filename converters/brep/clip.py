@@ -22,7 +22,7 @@ import numpy as np
 from wfbridge.freeform.knots import merge_knots
 from wfbridge.nurbs import NurbsCurve
 
-from .context import BuildContext, SurfaceGeom
+from .context import BuildContext, SurfaceGeom, TrimPiece
 from .kernel import check_shape, curve_to_occ, explore, ocp, shape_key
 from .loops import loop_pieces
 from .reparam import normalise_end_weights, refine_knots
@@ -30,26 +30,38 @@ from .reparam import normalise_end_weights, refine_knots
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
 
-__all__ = ["clipped_faces"]
+__all__ = ["clipped_faces", "cut_by_cells", "plane_wire"]
 
 
 def _plane_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
                 hole: bool) -> Any:
     """The loop as a wire of the (u, v) plane z = 0 (exact curves)."""
+    pieces = loop_pieces(ctx, index, rec, loop, hole)
+    return plane_wire(ctx, pieces, [(0.0, 0.0)] * len(pieces))
+
+
+def plane_wire(ctx: BuildContext, pieces: list[TrimPiece],
+               shifts: list[tuple[float, float]]) -> Any:
+    """Trim pieces, each moved by its (du, dv) (exact: a translation of the poles), as a
+    wire of the (u, v) plane z = 0; an edge ends at every C0 knot, end weights 1."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeWire
     from OCP.GeomAPI import GeomAPI
 
     k = ocp()
     mw = BRepBuilderAPI_MakeWire()
-    for p in loop_pieces(ctx, index, rec, loop, hole):
+    for p, (du, dv) in zip(pieces, shifts, strict=True):
         lo, hi = min(p.a, p.b), max(p.a, p.b)
         cuts = [lo, *_c0_knots(p.nc, lo, hi, ctx), hi]
         edges = []
         for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             nc = normalise_end_weights(p.nc.restrict(a, b, ctx.tol), ctx.tol)
+            if du or dv:
+                nc = NurbsCurve(nc.degree, nc.knots, np.asarray(nc.poles)[:, :2] + (du, dv),
+                                nc.weights, nc.range)
             c3 = GeomAPI.To3d_s(curve_to_occ(nc, ctx.tol, dim=2), k.gp_Pln())
             edges.append(k.BRepBuilderAPI_MakeEdge(c3, a, b).Edge())
-        for e in (edges if p.a < p.b else [e.Reversed() for e in reversed(edges)]):
+        for e in (edges if p.a < p.b else
+                  [k.TopoDS.Edge_s(e.Reversed()) for e in reversed(edges)]):
             mw.Add(e)
     if not mw.IsDone():
         raise ValueError("loop wire in the (u, v) plane not built")
@@ -91,12 +103,15 @@ def _region_plane_face(ctx: BuildContext, index: int, rec: SurfaceGeom,
 
 
 def _lift(ctx: BuildContext, cell: SurfaceGeom, pface: Any,
-          finish: Callable[[BuildContext, Any, SurfaceGeom], None]) -> Any:
-    """A planar (u, v) face as a face of the cell's surface with the same p-curves."""
+          finish: Callable[[BuildContext, Any, SurfaceGeom], None],
+          shift: tuple[float, float] = (0.0, 0.0)) -> Any:
+    """A planar (u, v) face as a face of the cell's surface with the same p-curves,
+    moved by ``shift`` (du, dv) (exact: a translation)."""
     from OCP.BRepTools import BRepTools_WireExplorer
     from OCP.Geom2d import Geom2d_TrimmedCurve
     from OCP.Geom2dConvert import Geom2dConvert
     from OCP.GeomAPI import GeomAPI
+    from OCP.gp import gp_Vec2d
     from OCP.TopExp import TopExp
 
     k = ocp()
@@ -104,14 +119,24 @@ def _lift(ctx: BuildContext, cell: SurfaceGeom, pface: Any,
     face = k.TopoDS_Face()
     b.MakeFace(face, cell.geom, ctx.tol.confusion)
     verts: dict[int, Any] = {}
+    made: list[Any] = []
+    vtol = 10 * ctx.tol.confusion
 
     def vertex(v: Any) -> Any:
+        # one vertex per 3D point: the ends of a closed boundary (the range's side on
+        # a surface closed in the other direction) are one vertex
         key = shape_key(v)
         if key not in verts:
             p = k.BRep_Tool.Pnt_s(k.TopoDS.Vertex_s(v))
-            nv = k.TopoDS_Vertex()
-            b.MakeVertex(nv, cell.geom.Value(p.X(), p.Y()), 10 * ctx.tol.confusion)
-            verts[key] = nv
+            q = cell.geom.Value(p.X() + shift[0], p.Y() + shift[1])
+            same = [m for m in made if k.BRep_Tool.Pnt_s(m).Distance(q) <= vtol]
+            if same:
+                verts[key] = same[0]
+            else:
+                nv = k.TopoDS_Vertex()
+                b.MakeVertex(nv, q, vtol)
+                made.append(nv)
+                verts[key] = nv
         return verts[key]
 
     for w in explore(pface, k.TopAbs_WIRE):
@@ -128,6 +153,8 @@ def _lift(ctx: BuildContext, cell: SurfaceGeom, pface: Any,
             if c2.IsRational():
                 c2 = curve_to_occ(normalise_end_weights(_occ_nurbs(c2), ctx.tol), ctx.tol,
                                   dim=2)
+            if shift[0] or shift[1]:
+                c2.Translate(gp_Vec2d(*shift))
             refine_knots(c2, ctx.limits.brep_pcurve_refine, ctx.tol)
             v1 = vertex(TopExp.FirstVertex_s(e, False))
             v2 = vertex(TopExp.LastVertex_s(e, False))
@@ -147,18 +174,28 @@ def clipped_faces(ctx: BuildContext, index: int, full: SurfaceGeom,
                   finish: Callable[[BuildContext, Any, SurfaceGeom], None]) -> list[Any]:
     """The faces of one region cut by the cells (``finish`` computes their 3D edge
     curves); valid faces only (the caller reports a region that gives none)."""
+    region = _region_plane_face(ctx, index, full, outer, holes)
+    return cut_by_cells(ctx, region, [(box, cell, (0.0, 0.0)) for box, cell in cells],
+                        finish)
+
+
+def cut_by_cells(ctx: BuildContext, region: Any,
+                 cells: list[tuple[tuple[float, float, float, float], SurfaceGeom,
+                                   tuple[float, float]]],
+                 finish: Callable[[BuildContext, Any, SurfaceGeom], None]) -> list[Any]:
+    """The valid faces of a planar (u, v) ``region`` cut by each cell's box (a boolean
+    common), each piece moved by the cell's (du, dv) and lifted onto its surface."""
     from OCP.BRepAlgoAPI import BRepAlgoAPI_Common
 
     k = ocp()
-    region = _region_plane_face(ctx, index, full, outer, holes)
     out = []
-    for (s0, s1, t0, t1), cell in cells:
+    for (s0, s1, t0, t1), cell, shift in cells:
         rect = k.BRepBuilderAPI_MakeFace(k.gp_Pln(), s0, s1, t0, t1).Face()
         common = BRepAlgoAPI_Common(region, rect)
         if not common.IsDone():
             continue
         for pf in explore(common.Shape(), k.TopAbs_FACE):
-            face = _lift(ctx, cell, k.TopoDS.Face_s(pf), finish)
+            face = _lift(ctx, cell, k.TopoDS.Face_s(pf), finish, shift)
             if not check_shape(face):
                 out.append(face)
     return out

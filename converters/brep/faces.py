@@ -29,6 +29,7 @@ from .kernel import (
 from .loops import _split_pieces, loop_pieces, loop_wire, pieces_wire
 from .reparam import refine_surface
 from .results import FaceRecord
+from .seam import seam_faces
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop, Surface
@@ -52,6 +53,10 @@ def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
     part = ctx.part_for(el.state)
     built: list[tuple[Any, int]] = []
     for r, (outer, holes) in enumerate(el.regions()):
+        across = seam_faces(ctx, index, el, rec, r, outer, holes, curves3d)  # seam.py
+        if across is not None:
+            built.extend((f, r) for f in across)
+            continue
         face = region_face(ctx, index, el, rec, r, outer, holes)
         if face is not None:
             built.append((face, r))

@@ -9,6 +9,7 @@ import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, make_error
 from wfbridge.geometry import point_segment_distance
+from wfbridge.model.seams import loop_crosses_seam
 
 from .job import SurfaceJob
 from .sampling import CurveFuncs, geometry_or_fail, sample
@@ -61,6 +62,10 @@ def loop_polyline(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline:
     """
     geom, doc, tol = job.geom, job.doc, job.tol
     loc = job.at(loop)
+    if loop.kind != "scrv" and loop_crosses_seam(job.surface, loop, doc.curves2d, tol):
+        raise make_error(Code.MESH_TRIM_FAILED, f"{loop.kind} loop crosses the seam of the "
+                         "closed surface: not tessellated (not supported yet; the B-rep "
+                         "export splits it at the seam)", loc, cls=ConversionError)
     pts: list[np.ndarray] = []
     curves2d = doc.curves2d
     for piece in loop.pieces:

@@ -1,0 +1,173 @@
+"""Trims across the seam of a closed surface (docs/reference.md, "Trimming loops",
+project decision): the audit joins the pieces across the seam with a located
+LOOP_ACROSS_SEAM warning, the B-rep splits the region along the seam into exact faces
+sewn together, STEP/BREP read back valid with the area of an independent quadrature in
+OCP, build123d and cadquery; the tessellator refuses such a loop with a located
+MESH_TRIM_FAILED error (no wrong mesh).
+
+The surface is an exact circular cylinder (rational quadratic B-spline in u, radius R,
+height H), closed in u: |S_u x S_v| = R theta'(u) H, so the area of a (u, v) region is
+R H times the loop integral of theta dv (Green), theta unwrapped along the loop in 3D:
+a reference that knows nothing of seams or of the converter."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import wfbridge
+from tests.reference.brep import CLIENTS, default_area, faces_of, is_valid
+from tests.reference.freeform import ref_curve
+from wfbridge.converters import step
+from wfbridge.converters.brep import build
+from wfbridge.diagnostics import Code
+
+R, H = 1.5, 2.0
+_S = math.sqrt(0.5)
+_RING = [(1, 0, 1), (1, 1, _S), (0, 1, 1), (-1, 1, _S), (-1, 0, 1), (-1, -1, _S), (0, -1, 1),
+         (1, -1, _S), (1, 0, 1)]
+_RING_SPEC = {"cstype": "bspline", "degree": 2,
+              "parm": np.array([0, 0, 0, .25, .25, .5, .5, .75, .75, 1, 1, 1], dtype=float)}
+
+
+def cylinder_text() -> str:
+    lines = [f"v {R * x!r} {R * y!r} {z!r} {w!r}" for z in (0.0, H) for x, y, w in _RING]
+    lines += ["cstype rat bspline", "deg 2 1",
+              "surf 0 1 0 1 " + " ".join(str(i + 1) for i in range(18)),
+              "parm u " + " ".join(repr(float(x)) for x in _RING_SPEC["parm"]),
+              "parm v 0 0 1 1", ""]
+    return "\n".join(lines)
+
+
+# two polylines: the sheet next to u = 1 and the sheet next to u = 0 of one band
+BAND = [("bspline", 1, [0, 0, 1, 2, 3, 3], [(1, .3), (.8, .3), (.8, .7), (1, .7)], None),
+        ("bspline", 1, [0, 0, 1, 2, 3, 3], [(0, .7), (.2, .7), (.2, .3), (0, .3)], None)]
+# a circle of radius 0.15 about (1, 0.5) = (0, 0.5) across the seam: two exact half
+# circles (rational quadratic quarter arcs)
+CIRCLE = [("bezier", 2, [0, 1, 2], [(1, .65), (.85, .65), (.85, .5), (.85, .35), (1, .35)],
+           [1, _S, 1, _S, 1]),
+          ("bezier", 2, [0, 1, 2], [(0, .35), (.15, .35), (.15, .5), (.15, .65), (0, .65)],
+           [1, _S, 1, _S, 1])]
+
+
+def doc_text(curves, statement: str) -> str:
+    lines, first = [], 1
+    for cstype, deg, parm, pts, w in curves:
+        for i, (u, v) in enumerate(pts):
+            lines.append(f"vp {u!r} {v!r}" + (f" {w[i]!r}" if w is not None else ""))
+        lines += [f"cstype {'rat ' if w is not None else ''}{cstype}", f"deg {deg}",
+                  "curv2 " + " ".join(str(first + i) for i in range(len(pts))),
+                  "parm u " + " ".join(repr(float(x)) for x in parm), "end"]
+        first += len(pts)
+    pieces = " ".join(f"{float(c[2][0])!r} {float(c[2][-1])!r} {k + 1}"
+                      for k, c in enumerate(curves))
+    return "\n".join(lines) + "\n" + cylinder_text() + f"{statement} {pieces}\nend\n"
+
+
+def _theta(u) -> np.ndarray:
+    """The angle of the ring's point at each u (atan2, in -pi..pi)."""
+    p = ref_curve(_RING_SPEC, [(x, y) for x, y, _ in _RING], [w for *_, w in _RING],
+                  np.clip(np.asarray(u, dtype=float), 0.0, 1.0))
+    return np.arctan2(p[:, 1], p[:, 0])
+
+
+def reference_loop_area(curves) -> float:
+    """|R H * loop integral of theta dv|, theta continuous along the loop in 3D."""
+    xs, ws = np.polynomial.legendre.leggauss(40)
+    total, prev = 0.0, None
+    for cstype, deg, parm, pts, w in curves:
+        spec = {"cstype": cstype, "degree": deg, "parm": np.asarray(parm, dtype=float)}
+        lo, hi = (parm[deg], parm[-1 - deg]) if cstype == "bspline" else (parm[0], parm[-1])
+        brk = np.unique([x for x in parm if lo <= x <= hi])
+        for a, b in zip(brk[:-1], brk[1:], strict=True):
+            t = 0.5 * (b - a) * xs + 0.5 * (a + b)
+            uv = ref_curve(spec, pts, w, np.concatenate([[a], t, [b]]))
+            th = np.unwrap(_theta(uv[:, 0]))
+            if prev is not None:      # continue theta from the previous piece (in 3D)
+                th += 2 * math.pi * round((prev - th[0]) / (2 * math.pi))
+            prev = th[-1]
+            h = 1e-4 * (b - a)        # five-point derivative: error O(h^4)
+            f = [ref_curve(spec, pts, w, t + k * h)[:, 1] for k in (-2, -1, 1, 2)]
+            dv = (f[0] - 8 * f[1] + 8 * f[2] - f[3]) / (12 * h)
+            total += 0.5 * (b - a) * float(np.sum(ws * th[1:-1] * dv))
+    return abs(R * H * total)
+
+
+CASES = {
+    "band": (BAND, "trim", lambda: reference_loop_area(BAND)),
+    "circle": (CIRCLE, "trim", lambda: reference_loop_area(CIRCLE)),
+    "hole": (CIRCLE, "hole", lambda: 2 * math.pi * R * H - reference_loop_area(CIRCLE)),
+}
+
+
+def test_reference_band_is_the_analytic_arc():
+    """The quadrature against the closed form: the band is 0.4 H high and spans the
+    angles theta(0.8)..2 pi and 0..theta(0.2)."""
+    th = _theta([0.2, 0.8]) % (2 * math.pi)
+    ang = th[0] + 2 * math.pi - th[1]
+    assert reference_loop_area(BAND) == pytest.approx(R * H * 0.4 * ang, rel=1e-10)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_audit_joins_a_loop_across_the_seam(name):
+    curves, statement, _ = CASES[name]
+    doc = wfbridge.loads(doc_text(curves, statement))
+    report = wfbridge.check(doc)
+    assert not report.errors
+    (warn,) = [d for d in report.warnings if d.code == Code.LOOP_ACROSS_SEAM]
+    assert warn.location.line == doc_text(curves, statement).count("\n") - 1
+    assert "after piece 1" in warn.message and "last and first" in warn.message
+
+
+def test_audit_still_rejects_gaps_that_are_not_seam_crossings():
+    # on the same surface, not closed in v: a jump from v = 1 to v = 0 is a gap
+    curves = [("bspline", 1, [0, 0, 1, 2, 2], [(.3, 1), (.3, .8), (.5, .8)], None),
+              ("bspline", 1, [0, 0, 1, 2, 2], [(.5, 0), (.5, .2), (.3, .2)], None)]
+    _, report = wfbridge.loads_lenient(doc_text(curves, "trim"))
+    codes = {d.code for d in report.errors}
+    assert Code.LOOP_GAP in codes and Code.LOOP_NOT_CLOSED in codes
+    assert not [d for d in report.warnings if d.code == Code.LOOP_ACROSS_SEAM]
+    # a loop that crosses the seam once only (it winds around) is not closed either
+    once = [("bspline", 1, [0, 0, 1, 2, 2], [(0, .3), (.5, .4), (1, .3)], None)]
+    _, report = wfbridge.loads_lenient(doc_text(once, "trim"))
+    assert {d.code for d in report.errors} == {Code.LOOP_NOT_CLOSED}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_seam_region_is_split_into_valid_faces_with_the_reference_area(name, tmp_path):
+    curves, statement, reference = CASES[name]
+    doc = wfbridge.loads(doc_text(curves, statement))
+    ref = reference()
+    m = build(doc)
+    assert not m.report.errors, m.report.errors
+    shape = m.compound()
+    faces = faces_of(shape)
+    assert faces and all(is_valid(f) for f in faces) and is_valid(shape)
+    # the split halves are sewn along the seam into one shell
+    assert m.counts()["faces"] == len(faces) == (1 if name == "hole" else 2)
+    if name != "hole":
+        assert m.counts()["shells"] == 1
+    assert default_area(shape) == pytest.approx(ref, rel=1e-3)
+    for fmt in ("step", "brep"):
+        out = tmp_path / f"s.{fmt}"
+        report = wfbridge.Report()
+        step.export(doc, out, report=report)
+        assert not report.errors
+        for client in ("OCP", "build123d", "cadquery"):
+            back = CLIENTS[(fmt, client)](out)
+            assert is_valid(back), (fmt, client)
+            assert len(faces_of(back)) == len(faces), (fmt, client)
+            assert default_area(back) == pytest.approx(ref, rel=1e-3), (fmt, client)
+
+
+def test_tessellator_refuses_a_loop_across_the_seam(tmp_path):
+    from wfbridge.converters import tessellate
+
+    doc = wfbridge.loads(doc_text(CIRCLE, "trim"))
+    report = wfbridge.Report()
+    mesh = tessellate.tessellate(doc, report=report)
+    errs = [d for d in report.errors if d.code == Code.MESH_TRIM_FAILED]
+    assert errs and "seam" in errs[0].message and errs[0].location.line > 0
+    assert len(mesh.faces) == 0

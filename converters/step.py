@@ -59,6 +59,7 @@ __all__ = [
     "make_xcaf",
     "quiet_messenger",
     "write_brep",
+    "iges_part_labels",
     "write_iges",
     "write_step",
 ]
@@ -290,9 +291,42 @@ def write_iges(xcaf: Any, path: str, *, units: str = "mm", tol: Tolerance = DEFA
     settings = {"write.iges.unit": unit, "write.iges.brep.mode": 1,
                 "write.precision.mode": 2,        # the resolution given here
                 "write.precision.val": iges_resolution(xcaf, tol)}
-    if not _write_xcaf("IGES", xcaf, path, settings,
+    if not _write_xcaf("IGES", iges_part_labels(xcaf), path, settings,
                        lambda session: IGESCAFControl_Writer(session, False)):
         raise _failure("IGES write failed", path)
+
+
+def iges_part_labels(xcaf: Any) -> Any:
+    """The part labels (the shapes, not the assemblies) of an XCAF document, as a
+    ``TDF_LabelSequence`` for ``IGESCAFControl_Writer.Transfer``: IGES has no assembly,
+    and the writer names only the entities of the labels it is given (their compounds
+    nested in the root's are flattened into its one group, 402, and lose their names);
+    transferred one by one, each part is its own group entity with its name (entity
+    label and a 406 form 15 name property), its colours and its faces' names."""
+    from OCP.TDF import TDF_Label, TDF_LabelSequence
+    from OCP.XCAFDoc import XCAFDoc_DocumentTool, XCAFDoc_ShapeTool
+
+    tool = XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main())
+    out = TDF_LabelSequence()
+    seen: set[int] = set()
+
+    def walk(label: Any) -> None:
+        ref = TDF_Label()
+        if XCAFDoc_ShapeTool.GetReferredShape_s(label, ref):
+            label = ref
+        comps = TDF_LabelSequence()
+        if XCAFDoc_ShapeTool.GetComponents_s(label, comps, False) and comps.Length():
+            for i in range(1, comps.Length() + 1):
+                walk(comps.Value(i))
+        elif label.Tag() not in seen:
+            seen.add(label.Tag())
+            out.Append(label)
+
+    free = TDF_LabelSequence()
+    tool.GetFreeShapes(free)
+    for i in range(1, free.Length() + 1):
+        walk(free.Value(i))
+    return out
 
 
 def write_brep(shape: Any, path: str) -> None:

@@ -1,5 +1,6 @@
 """The closing table of issue 11: per output format (STEP, IGES, .brep) and client (OCP,
-build123d, cadquery), over the spec examples with faces: files read back with every
+build123d, cadquery), over the spec examples with faces and generated trims across a
+seam and across a jump (:func:`extra_cases`): files read back with every
 face valid, the worst relative error of the area OCCT's DEFAULT integration gives
 (``BRepGProp.SurfaceProperties_s(shape, props)``, what FreeCAD's ``Shape.Area``,
 build123d's and cadquery's ``Area()`` return) against the independent reference of
@@ -39,6 +40,42 @@ TWO = ("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 3 0 0\nv 4 0 0\nv 4 
 TWO_COLOURS = {"north": (1.0, 0.0, 0.0), "south": (0.0, 0.0, 1.0)}
 
 
+def extra_cases() -> dict[str, tuple[str, float]]:
+    """Generated cases beyond the spec examples (name -> (OBJ text, reference area)):
+    trims across the seam of a closed cylinder (tests/converters/test_brep_seam.py, its
+    independent reference) and a curved, a rational trim across a jump of a
+    discontinuous surface (tests/converters/test_brep_jumps.py, Green's theorem)."""
+    from tests.converters.test_brep_jumps import _surface_case
+    from tests.converters.test_brep_seam import CASES, doc_text
+    from tests.reference.brep import doc_region_area
+
+    out = {f"seam-{name}": (doc_text(curves, kind), ref())
+           for name, (curves, kind, ref) in sorted(CASES.items())}
+    body = _surface_case("taylor", False, meet=False)[0].replace("end\n", "")
+    curved = ("vp 0.6 0.5\nvp 0.6 0.1\nvp 1.0 0.1\nvp 1.4 0.1\nvp 1.4 0.5\nvp 1.4 0.9\n"
+              "vp 1.0 0.9\nvp 0.6 0.9\nvp 0.6 0.5\ncstype bezier\ndeg 2\n"
+              "curv2 1 2 3 4 5 6 7 8 9\nparm u 0 1 2 3 4\nend\n")
+    weights = (1.0, 2.5, 3.0, 0.7, 2.0, 1.5, 0.8, 2.2, 1.6)
+    lines = curved.splitlines()
+    rational = "\n".join([f"{ln} {w:g}" for ln, w in zip(lines[:9], weights, strict=True)]
+                         + [lines[9].replace("bezier", "rat bezier"), *lines[10:]]) + "\n"
+    for name, trim in (("jump-curved", curved), ("jump-rational", rational)):
+        text = trim + body + "trim 0 4 1\nend\n"
+        out[name] = (text, doc_region_area(wfbridge.loads(text), 0, 0))
+    return out
+
+
+def all_cases() -> tuple[dict[str, object], dict[str, float]]:
+    """{stem: document}, {stem: reference area} of the spec examples and the extras."""
+    docs: dict[str, object] = {n[:-4]: wfbridge.read(ROOT / "corpus" / "spec" / n)
+                               for n in FILES}
+    refs = {stem: reference_area(d) for stem, d in docs.items()}
+    for stem, (text, ref) in extra_cases().items():
+        docs[stem] = wfbridge.loads(text)
+        refs[stem] = ref
+    return docs, refs
+
+
 def _close(a, b) -> bool:
     return a is not None and all(abs(x - y) < 1e-6 for x, y in zip(a, b, strict=True))
 
@@ -72,12 +109,10 @@ def export_for_freecad(folder: Path) -> None:
     import json
 
     folder.mkdir(parents=True, exist_ok=True)
-    refs = {}
-    for name in FILES:
-        d = wfbridge.read(ROOT / "corpus" / "spec" / name)
-        refs[name[:-4]] = reference_area(d)
+    docs, refs = all_cases()
+    for stem, d in docs.items():
         for fmt in ("step", "iges", "brep"):
-            step.export(d, folder / f"{name[:-4]}.{fmt}")
+            step.export(d, folder / f"{stem}.{fmt}")
     (folder / "references.json").write_text(json.dumps(refs, indent=1))
 
 
@@ -90,25 +125,28 @@ def main() -> None:
         folder = Path(tmp)
         (folder / "m.mtl").write_text("newmtl red\nKd 1 0 0\nnewmtl blue\nKd 0 0 1\n")
         (folder / "two.obj").write_text(TWO)
-        docs = {name: wfbridge.read(ROOT / "corpus" / "spec" / name) for name in FILES}
-        refs = {name: reference_area(d) for name, d in docs.items()}
+        docs, refs = all_cases()
         for fmt in ("step", "iges", "brep"):
-            for name, d in docs.items():
-                step.export(d, folder / f"{name[:-4]}.{fmt}")
+            for stem, d in docs.items():
+                step.export(d, folder / f"{stem}.{fmt}")
             step.export(folder / "two.obj", folder / f"two.{fmt}")
             for client in ("OCP", "build123d", "cadquery"):
                 if (fmt, client) not in CLIENTS:
                     rows.append((fmt.upper(), client, "no importer", "-", "-"))
                     continue
                 read = CLIENTS[fmt, client]
-                valid, worst = 0, 0.0
-                for name in FILES:
-                    shape = read(folder / f"{name[:-4]}.{fmt}")
-                    valid += all(is_valid(f) for f in faces_of(shape))
-                    worst = max(worst, abs(default_area(shape) / refs[name] - 1))
+                valid, worst, where = 0, 0.0, ""
+                for stem in docs:
+                    shape = read(folder / f"{stem}.{fmt}")
+                    faces = faces_of(shape)
+                    valid += bool(faces) and all(is_valid(f) for f in faces)
+                    err = abs(default_area(shape) / refs[stem] - 1)
+                    if err >= worst:
+                        worst, where = err, stem
                 nc = names_and_colours(fmt, client, folder / f"cube-materials.{fmt}",
                                        folder / f"two.{fmt}")
-                rows.append((fmt.upper(), client, f"{valid}/{len(FILES)}", f"{worst:.1e}", nc))
+                rows.append((fmt.upper(), client, f"{valid}/{len(docs)}",
+                             f"{worst:.1e} ({where})", nc))
     print("| format | client | files valid | worst area error (default) | names, colours |")
     print("|---|---|---|---|---|")
     for r in rows:

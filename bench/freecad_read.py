@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.append("/usr/lib/freecad-python3/lib")
+sys.path += ["/usr/lib/freecad-python3/lib", "/usr/lib/freecad/lib"]
 
 import FreeCAD  # noqa: E402,F401
 import Part  # noqa: E402
@@ -28,12 +28,14 @@ def main() -> None:
     refs = json.loads((folder / "references.json").read_text())
     print(f"FreeCAD {'.'.join(FreeCAD.Version()[:3])}, OCCT {Part.OCC_VERSION}")
     for fmt in ("step", "iges", "brep"):
-        valid, worst = 0, 0.0
+        valid, worst, where = 0, 0.0, ""
         for stem, ref in refs.items():
             shape = Part.read(str(folder / f"{stem}.{fmt}"))
             valid += all(f.isValid() for f in shape.Faces) and len(shape.Faces) > 0
-            worst = max(worst, abs(shape.Area / ref - 1))
-        print(f"| {fmt.upper()} | FreeCAD | {valid}/{len(refs)} | {worst:.1e} |")
+            err = abs(shape.Area / ref - 1)
+            if err >= worst:
+                worst, where = err, stem
+        print(f"| {fmt.upper()} | FreeCAD | {valid}/{len(refs)} | {worst:.1e} ({where}) |")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from wfbridge.diagnostics import Code, ConversionError, FreeformError
+from wfbridge.diagnostics import Code, ConversionError, FreeformError, WfbridgeError
 from wfbridge.geometry import signed_area
 from wfbridge.model.seams import closed_directions, seam_shifts
 
@@ -47,7 +47,7 @@ def _ends(ctx: BuildContext, loop: Loop) -> list[tuple[np.ndarray, np.ndarray]] 
             nc, _ = ctx.curve2d(p.curve)
             uv = np.asarray(nc.evaluate([float(p.u0), float(p.u1)]), dtype=np.float64)
             out.append((uv[0, :2], uv[1, :2]))
-    except (ConversionError, FreeformError, IndexError, ValueError):
+    except (LoopError, WfbridgeError, IndexError, ValueError):
         return None
     return out
 

@@ -256,10 +256,10 @@ class _Auditor:
                              self.limits.loop_check_samples)
         if shifts is None:
             return ends
-        where = [f"after piece {k + 1}" if k < len(ends) - 1 else
-                 "between its last and first piece"
-                 for k in range(len(ends))
-                 if not np.array_equal(shifts[(k + 1) % len(ends)], shifts[k])]
+        n = len(ends)
+        steps = [(k, shifts[(k + 1) % n] - shifts[k]) for k in range(n)]
+        where = [(f"after piece {k + 1}" if k < n - 1 else "between its last and first "
+                  "piece") + f" (seam in {'u' if d[0] else 'v'})" for k, d in steps if d.any()]
         self.emit(Code.LOOP_ACROSS_SEAM, f"{loop.kind} loop crosses the seam of the closed "
                   f"surface {', '.join(where)}; joined across it (split at the seam in "
                   "B-rep output)", loop.location, Severity.WARNING)

@@ -25,7 +25,7 @@ from wfbridge.model.seams import closed_directions, seam_shifts
 
 from .clip import cut_by_cells, plane_wire
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
-from .kernel import is_kernel_error, ocp, plain
+from .kernel import check_shape, explore, is_kernel_error, ocp, plain
 from .loops import _split_pieces
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -191,4 +191,26 @@ def seam_faces(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, r: 
         ctx.report.error(Code.BREP_TRIM_FAILED, f"{what}: splitting its trims along the "
                          "seam gave no valid face; region skipped", el.location)
     ctx.split.add(index)
-    return faces
+    return _sewn(faces, ctx.tol.closure * max(rec.size, 1.0))
+
+
+def _sewn(faces: list[Any], tol: float) -> list[Any]:
+    """The faces sewn along the seam (a face that meets itself there gets a seam edge:
+    one edge with a p-curve on each side); the faces as they are when sewing does not
+    give the same number of valid faces."""
+    if not faces:
+        return faces
+    k = ocp()
+    try:
+        sew = k.BRepBuilderAPI_Sewing(tol)
+        for f in faces:
+            sew.Add(f)
+        sew.Perform()
+        out = [k.TopoDS.Face_s(f) for f in explore(sew.SewedShape(), k.TopAbs_FACE)]
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        return faces
+    if len(out) != len(faces) or any(check_shape(f) for f in out):
+        return faces
+    return out

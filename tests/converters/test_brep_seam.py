@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import wfbridge
-from tests.reference.brep import CLIENTS, default_area, faces_of, is_valid
+from tests.reference.brep import CLIENTS, default_area, faces_of, is_valid, shared_edges
 from tests.reference.freeform import ref_curve
 from wfbridge.converters import step
 from wfbridge.converters.brep import build
@@ -135,6 +135,24 @@ def test_audit_still_rejects_gaps_that_are_not_seam_crossings():
     assert {d.code for d in report.errors} == {Code.LOOP_NOT_CLOSED}
 
 
+def _seam_edges(faces) -> int:
+    """Edges with two p-curves on their face's surface (u = s0 and u = s1: a seam)."""
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    seams: list = []
+    for f in faces:
+        ex = TopExp_Explorer(f, TopAbs_EDGE)
+        while ex.More():
+            e = TopoDS.Edge_s(ex.Current())
+            if BRep_Tool.IsClosed_s(e, f) and not any(e.IsSame(x) for x in seams):
+                seams.append(e)
+            ex.Next()
+    return len(seams)
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_seam_region_is_split_into_valid_faces_with_the_reference_area(name, tmp_path):
     curves, statement, reference = CASES[name]
@@ -145,10 +163,13 @@ def test_seam_region_is_split_into_valid_faces_with_the_reference_area(name, tmp
     shape = m.compound()
     faces = faces_of(shape)
     assert faces and all(is_valid(f) for f in faces) and is_valid(shape)
-    # the split halves are sewn along the seam into one shell
+    # the split halves are sewn along the seam into one shell: one edge on the seam,
+    # with a p-curve on u = 1 for one face and on u = 0 for the other; the range less
+    # a hole across the seam is one face that meets itself there: two seam edges
     assert m.counts()["faces"] == len(faces) == (1 if name == "hole" else 2)
     if name != "hole":
         assert m.counts()["shells"] == 1
+    assert _seam_edges(faces) == (2 if name == "hole" else 1)
     assert default_area(shape) == pytest.approx(ref, rel=1e-3)
     for fmt in ("step", "brep"):
         out = tmp_path / f"s.{fmt}"
@@ -159,6 +180,10 @@ def test_seam_region_is_split_into_valid_faces_with_the_reference_area(name, tmp
             back = CLIENTS[(fmt, client)](out)
             assert is_valid(back), (fmt, client)
             assert len(faces_of(back)) == len(faces), (fmt, client)
+            if name == "hole":       # the face still meets itself along the seam
+                assert _seam_edges(faces_of(back)) == 2, (fmt, client)
+            else:                    # the two faces still share the edge on the seam
+                assert shared_edges(back) == shared_edges(shape) >= 1, (fmt, client)
             assert default_area(back) == pytest.approx(ref, rel=1e-3), (fmt, client)
 
 
@@ -171,3 +196,24 @@ def test_tessellator_refuses_a_loop_across_the_seam(tmp_path):
     errs = [d for d in report.errors if d.code == Code.MESH_TRIM_FAILED]
     assert errs and "seam" in errs[0].message and errs[0].location.line > 0
     assert len(mesh.faces) == 0
+
+
+def test_a_surface_closed_in_v_is_split_the_same_way():
+    """The cylinder with u and v exchanged (closed in v) and the band with them: the
+    same warning (seam in v), two valid faces, the same area."""
+    lines = [f"v {R * x!r} {R * y!r} {z!r} {w!r}" for x, y, w in _RING for z in (0.0, H)]
+    surf = "\n".join(lines + [
+        "cstype rat bspline", "deg 1 2", "surf 0 1 0 1 " + " ".join(str(i + 1)
+                                                                  for i in range(18)),
+        "parm u 0 0 1 1", "parm v " + " ".join(repr(float(x)) for x in _RING_SPEC["parm"]),
+        ""])
+    swapped = [(c, d, p, [(v, u) for u, v in pts], w) for c, d, p, pts, w in BAND]
+    text = doc_text(swapped, "trim").replace(cylinder_text(), surf)
+    doc = wfbridge.loads(text)
+    (warn,) = wfbridge.check(doc).warnings
+    assert warn.code == Code.LOOP_ACROSS_SEAM and "seam in v" in warn.message
+    m = build(doc)
+    assert not m.report.errors
+    faces = faces_of(m.compound())
+    assert len(faces) == 2 and all(is_valid(f) for f in faces)
+    assert default_area(m.compound()) == pytest.approx(reference_loop_area(BAND), rel=1e-9)

@@ -101,3 +101,24 @@ def scanner_stop_keywords(fast: tuple[str, ...]) -> list[str]:
     keyword but its own and the attribute statements (single-line state statements
     do not stop it: it defers them to the general reader, in file order)."""
     return [k for k, row in KEYWORDS.items() if row.kind != ATTRIBUTE and k not in fast]
+
+
+# the characters that separate tokens on a line (the lexer's; not Python's str.split,
+# which also splits at \x1c-\x1f and other Unicode spaces)
+SEPARATORS = " \t\f\v\r"
+
+
+def words(text: str) -> list[str]:
+    """``text`` split into tokens as the lexer splits a line."""
+    out: list[str] = []
+    word: list[str] = []
+    for c in text:
+        if c in SEPARATORS:
+            if word:
+                out.append("".join(word))
+                word = []
+        else:
+            word.append(c)
+    if word:
+        out.append("".join(word))
+    return out

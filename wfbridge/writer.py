@@ -31,6 +31,7 @@ from typing import IO
 import numpy as np
 
 from .atomic import atomic_open
+from .keywords import SEPARATORS
 from .model import (
     Attribute,
     Call,
@@ -179,7 +180,7 @@ class _Writer:
 
     def _vertex_line(self, prefix: str, kind: str, index: int) -> str:
         """A vertex statement that could not be read, as it was."""
-        line = statement_line((prefix + self.doc.vertex_text[(kind, index)]).rstrip())
+        line = statement_line((prefix + self.doc.vertex_text[(kind, index)]).rstrip(SEPARATORS))
         return original_bytes_text(line) if (kind, index) in self.latin1_vertices else line
 
     def _vertices_py(self, block: VertexBlock) -> None:

@@ -80,3 +80,19 @@ def test_inline_calls(tmp_path):
     assert doc.v[:, :3].tolist() == [[2, 0, 0], [0, 2, 0], [0, 0, 2]]
     assert doc.dumps() == "call part.obj 2\nf 1 2 3\n"
     assert doc.dumps(inline_calls=True) == "v 2 0 0\nv 0 2 0\nv 0 0 2\nf 1 2 3\n"
+
+
+@pytest.mark.parametrize("data", [
+    b"v 0 0 \x1c\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",          # an unreadable vertex kept as text
+    b"g a\x1eb\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",   # a name holding a control char
+])
+def test_control_characters_are_not_white_space_for_the_writer(tmp_path, data):
+    # Python's str.split/strip take \x1c-\x1f for white space, the lexer does not: the
+    # writer dropped the '\x1c' token (a lenient read kept it) and refused the name
+    f = tmp_path / "a.obj"
+    f.write_bytes(data)
+    doc, _ = wfbridge.read_lenient(f)
+    assert wfbridge.writer.dump_bytes(doc) == data
+    again = tmp_path / "b.obj"
+    wfbridge.write(doc, again)
+    assert wfbridge.read_lenient(again)[0].equals(doc)

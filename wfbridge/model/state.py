@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
-from ..keywords import NAME_LIST_KEYWORDS, ON_OFF_KEYWORDS
+from ..keywords import NAME_LIST_KEYWORDS, ON_OFF_KEYWORDS, words
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,7 +170,7 @@ def attribute_tokens(keyword: str, values: tuple) -> tuple:
             if "#" in v or "\n" in v or "\r" in v or v.endswith("\\"):
                 raise ValueError(f"{keyword}: {v!r} cannot be written in OBJ ('#', line "
                                  "breaks and a final '\\' are not allowed)")
-            parts = v.split()
+            parts = words(v)
             if len(parts) != 1 and keyword in NAME_LIST_KEYWORDS:
                 raise ValueError(f"{keyword}: the name {v!r} cannot hold white space in OBJ")
             out.extend(parts)

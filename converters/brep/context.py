@@ -84,6 +84,9 @@ class BuildContext:
         self.model_size = float(np.linalg.norm(np.ptp(finite, axis=0))) if len(finite) else 1.0
         base = os.path.splitext(os.path.basename(self.doc.path))[0] if self.doc.path else ""
         self.name = base or "wfbridge"
+        # the build does not change the document: its curv2 and surf lists, once
+        self.curves2d = self.doc.curves2d
+        self.surfaces = self.doc.surfaces
 
     # -- helpers ---------------------------------------------------------------------
     def guard(self, what: str, location: Location, code: Code, fn: Callable[..., Any],
@@ -146,7 +149,7 @@ class BuildContext:
             return self._c2d[index]
         if index in self._c2d_failed:
             raise LoopError(self._c2d_failed[index])
-        curves2d = self.doc.curves2d
+        curves2d = self.curves2d
         if not 0 <= index < len(curves2d):
             msg = f"curv2 {index + 1} does not exist ({len(curves2d)} curv2 in the file)"
             self._c2d_failed[index] = msg
@@ -165,7 +168,7 @@ class BuildContext:
         return nc, geom
 
     def curve2d_special_params(self, index: int) -> list[float]:
-        refs = self.doc.curves2d[index].special_points
+        refs = self.curves2d[index].special_points
         if not len(refs):
             return []
         vp = self.doc.vp
@@ -176,7 +179,7 @@ class BuildContext:
         cannot be converted or its range lies outside its parameters."""
         if index in self._surf:
             return self._surf[index]
-        el = self.doc.surfaces[index]
+        el = self.surfaces[index]
         what = f"surf {index + 1}"
         where = at(el.location, what)
         self._surf[index] = None

@@ -43,6 +43,31 @@ VERTEX_KINDS = VERTEX_KEYWORDS
 _TEXT_WRITER: Callable[..., str] | None = None
 
 
+class ItemList(list):
+    """``Document.items``: a list that counts its changes, so that the element index of
+    :meth:`Document._elements` knows when to rebuild (every mutating list method bumps
+    ``version``)."""
+
+    version = 0
+
+
+def _counting(name: str) -> Callable[..., object]:
+    base = getattr(list, name)
+
+    def method(self: ItemList, *args: object, **kwargs: object) -> object:
+        self.version += 1
+        return base(self, *args, **kwargs)
+
+    method.__name__ = name
+    method.__doc__ = base.__doc__
+    return method
+
+
+for _name in ("__setitem__", "__delitem__", "__iadd__", "__imul__", "append", "extend",
+              "insert", "pop", "remove", "clear", "sort", "reverse"):
+    setattr(ItemList, _name, _counting(_name))
+
+
 def register_text_writer(dumps: Callable[..., str]) -> None:
     """Register the function behind :meth:`Document.dumps` (``wfbridge.writer`` does)."""
     global _TEXT_WRITER
@@ -71,10 +96,13 @@ class Document(DocumentBuilder):
         path: the file read, if any.
     """
 
+    #: (items version, [(call, its items list, length)], {type: [items]}) or None
+    _index: tuple[int, list, dict[type, list]] | None = None
+
     def __init__(self, path: str | None = None):
         self.path = path
         self.report = Report()
-        self.items: list = []
+        self.items = ItemList()
         self.v = np.zeros((0, 4))
         self.v_color = np.zeros((0, 3))
         self.vt = np.zeros((0, 3))
@@ -96,6 +124,16 @@ class Document(DocumentBuilder):
         self._state = DEFAULT_STATE
         self._attrs = FreeformAttrs()
 
+    @property
+    def items(self) -> list:
+        """Every statement in file order (an :class:`ItemList`)."""
+        return self._items
+
+    @items.setter
+    def items(self, value: list) -> None:
+        self._items = value if type(value) is ItemList else ItemList(value)
+        self._index = None
+
     # -- traversal ----------------------------------------------------------------
     def iter_items(self, into_calls: bool = True) -> Iterator:
         """Every item in file order, descending into ``call`` contents."""
@@ -111,7 +149,19 @@ class Document(DocumentBuilder):
                 stack.append(iter(item.items))
 
     def _elements(self, cls: type) -> list:
-        return [i for i in self.iter_items() if type(i) is cls]
+        """The items of exactly type ``cls`` in file order (a new list), from an index
+        built in one pass and rebuilt when ``items`` or a ``call``'s items changed."""
+        index = self._index
+        if index is None or index[0] != self._items.version or any(
+                c.items is not lst or len(lst) != n for c, lst, n in index[1]):
+            by_type: dict[type, list] = {}
+            calls = []
+            for item in self.iter_items():
+                by_type.setdefault(type(item), []).append(item)
+                if isinstance(item, Call):
+                    calls.append((item, item.items, len(item.items)))
+            index = self._index = (self._items.version, calls, by_type)
+        return list(index[2].get(cls, ()))
 
     @property
     def curves(self) -> list[Curve]:

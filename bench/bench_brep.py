@@ -9,16 +9,21 @@ exact rational circle, a curv2 of four rational quadratic Bezier arcs), then in
 the same run:
 
 * wfbridge: ``wfbridge.converters.brep.build(doc)`` (exact NURBS conversion
-  with ``to_nurbs()``, loop checks and orientation, edges, 3D curves,
-  ``BRepCheck_Analyzer`` on every face); reading the file is timed apart;
+  with ``to_nurbs()``, loop checks and orientation, edges, exact 3D curves
+  S(C(t)) (``converters/brep/compose.py``), ``BRepCheck_Analyzer`` on every face);
+  reading the file is timed apart;
 * direct: a minimal OCP script building the same faces from the same numbers
   (Geom_BSplineSurface, Geom2d_BSplineCurve, one edge, wire, face,
   BRepLib.BuildCurves3d_s with the same tolerance), the orientation known in
   advance, no checks;
 * direct + check: the same plus ``BRepCheck_Analyzer`` per face.
 
-Prints faces/second for each and the ratios; best of ``--repeat`` interleaved runs. Not a
-test: nothing is asserted beyond every face being built.
+Prints faces/second for each and the ratios; best of ``--repeat`` interleaved runs. Then a
+breakdown of one more wfbridge build (its steps timed inside it: ``to_nurbs()``, the exact
+3D curves, the face checks), and the 3D curves of the same edges made both ways, the
+exact composition against ``BRepLib.BuildCurve3d_s`` (time, and the worst distance
+between the 3D curve and the surface at the p-curve, 101 samples per edge). Not a test:
+nothing is asserted beyond every face being built.
 """
 
 from __future__ import annotations
@@ -182,7 +187,102 @@ def main(argv=None) -> int:
     w(f"  direct OCP + BRepCheck       {t_check:8.3f} s  {rate['direct+check']:8.0f} faces/s\n")
     w(f"  ratio wfbridge / direct            {rate['wfbridge'] / rate['direct']:.2f}\n")
     w(f"  ratio wfbridge / direct+check      {rate['wfbridge'] / rate['direct+check']:.2f}\n")
+    steps = breakdown(doc)
+    w("  breakdown of one wfbridge build (steps timed inside it):\n")
+    for name, t in steps.items():
+        w(f"    {name:<26} {t:8.3f} s\n")
+    curves = curves_both_ways(doc, model, tol3d)
+    w("  3D curves of the same edges:\n")
+    for name, (t, dev) in curves.items():
+        w(f"    {name:<26} {t:8.3f} s  worst deviation {dev:.2e}\n")
     return 0
+
+
+def breakdown(doc) -> dict[str, float]:
+    """One brep.build with its steps timed from inside (wrappers around the functions
+    that do them)."""
+    from wfbridge.converters import brep
+    from wfbridge.converters.brep import faces, loops
+
+    spent = {"to_nurbs (surf and curv2)": 0.0, "exact 3D curves": 0.0, "face checks": 0.0}
+    originals = (faces.check_shape, loops.exact_curve3d)
+
+    def timed(key, fn):
+        def run(*args, **kwargs):
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[key] += time.perf_counter() - t
+        return run
+
+    faces.check_shape = timed("face checks", faces.check_shape)
+    loops.exact_curve3d = timed("exact 3D curves", loops.exact_curve3d)
+    try:
+        t = time.perf_counter()
+        brep.build(doc)
+        total = time.perf_counter() - t
+    finally:
+        faces.check_shape, loops.exact_curve3d = originals
+    t = time.perf_counter()
+    for s in doc.surfaces:
+        s.to_nurbs()
+    for c in doc.curves2d:
+        c.to_nurbs()
+    spent["to_nurbs (surf and curv2)"] = time.perf_counter() - t
+    spent["the rest"] = total - spent["exact 3D curves"] - spent["face checks"]
+    return {"brep.build": total, **spent}
+
+
+def curves_both_ways(doc, model, tol3d: float) -> dict[str, tuple[float, float]]:
+    """For every face's edge: its 3D curve made again on a bare copy of the edge (the
+    same p-curve and surface, no 3D curve), exactly (:mod:`.compose`) and by
+    ``BRepLib.BuildCurve3d_s``; (total time, worst deviation) of each."""
+    from OCP.BRep import BRep_Builder, BRep_Tool
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
+    from OCP.BRepLib import BRepLib
+    from OCP.GeomAbs import GeomAbs_C1
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS
+
+    from wfbridge.converters.brep.compose import compose, surface_patches
+    from wfbridge.converters.brep.kernel import bspline_curve
+
+    surfaces = doc.surfaces
+    curves2d = doc.curves2d
+    jobs = []
+    for rec in model.faces:
+        face = rec.face
+        edge = TopoDS.Edge_s(TopExp_Explorer(face, TopAbs_EDGE).Current())
+        surf = BRep_Tool.Surface_s(face)
+        pc = BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
+        lo, hi = BRep_Tool.Range_s(edge)
+        jobs.append((surf, pc, lo, hi, surfaces[rec.surface].to_nurbs(),
+                     curves2d[rec.surface].to_nurbs()))
+    out = {}
+    for name in ("exact S(C(t))", "BRepLib.BuildCurve3d_s"):
+        bare = [BRepBuilderAPI_MakeEdge(pc, surf, lo, hi).Edge()
+                for surf, pc, lo, hi, _, _ in jobs]
+        b = BRep_Builder()
+        t = time.perf_counter()
+        for e, (_, _, lo, hi, ns, nc) in zip(bare, jobs, strict=True):
+            if name.startswith("exact"):
+                c = compose(surface_patches(ns), nc, lo, hi, 25)
+                b.UpdateEdge(e, bspline_curve(c.degree, c.knots, c.mults, c.poles, c.weights),
+                             TopLoc_Location(), max(1e-7, c.deviation))
+            else:
+                BRepLib.BuildCurve3d_s(e, tol3d, GeomAbs_C1, 14, 200)
+        spent = time.perf_counter() - t
+        worst = 0.0
+        for e, (surf, pc, lo, hi, _, _) in zip(bare, jobs, strict=True):
+            c3 = BRep_Tool.Curve_s(e, 0.0, 0.0)
+            for x in np.linspace(lo, hi, 101):
+                uv = pc.Value(float(x))
+                worst = max(worst, c3.Value(float(x)).Distance(surf.Value(uv.X(), uv.Y())))
+        out[name] = (spent, worst)
+    return out
 
 
 if __name__ == "__main__":

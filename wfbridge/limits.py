@@ -88,6 +88,9 @@ class Limits:
             deadline checked between surfaces and between refinement steps).
         max_surface_pairs: point-segment pairs one surface's point-in-region and
             distance tests may evaluate in all (the inputs are reduced by a sweep first).
+        brep_curve3d_exact_degree: the highest degree d (p + q) of an exact 3D trim edge
+            curve S(C(t)) (p-curve degree d, surface degrees p, q); above it (and never
+            above OCCT's 25) the 3D curve is approximated (``BRepLib.BuildCurve3d_s``).
     """
 
     # -- core: reader, call, audit
@@ -155,6 +158,9 @@ class Limits:
     max_document_triangles: int = 1_000_000
     max_document_seconds: float = 10.0
     max_surface_pairs: int = 400_000_000
+
+    # -- B-rep build speed, issue 13 (converters.brep)
+    brep_curve3d_exact_degree: int = 25
 
 
 DEFAULT_LIMITS = Limits()

@@ -107,6 +107,11 @@ class Tolerance:
         hole_outer: a boundary loop whose length is within ``hole_outer`` (relative) of
             the longest loop of its component is an outer boundary: ``close_holes``
             leaves it open.
+        brep_root_lead: the exact 3D trim curves (``converters.brep.compose``): a
+            knot-line crossing polynomial whose leading coefficient is below this (its
+            coefficients scaled to at most 1) has a lower degree.
+        brep_root_imag: a crossing root whose imaginary part is below this (relative)
+            counts as real (a split too many is harmless, a crossing missed is not).
     """
 
     # -- core: reader, audit
@@ -165,6 +170,9 @@ class Tolerance:
     brep_corner: float = 1e-9
     # -- mesh: clean-up holes (converters.holes, issue 10)
     hole_outer: float = 1e-9
+    # -- B-rep build speed, issue 13 (converters.brep.compose)
+    brep_root_lead: float = 1e-13
+    brep_root_imag: float = 1e-6
 
 
 DEFAULT = Tolerance()

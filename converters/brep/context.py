@@ -54,6 +54,8 @@ class SurfaceGeom:
     geom: Any
     size: float
     location: Location
+    #: the Bezier patches of ``ns`` (:func:`.compose.surface_patches`), made on first use
+    patches: Any = None
 
 
 @dataclass
@@ -74,6 +76,7 @@ class BuildContext:
     _c2d: dict[int, tuple[Any, Any]] = field(default_factory=dict)
     _c2d_failed: dict[int, str] = field(default_factory=dict)
     _surf: dict[int, SurfaceGeom | None] = field(default_factory=dict)
+    _ns: dict[int, Any] = field(default_factory=dict)
     #: surfaces cut at their discontinuities into several faces (sewn together)
     split: set[int] = field(default_factory=set)
 
@@ -174,6 +177,20 @@ class BuildContext:
         vp = self.doc.vp
         return [float(vp[r, 0]) for r in refs if 0 <= r < len(vp)]
 
+    def surface_nurbs(self, index: int) -> Any:
+        """``surf`` ``index``'s exact NURBS form (``to_nurbs()``, once per build); raises
+        its FreeformError every time it is asked when it has none."""
+        got = self._ns.get(index)
+        if got is None:
+            try:
+                got = self.surfaces[index].to_nurbs()
+            except FreeformError as exc:
+                got = exc
+            self._ns[index] = got
+        if isinstance(got, FreeformError):
+            raise got
+        return got
+
     def surface_geom(self, index: int) -> SurfaceGeom | None:
         """The surface ``index`` as OCCT geometry, or None (with an error) when it
         cannot be converted or its range lies outside its parameters."""
@@ -184,7 +201,7 @@ class BuildContext:
         where = at(el.location, what)
         self._surf[index] = None
         try:
-            ns = el.to_nurbs()
+            ns = self.surface_nurbs(index)
             geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ, ns,
                                self.tol)
             refine_surface(geom, self.limits.brep_surface_refine, self.tol)

@@ -40,7 +40,7 @@ def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
     """The faces of surface ``index`` (one per trimming region) into ``ctx.faces``; a
     surface with discontinuities goes to :func:`split_surface_faces`."""
     try:
-        ns = el.to_nurbs()
+        ns = ctx.surface_nurbs(index)
     except FreeformError:
         ns = None                      # ctx.surface_geom reports it
     if ns is not None and any(surface_jumps(ns, ctx.tol)):

@@ -26,6 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.nurbs import NurbsCurve, NurbsSurface
 
 __all__ = [
+    "bspline_curve",
     "check_shape",
     "children",
     "compound_of",
@@ -121,10 +122,12 @@ def plain(exc: BaseException) -> str:
 
 def _array1(cls: Any, convert: Callable[[Any], Any], values: Iterable[Any]) -> Any:
     """A 1-based OCCT TColStd array of the given class from Python values."""
-    items = [convert(x) for x in values]
+    items = (values.astype(np.float64 if convert is float else np.int64).tolist()
+             if isinstance(values, np.ndarray) else [convert(x) for x in values])
     arr = cls(1, len(items))
+    set_value = arr.SetValue
     for i, x in enumerate(items, 1):
-        arr.SetValue(i, x)
+        set_value(i, x)
     return arr
 
 
@@ -147,21 +150,21 @@ def surface_to_occ(ns: NurbsSurface, tol: Tolerance = DEFAULT) -> Any:
     poles = np.asarray(ns.poles, dtype=np.float64)
     nu, nv = poles.shape[:2]
     arr = k.TColgp_Array2OfPnt(1, nu, 1, nv)
-    for i in range(nu):
-        for j in range(nv):
-            x, y, z = poles[i, j, :3]
-            arr.SetValue(i + 1, j + 1, k.gp_Pnt(float(x), float(y), float(z)))
+    pnt, set_value = k.gp_Pnt, arr.SetValue
+    for i, row in enumerate(poles[:, :, :3].tolist(), 1):
+        for j, (x, y, z) in enumerate(row, 1):
+            set_value(i, j, pnt(x, y, z))
     ku, mu = ns.multiplicities_u(tol.knot)
     kv, mv = ns.multiplicities_v(tol.knot)
     args = (real_array(ku), real_array(kv), int_array(mu), int_array(mv),
             int(ns.degree_u), int(ns.degree_v))
     if ns.weights is None:
         return k.Geom_BSplineSurface(arr, *args)
-    w = np.asarray(ns.weights, dtype=np.float64)
     warr = k.TColStd_Array2OfReal(1, nu, 1, nv)
-    for i in range(nu):
-        for j in range(nv):
-            warr.SetValue(i + 1, j + 1, float(w[i, j]))
+    set_weight = warr.SetValue
+    for i, row in enumerate(np.asarray(ns.weights, dtype=np.float64).tolist(), 1):
+        for j, x in enumerate(row, 1):
+            set_weight(i, j, x)
     return k.Geom_BSplineSurface(arr, warr, *args)
 
 
@@ -175,14 +178,31 @@ def curve_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT, *, dim: int = 3) -> A
     point, points, bspline = ((k.gp_Pnt2d, k.TColgp_Array1OfPnt2d, k.Geom2d_BSplineCurve)
                               if dim == 2 else
                               (k.gp_Pnt, k.TColgp_Array1OfPnt, k.Geom_BSplineCurve))
-    poles = np.asarray(nc.poles, dtype=np.float64)
+    poles = np.asarray(nc.poles, dtype=np.float64)[:, :dim].tolist()
     arr = points(1, len(poles))
+    set_value = arr.SetValue
     for i, p in enumerate(poles, 1):
-        arr.SetValue(i, point(*(float(x) for x in p[:dim])))
+        set_value(i, point(*p))
     kn, m = nc.multiplicities(tol.knot)
     if nc.weights is None:
         return bspline(arr, real_array(kn), int_array(m), int(nc.degree))
     return bspline(arr, real_array(nc.weights), real_array(kn), int_array(m), int(nc.degree))
+
+
+def bspline_curve(degree: int, knots: np.ndarray, mults: np.ndarray, poles: np.ndarray,
+                  weights: np.ndarray | None) -> Any:
+    """``Geom_BSplineCurve`` from distinct knots and multiplicities as given (no merging)."""
+    k = ocp()
+    pts = np.asarray(poles, dtype=np.float64)[:, :3].tolist()
+    arr = k.TColgp_Array1OfPnt(1, len(pts))
+    pnt, set_value = k.gp_Pnt, arr.SetValue
+    for i, (x, y, z) in enumerate(pts, 1):
+        set_value(i, pnt(x, y, z))
+    kn = real_array(knots)
+    m = int_array(mults)
+    if weights is None:
+        return k.Geom_BSplineCurve(arr, kn, m, int(degree))
+    return k.Geom_BSplineCurve(arr, real_array(weights), kn, m, int(degree))
 
 
 def curve2d_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> Any:

@@ -11,14 +11,15 @@ import numpy as np
 from wfbridge.diagnostics import Code, ConversionError, FreeformError
 from wfbridge.geometry import signed_area
 
+from .compose import compose, surface_patches
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
-from .kernel import curve_to_occ, ocp, plain, xyz
+from .kernel import bspline_curve, curve_to_occ, is_kernel_error, ocp, plain, xyz
 from .reparam import corner_params, normalise_end_weights, refine_knots
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
 
-__all__ = ["loop_pieces", "loop_wire", "piece_edge", "pieces_wire"]
+__all__ = ["exact_curve3d", "loop_pieces", "loop_wire", "piece_edge", "pieces_wire"]
 
 
 def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
@@ -159,7 +160,7 @@ def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], cl
     # a piece along a pole (a collapsed row of control points) starts and ends at one
     # vertex: its edge is degenerate
     for i, p in enumerate(pieces):
-        if len(pieces) > 1 and _collapsed(ctx, rec, p.uv):
+        if len(pieces) > 1 and _collapsed_all(ctx, rec, p.uv):
             verts[(i + 1) % len(verts)] = verts[i]
     wire = k.TopoDS_Wire()
     b.MakeWire(wire)
@@ -195,7 +196,7 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
     refine_knots(pc, refine, ctx.tol)
     forward = p.a < p.b
     v1, v2 = (v_start, v_end) if forward else (v_end, v_start)
-    if v1.IsSame(v2) and _collapsed(ctx, rec, p.uv):
+    if v1.IsSame(v2) and _collapsed_all(ctx, rec, p.uv):
         return _degenerate_edge(ctx, rec, pc, v1, lo, hi, forward)
     me = k.BRepBuilderAPI_MakeEdge(pc, rec.geom, v1, v2, lo, hi)
     if not me.IsDone():
@@ -203,10 +204,44 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
                         f"({me.Error().name})")
     edge = me.Edge()
     # degenerate piece (collapsed surface side): no 3D extent
-    if (_collapsed(ctx, rec, p.uv[[0, len(p.uv) // 2, -1]])
-            and _collapsed(ctx, rec, p.uv)):
+    if _collapsed_all(ctx, rec, p.uv):
         k.BRep_Builder().Degenerated(edge, True)
+    else:
+        exact_curve3d(ctx, rec, normal, lo, hi, edge)
     return edge if forward else edge.Reversed()
+
+
+#: OCCT's highest B-spline degree (``Geom_BSplineCurve::MaxDegree``)
+OCCT_MAX_DEGREE = 25
+
+
+def exact_curve3d(ctx: BuildContext, rec: SurfaceGeom, nc: Any, lo: float, hi: float,
+                  edge: Any) -> bool:
+    """Give ``edge`` (p-curve ``nc`` on ``rec``, range [lo, hi]) its exact 3D curve
+    S(C(t)) (:mod:`.compose`, same parameter and range as the p-curve, the edge
+    tolerance covering the measured deviation). False, the edge unchanged (its 3D
+    curve is then approximated by ``faces.curves3d``), when the composed degree is above
+    ``limits.brep_curve3d_exact_degree`` or OCCT's 25, a composed weight is not
+    positive, or the deviation is above the approximation's tolerance."""
+    k = ocp()
+    if rec.patches is None:
+        rec.patches = surface_patches(rec.ns, ctx.tol)
+    top = min(ctx.limits.brep_curve3d_exact_degree, OCCT_MAX_DEGREE)
+    comp = compose(rec.patches, nc, lo, hi, top, ctx.tol)
+    tol3d = max(ctx.tol.confusion, ctx.tol.brep_curve3d * rec.size)
+    if comp is None or not comp.deviation <= tol3d:
+        return False
+    try:
+        curve = bspline_curve(comp.degree, comp.knots, comp.mults, comp.poles, comp.weights)
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        return False
+    b = k.BRep_Builder()
+    b.UpdateEdge(edge, curve, k.TopLoc_Location(), max(ctx.tol.confusion, comp.deviation))
+    b.SameRange(edge, True)
+    b.SameParameter(edge, True)
+    return True
 
 
 def _degenerate_edge(ctx: BuildContext, rec: SurfaceGeom, pc: Any, vertex: Any, lo: float,
@@ -223,6 +258,13 @@ def _degenerate_edge(ctx: BuildContext, rec: SurfaceGeom, pc: Any, vertex: Any, 
     b.Add(edge, vertex.Oriented(k.TopAbs_REVERSED))
     b.Degenerated(edge, True)
     return edge if forward else edge.Reversed()
+
+
+def _collapsed_all(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray) -> bool:
+    """:func:`_collapsed` of all the points, looking at the first, middle and last first
+    (the same answer: when those are not within confusion of the first, all are not)."""
+    return (_collapsed(ctx, rec, uv[[0, len(uv) // 2, -1]])
+            and _collapsed(ctx, rec, uv))
 
 
 def _collapsed(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray) -> bool:

@@ -21,7 +21,7 @@ from wfbridge.freeform.knots import merge_knots
 from wfbridge.nurbs import NurbsCurve
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .kernel import is_kernel_error
+from .kernel import int_array, is_kernel_error, real_array
 
 __all__ = ["corner_params", "normalise_end_weights", "refine_knots", "refine_surface"]
 
@@ -90,18 +90,29 @@ def normalise_end_weights(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> NurbsCurv
     return NurbsCurve(p, s, np.asarray(nc.poles), neww, nc.range)
 
 
+def _refinement(knots: list[float], per_span: int, tol: Tolerance) -> tuple[list[float], float]:
+    """(the knots to insert: ``per_span`` evenly spaced ones inside every span, the
+    insertion tolerance ``tol.knot * max(1, max |knot|)``); a span too short for its new
+    knots to stay apart from its ends by that tolerance gets none."""
+    eps = tol.knot * max(1.0, *(abs(x) for x in knots))
+    new: list[float] = []
+    for a, b in zip(knots[:-1], knots[1:], strict=True):
+        if (b - a) / (per_span + 1) > eps:
+            new.extend(float(t) for t in np.linspace(a, b, per_span + 2)[1:-1])
+    return new, eps
+
+
 def refine_knots(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
     """Insert ``per_span`` evenly spaced knots into every knot span of an OCCT B-spline
-    curve (2D or 3D), in place. Knot insertion is exact (the curve does not change); it
-    gives the clients' fixed-order integration (``BRepGProp`` without a tolerance: FreeCAD,
-    build123d, cadquery) more intervals: the area of the spec's trimmed NURB goes from
-    -6.4% to within 3e-6 with 3 knots per span."""
+    curve (2D or 3D), in place, in one ``InsertKnots`` call. Knot insertion is exact (the
+    curve does not change); it gives the clients' fixed-order integration (``BRepGProp``
+    without a tolerance: FreeCAD, build123d, cadquery) more intervals: the area of the
+    spec's trimmed NURB goes from -6.4% to within 3e-6 with 3 knots per span."""
     if per_span <= 0:
         return
-    knots = [geom.Knot(i) for i in range(1, geom.NbKnots() + 1)]
-    for a, b in zip(knots[:-1], knots[1:], strict=True):
-        for t in np.linspace(a, b, per_span + 2)[1:-1]:
-            geom.InsertKnot(float(t), 1, tol.knot * max(1.0, abs(a), abs(b)))
+    new, eps = _refinement([geom.Knot(i) for i in range(1, geom.NbKnots() + 1)], per_span, tol)
+    if new:
+        geom.InsertKnots(real_array(new), int_array([1] * len(new)), eps, True)
 
 
 def refine_surface(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
@@ -110,16 +121,26 @@ def refine_surface(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
     intervals (the spec's rational B-spline patch: -5.5e-4 without, see docs/step.md)."""
     if per_span <= 0 or not (geom.IsURational() or geom.IsVRational()):
         return
-    for nb, knot, insert in ((geom.NbUKnots, geom.UKnot, geom.InsertUKnot),
-                             (geom.NbVKnots, geom.VKnot, geom.InsertVKnot)):
+    for nb, knot, insert, one in ((geom.NbUKnots, geom.UKnot, geom.InsertUKnots,
+                                   geom.InsertUKnot),
+                                  (geom.NbVKnots, geom.VKnot, geom.InsertVKnots,
+                                   geom.InsertVKnot)):
         knots = [knot(i) for i in range(1, nb() + 1)]
+        new, eps = _refinement(knots, per_span, tol)
+        if not new:
+            continue
+        try:
+            insert(real_array(new), int_array([1] * len(new)), eps, True)
+            continue
+        except Exception as exc:  # OCCT refuses some knots (e.g. periodic surfaces):
+            if not is_kernel_error(exc):  # then one at a time, as far as it goes
+                raise
         for a, b in zip(knots[:-1], knots[1:], strict=True):
             for t in np.linspace(a, b, per_span + 2)[1:-1]:
                 try:
-                    insert(float(t), 1, tol.knot * max(1.0, abs(a), abs(b)), True)
-                except Exception as exc:  # OCCT refuses some knots (e.g. periodic
-                    # surfaces): the refinement only helps clients' integration, the
-                    # surface stays exact without it
+                    one(float(t), 1, tol.knot * max(1.0, abs(a), abs(b)), True)
+                except Exception as exc:  # the refinement only helps clients'
+                    # integration, the surface stays exact without it
                     if not is_kernel_error(exc):
                         raise
                     break

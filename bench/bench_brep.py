@@ -204,8 +204,9 @@ def breakdown(doc) -> dict[str, float]:
     from wfbridge.converters import brep
     from wfbridge.converters.brep import faces, loops
 
-    spent = {"to_nurbs (surf and curv2)": 0.0, "exact 3D curves": 0.0, "face checks": 0.0}
-    originals = (faces.check_shape, loops.exact_curve3d)
+    spent = {"to_nurbs (surf and curv2)": 0.0, "pieces + S(C(t)), batched": 0.0,
+             "3D curves onto the edges": 0.0, "face checks": 0.0}
+    originals = (faces.check_shape, loops.exact_curve3d, brep.prepare_curves3d)
 
     def timed(key, fn):
         def run(*args, **kwargs):
@@ -217,20 +218,22 @@ def breakdown(doc) -> dict[str, float]:
         return run
 
     faces.check_shape = timed("face checks", faces.check_shape)
-    loops.exact_curve3d = timed("exact 3D curves", loops.exact_curve3d)
+    loops.exact_curve3d = timed("3D curves onto the edges", loops.exact_curve3d)
+    brep.prepare_curves3d = timed("pieces + S(C(t)), batched", brep.prepare_curves3d)
     try:
         t = time.perf_counter()
         brep.build(doc)
         total = time.perf_counter() - t
     finally:
-        faces.check_shape, loops.exact_curve3d = originals
+        faces.check_shape, loops.exact_curve3d, brep.prepare_curves3d = originals
     t = time.perf_counter()
     for s in doc.surfaces:
         s.to_nurbs()
     for c in doc.curves2d:
         c.to_nurbs()
     spent["to_nurbs (surf and curv2)"] = time.perf_counter() - t
-    spent["the rest"] = total - spent["exact 3D curves"] - spent["face checks"]
+    spent["the rest"] = (total - spent["pieces + S(C(t)), batched"] - spent["face checks"]
+                         - spent["3D curves onto the edges"])
     return {"brep.build": total, **spent}
 
 
@@ -247,7 +250,7 @@ def curves_both_ways(doc, model, tol3d: float) -> dict[str, tuple[float, float]]
     from OCP.TopLoc import TopLoc_Location
     from OCP.TopoDS import TopoDS
 
-    from wfbridge.converters.brep.compose import compose, surface_patches
+    from wfbridge.converters.brep.compose import compose_many, surface_patches
     from wfbridge.converters.brep.kernel import bspline_curve
 
     surfaces = doc.surfaces
@@ -262,17 +265,19 @@ def curves_both_ways(doc, model, tol3d: float) -> dict[str, tuple[float, float]]
         jobs.append((surf, pc, lo, hi, surfaces[rec.surface].to_nurbs(),
                      curves2d[rec.surface].to_nurbs()))
     out = {}
-    for name in ("exact S(C(t))", "BRepLib.BuildCurve3d_s"):
+    for name in ("exact S(C(t)), batched", "BRepLib.BuildCurve3d_s"):
         bare = [BRepBuilderAPI_MakeEdge(pc, surf, lo, hi).Edge()
                 for surf, pc, lo, hi, _, _ in jobs]
         b = BRep_Builder()
         t = time.perf_counter()
-        for e, (_, _, lo, hi, ns, nc) in zip(bare, jobs, strict=True):
-            if name.startswith("exact"):
-                c = compose(surface_patches(ns), nc, lo, hi, 25)
+        if name.startswith("exact"):          # all at once, as brep.build does
+            made = compose_many([(surface_patches(ns), nc, lo, hi)
+                                 for _, _, lo, hi, ns, nc in jobs], 25)
+            for e, c in zip(bare, made, strict=True):
                 b.UpdateEdge(e, bspline_curve(c.degree, c.knots, c.mults, c.poles, c.weights),
                              TopLoc_Location(), max(1e-7, c.deviation))
-            else:
+        else:
+            for e in bare:
                 BRepLib.BuildCurve3d_s(e, tol3d, GeomAbs_C1, 14, 200)
         spent = time.perf_counter() - t
         worst = 0.0

@@ -45,6 +45,7 @@ from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 from wfbridge.upgrade import upgraded
 
+from .batch import prepare_curves3d
 from .context import BuildContext
 from .curves import space_curve
 from .faces import surface_faces
@@ -116,6 +117,7 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
     doc = ctx.doc
     for c in doc.connections:
         ctx.register_con_splits(c)
+    prepare_curves3d(ctx)
     for i, surf in enumerate(doc.surfaces):
         ctx.guard(f"surf {i + 1}", surf.location, Code.BREP_SURFACE_FAILED, surface_faces,
                   i, surf)

@@ -128,7 +128,7 @@ def _blossom_pieces(knots: np.ndarray, h: np.ndarray, p: int, breaks: np.ndarray
 def _spans(knots: np.ndarray, p: int, t: np.ndarray) -> np.ndarray:
     n_poles = knots.size - p - 1
     k = np.searchsorted(knots, t, side="right") - 1
-    return np.clip(k, p, n_poles - 1)
+    return np.minimum(np.maximum(k, p), n_poles - 1)
 
 
 def _valid_breaks(knots: np.ndarray, p: int, tol: Tolerance) -> np.ndarray:
@@ -168,45 +168,33 @@ def _bernstein_at(n: int, s: tuple[float, ...]) -> np.ndarray:
     return _binom(n) * x ** k * (1.0 - x) ** (n - k)
 
 
-@functools.lru_cache(maxsize=256)
-def _antidiagonal(a: int, b: int, na: int, nb: int) -> np.ndarray:
-    """0/1 matrix summing the products x[i, j] y[k, l] (x: a x na, y: b x nb, flattened
-    pairs) into z[i + k, j + l] ((a + b - 1) x (na + nb - 1), flattened): the product of
-    polynomials in two variables, here (lambda, s), in scaled Bernstein form."""
-    out = np.zeros((a * na * b * nb, (a + b - 1) * (na + nb - 1)))
-    ncol = na + nb - 1
-    for i in range(a):
-        for j in range(na):
-            for k in range(b):
-                for m in range(nb):
-                    row = ((i * na + j) * b + k) * nb + m
-                    out[row, (i + k) * ncol + j + m] = 1.0
-    return out
-
-
 def _power(z1: np.ndarray, p: int, d: int) -> np.ndarray:
     """(lambda A + A')^p for z1 = [A', A] (m, 2, d + 1) in scaled Bernstein form: the
-    coefficients of lambda^k, (m, p + 1, d p + 1) = C(p, k) A^k A'^(p - k)."""
+    coefficients of lambda^k, (m, p + 1, d p + 1) = C(p, k) A^k A'^(p - k). Products of
+    polynomials by shifted sums (no BLAS: these arrays are small and many)."""
     m = z1.shape[0]
-    if p == 0:
-        return np.ones((m, 1, 1))
-    z = z1.reshape(m, -1)
-    flat1 = z
-    for r in range(1, p):
-        prod = (z[:, :, None] * flat1[:, None, :]).reshape(m, -1)
-        z = prod @ _antidiagonal(r + 1, 2, r * d + 1, d + 1)
-    return z.reshape(m, p + 1, p * d + 1)
+    z = np.ones((m, 1, 1))
+    for r in range(p):
+        n = r * d + 1
+        new = np.zeros((m, r + 2, n + d))
+        for j in range(d + 1):
+            new[:, :-1, j:j + n] += z1[:, 0, j, None, None] * z
+            new[:, 1:, j:j + n] += z1[:, 1, j, None, None] * z
+        z = new
+    return z
 
 
 def _crossings(q: np.ndarray, lines: np.ndarray, coord: int, d: int, tol: Tolerance
                ) -> tuple[np.ndarray, np.ndarray]:
     """(piece index, local s) where Bezier pieces q (m, d + 1, 3) cross the knot lines
-    ``X_coord / W = k`` (k in ``lines``) strictly inside (0, 1)."""
+    ``X_coord / W = k`` (k in ``lines[piece]``, (m, nk), NaN for none) strictly inside
+    (0, 1)."""
     none = np.zeros(0, dtype=np.int64), np.zeros(0)
     if lines.size == 0:
         return none
-    g = q[:, None, :, coord] - lines[None, :, None] * q[:, None, :, 2]   # (m, nk, d+1)
-    cand = (g.min(axis=2) < 0.0) & (g.max(axis=2) > 0.0)
+    g = q[:, None, :, coord] - lines[:, :, None] * q[:, None, :, 2]      # (m, nk, d+1)
+    with np.errstate(invalid="ignore"):
+        cand = (g.min(axis=2) < 0.0) & (g.max(axis=2) > 0.0)
     if not cand.any():
         return none
     piece, _ = np.nonzero(cand)
@@ -290,50 +278,166 @@ def compose(pat: Patches, nc: NurbsCurve, lo: float, hi: float, max_degree: int,
     """The exact 3D curve S(C(t)), t in [lo, hi], of the p-curve ``nc`` (2D, in the
     surface's parameters) on the surface of ``pat``; None when its degree d (p + q)
     would exceed ``max_degree`` or a composed weight is not positive (the caller
-    approximates instead)."""
-    d = int(nc.degree)
-    p, q_ = pat.p, pat.q
-    n_deg = d * (p + q_)
-    if not 1 <= n_deg <= max_degree or d < 1 or not lo < hi:
-        return None
-    knots = np.asarray(nc.knots, dtype=np.float64)
+    approximates instead). :func:`compose_many` of one job."""
+    return compose_many([(pat, nc, lo, hi)], max_degree, tol)[0]
+
+
+def compose_many(jobs: list[tuple[Patches, NurbsCurve, float, float]], max_degree: int,
+                 tol: Tolerance = DEFAULT) -> list[Composed | None]:
+    """:func:`compose` of every job (patches, p-curve, lo, hi), vectorised over all the
+    pieces of the jobs of one degree signature (d, p, q) at once."""
+    out: list[Composed | None] = [None] * len(jobs)
+    groups: dict[tuple[int, int, int], list[int]] = {}
+    for i, (pat, nc, lo, hi) in enumerate(jobs):
+        d = int(nc.degree)
+        if d >= 1 and 1 <= d * (pat.p + pat.q) <= max_degree and lo < hi:
+            groups.setdefault((d, pat.p, pat.q), []).append(i)
+    for (d, p, q), idx in groups.items():
+        got = _compose_group([jobs[i] for i in idx], d, p, q, tol)
+        for i, c in zip(idx, got, strict=True):
+            out[i] = c
+    return out
+
+
+def _homogeneous2(nc: NurbsCurve) -> np.ndarray:
     poles = np.asarray(nc.poles, dtype=np.float64)
+    hc = np.ones((len(poles), 3))
     if nc.weights is None:
-        hc = np.ones((len(poles), 3))
         hc[:, :2] = poles[:, :2]
     else:
         w = np.asarray(nc.weights, dtype=np.float64)
-        hc = np.empty((len(poles), 3))
         hc[:, :2] = poles[:, :2] * w[:, None]
         hc[:, 2] = w
-    eps = tol.brep_parameter_exact * max(1.0, abs(lo), abs(hi))
-    inner = knots[(knots > lo + eps) & (knots < hi - eps)]
-    breaks = np.unique(np.concatenate([[lo], inner, [hi]]))
-    breaks = breaks[np.concatenate([[True], np.diff(breaks) > eps])]
-    breaks[-1] = hi
-    q = _blossom_pieces(knots, hc, d, breaks)                        # (m, d + 1, 3)
-    pu, su = _crossings(q, pat.ku[1:-1], 0, d, tol)
-    pv, sv = _crossings(q, pat.kv[1:-1], 1, d, tol)
-    if pu.size or pv.size:
-        piece = np.concatenate([pu, pv])
-        s = np.concatenate([su, sv])
-        t = np.unique(np.concatenate(
-            [breaks, breaks[piece] + s * (breaks[piece + 1] - breaks[piece])]))
-        t = t[np.concatenate([[True], np.diff(t) > eps])]
-        t[-1] = hi
-        q = _blossom_pieces(knots, hc, d, t)                         # (M, d + 1, 3)
-    else:
-        t = breaks
-    m_ = q.shape[0]
-    mid = _bernstein_at(d, (0.5,))[0] @ q                            # (M, 3)
-    iu = np.clip(np.searchsorted(pat.ku, mid[:, 0] / mid[:, 2], side="right") - 1, 0,
-                 pat.ku.size - 2)
-    iv = np.clip(np.searchsorted(pat.kv, mid[:, 1] / mid[:, 2], side="right") - 1, 0,
-                 pat.kv.size - 2)
+    return hc
+
+
+def _cuts(values: np.ndarray, lo: float, hi: float, eps: float) -> np.ndarray:
+    """Sorted distinct cut parameters from lo to hi, none closer than eps."""
+    t = np.unique(np.concatenate([[lo, hi], values[(values > lo + eps) & (values < hi - eps)]]))
+    t = t[np.concatenate([[True], np.diff(t) > eps])]
+    t[-1] = hi
+    return t
+
+
+def _gather(curves: list[tuple[np.ndarray, np.ndarray]], cuts: list[np.ndarray], d: int
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Bezier pieces (m, d + 1, 3) of every job's p-curve between its cuts, with the
+    piece bounds a, b and the job of each piece."""
+    polys, tts, los, his, owner = [], [], [], [], []
+    for j, ((knots, hc), t) in enumerate(zip(curves, cuts, strict=True)):
+        a, b = t[:-1], t[1:]
+        spans = _spans(knots, d, 0.5 * (a + b))
+        polys.append(hc[spans[:, None] - d + np.arange(d + 1)])
+        tts.append(knots[spans[:, None] - d + 1 + np.arange(2 * d)])
+        los.append(a)
+        his.append(b)
+        owner.append(np.full(a.size, j))
+    a, b = np.concatenate(los), np.concatenate(his)
+    return (_blossom(np.concatenate(polys), np.concatenate(tts), a, b, d), a, b,
+            np.concatenate(owner))
+
+
+def _blossom(poly: np.ndarray, tt: np.ndarray, a: np.ndarray, b: np.ndarray, d: int
+             ) -> np.ndarray:
+    """Bezier control points of the polynomial pieces with de Boor points ``poly``
+    (m, d + 1, D) and knots ``tt`` (m, 2d) on [a, b]: point j is the blossom at
+    (a, .., a, b, .., b) (d - j times a)."""
+    m = poly.shape[0]
+    dd = np.broadcast_to(poly[:, None], (m, d + 1) + poly.shape[1:]).copy()
+    j = np.arange(d + 1)
+    for r in range(1, d + 1):
+        x = np.where(r <= d - j, a[:, None], b[:, None])             # (m, d + 1)
+        left = tt[:, r - 1:d]
+        right = tt[:, d:2 * d - r + 1]
+        alpha = ((x[:, :, None] - left[:, None, :]) / (right - left)[:, None, :])[..., None]
+        dd[:, :, r:] = (1.0 - alpha) * dd[:, :, r - 1:d] + alpha * dd[:, :, r:]
+    return dd[:, :, d]
+
+
+def _padded(arrays: list[np.ndarray], fill: float) -> np.ndarray:
+    width = max(a.size for a in arrays)
+    out = np.full((len(arrays), max(width, 1)), fill)
+    for i, a in enumerate(arrays):
+        out[i, :a.size] = a
+    return out
+
+
+def _compose_group(jobs: list[tuple[Patches, NurbsCurve, float, float]], d: int, p: int,
+                   q: int, tol: Tolerance) -> list[Composed | None]:
+    curves = [(np.asarray(nc.knots, dtype=np.float64), _homogeneous2(nc))
+              for _, nc, _, _ in jobs]
+    eps = [tol.brep_parameter_exact * max(1.0, abs(lo), abs(hi)) for _, _, lo, hi in jobs]
+    cuts = [_cuts(k, lo, hi, e) for (k, _), (_, _, lo, hi), e in
+            zip(curves, jobs, eps, strict=True)]
+    pats: dict[int, int] = {}
+    for pat, _, _, _ in jobs:
+        pats.setdefault(id(pat), len(pats))
+    plist = list({id(pat): pat for pat, _, _, _ in jobs}.values())
+    pk = np.array([pats[id(pat)] for pat, _, _, _ in jobs])
+    ku = _padded([pt.ku for pt in plist], np.inf)
+    kv = _padded([pt.kv for pt in plist], np.inf)
+    inner_u = _padded([pt.ku[1:-1] for pt in plist], np.nan)
+    inner_v = _padded([pt.kv[1:-1] for pt in plist], np.nan)
+    bez, a, b, owner = _gather(curves, cuts, d)
+    found = [_crossings(bez, inner_u[pk[owner]], 0, d, tol),
+             _crossings(bez, inner_v[pk[owner]], 1, d, tol)]
+    piece = np.concatenate([f[0] for f in found])
+    if piece.size:
+        s = np.concatenate([f[1] for f in found])
+        tc = a[piece] + s * (b[piece] - a[piece])
+        jc = owner[piece]
+        for j in np.unique(jc):
+            _, _, lo, hi = jobs[j]
+            cuts[j] = _cuts(np.concatenate([cuts[j], tc[jc == j]]), lo, hi, eps[j])
+        bez, a, b, owner = _gather(curves, cuts, d)
+    m_ = bez.shape[0]
+    mid = np.einsum("j,mjc->mc", _bernstein_at(d, (0.5,))[0], bez)  # (M, 3)
+    kp = pk[owner]
+    nbu = np.array([pt.ku.size - 1 for pt in plist])[kp]
+    nbv = np.array([pt.kv.size - 1 for pt in plist])[kp]
+    iu = np.minimum(np.maximum(
+        np.sum(ku[kp] <= (mid[:, 0] / mid[:, 2])[:, None], axis=1) - 1, 0), nbu - 1)
+    iv = np.minimum(np.maximum(
+        np.sum(kv[kp] <= (mid[:, 1] / mid[:, 2])[:, None], axis=1) - 1, 0), nbv - 1)
+    offsets = np.cumsum([0] + [pt.h.shape[0] * pt.h.shape[1] for pt in plist])[:-1]
+    h_all = np.concatenate([pt.h.reshape(-1, p + 1, q + 1, 4) for pt in plist])
+    h = h_all[offsets[kp] + iu * nbv + iv]                           # (M, p+1, q+1, 4)
+    box = (ku[kp, iu], ku[kp, iu + 1], kv[kp, iv], kv[kp, iv + 1])
+    hh = _composed_pieces(bez, h, box, d, p, q)                      # (M, N+1, 4)
+    dev = _deviation(bez, hh, h, box, p, q)
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(owner)) + 1])
+    positive = np.logical_and.reduceat(np.all(hh[:, :, 3] > 0.0, axis=1), starts)
+    worst = np.maximum.reduceat(dev, starts)
+    # joined: the shared end of consecutive pieces of one job is their (homogeneous) mean
+    same = owner[:-1] == owner[1:]
+    ends = 0.5 * (hh[:-1, -1] + hh[1:, 0])
+    hh[:-1, -1][same] = ends[same]
+    hh[1:, 0][same] = ends[same]
+    n_deg = d * (p + q)
+    out: list[Composed | None] = []
+    bounds = np.append(starts, m_)
+    for j, (pat, nc, _, _) in enumerate(jobs):
+        if not positive[j]:
+            out.append(None)
+            continue
+        part = hh[bounds[j]:bounds[j + 1]]
+        allh = np.concatenate([part[:, :-1].reshape(-1, 4), part[-1:, -1]])
+        mults = np.full(cuts[j].size, n_deg, dtype=np.int64)
+        mults[0] = mults[-1] = n_deg + 1
+        rational = pat.rational or nc.weights is not None
+        out.append(Composed(n_deg, cuts[j], mults, allh[:, :3] / allh[:, 3:],
+                            allh[:, 3].copy() if rational else None, float(worst[j])))
+    return out
+
+
+def _composed_pieces(bez: np.ndarray, h: np.ndarray, box: tuple[np.ndarray, ...], d: int,
+                     p: int, q: int) -> np.ndarray:
+    """Homogeneous Bezier control points (M, d (p + q) + 1, 4) of S(C(s)) on every piece
+    (p-curve piece ``bez``, its patch ``h`` on ``box`` = (u0, u1, v0, v1))."""
+    m_ = bez.shape[0]
     bd = _binom(d)
-    x, y, wq = q[:, :, 0], q[:, :, 1], q[:, :, 2]
-    u0, u1 = pat.ku[iu, None], pat.ku[iu + 1, None]
-    v0, v1 = pat.kv[iv, None], pat.kv[iv + 1, None]
+    u0, u1, v0, v1 = (x[:, None] for x in box)
+    x, y, wq = bez[:, :, 0], bez[:, :, 1], bez[:, :, 2]
     zu = np.empty((m_, 2, d + 1))
     zu[:, 1] = (x - u0 * wq) * (bd / (u1 - u0))
     zu[:, 0] = (u1 * wq - x) * (bd / (u1 - u0))
@@ -341,58 +445,32 @@ def compose(pat: Patches, nc: NurbsCurve, lo: float, hi: float, max_degree: int,
     zv[:, 1] = (y - v0 * wq) * (bd / (v1 - v0))
     zv[:, 0] = (v1 * wq - y) * (bd / (v1 - v0))
     e = _power(zu, p, d)                                             # (M, p+1, dp+1)
-    f = _power(zv, q_, d)                                            # (M, q+1, dq+1)
-    h = pat.h[iu, iv]                                                # (M, p+1, q+1, 4)
-    g = np.swapaxes(e, 1, 2) @ h.reshape(m_, p + 1, -1)              # (M, dp+1, (q+1)4)
+    f = _power(zv, q, d)                                             # (M, q+1, dq+1)
+    g = np.einsum("mki,mklc->milc", e, h)                            # (M, dp+1, q+1, 4)
     # sum over l of G[i, l] F[l, j], placed at i + j
-    g = np.swapaxes(g.reshape(m_, d * p + 1, q_ + 1, 4), 2, 3)       # (M, dp+1, 4, q+1)
-    o = (g.reshape(m_, -1, q_ + 1) @ f).reshape(m_, d * p + 1, 4, d * q_ + 1)
-    o = np.swapaxes(o, 2, 3).reshape(m_, -1, 4)                      # (M, (dp+1)(dq+1), 4)
-    hh = _diag_sum(d * p + 1, d * q_ + 1).T @ o
-    hh /= _binom(n_deg)[None, :, None]                               # (M, N+1, 4)
-    if not np.all(hh[:, :, 3] > 0.0):
-        return None
-    # joined: the shared end of consecutive pieces is their (homogeneous) mean
-    ends = 0.5 * (hh[:-1, -1] + hh[1:, 0])
-    hh[:-1, -1] = ends
-    hh[1:, 0] = ends
-    allh = np.concatenate([hh[:, :-1].reshape(-1, 4), hh[-1:, -1]])
-    wts = allh[:, 3]
-    pts = allh[:, :3] / wts[:, None]
-    mults = np.full(t.size, n_deg, dtype=np.int64)
-    mults[0] = mults[-1] = n_deg + 1
-    dev = _deviation(pat, q, hh, iu, iv)
-    rational = pat.rational or nc.weights is not None
-    return Composed(n_deg, t, mults, pts, wts if rational else None, dev)
+    o = np.einsum("milc,mlj->mijc", g, f)                            # (M, dp+1, dq+1, 4)
+    hh = np.zeros((m_, d * (p + q) + 1, 4))
+    for i in range(d * p + 1):
+        hh[:, i:i + d * q + 1] += o[:, i]
+    return hh / _binom(d * (p + q))[None, :, None]
 
 
-@functools.lru_cache(maxsize=256)
-def _diag_sum(na: int, nb: int) -> np.ndarray:
-    """0/1 matrix (na nb, na + nb - 1): entry (i nb + j, i + j) is 1."""
-    out = np.zeros((na * nb, na + nb - 1))
-    i, j = np.meshgrid(np.arange(na), np.arange(nb), indexing="ij")
-    out[(i * nb + j).ravel(), (i + j).ravel()] = 1.0
-    return out
-
-
-def _deviation(pat: Patches, q: np.ndarray, hh: np.ndarray, iu: np.ndarray,
-               iv: np.ndarray) -> float:
-    """The largest distance, at interior samples of every piece, between the composed
-    curve and the surface patch evaluated at the p-curve's point."""
-    d = q.shape[1] - 1
+def _deviation(bez: np.ndarray, hh: np.ndarray, h: np.ndarray,
+               box: tuple[np.ndarray, ...], p: int, q: int) -> np.ndarray:
+    """Per piece, the largest distance at interior samples between the composed curve
+    and the surface patch evaluated at the p-curve's point."""
+    d = bez.shape[1] - 1
     n_deg = hh.shape[1] - 1
-    uvw = np.einsum("sj,mjc->msc", _bernstein_at(d, _SAMPLES), q)
-    u = uvw[:, :, 0] / uvw[:, :, 2]
-    v = uvw[:, :, 1] / uvw[:, :, 2]
-    su = (u - pat.ku[iu, None]) / (pat.ku[iu + 1] - pat.ku[iu])[:, None]
-    sv = (v - pat.kv[iv, None]) / (pat.kv[iv + 1] - pat.kv[iv])[:, None]
-    bu = _bernstein(pat.p, su)
-    bv = _bernstein(pat.q, sv)
-    sh = np.einsum("msk,msl,mklc->msc", bu, bv, pat.h[iu, iv])
+    u0, u1, v0, v1 = (x[:, None] for x in box)
+    uvw = np.einsum("sj,mjc->msc", _bernstein_at(d, _SAMPLES), bez)
+    su = (uvw[:, :, 0] / uvw[:, :, 2] - u0) / (u1 - u0)
+    sv = (uvw[:, :, 1] / uvw[:, :, 2] - v0) / (v1 - v0)
+    sh = np.einsum("msl,mslc->msc", _bernstein(q, sv),
+                   np.einsum("msk,mklc->mslc", _bernstein(p, su), h))
     surf = sh[..., :3] / sh[..., 3:]
     ch = np.einsum("sj,mjc->msc", _bernstein_at(n_deg, _SAMPLES), hh)
     curve = ch[..., :3] / ch[..., 3:]
-    return float(np.max(np.linalg.norm(curve - surf, axis=-1)))
+    return np.max(np.linalg.norm(curve - surf, axis=-1), axis=1)
 
 
 def _bernstein(n: int, s: np.ndarray) -> np.ndarray:

@@ -79,6 +79,14 @@ class BuildContext:
     _ns: dict[int, Any] = field(default_factory=dict)
     #: surfaces cut at their discontinuities into several faces (sewn together)
     split: set[int] = field(default_factory=set)
+    #: what :func:`.batch.prepare_curves3d` computed ahead, all the surfaces at once:
+    #: (surface, id(loop)) -> (pieces, warnings); (curv2, lo, hi) -> p-curve NURBS;
+    #: (id(patches), id(p-curve), lo, hi) -> exact 3D curve or None; surface -> patches
+    split_cache: dict[tuple[int, int], tuple[list[Any], list[str]]] = field(
+        default_factory=dict)
+    normal_cache: dict[tuple[int, float, float], Any] = field(default_factory=dict)
+    exact_cache: dict[tuple[int, int, float, float], Any] = field(default_factory=dict)
+    patches_cache: dict[int, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.path = self.doc.path or "<string>"
@@ -221,6 +229,7 @@ class BuildContext:
             return None
         poles = np.asarray(ns.poles).reshape(-1, 3)
         size = float(np.linalg.norm(np.ptp(poles, axis=0))) if len(poles) else 1.0
-        rec = SurfaceGeom(ns, geom, max(size, self.tol.brep_tiny), where)
+        rec = SurfaceGeom(ns, geom, max(size, self.tol.brep_tiny), where,
+                          self.patches_cache.get(index))
         self._surf[index] = rec
         return rec

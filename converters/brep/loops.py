@@ -19,13 +19,42 @@ from .reparam import corner_params, normalise_end_weights, refine_knots
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
 
-__all__ = ["exact_curve3d", "loop_pieces", "loop_wire", "piece_edge", "pieces_wire"]
+__all__ = ["exact_curve3d", "exact_degree", "loop_pieces", "loop_wire", "piece_edge",
+           "pieces_wire", "prepare_normal", "prepare_pieces"]
 
 
 def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
     """The loop's pieces clamped to their curves' ranges and split at special points,
     ``con`` ends and C0 corners (knots of multiplicity >= degree); empty pieces are
-    skipped with a warning."""
+    skipped with a warning (given every time the loop is asked for, as it is computed or
+    taken from what :func:`prepare_pieces` computed ahead)."""
+    hit = ctx.split_cache.get((index, id(loop)))
+    warnings: list[str] = []
+    try:
+        if hit is not None:
+            warnings = hit[1]
+            return list(hit[0])
+        return _compute_pieces(ctx, index, loop, warnings)
+    finally:
+        for message in warnings:
+            ctx.report.warning(Code.BREP_TRIM_FAILED, message, loop.location)
+
+
+def prepare_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece] | None:
+    """:func:`_split_pieces` ahead of the build, kept for it (its warnings are given when
+    the build asks); None, nothing kept, when the loop has a problem (the build finds
+    and reports it again)."""
+    warnings: list[str] = []
+    try:
+        pieces = _compute_pieces(ctx, index, loop, warnings)
+    except (LoopError, ConversionError, FreeformError):
+        return None
+    ctx.split_cache[(index, id(loop))] = (pieces, warnings)
+    return pieces
+
+
+def _compute_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[str]
+                    ) -> list[TrimPiece]:
     tol = ctx.tol
     pieces: list[TrimPiece] = []
     for p in loop.pieces:
@@ -41,9 +70,7 @@ def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
         a = min(max(a, lo), hi)
         b = min(max(b, lo), hi)
         if abs(b - a) <= eps:
-            ctx.report.warning(Code.BREP_TRIM_FAILED,
-                               f"empty piece {p.u0:g} {p.u1:g} of curv2 {p.curve + 1} "
-                               "skipped", loop.location)
+            warnings.append(f"empty piece {p.u0:g} {p.u1:g} of curv2 {p.curve + 1} skipped")
             continue
         splits = (ctx.curve2d_special_params(p.curve) + ctx.con_splits.get((index, p.curve), [])
                   + corner_params(nc, tol))
@@ -181,13 +208,15 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
     ``limits.brep_pcurve_refine`` exact knot insertions per span."""
     k = ocp()
     lo, hi = min(p.a, p.b), max(p.a, p.b)
-    c_lo, c_hi = p.nc.range
     _, full = ctx.curve2d(p.curve)
-    eps = ctx.tol.brep_parameter_exact * max(1.0, abs(c_lo), abs(c_hi))
-    whole = abs(lo - c_lo) <= eps and abs(hi - c_hi) <= eps
     try:
-        nc = p.nc if whole else p.nc.restrict(lo, hi, ctx.tol)
-        normal = normalise_end_weights(nc, ctx.tol)
+        normal = ctx.normal_cache.get((p.curve, lo, hi))
+        if normal is None:
+            nc, whole = _piece_nurbs(ctx, p, lo, hi)
+            normal = normalise_end_weights(nc, ctx.tol)
+        else:
+            whole = _piece_is_whole(ctx, p, lo, hi)
+            nc = p.nc if whole else None
         refine = ctx.limits.brep_pcurve_refine
         pc = full if whole and normal is nc and not refine else \
             curve_to_occ(normal, ctx.tol, dim=2)
@@ -211,8 +240,43 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
     return edge if forward else edge.Reversed()
 
 
+def _piece_nurbs(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> tuple[Any, bool]:
+    """(the curv2 restricted to [lo, hi], whether that is all of it)."""
+    whole = _piece_is_whole(ctx, p, lo, hi)
+    return (p.nc if whole else p.nc.restrict(lo, hi, ctx.tol)), whole
+
+
+def _piece_is_whole(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> bool:
+    c_lo, c_hi = p.nc.range
+    eps = ctx.tol.brep_parameter_exact * max(1.0, abs(c_lo), abs(c_hi))
+    return abs(lo - c_lo) <= eps and abs(hi - c_hi) <= eps
+
+
+def prepare_normal(ctx: BuildContext, p: TrimPiece) -> tuple[Any, float, float] | None:
+    """The p-curve NURBS of a piece as :func:`piece_edge` makes it (restricted, end
+    weights 1), ahead of the build and kept for it: (nurbs, lo, hi), or None."""
+    lo, hi = min(p.a, p.b), max(p.a, p.b)
+    key = (p.curve, lo, hi)
+    got = ctx.normal_cache.get(key)
+    if got is None:
+        try:
+            got = normalise_end_weights(_piece_nurbs(ctx, p, lo, hi)[0], ctx.tol)
+        except FreeformError:
+            return None
+        ctx.normal_cache[key] = got
+    return got, lo, hi
+
+
 #: OCCT's highest B-spline degree (``Geom_BSplineCurve::MaxDegree``)
 OCCT_MAX_DEGREE = 25
+#: what numpy may raise on data the exact composition cannot take (the 3D curve is then
+#: approximated, as before the composition existed)
+NUMERIC_ERRORS = (ValueError, IndexError, ArithmeticError, np.linalg.LinAlgError)
+
+
+def exact_degree(ctx: BuildContext) -> int:
+    """The highest composed degree of an exact 3D curve."""
+    return min(ctx.limits.brep_curve3d_exact_degree, OCCT_MAX_DEGREE)
 
 
 def exact_curve3d(ctx: BuildContext, rec: SurfaceGeom, nc: Any, lo: float, hi: float,
@@ -225,9 +289,18 @@ def exact_curve3d(ctx: BuildContext, rec: SurfaceGeom, nc: Any, lo: float, hi: f
     positive, or the deviation is above the approximation's tolerance."""
     k = ocp()
     if rec.patches is None:
-        rec.patches = surface_patches(rec.ns, ctx.tol)
-    top = min(ctx.limits.brep_curve3d_exact_degree, OCCT_MAX_DEGREE)
-    comp = compose(rec.patches, nc, lo, hi, top, ctx.tol)
+        try:
+            rec.patches = surface_patches(rec.ns, ctx.tol)
+        except NUMERIC_ERRORS:
+            return False
+    key = (id(rec.patches), id(nc), lo, hi)
+    if key in ctx.exact_cache:
+        comp = ctx.exact_cache[key]
+    else:
+        try:
+            comp = compose(rec.patches, nc, lo, hi, exact_degree(ctx), ctx.tol)
+        except NUMERIC_ERRORS:
+            comp = None
     tol3d = max(ctx.tol.confusion, ctx.tol.brep_curve3d * rec.size)
     if comp is None or not comp.deviation <= tol3d:
         return False

@@ -1,0 +1,61 @@
+"""Work done for all the surfaces at once, before their faces are built: the trim
+pieces of every loop, their p-curve NURBS and, in one vectorised pass
+(:func:`.compose.compose_many`), the exact 3D curves of their edges. The build then
+takes them from the context's caches (``split_cache``, ``normal_cache``,
+``exact_cache``, ``patches_cache``) instead of computing them one edge at a time;
+nothing is reported here (a loop with a problem is left out and the build finds and
+reports it as before), so the diagnostics are those of the build alone."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from wfbridge.diagnostics import FreeformError
+
+from .compose import compose_many, surface_patches
+from .context import BuildContext
+from .jumps import surface_jumps
+from .loops import NUMERIC_ERRORS, exact_degree, prepare_normal, prepare_pieces
+
+__all__ = ["prepare_curves3d"]
+
+
+def prepare_curves3d(ctx: BuildContext) -> None:
+    """Fill the context's caches for every surface without discontinuities (a
+    discontinuous one is cut into cells first; its edges are made one at a time)."""
+    jobs: list[tuple[Any, Any, float, float]] = []
+    keys: list[tuple[int, int, float, float]] = []
+    seen: set[tuple[int, int, float, float]] = set()
+    for index, el in enumerate(ctx.surfaces):
+        try:
+            ns = ctx.surface_nurbs(index)
+            if any(surface_jumps(ns, ctx.tol)):
+                continue
+            pat = ctx.patches_cache.get(index)
+            if pat is None:
+                pat = ctx.patches_cache[index] = surface_patches(ns, ctx.tol)
+        except (FreeformError, *NUMERIC_ERRORS):
+            continue
+        loops = [loop for outer, holes in el.regions()
+                 for loop in ([outer] if outer is not None else []) + list(holes)]
+        for loop in [*loops, *el.special_curves]:
+            for piece in prepare_pieces(ctx, index, loop) or ():
+                got = prepare_normal(ctx, piece)
+                if got is None:
+                    continue
+                nc, lo, hi = got
+                key = (id(pat), id(nc), lo, hi)
+                if key not in seen:
+                    seen.add(key)
+                    jobs.append((pat, nc, lo, hi))
+                    keys.append(key)
+    if not jobs:
+        return
+    try:
+        with np.errstate(all="ignore"):
+            made = compose_many(jobs, exact_degree(ctx), ctx.tol)
+    except NUMERIC_ERRORS:
+        return                         # each edge tries again on its own
+    ctx.exact_cache.update(zip(keys, made, strict=True))

@@ -10,8 +10,9 @@ the same run:
 
 * wfbridge: ``wfbridge.converters.brep.build(doc)`` (exact NURBS conversion
   with ``to_nurbs()``, loop checks and orientation, edges, exact 3D curves
-  S(C(t)) (``converters/brep/compose.py``), ``BRepCheck_Analyzer`` on every face);
-  reading the file is timed apart;
+  S(C(t)) (``converters/brep/compose.py``, all edges in one pass before the faces:
+  ``converters/brep/batch.py``), ``BRepCheck_Analyzer`` on every face); reading the
+  file is timed apart;
 * direct: a minimal OCP script building the same faces from the same numbers
   (Geom_BSplineSurface, Geom2d_BSplineCurve, one edge, wire, face,
   BRepLib.BuildCurves3d_s with the same tolerance), the orientation known in
@@ -19,11 +20,13 @@ the same run:
 * direct + check: the same plus ``BRepCheck_Analyzer`` per face.
 
 Prints faces/second for each and the ratios; best of ``--repeat`` interleaved runs. Then a
-breakdown of one more wfbridge build (its steps timed inside it: ``to_nurbs()``, the exact
-3D curves, the face checks), and the 3D curves of the same edges made both ways, the
-exact composition against ``BRepLib.BuildCurve3d_s`` (time, and the worst distance
-between the 3D curve and the surface at the p-curve, 101 samples per edge). Not a test:
-nothing is asserted beyond every face being built.
+breakdown of one more wfbridge build (its steps timed inside it: the pass ahead over all
+surfaces (trim pieces, p-curves, exact 3D curves), moving the curves onto the edges, the
+face checks, the rest; and ``to_nurbs()`` of every surf and curv2 alone), and the 3D
+curves of the same edges made both ways, the exact composition against
+``BRepLib.BuildCurve3d_s`` (time, and the worst distance between the 3D curve and the
+surface at the p-curve, 101 samples per edge). Not a test: nothing is asserted beyond
+every face being built.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import numpy as np
 
 from wfbridge.diagnostics import FreeformError
 
-from .compose import compose_many, surface_patches
+from .compose import compose_many, surface_patches_many
 from .context import BuildContext
 from .jumps import surface_jumps
 from .loops import NUMERIC_ERRORS, exact_degree, prepare_normal, prepare_pieces
@@ -28,16 +28,22 @@ def prepare_curves3d(ctx: BuildContext) -> None:
     jobs: list[tuple[Any, Any, float, float]] = []
     keys: list[tuple[int, int, float, float]] = []
     seen: set[tuple[int, int, float, float]] = set()
-    for index, el in enumerate(ctx.surfaces):
+    smooth: list[tuple[int, Any]] = []
+    for index in range(len(ctx.surfaces)):
         try:
             ns = ctx.surface_nurbs(index)
-            if any(surface_jumps(ns, ctx.tol)):
-                continue
-            pat = ctx.patches_cache.get(index)
-            if pat is None:
-                pat = ctx.patches_cache[index] = surface_patches(ns, ctx.tol)
-        except (FreeformError, *NUMERIC_ERRORS):
+        except FreeformError:
             continue
+        if not any(surface_jumps(ns, ctx.tol)):
+            smooth.append((index, ns))
+    try:
+        with np.errstate(all="ignore"):
+            patches = surface_patches_many([ns for _, ns in smooth], ctx.tol)
+    except NUMERIC_ERRORS:
+        return                         # each edge tries again on its own
+    for (index, _), pat in zip(smooth, patches, strict=True):
+        ctx.patches_cache[index] = pat
+        el = ctx.surfaces[index]
         loops = [loop for outer, holes in el.regions()
                  for loop in ([outer] if outer is not None else []) + list(holes)]
         for loop in [*loops, *el.special_curves]:

@@ -51,7 +51,8 @@ from wfbridge.tolerance import DEFAULT, Tolerance
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.nurbs import NurbsCurve, NurbsSurface
 
-__all__ = ["Composed", "Patches", "compose", "surface_patches"]
+__all__ = ["Composed", "Patches", "compose", "compose_many", "surface_patches",
+           "surface_patches_many"]
 
 #: interior samples per piece for the measured deviation
 _SAMPLES = (0.25, 0.5, 0.75)
@@ -153,6 +154,86 @@ def surface_patches(ns: NurbsSurface, tol: Tolerance = DEFAULT) -> Patches:
     hv = _blossom_pieces(kv_all, np.moveaxis(hu, 2, 0), q, kv)  # (mv, q+1, mu, p+1, 4)
     return Patches(ku, kv, np.ascontiguousarray(hv.transpose(2, 0, 3, 1, 4)), p, q,
                    ns.weights is not None)
+
+
+def surface_patches_many(surfaces: list[NurbsSurface], tol: Tolerance = DEFAULT
+                         ) -> list[Patches]:
+    """:func:`surface_patches` of every surface, vectorised over the spans of all the
+    surfaces of one shape (degrees and pole counts) at once."""
+    out: list[Patches | None] = [None] * len(surfaces)
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for i, ns in enumerate(surfaces):
+        key = (int(ns.degree_u), int(ns.degree_v), *np.shape(ns.poles)[:2])
+        groups.setdefault(key, []).append(i)
+    for (p, q, nu, nv), idx in groups.items():
+        hs, kus, kvs, bus, bvs = [], [], [], [], []
+        for i in idx:
+            ns = surfaces[i]
+            poles = np.asarray(ns.poles, dtype=np.float64)
+            w = np.ones((nu, nv)) if ns.weights is None else \
+                np.asarray(ns.weights, dtype=np.float64)
+            hs.append(np.concatenate([poles[..., :3] * w[..., None], w[..., None]], axis=-1))
+            kus.append(np.asarray(ns.knots_u, dtype=np.float64))
+            kvs.append(np.asarray(ns.knots_v, dtype=np.float64))
+            bus.append(_valid_breaks(kus[-1], p, tol))
+            bvs.append(_valid_breaks(kvs[-1], q, tol))
+        # u: the Bezier rows of every u span of every surface, (sum mu, p + 1, nv * 4)
+        hu = _blossom_rows([h.reshape(nu, -1) for h in hs], kus, bus, p)
+        # v: every row of those along v, (sum mu (p + 1) mv, q + 1, 4)
+        rows = []
+        start = 0
+        for bu in bus:
+            mu = bu.size - 1
+            rows.append(hu[start:start + mu].reshape(mu * (p + 1), nv, 4))
+            start += mu
+        hv = _blossom_cols(rows, kvs, bvs, q)
+        start = 0
+        for j, i in enumerate(idx):
+            mu, mv = bus[j].size - 1, bvs[j].size - 1
+            n = mu * (p + 1) * mv
+            part = hv[start:start + n].reshape(mu, p + 1, mv, q + 1, 4)
+            start += n
+            out[i] = Patches(bus[j], bvs[j], np.ascontiguousarray(part.transpose(0, 2, 1, 3, 4)),
+                             p, q, surfaces[i].weights is not None)
+    return [x for x in out if x is not None]
+
+
+def _blossom_rows(hs: list[np.ndarray], knots: list[np.ndarray], breaks: list[np.ndarray],
+                  p: int) -> np.ndarray:
+    """Bezier control points along axis 0 of every h in ``hs`` on its breaks, stacked."""
+    polys, tts, los, his = [], [], [], []
+    for h, kn, br in zip(hs, knots, breaks, strict=True):
+        a, b = br[:-1], br[1:]
+        spans = _spans(kn, p, 0.5 * (a + b))
+        polys.append(h[spans[:, None] - p + np.arange(p + 1)])
+        tts.append(kn[spans[:, None] - p + 1 + np.arange(2 * p)] if p else np.zeros((a.size, 0)))
+        los.append(a)
+        his.append(b)
+    poly = np.concatenate(polys)
+    if p == 0:
+        return poly.copy()
+    return _blossom(poly, np.concatenate(tts), np.concatenate(los), np.concatenate(his), p)
+
+
+def _blossom_cols(rows: list[np.ndarray], knots: list[np.ndarray], breaks: list[np.ndarray],
+                  q: int) -> np.ndarray:
+    """Bezier control points along axis 1 of every row array (R, nv, 4), for every row
+    and v span: (sum R mv, q + 1, 4), rows outer, spans inner."""
+    polys, tts, los, his = [], [], [], []
+    for r, kn, br in zip(rows, knots, breaks, strict=True):
+        a, b = br[:-1], br[1:]
+        spans = _spans(kn, q, 0.5 * (a + b))
+        idx = spans[:, None] - q + np.arange(q + 1)                   # (mv, q + 1)
+        polys.append(r[:, idx].reshape(-1, q + 1, 4))                 # (R mv, q + 1, 4)
+        tt = kn[spans[:, None] - q + 1 + np.arange(2 * q)] if q else np.zeros((a.size, 0))
+        n_rows = r.shape[0]
+        tts.append(np.tile(tt, (n_rows, 1)))
+        los.append(np.tile(a, n_rows))
+        his.append(np.tile(b, n_rows))
+    poly = np.concatenate(polys)
+    if q == 0:
+        return poly.copy()
+    return _blossom(poly, np.concatenate(tts), np.concatenate(los), np.concatenate(his), q)
 
 
 @functools.lru_cache(maxsize=64)

@@ -218,8 +218,10 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
             whole = _piece_is_whole(ctx, p, lo, hi)
             nc = p.nc if whole else None
         refine = ctx.limits.brep_pcurve_refine
-        pc = full if whole and normal is nc and not refine else \
-            curve_to_occ(normal, ctx.tol, dim=2)
+        if whole and normal is nc:     # the curv2's own curve (a copy when refined)
+            pc = full.Copy() if refine else full
+        else:
+            pc = curve_to_occ(normal, ctx.tol, dim=2)
     except FreeformError as exc:
         raise LoopError(f"piece {p.a:g} {p.b:g} of curv2 {p.curve + 1}: {exc}") from exc
     refine_knots(pc, refine, ctx.tol)

@@ -15,7 +15,12 @@ import pytest
 import wfbridge
 from tests.helpers import CORPUS, ROOT
 from tests.reference.freeform import ref_cox_de_boor_all
-from wfbridge.converters.brep.compose import compose, surface_patches
+from wfbridge.converters.brep.compose import (
+    compose,
+    compose_many,
+    surface_patches,
+    surface_patches_many,
+)
 from wfbridge.limits import DEFAULT_LIMITS
 from wfbridge.nurbs import NurbsCurve, NurbsSurface
 
@@ -157,6 +162,28 @@ def test_above_the_degree_limit_there_is_no_exact_curve():
     assert compose(pat, nc, 0.0, 3.0, 18) is not None
 
 
+def test_batched_patches_and_compositions_equal_the_one_at_a_time_ones():
+    rng = np.random.default_rng(11)
+    surfaces, curves = [], []
+    for k, (p, q, iu, iv, d, spans) in enumerate(CASES * 2):
+        surfaces.append(random_surface(rng, p, q, iu, iv, rational=k % 3 != 0))
+        curves.append(random_pcurve(rng, d, spans, rational=k % 2 == 0))
+    many = surface_patches_many(surfaces)
+    for ns, pat in zip(surfaces, many, strict=True):
+        one = surface_patches(ns)
+        assert np.array_equal(one.ku, pat.ku) and np.array_equal(one.kv, pat.kv)
+        np.testing.assert_allclose(pat.h, one.h, rtol=0, atol=1e-14)
+    jobs = [(pat, nc, 0.2, 2.9) for pat, nc in zip(many, curves, strict=True)]
+    jobs.append((many[0], curves[0], 1.0, 1.0))            # an empty range: None
+    made = compose_many(jobs, 25)
+    assert made[-1] is None
+    for (pat, nc, lo, hi), c in zip(jobs[:-1], made[:-1], strict=True):
+        alone = compose(pat, nc, lo, hi, 25)
+        assert c is not None and alone is not None
+        assert np.array_equal(c.knots, alone.knots) and np.array_equal(c.mults, alone.mults)
+        np.testing.assert_allclose(c.poles, alone.poles, rtol=0, atol=1e-13)
+
+
 # --------------------------------------------------------------------------- the bridge
 
 pytest.importorskip("OCP")
@@ -216,3 +243,36 @@ def test_exact_and_approximated_curves_give_the_same_diagnostics(path):
     assert a[:2] == b[:2]
     for rec in exact.faces:
         assert not brep.check_shape(rec.face)
+
+
+@pytest.mark.parametrize("path", BREP_FILES, ids=lambda p: p.name)
+def test_the_pass_ahead_changes_no_diagnostic(path, monkeypatch):
+    """The build with the work done ahead for all surfaces (batch.py) and without it
+    (every piece and curve made when its face is built): the same diagnostics, in the
+    same order, the same faces and 3D curves."""
+    doc, _ = wfbridge.read_lenient(str(path))
+    ahead = brep.build(doc)
+    monkeypatch.setattr(brep, "prepare_curves3d", lambda ctx: None)
+    alone = brep.build(doc)
+    for kind in ("errors", "warnings", "fixes"):
+        assert [(d.code, d.message, d.location) for d in getattr(ahead.report, kind)] == \
+            [(d.code, d.message, d.location) for d in getattr(alone.report, kind)]
+    assert _summary(ahead) == _summary(alone)
+    k = brep.occ()
+    for a, b in zip(_edges(ahead), _edges(alone), strict=True):
+        ca, cb = (k.BRep_Tool.Curve_s(e, 0.0, 0.0) for _, e in (a, b))
+        assert (ca is None) == (cb is None)
+        if ca is not None:
+            assert ca.Degree() == cb.Degree() and ca.NbPoles() == cb.NbPoles()
+
+
+def test_the_pass_ahead_keeps_the_empty_piece_warning():
+    text = ("vp 0 0\nvp 1 0\nvp 1 1\nvp 0 1\nvp 0 0\n"
+            "cstype bspline\ndeg 1\ncurv2 1 2 3 4 5\nparm u 0 0 1 2 3 4 4\nend\n"
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\ncstype bezier\ndeg 1 1\n"
+            "surf 0 1 0 1 1 2 3 4\nparm u 0 1\nparm v 0 1\ntrim 2 2 1 0 4 1\nend\n")
+    doc, _ = wfbridge.loads_lenient(text)
+    model = brep.build(doc)
+    assert [d.message for d in model.report.warnings if "empty piece" in d.message] == \
+        ["empty piece 2 2 of curv2 1 skipped"]
+    assert len(model.faces) == 1

@@ -34,7 +34,8 @@ def prepare_curves3d(ctx: BuildContext) -> None:
             ns = ctx.surface_nurbs(index)
         except FreeformError:
             continue
-        if not any(surface_jumps(ns, ctx.tol)):
+        jumps = ctx.jumps_cache[index] = any(surface_jumps(ns, ctx.tol))
+        if not jumps:
             smooth.append((index, ns))
     try:
         with np.errstate(all="ignore"):

@@ -87,6 +87,8 @@ class BuildContext:
     normal_cache: dict[tuple[int, float, float], Any] = field(default_factory=dict)
     exact_cache: dict[tuple[int, int, float, float], Any] = field(default_factory=dict)
     patches_cache: dict[int, Any] = field(default_factory=dict)
+    #: surface -> whether it has discontinuities (``jumps.surface_jumps``)
+    jumps_cache: dict[int, bool] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.path = self.doc.path or "<string>"

@@ -43,7 +43,8 @@ def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
         ns = ctx.surface_nurbs(index)
     except FreeformError:
         ns = None                      # ctx.surface_geom reports it
-    if ns is not None and any(surface_jumps(ns, ctx.tol)):
+    if ns is not None and ctx.jumps_cache.get(index, None) is not False and \
+            any(surface_jumps(ns, ctx.tol)):
         split_surface_faces(ctx, index, el, ns)
         return
     rec = ctx.surface_geom(index)

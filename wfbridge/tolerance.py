@@ -110,6 +110,11 @@ class Tolerance:
         hole_single_area: the one boundary loop of a component is a hole (closed by
             ``close_holes``) when its filling covers at most this fraction of the
             component's area; else it is the rim of an open sheet and stays open.
+        brep_root_lead: the exact 3D trim curves (``converters.brep.compose``): a
+            knot-line crossing polynomial whose leading coefficient is below this (its
+            coefficients scaled to at most 1) has a lower degree.
+        brep_root_imag: a crossing root whose imaginary part is below this (relative)
+            counts as real (a split too many is harmless, a crossing missed is not).
     """
 
     # -- core: reader, audit
@@ -169,6 +174,9 @@ class Tolerance:
     # -- mesh: clean-up holes (converters.holes, issue 10)
     hole_outer: float = 1e-9
     hole_single_area: float = 0.05
+    # -- B-rep build speed, issue 13 (converters.brep.compose)
+    brep_root_lead: float = 1e-13
+    brep_root_imag: float = 1e-6
 
 
 DEFAULT = Tolerance()

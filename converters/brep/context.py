@@ -54,6 +54,8 @@ class SurfaceGeom:
     geom: Any
     size: float
     location: Location
+    #: the Bezier patches of ``ns`` (:func:`.compose.surface_patches`), made on first use
+    patches: Any = None
 
 
 @dataclass
@@ -74,8 +76,19 @@ class BuildContext:
     _c2d: dict[int, tuple[Any, Any]] = field(default_factory=dict)
     _c2d_failed: dict[int, str] = field(default_factory=dict)
     _surf: dict[int, SurfaceGeom | None] = field(default_factory=dict)
+    _ns: dict[int, Any] = field(default_factory=dict)
     #: surfaces cut at their discontinuities into several faces (sewn together)
     split: set[int] = field(default_factory=set)
+    #: what :func:`.batch.prepare_curves3d` computed ahead, all the surfaces at once:
+    #: (surface, id(loop)) -> (pieces, warnings); (curv2, lo, hi) -> p-curve NURBS;
+    #: (id(patches), id(p-curve), lo, hi) -> exact 3D curve or None; surface -> patches
+    split_cache: dict[tuple[int, int], tuple[list[Any], list[str]]] = field(
+        default_factory=dict)
+    normal_cache: dict[tuple[int, float, float], Any] = field(default_factory=dict)
+    exact_cache: dict[tuple[int, int, float, float], Any] = field(default_factory=dict)
+    patches_cache: dict[int, Any] = field(default_factory=dict)
+    #: surface -> whether it has discontinuities (``jumps.surface_jumps``)
+    jumps_cache: dict[int, bool] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.path = self.doc.path or "<string>"
@@ -84,6 +97,9 @@ class BuildContext:
         self.model_size = float(np.linalg.norm(np.ptp(finite, axis=0))) if len(finite) else 1.0
         base = os.path.splitext(os.path.basename(self.doc.path))[0] if self.doc.path else ""
         self.name = base or "wfbridge"
+        # the build does not change the document: its curv2 and surf lists, once
+        self.curves2d = self.doc.curves2d
+        self.surfaces = self.doc.surfaces
 
     # -- helpers ---------------------------------------------------------------------
     def guard(self, what: str, location: Location, code: Code, fn: Callable[..., Any],
@@ -146,7 +162,7 @@ class BuildContext:
             return self._c2d[index]
         if index in self._c2d_failed:
             raise LoopError(self._c2d_failed[index])
-        curves2d = self.doc.curves2d
+        curves2d = self.curves2d
         if not 0 <= index < len(curves2d):
             msg = f"curv2 {index + 1} does not exist ({len(curves2d)} curv2 in the file)"
             self._c2d_failed[index] = msg
@@ -165,23 +181,37 @@ class BuildContext:
         return nc, geom
 
     def curve2d_special_params(self, index: int) -> list[float]:
-        refs = self.doc.curves2d[index].special_points
+        refs = self.curves2d[index].special_points
         if not len(refs):
             return []
         vp = self.doc.vp
         return [float(vp[r, 0]) for r in refs if 0 <= r < len(vp)]
+
+    def surface_nurbs(self, index: int) -> Any:
+        """``surf`` ``index``'s exact NURBS form (``to_nurbs()``, once per build); raises
+        its FreeformError every time it is asked when it has none."""
+        got = self._ns.get(index)
+        if got is None:
+            try:
+                got = self.surfaces[index].to_nurbs()
+            except FreeformError as exc:
+                got = exc
+            self._ns[index] = got
+        if isinstance(got, FreeformError):
+            raise got
+        return got
 
     def surface_geom(self, index: int) -> SurfaceGeom | None:
         """The surface ``index`` as OCCT geometry, or None (with an error) when it
         cannot be converted or its range lies outside its parameters."""
         if index in self._surf:
             return self._surf[index]
-        el = self.doc.surfaces[index]
+        el = self.surfaces[index]
         what = f"surf {index + 1}"
         where = at(el.location, what)
         self._surf[index] = None
         try:
-            ns = el.to_nurbs()
+            ns = self.surface_nurbs(index)
             geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ, ns,
                                self.tol)
             refine_surface(geom, self.limits.brep_surface_refine, self.tol)
@@ -201,6 +231,7 @@ class BuildContext:
             return None
         poles = np.asarray(ns.poles).reshape(-1, 3)
         size = float(np.linalg.norm(np.ptp(poles, axis=0))) if len(poles) else 1.0
-        rec = SurfaceGeom(ns, geom, max(size, self.tol.brep_tiny), where)
+        rec = SurfaceGeom(ns, geom, max(size, self.tol.brep_tiny), where,
+                          self.patches_cache.get(index))
         self._surf[index] = rec
         return rec

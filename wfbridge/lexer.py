@@ -14,8 +14,9 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass(slots=True)
@@ -42,15 +43,28 @@ class Statement:
     keyword: str
     args: list[str]
     line: int
-    tokens: list[Token]
+    toks: list[Token] | None
     comment: str | None = None
     continued_at_eof: bool = False
     dangling_backslash: bool = False
+    raw: str | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def tokens(self) -> list[Token]:
+        """Every token with its line and column (made on first use for a plain line)."""
+        toks = self.toks
+        if toks is None:
+            toks = []
+            _split(self.raw or "", self.line, toks)
+            self.toks = toks
+        return toks
 
     @property
     def text(self) -> str:
         """The statement as one line, tokens joined by single spaces."""
-        return " ".join(t.text for t in self.tokens)
+        if self.toks is None:
+            return " ".join((self.keyword, *self.args))
+        return " ".join(t.text for t in self.toks)
 
     def rest(self) -> str:
         """Everything after the keyword, as a string (names with spaces)."""
@@ -59,6 +73,8 @@ class Statement:
     def col(self, arg_index: int) -> int:
         """Column of argument ``arg_index`` (0-based), or of the keyword for -1."""
         k = arg_index + 1
+        if k == 0 and self.toks is None and self.raw is not None:
+            return len(self.raw) - len(self.raw.lstrip(" ")) + 1  # a plain line's keyword
         if 0 <= k < len(self.tokens):
             return self.tokens[k].col
         return self.tokens[0].col if self.tokens else 1
@@ -83,6 +99,24 @@ def _split(text: str, lineno: int, out: list[Token]) -> str | None:
     return None
 
 
+# a line without these is one whole statement whose tokens are its space-separated words
+_NOT_PLAIN = re.compile("[#\\\\\t\f\v\r]")
+
+
+def plain_statement(raw: str, lineno: int) -> Statement | None:
+    """The statement of one physical line without comment, continuation, carriage
+    return or white space but spaces (its tokens with their columns are made when
+    asked for); None for any other line (blank lines included)."""
+    if _NOT_PLAIN.search(raw) is not None:
+        return None
+    words = raw.split(" ")
+    if "" in words:
+        words = [w for w in words if w]
+        if not words:
+            return None
+    return Statement(words[0], words[1:], lineno, None, raw=raw)
+
+
 def lex(text: str) -> Iterator[Statement]:
     """Yield the statements of ``text`` in order (blank lines yield nothing)."""
     lines = text.split("\n")
@@ -97,6 +131,10 @@ def lex(text: str) -> Iterator[Statement]:
         if raw.endswith("\r"):
             raw = raw[:-1]
         if not tokens:
+            st = plain_statement(raw, lineno)
+            if st is not None:
+                yield st
+                continue
             first = lineno
         line_comment = _split(raw, lineno, tokens)
         if line_comment is not None:

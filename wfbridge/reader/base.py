@@ -10,6 +10,7 @@ and the driver (:mod:`~wfbridge.reader.core`) build on it.
 from __future__ import annotations
 
 import os
+import re
 from array import array
 from pathlib import Path
 
@@ -21,7 +22,12 @@ from ..lexer import Statement
 from ..limits import DEFAULT_LIMITS, Limits
 from ..model import DEFAULT_STATE, Document, FreeformAttrs, FreeformElement
 from ..tolerance import DEFAULT, Tolerance
-from .numbers import _INT, _NUMBER, INF, parse_int, show
+from .numbers import _INT, _NUMBER, INF, NUMBER_PATTERN, parse_int, show
+
+# space-separated runs the fast cases below read in one step (anything else, and any
+# run with a value that needs a diagnostic, goes token by token through the checks)
+_NUMBERS = re.compile(f"{NUMBER_PATTERN}(?: {NUMBER_PATTERN})*\\Z")
+_INDICES = re.compile(r"[1-9][0-9]{0,17}(?: [1-9][0-9]{0,17})*\Z")
 
 
 class _Fail(Exception):
@@ -136,6 +142,15 @@ class ReaderBase:
                       "range", st, i)
         return x
 
+    def _floats(self, st: Statement, start: int) -> list[float]:
+        """The arguments from ``start`` on as floats (each checked as :meth:`_float`)."""
+        args = st.args[start:]
+        if args and _NUMBERS.match(" ".join(args)):
+            vals = list(map(float, args))
+            if INF not in vals and -INF not in vals:
+                return vals
+        return [self._float(st, i) for i in range(start, len(st.args))]
+
     def _int(self, st: Statement, i: int) -> int:
         tok = st.args[i]
         if _INT.match(tok):
@@ -194,6 +209,10 @@ class ReaderBase:
         args = st.args
         m = len(args) - start
         out = np.full((m, 3), -1, dtype=np.int64)
+        simple = self._indices(args, start, self._count["v"])
+        if simple is not None:  # plain positive v references, all in range
+            out[:, 0] = simple
+            return out, False, False
         forms = set()
         count = self._count
         names = ("v", "vt", "vn")
@@ -221,6 +240,19 @@ class ReaderBase:
         return out, bool(out[:, 1].max(initial=-1) >= 0), bool(out[:, 2].max(initial=-1) >= 0)
 
 
+    @staticmethod
+    def _indices(args: list[str], start: int, count: int) -> list[int] | None:
+        """0-based indices of plain positive references ``args[start:]`` when they are
+        all below ``count`` (else None: they go through :meth:`_resolve`)."""
+        rest = args[start:]
+        if not rest or not _INDICES.match(" ".join(rest)):
+            return None
+        idx = [int(t) - 1 for t in rest]
+        return idx if max(idx) < count else None
+
     def _vp_refs(self, st: Statement, start: int) -> np.ndarray:
+        simple = self._indices(st.args, start, self._count["vp"])
+        if simple is not None:
+            return np.array(simple, dtype=np.int64)
         return np.array([self._resolve(st, i, st.args[i], self._count["vp"], "vp")
                          for i in range(start, len(st.args))], dtype=np.int64)

@@ -114,7 +114,7 @@ class Reader(StatementsMixin):
         for st in lex(text):
             if shift:
                 st.line += shift
-                for tok in st.tokens:
+                for tok in st.toks or ():  # plain lines make their tokens when asked
                     tok.line += shift
             self._general(st)
 

@@ -256,7 +256,7 @@ class StatementsMixin(CallsMixin):
             if d not in el.parm_directions:
                 self.fail(Code.BAD_ARGUMENT, f"parm: direction {d!r} is not one of "
                           f"{'/'.join(el.parm_directions)} for {el.keyword}", st, 0)
-            vals = np.array([self._float(st, i) for i in range(1, len(st.args))])
+            vals = np.array(self._floats(st, 1))
             el.body.append(Parm(d, vals, self._loc(st)))
             return
         if kw in LOOP_KEYWORDS:

@@ -479,6 +479,25 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray, max_pairs: int):
     return chunks()
 
 
+_ALL_PAIRS_MAX = 128  # segments up to which every pair is tested at once (8,128 pairs)
+_TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _all_pairs(lo: np.ndarray, hi: np.ndarray):
+    """The candidates of :func:`_candidate_pairs` (i < j, boxes overlapping in x and y,
+    closed intervals) from all pairs at once, as one chunk: the sweep finds exactly the
+    pairs whose boxes overlap along its axis, then keeps those overlapping along the
+    other one."""
+    n = len(lo)
+    pairs = _TRIU.get(n)
+    if pairs is None:
+        pairs = _TRIU[n] = np.triu_indices(n, 1)
+    i, j = pairs
+    keep = ((lo[j, 0] <= hi[i, 0]) & (lo[i, 0] <= hi[j, 0])
+            & (lo[j, 1] <= hi[i, 1]) & (lo[i, 1] <= hi[j, 1]))
+    return iter(((i[keep], j[keep]),))
+
+
 def polyline_crossing(poly: np.ndarray, closed: bool, eps: float,
                        max_pairs: int) -> tuple[np.ndarray | None, bool]:
     """(a point where two non-adjacent segments of a polyline cross or touch, or None;
@@ -497,7 +516,10 @@ def polyline_crossing(poly: np.ndarray, closed: bool, eps: float,
         return None, True
     d = b - a
     lo, hi = np.minimum(a, b) - eps, np.maximum(a, b) + eps
-    pairs = _candidate_pairs(lo, hi, max_pairs)
+    if n <= _ALL_PAIRS_MAX and n * (n - 1) // 2 <= max_pairs:
+        pairs = _all_pairs(lo, hi)  # few segments: the same candidates in one step
+    else:
+        pairs = _candidate_pairs(lo, hi, max_pairs)
     if pairs is None:
         return None, False
     tol = eps * eps

@@ -10,6 +10,8 @@ Both return a list of ``(Code, message)`` pairs; an empty list means consistent.
 
 from __future__ import annotations
 
+from math import isfinite
+
 import numpy as np
 
 from ..diagnostics import Code
@@ -86,6 +88,8 @@ def _check_parm(cs: str, n: int, parm: np.ndarray | None,
     multiplicities (bspline), at least 2 values. Returns (problems, parm usable)."""
     if parm is None or parm.size == 0:
         return [(Code.MISSING_PARM, "no parm values")], False
+    if parm.dtype == np.float64 and parm.ndim == 1:
+        return _check_parm_list(cs, n, parm, parm.tolist(), tol)
     if parm.dtype == object or not np.all(np.isfinite(parm)):
         return [(Code.BAD_NUMBER, "parm values must be finite numbers")], False
     out: list[Problem] = []
@@ -113,6 +117,62 @@ def _check_parm(cs: str, n: int, parm: np.ndarray | None,
         out.append((Code.COUNT_MISMATCH, "parm needs at least 2 values"))
         parm_ok = False
     return out, parm_ok
+
+
+def _check_parm_list(cs: str, n: int, parm: np.ndarray, vals: list[float],
+                     tol: Tolerance) -> tuple[list[Problem], bool]:
+    """:func:`_check_parm` of a 1-D float64 parm with plain floats (``vals``: the same
+    values; parm vectors are short, and numpy's per-call cost dominated): the same
+    arithmetic (IEEE subtraction and comparison), the same problems in the same order."""
+    if not all(map(isfinite, vals)):
+        return [(Code.BAD_NUMBER, "parm values must be finite numbers")], False
+    out: list[Problem] = []
+    parm_ok = False
+    d = [b - a for a, b in zip(vals, vals[1:])]
+    down = [k for k, x in enumerate(d) if x < 0]
+    if down:
+        k = down[0]
+        out.append((Code.PARM_DECREASING,
+                    f"parm values decrease: {vals[k]:g} then {vals[k + 1]:g} "
+                    f"(values {k + 1} and {k + 2})"))
+    elif cs != "bspline":
+        eps = tol.knot * max(1.0, max(map(abs, vals)))  # knot_eps, on the same floats
+        flat = [k for k, x in enumerate(d) if x <= eps]
+        if flat:
+            k = flat[0]
+            out.append((Code.PARM_NOT_STRICT,
+                        f"{cs} parm values must increase strictly: values {k + 1} and "
+                        f"{k + 2} are both {vals[k]:g}"))
+        else:
+            parm_ok = True
+    else:
+        mult = multiplicity_problems(parm, n, tol) if _may_repeat(vals, n, tol) else []
+        out += mult
+        parm_ok = not mult
+    if len(vals) < 2:
+        out.append((Code.COUNT_MISMATCH, "parm needs at least 2 values"))
+        parm_ok = False
+    return out, parm_ok
+
+
+def _may_repeat(vals: list[float], n: int, tol: Tolerance) -> bool:
+    """False when no knot can exceed its multiplicity limit (:func:`multiplicity_problems`
+    finds nothing): the runs of knots within the merge distance of the first of their
+    run (the merge of :func:`wfbridge.freeform.knots.merge_knots`, same floats), at most
+    n + 1 long at the ends and n inside. Only a filter: the rule and its messages stay
+    in ``knots``."""
+    eps = tol.knot * max(1.0, max(map(abs, vals)))
+    runs = [1]
+    head = vals[0]
+    for x in vals[1:]:
+        if abs(x - head) <= eps:
+            runs[-1] += 1
+        else:
+            head = x
+            runs.append(1)
+    if runs[0] > n + 1 or runs[-1] > n + 1:
+        return True
+    return any(m > n for m in runs[1:-1])
 
 
 def _check_bmat_step(direction: Direction, n: int) -> tuple[list[Problem], bool]:

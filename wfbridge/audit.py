@@ -25,7 +25,7 @@ from .diagnostics import (
     exception_for,
 )
 from .freeform import check_direction, check_range
-from .geometry import polyline_crossing
+from .geometry import polyline_crossing, polyline_crossings
 from .limits import DEFAULT_LIMITS, Limits
 from .model import (
     Curve,
@@ -52,9 +52,18 @@ class _Auditor:
         self.tol = tol
         self.limits = limits
         self.counts = counts  # vertex counts while the document is still being read
+        # while the loops are checked: the diagnostics in order, a loop's crossing check
+        # as its index in _crossings (checked together in _flush)
+        self._queue: list | None = None
+        self._crossings: list[tuple[np.ndarray, bool, float, Loop]] = []
 
     def emit(self, code: Code, message: str, loc: Location,
              severity: Severity = Severity.ERROR) -> None:
+        if self._queue is not None:
+            self._queue.append((code, message, loc, severity))
+            if self.strict and severity is Severity.ERROR:
+                self._flush()  # raises at this error, after those before it
+            return
         diag = Diagnostic(code, severity, message, loc)
         self.report.add(diag)
         if self.strict and severity is Severity.ERROR:
@@ -202,6 +211,54 @@ class _Auditor:
         return not over
 
     # -- loops ----------------------------------------------------------------------
+    def all_loops(self, surfaces: list[Surface], curves2d: list[Curve2D],
+                  good2d: set[int]) -> None:
+        """The loop checks of every surface, diagnostics in the order of the checks; the
+        self-intersection checks of all loops are made together
+        (:func:`wfbridge.geometry.polyline_crossings`)."""
+        self._queue = []
+        try:
+            for surf in surfaces:
+                self.loops(surf, curves2d, good2d)
+            self._flush()
+        finally:
+            self._queue = None
+            self._crossings = []
+
+    def _flush(self) -> None:
+        """Emit the queued diagnostics in order, crossing checks included."""
+        queue, self._queue = self._queue or [], None
+        jobs, self._crossings = self._crossings, []
+        found = polyline_crossings([j[0] for j in jobs], [j[1] for j in jobs],
+                                   [j[2] for j in jobs], self.limits.max_loop_pairs)
+        try:
+            for item in queue:
+                if isinstance(item, int):
+                    self._crossing_result(jobs[item][3], *found[item])
+                else:
+                    self.emit(*item)
+        finally:
+            self._queue = []
+
+    def _crossing(self, loop: Loop, poly: np.ndarray, closed: bool, eps: float) -> None:
+        if self._queue is None:
+            hit, complete = polyline_crossing(poly, closed, eps, self.limits.max_loop_pairs)
+            self._crossing_result(loop, hit, complete)
+            return
+        self._queue.append(len(self._crossings))
+        self._crossings.append((poly, closed, eps, loop))
+
+    def _crossing_result(self, loop: Loop, hit: np.ndarray | None, complete: bool) -> None:
+        if not complete:
+            self.emit(Code.LIMIT_EXCEEDED, f"{loop.kind} loop: the self-intersection "
+                      f"check needs more than {self.limits.max_loop_pairs} segment "
+                      "pairs (Limits.max_loop_pairs; raise it with limits=); not "
+                      "checked", loop.location, Severity.WARNING)
+        if hit is not None:
+            self.emit(Code.LOOP_SELF_INTERSECTS, f"{loop.kind} loop crosses itself near "
+                      f"{_pt(hit)} (sampled at {_SAMPLES} points a piece)",
+                      loop.location, Severity.WARNING)
+
     def loops(self, surf: Surface, curves2d: list[Curve2D], good2d: set[int]) -> None:
         s0, s1, t0, t1 = surf.range
         size = float(np.hypot(s1 - s0, t1 - t0)) or 1.0
@@ -230,17 +287,7 @@ class _Auditor:
                               f"{_pt(ends[0][0])}", loop.location)
             if joined:
                 poly = np.vstack([e[:-1] for e in ends] + [ends[-1][-1:]])
-                hit, complete = polyline_crossing(poly, closed, eps,
-                                                   self.limits.max_loop_pairs)
-                if not complete:
-                    self.emit(Code.LIMIT_EXCEEDED, f"{loop.kind} loop: the self-intersection "
-                              f"check needs more than {self.limits.max_loop_pairs} segment "
-                              "pairs (Limits.max_loop_pairs; raise it with limits=); not "
-                              "checked", loop.location, Severity.WARNING)
-                if hit is not None:
-                    self.emit(Code.LOOP_SELF_INTERSECTS, f"{loop.kind} loop crosses itself near "
-                              f"{_pt(hit)} (sampled at {_SAMPLES} points a piece)",
-                              loop.location, Severity.WARNING)
+                self._crossing(loop, poly, closed, eps)
 
     def piece(self, loop: Loop, piece, curves2d, good2d, surf: Surface):
         if not 0 <= piece.curve < len(curves2d):
@@ -471,8 +518,7 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
             goods.add(indexs[id(el)])
     if not a.budgets():
         return report  # over a per-document budget: the loop and con checks are not run
-    for surf in surfaces:
-        a.loops(surf, curves2d, good2d)
+    a.all_loops(surfaces, curves2d, good2d)
     for con in doc.connections:
         a.connect(con, surfaces, curves2d, goods, good2d)
     return report

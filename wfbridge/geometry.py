@@ -28,6 +28,7 @@ __all__ = [
     "point_polyline_distance",
     "point_segment_distance",
     "polyline_crossing",
+    "polyline_crossings",
     "points_in_polygon",
     "points_in_polygon_sweep",
     "points_near_segments",
@@ -480,63 +481,76 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray, max_pairs: int):
 
 
 _ALL_PAIRS_MAX = 128  # segments up to which every pair is tested at once (8,128 pairs)
-_TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+_TRIU: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _all_pairs(lo: np.ndarray, hi: np.ndarray):
-    """The candidates of :func:`_candidate_pairs` (i < j, boxes overlapping in x and y,
-    closed intervals) from all pairs at once, as one chunk: the sweep finds exactly the
-    pairs whose boxes overlap along its axis, then keeps those overlapping along the
-    other one."""
-    n = len(lo)
-    pairs = _TRIU.get(n)
-    if pairs is None:
-        pairs = _TRIU[n] = np.triu_indices(n, 1)
-    i, j = pairs
-    keep = ((lo[j, 0] <= hi[i, 0]) & (lo[i, 0] <= hi[j, 0])
-            & (lo[j, 1] <= hi[i, 1]) & (lo[i, 1] <= hi[j, 1]))
-    return iter(((i[keep], j[keep]),))
-
-
-def polyline_crossing(poly: np.ndarray, closed: bool, eps: float,
-                       max_pairs: int) -> tuple[np.ndarray | None, bool]:
-    """(a point where two non-adjacent segments of a polyline cross or touch, or None;
-    False when the loop has too many candidate pairs to be checked). A sweep over the
-    segments' boxes finds the candidates; memory stays linear in the segments."""
+def _segments(poly: np.ndarray, closed: bool, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The segments (starts, ends) of a polyline without its steps of at most eps."""
     keep = np.ones(len(poly), dtype=bool)
     keep[1:] = np.linalg.norm(np.diff(poly, axis=0), axis=1) > eps
     poly = poly[keep]
     if closed and len(poly) > 1 and np.linalg.norm(poly[-1] - poly[0]) <= eps:
         poly = poly[:-1]
-    a = poly
     b = np.roll(poly, -1, axis=0) if closed else poly[1:]
-    a = a[:len(b)]
+    return poly[:len(b)], b
+
+
+def polyline_crossing(poly: np.ndarray, closed: bool, eps: float,
+                      max_pairs: int) -> tuple[np.ndarray | None, bool]:
+    """(a point where two non-adjacent segments of a polyline cross or touch, or None;
+    False when the loop has too many candidate pairs to be checked). A sweep over the
+    segments' boxes finds the candidates (every pair at once for a few segments);
+    memory stays linear in the segments."""
+    return polyline_crossings([poly], [closed], [eps], max_pairs)[0]
+
+
+def polyline_crossings(polys: list[np.ndarray], closed: list[bool], eps: list[float],
+                       max_pairs: int) -> list[tuple[np.ndarray | None, bool]]:
+    """:func:`polyline_crossing` of many polylines: those of up to ``_ALL_PAIRS_MAX``
+    segments are tested together (one vectorised pass over all their segment pairs),
+    longer ones one by one with the sweep."""
+    out: list[tuple[np.ndarray | None, bool]] = [(None, True)] * len(polys)
+    small: list[tuple[int, np.ndarray, np.ndarray]] = []
+    for k, (poly, shut, e) in enumerate(zip(polys, closed, eps, strict=True)):
+        a, b = _segments(poly, shut, e)
+        if len(a) >= 4 and len(a) <= _ALL_PAIRS_MAX and len(a) ** 2 // 2 <= max_pairs:
+            small.append((k, a, b))
+        elif len(a) >= 4:
+            out[k] = _sweep_crossing(a, b, shut, e, max_pairs)
+    if small:
+        found = _first_hits([a for _, a, _ in small], [b for _, _, b in small],
+                            [eps[k] for k, _, _ in small], [closed[k] for k, _, _ in small])
+        for (k, _, _), hit in zip(small, found, strict=True):
+            out[k] = (hit, True)
+    return out
+
+
+def _hits(a, b, d, i, j, tol):
+    """Orientations of the pairs (i, j) and which of them cross or touch (collinear runs
+    left out: a loop may not touch itself either)."""
+    o1 = _cross_rows(d[i], a[j] - a[i])
+    o2 = _cross_rows(d[i], b[j] - a[i])
+    o3 = _cross_rows(d[j], a[i] - a[j])
+    o4 = _cross_rows(d[j], b[i] - a[j])
+    collinear = ((np.abs(o1) <= tol) & (np.abs(o2) <= tol) & (np.abs(o3) <= tol)
+                 & (np.abs(o4) <= tol))
+    return o1, o2, np.flatnonzero((o1 * o2 <= tol) & (o3 * o4 <= tol) & ~collinear)
+
+
+def _sweep_crossing(a: np.ndarray, b: np.ndarray, closed: bool, eps: float,
+                    max_pairs: int) -> tuple[np.ndarray | None, bool]:
     n = len(a)
-    if n < 4:
-        return None, True
     d = b - a
-    lo, hi = np.minimum(a, b) - eps, np.maximum(a, b) + eps
-    if n <= _ALL_PAIRS_MAX and n * (n - 1) // 2 <= max_pairs:
-        pairs = _all_pairs(lo, hi)  # few segments: the same candidates in one step
-    else:
-        pairs = _candidate_pairs(lo, hi, max_pairs)
+    pairs = _candidate_pairs(np.minimum(a, b) - eps, np.maximum(a, b) + eps, max_pairs)
     if pairs is None:
         return None, False
-    tol = eps * eps
     best: tuple[int, int, float] | None = None
     for i, j in pairs:
         near = j - i >= 2
         if closed:
             near &= ~((i == 0) & (j == n - 1))  # neighbours through the closing point
         i, j = i[near], j[near]
-        o1 = _cross_rows(d[i], a[j] - a[i])
-        o2 = _cross_rows(d[i], b[j] - a[i])
-        o3 = _cross_rows(d[j], a[i] - a[j])
-        o4 = _cross_rows(d[j], b[i] - a[j])
-        collinear = ((np.abs(o1) <= tol) & (np.abs(o2) <= tol) & (np.abs(o3) <= tol)
-                     & (np.abs(o4) <= tol))
-        # crossing or touching (a loop may not touch itself either); collinear runs left out
-        hit = np.flatnonzero((o1 * o2 <= tol) & (o3 * o4 <= tol) & ~collinear)
+        o1, o2, hit = _hits(a, b, d, i, j, eps * eps)
         if not len(hit):
             continue
         k = hit[np.lexsort((j[hit], i[hit]))[0]]  # the first pair in segment order
@@ -546,3 +560,39 @@ def polyline_crossing(poly: np.ndarray, closed: bool, eps: float,
     if best is None:
         return None, True
     return a[best[1]] + best[2] * d[best[1]], True
+
+
+def _pairs(n: int, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs i < j of n segments that are not neighbours (nor, closed, the first and
+    the last), in segment pair order."""
+    if (n, closed) not in _TRIU:
+        i, j = np.triu_indices(n, 1)
+        near = (j - i >= 2) & ~((i == 0) & (j == n - 1) & closed)  # closed: through the end
+        _TRIU[n, closed] = (i[near], j[near])
+    return _TRIU[n, closed]
+
+
+def _first_hits(segs_a: list[np.ndarray], segs_b: list[np.ndarray], eps: list[float],
+                closed: list[bool]) -> list[np.ndarray | None]:
+    """The first crossing (in segment pair order) of each group of segments, or None,
+    from all pairs at once: the candidates of the sweep (boxes grown by eps overlapping
+    in x and y, closed intervals) and its arithmetic, element by element."""
+    sizes = [len(x) for x in segs_a]
+    a, b = np.concatenate(segs_a), np.concatenate(segs_b)
+    e = np.repeat(np.array(eps, dtype=np.float64), sizes)[:, None]
+    d, lo, hi = b - a, np.minimum(a, b) - e, np.maximum(a, b) + e
+    base = [0, *np.cumsum(sizes)[:-1].tolist()]
+    local = [_pairs(n, shut) for n, shut in zip(sizes, closed, strict=True)]
+    i = np.concatenate([p[0] + base[g] for g, p in enumerate(local)])
+    j = np.concatenate([p[1] + base[g] for g, p in enumerate(local)])
+    grp = np.repeat(np.arange(len(sizes)), [len(p[0]) for p in local])
+    x0, x1, y0, y1 = (np.ascontiguousarray(c) for c in (lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]))
+    keep = (x0[j] <= x1[i]) & (x0[i] <= x1[j]) & (y0[j] <= y1[i]) & (y0[i] <= y1[j])
+    i, j, grp = i[keep], j[keep], grp[keep]
+    o1, o2, hit = _hits(a, b, d, i, j, e[i, 0] * e[i, 0])
+    hit, found = hit[np.lexsort((j[hit], i[hit]))], [None] * len(sizes)  # segment order
+    groups, first = np.unique(grp[hit], return_index=True)
+    for g, k in zip(groups.tolist(), hit[first].tolist(), strict=True):
+        den = float(o1[k] - o2[k])
+        found[g] = a[j[k]] + (float(o1[k]) / den if den else 0.0) * d[j[k]]
+    return found  # type: ignore[return-value]

@@ -128,7 +128,7 @@ def _check_parm_list(cs: str, n: int, parm: np.ndarray, vals: list[float],
         return [(Code.BAD_NUMBER, "parm values must be finite numbers")], False
     out: list[Problem] = []
     parm_ok = False
-    d = [b - a for a, b in zip(vals, vals[1:])]
+    d = [b - a for a, b in zip(vals, vals[1:], strict=False)]
     down = [k for k, x in enumerate(d) if x < 0]
     if down:
         k = down[0]

@@ -41,6 +41,9 @@ from .model import (
 from .tolerance import DEFAULT, Tolerance
 
 _SAMPLES = DEFAULT_LIMITS.loop_check_samples  # the default (the name stays for imports)
+# a piece's range check: loop, points, bounds (x0, x1, y0, y1), curv2, parameters, surf
+_RangeJob = tuple[Loop, np.ndarray, tuple[float, float, float, float], int, np.ndarray,
+                  Surface]
 
 
 class _Auditor:
@@ -56,6 +59,7 @@ class _Auditor:
         # as its index in _crossings (checked together in _flush)
         self._queue: list | None = None
         self._crossings: list[tuple[np.ndarray, bool, float, Loop]] = []
+        self._ranges: list[_RangeJob] = []
 
     def emit(self, code: Code, message: str, loc: Location,
              severity: Severity = Severity.ERROR) -> None:
@@ -214,8 +218,8 @@ class _Auditor:
     def all_loops(self, surfaces: list[Surface], curves2d: list[Curve2D],
                   good2d: set[int]) -> None:
         """The loop checks of every surface, diagnostics in the order of the checks; the
-        self-intersection checks of all loops are made together
-        (:func:`wfbridge.geometry.polyline_crossings`)."""
+        pieces' range checks and the loops' self-intersection checks are made together
+        (:func:`wfbridge.geometry.polyline_crossings`) when the queue is flushed."""
         self._queue = []
         try:
             for surf in surfaces:
@@ -223,20 +227,25 @@ class _Auditor:
             self._flush()
         finally:
             self._queue = None
-            self._crossings = []
+            self._crossings, self._ranges = [], []
 
     def _flush(self) -> None:
-        """Emit the queued diagnostics in order, crossing checks included."""
+        """Emit the queued diagnostics in order, with the results of the queued checks."""
         queue, self._queue = self._queue or [], None
         jobs, self._crossings = self._crossings, []
+        ranges, self._ranges = self._ranges, []
         found = polyline_crossings([j[0] for j in jobs], [j[1] for j in jobs],
                                    [j[2] for j in jobs], self.limits.max_loop_pairs)
+        outside = _first_outside([r[1] for r in ranges], [r[2] for r in ranges])
         try:
             for item in queue:
-                if isinstance(item, int):
-                    self._crossing_result(jobs[item][3], *found[item])
-                else:
+                if len(item) == 4:
                     self.emit(*item)
+                elif item[0] == "cross":
+                    self._crossing_result(jobs[item[1]][3], *found[item[1]])
+                elif outside[item[1]] >= 0:
+                    loop, pts, _, curve, us, surf = ranges[item[1]]
+                    self._outside_result(loop, pts, curve, us, surf, outside[item[1]])
         finally:
             self._queue = []
 
@@ -245,7 +254,7 @@ class _Auditor:
             hit, complete = polyline_crossing(poly, closed, eps, self.limits.max_loop_pairs)
             self._crossing_result(loop, hit, complete)
             return
-        self._queue.append(len(self._crossings))
+        self._queue.append(("cross", len(self._crossings)))
         self._crossings.append((poly, closed, eps, loop))
 
     def _crossing_result(self, loop: Loop, hit: np.ndarray | None, complete: bool) -> None:
@@ -259,14 +268,34 @@ class _Auditor:
                       f"{_pt(hit)} (sampled at {_SAMPLES} points a piece)",
                       loop.location, Severity.WARNING)
 
+    def _outside(self, job: _RangeJob) -> None:
+        """LOOP_OUTSIDE_RANGE of a piece: job = (loop, pts, bounds, curve, us, surface)."""
+        if self._queue is None:
+            k = _first_outside([job[1]], [job[2]])[0]
+            if k >= 0:
+                self._outside_result(job[0], job[1], job[3], job[4], job[5], k)
+            return
+        self._queue.append(("range", len(self._ranges)))
+        self._ranges.append(job)
+
+    def _outside_result(self, loop: Loop, pts, curve: int, us, surf: Surface, k: int) -> None:
+        s0, s1, t0, t1 = surf.range
+        self.emit(Code.LOOP_OUTSIDE_RANGE, f"{loop.kind}: curv2 {curve + 1} at "
+                  f"{us[k]:g} is at {_pt(pts[k])}, outside the surface range "
+                  f"{s0:g}..{s1:g} x {t0:g}..{t1:g}", loop.location)
+
     def loops(self, surf: Surface, curves2d: list[Curve2D], good2d: set[int]) -> None:
         s0, s1, t0, t1 = surf.range
-        size = float(np.hypot(s1 - s0, t1 - t0)) or 1.0
+        hyp = float(np.hypot(s1 - s0, t1 - t0))
+        size = hyp or 1.0
         eps = self.tol.closure * size
+        # a piece's points may leave the range by closure * max(size, 1)
+        grow = self.tol.closure * max(hyp, 1.0)
+        bounds = (min(s0, s1) - grow, max(s0, s1) + grow, min(t0, t1) - grow,
+                  max(t0, t1) + grow)
         for loop in surf.loops:
-            ends = []
-            for piece in loop.pieces:
-                ends.append(self.piece(loop, piece, curves2d, good2d, surf))
+            ends = [self.piece(loop, piece, curves2d, good2d, surf, bounds)
+                    for piece in loop.pieces]
             if any(e is None for e in ends) or not ends:
                 continue
             joined = True
@@ -289,7 +318,8 @@ class _Auditor:
                 poly = np.vstack([e[:-1] for e in ends] + [ends[-1][-1:]])
                 self._crossing(loop, poly, closed, eps)
 
-    def piece(self, loop: Loop, piece, curves2d, good2d, surf: Surface):
+    def piece(self, loop: Loop, piece, curves2d, good2d, surf: Surface,
+              bounds: tuple[float, float, float, float]):
         if not 0 <= piece.curve < len(curves2d):
             self.emit(Code.ELEMENT_REF_OUT_OF_RANGE, f"{loop.kind}: curv2 {piece.curve + 1} "
                       f"does not exist ({len(curves2d)} in the document)", loop.location)
@@ -316,17 +346,7 @@ class _Auditor:
                 return None
         us = np.linspace(piece.u0, piece.u1, self.limits.loop_check_samples)
         pts = geom.evaluate(us)
-        s0, s1, t0, t1 = surf.range
-        slo, shi = min(s0, s1), max(s0, s1)
-        tlo, thi = min(t0, t1), max(t0, t1)
-        eps = self.tol.closure * max(float(np.hypot(s1 - s0, t1 - t0)), 1.0)
-        out = ((pts[:, 0] < slo - eps) | (pts[:, 0] > shi + eps)
-               | (pts[:, 1] < tlo - eps) | (pts[:, 1] > thi + eps))
-        if out.any():
-            k = int(np.argmax(out))
-            self.emit(Code.LOOP_OUTSIDE_RANGE, f"{loop.kind}: curv2 {piece.curve + 1} at "
-                      f"{us[k]:g} is at {_pt(pts[k])}, outside the surface range "
-                      f"{s0:g}..{s1:g} x {t0:g}..{t1:g}", loop.location)
+        self._outside((loop, pts, bounds, piece.curve, us, surf))
         return pts
 
     # -- con ------------------------------------------------------------------------
@@ -432,6 +452,27 @@ class _Auditor:
             k = int(np.nonzero(sizes > 0)[0][mixed[0]])
             self.emit(Code.MIXED_FACE_FORMS, f"{name} {k + 1} mixes reference forms",
                       Location(path, int(data.line[k]), 1))
+
+
+def _first_outside(pts: list[np.ndarray], bounds: list[tuple[float, float, float, float]]
+                   ) -> list[int]:
+    """For each (m, 2) point array, the first point outside its bounds (x0, x1, y0, y1),
+    or -1; arrays of one size are compared together."""
+    out = [-1] * len(pts)
+    sizes: dict[int, list[int]] = {}
+    for k, p in enumerate(pts):
+        sizes.setdefault(len(p), []).append(k)
+    for m, group in sizes.items():
+        if not m:
+            continue
+        p = np.stack([pts[k] for k in group])
+        b = np.array([bounds[k] for k in group], dtype=np.float64)
+        x, y = p[:, :, 0], p[:, :, 1]
+        bad = ((x < b[:, 0:1]) | (x > b[:, 1:2]) | (y < b[:, 2:3]) | (y > b[:, 3:4]))
+        first = np.where(bad.any(axis=1), np.argmax(bad, axis=1), -1)
+        for k, f in zip(group, first.tolist(), strict=True):
+            out[k] = f
+    return out
 
 
 def _why(exc: WfbridgeError) -> str:

@@ -480,8 +480,8 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray, max_pairs: int):
     return chunks()
 
 
-_ALL_PAIRS_MAX = 128  # segments up to which every pair is tested at once (8,128 pairs)
-_TRIU: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray]] = {}
+_ALL_PAIRS_MAX = 128  # segments up to which all pairs are tested at once
+_TRIU: dict[tuple[int, bool], np.ndarray] = {}  # (n, closed) -> the pairs to test
 
 
 def _segments(poly: np.ndarray, closed: bool, eps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -491,7 +491,7 @@ def _segments(poly: np.ndarray, closed: bool, eps: float) -> tuple[np.ndarray, n
     poly = poly[keep]
     if closed and len(poly) > 1 and np.linalg.norm(poly[-1] - poly[0]) <= eps:
         poly = poly[:-1]
-    b = np.roll(poly, -1, axis=0) if closed else poly[1:]
+    b = np.concatenate((poly[1:], poly[:1])) if closed else poly[1:]  # np.roll(poly, -1)
     return poly[:len(b)], b
 
 
@@ -499,21 +499,19 @@ def polyline_crossing(poly: np.ndarray, closed: bool, eps: float,
                       max_pairs: int) -> tuple[np.ndarray | None, bool]:
     """(a point where two non-adjacent segments of a polyline cross or touch, or None;
     False when the loop has too many candidate pairs to be checked). A sweep over the
-    segments' boxes finds the candidates (every pair at once for a few segments);
-    memory stays linear in the segments."""
+    segments' boxes finds the candidates; memory stays linear in the segments."""
     return polyline_crossings([poly], [closed], [eps], max_pairs)[0]
 
 
 def polyline_crossings(polys: list[np.ndarray], closed: list[bool], eps: list[float],
                        max_pairs: int) -> list[tuple[np.ndarray | None, bool]]:
-    """:func:`polyline_crossing` of many polylines: those of up to ``_ALL_PAIRS_MAX``
-    segments are tested together (one vectorised pass over all their segment pairs),
-    longer ones one by one with the sweep."""
+    """:func:`polyline_crossing` of many polylines, the same results: those of up to 128
+    segments are tested together (all pairs at once), longer ones with the sweep."""
     out: list[tuple[np.ndarray | None, bool]] = [(None, True)] * len(polys)
     small: list[tuple[int, np.ndarray, np.ndarray]] = []
     for k, (poly, shut, e) in enumerate(zip(polys, closed, eps, strict=True)):
         a, b = _segments(poly, shut, e)
-        if len(a) >= 4 and len(a) <= _ALL_PAIRS_MAX and len(a) ** 2 // 2 <= max_pairs:
+        if 4 <= len(a) <= _ALL_PAIRS_MAX and len(a) ** 2 // 2 <= max_pairs:
             small.append((k, a, b))
         elif len(a) >= 4:
             out[k] = _sweep_crossing(a, b, shut, e, max_pairs)
@@ -526,8 +524,7 @@ def polyline_crossings(polys: list[np.ndarray], closed: list[bool], eps: list[fl
 
 
 def _hits(a, b, d, i, j, tol):
-    """Orientations of the pairs (i, j) and which of them cross or touch (collinear runs
-    left out: a loop may not touch itself either)."""
+    """Orientations of the pairs (i, j), and which cross or touch (not collinear runs)."""
     o1 = _cross_rows(d[i], a[j] - a[i])
     o2 = _cross_rows(d[i], b[j] - a[i])
     o3 = _cross_rows(d[j], a[i] - a[j])
@@ -539,8 +536,7 @@ def _hits(a, b, d, i, j, tol):
 
 def _sweep_crossing(a: np.ndarray, b: np.ndarray, closed: bool, eps: float,
                     max_pairs: int) -> tuple[np.ndarray | None, bool]:
-    n = len(a)
-    d = b - a
+    n, d = len(a), b - a
     pairs = _candidate_pairs(np.minimum(a, b) - eps, np.maximum(a, b) + eps, max_pairs)
     if pairs is None:
         return None, False
@@ -562,37 +558,43 @@ def _sweep_crossing(a: np.ndarray, b: np.ndarray, closed: bool, eps: float,
     return a[best[1]] + best[2] * d[best[1]], True
 
 
-def _pairs(n: int, closed: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The pairs i < j of n segments that are not neighbours (nor, closed, the first and
-    the last), in segment pair order."""
+def _pair_mask(n: int, closed: bool) -> np.ndarray:
+    """(n, n): the pairs i < j of segments that are not neighbours (closed: end to end)."""
     if (n, closed) not in _TRIU:
-        i, j = np.triu_indices(n, 1)
-        near = (j - i >= 2) & ~((i == 0) & (j == n - 1) & closed)  # closed: through the end
-        _TRIU[n, closed] = (i[near], j[near])
+        i, j = np.indices((n, n))
+        _TRIU[n, closed] = (j - i >= 2) & ~((i == 0) & (j == n - 1) & closed)
     return _TRIU[n, closed]
 
 
 def _first_hits(segs_a: list[np.ndarray], segs_b: list[np.ndarray], eps: list[float],
                 closed: list[bool]) -> list[np.ndarray | None]:
-    """The first crossing (in segment pair order) of each group of segments, or None,
-    from all pairs at once: the candidates of the sweep (boxes grown by eps overlapping
-    in x and y, closed intervals) and its arithmetic, element by element."""
-    sizes = [len(x) for x in segs_a]
-    a, b = np.concatenate(segs_a), np.concatenate(segs_b)
-    e = np.repeat(np.array(eps, dtype=np.float64), sizes)[:, None]
-    d, lo, hi = b - a, np.minimum(a, b) - e, np.maximum(a, b) + e
-    base = [0, *np.cumsum(sizes)[:-1].tolist()]
-    local = [_pairs(n, shut) for n, shut in zip(sizes, closed, strict=True)]
-    i = np.concatenate([p[0] + base[g] for g, p in enumerate(local)])
-    j = np.concatenate([p[1] + base[g] for g, p in enumerate(local)])
-    grp = np.repeat(np.arange(len(sizes)), [len(p[0]) for p in local])
-    x0, x1, y0, y1 = (np.ascontiguousarray(c) for c in (lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]))
-    keep = (x0[j] <= x1[i]) & (x0[i] <= x1[j]) & (y0[j] <= y1[i]) & (y0[i] <= y1[j])
-    i, j, grp = i[keep], j[keep], grp[keep]
-    o1, o2, hit = _hits(a, b, d, i, j, e[i, 0] * e[i, 0])
-    hit, found = hit[np.lexsort((j[hit], i[hit]))], [None] * len(sizes)  # segment order
-    groups, first = np.unique(grp[hit], return_index=True)
-    for g, k in zip(groups.tolist(), hit[first].tolist(), strict=True):
+    """The first crossing (in segment pair order) of each group of segments, or None: all
+    pairs at once, the sweep's candidates (boxes grown by eps meet) and arithmetic."""
+    found: list[np.ndarray | None] = [None] * len(segs_a)
+    buckets: dict[tuple[int, bool], list[int]] = {}
+    for g, (a, shut) in enumerate(zip(segs_a, closed, strict=True)):
+        buckets.setdefault((len(a), shut), []).append(g)
+    for (n, shut), same in buckets.items():
+        step = max(1, _PAIR_CHUNK // (n * n))  # (groups, n, n) arrays of at most ~2^18
+        for k in range(0, len(same), step):
+            _bucket_hits(segs_a, segs_b, eps, same[k:k + step], n, shut, found)
+    return found
+
+
+def _bucket_hits(segs_a, segs_b, eps, groups: list[int], n: int, shut: bool,
+                 found: list[np.ndarray | None]) -> None:
+    """:func:`_first_hits` of groups of n segments each (all closed or all open)."""
+    a = np.stack([segs_a[g] for g in groups])  # (G, n, 2)
+    b, e = np.stack([segs_b[g] for g in groups]), np.array([eps[g] for g in groups])[:, None]
+    lo_x, hi_x = np.minimum(a[..., 0], b[..., 0]) - e, np.maximum(a[..., 0], b[..., 0]) + e
+    lo_y, hi_y = np.minimum(a[..., 1], b[..., 1]) - e, np.maximum(a[..., 1], b[..., 1]) + e
+    keep = ((lo_x[:, None, :] <= hi_x[:, :, None]) & (lo_x[:, :, None] <= hi_x[:, None, :])
+            & (lo_y[:, None, :] <= hi_y[:, :, None]) & (lo_y[:, :, None] <= hi_y[:, None, :])
+            & _pair_mask(n, shut))
+    g, i, j = np.nonzero(keep)  # in (group, i, j) order: segment pair order
+    a, b, i, j = a.reshape(-1, 2), b.reshape(-1, 2), g * n + i, g * n + j
+    o1, o2, hit = _hits(a, b, b - a, i, j, e[g, 0] * e[g, 0])
+    first_of, first = np.unique(g[hit], return_index=True)
+    for q, k in zip(first_of.tolist(), hit[first].tolist(), strict=True):
         den = float(o1[k] - o2[k])
-        found[g] = a[j[k]] + (float(o1[k]) / den if den else 0.0) * d[j[k]]
-    return found  # type: ignore[return-value]
+        found[groups[q]] = a[j[k]] + (float(o1[k]) / den if den else 0.0) * (b - a)[j[k]]

@@ -7,6 +7,8 @@ found) and the element's location when the caller knows it.
 
 from __future__ import annotations
 
+from math import isfinite
+
 import numpy as np
 
 from ..diagnostics import NOWHERE, Code, FreeformError, Location, make_error
@@ -86,7 +88,7 @@ def range_values(rng, size: int, loc: Location = NOWHERE) -> tuple[float, ...]:
         raise _error(Code.BAD_NUMBER, f"range {rng!r} is not numeric", loc) from None
     if len(vals) != size:
         raise _error(Code.ARG_COUNT, f"range needs {size} values, got {len(vals)}", loc)
-    if not all(np.isfinite(vals)):
+    if not all(map(isfinite, vals)):
         raise _error(Code.BAD_NUMBER, f"range {rng!r} is not finite", loc)
     return vals
 

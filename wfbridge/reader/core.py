@@ -16,7 +16,7 @@ import numpy as np
 from ..audit import audit
 from ..diagnostics import Code, Location, Severity
 from ..keywords import scanner_stop_keywords
-from ..lexer import Statement, lex
+from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
 from .base import _Fail, _Source
 from .scan import (
@@ -80,9 +80,29 @@ class Reader(StatementsMixin):
                 self._fast_replay(scanner, text, events)
                 if pos >= n:
                     break
-            end, lines = scanner.extent(view, pos)
-            self._general_text(text[pos:end], line)
-            pos, line = end, line + lines
+            start = pos
+            pos, line = self._plain_lines(text, pos, line)
+            if pos == start:
+                end, lines = scanner.extent(view, pos)
+                self._general_text(text[pos:end], line)
+                pos, line = end, line + lines
+
+    def _plain_lines(self, text: str, pos: int, line: int) -> tuple[int, int]:
+        """Read the statement at ``pos`` and, while a free-form body is open, the ones
+        after it, as long as each is one plain line (:func:`~wfbridge.lexer.plain_statement`:
+        no comment, continuation or white space but spaces); returns where it stopped."""
+        n = len(text)
+        first = True
+        while pos < n and (first or self._open is not None):
+            end = text.find("\n", pos)
+            end = n if end < 0 else end
+            raw = text[pos:end]
+            st = plain_statement(raw[:-1] if raw.endswith("\r") else raw, line)
+            if st is None:
+                break
+            self._general(st)
+            pos, line, first = min(end + 1, n), line + 1, False
+        return pos, line
 
     def _general(self, st: Statement) -> None:
         """Read one statement with the general per-statement code."""

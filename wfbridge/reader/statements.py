@@ -35,6 +35,7 @@ from ..model import (
     Connection,
     Curve,
     Curve2D,
+    FreeformAttrs,
     FreeformElement,
     Loop,
     Parm,
@@ -50,6 +51,10 @@ from ..model import (
 from .attributes import attribute_values
 from .base import _Fail
 from .calls import CallsMixin
+
+_FREEFORM_ATTRIBUTES = frozenset({"cstype", "deg", "bmat", "step"})
+# (keyword, values, their types, attributes before) -> attributes after
+_ATTRS_AFTER: dict[tuple, FreeformAttrs] = {}
 
 _ELEMENT_CLASSES: dict[str, type[FreeformElement]] = {
     "curv": Curve, "curv2": Curve2D, "surf": Surface,
@@ -164,7 +169,20 @@ class StatementsMixin(CallsMixin):
     def _attribute(self, st: Statement) -> None:
         values = attribute_values(self, st)
         attr = Attribute(st.keyword, values, self._loc(st))
-        self._state, self._attrs = apply_attribute(attr, self._state, self._attrs)
+        if st.keyword in _FREEFORM_ATTRIBUTES:
+            # cstype/deg/bmat/step change the free-form attributes only, and files repeat
+            # the same few: each new value is made once (the types are part of the key:
+            # step 1 and step 1.0 are equal but are written back differently)
+            key = (st.keyword, values, tuple(map(type, values)), self._attrs)
+            attrs = _ATTRS_AFTER.get(key)
+            if attrs is None:
+                self._state, attrs = apply_attribute(attr, self._state, self._attrs)
+                if len(_ATTRS_AFTER) > 4096:
+                    _ATTRS_AFTER.clear()
+                _ATTRS_AFTER[key] = attrs
+            self._attrs = attrs
+        else:
+            self._state, self._attrs = apply_attribute(attr, self._state, self._attrs)
         self._state_id = -1
         self._append(attr)
         if st.keyword == "res":

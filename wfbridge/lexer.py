@@ -117,8 +117,13 @@ def plain_statement(raw: str, lineno: int) -> Statement | None:
     return Statement(words[0], words[1:], lineno, None, raw=raw)
 
 
-def lex(text: str) -> Iterator[Statement]:
-    """Yield the statements of ``text`` in order (blank lines yield nothing)."""
+def lex(text: str, plain: bool = True) -> Iterator[Statement]:
+    """Yield the statements of ``text`` in order (blank lines yield nothing).
+
+    Args:
+        plain: make the statements of plain lines (:func:`plain_statement`) by one split,
+            their tokens when asked for (False: every line token by token, as before).
+    """
     lines = text.split("\n")
     if lines and lines[-1] == "":
         lines.pop()
@@ -131,10 +136,11 @@ def lex(text: str) -> Iterator[Statement]:
         if raw.endswith("\r"):
             raw = raw[:-1]
         if not tokens:
-            st = plain_statement(raw, lineno)
-            if st is not None:
-                yield st
-                continue
+            if plain:
+                st = plain_statement(raw, lineno)
+                if st is not None:
+                    yield st
+                    continue
             first = lineno
         line_comment = _split(raw, lineno, tokens)
         if line_comment is not None:

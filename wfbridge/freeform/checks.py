@@ -90,6 +90,12 @@ def _check_parm(cs: str, n: int, parm: np.ndarray | None,
         return [(Code.MISSING_PARM, "no parm values")], False
     if parm.dtype == np.float64 and parm.ndim == 1:
         return _check_parm_list(cs, n, parm, parm.tolist(), tol)
+    return _check_parm_array(cs, n, parm, tol)
+
+
+def _check_parm_array(cs: str, n: int, parm: np.ndarray,
+                      tol: Tolerance) -> tuple[list[Problem], bool]:
+    """:func:`_check_parm` of a non-empty parm of any dtype, with numpy."""
     if parm.dtype == object or not np.all(np.isfinite(parm)):
         return [(Code.BAD_NUMBER, "parm values must be finite numbers")], False
     out: list[Problem] = []

@@ -23,6 +23,7 @@ from ..limits import DEFAULT_LIMITS, Limits
 from ..model import DEFAULT_STATE, Document, FreeformAttrs, FreeformElement
 from ..tolerance import DEFAULT, Tolerance
 from .numbers import _INT, _NUMBER, INF, NUMBER_PATTERN, parse_int, show
+from .scan import enabled
 
 # space-separated runs the fast cases below read in one step (anything else, and any
 # run with a value that needs a diagnostic, goes token by token through the checks)
@@ -59,6 +60,10 @@ class ReaderBase:
         self.max_call_depth = limits.max_call_depth if max_call_depth is None \
             else max_call_depth
         self.run_audit = audit
+        # the fast cases of the per-statement code (plain lines, runs of plain numbers and
+        # references, attribute values made once) are part of the fast path
+        # (WFBRIDGE_FASTPATH=0 turns them off with the scanner)
+        self._quick = enabled()
         self.report = Report()
         self.doc = Document()
         # vertex buffers
@@ -145,7 +150,7 @@ class ReaderBase:
     def _floats(self, st: Statement, start: int) -> list[float]:
         """The arguments from ``start`` on as floats (each checked as :meth:`_float`)."""
         args = st.args[start:]
-        if args and _NUMBERS.match(" ".join(args)):
+        if self._quick and args and _NUMBERS.match(" ".join(args)):
             vals = list(map(float, args))
             if INF not in vals and -INF not in vals:
                 return vals
@@ -209,7 +214,7 @@ class ReaderBase:
         args = st.args
         m = len(args) - start
         out = np.full((m, 3), -1, dtype=np.int64)
-        simple = self._indices(args, start, self._count["v"])
+        simple = self._indices(args, start, self._count["v"]) if self._quick else None
         if simple is not None:  # plain positive v references, all in range
             out[:, 0] = simple
             return out, False, False
@@ -251,7 +256,7 @@ class ReaderBase:
         return idx if max(idx) < count else None
 
     def _vp_refs(self, st: Statement, start: int) -> np.ndarray:
-        simple = self._indices(st.args, start, self._count["vp"])
+        simple = self._indices(st.args, start, self._count["vp"]) if self._quick else None
         if simple is not None:
             return np.array(simple, dtype=np.int64)
         return np.array([self._resolve(st, i, st.args[i], self._count["vp"], "vp")

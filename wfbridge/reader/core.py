@@ -65,7 +65,7 @@ class Reader(StatementsMixin):
     def _process(self, text: str) -> None:
         scanner = self._fast_scanner()
         if scanner is None:
-            for st in lex(text):
+            for st in lex(text, self._quick):
                 self._general(st)
             return
         # the fast path (wfbridge.reader.scan) reads runs of v/vt/vn/vp/f/l/p straight
@@ -131,7 +131,7 @@ class Reader(StatementsMixin):
     def _general_text(self, text: str, first_line: int) -> None:
         """Read a region (whole statements) that starts on physical line ``first_line``."""
         shift = first_line - 1
-        for st in lex(text):
+        for st in lex(text, self._quick):
             if shift:
                 st.line += shift
                 for tok in st.toks or ():  # plain lines make their tokens when asked

@@ -169,7 +169,7 @@ class StatementsMixin(CallsMixin):
     def _attribute(self, st: Statement) -> None:
         values = attribute_values(self, st)
         attr = Attribute(st.keyword, values, self._loc(st))
-        if st.keyword in _FREEFORM_ATTRIBUTES:
+        if self._quick and st.keyword in _FREEFORM_ATTRIBUTES:
             # cstype/deg/bmat/step change the free-form attributes only, and files repeat
             # the same few: each new value is made once (the types are part of the key:
             # step 1 and step 1.0 are equal but are written back differently)

@@ -1,0 +1,352 @@
+"""The fast path of free-form reading and auditing agrees exactly with the general one.
+
+Reading: the fast cases of the per-statement code (plain lines made by one split with
+their tokens and columns made when a diagnostic asks for them, runs of plain numbers
+and plain positive references checked in one step, free-form attribute values made
+once, plain lines read one by one inside a body) are part of the fast path:
+``WFBRIDGE_FASTPATH=0`` turns them off. ``compare_text`` (tests/core/test_fastpath.py)
+reads each text in every mode (general, pure-Python scanner, native scanner, native
+split over two threads), strict and lenient, and checks the same document, items with
+locations, arrays, written text and diagnostics (code, severity, message, path, line,
+column) or the same exception.
+
+Audit: the loop checks of all surfaces are queued and their range and
+self-intersection checks made together; they are compared with the checks made
+surface by surface, one piece and one loop at a time. The parm rule on plain floats is
+compared with its numpy form, the batched crossing check with the sweep and with an
+independent brute force.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import wfbridge
+from tests.core.test_fastpath import compare_text
+from tests.helpers import corpus_files
+from wfbridge import geometry
+from wfbridge.audit import _Auditor
+from wfbridge.diagnostics import Report, WfbridgeError
+from wfbridge.freeform import checks
+from wfbridge.tolerance import DEFAULT
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+import bench_brep  # noqa: E402  (the benchmark's generator of trimmed surfaces)
+
+# --------------------------------------------------------------------------- statements
+
+VP = "".join(f"vp {x} {y}\n" for x, y in ((0.1, 0.1), (0.9, 0.1), (0.9, 0.9), (0.1, 0.9))) \
+    + "vp 0.5\nvp 0.25 0.5 1.0\n"
+V = "".join(f"v {i % 4 * 0.5} {i // 4 * 0.5} 0.25\n" for i in range(16))
+VT = "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+VN = "vn 0 0 1\n"
+BEZIER_LOOP = ("cstype bezier\ndeg 1\ncurv2 1 2 3 4 1\nparm u 0 1 2 3 4\nend\n")
+SURF = ("cstype bspline\ndeg 3 3\nsurf 0 1 0 1 {refs}\n"
+        "parm u 0 0 0 0 1 1 1 1\nparm v 0 0 0 0 1 1 1 1\n{body}end\n")
+REFS = {
+    "v": " ".join(str(i) for i in range(1, 17)),
+    "v/vt": " ".join(f"{i}/{i % 4 + 1}" for i in range(1, 17)),
+    "v/vt/vn": " ".join(f"{i}/{i % 4 + 1}/1" for i in range(1, 17)),
+    "v//vn": " ".join(f"{i}//1" for i in range(1, 17)),
+    "negative": " ".join(str(-i) for i in range(16, 0, -1)),
+}
+BODIES = [
+    "trim 0 4 1\n",
+    "trim 0 2 1 2 4 1\n",
+    "hole 0 4 -1\n",
+    "scrv 0 1 1\n",
+    "trim 0 4 1\nhole 0 4 1\nscrv 0 1 1\nsp 6\n",
+    "sp 6\n",
+]
+EXTRA = [  # other free-form statements, good ones and the kinds of malformed ones
+    "ctech cparm 2\nstech cparma 1 1\n",
+    "cstype rat bspline\ndeg 2\ncurv 0 1 1 2 3\nparm u 0 0 0 1 1 1\nend\n",
+    "cstype cardinal\ndeg 3\ncurv2 1 2 3 4\nparm u 0 1\nend\n",
+    "cstype taylor\ndeg 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bmatrix\ndeg 1\nstep 1\nbmat u 1 -1 0 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bmatrix\ndeg 1\nstep 1.0\nbmat u 1 -1 0 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "con 1 0 1 1 1 0 1 1\n",
+    "cstype rat bezier\ndeg 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 2\ncurv2 1 2 3 4 1\nparm u 0 1 2\nend\n",  # count mismatch
+    "parm u 0 1\n",  # outside a body
+    "end\n",  # without an element
+    "cstype bezier\ndeg 1\ncurv2 1 2 3 4 1\nparm u 0 1 2 3 4\n",  # no end at the end
+    "cstype bezier\ndeg 1\ncurv2 1 2 3\ncurv2 1 2\nparm u 0 1\nend\n",  # nested element
+    "cstype bezier\ndeg 1\ncurv2 1 2\ng inside\nparm u 0 1\nend\n",  # inside a body
+    "cstype bezier\ndeg 1\ncurv2 1 2\nparm w 0 1\nend\n",  # bad direction
+    "cstype bezier\ndeg 1\ncurv2 1 2\nparm u 1 0\nend\n",  # decreasing
+    "cstype bspline\ndeg 1\ncurv2 1 2 3\nparm u 0 0 0 1 1\nend\n",  # multiplicity
+    "cstype bspline\ndeg 2 x\n", "cstype bspline\ndeg 0\n", "cstype ratt bezier\n",
+    "cstype bspline\ndeg 30\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 2\nparm u 0 1\ntrim 0 1 1\nend\n",  # trim in a curv2
+    "cstype bezier\ndeg 1\ncurv2 1 2\nparm u 0 1\nend\ncon 1 0 1 1 2 0 1 1\n",
+]
+# defects, each applied to one line (the first line that has the token)
+DEFECTS = [
+    ("1", "x"), ("1", "0"), ("1", "99"), ("1", "-99"), ("1", "1e400"), ("1", "+1"),
+    ("1", "01"), ("1", "1.0"), ("0", "nan"), ("0", "1_0"), ("0", "١"), (" ", "  "),
+    (" ", "\t"), (" ", " \\\n "), ("\n", " # note\n"), ("\n", "\r\n"), ("\n", " \n"),
+    ("parm", " parm"), ("end", "end 1"), ("trim", "trim 0"), ("surf", "surf 0 1 0"),
+    ("curv2", "curv2 1"), ("deg", "deg"), ("u", "v"), ("2", "2/1"), ("4", "4//1"),
+]
+
+
+def _document(refs: str, body: str) -> str:
+    return VP + V + VT + VN + BEZIER_LOOP + SURF.format(refs=REFS[refs], body=body)
+
+
+@pytest.mark.parametrize("refs", sorted(REFS))
+@pytest.mark.parametrize("body", range(len(BODIES)))
+def test_every_element_and_body_statement_reads_the_same(refs, body):
+    compare_text(_document(refs, BODIES[body]))
+
+
+@pytest.mark.parametrize("extra", range(len(EXTRA)))
+def test_other_free_form_statements_and_their_errors_read_the_same(extra):
+    compare_text(VP + V + EXTRA[extra])
+
+
+@pytest.mark.parametrize("defect", range(len(DEFECTS)))
+@pytest.mark.parametrize("line", [20, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40])
+def test_malformed_free_form_lines_give_the_same_diagnostics(defect, line):
+    lines = _document("v", BODIES[4]).split("\n")
+    old, new = DEFECTS[defect]
+    k = min(line, len(lines) - 1)
+    if old == "\n":
+        lines[k] = lines[k] + new.rstrip("\n")
+    elif old in lines[k]:
+        lines[k] = lines[k].replace(old, new, 1)
+    compare_text("\n".join(lines))
+
+
+def test_the_benchmark_file_reads_the_same_in_every_mode():
+    text, _ = bench_brep.generate(12)
+    snaps = compare_text(text)
+    doc = snaps[0][1]
+    assert len(doc.surfaces) == 12 and len(doc.curves2d) == 12
+
+
+def _is_freeform(path: Path) -> bool:
+    text = path.read_text("latin-1")
+    return any(k in text for k in ("surf", "curv", "cstype"))
+
+
+@pytest.mark.parametrize("path", [p for p in corpus_files() if _is_freeform(p)],
+                         ids=lambda p: p.name)
+def test_corpus_free_form_files_read_the_same_with_the_text_api(path):
+    # the corpus test of test_fastpath.py reads each file; this reads its text too, so
+    # the per-line path (_plain_lines) and the lexer's plain lines see every file
+    compare_text(path.read_text("utf-8", errors="replace"))
+
+
+# --------------------------------------------------------------------------- generated
+
+WORDS = st.sampled_from(["cstype bezier", "cstype rat bspline", "deg 1", "deg 2 2",
+                         "curv2 1 2 3", "curv2 -1 -2", "curv 0 1 1 2", "surf 0 1 0 1 1 2 3 4",
+                         "surf 0 1 0 1 1/1 2/2 3/3 4/4", "parm u 0 1", "parm v 0 0.5 1",
+                         "parm u 0 0 1 1", "trim 0 1 1", "hole 0 1 -1", "scrv 0 1 1",
+                         "sp 1 2", "end", "con 1 0 1 1 1 0 1 1", "step 1", "bmat u 1 0 0 1",
+                         "vp 0.5 0.5", "v 1 2 3", "vt 0 1", "g a", "# c", ""])
+MUTATIONS = st.sampled_from(["", "", "", "  ", "\t", " \\", " # x", "\r", " 0", " x",
+                             " 1e400", " -9", "/"])
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(WORDS, MUTATIONS, st.integers(0, 6)), min_size=1, max_size=25))
+def test_random_free_form_files_read_the_same(lines):
+    out = []
+    for word, mutation, where in lines:
+        if mutation and where < len(word) and word:
+            word = word[:where] + mutation + word[where:]
+        elif mutation:
+            word = word + mutation
+        out.append(word)
+    compare_text(VP + V + "\n".join(out) + "\n")
+
+
+# --------------------------------------------------------------------------- audit
+
+
+def _loop_reports(doc, strict: bool, batched: bool):
+    report = Report()
+    a = _Auditor(doc, report, strict, DEFAULT)
+    good = set(range(len(doc.curves2d)))
+    try:
+        if batched:
+            a.all_loops(doc.surfaces, doc.curves2d, good)
+        else:
+            for surf in doc.surfaces:
+                a.loops(surf, doc.curves2d, good)
+        raised = None
+    except WfbridgeError as exc:
+        raised = (type(exc).__name__, str(exc))
+    return raised, [(d.code, d.severity, d.message, d.location) for d in report]
+
+
+def _loops_text(rng: np.random.Generator, n: int) -> str:
+    """n surfaces with trim loops that close or not, cross themselves or not, leave the
+    surface range or not, use several pieces, and refer to curves that do not exist."""
+    out: list[str] = []
+    ends: list[int] = []
+    nvp = 0
+    for k in range(n):
+        m = int(rng.integers(3, 9))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, m))
+        r = rng.uniform(0.1, 0.45, m)
+        pts = np.c_[0.5 + r * np.cos(ang), 0.5 + r * np.sin(ang)]
+        kind = k % 5
+        if kind == 1:
+            rng.shuffle(pts)  # crosses itself, most of the time
+        elif kind == 2:
+            pts *= 1.8  # leaves the range
+        pts = np.vstack([pts, pts[:1]]) if kind != 3 else pts  # 3: open
+        out += [f"vp {x!r} {y!r}" for x, y in pts.tolist()]
+        ends.append(len(pts) - 1)
+        first = nvp + 1
+        nvp += len(pts)
+        out += ["cstype bezier", "deg 1",
+                "curv2 " + " ".join(str(i) for i in range(first, nvp + 1)),
+                "parm u " + " ".join(str(i) for i in range(len(pts))), "end"]
+    out += ["v 0 0 0", "v 1 0 0", "v 0 1 0", "v 1 1 0"]
+    for k in range(n):
+        e = ends[k]
+        if k % 4 == 0:  # two pieces of one curve
+            loops = f"trim 0 {e / 2} {k + 1} {e / 2} {e} {k + 1}"
+        else:  # the whole curve, a part of it, or beyond its end
+            loops = f"trim 0 {(e, e - 1, e + 1)[k % 7 // 5 + (k % 7 == 6)]} {k + 1}"
+        if k % 6 == 5:
+            loops += f"\nhole 0 2 {n + 3}"  # no such curv2
+        out += ["cstype bezier", "deg 1 1", "surf 0 1 0 1 1 2 3 4", "parm u 0 1",
+                "parm v 0 1", loops, "end"]
+    return "\n".join(out) + "\n"
+
+
+@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("strict", [False, True])
+def test_loop_checks_together_give_what_they_give_one_by_one(seed, strict):
+    doc, _ = wfbridge.loads_lenient(_loops_text(np.random.default_rng(seed), 24), audit=False)
+    batched = _loop_reports(doc, strict, True)
+    single = _loop_reports(doc, strict, False)
+    assert batched == single
+    codes = {c.name for c, *_ in single[1]}
+    if not strict:
+        assert {"LOOP_SELF_INTERSECTS", "LOOP_OUTSIDE_RANGE"} <= codes, codes
+
+
+def test_the_benchmark_loops_audit_the_same_together_and_one_by_one():
+    text, _ = bench_brep.generate(40)
+    doc = wfbridge.loads(text, audit=False)
+    assert _loop_reports(doc, False, True) == _loop_reports(doc, False, False)
+
+
+# --------------------------------------------------------------------------- parm rule
+
+PARMS = st.lists(st.one_of(st.floats(-5, 5, allow_nan=False), st.sampled_from(
+    [0.0, 1.0, 1.0 + 1e-12, 2.0, -0.0, 1e308, -1e308, math.inf, math.nan, 1e-320])),
+    min_size=1, max_size=12)
+
+
+@settings(max_examples=400, deadline=None)
+@given(PARMS, st.sampled_from(["bspline", "bezier", "cardinal", "taylor", "bmatrix"]),
+       st.integers(1, 4))
+def test_parm_rule_on_floats_is_the_numpy_rule(values, cs, n):
+    parm = np.array(sorted(values) if len(values) % 3 else values, dtype=np.float64)
+    assert checks._check_parm(cs, n, parm, DEFAULT) == \
+        checks._check_parm_array(cs, n, parm, DEFAULT)
+
+
+def test_parm_rule_repeated_knots():
+    for knots in ([0, 0, 0, 0, 1, 1, 1, 1], [0, 0, 0, 0, 0, 1], [0, 1, 1, 1, 1, 2],
+                  [0, 1, 1 + 1e-11, 1 + 2e-11, 2], [0, 0, 1, 1, 1, 1]):
+        parm = np.array(knots, dtype=np.float64)
+        for n in (1, 2, 3):
+            got = checks._check_parm("bspline", n, parm, DEFAULT)
+            assert got == checks._check_parm_array("bspline", n, parm, DEFAULT)
+
+
+# --------------------------------------------------------------------------- crossings
+
+
+def _brute_force(poly: np.ndarray, closed: bool, eps: float):
+    """Every pair of segments, in order, with the orientation tests written out."""
+    if not len(poly):
+        return None
+    keep = [0] + [k for k in range(1, len(poly))
+                  if math.dist(poly[k], poly[k - 1]) > eps]
+    p = poly[keep]
+    if closed and len(p) > 1 and math.dist(p[-1], p[0]) <= eps:
+        p = p[:-1]
+    segs = [(p[k], p[(k + 1) % len(p)]) for k in range(len(p) if closed else len(p) - 1)]
+    n = len(segs)
+    if n < 4:
+        return None
+    for i in range(n):
+        for j in range(i + 2, n):
+            if closed and i == 0 and j == n - 1:
+                continue
+            (a0, a1), (b0, b1) = segs[i], segs[j]
+            if (min(a0[0], a1[0]) - eps > max(b0[0], b1[0]) + eps
+                    or min(b0[0], b1[0]) - eps > max(a0[0], a1[0]) + eps
+                    or min(a0[1], a1[1]) - eps > max(b0[1], b1[1]) + eps
+                    or min(b0[1], b1[1]) - eps > max(a0[1], a1[1]) + eps):
+                continue
+
+            def cross(u, v):
+                return u[0] * v[1] - u[1] * v[0]
+            o1, o2 = cross(a1 - a0, b0 - a0), cross(a1 - a0, b1 - a0)
+            o3, o4 = cross(b1 - b0, a0 - b0), cross(b1 - b0, a1 - b0)
+            tol = eps * eps
+            if all(abs(o) <= tol for o in (o1, o2, o3, o4)):
+                continue
+            if o1 * o2 <= tol and o3 * o4 <= tol:
+                return i, j
+    return None
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_crossings_together_are_the_sweep_and_the_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    polys, closed, eps = [], [], []
+    for k in range(40):
+        n = int(rng.choice([0, 1, 3, 5, 8, 33, 33, 33, 60, 129, 150]))
+        if k % 3 == 0:
+            ang = np.sort(rng.uniform(0, 2 * np.pi, n))
+            poly = np.c_[np.cos(ang), np.sin(ang)]
+        elif k % 3 == 1:
+            poly = np.cumsum(rng.normal(size=(n, 2)), axis=0)
+        else:  # on a grid: touching and collinear segments
+            poly = np.cumsum(rng.integers(-1, 2, size=(n, 2)), axis=0).astype(float)
+        if n and k % 2:
+            poly = np.vstack([poly, poly[:1]])
+        polys.append(poly)
+        closed.append(bool(rng.integers(0, 2)))
+        eps.append(float(rng.choice([0.0, 1e-9, 1e-3])))
+    got = geometry.polyline_crossings(polys, closed, eps, 10**9)
+    for poly, shut, e, (hit, complete) in zip(polys, closed, eps, got, strict=True):
+        assert complete
+        a, b = geometry._segments(poly, shut, e)
+        sweep = geometry._sweep_crossing(a, b, shut, e, 10**9) if len(a) >= 4 \
+            else (None, True)
+        assert (hit is None) == (sweep[0] is None)
+        if hit is not None:
+            assert np.array_equal(hit, sweep[0])
+        ref = _brute_force(poly, shut, e)
+        assert (hit is None) == (ref is None), (len(poly), shut, e)
+        if ref is not None:  # on segment j of the first pair in segment order
+            j0, j1 = a[ref[1]], b[ref[1]]
+            assert abs((hit[0] - j0[0]) * (j1[1] - j0[1]) - (hit[1] - j0[1])
+                       * (j1[0] - j0[0])) <= 1e-9 * (1 + np.abs(j1 - j0).sum()) ** 2
+
+
+def test_crossings_budget_is_reported_as_before():
+    poly = np.cumsum(np.random.default_rng(3).normal(size=(300, 2)), axis=0)
+    (hit, complete), = geometry.polyline_crossings([poly], [False], [1e-9], 10)
+    assert (hit, complete) == (None, False)
+    assert geometry.polyline_crossing(poly, False, 1e-9, 10) == (None, False)

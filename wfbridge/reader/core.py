@@ -52,13 +52,23 @@ class Reader(StatementsMixin):
         self._display = display
         self._sources.append(_Source(display, real, folder))
         self.doc.path = real
-        self._process(text)
-        self._finish_open(None)
-        self._sources.pop()
-        self._finalize()
-        if self.run_audit:
-            audit(self.doc, self.report, strict=self.strict, checked=self._checked,
-                  tol=self.tol, limits=self.limits)
+        # a read makes many small objects that all stay (items, locations, parm vectors):
+        # no cyclic GC passes over them while they are made (the passes grow with the
+        # document and made free-form reading slower than linear)
+        pause = gc.isenabled() and self._quick
+        if pause:
+            gc.disable()
+        try:
+            self._process(text)
+            self._finish_open(None)
+            self._sources.pop()
+            self._finalize()
+            if self.run_audit:
+                audit(self.doc, self.report, strict=self.strict, checked=self._checked,
+                      tol=self.tol, limits=self.limits)
+        finally:
+            if pause:
+                gc.enable()
         self.doc.report = self.report
         return self.doc
 

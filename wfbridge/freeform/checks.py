@@ -11,6 +11,7 @@ Both return a list of ``(Code, message)`` pairs; an empty list means consistent.
 from __future__ import annotations
 
 from math import isfinite
+from operator import sub
 
 import numpy as np
 
@@ -134,18 +135,16 @@ def _check_parm_list(cs: str, n: int, parm: np.ndarray, vals: list[float],
         return [(Code.BAD_NUMBER, "parm values must be finite numbers")], False
     out: list[Problem] = []
     parm_ok = False
-    d = [b - a for a, b in zip(vals, vals[1:], strict=False)]
-    down = [k for k, x in enumerate(d) if x < 0]
-    if down:
-        k = down[0]
+    d = list(map(sub, vals[1:], vals))  # np.diff
+    if d and min(d) < 0:
+        k = next(k for k, x in enumerate(d) if x < 0)
         out.append((Code.PARM_DECREASING,
                     f"parm values decrease: {vals[k]:g} then {vals[k + 1]:g} "
                     f"(values {k + 1} and {k + 2})"))
     elif cs != "bspline":
         eps = tol.knot * max(1.0, max(map(abs, vals)))  # knot_eps, on the same floats
-        flat = [k for k, x in enumerate(d) if x <= eps]
-        if flat:
-            k = flat[0]
+        if d and min(d) <= eps:
+            k = next(k for k, x in enumerate(d) if x <= eps)
             out.append((Code.PARM_NOT_STRICT,
                         f"{cs} parm values must increase strictly: values {k + 1} and "
                         f"{k + 2} are both {vals[k]:g}"))
@@ -282,7 +281,7 @@ def check_range(direction: Direction, lo: float, hi: float,
         hi = float(hi)
     except (TypeError, ValueError):
         return [(Code.BAD_NUMBER, f"range {lo!r}..{hi!r} is not numeric")]
-    if not (np.isfinite(lo) and np.isfinite(hi)):
+    if not (isfinite(lo) and isfinite(hi)):
         return [(Code.BAD_NUMBER, f"range {lo!r}..{hi!r} is not finite")]
     if not lo < hi:
         out.append((Code.EMPTY_RANGE, f"range {float(lo):g}..{float(hi):g} is empty"))
@@ -290,7 +289,7 @@ def check_range(direction: Direction, lo: float, hi: float,
         a, b = direction.valid_range()
     except (TypeError, ValueError, IndexError, AttributeError):
         return out
-    if not (np.isfinite(a) and np.isfinite(b)):
+    if not (isfinite(a) and isfinite(b)):
         return out
     eps = tol.knot * max(1.0, abs(a), abs(b))
     if min(lo, hi) < a - eps or max(lo, hi) > b + eps:

@@ -63,9 +63,11 @@ print(wall, cpu)
 
 def polygon_text(nbytes: int) -> str:
     """A grid of v lines and triangle faces of about ``nbytes`` characters."""
-    per_vertex = len(_grid(50)) / 50 ** 2  # characters per grid vertex (v + 2 faces)
-    side = max(2, round((nbytes / per_vertex) ** 0.5))
-    return _grid(side)
+    side, text = 50, _grid(50)
+    for _ in range(4):  # the numbers grow longer with the grid: a few corrections
+        side = max(2, round(side * (nbytes / len(text)) ** 0.5))
+        text = _grid(side)
+    return text
 
 
 def _grid(side: int) -> str:
@@ -167,9 +169,10 @@ def report(rows, args) -> None:
     sizes = sorted(ours)
     if len(sizes) > 1:
         first = sizes[0]
-        print("\nscale (time per surface relative to the smallest size, 1.00 = linear):",
-              ", ".join(f"{n:,}: {ours[n][0] / n / (ours[first][0] / first):.2f}"
-                        for n in sizes))
+        print("\nscale: time per surface relative to the smallest size (1.00 = linear), "
+              "wall (CPU):", ", ".join(
+                  f"{n:,}: {ours[n][0] / n / (ours[first][0] / first):.2f} "
+                  f"({ours[n][1] / n / (ours[first][1] / first):.2f})" for n in sizes))
 
 
 if __name__ == "__main__":

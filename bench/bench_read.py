@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> None:
                 for name, root, path, what in runs:
                     wall, cpu = time_child(root, path, args.repeat, what)
                     best[name] = (min(best[name][0], wall), min(best[name][1], cpu))
-            for name, root, path, _ in runs:
+            for name, _root, path, _ in runs:
                 rows.append((n, name, path.stat().st_size, *best[name]))
         report(rows, args)
 
@@ -156,7 +156,7 @@ def report(rows, args) -> None:
     print("| surfaces | reader | MB | time (s) | MB/s | surfaces/s | x this read |")
     print("|---:|---|---:|---:|---:|---:|---:|")
     ours: dict[int, tuple[float, float]] = {}
-    for n, name, size, wall, cpu in rows:
+    for n, name, _size, wall, cpu in rows:
         if name.startswith("wfbridge read (free-form)"):
             ours[n] = (wall, cpu)
     for n, name, size, wall, cpu in rows:

@@ -34,8 +34,9 @@ from tests.helpers import corpus_files
 from wfbridge import geometry
 from wfbridge.audit import _Auditor
 from wfbridge.diagnostics import Report, WfbridgeError
-from wfbridge.freeform import checks
-from wfbridge.tolerance import DEFAULT
+from wfbridge.freeform import Direction, checks
+from wfbridge.limits import DEFAULT_LIMITS
+from wfbridge.tolerance import DEFAULT, Tolerance
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 import bench_brep  # noqa: E402  (the benchmark's generator of trimmed surfaces)
@@ -258,8 +259,30 @@ PARMS = st.lists(st.one_of(st.floats(-5, 5, allow_nan=False), st.sampled_from(
        st.integers(1, 4))
 def test_parm_rule_on_floats_is_the_numpy_rule(values, cs, n):
     parm = np.array(sorted(values) if len(values) % 3 else values, dtype=np.float64)
-    assert checks._check_parm(cs, n, parm, DEFAULT) == \
-        checks._check_parm_array(cs, n, parm, DEFAULT)
+    with np.errstate(over="ignore", invalid="ignore"):  # np.diff of +-1e308
+        assert checks._check_parm(cs, n, parm, DEFAULT) == \
+            checks._check_parm_array(cs, n, parm, DEFAULT)
+
+
+@settings(max_examples=300, deadline=None)
+@given(PARMS, st.sampled_from(["bspline", "bezier", "cardinal", "taylor", "bmatrix", "x"]),
+       st.sampled_from([1, 2, 3, 3.0, 0, 25, 2.5, None]),
+       st.sampled_from([None, 1, 1.0, 2, 0, 1.5]), st.integers(0, 12),
+       st.sampled_from([None, (1.0, -1.0, 0.0, 1.0), (1.0, 2.0), (1.0, 0, 0, math.nan)]))
+def test_remembered_direction_checks_are_the_checks(values, cs, degree, step, points, bmat):
+    d = Direction(cs, degree, np.array(values), None if bmat is None
+                  else np.array(bmat, dtype=np.float64).reshape(-1, 2), step)
+    with np.errstate(over="ignore", invalid="ignore"):
+        want = checks._check_direction(d, points, DEFAULT, DEFAULT_LIMITS)
+        first = checks.check_direction(d, points)
+        again = checks.check_direction(d, points)
+    assert first == want and again == want
+    again.append("changed")  # a new list each time
+    assert checks.check_direction(d, points) == want
+    other = Tolerance(knot=1e-3)  # another tolerance is another key
+    with np.errstate(over="ignore", invalid="ignore"):
+        assert checks.check_direction(d, points, other) == \
+            checks._check_direction(d, points, other, DEFAULT_LIMITS)
 
 
 def test_parm_rule_repeated_knots():

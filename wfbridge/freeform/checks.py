@@ -50,7 +50,56 @@ def check_direction(direction: Direction, n_points: int, tol: Tolerance = DEFAUL
     A cardinal direction's degree is always 3 (``Direction`` sets it); a different
     declared degree is not reported here: the spec says it is ignored, and an audit
     that wants to warn can compare ``direction.declared_degree``.
+
+    The answer depends on these inputs only, and files repeat the same few directions
+    (the reader checks each element, the loop checks and the B-rep build construct
+    its curve again): it is remembered per distinct direction (values, types and
+    bytes of the parm and bmat arrays), and a new list is returned each time.
     """
+    key = _direction_key(direction, n_points, tol, limits)
+    if key is not None:
+        hit = _CHECKED.get(key)
+        if hit is not None and hit[0] is tol and hit[1] is limits:
+            return list(hit[2])
+    out = _check_direction(direction, n_points, tol, limits)
+    if key is not None:
+        if len(_CHECKED) >= 4096:
+            _CHECKED.clear()
+        _CHECKED[key] = (tol, limits, tuple(out))
+    return out
+
+
+# distinct direction -> (tol, limits, problems); tol and limits by identity, kept alive
+_CHECKED: dict[tuple, tuple[Tolerance, Limits, tuple[Problem, ...]]] = {}
+
+
+def _array_key(a) -> tuple | None:
+    if a is None:
+        return ()
+    if isinstance(a, np.ndarray) and a.dtype == np.float64:
+        return (a.shape, a.tobytes())
+    return None
+
+
+def _direction_key(direction: Direction, n_points: int, tol: Tolerance,
+                   limits: Limits) -> tuple | None:
+    """The inputs of :func:`check_direction` as a dict key, or None when one is not a
+    plain value (then nothing is remembered)."""
+    parm, bmat = _array_key(direction.parm), _array_key(direction.bmat)
+    if parm is None or bmat is None:
+        return None
+    d, step = direction.degree, direction.step
+    key = (direction.cstype, type(d), d, parm, bmat, type(step), step, n_points,
+           type(n_points), id(tol), id(limits))
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
+def _check_direction(direction: Direction, n_points: int, tol: Tolerance,
+                     limits: Limits) -> list[Problem]:
     cs = direction.cstype
     if cs not in CSTYPES:
         return [(Code.MISSING_CSTYPE, f"no valid cstype (got {cs!r})")]

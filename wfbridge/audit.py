@@ -315,7 +315,9 @@ class _Auditor:
                               f"at {_pt(ends[-1][-1])}, {gap:.3g} from its start "
                               f"{_pt(ends[0][0])}", loop.location)
             if joined:
-                poly = np.vstack([e[:-1] for e in ends] + [ends[-1][-1:]])
+                # one piece: its own points (the check does not change them)
+                poly = ends[0] if len(ends) == 1 else \
+                    np.vstack([e[:-1] for e in ends] + [ends[-1][-1:]])
                 self._crossing(loop, poly, closed, eps)
 
     def piece(self, loop: Loop, piece, curves2d, good2d, surf: Surface,

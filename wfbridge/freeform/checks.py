@@ -10,6 +10,9 @@ Both return a list of ``(Code, message)`` pairs; an empty list means consistent.
 
 from __future__ import annotations
 
+from math import isfinite
+from operator import sub
+
 import numpy as np
 
 from ..diagnostics import Code
@@ -47,7 +50,56 @@ def check_direction(direction: Direction, n_points: int, tol: Tolerance = DEFAUL
     A cardinal direction's degree is always 3 (``Direction`` sets it); a different
     declared degree is not reported here: the spec says it is ignored, and an audit
     that wants to warn can compare ``direction.declared_degree``.
+
+    The answer depends on these inputs only, and files repeat the same few directions
+    (the reader checks each element, the loop checks and the B-rep build construct
+    its curve again): it is remembered per distinct direction (values, types and
+    bytes of the parm and bmat arrays), and a new list is returned each time.
     """
+    key = _direction_key(direction, n_points, tol, limits)
+    if key is not None:
+        hit = _CHECKED.get(key)
+        if hit is not None and hit[0] is tol and hit[1] is limits:
+            return list(hit[2])
+    out = _check_direction(direction, n_points, tol, limits)
+    if key is not None:
+        if len(_CHECKED) >= 4096:
+            _CHECKED.clear()
+        _CHECKED[key] = (tol, limits, tuple(out))
+    return out
+
+
+# distinct direction -> (tol, limits, problems); tol and limits by identity, kept alive
+_CHECKED: dict[tuple, tuple[Tolerance, Limits, tuple[Problem, ...]]] = {}
+
+
+def _array_key(a) -> tuple | None:
+    if a is None:
+        return ()
+    if isinstance(a, np.ndarray) and a.dtype == np.float64:
+        return (a.shape, a.tobytes())
+    return None
+
+
+def _direction_key(direction: Direction, n_points: int, tol: Tolerance,
+                   limits: Limits) -> tuple | None:
+    """The inputs of :func:`check_direction` as a dict key, or None when one is not a
+    plain value (then nothing is remembered)."""
+    parm, bmat = _array_key(direction.parm), _array_key(direction.bmat)
+    if parm is None or bmat is None:
+        return None
+    d, step = direction.degree, direction.step
+    key = (direction.cstype, type(d), d, parm, bmat, type(step), step, n_points,
+           type(n_points), id(tol), id(limits))
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
+def _check_direction(direction: Direction, n_points: int, tol: Tolerance,
+                     limits: Limits) -> list[Problem]:
     cs = direction.cstype
     if cs not in CSTYPES:
         return [(Code.MISSING_CSTYPE, f"no valid cstype (got {cs!r})")]
@@ -86,6 +138,14 @@ def _check_parm(cs: str, n: int, parm: np.ndarray | None,
     multiplicities (bspline), at least 2 values. Returns (problems, parm usable)."""
     if parm is None or parm.size == 0:
         return [(Code.MISSING_PARM, "no parm values")], False
+    if parm.dtype == np.float64 and parm.ndim == 1:
+        return _check_parm_list(cs, n, parm, parm.tolist(), tol)
+    return _check_parm_array(cs, n, parm, tol)
+
+
+def _check_parm_array(cs: str, n: int, parm: np.ndarray,
+                      tol: Tolerance) -> tuple[list[Problem], bool]:
+    """:func:`_check_parm` of a non-empty parm of any dtype, with numpy."""
     if parm.dtype == object or not np.all(np.isfinite(parm)):
         return [(Code.BAD_NUMBER, "parm values must be finite numbers")], False
     out: list[Problem] = []
@@ -113,6 +173,60 @@ def _check_parm(cs: str, n: int, parm: np.ndarray | None,
         out.append((Code.COUNT_MISMATCH, "parm needs at least 2 values"))
         parm_ok = False
     return out, parm_ok
+
+
+def _check_parm_list(cs: str, n: int, parm: np.ndarray, vals: list[float],
+                     tol: Tolerance) -> tuple[list[Problem], bool]:
+    """:func:`_check_parm` of a 1-D float64 parm with plain floats (``vals``: the same
+    values; parm vectors are short, and numpy's per-call cost dominated): the same
+    arithmetic (IEEE subtraction and comparison), the same problems in the same order."""
+    if not all(map(isfinite, vals)):
+        return [(Code.BAD_NUMBER, "parm values must be finite numbers")], False
+    out: list[Problem] = []
+    parm_ok = False
+    d = list(map(sub, vals[1:], vals))  # np.diff
+    if d and min(d) < 0:
+        k = next(k for k, x in enumerate(d) if x < 0)
+        out.append((Code.PARM_DECREASING,
+                    f"parm values decrease: {vals[k]:g} then {vals[k + 1]:g} "
+                    f"(values {k + 1} and {k + 2})"))
+    elif cs != "bspline":
+        eps = tol.knot * max(1.0, max(map(abs, vals)))  # knot_eps, on the same floats
+        if d and min(d) <= eps:
+            k = next(k for k, x in enumerate(d) if x <= eps)
+            out.append((Code.PARM_NOT_STRICT,
+                        f"{cs} parm values must increase strictly: values {k + 1} and "
+                        f"{k + 2} are both {vals[k]:g}"))
+        else:
+            parm_ok = True
+    else:
+        mult = multiplicity_problems(parm, n, tol) if _may_repeat(vals, n, tol) else []
+        out += mult
+        parm_ok = not mult
+    if len(vals) < 2:
+        out.append((Code.COUNT_MISMATCH, "parm needs at least 2 values"))
+        parm_ok = False
+    return out, parm_ok
+
+
+def _may_repeat(vals: list[float], n: int, tol: Tolerance) -> bool:
+    """False when no knot can exceed its multiplicity limit (:func:`multiplicity_problems`
+    finds nothing): the runs of knots within the merge distance of the first of their
+    run (the merge of :func:`wfbridge.freeform.knots.merge_knots`, same floats), at most
+    n + 1 long at the ends and n inside. Only a filter: the rule and its messages stay
+    in ``knots``."""
+    eps = tol.knot * max(1.0, max(map(abs, vals)))
+    runs = [1]
+    head = vals[0]
+    for x in vals[1:]:
+        if abs(x - head) <= eps:
+            runs[-1] += 1
+        else:
+            head = x
+            runs.append(1)
+    if runs[0] > n + 1 or runs[-1] > n + 1:
+        return True
+    return any(m > n for m in runs[1:-1])
 
 
 def _check_bmat_step(direction: Direction, n: int) -> tuple[list[Problem], bool]:
@@ -216,7 +330,7 @@ def check_range(direction: Direction, lo: float, hi: float,
         hi = float(hi)
     except (TypeError, ValueError):
         return [(Code.BAD_NUMBER, f"range {lo!r}..{hi!r} is not numeric")]
-    if not (np.isfinite(lo) and np.isfinite(hi)):
+    if not (isfinite(lo) and isfinite(hi)):
         return [(Code.BAD_NUMBER, f"range {lo!r}..{hi!r} is not finite")]
     if not lo < hi:
         out.append((Code.EMPTY_RANGE, f"range {float(lo):g}..{float(hi):g} is empty"))
@@ -224,7 +338,7 @@ def check_range(direction: Direction, lo: float, hi: float,
         a, b = direction.valid_range()
     except (TypeError, ValueError, IndexError, AttributeError):
         return out
-    if not (np.isfinite(a) and np.isfinite(b)):
+    if not (isfinite(a) and isfinite(b)):
         return out
     eps = tol.knot * max(1.0, abs(a), abs(b))
     if min(lo, hi) < a - eps or max(lo, hi) > b + eps:

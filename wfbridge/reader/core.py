@@ -16,7 +16,7 @@ import numpy as np
 from ..audit import audit
 from ..diagnostics import Code, Location, Severity
 from ..keywords import scanner_stop_keywords
-from ..lexer import Statement, lex
+from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
 from .base import _Fail, _Source
 from .scan import (
@@ -52,20 +52,30 @@ class Reader(StatementsMixin):
         self._display = display
         self._sources.append(_Source(display, real, folder))
         self.doc.path = real
-        self._process(text)
-        self._finish_open(None)
-        self._sources.pop()
-        self._finalize()
-        if self.run_audit:
-            audit(self.doc, self.report, strict=self.strict, checked=self._checked,
-                  tol=self.tol, limits=self.limits)
+        # a read makes many small objects that all stay (items, locations, parm vectors):
+        # no cyclic GC passes over them while they are made (the passes grow with the
+        # document and made free-form reading slower than linear)
+        pause = gc.isenabled() and self._quick
+        if pause:
+            gc.disable()
+        try:
+            self._process(text)
+            self._finish_open(None)
+            self._sources.pop()
+            self._finalize()
+            if self.run_audit:
+                audit(self.doc, self.report, strict=self.strict, checked=self._checked,
+                      tol=self.tol, limits=self.limits)
+        finally:
+            if pause:
+                gc.enable()
         self.doc.report = self.report
         return self.doc
 
     def _process(self, text: str) -> None:
         scanner = self._fast_scanner()
         if scanner is None:
-            for st in lex(text):
+            for st in lex(text, self._quick):
                 self._general(st)
             return
         # the fast path (wfbridge.reader.scan) reads runs of v/vt/vn/vp/f/l/p straight
@@ -80,9 +90,29 @@ class Reader(StatementsMixin):
                 self._fast_replay(scanner, text, events)
                 if pos >= n:
                     break
-            end, lines = scanner.extent(view, pos)
-            self._general_text(text[pos:end], line)
-            pos, line = end, line + lines
+            start = pos
+            pos, line = self._plain_lines(text, pos, line)
+            if pos == start:
+                end, lines = scanner.extent(view, pos)
+                self._general_text(text[pos:end], line)
+                pos, line = end, line + lines
+
+    def _plain_lines(self, text: str, pos: int, line: int) -> tuple[int, int]:
+        """Read the statement at ``pos`` and, while a free-form body is open, the ones
+        after it, as long as each is one plain line (:func:`~wfbridge.lexer.plain_statement`:
+        no comment, continuation or white space but spaces); returns where it stopped."""
+        n = len(text)
+        first = True
+        while pos < n and (first or self._open is not None):
+            end = text.find("\n", pos)
+            end = n if end < 0 else end
+            raw = text[pos:end]
+            st = plain_statement(raw[:-1] if raw.endswith("\r") else raw, line)
+            if st is None:
+                break
+            self._general(st)
+            pos, line, first = min(end + 1, n), line + 1, False
+        return pos, line
 
     def _general(self, st: Statement) -> None:
         """Read one statement with the general per-statement code."""
@@ -111,10 +141,10 @@ class Reader(StatementsMixin):
     def _general_text(self, text: str, first_line: int) -> None:
         """Read a region (whole statements) that starts on physical line ``first_line``."""
         shift = first_line - 1
-        for st in lex(text):
+        for st in lex(text, self._quick):
             if shift:
                 st.line += shift
-                for tok in st.tokens:
+                for tok in st.toks or ():  # plain lines make their tokens when asked
                     tok.line += shift
             self._general(st)
 

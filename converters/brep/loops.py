@@ -73,7 +73,7 @@ def _compute_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[st
             warnings.append(f"empty piece {p.u0:g} {p.u1:g} of curv2 {p.curve + 1} skipped")
             continue
         splits = (ctx.curve2d_special_params(p.curve) + ctx.con_splits.get((index, p.curve), [])
-                  + corner_params(nc, tol))
+                  + corner_params(nc, tol, every_c0=True))
         margin = tol.brep_parameter * span
         inner = sorted({s for s in splits if min(a, b) + margin < s < max(a, b) - margin},
                        reverse=a > b)

@@ -26,13 +26,18 @@ from .kernel import int_array, is_kernel_error, real_array
 __all__ = ["corner_params", "normalise_end_weights", "refine_knots", "refine_surface"]
 
 
-def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> list[float]:
+def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT, *,
+                  every_c0: bool = False) -> list[float]:
     """Interior knots inside the curve's range where it has a corner: multiplicity above
     the degree (a jump), or equal to it (the curve passes through pole P[j-1], j the
     knot's first index) with one-sided tangents P[j-1] - P[j-2] and P[j] - P[j-1] whose
     directions differ by more than ``tol.brep_corner`` (1 - cos of the angle; a
     zero-length leg counts as a corner). A C0 knot where the curve is smooth (G1, as
-    the spec's bezier curve with collinear poles) is not a corner."""
+    the spec's bezier curve with collinear poles) is not a corner, unless ``every_c0``:
+    trim p-curves end an edge at every C0 knot, smooth or not, because the clients'
+    fixed-order area integration over an edge is exact only where the edge's curve is
+    one polynomial piece at most C1-joined (a G1 knot inside a trim edge left a curved
+    test trim 2e-3 off with OCCT's default integration, 1e-16 when split)."""
     u0, u1 = nc.range
     lo, hi = min(u0, u1), max(u0, u1)
     knots = np.asarray(nc.knots, dtype=np.float64)
@@ -47,7 +52,7 @@ def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> list[float]:
         j = int(np.argmin(np.abs(knots - k)))
         while j > 0 and abs(knots[j - 1] - k) <= eps:
             j -= 1
-        if m > p or j < 2 or j >= len(poles):
+        if every_c0 or m > p or j < 2 or j >= len(poles):
             out.append(float(k))
             continue
         a = poles[j - 1] - poles[j - 2]

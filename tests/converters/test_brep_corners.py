@@ -182,3 +182,35 @@ def test_loop_through_a_pole_has_a_degenerate_edge(trim, tmp_path):
         shape = read(out)
         assert all(is_valid(f) for f in faces_of(shape)), fmt
         assert default_area(shape) == pytest.approx(0.5, rel=1e-9), fmt
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_smooth_c0_knots_of_a_trim_end_edges(rational):
+    """A curved trim of four quadratic bezier segments joined G1 (collinear poles at
+    the joins) on a curved surface: each segment is its own edge, so OCCT's default
+    area integration (one Gauss rule per edge) is exact; one edge over a G1 knot left
+    it 2e-3 off."""
+    from tests.reference.brep import default_area, doc_region_area
+
+    grid = "\n".join(f"v {x} {y} {0.3 * (x - 1) * (x - 1) + 0.4 * y * (1 - y) + 0.1 * x * y}"
+                     for y in (0.0, 0.5, 1.0) for x in (0.0, 1.0, 2.0))
+    uv = [(0.6, 0.5), (0.6, 0.1), (1.0, 0.1), (1.4, 0.1), (1.4, 0.5), (1.4, 0.9),
+          (1.0, 0.9), (0.6, 0.9), (0.6, 0.5)]
+    weights = (1.0, 2.5, 3.0, 0.7, 2.0, 1.5, 0.8, 2.2, 1.0) if rational else (1.0,) * 9
+    vps = "\n".join(f"vp {u} {v} {w}" for (u, v), w in zip(uv, weights, strict=True))
+    kind = "rat bezier" if rational else "bezier"
+    text = (f"{grid}\n{vps}\ncstype {kind}\ndeg 2\ncurv2 1 2 3 4 5 6 7 8 9\n"
+            "parm u 0 1 2 3 4\nend\ncstype bezier\ndeg 2 2\nsurf 0 2 0 1 1 2 3 4 5 6 7 8 9\n"
+            "parm u 0 2\nparm v 0 1\ntrim 0 4 1\nend\n")
+    doc = wfbridge.loads(text)
+    m = build(doc)
+    assert not m.report.errors, m.report.errors
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+
+    ex, edges = TopExp_Explorer(m.compound(), TopAbs_EDGE), 0
+    while ex.More():
+        edges += 1
+        ex.Next()
+    assert edges == 4
+    assert default_area(m.compound()) == pytest.approx(doc_region_area(doc, 0, 0), rel=1e-9)

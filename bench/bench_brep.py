@@ -163,8 +163,9 @@ def main(argv=None) -> int:
     t_read, doc = once(lambda: wfbridge.read(path))
     # the same 3D-curve tolerance wfbridge uses: max(confusion, 1e-9 * patch size)
     tol3d = max(1e-7, 1e-9 * math.sqrt(3.0))
-    runs = {"wfbridge": [], "nurbs": [], "direct": [], "direct+check": []}
+    runs = {"wfbridge": [], "nurbs": [], "direct": [], "direct+check": [], "read": [t_read]}
     for _ in range(ns.repeat):  # interleaved, so that machine load hits all alike
+        runs["read"].append(once(lambda: wfbridge.read(path))[0])
         t, model = once(lambda: brep.build(doc))
         assert len(model.faces) == ns.n and model.report.ok, list(model.report)[:3]
         runs["wfbridge"].append(t)
@@ -183,7 +184,10 @@ def main(argv=None) -> int:
     w = sys.stdout.write
     w(f"{ns.n} trimmed rational bicubic surfaces (5x5 poles, rational circle trims), "
       f"best of {ns.repeat}\n")
-    w(f"  read OBJ ({len(text) / 1e6:.1f} MB)       {t_read:8.3f} s\n")
+    t_read = min(runs["read"])
+    mb = len(text.encode()) / 1e6
+    w(f"  read + audit ({mb:.1f} MB)       {t_read:8.3f} s  {mb / t_read:8.1f} MB/s "
+      f"{ns.n / t_read:8.0f} surfaces/s (bench/bench_read.py compares readers)\n")
     w(f"  wfbridge brep.build          {t_ours:8.3f} s  {rate['wfbridge']:8.0f} faces/s\n")
     w(f"    of which to_nurbs()        {t_nurbs:8.3f} s  (wfbridge.freeform, exact conversion)\n")
     w(f"  direct OCP                   {t_direct:8.3f} s  {rate['direct']:8.0f} faces/s\n")

@@ -5,7 +5,7 @@ Public API::
     JOBS                                   # registry: name -> Job
     register_job(name, func, suffix)       # func(in_path, out_path, options) -> dict
     expand_inputs(inputs, job="upgrade") -> list[(path, relative output stem)]
-    run_batch(job, inputs, outdir, *, jobs=2, skip_existing=False, report_path=None,
+    run_batch(job, inputs, outdir, *, jobs=None, skip_existing=False, report_path=None,
               scheduler=None, progress=False, options=None, on_result=None) -> BatchResult
 
 Every file runs in its own try/except inside the worker: a file that fails (or
@@ -48,7 +48,7 @@ from .batchfiles import (
     sweep_temporaries,
 )
 from .batchoutput import Progress, fail_outcome, produce_output, upgrade_in_place
-from .executors import cluster_workers, executor
+from .executors import cluster_workers, executor, pool_size
 
 __all__ = [
     "JOBS",
@@ -472,7 +472,7 @@ def run_batch(
     inputs: list[str],
     outdir: str | os.PathLike | None,
     *,
-    jobs: int = 2,
+    jobs: int | None = None,
     skip_existing: bool = False,
     report_path: str | os.PathLike | None = None,
     scheduler=None,
@@ -492,7 +492,8 @@ def run_batch(
         inputs: files, folders (searched recursively) and glob patterns.
         outdir: output folder (created); outputs keep the folder structure of folder
             inputs and globs, and never collide. None with ``in_place``.
-        jobs: worker processes (1 runs in this process).
+        jobs: worker processes (1 runs in this process); None: the usable cores, at
+            most one per file (:func:`~wfbridge.converters.executors.pool_size`).
         skip_existing: leave out files whose output exists (outcome ``skipped``),
             unless their last run failed (a hidden ``.NAME.wfbridge-failed`` marker
             next to the output records that). Outputs appear under their final name
@@ -524,7 +525,7 @@ def run_batch(
     job_ref = _job(job)
     options = dict(options or {})
     suffix = _suffix(job_ref, options, suffix)
-    check_run(job_ref.name, jobs, suffix, in_place, outdir, skip_existing)
+    check_run(job_ref.name, 1 if jobs is None else jobs, suffix, in_place, outdir, skip_existing)
     if job_ref.check is not None:
         job_ref.check(options, suffix)
     if report_path is not None:
@@ -539,11 +540,11 @@ def run_batch(
     elif backup_dir is not None:  # backups inside an input folder would be read next time
         refuse_overlap(inputs, backup_dir, [])
     options[POLICY_KEY] = {"keep_failed": keep_failed, "in_place": in_place}
+    jobs = pool_size(jobs, len(todo), scheduler is None and job_ref.name == "export", options)
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()
     bar = Progress(len(files), stream) if stream is not None else None
-    workers = 1 if jobs <= 1 and scheduler is None else max(1, jobs)
-    result = BatchResult(job_ref.name, [], 0.0, workers, None)
+    result = BatchResult(job_ref.name, [], 0.0, max(1, jobs), None)
     record = _Recorder(outcomes, todo, bar, on_result)
     record.in_place = in_place
     if not todo:

@@ -6,11 +6,35 @@ Each is a :class:`concurrent.futures.Executor` (dask's through
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import Executor, Future
 
 from wfbridge.diagnostics import Code, MissingExtraError, make_error
 
-__all__ = ["cluster_workers", "executor"]
+__all__ = ["cluster_workers", "executor", "pool_size", "usable_cores"]
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (at least 1): the default number of workers."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def pool_size(jobs: int | None, files: int, export: bool, options: dict) -> int:
+    """The batch pool's size: ``jobs``, else the usable cores, at most one per file.
+
+    When the default leaves one worker for an ``export`` (one file, ``export`` True,
+    no scheduler), the cores go to that file's faces instead: ``options["workers"]``
+    (unless set) for :func:`wfbridge.converters.parallel.build`."""
+    if jobs is not None:
+        return jobs
+    cores = usable_cores()
+    jobs = max(1, min(cores, files))
+    if jobs == 1 and cores > 1 and export:
+        options.setdefault("workers", cores)
+    return jobs
 
 
 class _Inline(Executor):

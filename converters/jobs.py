@@ -11,7 +11,8 @@ missing key takes the same default on the command line and in a batch:
   leniently (every problem reported, the rest converted); ``strict`` refuses a
   file at its first error. ``clean`` reads meshes strictly in any case.
 * ``upgrade``: ``inline_calls``.
-* ``export``: ``schema``, ``units``, ``sew_tolerance``, ``polygons``.
+* ``export``: ``schema``, ``units``, ``sew_tolerance``, ``polygons``, ``workers``
+  (processes building the faces of one file; default 1).
 * ``tessellate``: ``stech``, ``ctech``, ``default_stech``, ``default_ctech``,
   ``triangulate``, ``merge``.
 * ``clean``: ``steps``, ``skip``, ``merge_tolerance``, ``max_hole_size``,
@@ -62,7 +63,7 @@ def option_error(message: str) -> OptionError:
 #: The option keys passed on to :func:`wfbridge.read` / :func:`wfbridge.read_lenient`.
 READER_OPTIONS = ("root", "allow_outside_root", "allow_csh")
 
-_EXPORT_KEYS = ("schema", "units", "sew_tolerance", "polygons")
+_EXPORT_KEYS = ("schema", "units", "sew_tolerance", "polygons", "workers")
 _TESSELLATE_KEYS = ("stech", "ctech", "default_stech", "default_ctech", "triangulate", "merge")
 _CLEAN_KEYS = ("steps", "skip", "merge_tolerance", "max_hole_size", "non_manifold_method")
 

@@ -415,7 +415,8 @@ EXPORTERS: dict[str, Callable[[BrepModel, Document, str, str, str, Report], None
 
 def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
            schema: str = "AP214", units: str = "mm", sew_tolerance: float | None = None,
-           polygons: bool = True, report: Report | None = None) -> ExportSummary:
+           polygons: bool = True, report: Report | None = None, workers: int = 1
+           ) -> ExportSummary:
     """Convert a document to an exact B-rep and write it as STEP, IGES or .brep.
 
     The format comes from the extension of ``out_path``: ``.step``/``.stp``,
@@ -434,6 +435,8 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
             :func:`wfbridge.converters.brep.build`); None uses the merge resolutions.
         polygons: also convert ``f``/``l``/``p`` elements.
         report: diagnostics go here (a new Report when None).
+        workers: processes that build the faces (this one included; see
+            :mod:`wfbridge.converters.parallel`): the same file as with 1.
 
     Returns:
         ExportSummary (``str()`` gives a one-line summary).
@@ -454,7 +457,13 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
     if isinstance(doc, (str, os.PathLike)):
         doc, read_report = wfbridge.read_lenient(os.fspath(doc))
         report.extend(read_report)
-    model = build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
+    if workers > 1:
+        from .parallel import build as build_parallel
+
+        model = build_parallel(doc, report=report, polygons=polygons,
+                               sew_tolerance=sew_tolerance, workers=workers)
+    else:
+        model = build(doc, report=report, polygons=polygons, sew_tolerance=sew_tolerance)
     try:
         if not any(model.counts().values()):
             raise make_error(Code.BREP_EMPTY, f"no geometry to convert; {out} not written",

@@ -88,6 +88,12 @@ class Limits:
             deadline checked between surfaces and between refinement steps).
         max_surface_pairs: point-segment pairs one surface's point-in-region and
             distance tests may evaluate in all (the inputs are reduced by a sweep first).
+        parallel_min_surfaces: an export with fewer ``surf`` builds them in one process
+            whatever ``workers`` says (starting workers does not pay below).
+        parallel_own_share: the part of an even share of the surfaces the exporting
+            process builds itself (it also reads the workers' faces back).
+        parallel_chunk_surfaces: at most this many consecutive surfaces go to a worker
+            at a time.
     """
 
     # -- core: reader, call, audit
@@ -155,6 +161,11 @@ class Limits:
     max_document_triangles: int = 1_000_000
     max_document_seconds: float = 10.0
     max_surface_pairs: int = 400_000_000
+
+    # -- both cores, issue 13 (converters.parallel, converters.batch)
+    parallel_min_surfaces: int = 200
+    parallel_own_share: float = 1.0
+    parallel_chunk_surfaces: int = 256
 
 
 DEFAULT_LIMITS = Limits()

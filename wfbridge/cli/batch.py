@@ -60,9 +60,11 @@ class Batch(Command):
         p.add_argument("-o", "--outdir", default=None, metavar="OUTDIR",
                        help="output folder, created if missing (default: none; required "
                             "unless --in-place)")
-        p.add_argument("--jobs", type=positive_int, default=2, metavar="N",
+        p.add_argument("-j", "--jobs", "--workers", dest="jobs", type=positive_int,
+                       default=None, metavar="N",
                        help="worker processes, at least 1; 1 runs in this process "
-                            "(default 2)")
+                            "(default: the usable cores, at most one per file; one "
+                            "file to export gets the cores for its faces)")
         p.add_argument("--skip-existing", action="store_true",
                        help="leave out files whose (complete) output exists, unless their "
                             "last run failed (default: off)")

@@ -13,12 +13,19 @@ from .command import (
     JobCommand,
     add_reader_options,
     positive_float,
+    positive_int,
     print_report,
     print_unreadable,
     register,
 )
 
 SCHEMAS = ("AP203", "AP214", "AP242")
+
+
+def _cores() -> int:
+    from wfbridge.converters.executors import usable_cores
+
+    return usable_cores()
 
 
 @register
@@ -35,6 +42,10 @@ class Export(JobCommand):
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
         p.add_argument("input", metavar="IN", help="the OBJ file")
         p.add_argument("output", metavar="OUT", help=".step/.stp, .iges/.igs or .brep")
+        p.add_argument("-j", "--workers", type=positive_int, default=None, metavar="N",
+                       help="processes building the faces, at least 1; the output is "
+                            "the same for every N (default: the usable cores; files "
+                            "with few surfaces use one)")
         cls.add_job_options(p)
         add_reader_options(p)
 
@@ -59,6 +70,8 @@ class Export(JobCommand):
                 opts[key] = getattr(ns, key)
         if getattr(ns, "no_polygons", False):
             opts["polygons"] = False
+        if hasattr(ns, "workers"):  # the single-file command (batch has -j/--jobs)
+            opts["workers"] = ns.workers if ns.workers is not None else _cores()
         return opts
 
     @classmethod

@@ -150,11 +150,15 @@ class DocumentBuilder:
         return start, stop
 
     def _add_polygons(self, kind: str, corners: list[np.ndarray]) -> tuple[int, int]:
-        target = self.points if kind == "p" else self.lines if kind == "l" else self.faces
-        sizes = [len(c) for c in corners]
+        sizes = np.array([len(c) for c in corners], dtype=np.int64)
         flat = np.concatenate(corners) if corners else np.zeros((0, 3), dtype=np.int64)
+        return self._add_flat(kind, flat, sizes)
+
+    def _add_flat(self, kind: str, flat: np.ndarray, sizes: np.ndarray) -> tuple[int, int]:
+        """Append elements given as flat corners (N, 3) and sizes, in the current state."""
+        target = self.points if kind == "p" else self.lines if kind == "l" else self.faces
         sid = self.intern_state(self._state)
-        start, stop = target.extend(flat, np.array(sizes), np.full(len(sizes), sid),
+        start, stop = target.extend(flat, sizes, np.full(len(sizes), sid),
                                     np.zeros(len(sizes)))
         last = self.items[-1] if self.items else None
         if isinstance(last, PolygonBlock) and last.kind == kind and last.stop == start:
@@ -181,9 +185,14 @@ class DocumentBuilder:
     def add_faces(self, v, vt=None, vn=None) -> tuple[int, int]:
         """Append many faces of one size: ``v`` is (n, m) 0-based, likewise vt, vn."""
         v = np.asarray(v, dtype=np.int64)
-        rows = [self._corners(v[k], None if vt is None else vt[k], None if vn is None else vn[k])
-                for k in range(len(v))]
-        return self._add_polygons("f", rows)
+        n = len(v)
+        if n == 0:
+            return self._add_flat("f", np.zeros((0, 3), dtype=np.int64),
+                                  np.zeros(0, dtype=np.int64))
+        v = v.reshape(n, -1)
+        flat = self._corners(v, None if vt is None else np.asarray(vt).reshape(n, -1),
+                             None if vn is None else np.asarray(vn).reshape(n, -1))
+        return self._add_flat("f", flat, np.full(n, v.shape[1], dtype=np.int64))
 
     def add_line(self, v, vt=None) -> int:
         return self._add_polygons("l", [self._corners(v, vt)])[0]

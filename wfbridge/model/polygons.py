@@ -42,14 +42,42 @@ class PolygonData:
 
     def extend(self, corners: np.ndarray, sizes: np.ndarray, state: np.ndarray,
                line: np.ndarray) -> tuple[int, int]:
+        """Append elements: ``corners`` (N, 3) for ``sizes`` (n,) elements, their states
+        and lines; returns (first, stop) element indices.
+
+        Amortised: each array grows in a buffer of twice the size it needs, so appending
+        elements one call at a time costs O(total), not O(total ** 2). The attributes
+        stay plain arrays (views of the head of their buffer); one that is replaced from
+        outside is copied into a new buffer on the next call."""
         start = len(self)
         corners = np.asarray(corners, dtype=np.int64).reshape(-1, 3)
-        sizes = np.asarray(sizes, dtype=np.int64)
-        self.corners = np.concatenate([self.corners, corners])
-        self.offsets = np.concatenate([self.offsets, self.offsets[-1] + np.cumsum(sizes)])
-        self.state = np.concatenate([self.state, np.asarray(state, dtype=np.int32)])
-        self.line = np.concatenate([self.line, np.asarray(line, dtype=np.int64)])
+        sizes = np.asarray(sizes, dtype=np.int64).reshape(-1)
+        ends = self.offsets[-1] + np.cumsum(sizes)
+        self.corners = self._grown("corners", corners)
+        self.offsets = self._grown("offsets", ends)
+        self.state = self._grown("state", np.asarray(state, dtype=np.int32).reshape(-1))
+        self.line = self._grown("line", np.asarray(line, dtype=np.int64).reshape(-1))
         return start, len(self)
+
+    def _grown(self, name: str, new: np.ndarray) -> np.ndarray:
+        """The attribute ``name`` followed by ``new``, as a view of the head of a buffer
+        kept in ``self._spare`` (reallocated to twice the need when full)."""
+        view = getattr(self, name)
+        spare = self.__dict__.setdefault("_spare", {})
+        buf = spare.get(name)
+        n, k = len(view), len(new)
+        dtype = np.result_type(view, new)
+        if buf is None or view.base is not buf or buf.dtype != dtype or len(buf) < n + k \
+                or view.__array_interface__["data"][0] != buf.__array_interface__["data"][0]:
+            grown = np.empty((max(2 * (n + k), 16), *view.shape[1:]), dtype=dtype)
+            grown[:n] = view
+            spare[name] = buf = grown
+        buf[n:n + k] = new
+        return buf[:n + k]
+
+    def __getstate__(self) -> dict:
+        """Pickled without the spare room of the buffers."""
+        return {k: v for k, v in self.__dict__.items() if k != "_spare"}
 
     def equals(self, other: PolygonData, lines: bool = False) -> bool:
         return (

@@ -10,8 +10,12 @@ peak memory (ru_maxrss of the child, from os.wait4)::
     python bench/bench_polygon.py --size 10M      # 10M triangles (about 1.1 GB)
     python bench/bench_polygon.py --only wfbridge-read,trimesh --repeat 3
 
+With ``--repeat`` the contenders run interleaved (one round of each, then the next
+round), so the machine's load hits all alike; the best run of each is kept.
+
 Files go to bench/out/ (ignored by git) and are reused. Peers that are not
-installed are skipped: pip install trimesh pymeshlab "tinyobjloader==2.0.0rc13".
+installed are skipped: pip install trimesh pymeshlab "tinyobjloader==2.0.0rc13"
+(trimesh and tinyobjloader are in the dev extra).
 """
 
 from __future__ import annotations
@@ -177,27 +181,26 @@ def main(argv=None) -> int:
     subprocess.run([sys.executable, "-c", f"open({str(path)!r}, 'rb').read()"], check=True)
 
     names = [n for n in CHILDREN if not args.only or n in args.only.split(",")]
-    runs: list[tuple[str, dict, dict]] = []
     env = dict(os.environ)
     if args.threads:
         env["WFBRIDGE_THREADS"] = args.threads
+    contenders: list[tuple[str, dict]] = []
     for name in names:
         if not available(name):
             say(f"{name}: not installed, skipped")
             continue
-        variants = [("", env)]
+        contenders.append((name, env))
         if args.fallback and name == "wfbridge-read":
-            variants.append((" (pure Python)", {**env, "WFBRIDGE_NO_NATIVE": "1"}))
-        for suffix, e in variants:
-            best = None
-            for _ in range(args.repeat):
-                r = run_child(name, path, e)
-                if "error" in r:
-                    best = r
-                    break
-                if best is None or r["wall"] < best["wall"]:
-                    best = r
-            runs.append((name + suffix, best, e))
+            contenders.append((name + " (pure Python)", {**env, "WFBRIDGE_NO_NATIVE": "1"}))
+    best: dict[str, dict] = {}
+    for _ in range(args.repeat):  # interleaved: the machine's load hits every one alike
+        for label, e in contenders:
+            if "error" in best.get(label, {}):
+                continue
+            r = run_child(label.split(" ")[0], path, e)
+            if "error" in r or label not in best or r["wall"] < best[label]["wall"]:
+                best[label] = r
+    runs = [(label, best[label], e) for label, e in contenders]
 
     ref = next((r for n, r, _ in runs if n == "wfbridge-read" and "error" not in r), None)
     say(f"\nfile: {path.name}, {size / 1e6:.0f} MB; python {sys.version.split()[0]}; "
@@ -214,6 +217,12 @@ def main(argv=None) -> int:
         extra = f" ({r['mode']})" if "mode" in r else ""
         say(f"| {name}{extra} | {r['wall']:.2f} | {r['call']:.2f} | {ratio} | "
               f"{r['rss_mb']:.0f} | {r['what']} |")
+    for peer, target in (("tinyobjloader", 3.0), ("trimesh", 10.0)):
+        r = next((r for n, r, _ in runs if n == peer and "error" not in r), None)
+        if ref and r:
+            whole, call = r["wall"] / ref["wall"], r["call"] / ref["call"]
+            say(f"{peer}: {whole:.1f}x the wfbridge read (whole process), {call:.1f}x (load "
+                f"call); target {target:g}x: {'met' if whole >= target else 'NOT met'}")
     if ref:
         gbs = size / ref["call"] / 1e9
         say(f"\nwfbridge read: {gbs:.2f} GB/s in the read call, "

@@ -35,19 +35,20 @@ from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 from wfbridge.upgrade import upgraded
 
-from .brep import BrepModel, ocp
+from .brep import BrepModel, is_kernel_error, ocp
 from .brep import build as build_serial
 from .brep.context import BuildContext
 from .brep.curves import space_curve
 from .brep.faces import surface_faces
-from .brep.polygons import polygon_elements
+from .brep.polygons import polygon_elements, polygon_faces, polyline, sew_polygons
 from .brep.results import FaceRecord
 from .brep.sewing import sew_freeform
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Document
 
-__all__ = ["SurfaceResult", "build", "build_chunk", "parallel_share"]
+__all__ = ["SurfaceResult", "build", "build_chunk", "build_objects", "parallel_share",
+           "polygon_objects", "polygons_in_workers"]
 
 
 @dataclass
@@ -253,13 +254,15 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
           sew_tolerance: float | None = None, tolerance: Tolerance = DEFAULT,
           limits: Limits = DEFAULT_LIMITS, workers: int = 1) -> BrepModel:
     """:func:`wfbridge.converters.brep.build` on ``workers`` processes (this one
-    included): the same model and report. Fewer surfaces than
-    ``limits.parallel_min_surfaces``, or ``workers`` 1, run the one-process build.
+    included): the same model and report. The surfaces go to workers from
+    ``limits.parallel_min_surfaces`` on, the polygon faces of distinct objects from
+    ``limits.parallel_min_polygons`` faces on; ``workers`` 1 is the one-process build.
 
     Raises:
         MissingExtraError: OCP is not installed.
     """
-    if parallel_share(len(doc.surfaces), workers, limits) >= len(doc.surfaces):
+    if parallel_share(len(doc.surfaces), workers, limits) >= len(doc.surfaces) and not (
+            polygons and len(polygon_objects(doc, workers, limits)) > 1):
         return build_serial(doc, report=report, polygons=polygons,
                             sew_tolerance=sew_tolerance, tolerance=tolerance, limits=limits)
     ocp()
@@ -270,14 +273,247 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
         ctx.register_con_splits(c)
     options = {"polygons": polygons, "sew_tolerance": sew_tolerance, "tolerance": tolerance,
                "limits": limits}
-    _surfaces(ctx, workers, options)
+    if parallel_share(len(doc.surfaces), workers, limits) < len(doc.surfaces):
+        _surfaces(ctx, workers, options)
+    else:
+        for i in range(len(doc.surfaces)):
+            _surface(ctx, i)
     for i, curve in enumerate(doc.curves):
         ctx.guard(f"curv {i + 1}", curve.location, Code.BREP_CURVE_FAILED, space_curve,
                   i, curve)
     ctx.guard("sewing", NOWHERE, Code.BREP_SEW, sew_freeform)
-    if polygons:
+    if polygons and not polygons_in_workers(ctx, workers, options):
         ctx.guard("polygons", NOWHERE, Code.BREP_FACE_INVALID, polygon_elements)
     name = "wfbridge"
     if doc.path:
         name = os.path.splitext(os.path.basename(doc.path))[0] or name
     return BrepModel(ctx.parts, ctx.faces, rep, name)
+
+
+# --------------------------------------------------------------------------- polygons
+
+
+def polygon_objects(doc: Document, workers: int, limits: Limits = DEFAULT_LIMITS
+                    ) -> list[list[int]]:
+    """The ``f`` elements (indices) shared out by object (``o``) into ``workers`` bins
+    of about equal face counts, the first for this process; one bin (nothing to share)
+    below ``limits.parallel_min_polygons`` faces, with one object or one worker."""
+    faces = doc.faces
+    if workers <= 1 or len(faces) < limits.parallel_min_polygons:
+        return [list(range(len(faces)))]
+    objects: dict[str | None, list[int]] = {}
+    for e, sid in enumerate(faces.state.tolist()):
+        objects.setdefault(doc.states[sid].object, []).append(e)
+    if len(objects) < 2:
+        return [list(range(len(faces)))]
+    bins: list[list[int]] = [[] for _ in range(min(workers, len(objects)))]
+    for elements in sorted(objects.values(), key=len, reverse=True):
+        min(bins, key=len).extend(elements)
+    return [sorted(b) for b in bins if b]
+
+
+@dataclass
+class ObjectsResult:
+    """What building the polygon faces of some objects gave (see :func:`build_objects`).
+
+    Attributes:
+        made: per element of the bin, whether it made a face.
+        diagnostics: per element of the bin, what it reported.
+        parts: per polygon part of the bin, in the order it was first hit: (its
+            sewing diagnostics, the materials of its shapes, of its
+            ``face_materials``, the groups of its ``face_names``); the stream holds
+            the shapes, then those faces, part after part.
+        failed: a kernel exception escaped (the one-process build is run instead).
+    """
+
+    made: list[bool] = field(default_factory=list)
+    diagnostics: list[list[Diagnostic]] = field(default_factory=list)
+    parts: list[tuple[Any, ...]] = field(default_factory=list)
+    failed: bool = False
+
+
+def _added(rep: Report, marks: tuple[int, int, int]) -> list[Diagnostic]:
+    return [d for kind, k in zip((rep.errors, rep.fixes, rep.warnings), marks, strict=True)
+            for d in kind[k:]]
+
+
+def _marks(rep: Report) -> tuple[int, int, int]:
+    return len(rep.errors), len(rep.fixes), len(rep.warnings)
+
+
+def _object_faces(ctx: BuildContext, elements: list[int], res: ObjectsResult
+                  ) -> dict[int, list[tuple[Any, str | None, str]]]:
+    """The faces of ``elements`` by part, as :func:`polygon_elements` makes them."""
+    doc = ctx.doc
+    v = doc.v[:, :3]
+    by_part: dict[int, list[tuple[Any, str | None, str]]] = {}
+    for e in elements:
+        state = doc.states[int(doc.faces.state[e])]
+        loc = ctx.loc(doc.faces.line[e])
+        marks = _marks(ctx.report)
+        try:
+            made = polygon_faces(ctx, v, doc.faces.element(e)[:, 0], loc)
+        except Exception as exc:
+            if not is_kernel_error(exc):
+                raise
+            ctx.report.error(Code.BREP_FACE_INVALID, f"f: {type(exc).__name__}: {exc}; skipped",
+                             loc)
+            made = []
+        res.made.append(bool(made))
+        res.diagnostics.append(_added(ctx.report, marks))
+        group = " ".join(state.groups) or "default"
+        for face in made:
+            by_part.setdefault(ctx.polygon_part_for(state), []).append(
+                (face, state.material, group))
+    return by_part
+
+
+def build_objects(doc: Document, options: dict, elements: list[int]) -> tuple[bytes,
+                                                                             ObjectsResult]:
+    """The polygon faces of ``elements`` (whole objects), sewn per object as
+    :func:`polygon_elements` does: (one BinTools stream of every part's shapes, then
+    its face_materials faces, then its face_names faces; the rest)."""
+    ocp()
+    from OCP.BinTools import BinTools
+    from OCP.BRep import BRep_Builder
+    from OCP.TopoDS import TopoDS_Compound
+
+    ctx = _context(doc, Report(), options)
+    res = ObjectsResult()
+    builder = BRep_Builder()
+    compound = TopoDS_Compound()
+    builder.MakeCompound(compound)
+    try:
+        by_part = _object_faces(ctx, elements, res)
+        for pi, items in by_part.items():
+            part = ctx.parts[pi]
+            marks = _marks(ctx.report)
+            if len(items) == 1:
+                face, material, group = items[0]
+                part.add(face, material)
+                part.face_names.append((face, group))
+            else:
+                sew_polygons(ctx, pi, items, ctx.sew_tolerance_or())
+            for shape in [*part.shapes, *(f for f, _ in part.face_materials),
+                          *(f for f, _ in part.face_names)]:
+                builder.Add(compound, shape)
+            res.parts.append((_added(ctx.report, marks), list(part.materials),
+                              [m for _, m in part.face_materials],
+                              [g for _, g in part.face_names]))
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        return b"", ObjectsResult(failed=True)
+    stream = io.BytesIO()
+    BinTools.Write_s(compound, stream)
+    return stream.getvalue(), res
+
+
+def _objects_worker(elements: list[int]) -> tuple[bytes, ObjectsResult]:
+    return build_objects(_WORKER["doc"], _WORKER["options"], elements)
+
+
+def _replay_objects(ctx: BuildContext, bins: list[list[int]],
+                    results: list[tuple[bytes, ObjectsResult] | None]) -> None:
+    """The bins' results into ``ctx`` in the one-process order: the elements'
+    diagnostics and parts in element order, then each part's shapes and sewing
+    diagnostics in the order the parts were first hit; a lost bin (its worker died)
+    is a WORKER_FAILED error at its first face."""
+    doc = ctx.doc
+    where: dict[int, tuple[int, int]] = {}  # element -> (bin, position in the bin)
+    for b, elements in enumerate(bins):
+        for k, e in enumerate(elements):
+            where[e] = (b, k)
+    order: list[tuple[int, int]] = []  # (ctx part, bin) in the order parts are first hit
+    seen: set[int] = set()
+    for e in range(len(doc.faces)):
+        b, k = where[e]
+        got = results[b]
+        if got is None:
+            if k == 0:
+                ctx.report.error(Code.WORKER_FAILED, "f: the worker process building the "
+                                 "faces of this object (and others) died (out of memory or "
+                                 "a crash in native code); those faces are skipped",
+                                 ctx.loc(doc.faces.line[e]))
+            continue
+        res = got[1]
+        for d in res.diagnostics[k]:
+            ctx.report.add(d)
+        if res.made[k]:
+            pi = ctx.polygon_part_for(doc.states[int(doc.faces.state[e])])
+            if pi not in seen:
+                seen.add(pi)
+                order.append((pi, b))
+    streams = {b: iter(_faces_of(got[0])) for b, got in enumerate(results)
+               if got is not None}
+    taken = {b: iter(got[1].parts) for b, got in enumerate(results) if got is not None}
+    for pi, b in order:
+        diags, materials, face_mats, face_groups = next(taken[b])
+        part = ctx.parts[pi]
+        for d in diags:
+            ctx.report.add(d)
+        shapes = streams[b]
+        for m in materials:
+            part.add(next(shapes), m)
+        part.face_materials.extend((next(shapes), m) for m in face_mats)
+        part.face_names.extend((next(shapes), g) for g in face_groups)
+
+
+def _lines_and_points(ctx: BuildContext) -> None:
+    """The ``l`` and ``p`` of the document, as :func:`polygon_elements` ends."""
+    doc = ctx.doc
+    v = doc.v[:, :3]
+    lines = doc.lines
+    for e in range(len(lines)):
+        state = doc.states[int(lines.state[e])]
+        wire = polyline(ctx, v, lines.element(e)[:, 0], ctx.loc(lines.line[e]))
+        if wire is not None:
+            ctx.parts[ctx.part_for(state)].add(wire, state.material)
+    k = ocp()
+    b = k.BRep_Builder()
+    points = doc.points
+    for e in range(len(points)):
+        state = doc.states[int(points.state[e])]
+        part = ctx.parts[ctx.part_for(state)]
+        for i in points.element(e)[:, 0]:
+            vert = k.TopoDS_Vertex()
+            b.MakeVertex(vert, k.gp_Pnt(*map(float, v[i])), ctx.tol.confusion)
+            part.add(vert, state.material)
+
+
+def polygons_in_workers(ctx: BuildContext, workers: int, options: dict) -> bool:
+    """The polygons of ``ctx.doc`` into ``ctx`` with the objects shared out over
+    ``workers`` processes; False (nothing done) when there is nothing to share or a
+    kernel exception escaped a bin (the caller runs the one-process pass)."""
+    bins = polygon_objects(ctx.doc, workers, ctx.limits)
+    if len(bins) < 2:
+        return False
+    doc = ctx.doc
+    # one face first, thrown away: imports what the build needs before the fork
+    scratch = _context(doc, Report(), options)
+    first = bins[0][0]
+    polygon_faces(scratch, doc.v[:, :3], doc.faces.element(first)[:, 0],
+                  scratch.loc(doc.faces.line[first]))
+    results: list[tuple[bytes, ObjectsResult] | None] = [None] * len(bins)
+    pool = _pool(len(bins) - 1, doc, options)
+    try:
+        futures = [pool.submit(_objects_worker, b) for b in bins[1:]]
+        results[0] = build_objects(doc, options, bins[0])
+        for k, fut in enumerate(futures, 1):
+            try:
+                results[k] = fut.result()
+            except BrokenProcessPool:
+                results[k] = None
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    if any(r is not None and r[1].failed for r in results):
+        return False
+    try:
+        _replay_objects(ctx, bins, results)
+        _lines_and_points(ctx)
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        ctx.report.error(Code.BREP_FACE_INVALID, f"polygons: {type(exc).__name__}: {exc}; "
+                         "skipped", NOWHERE)
+    return True

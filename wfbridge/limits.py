@@ -94,6 +94,8 @@ class Limits:
             process builds itself (it also reads the workers' faces back).
         parallel_chunk_surfaces: at most this many consecutive surfaces go to a worker
             at a time.
+        parallel_min_polygons: an export with fewer ``f`` builds the polygon faces in
+            one process (with more, the objects are shared out between workers).
     """
 
     # -- core: reader, call, audit
@@ -166,6 +168,7 @@ class Limits:
     parallel_min_surfaces: int = 200
     parallel_own_share: float = 1.0
     parallel_chunk_surfaces: int = 256
+    parallel_min_polygons: int = 500
 
 
 DEFAULT_LIMITS = Limits()

@@ -18,7 +18,7 @@ import wfbridge  # noqa: E402
 from wfbridge.cli import main  # noqa: E402
 from wfbridge.converters import batch as B  # noqa: E402
 from wfbridge.converters import executors, parallel  # noqa: E402
-from wfbridge.converters.brep import build, count_shapes, ocp  # noqa: E402
+from wfbridge.converters.brep import build, count_shapes, explore, ocp  # noqa: E402
 from wfbridge.diagnostics import Code  # noqa: E402
 from wfbridge.limits import DEFAULT_LIMITS  # noqa: E402
 
@@ -234,3 +234,107 @@ def test_batch_default_pool_size(monkeypatch):
     assert executors.pool_size(3, 1, True, opts) == 3 and "workers" not in opts
     opts = {"workers": 1}
     assert executors.pool_size(None, 1, True, opts) == 1 and opts["workers"] == 1
+
+
+# --------------------------------------------------------------------------- polygons
+
+
+def objects(n: int, side: int = 3) -> str:
+    """``n`` objects: a wavy grid of quads (non-planar ones are triangulated, with a
+    warning), a face of no area (a warning), a closed cube (a solid) in every third,
+    two groups and materials within each object; a polyline and points at the end."""
+    out, nv = [], 0
+    for o in range(n):
+        out.append(f"o obj{o}")
+        g = [k / side for k in range(side + 1)]
+        for j in range(side + 1):
+            for i in range(side + 1):
+                z = 0.05 * ((i * j + o) % 3) if o % 2 else 0.0
+                out.append(f"v {g[i] + 2 * o} {g[j]} {z}")
+        for j in range(side):
+            if j == side // 2:
+                out += [f"g top{o} shared", f"usemtl m{(o + 1) % 3}"]
+            elif j == 0:
+                out += [f"g bottom{o}", f"usemtl m{o % 3}"]
+            for i in range(side):
+                a = nv + j * (side + 1) + i + 1
+                out.append(f"f {a} {a + 1} {a + side + 2} {a + side + 1}")
+        out.append(f"f {nv + 1} {nv + 2} {nv + 1}")  # no area
+        nv += (side + 1) ** 2
+        if o % 3 == 0:
+            out.append("g cube")
+            for x, y, z in [(0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1),
+                            (0, 0, 2), (1, 0, 2), (1, 1, 2), (0, 1, 2)]:
+                out.append(f"v {x + 2 * o} {y} {z}")
+            c = nv + 1
+            for q in [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6),
+                      (3, 0, 4, 7)]:
+                out.append("f " + " ".join(str(c + k) for k in q))
+            nv += 8
+    out += ["o wires", "l 1 2 3", "p 4 5"]
+    return "\n".join(out) + "\n"
+
+
+def polygon_summary(model) -> dict:
+    def faces_of(shape):
+        return [round(area(f), 9) for f in explore(shape, ocp().TopAbs_FACE)]
+
+    return {
+        "parts": [(p.label, p.object, p.groups, p.materials,
+                   [(s.ShapeType(), faces_of(s)) for s in p.shapes],
+                   [(round(area(f), 9), m) for f, m in p.face_materials],
+                   [(round(area(f), 9), g) for f, g in p.face_names]) for p in model.parts],
+        "report": ([str(d) for d in model.report.errors], [str(d) for d in model.report.fixes],
+                   [str(d) for d in model.report.warnings]),
+    }
+
+
+POLY = replace(DEFAULT_LIMITS, parallel_min_polygons=2)
+
+
+def test_polygon_objects_in_workers_make_the_one_process_model(tmp_path):
+    path = write(tmp_path, "objs.obj", objects(7))
+    doc = wfbridge.read_lenient(str(path))[0]
+    bins = parallel.polygon_objects(doc, 2, POLY)
+    assert len(bins) == 2 and sorted(sum(bins, [])) == list(range(len(doc.faces)))
+    one = build(doc, limits=POLY)
+    two = parallel.build(doc, workers=2, limits=POLY)
+    three = parallel.build(doc, workers=3, limits=POLY)
+    s1 = polygon_summary(one)
+    assert s1 == polygon_summary(two) == polygon_summary(three)
+    assert s1["report"][2]  # the warnings (non-planar, no area) are there, in order
+    solids = sum(count_shapes(s, ocp().TopAbs_SOLID) for p in two.parts for s in p.shapes)
+    assert solids == 3  # the cubes of objects 0, 3, 6
+    # every N > 1 moves all polygon faces through the same binary transfer: same bytes
+    assert brep_bytes(two, tmp_path / "2.brep") == brep_bytes(three, tmp_path / "3.brep")
+
+
+def test_polygon_workers_below_the_threshold_or_one_object(tmp_path):
+    doc = wfbridge.read_lenient(str(write(tmp_path, "o.obj", objects(3))))[0]
+    assert len(parallel.polygon_objects(doc, 2)) == 1  # default limits: too few faces
+    single = wfbridge.loads_lenient(objects(1))[0]
+    assert len(parallel.polygon_objects(single, 2, POLY)) == 1
+
+
+@pytest.mark.skipif("fork" not in __import__("multiprocessing").get_all_start_methods(),
+                    reason="the crash is injected into forked workers")
+def test_a_dying_polygon_worker_is_worker_failed_at_its_first_face(tmp_path, monkeypatch):
+    path = write(tmp_path, "objs.obj", objects(4))
+    doc = wfbridge.read_lenient(str(path))[0]
+    bins = parallel.polygon_objects(doc, 2, POLY)
+    parent = os.getpid()
+    real = parallel.polygon_faces
+
+    def crashing(ctx, v, idx, loc):
+        if os.getpid() != parent:
+            os._exit(3)
+        return real(ctx, v, idx, loc)
+
+    monkeypatch.setattr(parallel, "polygon_faces", crashing)
+    model = parallel.build(doc, workers=2, limits=POLY)
+    lost = [d for d in model.report.errors if d.code == Code.WORKER_FAILED]
+    assert [d.location.line for d in lost] == [int(doc.faces.line[bins[1][0]])]
+    kept = {p.object for p in model.parts if p.shapes}
+    objs = {doc.states[int(doc.faces.state[bins[0][0]])].object}
+    assert objs <= kept and not kept & {doc.states[int(doc.faces.state[e])].object
+                                        for e in bins[1]}

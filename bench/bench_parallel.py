@@ -10,6 +10,9 @@ of ``--repeat``:
 * single file: ``wfbridge export IN.obj OUT.step -j W`` of one OBJ with ``-n``
   trimmed rational surfaces (``bench_brep.generate``) in many parts (a ``g`` group
   every 10 surfaces, three materials);
+* polygons: ``wfbridge export`` of one OBJ of ``--objects`` objects (``o``), each a
+  wavy ``--side`` x ``--side`` grid of quads (the non-planar ones are triangulated)
+  in two groups, sewn per object;
 * batch: ``wfbridge batch export DIR -o OUT -j W`` over ``--files`` such files of
   ``--per-file`` surfaces.
 
@@ -50,6 +53,25 @@ def parts_text(n: int, seed: int = 7, group_every: int = 10) -> str:
             out.append(f"usemtl m{k % 3}")
             k += 1
         out.append(line)
+    return "\n".join(out) + "\n"
+
+
+def objects_text(n: int, side: int) -> str:
+    """``n`` objects, each a wavy grid of side x side quads in two groups."""
+    out, nv = [], 0
+    for o in range(n):
+        out.append(f"o obj{o}")
+        for j in range(side + 1):
+            for i in range(side + 1):
+                x, y = i / side, j / side
+                out.append(f"v {x + 2 * o!r} {y!r} {0.1 * ((i * j + o) % 3) / side!r}")
+        for j in range(side):
+            if j in (0, side // 2):
+                out += [f"g g{o}_{j}", f"usemtl m{(o + j) % 3}"]
+            for i in range(side):
+                a = nv + j * (side + 1) + i + 1
+                out.append(f"f {a} {a + 1} {a + side + 2} {a + side + 1}")
+        nv += (side + 1) ** 2
     return "\n".join(out) + "\n"
 
 
@@ -96,12 +118,18 @@ def main(argv=None) -> int:
     ap.add_argument("-n", type=int, default=1000, help="surfaces of the single file")
     ap.add_argument("--files", type=int, default=8, help="files of the batch")
     ap.add_argument("--per-file", type=int, default=150, help="surfaces per batch file")
+    ap.add_argument("--objects", type=int, default=16, help="objects of the polygon file")
+    ap.add_argument("--side", type=int, default=8, help="quads per side of each object")
     ap.add_argument("--repeat", type=int, default=3, help="runs; the best is reported")
     ns = ap.parse_args(argv)
+    if ns.repeat < 1:
+        ap.error("--repeat must be at least 1")
     tmp = Path(tempfile.mkdtemp(prefix="wfbridge-par-"))
     try:
         single = tmp / "parts.obj"
         single.write_text(parts_text(ns.n))
+        poly = tmp / "objects.obj"
+        poly.write_text(objects_text(ns.objects, ns.side))
         folder = tmp / "many"
         folder.mkdir()
         for k in range(ns.files):
@@ -112,12 +140,15 @@ def main(argv=None) -> int:
                 out = tmp / f"single{w}.step"
                 times.setdefault(("single", w), []).append(
                     run(["export", str(single), str(out), "-j", str(w)]))
+                times.setdefault(("poly", w), []).append(
+                    run(["export", str(poly), str(tmp / f"poly{w}.step"), "-j", str(w)]))
                 outdir = tmp / f"batch{w}"
                 shutil.rmtree(outdir, ignore_errors=True)
                 times.setdefault(("batch", w), []).append(
                     run(["batch", "export", str(folder), "-o", str(outdir), "-j", str(w),
                          "--no-progress"]))
         s1, s2 = step_summary(tmp / "single1.step"), step_summary(tmp / "single2.step")
+        p1, p2 = step_summary(tmp / "poly1.step"), step_summary(tmp / "poly2.step")
         b_same = all(same(step_summary(tmp / "batch1" / f"f{k}.step"),
                           step_summary(tmp / "batch2" / f"f{k}.step"))
                      for k in range(ns.files))
@@ -128,6 +159,8 @@ def main(argv=None) -> int:
           f"{'same result':>13}\n")
         rows = (("single", f"export, 1 file, {ns.n} surfaces, {s1[0]} faces, "
                            f"{len(set(s1[2]))} names", same(s1, s2)),
+                ("poly", f"export, 1 file, {ns.objects} objects, {p1[0]} polygon faces",
+                 same(p1, p2)),
                 ("batch", f"batch export, {ns.files} files x {ns.per_file} surfaces",
                  b_same))
         for key, label, ok in rows:

@@ -155,9 +155,17 @@ def parallel_share(n_surfaces: int, workers: int, limits: Limits = DEFAULT_LIMIT
 
 
 def _chunks(indices: list[int], workers: int, limits: Limits) -> list[list[int]]:
+    """``indices`` (ascending) cut into chunks of consecutive surfaces: a gap (a
+    surface built here) always ends a chunk, so each chunk replays in its place."""
     size = max(1, min(limits.parallel_chunk_surfaces,
                       -(-len(indices) // max(1, 2 * (workers - 1)))))
-    return [indices[k:k + size] for k in range(0, len(indices), size)]
+    out: list[list[int]] = []
+    for i in indices:
+        if out and len(out[-1]) < size and out[-1][-1] == i - 1:
+            out[-1].append(i)
+        else:
+            out.append([i])
+    return out
 
 
 def _pool(workers: int, doc: Document, options: dict) -> ProcessPoolExecutor:

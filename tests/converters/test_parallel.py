@@ -120,6 +120,17 @@ def test_two_workers_make_the_one_process_model(tmp_path):
     assert sum(count_shapes(s, ocp().TopAbs_SHELL) for p in two.parts for s in p.shapes) == 2
 
 
+def test_con_surfaces_inside_a_worker_share_keep_their_place(tmp_path):
+    # surfaces 14 and 15 are built here, in the middle of a chunk of the worker share
+    path = write(tmp_path, "c.obj", patches(24, con=(14, 15), bad=(13, 16)))
+    doc = wfbridge.read_lenient(str(path))[0]
+    limits = replace(SMALL, parallel_chunk_surfaces=8)
+    one, two = build(doc, limits=limits), parallel.build(doc, workers=2, limits=limits)
+    assert summary(one) == summary(two)
+    assert [r.surface for r in two.faces] == sorted(r.surface for r in two.faces)
+    assert brep_bytes(one, tmp_path / "1.brep") == brep_bytes(two, tmp_path / "2.brep")
+
+
 def test_three_workers_and_odd_chunks(tmp_path):
     path = write(tmp_path, "p.obj", patches(17, bad=(16,)))
     doc = wfbridge.read_lenient(str(path))[0]

@@ -84,3 +84,27 @@ def test_add_faces_of_nothing_and_one_corner_each():
     assert doc.add_faces(np.zeros((0, 3))) == (0, 0)
     assert doc.add_faces(np.array([[4, 5, 6]])) == (0, 1)
     assert doc.faces.corners.tolist() == [[4, -1, -1], [5, -1, -1], [6, -1, -1]]
+
+
+def test_add_vertices_one_call_at_a_time_matches_concatenate():
+    rng = np.random.default_rng(9)
+    doc = Document()
+    want = {"v": np.zeros((0, 4)), "vt": np.zeros((0, 3)), "color": np.zeros((0, 3))}
+    for step in range(50):
+        rows = rng.random((int(rng.integers(0, 4)), 3))
+        if step % 2:
+            doc.add_vertices("v", rows, color=rows[:, ::-1])
+            full = np.column_stack([rows, np.ones(len(rows))])
+            want["v"] = np.concatenate([want["v"], full])
+            want["color"] = np.concatenate([want["color"], rows[:, ::-1]])
+        else:
+            doc.add_vertices("vt", rows[:, :2])
+            full = np.column_stack([rows[:, :2], np.zeros(len(rows))])
+            want["vt"] = np.concatenate([want["vt"], full])
+        if step == 20:  # replaced from outside: the next append starts from it
+            doc.v = doc.v.copy()
+    assert np.array_equal(doc.v, want["v"]) and np.array_equal(doc.vt, want["vt"])
+    assert np.array_equal(doc.v_color, want["color"])
+    back = pickle.loads(pickle.dumps(doc))
+    assert "_spare" not in back.__dict__ and np.array_equal(back.v, doc.v)
+    assert dumps(back) == dumps(doc)

@@ -17,7 +17,7 @@ import numpy as np
 from ..keywords import VERTEX_KEYWORDS
 from .elements import Curve, Curve2D, FreeformElement, Loop, Parm, SpecialPoints, Surface
 from .items import Attribute, Comment, Connection, PolygonBlock, VertexBlock
-from .polygons import PolygonData
+from .polygons import PolygonData, append_rows
 from .state import DEFAULT_STATE, FreeformAttrs, State, apply_attribute, attribute_tokens
 
 VERTEX_KINDS = VERTEX_KEYWORDS
@@ -45,6 +45,10 @@ class DocumentBuilder:
     _state_index: dict[State, int]
     _state: State = DEFAULT_STATE
     _attrs: FreeformAttrs = FreeformAttrs()
+
+    def __getstate__(self) -> dict:
+        """Pickled without the spare room of the vertex buffers (``append_rows``)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_spare"}
 
     def intern_state(self, state: State) -> int:
         """The index of ``state`` in ``states`` (appended when new)."""
@@ -137,10 +141,11 @@ class DocumentBuilder:
 
     def _append_vertices(self, kind, full, arity, color) -> tuple[int, int]:
         start = len(getattr(self, kind))
-        setattr(self, kind, np.concatenate([getattr(self, kind), full]))
-        setattr(self, kind + "_arity", np.concatenate([getattr(self, kind + "_arity"), arity]))
+        # amortised (buffers grown by doubling): one vertex block per call stays linear
+        setattr(self, kind, append_rows(self, kind, full))
+        setattr(self, kind + "_arity", append_rows(self, kind + "_arity", arity))
         if kind == "v":
-            self.v_color = np.concatenate([self.v_color, color])
+            self.v_color = append_rows(self, "v_color", color)
         stop = start + len(full)
         last = self.items[-1] if self.items else None
         if isinstance(last, VertexBlock) and last.kind == kind and last.stop == start:

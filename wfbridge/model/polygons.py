@@ -8,6 +8,28 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def append_rows(holder: object, name: str, new: np.ndarray) -> np.ndarray:
+    """The array attribute ``name`` of ``holder`` followed by the rows ``new``, as a
+    view of the head of a buffer kept in ``holder._spare`` (reallocated to twice the
+    need when full), so appending one call at a time costs O(total) in all.
+
+    The caller stores the result back as the attribute. An attribute replaced from
+    outside (not a view of the head of its buffer) is copied into a new buffer;
+    views taken earlier keep their values (only rows past them are written)."""
+    view = getattr(holder, name)
+    spare = holder.__dict__.setdefault("_spare", {})
+    buf = spare.get(name)
+    n, k = len(view), len(new)
+    dtype = np.result_type(view, new)
+    if buf is None or view.base is not buf or buf.dtype != dtype or len(buf) < n + k \
+            or view.__array_interface__["data"][0] != buf.__array_interface__["data"][0]:
+        grown = np.empty((max(2 * (n + k), 16), *view.shape[1:]), dtype=dtype)
+        grown[:n] = view
+        spare[name] = buf = grown
+    buf[n:n + k] = new
+    return buf[:n + k]
+
+
 @dataclass(eq=False)
 class PolygonData:
     """Polygon elements of one kind, as flat arrays.
@@ -60,20 +82,7 @@ class PolygonData:
         return start, len(self)
 
     def _grown(self, name: str, new: np.ndarray) -> np.ndarray:
-        """The attribute ``name`` followed by ``new``, as a view of the head of a buffer
-        kept in ``self._spare`` (reallocated to twice the need when full)."""
-        view = getattr(self, name)
-        spare = self.__dict__.setdefault("_spare", {})
-        buf = spare.get(name)
-        n, k = len(view), len(new)
-        dtype = np.result_type(view, new)
-        if buf is None or view.base is not buf or buf.dtype != dtype or len(buf) < n + k \
-                or view.__array_interface__["data"][0] != buf.__array_interface__["data"][0]:
-            grown = np.empty((max(2 * (n + k), 16), *view.shape[1:]), dtype=dtype)
-            grown[:n] = view
-            spare[name] = buf = grown
-        buf[n:n + k] = new
-        return buf[:n + k]
+        return append_rows(self, name, new)
 
     def __getstate__(self) -> dict:
         """Pickled without the spare room of the buffers."""

@@ -149,7 +149,9 @@ def main(argv=None) -> int:
         table[n] = row
         for f in tmp.glob(f"s{n}.*"):
             f.unlink()
-        w(f"{n} surfaces done ({row['MB']:.1f} MB of OBJ)\n")
+        w(f"{n} surfaces done ({row['MB']:.1f} MB of OBJ): " + ", ".join(
+            f"{st} {row[st][0]:.2f} s / {row[st][1]:.0f} MB" for st in STEPS if st in row)
+          + "\n")
         sys.stdout.flush()
     base = sizes[0]
     w(f"\n{'surfaces':>9} {'step':<11}{'s':>9}{'ms/surf':>9}{'growth':>8}{'peak MB':>9}"

@@ -91,6 +91,14 @@ class Limits:
         brep_curve3d_exact_degree: the highest degree d (p + q) of an exact 3D trim edge
             curve S(C(t)) (p-curve degree d, surface degrees p, q); above it (and never
             above OCCT's 25) the 3D curve is approximated (``BRepLib.BuildCurve3d_s``).
+        parallel_min_surfaces: an export with fewer ``surf`` builds them in one process
+            whatever ``workers`` says (starting workers does not pay below).
+        parallel_own_share: the part of an even share of the surfaces the exporting
+            process builds itself (it also reads the workers' faces back).
+        parallel_chunk_surfaces: at most this many consecutive surfaces go to a worker
+            at a time.
+        parallel_min_polygons: an export with fewer ``f`` builds the polygon faces in
+            one process (with more, the objects are shared out between workers).
     """
 
     # -- core: reader, call, audit
@@ -161,6 +169,11 @@ class Limits:
 
     # -- B-rep build speed, issue 13 (converters.brep)
     brep_curve3d_exact_degree: int = 25
+    # -- both cores, issue 13 (converters.parallel, converters.batch)
+    parallel_min_surfaces: int = 200
+    parallel_own_share: float = 1.0
+    parallel_chunk_surfaces: int = 256
+    parallel_min_polygons: int = 500
 
 
 DEFAULT_LIMITS = Limits()

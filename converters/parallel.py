@@ -37,6 +37,7 @@ from wfbridge.upgrade import upgraded
 
 from .brep import BrepModel, is_kernel_error, ocp
 from .brep import build as build_serial
+from .brep.batch import prepare_curves3d
 from .brep.context import BuildContext
 from .brep.curves import space_curve
 from .brep.faces import surface_faces
@@ -110,6 +111,7 @@ def build_chunk(indices: list[int]) -> tuple[bytes, list[SurfaceResult]]:
     builder = BRep_Builder()
     compound = TopoDS_Compound()
     builder.MakeCompound(compound)
+    prepare_curves3d(ctx, indices)
     for i in indices:
         rep = ctx.report
         marks = (len(rep.errors), len(rep.fixes), len(rep.warnings))
@@ -230,15 +232,19 @@ def _surfaces(ctx: BuildContext, workers: int, options: dict) -> None:
     in_con = {s for c in ctx.doc.connections for s in (c.surf1, c.surf2)}
     rest = [i for i in range(own, n) if i not in in_con]
     if not rest:
+        prepare_curves3d(ctx)
         for i in range(n):
             _surface(ctx, i)
         return
     chunks = _chunks(rest, workers, ctx.limits)
     # the first surface imports every module the build uses: forked workers inherit them
+    prepare_curves3d(ctx, [0])
     _surface(ctx, 0)
     pool = _pool(workers - 1, ctx.doc, options)
     try:
         futures: list[Future] = [pool.submit(build_chunk, c) for c in chunks]
+        # this process's share: its pieces and exact 3D curves in one pass, as brep.build
+        prepare_curves3d(ctx, [i for i in range(1, n) if i < own or i in in_con])
         for i in range(1, own):
             _surface(ctx, i)
         replay = _Replay(ctx)

@@ -8,6 +8,7 @@ reports it as before), so the diagnostics are those of the build alone."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -22,14 +23,15 @@ from .loops import NUMERIC_ERRORS, exact_degree, prepare_normal, prepare_pieces
 __all__ = ["prepare_curves3d"]
 
 
-def prepare_curves3d(ctx: BuildContext) -> None:
-    """Fill the context's caches for every surface without discontinuities (a
-    discontinuous one is cut into cells first; its edges are made one at a time)."""
+def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) -> None:
+    """Fill the context's caches for every surface (or those of ``indices``) without
+    discontinuities (a discontinuous one is cut into cells first; its edges are made
+    one at a time)."""
     jobs: list[tuple[Any, Any, float, float]] = []
     keys: list[tuple[int, int, float, float]] = []
     seen: set[tuple[int, int, float, float]] = set()
     smooth: list[tuple[int, Any]] = []
-    for index in range(len(ctx.surfaces)):
+    for index in (range(len(ctx.surfaces)) if indices is None else indices):
         try:
             ns = ctx.surface_nurbs(index)
         except FreeformError:

@@ -139,8 +139,12 @@ def _kept_constraints(t, segs: np.ndarray, remap: np.ndarray, tris: np.ndarray,
 def edges(tris: np.ndarray) -> np.ndarray:
     """The unique undirected edges (sorted pairs) of triangles."""
     e = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
+    if len(e) == 0:
+        return e.reshape(0, 2)
     e.sort(axis=1)
-    return np.unique(e, axis=0)
+    n = np.int64(e.max()) + 1
+    k = np.unique(e[:, 0] * n + e[:, 1])
+    return np.stack([k // n, k % n], axis=1)
 
 
 def edge_keys(e: np.ndarray, n: int) -> np.ndarray:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from wfbridge.diagnostics import Code
 from wfbridge.geometry import angle_between, points_in_polygon_sweep
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 
@@ -74,56 +73,88 @@ def _curv_splits(p: np.ndarray, nrm: np.ndarray, lim: float, ang: float
     return split_u | centre, split_v | centre
 
 
-def _children(active: np.ndarray, split_u: np.ndarray, split_v: np.ndarray) -> np.ndarray:
-    """The halves or quarters of the cells that are split."""
-    nxt = []
-    a = active[split_u & ~split_v]
-    if len(a):
-        m = 0.5 * (a[:, 0] + a[:, 1])
-        nxt += [np.stack([a[:, 0], m, a[:, 2], a[:, 3]], 1),
-                np.stack([m, a[:, 1], a[:, 2], a[:, 3]], 1)]
-    a = active[split_v & ~split_u]
-    if len(a):
-        m = 0.5 * (a[:, 2] + a[:, 3])
-        nxt += [np.stack([a[:, 0], a[:, 1], a[:, 2], m], 1),
-                np.stack([a[:, 0], a[:, 1], m, a[:, 3]], 1)]
-    a = active[split_u & split_v]
-    if len(a):
-        mu = 0.5 * (a[:, 0] + a[:, 1])
-        mv = 0.5 * (a[:, 2] + a[:, 3])
-        nxt += [np.stack([a[:, 0], mu, a[:, 2], mv], 1),
-                np.stack([mu, a[:, 1], a[:, 2], mv], 1),
-                np.stack([a[:, 0], mu, mv, a[:, 3]], 1),
-                np.stack([mu, a[:, 1], mv, a[:, 3]], 1)]
-    return np.concatenate(nxt) if nxt else np.zeros((0, 4))
+def _child_values(a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
+                  split_u: np.ndarray, split_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The halves or quarters of the split cells ``a`` (n, 4) and the values (positions,
+    normals) at their corners, taken from the parents' corners (n, 4, k) = 00, 10, 01, 11
+    and midpoints (n, 5, k) = bottom, top, left, right, centre."""
+    c00, c10, c01, c11 = (corners[:, i] for i in range(4))
+    mb, mt, ml, mr, mc = (mids[:, i] for i in range(5))
+    cells, vals = [], []
+    su = split_u & ~split_v
+    if su.any():
+        x = a[su]
+        m = 0.5 * (x[:, 0] + x[:, 1])
+        cells += [np.stack([x[:, 0], m, x[:, 2], x[:, 3]], 1),
+                  np.stack([m, x[:, 1], x[:, 2], x[:, 3]], 1)]
+        vals += [np.stack([c00[su], mb[su], c01[su], mt[su]], 1),
+                 np.stack([mb[su], c10[su], mt[su], c11[su]], 1)]
+    sv = split_v & ~split_u
+    if sv.any():
+        x = a[sv]
+        m = 0.5 * (x[:, 2] + x[:, 3])
+        cells += [np.stack([x[:, 0], x[:, 1], x[:, 2], m], 1),
+                  np.stack([x[:, 0], x[:, 1], m, x[:, 3]], 1)]
+        vals += [np.stack([c00[sv], c10[sv], ml[sv], mr[sv]], 1),
+                 np.stack([ml[sv], mr[sv], c01[sv], c11[sv]], 1)]
+    sb = split_u & split_v
+    if sb.any():
+        x = a[sb]
+        mu = 0.5 * (x[:, 0] + x[:, 1])
+        mv = 0.5 * (x[:, 2] + x[:, 3])
+        cells += [np.stack([x[:, 0], mu, x[:, 2], mv], 1),
+                  np.stack([mu, x[:, 1], x[:, 2], mv], 1),
+                  np.stack([x[:, 0], mu, mv, x[:, 3]], 1),
+                  np.stack([mu, x[:, 1], mv, x[:, 3]], 1)]
+        vals += [np.stack([c00[sb], mb[sb], ml[sb], mc[sb]], 1),
+                 np.stack([mb[sb], c10[sb], mc[sb], mr[sb]], 1),
+                 np.stack([ml[sb], mc[sb], c01[sb], mt[sb]], 1),
+                 np.stack([mc[sb], mr[sb], mt[sb], c11[sb]], 1)]
+    if not cells:
+        return np.zeros((0, 4)), np.zeros((0,) + corners.shape[1:])
+    return np.concatenate(cells), np.concatenate(vals)
 
 
-def _cell_splits(job: SurfaceJob, active: np.ndarray, ub, vb) -> tuple[np.ndarray, np.ndarray]:
-    """Split masks (u, v) of the active cells under the job's cspace or curv criterion."""
-    geom, tech = job.geom, job.stech
+def _evaluate(job: SurfaceJob, u: np.ndarray, v: np.ndarray, curv: bool) -> np.ndarray:
+    """Positions (m, 3), with ``curv`` positions and normals (m, 6), at (u, v)."""
+    ev = job.evaluator
+    if not curv:
+        return ev.evaluate(u, v)
+    p, su, sv = ev.derivatives(u, v)
+    return np.concatenate([p, np.cross(su, sv)], axis=1)
+
+
+def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, vb
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split masks (u, v) of the active cells under the job's cspace or curv criterion,
+    and the values at their midpoints (n, 5, k): bottom, top, left, right, centre."""
+    tech = job.stech
+    curv = tech[0] == "curv"
     u0, u1, v0, v1 = active.T
     um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
-    us = np.stack([u0, u1, u0, u1, um, um, u0, u1, um], axis=1)
-    vs = np.stack([v0, v0, v1, v1, v0, v1, vm, vm, vm], axis=1)
-    if tech[0] == "curv":
-        p, su, sv = geom.derivatives(us.ravel(), vs.ravel())
-        p = p.reshape(-1, 9, 3)
-        split_u, split_v = _curv_splits(p, np.cross(su, sv).reshape(-1, 9, 3),
-                                        tech[1], tech[2])
+    us = np.stack([um, um, u0, u1, um], axis=1)
+    vs = np.stack([v0, v1, vm, vm, vm], axis=1)
+    mids = _evaluate(job, us.ravel(), vs.ravel(), curv).reshape(len(active), 5, -1)
+    p = np.concatenate([corners[:, :, :3], mids[:, :, :3]], axis=1)
+    if curv:
+        split_u, split_v = _curv_splits(p, corners[:, :, 3:], tech[1], tech[2])
     else:
-        p = geom.evaluate(us.ravel(), vs.ravel()).reshape(-1, 9, 3)
         split_u, split_v = _cspace_splits(p, tech[1])
     min_split = job.tol.min_split
     tiny_u = (u1 - u0) <= min_split * max(1.0, abs(float(ub[-1] - ub[0])))
     tiny_v = (v1 - v0) <= min_split * max(1.0, abs(float(vb[-1] - vb[0])))
     # a pole (rational weights 0 or of mixed sign) is not refined towards
     finite = np.isfinite(p).all(axis=(1, 2))
-    return split_u & ~tiny_u & finite, split_v & ~tiny_v & finite
+    return split_u & ~tiny_u & finite, split_v & ~tiny_v & finite, mids
 
 
 def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarray:
     """Leaves (n, 4) = (u0, u1, v0, v1) split until the cspace or curv criterion holds
-    (only the cells that meet ``bbox`` (u0, u1, v0, v1), when given, are refined)."""
+    (only the cells that meet ``bbox`` (u0, u1, v0, v1), when given, are refined).
+
+    The surface is evaluated once at the patch corners, then at the five midpoints of
+    each cell of a level; children take their corner values from their parent."""
+    curv = job.stech[0] == "curv"
     uu0, vv0 = np.meshgrid(ub[:-1], vb[:-1], indexing="ij")
     uu1, vv1 = np.meshgrid(ub[1:], vb[1:], indexing="ij")
     active = np.stack([uu0.ravel(), uu1.ravel(), vv0.ravel(), vv1.ravel()], axis=1)
@@ -133,22 +164,31 @@ def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarra
                 & (active[:, 3] >= bbox[2]) & (active[:, 2] <= bbox[3]))
         done.append(active[~over])
         active = active[over]
+    gu, gv = np.meshgrid(ub, vb, indexing="ij")
+    grid = _evaluate(job, gu.ravel(), gv.ravel(), curv).reshape(len(ub), len(vb), -1)
+    iu0 = np.searchsorted(ub, active[:, 0])
+    iv0 = np.searchsorted(vb, active[:, 2])
+    corners = np.stack([grid[iu0, iv0], grid[iu0 + 1, iv0], grid[iu0, iv0 + 1],
+                        grid[iu0 + 1, iv0 + 1]], axis=1)
     limits = job.limits
+    n_done = sum(len(d) for d in done)
     for _depth in range(limits.max_quadtree_depth + 1):
         if len(active) == 0:
             break
         job.check_time()
-        split_u, split_v = _cell_splits(job, active, ub, vb)
-        done.append(active[~(split_u | split_v)])
-        active = _children(active, split_u, split_v)
-        if sum(len(d) for d in done) + len(active) > limits.max_quadtree_leaves:
-            job.warn(Code.MESH_TESSELLATION_FAILED,
-                     "quadtree refinement stopped at the size limit")
+        split_u, split_v, mids = _cell_splits(job, active, corners, ub, vb)
+        keep = ~(split_u | split_v)
+        done.append(active[keep])
+        n_done += int(keep.sum())
+        active, corners = _child_values(active, corners, mids, split_u, split_v)
+        if n_done + len(active) > limits.max_quadtree_leaves:
+            job.stopped("quadtree refinement stopped at the size limit",
+                        "max_quadtree_leaves")
             break
     else:
         if len(active):
-            job.warn(Code.MESH_TESSELLATION_FAILED,
-                     "quadtree refinement stopped at the depth limit")
+            job.stopped("quadtree refinement stopped at the depth limit",
+                        "max_quadtree_depth")
     done.append(active)
     return np.concatenate(done)
 
@@ -192,15 +232,24 @@ def leaf_graph(leaves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unique corners of the leaves, their sides as segments, and per corner the smallest
     adjacent leaf size (for the distance-to-boundary filter)."""
     u0, u1, v0, v1 = leaves.T
-    corners = np.concatenate([np.stack([u0, v0], 1), np.stack([u1, v0], 1),
-                              np.stack([u1, v1], 1), np.stack([u0, v1], 1)])
-    pts, inv = np.unique(corners, axis=0, return_inverse=True)
-    inv = inv.ravel()
+    uvals, iu = np.unique(np.concatenate([u0, u1]), return_inverse=True)
+    vvals, iv = np.unique(np.concatenate([v0, v1]), return_inverse=True)
     n = len(leaves)
+    iu, iv = iu.ravel(), iv.ravel()
+    nv = np.int64(len(vvals))
+    # corners 00, 10, 11, 01 as integer keys (u index * nv + v index)
+    keys = np.concatenate([iu[:n] * nv + iv[:n], iu[n:] * nv + iv[:n],
+                           iu[n:] * nv + iv[n:], iu[:n] * nv + iv[n:]])
+    ukeys, inv = np.unique(keys, return_inverse=True)
+    inv = inv.ravel()
+    pts = np.stack([uvals[ukeys // nv], vvals[ukeys % nv]], axis=1)
     c = inv.reshape(4, n)
     segs = np.concatenate([np.stack([c[0], c[1]], 1), np.stack([c[1], c[2]], 1),
                            np.stack([c[2], c[3]], 1), np.stack([c[3], c[0]], 1)])
-    segs = np.unique(np.sort(segs, axis=1), axis=0)
+    segs.sort(axis=1)
+    m = np.int64(len(pts))
+    sk = np.unique(segs[:, 0] * m + segs[:, 1])
+    segs = np.stack([sk // m, sk % m], axis=1)
     size = np.full((len(pts), 2), np.inf)
     wh = np.stack([u1 - u0, v1 - v0], 1)
     for k in range(4):

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
-from wfbridge.diagnostics import Location, Report
+from wfbridge.diagnostics import Code, Location, Report
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
@@ -26,6 +26,9 @@ class SurfaceJob:
         capped: a curve sampling hit its point budget.
         budget: the document's :class:`~.budget.Budget` (its deadline is checked between
             refinement steps), or None.
+        evaluator: the surface's fast evaluator
+            (:class:`wfbridge.freeform.tensor.SurfaceEvaluator`).
+        stops: the limits (``Limits`` field names) that stopped a refinement early.
     """
 
     surface: Any
@@ -42,6 +45,8 @@ class SurfaceJob:
     extra_len: float | None = None
     capped: bool = False
     budget: Any = None
+    evaluator: Any = None
+    stops: list = field(default_factory=list)
 
     def check_time(self) -> None:
         """Raise MESH_BUDGET_EXCEEDED when the document's seconds are spent (a
@@ -53,6 +58,13 @@ class SurfaceJob:
         """A warning at the surface (or ``location``), when there is a report."""
         if self.report is not None:
             self.report.warning(code, message, location or self.location)
+
+    def stopped(self, message: str, limit: str) -> None:
+        """A refinement stopped at ``Limits.<limit>``: warn (naming the limit and its
+        value) and remember it, so that the finished mesh reports what it reached."""
+        self.stops.append(limit)
+        self.warn(Code.MESH_TESSELLATION_FAILED,
+                  f"{message} (Limits.{limit} = {getattr(self.limits, limit):,})")
 
     def at(self, item) -> Location:
         """The location of a body statement (a ``trim``, ``hole``, ``scrv``) of the surface,

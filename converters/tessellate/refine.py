@@ -15,11 +15,11 @@ from .results import SurfaceMesh
 def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.ndarray]:
     """``curv``: midpoints of the free edges and centroids of the triangles off the surface
     by more than maxdist or whose normals differ by more than maxangle."""
-    geom, (lim, ang) = job.geom, job.stech[1:3]
+    ev, (lim, ang) = job.evaluator, job.stech[1:3]
     n = len(uv)
     used = np.unique(tris)
     pts = np.zeros((n, 3))
-    p, su, sv = geom.derivatives(uv[used, 0], uv[used, 1])
+    p, su, sv = ev.derivatives(uv[used, 0], uv[used, 1])
     pts[used] = p
     nrm = np.zeros((n, 3))
     nrm[used] = np.cross(su, sv)
@@ -29,7 +29,7 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
         # a triangle on a constraint edge that itself is off the surface by more than
         # maxdist (the curve's ctech is coarser than the stech) cannot be fixed inside
         sm = 0.5 * (uv[osegs[:, 0]] + uv[osegs[:, 1]])
-        sdev = np.linalg.norm(geom.evaluate(sm[:, 0], sm[:, 1])
+        sdev = np.linalg.norm(ev.evaluate(sm[:, 0], sm[:, 1])
                               - 0.5 * (pts[osegs[:, 0]] + pts[osegs[:, 1]]), axis=1)
         coarse = edge_keys(osegs[sdev > lim], n)
         if len(coarse):
@@ -41,12 +41,12 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
             ex = edge_keys(te.reshape(3, -1, 2)[:, exempt_tri].reshape(-1, 2), n)
             free = free[~np.isin(edge_keys(free, n), ex)]
         mid = 0.5 * (uv[free[:, 0]] + uv[free[:, 1]])
-        pm = geom.evaluate(mid[:, 0], mid[:, 1])
+        pm = ev.evaluate(mid[:, 0], mid[:, 1])
         dev = np.linalg.norm(pm - 0.5 * (pts[free[:, 0]] + pts[free[:, 1]]), axis=1)
         bad = (dev > lim) | (angle_between(nrm[free[:, 0]], nrm[free[:, 1]]) > ang)
         out.append(mid[bad])
     cen = uv[tris].mean(axis=1)
-    pc = geom.evaluate(cen[:, 0], cen[:, 1])
+    pc = ev.evaluate(cen[:, 0], cen[:, 1])
     devc = np.linalg.norm(pc - pts[tris].mean(axis=1), axis=1)
     badc = (devc > lim) & ~exempt_tri
     if badc.any():
@@ -71,7 +71,7 @@ def refine_points(job: SurfaceJob, uv, tris, osegs) -> np.ndarray:
     if name == "cspace":
         used = np.unique(tris)
         pts = np.zeros((n, 3))
-        pts[used] = job.geom.evaluate(uv[used, 0], uv[used, 1])
+        pts[used] = job.evaluator.evaluate(uv[used, 0], uv[used, 1])
         d = np.linalg.norm(pts[free[:, 0]] - pts[free[:, 1]], axis=1)
         return mid[d > job.stech[1]]
     out = _curv_points(job, uv, tris, osegs, free)
@@ -97,6 +97,30 @@ def fill_normals(points, tris, normals):
     return normals
 
 
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
+
+
+def vertex_values(job: SurfaceJob, u, v, left_u=None, left_v=None):
+    """(points, texture coordinates, unit normals) at (u, v), as ``geom.evaluate``,
+    ``geom.texture`` and ``geom.vertex_normals`` give them (through the job's evaluator,
+    with the limits from below where ``left_u`` / ``left_v`` say so)."""
+    geom, ev = job.geom, job.evaluator
+    p, su, sv = ev.derivatives(u, v, left_u, left_v)
+    if geom.control_texcoords is None:
+        tex = np.stack([u, v, np.zeros_like(u)], axis=1)
+    else:
+        tex = ev.interpolate(geom.control_texcoords, u, v, left_u, left_v)
+        if tex.shape[1] < 3:
+            tex = np.concatenate([tex, np.zeros((len(tex), 3 - tex.shape[1]))], axis=1)
+    if geom.control_normals is None:
+        nrm = _unit(np.cross(su, sv))
+    else:
+        nrm = _unit(ev.interpolate(geom.control_normals, u, v, left_u, left_v))
+    return p, tex, nrm
+
+
 def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: list,
            kinds: list) -> SurfaceMesh:
     """The mesh of the used vertices, with points, texture coordinates and normals.
@@ -113,12 +137,11 @@ def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: li
     tris = remap[tris]
     tags = {k: int(remap[v]) for k, v in tags.items() if remap[v] >= 0}
     u, v = uv[:, 0], uv[:, 1]
-    pts = geom.evaluate(u, v)
+    pts, tex, nrm = vertex_values(job, u, v)
     if not np.isfinite(pts).all():
         raise make_error(Code.MESH_TESSELLATION_FAILED, "the surface does not evaluate to "
                          "finite points (rational weights 0 or of mixed sign?)", job.location,
                          cls=ConversionError)
-    tex = geom.texture(u, v)
-    nrm = fill_normals(pts, tris, geom.vertex_normals(u, v))
+    nrm = fill_normals(pts, tris, nrm)
     return SurfaceMesh(uv, pts, tex, nrm, tris.astype(np.int64), job.stech, job.ctech,
                        structured, tags, boundary, kinds, job.surface, geom)

@@ -23,6 +23,7 @@ from wfbridge.diagnostics import (
     Report,
     make_error,
 )
+from wfbridge.freeform.tensor import SurfaceEvaluator
 from wfbridge.geometry import numpy_quiet, points_near_segments
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
@@ -89,7 +90,7 @@ def _techniques_for(surface, loc: Location, stech, ctech, default_stech, default
     if not (s1 > s0 and t1 > t0):
         raise _fail(loc, f"empty range {geom.range}")
     job = SurfaceJob(surface, surface.doc, geom, loc, stech_t, ctech_t, explicit, report,
-                     tol, limits, budget=budget)
+                     tol, limits, budget=budget, evaluator=SurfaceEvaluator(geom, limits))
     ub, vb = (np.asarray(b, dtype=np.float64) for b in geom.patches)
     if stech_t[0] == "cparmb":
         n = max(1.0, stech_t[1] * max(geom.degrees))
@@ -273,13 +274,13 @@ def _triangulate_and_refine(job: SurfaceJob, upts: np.ndarray, segs: np.ndarray,
         if len(add) == 0:
             break
         if len(vv) + len(add) > limits.max_surface_points:
-            job.warn(Code.MESH_TESSELLATION_FAILED, "refinement stopped at the size limit")
+            job.stopped("refinement stopped at the size limit", "max_surface_points")
             break
         # points CDT added (segment intersections) become explicit Steiner points
         steiner = np.concatenate([vv[len(upts):], add])
     else:
-        job.warn(Code.MESH_TESSELLATION_FAILED,
-                 "refinement stopped after the maximum number of passes")
+        job.stopped("refinement stopped after the maximum number of passes",
+                    "max_refine_passes")
     return vv, tris
 
 

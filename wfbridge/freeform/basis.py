@@ -491,3 +491,27 @@ class Direction:
         first[s : s + n + 1] = e[0]
         scale = max(1.0, float(np.max(np.abs(e))))
         return bool(np.max(np.abs(last - first)) <= tol.structural_join * scale)
+
+
+def basis_from_below(direction: Direction, tau, deriv: bool = False):
+    """:meth:`Direction.basis` with the one-sided limit from below at the segment breaks:
+    a parameter equal to a break tau_i uses segment i - 1 at its end (t = 1) instead of
+    segment i at its start, so that a direction whose segments do not join (taylor,
+    bmatrix) gives the left segment's own end value there. Everywhere else the values
+    are those of ``direction.basis``; a bspline direction (whose valid knot vectors make
+    it continuous) is evaluated by ``direction.basis`` itself."""
+    if direction.is_bspline:
+        return direction.basis(tau, deriv)
+    tau = np.asarray(tau, dtype=np.float64).ravel()
+    n = int(direction.degree)
+    parm = direction.parm_values
+    seg = np.clip(np.searchsorted(parm, tau, side="left") - 1, 0, parm.size - 2)
+    t0 = parm[seg]
+    h = parm[seg + 1] - t0
+    t = (tau - t0) / h
+    first = seg * direction.segment_step
+    e = direction.bezier_matrix()
+    if not deriv:
+        return first, bernstein(n, t) @ e
+    phi, dphi = bernstein(n, t, deriv=True)
+    return first, phi @ e, (dphi @ e) / h[:, None]

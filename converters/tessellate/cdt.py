@@ -136,6 +136,33 @@ def _kept_constraints(t, segs: np.ndarray, remap: np.ndarray, tris: np.ndarray,
     return cand[keep[np.sort(first_k)]]
 
 
+def unique_sorted(a: np.ndarray) -> np.ndarray:
+    """``np.unique(a)`` of a 1-D array by one sort (numpy 2's hash-based ``np.unique`` of
+    integers is many times slower than sorting them)."""
+    s = np.sort(np.asarray(a).ravel())
+    if len(s) == 0:
+        return s
+    keep = np.empty(len(s), dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
+
+
+def unique_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(a, return_inverse=True)`` of a 1-D array by one stable argsort."""
+    a = np.asarray(a).ravel()
+    order = np.argsort(a, kind="stable")
+    s = a[order]
+    if len(s) == 0:
+        return s, np.zeros(0, dtype=np.int64)
+    new = np.empty(len(s), dtype=bool)
+    new[0] = True
+    np.not_equal(s[1:], s[:-1], out=new[1:])
+    inv = np.empty(len(a), dtype=np.int64)
+    inv[order] = np.cumsum(new) - 1
+    return s[new], inv
+
+
 def edges(tris: np.ndarray) -> np.ndarray:
     """The unique undirected edges (sorted pairs) of triangles."""
     e = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
@@ -143,7 +170,7 @@ def edges(tris: np.ndarray) -> np.ndarray:
         return e.reshape(0, 2)
     e.sort(axis=1)
     n = np.int64(e.max()) + 1
-    k = np.unique(e[:, 0] * n + e[:, 1])
+    k = unique_sorted(e[:, 0] * n + e[:, 1])
     return np.stack([k // n, k % n], axis=1)
 
 

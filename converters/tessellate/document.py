@@ -21,6 +21,7 @@ from wfbridge.model import Attribute, Curve, Document, Legacy, PolygonBlock, Sur
 from wfbridge.upgrade import upgraded
 
 from .budget import Budget
+from .cdt import unique_sorted
 from .emit import PolygonCopier, add_triangles, use_state
 from .options import TessellateOptions
 from .results import SurfaceMesh, Tessellation
@@ -106,7 +107,7 @@ class _Emitter:
             return
         use_state(out, item.state)
         r = self.rep[np.arange(m.n_vertices) + self.offsets[si]]
-        new = np.unique(r[self.outv[r] < 0])
+        new = unique_sorted(r[self.outv[r] < 0])
         if len(new):
             start, _ = out.add_vertices("v", self.merged_pts[new])
             self.outv[new] = np.arange(start, start + len(new))

@@ -9,6 +9,8 @@ from wfbridge.geometry import triangulate_polygon
 from wfbridge.model import Document, PolygonBlock, State
 from wfbridge.tolerance import DEFAULT, Tolerance
 
+from .cdt import unique_sorted
+
 
 def use_state(out: Document, state: State) -> None:
     """Emit the statements (``g``, ``o``, ``usemtl``, ``s``, ``usemap``) that make
@@ -24,7 +26,7 @@ def _lazy_map(doc_arr: np.ndarray, mapping: np.ndarray, idx: np.ndarray, out: Do
               arity: np.ndarray | None = None) -> np.ndarray:
     """Copy the rows of ``doc_arr`` that ``idx`` needs and ``mapping`` lacks into ``out``."""
     idx = idx[idx >= 0]
-    need = np.unique(idx[mapping[idx] < 0])
+    need = unique_sorted(idx[mapping[idx] < 0])
     if len(need):
         rows = doc_arr[need]
         if kind == "v":

@@ -8,6 +8,7 @@ import numpy as np
 from wfbridge.geometry import angle_between, points_in_polygon_sweep
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 
+from .cdt import unique_inverse, unique_sorted
 from .job import SurfaceJob
 
 #: A trimmed region: (outer loop (k, 2), [hole loops]).
@@ -240,15 +241,14 @@ def leaf_graph(leaves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # corners 00, 10, 11, 01 as integer keys (u index * nv + v index)
     keys = np.concatenate([iu[:n] * nv + iv[:n], iu[n:] * nv + iv[:n],
                            iu[n:] * nv + iv[n:], iu[:n] * nv + iv[n:]])
-    ukeys, inv = np.unique(keys, return_inverse=True)
-    inv = inv.ravel()
+    ukeys, inv = unique_inverse(keys)
     pts = np.stack([uvals[ukeys // nv], vvals[ukeys % nv]], axis=1)
     c = inv.reshape(4, n)
     segs = np.concatenate([np.stack([c[0], c[1]], 1), np.stack([c[1], c[2]], 1),
                            np.stack([c[2], c[3]], 1), np.stack([c[3], c[0]], 1)])
     segs.sort(axis=1)
     m = np.int64(len(pts))
-    sk = np.unique(segs[:, 0] * m + segs[:, 1])
+    sk = unique_sorted(segs[:, 0] * m + segs[:, 1])
     segs = np.stack([sk // m, sk % m], axis=1)
     size = np.full((len(pts), 2), np.inf)
     wh = np.stack([u1 - u0, v1 - v0], 1)

@@ -7,7 +7,7 @@ import numpy as np
 from wfbridge.diagnostics import Code, ConversionError, make_error
 from wfbridge.geometry import angle_between
 
-from .cdt import edge_keys, edges
+from .cdt import edge_keys, edges, unique_sorted
 from .job import SurfaceJob
 from .results import SurfaceMesh
 
@@ -17,7 +17,7 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
     by more than maxdist or whose normals differ by more than maxangle."""
     ev, (lim, ang) = job.evaluator, job.stech[1:3]
     n = len(uv)
-    used = np.unique(tris)
+    used = unique_sorted(tris)
     pts = np.zeros((n, 3))
     p, su, sv = ev.derivatives(uv[used, 0], uv[used, 1])
     pts[used] = p
@@ -69,7 +69,7 @@ def refine_points(job: SurfaceJob, uv, tris, osegs) -> np.ndarray:
         d = np.linalg.norm((b - a) / np.asarray(job.uv_scale)[None, :], axis=1)
         return mid[d > 1.0 + job.tol.length_slack]
     if name == "cspace":
-        used = np.unique(tris)
+        used = unique_sorted(tris)
         pts = np.zeros((n, 3))
         pts[used] = job.evaluator.evaluate(uv[used, 0], uv[used, 1])
         d = np.linalg.norm(pts[free[:, 0]] - pts[free[:, 1]], axis=1)
@@ -130,7 +130,7 @@ def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: li
             (MESH_TESSELLATION_FAILED).
     """
     geom = job.geom
-    used = np.unique(tris)
+    used = unique_sorted(tris)
     remap = np.full(len(uv), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     uv = uv[used]

@@ -145,14 +145,16 @@ class SurfaceEvaluator:
             db_pair = (0, tb[3])
             pairs = [(0, nb), db_pair, da_pair] if swapped else [(0, nb), da_pair, db_pair]
         res = [np.empty((m, c)) for _ in pairs]
+        nbc = data.shape[1]
+        flat = [x.reshape(-1, c) for x in curves]
         chunk = max(1, self.limits.gather_budget // max(1, nb.shape[1] * c))
         for s in range(0, m, chunk):
             e = min(m, s + chunk)
-            jb = fb[ib[s:e]][:, None] + kb                   # (r, pb)
-            ja = ia[s:e, None]
+            rows = (ia[s:e] * nbc + fb[ib[s:e]])[:, None] + kb   # (r, pb) rows of flat
             for out, (ci, basis) in zip(res, pairs, strict=True):
-                g = curves[ci][ja, jb]                       # (r, pb, c)
-                out[s:e] = np.einsum("rk,rkc->rc", basis[ib[s:e]], g, optimize=True)
+                g = np.take(flat[ci], rows, axis=0)             # (r, pb, c)
+                bsel = np.take(basis, ib[s:e], axis=0)
+                out[s:e] = np.einsum("rk,rkc->rc", bsel, g)
         return res
 
     def evaluate(self, u, v, left_u=None, left_v=None) -> np.ndarray:

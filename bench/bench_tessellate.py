@@ -3,6 +3,8 @@
 Not a test. Run::
 
     python bench/bench_tessellate.py [--n 40] [--res 2] [--repeat 3] [--case both]
+    python bench/bench_tessellate.py --case curv [--fine] [--repeat 2]
+    python bench/bench_tessellate.py --case cspace
 
 Builds one bicubic B-spline surface with n x n control points (a wavy sheet),
 tessellates it with ``stech cparma res res`` (wfbridge: points, normals and
@@ -11,6 +13,15 @@ surface (exact conversion, ``Geom_BSplineSurface`` face) with OCCT's
 ``BRepMesh_IncrementalMesh`` at the linear deflection that gives the closest
 triangle count, and prints triangles/second of both and their ratio. The best
 of ``--repeat`` runs is taken for each.
+
+``--case curv`` / ``--case cspace`` are the adaptive techniques on the 12 x 12 sheet
+(81 patches, waves 1.25 high; ``bench/adaptive_cases.py``): per maxdist (1e-2, 1e-3 and
+1e-5 of the diagonal; with ``--fine`` also 1e-4 and 1e-6 of the diagonal) wfbridge's
+triangles, time, triangles/s and measured error (the worst distance between a point of
+a triangle and the surface at the interpolated (u, v), at 12 points inside every
+triangle), OCCT BRepMesh_IncrementalMesh at the same deflection and 10 degrees
+(triangles, time, measured error), and BRepMesh at the deflection that gives the same
+measured error as wfbridge.
 
 ``--case plain`` is the untrimmed surface: wfbridge's structured grid (no
 triangulation library involved). ``--case trimmed`` is the same surface trimmed
@@ -29,12 +40,12 @@ import time
 import numpy as np
 
 
-def make_surface(n: int):
+def make_surface(n: int, amp: float = 5.0):
     import wfbridge
 
     doc = wfbridge.Document()
     x, y = np.meshgrid(np.linspace(0, 100, n), np.linspace(0, 100, n), indexing="xy")
-    z = 5 * np.sin(x / 7.0) * np.cos(y / 11.0)
+    z = amp * np.sin(x / 7.0) * np.cos(y / 11.0)
     doc.add_vertices("v", np.stack([x.ravel(), y.ravel(), z.ravel()], 1))
     knots = np.concatenate([[0, 0, 0], np.arange(n - 2), [n - 3] * 3]).astype(float)
     doc.set("stech", "cparma", 1, 1)
@@ -139,7 +150,7 @@ def bench_occt(surf, target: int, repeat: int, trimmed: bool = False):
 
 
 def run_case(a, trimmed: bool, out) -> None:
-    surf = make_trimmed_surface(a.n) if trimmed else make_surface(a.n)
+    surf = make_trimmed_surface(a.n) if trimmed else make_surface(a.n, a.amp)
     n_w, t_w = bench_wfbridge(surf, a.res, a.repeat)
     what = ("trimmed to an annulus (constrained Delaunay, pythoncdt)" if trimmed
             else "untrimmed (structured grid)")
@@ -159,12 +170,28 @@ def run_case(a, trimmed: bool, out) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=40, help="control points per direction")
+    ap.add_argument("--n", type=int, default=None,
+                    help="control points per direction (40 for cparma, 12 for curv/cspace)")
     ap.add_argument("--res", type=float, default=2.0, help="cparma ures = vres")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--case", choices=("plain", "trimmed", "both"), default="both")
+    ap.add_argument("--case", choices=("plain", "trimmed", "both", "curv", "cspace"),
+                    default="both")
+    ap.add_argument("--amp", type=float, default=None,
+                    help="height of the waves (5 for cparma, 1.25 for curv/cspace)")
+    ap.add_argument("--fine", action="store_true",
+                    help="curv: also maxdist 1e-4 and 1e-6 of the diagonal (minutes)")
+    ap.add_argument("--no-occt", action="store_true", help="curv: wfbridge only")
     a = ap.parse_args(argv)
     out = sys.stdout
+    if a.case in ("curv", "cspace"):
+        from adaptive_cases import run_adaptive
+
+        a.n = a.n or 12
+        a.amp = 1.25 if a.amp is None else a.amp
+        run_adaptive(a, make_surface(a.n, a.amp), out)
+        return 0
+    a.n = a.n or 40
+    a.amp = 5.0 if a.amp is None else a.amp
     for trimmed in {"plain": (False,), "trimmed": (True,), "both": (False, True)}[a.case]:
         run_case(a, trimmed, out)
     return 0

@@ -54,15 +54,25 @@ def _cspace_splits(p: np.ndarray, lim: float) -> tuple[np.ndarray, np.ndarray]:
     return split_u, split_v
 
 
-def _curv_splits(p: np.ndarray, nrm: np.ndarray, lim: float, ang: float
+def _side_dev(a: np.ndarray, b: np.ndarray, mid: np.ndarray, q1: np.ndarray,
+              q3: np.ndarray) -> np.ndarray:
+    """The largest distance of a side's points at 1/4, 1/2, 3/4 from the same parameters
+    on its chord a -> b (the quarter points catch an inflection the midpoint misses)."""
+    return np.maximum.reduce([np.linalg.norm(mid - 0.5 * (a + b), axis=1),
+                              np.linalg.norm(q1 - 0.75 * a - 0.25 * b, axis=1),
+                              np.linalg.norm(q3 - 0.25 * a - 0.75 * b, axis=1)])
+
+
+def _curv_splits(p: np.ndarray, nrm: np.ndarray, q: np.ndarray, lim: float, ang: float
                  ) -> tuple[np.ndarray, np.ndarray]:
     """Split masks (u, v) of the cells off the surface by more than ``lim`` or whose corner
-    normals differ by more than ``ang`` degrees."""
+    normals differ by more than ``ang`` degrees; ``q`` (n, 8, 3) are the points at 1/4 and
+    3/4 of the bottom, top, left and right sides."""
     p00, p10, p01, p11, pb, pt, pl, pr, pc = (p[:, i] for i in range(9))
-    dev_u = np.maximum(np.linalg.norm(pb - 0.5 * (p00 + p10), axis=1),
-                       np.linalg.norm(pt - 0.5 * (p01 + p11), axis=1))
-    dev_v = np.maximum(np.linalg.norm(pl - 0.5 * (p00 + p01), axis=1),
-                       np.linalg.norm(pr - 0.5 * (p10 + p11), axis=1))
+    dev_u = np.maximum(_side_dev(p00, p10, pb, q[:, 0], q[:, 1]),
+                       _side_dev(p01, p11, pt, q[:, 2], q[:, 3]))
+    dev_v = np.maximum(_side_dev(p00, p01, pl, q[:, 4], q[:, 5]),
+                       _side_dev(p10, p11, pr, q[:, 6], q[:, 7]))
     dev_c = np.maximum(np.linalg.norm(pc - 0.5 * (p00 + p11), axis=1),
                        np.linalg.norm(pc - 0.5 * (p10 + p01), axis=1))
     n00, n10, n01, n11 = (nrm[:, i] for i in range(4))
@@ -138,7 +148,12 @@ def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, v
     mids = _evaluate(job, us.ravel(), vs.ravel(), curv).reshape(len(active), 5, -1)
     p = np.concatenate([corners[:, :, :3], mids[:, :, :3]], axis=1)
     if curv:
-        split_u, split_v = _curv_splits(p, corners[:, :, 3:], tech[1], tech[2])
+        uq1, uq3 = 0.75 * u0 + 0.25 * u1, 0.25 * u0 + 0.75 * u1
+        vq1, vq3 = 0.75 * v0 + 0.25 * v1, 0.25 * v0 + 0.75 * v1
+        qu = np.stack([uq1, uq3, uq1, uq3, u0, u0, u1, u1], axis=1)
+        qv = np.stack([v0, v0, v1, v1, vq1, vq3, vq1, vq3], axis=1)
+        q = job.evaluator.evaluate(qu.ravel(), qv.ravel()).reshape(len(active), 8, 3)
+        split_u, split_v = _curv_splits(p, corners[:, :, 3:], q, tech[1], tech[2])
     else:
         split_u, split_v = _cspace_splits(p, tech[1])
     min_split = job.tol.min_split

@@ -107,6 +107,10 @@ class Tolerance:
         hole_outer: a boundary loop whose length is within ``hole_outer`` (relative) of
             the longest loop of its component is an outer boundary: ``close_holes``
             leaves it open.
+        mesh_jump: the one-sided limits of a taylor or bmatrix curve or surface at a
+            segment break are different points (a jump: each piece of the tessellation
+            ends at its own limit) when they are farther apart than ``mesh_jump`` times
+            the diagonal of the control points' bounding box.
     """
 
     # -- core: reader, audit
@@ -165,6 +169,8 @@ class Tolerance:
     brep_corner: float = 1e-9
     # -- mesh: clean-up holes (converters.holes, issue 10)
     hole_outer: float = 1e-9
+    # -- mesh: adaptive tessellation and jumps (converters.tessellate, issues 11 and 13)
+    mesh_jump: float = 1e-12
 
 
 DEFAULT = Tolerance()

@@ -146,7 +146,12 @@ class _Emitter:
             return
         use_state(self.out, item.state)
         start, stop = self.out.add_vertices("v", p)
-        self.out.add_line(np.arange(start, stop))
+        # one l per piece: a repeated parameter is a jump of the curve
+        cuts = np.nonzero(np.diff(t) == 0)[0] + 1
+        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(t)]]),
+                        strict=True):
+            if b - a >= 2:
+                self.out.add_line(np.arange(start + a, start + b))
         self.curves.append((t, p))
 
     def run(self, surfaces: list) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from wfbridge.diagnostics import Code, Location, Report
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
@@ -28,6 +30,8 @@ class SurfaceJob:
             refinement steps), or None.
         evaluator: the surface's fast evaluator
             (:class:`wfbridge.freeform.tensor.SurfaceEvaluator`).
+        jumps: (u values, v values) of the jump lines (taylor / bmatrix segments that do
+            not join), from :func:`~.jumps.surface_jumps`.
         stops: the limits (``Limits`` field names) that stopped a refinement early.
     """
 
@@ -46,6 +50,7 @@ class SurfaceJob:
     capped: bool = False
     budget: Any = None
     evaluator: Any = None
+    jumps: tuple = (np.zeros(0), np.zeros(0))
     stops: list = field(default_factory=list)
 
     def check_time(self) -> None:

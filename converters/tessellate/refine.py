@@ -122,7 +122,7 @@ def vertex_values(job: SurfaceJob, u, v, left_u=None, left_v=None):
 
 
 def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: list,
-           kinds: list) -> SurfaceMesh:
+           kinds: list, left_u=None, left_v=None) -> SurfaceMesh:
     """The mesh of the used vertices, with points, texture coordinates and normals.
 
     Raises:
@@ -135,9 +135,11 @@ def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: li
     remap[used] = np.arange(len(used))
     uv = uv[used]
     tris = remap[tris]
+    left_u = None if left_u is None else left_u[used]
+    left_v = None if left_v is None else left_v[used]
     tags = {k: int(remap[v]) for k, v in tags.items() if remap[v] >= 0}
     u, v = uv[:, 0], uv[:, 1]
-    pts, tex, nrm = vertex_values(job, u, v)
+    pts, tex, nrm = vertex_values(job, u, v, left_u, left_v)
     if not np.isfinite(pts).all():
         raise make_error(Code.MESH_TESSELLATION_FAILED, "the surface does not evaluate to "
                          "finite points (rational weights 0 or of mixed sign?)", job.location,

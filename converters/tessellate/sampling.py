@@ -8,10 +8,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, Location, Report, WfbridgeError, make_error
+from wfbridge.freeform.tensor import curve_from_below
 from wfbridge.geometry import angle_between, numpy_quiet, point_segment_distance
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
+from .jumps import curve_jumps
 from .techniques import bbox_diagonal, cap_technique, parse_technique
 
 Func = Callable[[np.ndarray], np.ndarray]
@@ -187,7 +189,10 @@ def tessellate_curve(curve, *, ctech=None, default_ctech=None, report: Report | 
     """Polyline of a ``curv`` with the ctech in force (or ``ctech`` to override).
 
     Returns:
-        (params (k,), points (k, 3)); special points of the curve are vertices.
+        (params (k,), points (k, 3)); special points of the curve are vertices. At a
+        jump (segments of a taylor or bmatrix curve that do not join) the parameter is
+        there twice, with the left piece's limit from below and the right one's start:
+        the pieces are the runs between repeated parameters.
 
     Raises:
         ConversionError: the curve cannot be evaluated (MESH_TESSELLATION_FAILED).
@@ -206,12 +211,46 @@ def tessellate_curve(curve, *, ctech=None, default_ctech=None, report: Report | 
     refs = curve.special_points
     extra = np.asarray(doc.vp[refs, 0], dtype=np.float64) if len(refs) else None
 
-    def tanf(t):
-        return geom.derivatives(t)[1]
-
-    t, capped = sample(geom.segment_breaks(), geom.degree, tech,
-                       CurveFuncs(geom.evaluate, tanf), extra=extra, tol=tol, limits=limits)
+    t, p, capped = _sample_pieces(geom, tech, extra, tol, limits)
     if capped and report is not None:
         report.warning(Code.MESH_TESSELLATION_FAILED, "curve sampling stopped at the point "
                        "limit", loc)
-    return t, geom.evaluate(t)
+    return t, p
+
+
+def _sample_pieces(geom, tech, extra, tol: Tolerance, limits: Limits
+                   ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(parameters, points, capped) of a curve sampled piece by piece between its jumps
+    (taylor / bmatrix segments that do not join): each piece is sampled with its own
+    values, ending at its limit from below, so a jump's parameter comes twice."""
+    breaks = geom.segment_breaks()
+    jumps = curve_jumps(geom, tol)
+    increasing = breaks[-1] >= breaks[0]
+    cells = np.split(np.sort(breaks), np.searchsorted(np.sort(breaks), jumps))
+    pieces = []
+    for k, cell in enumerate(cells):
+        # each cell ends where the next one starts (the jump)
+        b = np.concatenate([cell, cells[k + 1][:1]]) if k + 1 < len(cells) else cell
+        pieces.append(b if increasing else b[::-1])
+    if not increasing:
+        pieces = pieces[::-1]
+    ts, ps, capped = [], [], False
+    for b in pieces:
+        hi = float(np.max(b))
+
+        def evalf(t, hi=hi):
+            p = geom.evaluate(t)
+            end = t >= hi
+            if end.any():
+                p[end] = curve_from_below(geom, t[end])
+            return p
+
+        def tanf(t):
+            return geom.derivatives(t)[1]
+
+        t, cap = sample(b, geom.degree, tech, CurveFuncs(evalf, tanf), extra=extra, tol=tol,
+                        limits=limits)
+        capped |= cap
+        ts.append(t)
+        ps.append(evalf(t))
+    return np.concatenate(ts), np.concatenate(ps), capped

@@ -29,9 +29,10 @@ from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 from .boundary import Polyline, insert_forced, loop_polyline, range_polyline
-from .cdt import cdt, dedupe_points
+from .cdt import cdt, dedupe_points, unique_sorted
 from .grids import Region, cparma_lines, crossing, in_domain, leaf_graph, quadtree, structured
 from .job import SurfaceJob
+from .jumps import split_at_jumps, surface_jumps
 from .refine import finish, refine_points
 from .results import SurfaceMesh
 from .sampling import element_location, geometry_or_fail
@@ -91,6 +92,7 @@ def _techniques_for(surface, loc: Location, stech, ctech, default_stech, default
         raise _fail(loc, f"empty range {geom.range}")
     job = SurfaceJob(surface, surface.doc, geom, loc, stech_t, ctech_t, explicit, report,
                      tol, limits, budget=budget, evaluator=SurfaceEvaluator(geom, limits))
+    job.jumps = surface_jumps(geom, job.evaluator, tol)
     ub, vb = (np.asarray(b, dtype=np.float64) for b in geom.patches)
     if stech_t[0] == "cparmb":
         n = max(1.0, stech_t[1] * max(geom.degrees))
@@ -172,11 +174,42 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
         region_idx.append((oi, hi))
     for sc in job.surface.special_curves:
         polys.append(loop_polyline(job, sc))
+    polys += _jump_polylines(job, grid)
     if forced:
         insert_forced(job, polys, list(forced))
     if job.capped:
         job.warn(Code.MESH_TESSELLATION_FAILED, "curve sampling stopped at the point limit")
     return polys, region_idx
+
+
+def _jump_polylines(job: SurfaceJob, grid: _Grid) -> list[Polyline]:
+    """The jump lines as open constraint polylines through the grid's points on them
+    (``cparmb``: pieces no longer than its parameter length), so that no triangle
+    crosses a jump."""
+    ju, jv = job.jumps
+    if len(ju) == 0 and len(jv) == 0:
+        return []
+    s0, s1, t0, t1 = job.geom.range
+    out = []
+    for jumps, is_u in ((ju, True), (jv, False)):
+        lo, hi = (t0, t1) if is_u else (s0, s1)
+        for j in jumps:
+            if grid.leaves is not None:
+                lv = grid.leaves
+                a, b = (lv[:, 0], lv[:, 1]) if is_u else (lv[:, 2], lv[:, 3])
+                on = lv[(a == j) | (b == j)]
+                ts = np.concatenate([on[:, 2], on[:, 3]] if is_u else [on[:, 0], on[:, 1]])
+            elif grid.ulines is not None and grid.vlines is not None:
+                ts = grid.vlines if is_u else grid.ulines
+            else:
+                step = job.uv_scale[1 if is_u else 0] if job.uv_scale else hi - lo
+                ts = np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / step)) + 1))
+            ts = np.unique(np.concatenate([[lo, hi], ts]))
+            ts = ts[(ts >= lo) & (ts <= hi)]
+            fixed = np.full_like(ts, j)
+            uv = np.stack([fixed, ts] if is_u else [ts, fixed], axis=1)
+            out.append(Polyline(uv, False, "jump", [None] * len(uv)))
+    return out
 
 
 def _special_points(job: SurfaceJob, region_loops: list[Region]) -> np.ndarray:
@@ -303,7 +336,7 @@ def surface_mesh(surface, location: Location, *, stech=None, ctech=None, default
             raise _fail(job, f"{len(grid.ulines) * len(grid.vlines):,} grid points exceed "
                         f"Limits.max_surface_points = {limits.max_surface_points:,}")
         uv, tris = structured(grid.ulines, grid.vlines)
-        return finish(job, uv, tris, True, {}, [], [])
+        return _finish_with_jumps(job, uv, tris, True, {}, [], [])
     polys, region_idx = _boundary_polylines(job, grid, regions, forced)
     region_loops = [(polys[o].uv, [polys[h].uv for h in hs]) for o, hs in region_idx]
     sp_uv = _special_points(job, region_loops)
@@ -318,13 +351,29 @@ def surface_mesh(surface, location: Location, *, stech=None, ctech=None, default
     segs = inv[segs] if len(segs) else segs
     if len(segs):
         segs = segs[segs[:, 0] != segs[:, 1]]
-        segs = np.unique(np.sort(segs, axis=1), axis=0)
+        segs = np.sort(segs, axis=1)
+        m = np.int64(len(upts))
+        keys = unique_sorted(segs[:, 0] * m + segs[:, 1])
+        segs = np.stack([keys // m, keys % m], axis=1)
     tags = {tg: int(inv[i]) for i, tg in enumerate(btags) if tg is not None}
     vv, tris = _triangulate_and_refine(job, upts, segs, region_loops)
     if len(tris) == 0:
         raise _fail(job, "the trimmed region is empty",
                     Code.MESH_TRIM_FAILED if trimmed else Code.MESH_TESSELLATION_FAILED)
-    return finish(job, vv, tris, False, tags, [p.uv for p in polys], [p.kind for p in polys])
+    return _finish_with_jumps(job, vv, tris, False, tags, [p.uv for p in polys],
+                              [p.kind for p in polys])
+
+
+def _finish_with_jumps(job: SurfaceJob, uv, tris, structured_: bool, tags: dict,
+                       boundary: list, kinds: list) -> SurfaceMesh:
+    """:func:`~.refine.finish` after the vertices on jump lines got one copy per side
+    (each evaluated with its own one-sided limit)."""
+    ju, jv = job.jumps
+    s0, s1, t0, t1 = job.geom.range
+    eps = (job.tol.sample_merge * max(1.0, abs(s0), abs(s1)),
+           job.tol.sample_merge * max(1.0, abs(t0), abs(t1)))
+    uv, tris, left_u, left_v = split_at_jumps(uv, tris, ju, jv, eps)
+    return finish(job, uv, tris, structured_, tags, boundary, kinds, left_u, left_v)
 
 
 @numpy_quiet

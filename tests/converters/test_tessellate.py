@@ -57,15 +57,17 @@ TYPED_SURFACES = {
 
 
 def patch_counts(mesh: T.SurfaceMesh):
-    """Per patch: (vertices in the closed patch, triangles whose centroid is in it)."""
+    """Per patch: (distinct (u, v) vertices in the closed patch, triangles whose centroid
+    is in it). (At a jump of a taylor / bmatrix surface a (u, v) has one vertex per side.)"""
     ub, vb = mesh.geometry.patches
     cen = mesh.uv[mesh.triangles].mean(axis=1)
+    uv = np.unique(mesh.uv, axis=0)
     eps = 1e-9
     out = []
     for i in range(len(ub) - 1):
         for j in range(len(vb) - 1):
-            inu = (mesh.uv[:, 0] >= ub[i] - eps) & (mesh.uv[:, 0] <= ub[i + 1] + eps)
-            inv = (mesh.uv[:, 1] >= vb[j] - eps) & (mesh.uv[:, 1] <= vb[j + 1] + eps)
+            inu = (uv[:, 0] >= ub[i] - eps) & (uv[:, 0] <= ub[i + 1] + eps)
+            inv = (uv[:, 1] >= vb[j] - eps) & (uv[:, 1] <= vb[j + 1] + eps)
             tc = ((cen[:, 0] > ub[i]) & (cen[:, 0] < ub[i + 1]) & (cen[:, 1] > vb[j])
                   & (cen[:, 1] < vb[j + 1]))
             out.append((int((inu & inv).sum()), int(tc.sum())))
@@ -160,7 +162,7 @@ def test_cparma_counts_every_type(name, res):
         assert verts == (nu + 1) * (nv + 1)
     total_u = (len(ub) - 1) * nu
     total_v = (len(vb) - 1) * nv
-    assert mesh.n_vertices == (total_u + 1) * (total_v + 1)
+    assert len(np.unique(mesh.uv, axis=0)) == (total_u + 1) * (total_v + 1)
     assert mesh.n_triangles == 2 * total_u * total_v
 
 

@@ -126,13 +126,25 @@ def _child_values(a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
     return np.concatenate(cells), np.concatenate(vals)
 
 
-def _evaluate(job: SurfaceJob, u: np.ndarray, v: np.ndarray, curv: bool) -> np.ndarray:
-    """Positions (m, 3), with ``curv`` positions and normals (m, 6), at (u, v)."""
+def _evaluate(job: SurfaceJob, u: np.ndarray, v: np.ndarray, curv: bool, lu=None,
+              lv=None) -> np.ndarray:
+    """Positions (m, 3), with ``curv`` positions and normals (m, 6), at (u, v) (from
+    below where ``lu`` / ``lv`` say so: a cell's high side on a jump line)."""
     ev = job.evaluator
     if not curv:
-        return ev.evaluate(u, v)
-    p, su, sv = ev.derivatives(u, v)
+        return ev.evaluate(u, v, lu, lv)
+    p, su, sv = ev.derivatives(u, v, lu, lv)
     return np.concatenate([p, np.cross(su, sv)], axis=1)
+
+
+def _high_side(job: SurfaceJob, u: np.ndarray, v: np.ndarray, on_u1: np.ndarray,
+               on_v1: np.ndarray):
+    """(from below in u, in v) for points on a cell's high sides that lie on a jump line,
+    or (None, None) without jumps."""
+    ju, jv = job.jumps
+    if len(ju) == 0 and len(jv) == 0:
+        return None, None
+    return on_u1 & np.isin(u, ju), on_v1 & np.isin(v, jv)
 
 
 def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, vb
@@ -145,14 +157,20 @@ def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, v
     um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
     us = np.stack([um, um, u0, u1, um], axis=1)
     vs = np.stack([v0, v1, vm, vm, vm], axis=1)
-    mids = _evaluate(job, us.ravel(), vs.ravel(), curv).reshape(len(active), 5, -1)
+    n = len(active)
+    lu, lv = _high_side(job, us.ravel(), vs.ravel(), np.tile([0, 0, 0, 1, 0], n) > 0,
+                        np.tile([0, 1, 0, 0, 0], n) > 0)
+    mids = _evaluate(job, us.ravel(), vs.ravel(), curv, lu, lv).reshape(n, 5, -1)
     p = np.concatenate([corners[:, :, :3], mids[:, :, :3]], axis=1)
     if curv:
         uq1, uq3 = 0.75 * u0 + 0.25 * u1, 0.25 * u0 + 0.75 * u1
         vq1, vq3 = 0.75 * v0 + 0.25 * v1, 0.25 * v0 + 0.75 * v1
         qu = np.stack([uq1, uq3, uq1, uq3, u0, u0, u1, u1], axis=1)
         qv = np.stack([v0, v0, v1, v1, vq1, vq3, vq1, vq3], axis=1)
-        q = job.evaluator.evaluate(qu.ravel(), qv.ravel()).reshape(len(active), 8, 3)
+        lu, lv = _high_side(job, qu.ravel(), qv.ravel(),
+                            np.tile([0, 0, 0, 0, 0, 0, 1, 1], n) > 0,
+                            np.tile([0, 0, 1, 1, 0, 0, 0, 0], n) > 0)
+        q = job.evaluator.evaluate(qu.ravel(), qv.ravel(), lu, lv).reshape(n, 8, 3)
         split_u, split_v = _curv_splits(p, corners[:, :, 3:], q, tech[1], tech[2])
     else:
         split_u, split_v = _cspace_splits(p, tech[1])
@@ -181,11 +199,30 @@ def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarra
         done.append(active[~over])
         active = active[over]
     gu, gv = np.meshgrid(ub, vb, indexing="ij")
-    grid = _evaluate(job, gu.ravel(), gv.ravel(), curv).reshape(len(ub), len(vb), -1)
+    shape = (len(ub), len(vb), -1)
+    ones = np.ones(gu.size, dtype=bool)
+    # the patch corners, and where a jump line passes, their limits from below
+    grids = {(a, b): _evaluate(job, gu.ravel(), gv.ravel(), curv, ones if a else None,
+                               ones if b else None).reshape(shape)
+             for a in (False, True) for b in (False, True)
+             if (not a or len(job.jumps[0])) and (not b or len(job.jumps[1]))}
     iu0 = np.searchsorted(ub, active[:, 0])
     iv0 = np.searchsorted(vb, active[:, 2])
-    corners = np.stack([grid[iu0, iv0], grid[iu0 + 1, iv0], grid[iu0, iv0 + 1],
-                        grid[iu0 + 1, iv0 + 1]], axis=1)
+    ju1 = np.isin(ub[iu0 + 1], job.jumps[0])[:, None]
+    jv1 = np.isin(vb[iv0 + 1], job.jumps[1])[:, None]
+
+    def corner(i, j, low_u, low_v):
+        g = grids[(False, False)][i, j]
+        for (a, b), gr in grids.items():
+            if a or b:
+                sel = (low_u if a else ~low_u) & (low_v if b else ~low_v)
+                g = np.where(sel, gr[i, j], g)
+        return g
+
+    no = np.zeros_like(ju1)
+    corners = np.stack([corner(iu0, iv0, no, no), corner(iu0 + 1, iv0, ju1, no),
+                        corner(iu0, iv0 + 1, no, jv1),
+                        corner(iu0 + 1, iv0 + 1, ju1, jv1)], axis=1)
     limits = job.limits
     n_done = sum(len(d) for d in done)
     for _depth in range(limits.max_quadtree_depth + 1):

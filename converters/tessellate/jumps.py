@@ -73,13 +73,14 @@ def curve_jumps(geom, tol: Tolerance = DEFAULT) -> np.ndarray:
 
 def split_at_jumps(uv: np.ndarray, tris: np.ndarray, ju: np.ndarray, jv: np.ndarray,
                    eps: tuple[float, float]
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None,
+                              np.ndarray]:
     """Vertices on a jump line get one copy per side: (uv, triangles, from below in u,
-    from below in v) where a triangle on the low side of a jump uses a copy that is
-    evaluated with the limit from below. Without jumps the input comes back (flags
-    None)."""
+    from below in v, original vertex of each row) where a triangle on the low side of a
+    jump uses a copy that is evaluated with the limit from below. Without jumps the
+    input comes back (flags None)."""
     if (len(ju) == 0 and len(jv) == 0) or len(tris) == 0:
-        return uv, tris, None, None
+        return uv, tris, None, None, np.arange(len(uv))
     cen = uv[tris].mean(axis=1)
     corner = tris.ravel()
     cu = np.repeat(cen[:, 0], 3)
@@ -102,4 +103,4 @@ def split_at_jumps(uv: np.ndarray, tris: np.ndarray, ju: np.ndarray, jv: np.ndar
     kind = keys // n
     lu = np.concatenate([np.zeros(n, dtype=bool), (kind & 1).astype(bool)])
     lv = np.concatenate([np.zeros(n, dtype=bool), (kind & 2).astype(bool)])
-    return out_uv, index.reshape(-1, 3), lu, lv
+    return out_uv, index.reshape(-1, 3), lu, lv, np.concatenate([np.arange(n), keys % n])

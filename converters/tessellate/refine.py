@@ -9,17 +9,23 @@ from wfbridge.geometry import angle_between
 
 from .cdt import edge_keys, edges, unique_sorted
 from .job import SurfaceJob
+from .jumps import split_at_jumps
 from .results import SurfaceMesh
 
 
-def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.ndarray]:
+def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray, base: np.ndarray,
+                 sides) -> list[np.ndarray]:
     """``curv``: midpoints of the free edges and centroids of the triangles off the surface
-    by more than maxdist or whose normals differ by more than maxangle."""
+    by more than maxdist or whose normals differ by more than maxangle. ``uv`` / ``tris``
+    have one vertex per side of a jump line (``base``: the original vertex of each,
+    ``sides``: the one-sided flags), ``osegs`` index the original vertices."""
     ev, (lim, ang) = job.evaluator, job.stech[1:3]
     n = len(uv)
+    n0 = int(base.max()) + 1 if len(base) else 0
     used = unique_sorted(tris)
     pts = np.zeros((n, 3))
-    p, su, sv = ev.derivatives(uv[used, 0], uv[used, 1])
+    lu, lv = (None, None) if sides[0] is None else (sides[0][used], sides[1][used])
+    p, su, sv = ev.derivatives(uv[used, 0], uv[used, 1], lu, lv)
     pts[used] = p
     nrm = np.zeros((n, 3))
     nrm[used] = np.cross(su, sv)
@@ -31,9 +37,9 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
         sm = 0.5 * (uv[osegs[:, 0]] + uv[osegs[:, 1]])
         sdev = np.linalg.norm(ev.evaluate(sm[:, 0], sm[:, 1])
                               - 0.5 * (pts[osegs[:, 0]] + pts[osegs[:, 1]]), axis=1)
-        coarse = edge_keys(osegs[sdev > lim], n)
+        coarse = edge_keys(osegs[sdev > lim], n0)
         if len(coarse):
-            exempt_tri = np.asarray(np.isin(edge_keys(te, n), coarse).reshape(3, -1)
+            exempt_tri = np.asarray(np.isin(edge_keys(base[te], n0), coarse).reshape(3, -1)
                                     .any(axis=0))
     out = []
     if len(free):
@@ -55,11 +61,14 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
 
 
 def refine_points(job: SurfaceJob, uv, tris, osegs) -> np.ndarray:
-    """Steiner points (uv) for edges and triangles that break the technique's criterion."""
+    """Steiner points (uv) for edges and triangles that break the technique's criterion
+    (judged with one vertex per side of a jump line, each with its own limit)."""
+    n0 = len(uv)
+    uv, tris, base, sides = jump_sides(job, uv, tris)
     n = len(uv)
     free = edges(tris)
     if len(osegs):
-        free = free[~np.isin(edge_keys(free, n), edge_keys(osegs, n))]
+        free = free[~np.isin(edge_keys(base[free], n0), edge_keys(osegs, n0))]
     name = job.stech[0]
     if len(free) == 0 and name != "curv":
         return np.zeros((0, 2))
@@ -71,13 +80,26 @@ def refine_points(job: SurfaceJob, uv, tris, osegs) -> np.ndarray:
     if name == "cspace":
         used = unique_sorted(tris)
         pts = np.zeros((n, 3))
-        pts[used] = job.evaluator.evaluate(uv[used, 0], uv[used, 1])
+        lu, lv = (None, None) if sides[0] is None else (sides[0][used], sides[1][used])
+        pts[used] = job.evaluator.evaluate(uv[used, 0], uv[used, 1], lu, lv)
         d = np.linalg.norm(pts[free[:, 0]] - pts[free[:, 1]], axis=1)
         return mid[d > job.stech[1]]
-    out = _curv_points(job, uv, tris, osegs, free)
+    out = _curv_points(job, uv, tris, osegs, free, base, sides)
     if not out:
         return np.zeros((0, 2))
     return np.concatenate(out)
+
+
+def jump_sides(job: SurfaceJob, uv, tris):
+    """(uv, triangles, original vertex per row, (from below in u, in v)) with one vertex
+    per side of each jump line (:func:`~.jumps.split_at_jumps`); the flags are None
+    when the surface has no jump."""
+    ju, jv = job.jumps
+    s0, s1, t0, t1 = job.geom.range
+    eps = (job.tol.sample_merge * max(1.0, abs(s0), abs(s1)),
+           job.tol.sample_merge * max(1.0, abs(t0), abs(t1)))
+    uv2, tris2, lu, lv, base = split_at_jumps(uv, tris, ju, jv, eps)
+    return uv2, tris2, base, (lu, lv)
 
 
 def fill_normals(points, tris, normals):

@@ -32,8 +32,8 @@ from .boundary import Polyline, insert_forced, loop_polyline, range_polyline
 from .cdt import cdt, dedupe_points, unique_sorted
 from .grids import Region, cparma_lines, crossing, in_domain, leaf_graph, quadtree, structured
 from .job import SurfaceJob
-from .jumps import split_at_jumps, surface_jumps
-from .refine import finish, refine_points
+from .jumps import surface_jumps
+from .refine import finish, jump_sides, refine_points
 from .results import SurfaceMesh
 from .sampling import element_location, geometry_or_fail
 from .techniques import cap_surface_techniques, parse_technique, surface_techniques
@@ -368,11 +368,7 @@ def _finish_with_jumps(job: SurfaceJob, uv, tris, structured_: bool, tags: dict,
                        boundary: list, kinds: list) -> SurfaceMesh:
     """:func:`~.refine.finish` after the vertices on jump lines got one copy per side
     (each evaluated with its own one-sided limit)."""
-    ju, jv = job.jumps
-    s0, s1, t0, t1 = job.geom.range
-    eps = (job.tol.sample_merge * max(1.0, abs(s0), abs(s1)),
-           job.tol.sample_merge * max(1.0, abs(t0), abs(t1)))
-    uv, tris, left_u, left_v = split_at_jumps(uv, tris, ju, jv, eps)
+    uv, tris, _, (left_u, left_v) = jump_sides(job, uv, tris)
     return finish(job, uv, tris, structured_, tags, boundary, kinds, left_u, left_v)
 
 

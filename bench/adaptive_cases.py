@@ -93,7 +93,8 @@ def equal_error(face, ev, target: float, d0: float, e0: float, tries: int = 3):
     best = None
     d, e = d0, e0
     for _ in range(tries):
-        d = d * 0.97 * target / max(e, 1e-300)
+        # never below 1/30 of the first deflection (BRepMesh's time and memory grow fast)
+        d = max(d * 0.97 * target / max(e, 1e-300), d0 / 30)
         uv, pts, tris, dt = occt_mesh(face, d)
         e, _ = measured_error(ev, uv, pts, tris)
         row = (d, len(tris), dt, e)

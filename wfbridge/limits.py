@@ -107,7 +107,7 @@ class Limits:
     max_surface_points: int = 100_000
     max_refine_passes: int = 10
     max_quadtree_depth: int = 14
-    max_quadtree_leaves: int = 25_000
+    max_quadtree_leaves: int = 100_000
     max_tech_curve_points: int = 1_000
     max_tech_grid_lines: int = 300
     min_relative_space: float = 1e-2

@@ -38,8 +38,9 @@ def in_domain(points: np.ndarray, regions: list[Region],
     return inside
 
 
-def _cspace_splits(p: np.ndarray, lim: float) -> tuple[np.ndarray, np.ndarray]:
-    """Split masks (u, v) of the cells whose sides or diagonals are longer than ``lim``."""
+def _cspace_splits(p: np.ndarray, lim: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split masks (u, v) of the cells whose sides or diagonals are longer than ``lim``,
+    and how far each cell is from the criterion (longest / lim)."""
     p00, p10, p01, p11, pb, pt, pl, pr, _ = (p[:, i] for i in range(9))
     len_u = np.maximum(np.linalg.norm(pb - p00, axis=1) + np.linalg.norm(p10 - pb, axis=1),
                        np.linalg.norm(pt - p01, axis=1) + np.linalg.norm(p11 - pt, axis=1))
@@ -51,7 +52,7 @@ def _cspace_splits(p: np.ndarray, lim: float) -> tuple[np.ndarray, np.ndarray]:
     both_ok = ~split_u & ~split_v & (diag > lim)
     split_u |= both_ok & (len_u >= len_v)
     split_v |= both_ok & (len_v > len_u)
-    return split_u, split_v
+    return split_u, split_v, np.maximum.reduce([len_u, len_v, diag]) / lim
 
 
 def _side_dev(a: np.ndarray, b: np.ndarray, mid: np.ndarray, q1: np.ndarray,
@@ -64,10 +65,11 @@ def _side_dev(a: np.ndarray, b: np.ndarray, mid: np.ndarray, q1: np.ndarray,
 
 
 def _curv_splits(p: np.ndarray, nrm: np.ndarray, q: np.ndarray, lim: float, ang: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Split masks (u, v) of the cells off the surface by more than ``lim`` or whose corner
-    normals differ by more than ``ang`` degrees; ``q`` (n, 8, 3) are the points at 1/4 and
-    3/4 of the bottom, top, left and right sides."""
+    normals differ by more than ``ang`` degrees, and how far each is from the criterion;
+    ``q`` (n, 8, 3) are the points at 1/4 and 3/4 of the bottom, top, left and right
+    sides."""
     p00, p10, p01, p11, pb, pt, pl, pr, pc = (p[:, i] for i in range(9))
     dev_u = np.maximum(_side_dev(p00, p10, pb, q[:, 0], q[:, 1]),
                        _side_dev(p01, p11, pt, q[:, 2], q[:, 3]))
@@ -81,7 +83,9 @@ def _curv_splits(p: np.ndarray, nrm: np.ndarray, q: np.ndarray, lim: float, ang:
     split_u = (dev_u > lim) | (ang_u > ang)
     split_v = (dev_v > lim) | (ang_v > ang)
     centre = ~split_u & ~split_v & (dev_c > lim)
-    return split_u | centre, split_v | centre
+    score = np.maximum(np.maximum.reduce([dev_u, dev_v, dev_c]) / lim,
+                       np.maximum(ang_u, ang_v) / max(ang, 1.0))
+    return split_u | centre, split_v | centre, score
 
 
 def _child_values(a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
@@ -148,9 +152,10 @@ def _high_side(job: SurfaceJob, u: np.ndarray, v: np.ndarray, on_u1: np.ndarray,
 
 
 def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, vb
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Split masks (u, v) of the active cells under the job's cspace or curv criterion,
-    and the values at their midpoints (n, 5, k): bottom, top, left, right, centre."""
+    the values at their midpoints (n, 5, k): bottom, top, left, right, centre, and how far
+    each cell is from the criterion (1: just met)."""
     tech = job.stech
     curv = tech[0] == "curv"
     u0, u1, v0, v1 = active.T
@@ -171,15 +176,15 @@ def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, v
                             np.tile([0, 0, 0, 0, 0, 0, 1, 1], n) > 0,
                             np.tile([0, 0, 1, 1, 0, 0, 0, 0], n) > 0)
         q = job.evaluator.evaluate(qu.ravel(), qv.ravel(), lu, lv).reshape(n, 8, 3)
-        split_u, split_v = _curv_splits(p, corners[:, :, 3:], q, tech[1], tech[2])
+        split_u, split_v, score = _curv_splits(p, corners[:, :, 3:], q, tech[1], tech[2])
     else:
-        split_u, split_v = _cspace_splits(p, tech[1])
+        split_u, split_v, score = _cspace_splits(p, tech[1])
     min_split = job.tol.min_split
     tiny_u = (u1 - u0) <= min_split * max(1.0, abs(float(ub[-1] - ub[0])))
     tiny_v = (v1 - v0) <= min_split * max(1.0, abs(float(vb[-1] - vb[0])))
     # a pole (rational weights 0 or of mixed sign) is not refined towards
     finite = np.isfinite(p).all(axis=(1, 2))
-    return split_u & ~tiny_u & finite, split_v & ~tiny_v & finite, mids
+    return split_u & ~tiny_u & finite, split_v & ~tiny_v & finite, mids, score
 
 
 def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarray:
@@ -229,15 +234,29 @@ def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarra
         if len(active) == 0:
             break
         job.check_time()
-        split_u, split_v, mids = _cell_splits(job, active, corners, ub, vb)
+        split_u, split_v, mids, score = _cell_splits(job, active, corners, ub, vb)
         keep = ~(split_u | split_v)
-        done.append(active[keep])
-        n_done += int(keep.sum())
-        active, corners = _child_values(active, corners, mids, split_u, split_v)
-        if n_done + len(active) > limits.max_quadtree_leaves:
+        grow = np.where(split_u & split_v, 3, np.where(keep, 0, 1))
+        room = limits.max_quadtree_leaves - n_done - len(active)
+        if int(grow.sum()) > room:
+            # at the limit: the cells farthest from the criterion split, as many as fit
+            order = np.argsort(-np.where(keep, -np.inf, score), kind="stable")
+            fits = np.cumsum(grow[order]) <= room
+            allowed = np.zeros(len(active), dtype=bool)
+            allowed[order[fits]] = True
+            split_u &= allowed
+            split_v &= allowed
+            keep = ~(split_u | split_v)
+            children, child_corners = _child_values(active, corners, mids, split_u, split_v)
+            done += [active[keep], children]
             job.stopped("quadtree refinement stopped at the size limit",
                         "max_quadtree_leaves")
+            active = np.zeros((0, 4))
             break
+        children, child_corners = _child_values(active, corners, mids, split_u, split_v)
+        done.append(active[keep])
+        n_done += int(keep.sum())
+        active, corners = children, child_corners
     else:
         if len(active):
             job.stopped("quadtree refinement stopped at the depth limit",

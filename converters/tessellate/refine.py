@@ -143,6 +143,39 @@ def vertex_values(job: SurfaceJob, u, v, left_u=None, left_v=None):
     return p, tex, nrm
 
 
+#: where the reached error of a stopped refinement is measured: the edge midpoints and
+#: the centroid of every triangle (barycentric coordinates)
+_PROBES = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.5, 0.0, 0.5], [1 / 3, 1 / 3, 1 / 3]])
+
+
+def _report_reached(job: SurfaceJob, uv, pts, tris, left_u, left_v) -> None:
+    """A refinement stopped at a limit: say what the mesh reaches (``curv``: the worst
+    distance from the surface at the edge midpoints and centroids and where it is;
+    ``cspace``: the longest edge), so that a tolerance is never missed silently."""
+    name = job.stech[0]
+    limits = ", ".join(f"Limits.{f}" for f in dict.fromkeys(job.stops))
+    if name == "curv":
+        q = np.einsum("pk,tkd->tpd", _PROBES, uv[tris]).reshape(-1, 2)
+        lin = np.einsum("pk,tkd->tpd", _PROBES, pts[tris]).reshape(-1, 3)
+        d = np.linalg.norm(job.evaluator.evaluate(q[:, 0], q[:, 1]) - lin, axis=1)
+        k = int(np.argmax(d)) if len(d) else 0
+        if len(d) and d[k] > job.stech[1]:
+            job.warn(Code.MESH_TESSELLATION_FAILED,
+                     f"stech curv maxdist {job.stech[1]:g} not reached (stopped at {limits}): "
+                     f"the mesh is up to {d[k]:.3g} off the surface, at (u, v) = "
+                     f"({q[k, 0]:.6g}, {q[k, 1]:.6g})")
+    elif name == "cspace":
+        e = edges(tris)
+        ln = np.linalg.norm(pts[e[:, 0]] - pts[e[:, 1]], axis=1)
+        k = int(np.argmax(ln)) if len(ln) else 0
+        if len(ln) and ln[k] > job.stech[1]:
+            m = 0.5 * (uv[e[k, 0]] + uv[e[k, 1]])
+            job.warn(Code.MESH_TESSELLATION_FAILED,
+                     f"stech cspace maxlength {job.stech[1]:g} not reached (stopped at "
+                     f"{limits}): an edge is {ln[k]:.3g} long, at (u, v) = "
+                     f"({m[0]:.6g}, {m[1]:.6g})")
+
+
 def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: list,
            kinds: list, left_u=None, left_v=None) -> SurfaceMesh:
     """The mesh of the used vertices, with points, texture coordinates and normals.
@@ -167,5 +200,7 @@ def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: li
                          "finite points (rational weights 0 or of mixed sign?)", job.location,
                          cls=ConversionError)
     nrm = fill_normals(pts, tris, nrm)
+    if job.stops:
+        _report_reached(job, uv, pts, tris, left_u, left_v)
     return SurfaceMesh(uv, pts, tex, nrm, tris.astype(np.int64), job.stech, job.ctech,
                        structured, tags, boundary, kinds, job.surface, geom)

@@ -151,10 +151,10 @@ class SurfaceEvaluator:
         for s in range(0, m, chunk):
             e = min(m, s + chunk)
             rows = (ia[s:e] * nbc + fb[ib[s:e]])[:, None] + kb   # (r, pb) rows of flat
-            for out, (ci, basis) in zip(res, pairs, strict=True):
+            for dst, (ci, basis) in zip(res, pairs, strict=True):
                 g = np.take(flat[ci], rows, axis=0)             # (r, pb, c)
                 bsel = np.take(basis, ib[s:e], axis=0)
-                out[s:e] = np.einsum("rk,rkc->rc", bsel, g)
+                dst[s:e] = np.einsum("rk,rkc->rc", bsel, g)
         return res
 
     def evaluate(self, u, v, left_u=None, left_v=None) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 
 import numpy as np
@@ -19,6 +20,10 @@ import numpy as np
 #: barycentric sample points of every triangle: (i, j, k) / 4 without the vertices
 PATTERN = np.array([(i, j, 4 - i - j) for i in range(5) for j in range(5 - i)
                     if max(i, j, 4 - i - j) < 4], dtype=np.float64) / 4.0
+
+
+#: the surface's range, for the closest-point search (set by run_adaptive)
+RANGE: list = [(0.0, 1.0, 0.0, 1.0)]
 
 
 def measured_error(ev, uv: np.ndarray, pts: np.ndarray, tris: np.ndarray,
@@ -34,6 +39,49 @@ def measured_error(ev, uv: np.ndarray, pts: np.ndarray, tris: np.ndarray,
         if d[k] > worst:
             worst, where = float(d[k]), (float(q[k, 0]), float(q[k, 1]))
     return worst, where
+
+
+def _project(ev, rng, q: np.ndarray, p: np.ndarray, steps: int = 6) -> np.ndarray:
+    """Distances from points ``p`` to the surface: Gauss-Newton from the parameters ``q``
+    (the interpolated (u, v)), clamped to the range."""
+    s0, s1, t0, t1 = rng
+    uv = q.copy()
+    for _ in range(steps):
+        s, su, sv = ev.derivatives(uv[:, 0], uv[:, 1])
+        r = s - p
+        a = np.einsum("ij,ij->i", su, su)
+        b = np.einsum("ij,ij->i", su, sv)
+        c = np.einsum("ij,ij->i", sv, sv)
+        gu = np.einsum("ij,ij->i", su, r)
+        gv = np.einsum("ij,ij->i", sv, r)
+        det = a * c - b * b
+        ok = det > 0
+        du = np.where(ok, (c * gu - b * gv) / np.where(ok, det, 1), 0.0)
+        dv = np.where(ok, (a * gv - b * gu) / np.where(ok, det, 1), 0.0)
+        uv[:, 0] = np.clip(uv[:, 0] - du, s0, s1)
+        uv[:, 1] = np.clip(uv[:, 1] - dv, t0, t1)
+    return np.linalg.norm(ev.evaluate(uv[:, 0], uv[:, 1]) - p, axis=1)
+
+
+def geometric_error(ev, rng, uv: np.ndarray, pts: np.ndarray, tris: np.ndarray,
+                    chunk: int = 20_000) -> float:
+    """The worst distance between a point of a triangle (the 12 pattern points) and the
+    surface (closest point). The distance at the interpolated (u, v) bounds it from
+    above, so triangles are visited in decreasing order of that bound until it is below
+    the worst distance found."""
+    q = np.einsum("pk,tkd->tpd", PATTERN, uv[tris])
+    lin = np.einsum("pk,tkd->tpd", PATTERN, pts[tris])
+    bound = np.linalg.norm(ev.evaluate(q[..., 0].ravel(), q[..., 1].ravel())
+                           .reshape(lin.shape) - lin, axis=2).max(axis=1)
+    order = np.argsort(-bound)
+    worst = 0.0
+    for s in range(0, len(order), chunk):
+        k = order[s:s + chunk]
+        if bound[k[0]] <= worst:
+            break
+        d = _project(ev, rng, q[k].reshape(-1, 2), lin[k].reshape(-1, 3))
+        worst = max(worst, float(d.max()))
+    return worst
 
 
 def occt_face(surf):
@@ -96,8 +144,10 @@ def equal_error(face, ev, target: float, d0: float, e0: float, tries: int = 3):
         # never below 1/30 of the first deflection (BRepMesh's time and memory grow fast)
         d = max(d * 0.97 * target / max(e, 1e-300), d0 / 30)
         uv, pts, tris, dt = occt_mesh(face, d)
-        e, _ = measured_error(ev, uv, pts, tris)
+        e = geometric_error(ev, RANGE[0], uv, pts, tris)
         row = (d, len(tris), dt, e)
+        print(f"    (BRepMesh deflection {d:.3g}: {len(tris):,} triangles, {dt:.2f} s, "
+              f"error {e:.3g})", file=sys.stderr, flush=True)
         if e <= target and (best is None or row[3] > best[3]):
             best = row
         if best is not None and e <= target and e >= 0.8 * target:
@@ -112,6 +162,7 @@ def run_adaptive(a, surf, out) -> None:
 
     geom = surf.geometry()
     ev = SurfaceEvaluator(geom)
+    RANGE[0] = geom.range
     diag = bbox_diagonal(geom.points)
     # the per-surface caps raised, so that the fine tolerances can be reached
     limits = dataclasses.replace(DEFAULT_LIMITS, max_surface_points=20_000_000,
@@ -134,22 +185,26 @@ def run_adaptive(a, surf, out) -> None:
     if a.fine:
         rows += [("1e-4", 1e-4), (f"1e-6 diag = {1e-6 * diag:.3g}", 1e-6 * diag)]
     face = None if a.no_occt else occt_face(surf)
-    out.write("| maxdist | wfbridge triangles | time s | triangles/s | error | "
-              "BRepMesh triangles | time s | error | BRepMesh at equal error: deflection, "
-              "triangles, time s, error |\n|---|---|---|---|---|---|---|---|---|\n")
+    out.write("errors: at the interpolated (u, v) / to the closest surface point\n"
+              "| maxdist | wfbridge triangles | time s | triangles/s | error | "
+              "BRepMesh triangles | time s | error | BRepMesh at equal closest-point "
+              "error: deflection, triangles, time s, error |\n"
+              "|---|---|---|---|---|---|---|---|---|\n")
     for label, d in rows:
         mesh, dt, warns = wfbridge_mesh(surf, f"curv {d!r} 10", limits, a.repeat)
         err, _ = measured_error(ev, mesh.uv, mesh.points, mesh.triangles)
+        gerr = geometric_error(ev, RANGE[0], mesh.uv, mesh.points, mesh.triangles)
         line = (f"| {label} | {mesh.n_triangles:,} | {dt:.3f} | "
-                f"{mesh.n_triangles / dt:,.0f} | {err:.2e} |")
+                f"{mesh.n_triangles / dt:,.0f} | {err:.2e} / {gerr:.2e} |")
         if face is not None:
             best_t = math.inf
             for _ in range(max(1, a.repeat)):
                 uv, pts, tris, t_o = occt_mesh(face, d)
                 best_t = min(best_t, t_o)
             e_o, _ = measured_error(ev, uv, pts, tris)
-            line += f" {len(tris):,} | {best_t:.3f} | {e_o:.2e} |"
-            dd, n_e, t_e, e_e = equal_error(face, ev, err, d, e_o)
+            g_o = geometric_error(ev, RANGE[0], uv, pts, tris)
+            line += f" {len(tris):,} | {best_t:.3f} | {e_o:.2e} / {g_o:.2e} |"
+            dd, n_e, t_e, e_e = equal_error(face, ev, gerr, d, g_o)
             line += f" {dd:.3g}, {n_e:,}, {t_e:.3f}, {e_e:.2e} |"
         out.write(line + "\n")
         for w in warns:

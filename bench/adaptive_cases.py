@@ -172,6 +172,7 @@ def run_adaptive(a, surf, out) -> None:
               f"{(len(ub) - 1) * (len(vb) - 1)} patches, waves {a.amp:g} high, "
               f"diagonal {diag:.4g}; per-surface caps raised to 20M points\n")
     if a.case == "cspace":
+        wfbridge_mesh(surf, "cspace 20.0", limits, 1)        # warm-up
         rows = [(f"{x:g}", x) for x in (10.0, 4.0, 0.01 * diag)]
         out.write("| cspace maxlength | triangles | time s | triangles/s | error |\n"
                   "|---|---|---|---|---|\n")
@@ -185,6 +186,10 @@ def run_adaptive(a, surf, out) -> None:
     if a.fine:
         rows += [("1e-4", 1e-4), (f"1e-6 diag = {1e-6 * diag:.3g}", 1e-6 * diag)]
     face = None if a.no_occt else occt_face(surf)
+    # warm up both (imports, first-call set-up) outside the timings
+    wfbridge_mesh(surf, "curv 1.0 10", limits, 1)
+    if face is not None:
+        occt_mesh(face, 1.0)
     out.write("errors: at the interpolated (u, v) / to the closest surface point\n"
               "| maxdist | wfbridge triangles | time s | triangles/s | error | "
               "BRepMesh triangles | time s | error | BRepMesh at equal closest-point "

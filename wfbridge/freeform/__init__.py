@@ -16,7 +16,9 @@ Modules, bottom to top (each imports only those before it, and ``diagnostics``,
 ``basis`` (CSTYPES, the count rule, Direction) <- ``homogeneous`` (homogeneous
 coordinates, gathering) <- ``nurbs`` <- ``convert`` (exact conversion) <- ``checks``
 (section-4 rules) <- ``validate`` <- ``curve`` <- ``surface``. ``ops`` re-exports the
-old names.
+old names. ``tensor`` (above ``homogeneous``) evaluates a surface fast at many points
+that share parameter values, and gives the one-sided limits from below at segment
+breaks (``basis.basis_from_below``) that the tessellator uses at jumps.
 
 Only numpy and the standard library are imported.
 """

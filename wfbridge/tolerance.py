@@ -115,6 +115,10 @@ class Tolerance:
             coefficients scaled to at most 1) has a lower degree.
         brep_root_imag: a crossing root whose imaginary part is below this (relative)
             counts as real (a split too many is harmless, a crossing missed is not).
+        mesh_jump: the one-sided limits of a taylor or bmatrix curve or surface at a
+            segment break are different points (a jump: each piece of the tessellation
+            ends at its own limit) when they are farther apart than ``mesh_jump`` times
+            the diagonal of the control points' bounding box.
     """
 
     # -- core: reader, audit
@@ -177,6 +181,8 @@ class Tolerance:
     # -- B-rep build speed, issue 13 (converters.brep.compose)
     brep_root_lead: float = 1e-13
     brep_root_imag: float = 1e-6
+    # -- mesh: adaptive tessellation and jumps (converters.tessellate, issues 11 and 13)
+    mesh_jump: float = 1e-12
 
 
 DEFAULT = Tolerance()

@@ -21,6 +21,7 @@ from wfbridge.model import Attribute, Curve, Document, Legacy, PolygonBlock, Sur
 from wfbridge.upgrade import upgraded
 
 from .budget import Budget
+from .cdt import unique_sorted
 from .emit import PolygonCopier, add_triangles, use_state
 from .options import TessellateOptions
 from .results import SurfaceMesh, Tessellation
@@ -106,7 +107,7 @@ class _Emitter:
             return
         use_state(out, item.state)
         r = self.rep[np.arange(m.n_vertices) + self.offsets[si]]
-        new = np.unique(r[self.outv[r] < 0])
+        new = unique_sorted(r[self.outv[r] < 0])
         if len(new):
             start, _ = out.add_vertices("v", self.merged_pts[new])
             self.outv[new] = np.arange(start, start + len(new))
@@ -145,7 +146,12 @@ class _Emitter:
             return
         use_state(self.out, item.state)
         start, stop = self.out.add_vertices("v", p)
-        self.out.add_line(np.arange(start, stop))
+        # one l per piece: a repeated parameter is a jump of the curve
+        cuts = np.nonzero(np.diff(t) == 0)[0] + 1
+        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(t)]]),
+                        strict=True):
+            if b - a >= 2:
+                self.out.add_line(np.arange(start + a, start + b))
         self.curves.append((t, p))
 
     def run(self, surfaces: list) -> None:

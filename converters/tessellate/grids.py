@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from wfbridge.diagnostics import Code
 from wfbridge.geometry import angle_between, points_in_polygon_sweep
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 
+from .cdt import unique_inverse, unique_sorted
 from .job import SurfaceJob
 
 #: A trimmed region: (outer loop (k, 2), [hole loops]).
@@ -38,8 +38,9 @@ def in_domain(points: np.ndarray, regions: list[Region],
     return inside
 
 
-def _cspace_splits(p: np.ndarray, lim: float) -> tuple[np.ndarray, np.ndarray]:
-    """Split masks (u, v) of the cells whose sides or diagonals are longer than ``lim``."""
+def _cspace_splits(p: np.ndarray, lim: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split masks (u, v) of the cells whose sides or diagonals are longer than ``lim``,
+    and how far each cell is from the criterion (longest / lim)."""
     p00, p10, p01, p11, pb, pt, pl, pr, _ = (p[:, i] for i in range(9))
     len_u = np.maximum(np.linalg.norm(pb - p00, axis=1) + np.linalg.norm(p10 - pb, axis=1),
                        np.linalg.norm(pt - p01, axis=1) + np.linalg.norm(p11 - pt, axis=1))
@@ -51,18 +52,29 @@ def _cspace_splits(p: np.ndarray, lim: float) -> tuple[np.ndarray, np.ndarray]:
     both_ok = ~split_u & ~split_v & (diag > lim)
     split_u |= both_ok & (len_u >= len_v)
     split_v |= both_ok & (len_v > len_u)
-    return split_u, split_v
+    return split_u, split_v, np.maximum.reduce([len_u, len_v, diag]) / lim
 
 
-def _curv_splits(p: np.ndarray, nrm: np.ndarray, lim: float, ang: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def _side_dev(a: np.ndarray, b: np.ndarray, mid: np.ndarray, q1: np.ndarray,
+              q3: np.ndarray) -> np.ndarray:
+    """The largest distance of a side's points at 1/4, 1/2, 3/4 from the same parameters
+    on its chord a -> b (the quarter points catch an inflection the midpoint misses)."""
+    return np.maximum.reduce([np.linalg.norm(mid - 0.5 * (a + b), axis=1),
+                              np.linalg.norm(q1 - 0.75 * a - 0.25 * b, axis=1),
+                              np.linalg.norm(q3 - 0.25 * a - 0.75 * b, axis=1)])
+
+
+def _curv_splits(p: np.ndarray, nrm: np.ndarray, q: np.ndarray, lim: float, ang: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Split masks (u, v) of the cells off the surface by more than ``lim`` or whose corner
-    normals differ by more than ``ang`` degrees."""
+    normals differ by more than ``ang`` degrees, and how far each is from the criterion;
+    ``q`` (n, 8, 3) are the points at 1/4 and 3/4 of the bottom, top, left and right
+    sides."""
     p00, p10, p01, p11, pb, pt, pl, pr, pc = (p[:, i] for i in range(9))
-    dev_u = np.maximum(np.linalg.norm(pb - 0.5 * (p00 + p10), axis=1),
-                       np.linalg.norm(pt - 0.5 * (p01 + p11), axis=1))
-    dev_v = np.maximum(np.linalg.norm(pl - 0.5 * (p00 + p01), axis=1),
-                       np.linalg.norm(pr - 0.5 * (p10 + p11), axis=1))
+    dev_u = np.maximum(_side_dev(p00, p10, pb, q[:, 0], q[:, 1]),
+                       _side_dev(p01, p11, pt, q[:, 2], q[:, 3]))
+    dev_v = np.maximum(_side_dev(p00, p01, pl, q[:, 4], q[:, 5]),
+                       _side_dev(p10, p11, pr, q[:, 6], q[:, 7]))
     dev_c = np.maximum(np.linalg.norm(pc - 0.5 * (p00 + p11), axis=1),
                        np.linalg.norm(pc - 0.5 * (p10 + p01), axis=1))
     n00, n10, n01, n11 = (nrm[:, i] for i in range(4))
@@ -71,59 +83,117 @@ def _curv_splits(p: np.ndarray, nrm: np.ndarray, lim: float, ang: float
     split_u = (dev_u > lim) | (ang_u > ang)
     split_v = (dev_v > lim) | (ang_v > ang)
     centre = ~split_u & ~split_v & (dev_c > lim)
-    return split_u | centre, split_v | centre
+    score = np.maximum(np.maximum.reduce([dev_u, dev_v, dev_c]) / lim,
+                       np.maximum(ang_u, ang_v) / max(ang, 1.0))
+    return split_u | centre, split_v | centre, score
 
 
-def _children(active: np.ndarray, split_u: np.ndarray, split_v: np.ndarray) -> np.ndarray:
-    """The halves or quarters of the cells that are split."""
-    nxt = []
-    a = active[split_u & ~split_v]
-    if len(a):
-        m = 0.5 * (a[:, 0] + a[:, 1])
-        nxt += [np.stack([a[:, 0], m, a[:, 2], a[:, 3]], 1),
-                np.stack([m, a[:, 1], a[:, 2], a[:, 3]], 1)]
-    a = active[split_v & ~split_u]
-    if len(a):
-        m = 0.5 * (a[:, 2] + a[:, 3])
-        nxt += [np.stack([a[:, 0], a[:, 1], a[:, 2], m], 1),
-                np.stack([a[:, 0], a[:, 1], m, a[:, 3]], 1)]
-    a = active[split_u & split_v]
-    if len(a):
-        mu = 0.5 * (a[:, 0] + a[:, 1])
-        mv = 0.5 * (a[:, 2] + a[:, 3])
-        nxt += [np.stack([a[:, 0], mu, a[:, 2], mv], 1),
-                np.stack([mu, a[:, 1], a[:, 2], mv], 1),
-                np.stack([a[:, 0], mu, mv, a[:, 3]], 1),
-                np.stack([mu, a[:, 1], mv, a[:, 3]], 1)]
-    return np.concatenate(nxt) if nxt else np.zeros((0, 4))
+def _child_values(a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
+                  split_u: np.ndarray, split_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The halves or quarters of the split cells ``a`` (n, 4) and the values (positions,
+    normals) at their corners, taken from the parents' corners (n, 4, k) = 00, 10, 01, 11
+    and midpoints (n, 5, k) = bottom, top, left, right, centre."""
+    c00, c10, c01, c11 = (corners[:, i] for i in range(4))
+    mb, mt, ml, mr, mc = (mids[:, i] for i in range(5))
+    cells, vals = [], []
+    su = split_u & ~split_v
+    if su.any():
+        x = a[su]
+        m = 0.5 * (x[:, 0] + x[:, 1])
+        cells += [np.stack([x[:, 0], m, x[:, 2], x[:, 3]], 1),
+                  np.stack([m, x[:, 1], x[:, 2], x[:, 3]], 1)]
+        vals += [np.stack([c00[su], mb[su], c01[su], mt[su]], 1),
+                 np.stack([mb[su], c10[su], mt[su], c11[su]], 1)]
+    sv = split_v & ~split_u
+    if sv.any():
+        x = a[sv]
+        m = 0.5 * (x[:, 2] + x[:, 3])
+        cells += [np.stack([x[:, 0], x[:, 1], x[:, 2], m], 1),
+                  np.stack([x[:, 0], x[:, 1], m, x[:, 3]], 1)]
+        vals += [np.stack([c00[sv], c10[sv], ml[sv], mr[sv]], 1),
+                 np.stack([ml[sv], mr[sv], c01[sv], c11[sv]], 1)]
+    sb = split_u & split_v
+    if sb.any():
+        x = a[sb]
+        mu = 0.5 * (x[:, 0] + x[:, 1])
+        mv = 0.5 * (x[:, 2] + x[:, 3])
+        cells += [np.stack([x[:, 0], mu, x[:, 2], mv], 1),
+                  np.stack([mu, x[:, 1], x[:, 2], mv], 1),
+                  np.stack([x[:, 0], mu, mv, x[:, 3]], 1),
+                  np.stack([mu, x[:, 1], mv, x[:, 3]], 1)]
+        vals += [np.stack([c00[sb], mb[sb], ml[sb], mc[sb]], 1),
+                 np.stack([mb[sb], c10[sb], mc[sb], mr[sb]], 1),
+                 np.stack([ml[sb], mc[sb], c01[sb], mt[sb]], 1),
+                 np.stack([mc[sb], mr[sb], mt[sb], c11[sb]], 1)]
+    if not cells:
+        return np.zeros((0, 4)), np.zeros((0,) + corners.shape[1:])
+    return np.concatenate(cells), np.concatenate(vals)
 
 
-def _cell_splits(job: SurfaceJob, active: np.ndarray, ub, vb) -> tuple[np.ndarray, np.ndarray]:
-    """Split masks (u, v) of the active cells under the job's cspace or curv criterion."""
-    geom, tech = job.geom, job.stech
+def _evaluate(job: SurfaceJob, u: np.ndarray, v: np.ndarray, curv: bool, lu=None,
+              lv=None) -> np.ndarray:
+    """Positions (m, 3), with ``curv`` positions and normals (m, 6), at (u, v) (from
+    below where ``lu`` / ``lv`` say so: a cell's high side on a jump line)."""
+    ev = job.evaluator
+    if not curv:
+        return ev.evaluate(u, v, lu, lv)
+    p, su, sv = ev.derivatives(u, v, lu, lv)
+    return np.concatenate([p, np.cross(su, sv)], axis=1)
+
+
+def _high_side(job: SurfaceJob, u: np.ndarray, v: np.ndarray, on_u1: np.ndarray,
+               on_v1: np.ndarray):
+    """(from below in u, in v) for points on a cell's high sides that lie on a jump line,
+    or (None, None) without jumps."""
+    ju, jv = job.jumps
+    if len(ju) == 0 and len(jv) == 0:
+        return None, None
+    return on_u1 & np.isin(u, ju), on_v1 & np.isin(v, jv)
+
+
+def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, vb
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Split masks (u, v) of the active cells under the job's cspace or curv criterion,
+    the values at their midpoints (n, 5, k): bottom, top, left, right, centre, and how far
+    each cell is from the criterion (1: just met)."""
+    tech = job.stech
+    curv = tech[0] == "curv"
     u0, u1, v0, v1 = active.T
     um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
-    us = np.stack([u0, u1, u0, u1, um, um, u0, u1, um], axis=1)
-    vs = np.stack([v0, v0, v1, v1, v0, v1, vm, vm, vm], axis=1)
-    if tech[0] == "curv":
-        p, su, sv = geom.derivatives(us.ravel(), vs.ravel())
-        p = p.reshape(-1, 9, 3)
-        split_u, split_v = _curv_splits(p, np.cross(su, sv).reshape(-1, 9, 3),
-                                        tech[1], tech[2])
+    us = np.stack([um, um, u0, u1, um], axis=1)
+    vs = np.stack([v0, v1, vm, vm, vm], axis=1)
+    n = len(active)
+    lu, lv = _high_side(job, us.ravel(), vs.ravel(), np.tile([0, 0, 0, 1, 0], n) > 0,
+                        np.tile([0, 1, 0, 0, 0], n) > 0)
+    mids = _evaluate(job, us.ravel(), vs.ravel(), curv, lu, lv).reshape(n, 5, -1)
+    p = np.concatenate([corners[:, :, :3], mids[:, :, :3]], axis=1)
+    if curv:
+        uq1, uq3 = 0.75 * u0 + 0.25 * u1, 0.25 * u0 + 0.75 * u1
+        vq1, vq3 = 0.75 * v0 + 0.25 * v1, 0.25 * v0 + 0.75 * v1
+        qu = np.stack([uq1, uq3, uq1, uq3, u0, u0, u1, u1], axis=1)
+        qv = np.stack([v0, v0, v1, v1, vq1, vq3, vq1, vq3], axis=1)
+        lu, lv = _high_side(job, qu.ravel(), qv.ravel(),
+                            np.tile([0, 0, 0, 0, 0, 0, 1, 1], n) > 0,
+                            np.tile([0, 0, 1, 1, 0, 0, 0, 0], n) > 0)
+        q = job.evaluator.evaluate(qu.ravel(), qv.ravel(), lu, lv).reshape(n, 8, 3)
+        split_u, split_v, score = _curv_splits(p, corners[:, :, 3:], q, tech[1], tech[2])
     else:
-        p = geom.evaluate(us.ravel(), vs.ravel()).reshape(-1, 9, 3)
-        split_u, split_v = _cspace_splits(p, tech[1])
+        split_u, split_v, score = _cspace_splits(p, tech[1])
     min_split = job.tol.min_split
     tiny_u = (u1 - u0) <= min_split * max(1.0, abs(float(ub[-1] - ub[0])))
     tiny_v = (v1 - v0) <= min_split * max(1.0, abs(float(vb[-1] - vb[0])))
     # a pole (rational weights 0 or of mixed sign) is not refined towards
     finite = np.isfinite(p).all(axis=(1, 2))
-    return split_u & ~tiny_u & finite, split_v & ~tiny_v & finite
+    return split_u & ~tiny_u & finite, split_v & ~tiny_v & finite, mids, score
 
 
 def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarray:
     """Leaves (n, 4) = (u0, u1, v0, v1) split until the cspace or curv criterion holds
-    (only the cells that meet ``bbox`` (u0, u1, v0, v1), when given, are refined)."""
+    (only the cells that meet ``bbox`` (u0, u1, v0, v1), when given, are refined).
+
+    The surface is evaluated once at the patch corners, then at the five midpoints of
+    each cell of a level; children take their corner values from their parent."""
+    curv = job.stech[0] == "curv"
     uu0, vv0 = np.meshgrid(ub[:-1], vb[:-1], indexing="ij")
     uu1, vv1 = np.meshgrid(ub[1:], vb[1:], indexing="ij")
     active = np.stack([uu0.ravel(), uu1.ravel(), vv0.ravel(), vv1.ravel()], axis=1)
@@ -133,22 +203,64 @@ def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarra
                 & (active[:, 3] >= bbox[2]) & (active[:, 2] <= bbox[3]))
         done.append(active[~over])
         active = active[over]
+    gu, gv = np.meshgrid(ub, vb, indexing="ij")
+    shape = (len(ub), len(vb), -1)
+    ones = np.ones(gu.size, dtype=bool)
+    # the patch corners, and where a jump line passes, their limits from below
+    grids = {(a, b): _evaluate(job, gu.ravel(), gv.ravel(), curv, ones if a else None,
+                               ones if b else None).reshape(shape)
+             for a in (False, True) for b in (False, True)
+             if (not a or len(job.jumps[0])) and (not b or len(job.jumps[1]))}
+    iu0 = np.searchsorted(ub, active[:, 0])
+    iv0 = np.searchsorted(vb, active[:, 2])
+    ju1 = np.isin(ub[iu0 + 1], job.jumps[0])[:, None]
+    jv1 = np.isin(vb[iv0 + 1], job.jumps[1])[:, None]
+
+    def corner(i, j, low_u, low_v):
+        g = grids[(False, False)][i, j]
+        for (a, b), gr in grids.items():
+            if a or b:
+                sel = (low_u if a else ~low_u) & (low_v if b else ~low_v)
+                g = np.where(sel, gr[i, j], g)
+        return g
+
+    no = np.zeros_like(ju1)
+    corners = np.stack([corner(iu0, iv0, no, no), corner(iu0 + 1, iv0, ju1, no),
+                        corner(iu0, iv0 + 1, no, jv1),
+                        corner(iu0 + 1, iv0 + 1, ju1, jv1)], axis=1)
     limits = job.limits
+    n_done = sum(len(d) for d in done)
     for _depth in range(limits.max_quadtree_depth + 1):
         if len(active) == 0:
             break
         job.check_time()
-        split_u, split_v = _cell_splits(job, active, ub, vb)
-        done.append(active[~(split_u | split_v)])
-        active = _children(active, split_u, split_v)
-        if sum(len(d) for d in done) + len(active) > limits.max_quadtree_leaves:
-            job.warn(Code.MESH_TESSELLATION_FAILED,
-                     "quadtree refinement stopped at the size limit")
+        split_u, split_v, mids, score = _cell_splits(job, active, corners, ub, vb)
+        keep = ~(split_u | split_v)
+        grow = np.where(split_u & split_v, 3, np.where(keep, 0, 1))
+        room = limits.max_quadtree_leaves - n_done - len(active)
+        if int(grow.sum()) > room:
+            # at the limit: the cells farthest from the criterion split, as many as fit
+            order = np.argsort(-np.where(keep, -np.inf, score), kind="stable")
+            fits = np.cumsum(grow[order]) <= room
+            allowed = np.zeros(len(active), dtype=bool)
+            allowed[order[fits]] = True
+            split_u &= allowed
+            split_v &= allowed
+            keep = ~(split_u | split_v)
+            children, child_corners = _child_values(active, corners, mids, split_u, split_v)
+            done += [active[keep], children]
+            job.stopped("quadtree refinement stopped at the size limit",
+                        "max_quadtree_leaves")
+            active = np.zeros((0, 4))
             break
+        children, child_corners = _child_values(active, corners, mids, split_u, split_v)
+        done.append(active[keep])
+        n_done += int(keep.sum())
+        active, corners = children, child_corners
     else:
         if len(active):
-            job.warn(Code.MESH_TESSELLATION_FAILED,
-                     "quadtree refinement stopped at the depth limit")
+            job.stopped("quadtree refinement stopped at the depth limit",
+                        "max_quadtree_depth")
     done.append(active)
     return np.concatenate(done)
 
@@ -192,15 +304,23 @@ def leaf_graph(leaves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unique corners of the leaves, their sides as segments, and per corner the smallest
     adjacent leaf size (for the distance-to-boundary filter)."""
     u0, u1, v0, v1 = leaves.T
-    corners = np.concatenate([np.stack([u0, v0], 1), np.stack([u1, v0], 1),
-                              np.stack([u1, v1], 1), np.stack([u0, v1], 1)])
-    pts, inv = np.unique(corners, axis=0, return_inverse=True)
-    inv = inv.ravel()
+    uvals, iu = np.unique(np.concatenate([u0, u1]), return_inverse=True)
+    vvals, iv = np.unique(np.concatenate([v0, v1]), return_inverse=True)
     n = len(leaves)
+    iu, iv = iu.ravel(), iv.ravel()
+    nv = np.int64(len(vvals))
+    # corners 00, 10, 11, 01 as integer keys (u index * nv + v index)
+    keys = np.concatenate([iu[:n] * nv + iv[:n], iu[n:] * nv + iv[:n],
+                           iu[n:] * nv + iv[n:], iu[:n] * nv + iv[n:]])
+    ukeys, inv = unique_inverse(keys)
+    pts = np.stack([uvals[ukeys // nv], vvals[ukeys % nv]], axis=1)
     c = inv.reshape(4, n)
     segs = np.concatenate([np.stack([c[0], c[1]], 1), np.stack([c[1], c[2]], 1),
                            np.stack([c[2], c[3]], 1), np.stack([c[3], c[0]], 1)])
-    segs = np.unique(np.sort(segs, axis=1), axis=0)
+    segs.sort(axis=1)
+    m = np.int64(len(pts))
+    sk = unique_sorted(segs[:, 0] * m + segs[:, 1])
+    segs = np.stack([sk // m, sk % m], axis=1)
     size = np.full((len(pts), 2), np.inf)
     wh = np.stack([u1 - u0, v1 - v0], 1)
     for k in range(4):

@@ -7,19 +7,25 @@ import numpy as np
 from wfbridge.diagnostics import Code, ConversionError, make_error
 from wfbridge.geometry import angle_between
 
-from .cdt import edge_keys, edges
+from .cdt import edge_keys, edges, unique_sorted
 from .job import SurfaceJob
+from .jumps import split_at_jumps
 from .results import SurfaceMesh
 
 
-def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.ndarray]:
+def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray, base: np.ndarray,
+                 sides) -> list[np.ndarray]:
     """``curv``: midpoints of the free edges and centroids of the triangles off the surface
-    by more than maxdist or whose normals differ by more than maxangle."""
-    geom, (lim, ang) = job.geom, job.stech[1:3]
+    by more than maxdist or whose normals differ by more than maxangle. ``uv`` / ``tris``
+    have one vertex per side of a jump line (``base``: the original vertex of each,
+    ``sides``: the one-sided flags), ``osegs`` index the original vertices."""
+    ev, (lim, ang) = job.evaluator, job.stech[1:3]
     n = len(uv)
-    used = np.unique(tris)
+    n0 = int(base.max()) + 1 if len(base) else 0
+    used = unique_sorted(tris)
     pts = np.zeros((n, 3))
-    p, su, sv = geom.derivatives(uv[used, 0], uv[used, 1])
+    lu, lv = (None, None) if sides[0] is None else (sides[0][used], sides[1][used])
+    p, su, sv = ev.derivatives(uv[used, 0], uv[used, 1], lu, lv)
     pts[used] = p
     nrm = np.zeros((n, 3))
     nrm[used] = np.cross(su, sv)
@@ -29,11 +35,11 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
         # a triangle on a constraint edge that itself is off the surface by more than
         # maxdist (the curve's ctech is coarser than the stech) cannot be fixed inside
         sm = 0.5 * (uv[osegs[:, 0]] + uv[osegs[:, 1]])
-        sdev = np.linalg.norm(geom.evaluate(sm[:, 0], sm[:, 1])
+        sdev = np.linalg.norm(ev.evaluate(sm[:, 0], sm[:, 1])
                               - 0.5 * (pts[osegs[:, 0]] + pts[osegs[:, 1]]), axis=1)
-        coarse = edge_keys(osegs[sdev > lim], n)
+        coarse = edge_keys(osegs[sdev > lim], n0)
         if len(coarse):
-            exempt_tri = np.asarray(np.isin(edge_keys(te, n), coarse).reshape(3, -1)
+            exempt_tri = np.asarray(np.isin(edge_keys(base[te], n0), coarse).reshape(3, -1)
                                     .any(axis=0))
     out = []
     if len(free):
@@ -41,12 +47,12 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
             ex = edge_keys(te.reshape(3, -1, 2)[:, exempt_tri].reshape(-1, 2), n)
             free = free[~np.isin(edge_keys(free, n), ex)]
         mid = 0.5 * (uv[free[:, 0]] + uv[free[:, 1]])
-        pm = geom.evaluate(mid[:, 0], mid[:, 1])
+        pm = ev.evaluate(mid[:, 0], mid[:, 1])
         dev = np.linalg.norm(pm - 0.5 * (pts[free[:, 0]] + pts[free[:, 1]]), axis=1)
         bad = (dev > lim) | (angle_between(nrm[free[:, 0]], nrm[free[:, 1]]) > ang)
         out.append(mid[bad])
     cen = uv[tris].mean(axis=1)
-    pc = geom.evaluate(cen[:, 0], cen[:, 1])
+    pc = ev.evaluate(cen[:, 0], cen[:, 1])
     devc = np.linalg.norm(pc - pts[tris].mean(axis=1), axis=1)
     badc = (devc > lim) & ~exempt_tri
     if badc.any():
@@ -55,11 +61,14 @@ def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray) -> list[np.
 
 
 def refine_points(job: SurfaceJob, uv, tris, osegs) -> np.ndarray:
-    """Steiner points (uv) for edges and triangles that break the technique's criterion."""
+    """Steiner points (uv) for edges and triangles that break the technique's criterion
+    (judged with one vertex per side of a jump line, each with its own limit)."""
+    n0 = len(uv)
+    uv, tris, base, sides = jump_sides(job, uv, tris)
     n = len(uv)
     free = edges(tris)
     if len(osegs):
-        free = free[~np.isin(edge_keys(free, n), edge_keys(osegs, n))]
+        free = free[~np.isin(edge_keys(base[free], n0), edge_keys(osegs, n0))]
     name = job.stech[0]
     if len(free) == 0 and name != "curv":
         return np.zeros((0, 2))
@@ -69,15 +78,28 @@ def refine_points(job: SurfaceJob, uv, tris, osegs) -> np.ndarray:
         d = np.linalg.norm((b - a) / np.asarray(job.uv_scale)[None, :], axis=1)
         return mid[d > 1.0 + job.tol.length_slack]
     if name == "cspace":
-        used = np.unique(tris)
+        used = unique_sorted(tris)
         pts = np.zeros((n, 3))
-        pts[used] = job.geom.evaluate(uv[used, 0], uv[used, 1])
+        lu, lv = (None, None) if sides[0] is None else (sides[0][used], sides[1][used])
+        pts[used] = job.evaluator.evaluate(uv[used, 0], uv[used, 1], lu, lv)
         d = np.linalg.norm(pts[free[:, 0]] - pts[free[:, 1]], axis=1)
         return mid[d > job.stech[1]]
-    out = _curv_points(job, uv, tris, osegs, free)
+    out = _curv_points(job, uv, tris, osegs, free, base, sides)
     if not out:
         return np.zeros((0, 2))
     return np.concatenate(out)
+
+
+def jump_sides(job: SurfaceJob, uv, tris):
+    """(uv, triangles, original vertex per row, (from below in u, in v)) with one vertex
+    per side of each jump line (:func:`~.jumps.split_at_jumps`); the flags are None
+    when the surface has no jump."""
+    ju, jv = job.jumps
+    s0, s1, t0, t1 = job.geom.range
+    eps = (job.tol.sample_merge * max(1.0, abs(s0), abs(s1)),
+           job.tol.sample_merge * max(1.0, abs(t0), abs(t1)))
+    uv2, tris2, lu, lv, base = split_at_jumps(uv, tris, ju, jv, eps)
+    return uv2, tris2, base, (lu, lv)
 
 
 def fill_normals(points, tris, normals):
@@ -97,8 +119,65 @@ def fill_normals(points, tris, normals):
     return normals
 
 
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
+
+
+def vertex_values(job: SurfaceJob, u, v, left_u=None, left_v=None):
+    """(points, texture coordinates, unit normals) at (u, v), as ``geom.evaluate``,
+    ``geom.texture`` and ``geom.vertex_normals`` give them (through the job's evaluator,
+    with the limits from below where ``left_u`` / ``left_v`` say so)."""
+    geom, ev = job.geom, job.evaluator
+    p, su, sv = ev.derivatives(u, v, left_u, left_v)
+    if geom.control_texcoords is None:
+        tex = np.stack([u, v, np.zeros_like(u)], axis=1)
+    else:
+        tex = ev.interpolate(geom.control_texcoords, u, v, left_u, left_v)
+        if tex.shape[1] < 3:
+            tex = np.concatenate([tex, np.zeros((len(tex), 3 - tex.shape[1]))], axis=1)
+    if geom.control_normals is None:
+        nrm = _unit(np.cross(su, sv))
+    else:
+        nrm = _unit(ev.interpolate(geom.control_normals, u, v, left_u, left_v))
+    return p, tex, nrm
+
+
+#: where the reached error of a stopped refinement is measured: the edge midpoints and
+#: the centroid of every triangle (barycentric coordinates)
+_PROBES = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.5, 0.0, 0.5], [1 / 3, 1 / 3, 1 / 3]])
+
+
+def _report_reached(job: SurfaceJob, uv, pts, tris, left_u, left_v) -> None:
+    """A refinement stopped at a limit: say what the mesh reaches (``curv``: the worst
+    distance from the surface at the edge midpoints and centroids and where it is;
+    ``cspace``: the longest edge), so that a tolerance is never missed silently."""
+    name = job.stech[0]
+    limits = ", ".join(f"Limits.{f}" for f in dict.fromkeys(job.stops))
+    if name == "curv":
+        q = np.einsum("pk,tkd->tpd", _PROBES, uv[tris]).reshape(-1, 2)
+        lin = np.einsum("pk,tkd->tpd", _PROBES, pts[tris]).reshape(-1, 3)
+        d = np.linalg.norm(job.evaluator.evaluate(q[:, 0], q[:, 1]) - lin, axis=1)
+        k = int(np.argmax(d)) if len(d) else 0
+        if len(d) and d[k] > job.stech[1]:
+            job.warn(Code.MESH_TESSELLATION_FAILED,
+                     f"stech curv maxdist {job.stech[1]:g} not reached (stopped at {limits}): "
+                     f"the mesh is up to {d[k]:.3g} off the surface, at (u, v) = "
+                     f"({q[k, 0]:.6g}, {q[k, 1]:.6g})")
+    elif name == "cspace":
+        e = edges(tris)
+        ln = np.linalg.norm(pts[e[:, 0]] - pts[e[:, 1]], axis=1)
+        k = int(np.argmax(ln)) if len(ln) else 0
+        if len(ln) and ln[k] > job.stech[1]:
+            m = 0.5 * (uv[e[k, 0]] + uv[e[k, 1]])
+            job.warn(Code.MESH_TESSELLATION_FAILED,
+                     f"stech cspace maxlength {job.stech[1]:g} not reached (stopped at "
+                     f"{limits}): an edge is {ln[k]:.3g} long, at (u, v) = "
+                     f"({m[0]:.6g}, {m[1]:.6g})")
+
+
 def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: list,
-           kinds: list) -> SurfaceMesh:
+           kinds: list, left_u=None, left_v=None) -> SurfaceMesh:
     """The mesh of the used vertices, with points, texture coordinates and normals.
 
     Raises:
@@ -106,19 +185,22 @@ def finish(job: SurfaceJob, uv, tris, structured: bool, tags: dict, boundary: li
             (MESH_TESSELLATION_FAILED).
     """
     geom = job.geom
-    used = np.unique(tris)
+    used = unique_sorted(tris)
     remap = np.full(len(uv), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     uv = uv[used]
     tris = remap[tris]
+    left_u = None if left_u is None else left_u[used]
+    left_v = None if left_v is None else left_v[used]
     tags = {k: int(remap[v]) for k, v in tags.items() if remap[v] >= 0}
     u, v = uv[:, 0], uv[:, 1]
-    pts = geom.evaluate(u, v)
+    pts, tex, nrm = vertex_values(job, u, v, left_u, left_v)
     if not np.isfinite(pts).all():
         raise make_error(Code.MESH_TESSELLATION_FAILED, "the surface does not evaluate to "
                          "finite points (rational weights 0 or of mixed sign?)", job.location,
                          cls=ConversionError)
-    tex = geom.texture(u, v)
-    nrm = fill_normals(pts, tris, geom.vertex_normals(u, v))
+    nrm = fill_normals(pts, tris, nrm)
+    if job.stops:
+        _report_reached(job, uv, pts, tris, left_u, left_v)
     return SurfaceMesh(uv, pts, tex, nrm, tris.astype(np.int64), job.stech, job.ctech,
                        structured, tags, boundary, kinds, job.surface, geom)

@@ -394,22 +394,31 @@ def _run_pool(ex: Executor, job: Job, todo: list[_Item], options: dict,
     """
     lost: list[_Item] = []
     futures = {}
-    for item in todo:
-        k, path, out_path = item
-        try:
-            futures[ex.submit(run_one, job, path, out_path, options)] = item
-        except BrokenProcessPool:
-            lost.append(item)
-    for fut in as_completed(futures):
-        k, path, out_path = futures[fut]
+
+    def collect(fut, item: _Item) -> None:
+        k, path, _ = item
         try:
             o = fut.result()
         except BrokenProcessPool:
-            lost.append((k, path, out_path))
-            continue
+            lost.append(item)
+            return
         except Exception as exc:  # a worker died: still one file's outcome
             o = _worker_failed(path, exc)
         record(k, o)
+
+    for item in todo:
+        k, path, out_path = item
+        try:
+            fut = ex.submit(run_one, job, path, out_path, options)
+        except BrokenProcessPool:
+            lost.append(item)
+            continue
+        if fut.done():  # run in this process: recorded at once (progress; Ctrl-C keeps it)
+            collect(fut, item)
+        else:
+            futures[fut] = item
+    for fut in as_completed(futures):
+        collect(fut, futures[fut])
     return lost
 
 

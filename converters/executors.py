@@ -44,8 +44,9 @@ class _Inline(Executor):
         f: Future = Future()
         try:
             f.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # pragma: no cover - run_one never raises
+        except Exception as exc:  # pragma: no cover - run_one never raises
             f.set_exception(exc)
+        # KeyboardInterrupt and SystemExit go up: Ctrl-C stops the run, not one file
         return f
 
 

@@ -249,6 +249,23 @@ def test_batch_report_written_after_ctrl_c(tmp_path):
     report = json.loads((tmp_path / "r.json").read_text())
     statuses = [f["status"] for f in report["files"]]
     assert len(statuses) == 30 and "ok" in statuses and "not run" in statuses
+    # Ctrl-C stops the run (not only the file at hand), and every output that was
+    # written is in the report as written
+    written = sorted(p.name for p in (tmp_path / "out").glob("*.obj"))
+    assert len(written) < 30
+    ok = sorted(Path(f["output"]).name for f in report["files"] if f["status"] == "ok")
+    assert ok == written
+
+
+def test_batch_in_one_process_records_each_file_as_it_ends(tmp_path):
+    from wfbridge.converters.batch import run_batch
+    (tmp_path / "in").mkdir()
+    for k in range(3):
+        (tmp_path / "in" / f"f{k}.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    seen = []
+    run_batch("upgrade", [str(tmp_path / "in")], tmp_path / "out", jobs=1, progress=False,
+              on_result=lambda o: seen.append(len(list((tmp_path / "out").glob("*.obj")))))
+    assert seen == [1, 2, 3]
 
 
 def test_batch_copies_mtl_and_texture_maps(tmp_path):

@@ -428,6 +428,25 @@ def _rerun_lost(job: Job, lost: list[_Item], options: dict, record: _Recorder) -
         record(k, o)
 
 
+def _written_when_interrupted(outcomes: list[dict | None], todo: list[_Item],
+                              started: int) -> None:
+    """Ctrl-C can land between a file's output being renamed into place and its outcome
+    being recorded: such a file (its output there, written since ``started``) is listed
+    ``ok``, with a note that its diagnostics were not recorded, not as ``not run``."""
+    for k, path, out_path in todo:
+        if outcomes[k] is not None:
+            continue
+        try:
+            written = os.stat(out_path).st_mtime_ns >= started
+        except OSError:
+            continue
+        if written:
+            o = _outcome(path, out_path, "ok")
+            o["details"]["interrupted"] = ("the output was written as the run was "
+                                           "interrupted; its diagnostics were not recorded")
+            outcomes[k] = o
+
+
 def _write_report(result: BatchResult, outcomes: list[dict | None], t0: float,
                   report_path: str | os.PathLike | None,
                   files: list[tuple[str, str]] | None = None) -> BatchResult:
@@ -552,6 +571,7 @@ def run_batch(
     jobs = pool_size(jobs, len(todo), scheduler is None and job_ref.name == "export", options)
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()
+    started = time.time_ns() - 20_000_000  # file times lag the clock by a tick
     bar = Progress(len(files), stream) if stream is not None else None
     result = BatchResult(job_ref.name, [], 0.0, max(1, jobs), None)
     record = _Recorder(outcomes, todo, bar, on_result)
@@ -572,6 +592,7 @@ def run_batch(
         if lost:
             _rerun_lost(job_ref, lost, options, record)
     except KeyboardInterrupt:
+        _written_when_interrupted(outcomes, todo, started)
         if report_path is not None:
             _write_report(result, outcomes, t0, report_path, files)
         raise

@@ -475,3 +475,32 @@ def test_a_name_the_writer_refuses_is_no_traceback(tmp_path):
     assert p.returncode in (0, 1), _err(p)
     if p.returncode == 1:
         assert not (tmp_path / "out.obj").exists()
+
+
+def test_sweep_removes_nested_temporaries_of_a_killed_run(tmp_path):
+    """A job writes its temporary output through an atomic write of its own, so a kill
+    can leave ``.f.obj.wfb-X.obj`` and ``..f.obj.wfb-X.obj.wfb-Y.obj``: both go; the
+    temporaries of other outputs and ordinary hidden files stay."""
+    from wfbridge.converters.batchfiles import sweep_temporaries
+    gone = [".f.obj.wfb-ab12.obj", "..f.obj.wfb-ab12.obj.wfb-cd34.obj"]
+    kept = [".g.obj.wfb-ab12.obj", ".f.obj", "f.obj", ".xf.obj.wfb-1.obj"]
+    for name in gone + kept:
+        (tmp_path / name).write_text("x")
+    sweep_temporaries(str(tmp_path / "f.obj"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(kept)
+
+
+def test_output_renamed_as_ctrl_c_lands_is_reported_written(tmp_path):
+    """Ctrl-C between a file's rename into place and its record: the report lists it
+    ok (with a note), not as not run; an output older than the run stays not run."""
+    from wfbridge.converters.batch import _written_when_interrupted
+    old, new = tmp_path / "old.obj", tmp_path / "new.obj"
+    old.write_text("x")
+    os.utime(old, ns=(1_000_000_000, 1_000_000_000))
+    started = time.time_ns() - 1
+    new.write_text("x")
+    outcomes = [None, None, None]
+    todo = [(0, "a.obj", str(old)), (1, "b.obj", str(new)), (2, "c.obj", str(tmp_path / "no"))]
+    _written_when_interrupted(outcomes, todo, started - 20_000_000)
+    assert outcomes[0] is None and outcomes[2] is None
+    assert outcomes[1]["status"] == "ok" and "interrupted" in outcomes[1]["details"]

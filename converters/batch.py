@@ -363,14 +363,15 @@ class _Recorder:
     """Collects outcomes as they arrive: marker files, callback, progress bar."""
 
     def __init__(self, outcomes: list[dict | None], todo: list[_Item], bar: Progress | None,
-                 on_result: Callable[[dict], None] | None):
+                 on_result: Callable[[dict], None] | None, in_place: bool = False):
+        self.started = time.time_ns() - 20_000_000  # file times lag the clock by a tick
         self.outcomes = outcomes
         self.out_paths = {k: out_path for k, _, out_path in todo}
         self.bar = bar
         self.on_result = on_result
         self.done = len(outcomes) - len(todo)
         self.failed = 0
-        self.in_place = False
+        self.in_place = in_place
 
     def __call__(self, k: int, o: dict) -> None:
         self.outcomes[k] = o
@@ -571,11 +572,9 @@ def run_batch(
     jobs = pool_size(jobs, len(todo), scheduler is None and job_ref.name == "export", options)
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()
-    started = time.time_ns() - 20_000_000  # file times lag the clock by a tick
     bar = Progress(len(files), stream) if stream is not None else None
     result = BatchResult(job_ref.name, [], 0.0, max(1, jobs), None)
-    record = _Recorder(outcomes, todo, bar, on_result)
-    record.in_place = in_place
+    record = _Recorder(outcomes, todo, bar, on_result, in_place)
     if not todo:
         if bar is not None:
             bar.update(record.done, record.failed, "", force=True)
@@ -592,7 +591,7 @@ def run_batch(
         if lost:
             _rerun_lost(job_ref, lost, options, record)
     except KeyboardInterrupt:
-        _written_when_interrupted(outcomes, todo, started)
+        _written_when_interrupted(outcomes, todo, record.started)
         if report_path is not None:
             _write_report(result, outcomes, t0, report_path, files)
         raise

@@ -19,7 +19,8 @@ Public API::
     use_state(out_doc, state)            # emit the statements that make a state current
 
 The modules, in the order a surface goes through them: ``techniques`` (parsing,
-defaults, caps), ``sampling`` (curves), ``boundary`` (constraint polylines), ``grids``
+defaults, caps), ``sampling`` (curves), ``boundary`` (constraint polylines) and
+``seamloops`` (loops across the seam of a closed surface), ``grids``
 (cparma lines, quadtree, point in region), ``cdt`` (the triangulation), ``refine`` and
 ``surface`` (one ``surf``), ``seams`` (``con`` and merging groups), ``emit`` and
 ``document`` (the polygon document), ``files`` (read, tessellate, write by suffix).

@@ -52,20 +52,20 @@ def curve_sp_params(doc, curve2d) -> np.ndarray:
     return np.asarray(doc.vp[refs, 0], dtype=np.float64)
 
 
-def loop_polyline(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline:
-    """The polyline of a ``trim``/``hole``/``scrv`` loop; ``quiet`` gives no warnings and
-    does not mark the job capped.
+def crosses_seam(job: SurfaceJob, loop) -> bool:
+    """Whether a closed loop joins only across the seams of the (closed) surface."""
+    return loop_crosses_seam(job.surface, loop, job.doc.curves2d, job.tol)
+
+
+def piece_points(job: SurfaceJob, loop, *, quiet: bool = False) -> list[np.ndarray]:
+    """The (u, v) samples of each piece of a loop, from its u0 to its u1 (both ends).
 
     Raises:
-        ConversionError: a curve of the loop is missing or cannot be evaluated, or the
-            loop collapses (MESH_TRIM_FAILED).
+        ConversionError: a curve of the loop is missing or cannot be evaluated
+            (MESH_TRIM_FAILED).
     """
-    geom, doc, tol = job.geom, job.doc, job.tol
+    geom, doc = job.geom, job.doc
     loc = job.at(loop)
-    if loop.kind != "scrv" and loop_crosses_seam(job.surface, loop, doc.curves2d, tol):
-        raise make_error(Code.MESH_TRIM_FAILED, f"{loop.kind} loop crosses the seam of the "
-                         "closed surface: not tessellated (not supported yet; the B-rep "
-                         "export splits it at the seam)", loc, cls=ConversionError)
     pts: list[np.ndarray] = []
     curves2d = doc.curves2d
     for piece in loop.pieces:
@@ -78,13 +78,30 @@ def loop_polyline(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline:
         funcs = surface_curve_funcs(geom, g2)
         t, capped = sample(breaks, g2.degree, job.ctech, funcs,
                            extra=curve_sp_params(doc, c2), uv_scale=job.uv_scale,
-                           length=job.extra_len, tol=tol, limits=job.limits)
+                           length=job.extra_len, tol=job.tol, limits=job.limits)
         if not quiet:
             job.capped |= capped
-        uv = funcs.uvf(t) if funcs.uvf is not None else np.zeros((0, 2))
-        if pts:
-            uv = uv[1:]
-        pts.append(uv)
+        pts.append(funcs.uvf(t) if funcs.uvf is not None else np.zeros((0, 2)))
+    return pts
+
+
+def loop_polyline(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline:
+    """The polyline of a ``trim``/``hole``/``scrv`` loop; ``quiet`` gives no warnings and
+    does not mark the job capped. A loop across the seam of a closed surface is
+    :func:`~.seamloops.seam_loop`'s (this refuses it: its pieces do not join).
+
+    Raises:
+        ConversionError: a curve of the loop is missing or cannot be evaluated, or the
+            loop collapses (MESH_TRIM_FAILED).
+    """
+    geom, tol = job.geom, job.tol
+    loc = job.at(loop)
+    if loop.kind != "scrv" and crosses_seam(job, loop):
+        raise make_error(Code.MESH_TRIM_FAILED, f"{loop.kind} loop crosses the seam of the "
+                         "closed surface: tessellate it with seam_loop", loc,
+                         cls=ConversionError)
+    pts = piece_points(job, loop, quiet=quiet)
+    pts = [pts[0], *(p[1:] for p in pts[1:])] if pts else []
     uv = np.concatenate(pts) if pts else np.zeros((0, 2))
     closed = loop.kind != "scrv"
     warn = (lambda code, msg: None) if quiet else (lambda code, msg: job.warn(code, msg, loc))

@@ -26,7 +26,9 @@ class SurfaceMesh:
         structured: True when the cparma grid path was used (exact counts).
         tags: {seam tag: vertex index} for vertices shared with other surfaces.
         boundary: list of (k, 2) polylines in (u, v) that were constraints
-            (loops closed implicitly, special curves open), kinds in ``boundary_kinds``.
+            (loops closed implicitly, special curves open, a loop across the seam of a
+            closed surface as its open runs between crossings), kinds in
+            ``boundary_kinds``.
         surface: the ``surf`` element; ``geometry`` its evaluable surface.
     """
 

@@ -28,7 +28,7 @@ from wfbridge.geometry import numpy_quiet, points_near_segments
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .boundary import Polyline, insert_forced, loop_polyline, range_polyline
+from .boundary import Polyline, crosses_seam, insert_forced, loop_polyline, range_polyline
 from .cdt import cdt, dedupe_points, unique_sorted
 from .grids import Region, cparma_lines, crossing, in_domain, leaf_graph, quadtree, structured
 from .job import SurfaceJob
@@ -36,6 +36,7 @@ from .jumps import surface_jumps
 from .refine import finish, jump_sides, refine_points
 from .results import SurfaceMesh
 from .sampling import element_location, geometry_or_fail
+from .seamloops import SeamLoop, seam_loop
 from .techniques import cap_surface_techniques, parse_technique, surface_techniques
 
 Forced = Sequence[tuple[np.ndarray, object]]
@@ -133,18 +134,33 @@ def _technique_grid(job: SurfaceJob) -> _Grid:
 
 
 def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
-                        ) -> tuple[list[Polyline], list[tuple[int, list[int]]]]:
-    """The constraint polylines (the range loop first when a region needs it) and per
-    region the indices of its outer polyline and holes; sets ``grid.leaves`` for the
-    adaptive techniques."""
+                        ) -> tuple[list[Polyline], list[Region]]:
+    """The constraint polylines (the range loop first when a region needs it or a loop
+    crosses the seam) and the regions (outer loop and holes, in (u, v)) that decide
+    which triangles are kept; sets ``grid.leaves`` for the adaptive techniques."""
     geom = job.geom
     s0, s1, t0, t1 = geom.range
     need_range = any(o is None for o, _ in regions)
+    shapes = {}            # id(loop) -> Polyline or SeamLoop, each loop sampled once
+
+    def shape(loop, quiet=False):
+        if quiet or id(loop) not in shapes:
+            got = seam_loop(job, loop, quiet=quiet) if crosses_seam(job, loop) else \
+                loop_polyline(job, loop, quiet=quiet)
+            if quiet:
+                return got
+            shapes[id(loop)] = got
+        return shapes[id(loop)]
+
+    def constraint_uv(got) -> np.ndarray:
+        return np.concatenate([c.uv for c in got.chains]) if isinstance(got, SeamLoop) \
+            else got.uv
+
     if job.stech[0] in ("cspace", "curv"):
         bbox = None
         if not need_range:
             # refine only where the trims are
-            allp = np.concatenate([loop_polyline(job, o, quiet=True).uv for o, _ in regions])
+            allp = np.concatenate([constraint_uv(shape(o, quiet=True)) for o, _ in regions])
             bbox = (allp[:, 0].min(), allp[:, 0].max(), allp[:, 1].min(), allp[:, 1].max())
         ub, vb = (np.asarray(b, dtype=np.float64) for b in geom.patches)
         leaves = grid.leaves = quadtree(job, ub, vb, bbox)
@@ -158,20 +174,31 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
         assert grid.ulines is not None and grid.vlines is not None
         border = (grid.ulines, grid.vlines, grid.ulines, grid.vlines)
     polys: list[Polyline] = []
-    if need_range:
-        polys.append(range_polyline(job, border))
-    region_idx: list[tuple[int, list[int]]] = []
-    for outer, holes in regions:
-        if outer is None:
-            oi = 0
-        else:
-            polys.append(loop_polyline(job, outer))
-            oi = len(polys) - 1
-        hi = []
-        for h in holes:
-            polys.append(loop_polyline(job, h))
-            hi.append(len(polys) - 1)
-        region_idx.append((oi, hi))
+    region_loops: list[Region] = []
+    loop_polys: list[Polyline] = []
+    seam_ends: tuple[list[float], ...] = ([], [], [], [])
+
+    def add(loop) -> np.ndarray:
+        got = shape(loop)
+        if isinstance(got, SeamLoop):
+            loop_polys.extend(got.chains)
+            for side, vals in zip(seam_ends, got.ends, strict=True):
+                side.extend(vals)
+            return got.region
+        loop_polys.append(got)
+        return got.uv
+
+    outers = [(None if o is None else add(o), [add(h) for h in hs]) for o, hs in regions]
+    if need_range or any(seam_ends):
+        b = [np.concatenate([np.asarray(x, dtype=np.float64), e])
+             for x, e in zip(border, seam_ends, strict=True)]
+        for lo, hi in ((0, 2), (1, 3)):  # both sides of a seam get the same points
+            if seam_ends[lo] or seam_ends[hi]:
+                b[lo] = b[hi] = np.unique(np.concatenate([b[lo], b[hi]]))
+        polys.append(range_polyline(job, tuple(b)))
+    for o, hs in outers:
+        region_loops.append((polys[0].uv if o is None else o, hs))
+    polys += loop_polys
     for sc in job.surface.special_curves:
         polys.append(loop_polyline(job, sc))
     polys += _jump_polylines(job, grid)
@@ -179,7 +206,7 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
         insert_forced(job, polys, list(forced))
     if job.capped:
         job.warn(Code.MESH_TESSELLATION_FAILED, "curve sampling stopped at the point limit")
-    return polys, region_idx
+    return polys, region_loops
 
 
 def _jump_polylines(job: SurfaceJob, grid: _Grid) -> list[Polyline]:
@@ -337,8 +364,7 @@ def surface_mesh(surface, location: Location, *, stech=None, ctech=None, default
                         f"Limits.max_surface_points = {limits.max_surface_points:,}")
         uv, tris = structured(grid.ulines, grid.vlines)
         return _finish_with_jumps(job, uv, tris, True, {}, [], [])
-    polys, region_idx = _boundary_polylines(job, grid, regions, forced)
-    region_loops = [(polys[o].uv, [polys[h].uv for h in hs]) for o, hs in region_idx]
+    polys, region_loops = _boundary_polylines(job, grid, regions, forced)
     sp_uv = _special_points(job, region_loops)
     bpts, bsegs, btags = _constraint_segments(polys)
     job.check_time()

@@ -2,8 +2,8 @@
 project decision): the audit joins the pieces across the seam with a located
 LOOP_ACROSS_SEAM warning, the B-rep splits the region along the seam into exact faces
 sewn together, STEP/BREP read back valid with the area of an independent quadrature in
-OCP, build123d and cadquery; the tessellator refuses such a loop with a located
-MESH_TRIM_FAILED error (no wrong mesh).
+OCP, build123d and cadquery; the tessellator cuts the region along the seam (no
+triangle across the range, the same vertices on both sides of the seam).
 
 The surface is an exact circular cylinder (rational quadratic B-spline in u, radius R,
 height H), closed in u: |S_u x S_v| = R theta'(u) H, so the area of a (u, v) region is
@@ -187,15 +187,69 @@ def test_seam_region_is_split_into_valid_faces_with_the_reference_area(name, tmp
             assert default_area(back) == pytest.approx(ref, rel=1e-3), (fmt, client)
 
 
-def test_tessellator_refuses_a_loop_across_the_seam(tmp_path):
+def _inside_reference(name: str, uv: np.ndarray) -> np.ndarray:
+    """Whether (u, v) points lie in the case's region, from the loops' own shapes: the
+    band is u in 0.8..1 or 0..0.2, v in 0.3..0.7; the circle is the uv circle of radius
+    0.15 about (1, 0.5) = (0, 0.5) (its arcs are exact circles in uv); the hole is the
+    range less that circle."""
+    u, v = uv[:, 0], uv[:, 1]
+    if name == "band":
+        return ((u >= 0.8) | (u <= 0.2)) & (v >= 0.3) & (v <= 0.7)
+    r = np.minimum(np.hypot(u - 1.0, v - 0.5), np.hypot(u, v - 0.5))
+    return r <= 0.15 if name == "circle" else r >= 0.15
+
+
+@pytest.mark.parametrize("stech", ["cparma 30 30", "curv 0.001 5", "cspace 0.05"])
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_tessellator_cuts_a_loop_across_the_seam(name, stech):
+    """The region is cut along the seam: no triangle spans it, every triangle lies in
+    the region (an independent test of the loops' shapes, at the centroid, with the
+    chord error of the boundary allowed), the mesh area is the reference quadrature's
+    within the technique's error, and both sides of the seam get the same vertices
+    (the mesh closes there once welded by position)."""
     from wfbridge.converters import tessellate
 
-    doc = wfbridge.loads(doc_text(CIRCLE, "trim"))
+    curves, statement, reference = CASES[name]
+    doc = wfbridge.loads(doc_text(curves, statement))
     report = wfbridge.Report()
-    mesh = tessellate.tessellate(doc, report=report)
-    errs = [d for d in report.errors if d.code == Code.MESH_TRIM_FAILED]
-    assert errs and "seam" in errs[0].message and errs[0].location.line > 0
-    assert len(mesh.faces) == 0
+    (m,) = tessellate.tessellate_document(doc, report=report, stech=stech).surfaces
+    assert not report.errors, report.errors
+    assert m is not None and len(m.triangles) > 0
+    uv, tri, p = m.uv, m.triangles, m.points
+    du = np.ptp(uv[tri][:, :, 0], axis=1)
+    assert du.max() < 0.5                          # nothing drawn across the range
+    cen = uv[tri].mean(axis=1)
+    inside = _inside_reference(name, cen)
+    if not inside.all():      # the circle's chords: only triangles along the boundary
+        out = cen[~inside]
+        d = np.minimum(np.hypot(out[:, 0] - 1.0, out[:, 1] - 0.5),
+                       np.hypot(out[:, 0], out[:, 1] - 0.5))
+        assert name != "band" and np.abs(d - 0.15).max() < 2e-3
+    area = 0.5 * np.linalg.norm(np.cross(p[tri[:, 1]] - p[tri[:, 0]],
+                                         p[tri[:, 2]] - p[tri[:, 0]]), axis=1).sum()
+    assert area == pytest.approx(reference(), rel=1e-3)
+    left = np.sort(uv[uv[:, 0] == 0.0][:, 1])
+    right = np.sort(uv[uv[:, 0] == 1.0][:, 1])
+    assert len(left) >= 2 and np.array_equal(left, right)
+    # the vertices on the two seam lines meet in 3D
+    pl = p[uv[:, 0] == 0.0][np.argsort(uv[uv[:, 0] == 0.0][:, 1])]
+    pr = p[uv[:, 0] == 1.0][np.argsort(uv[uv[:, 0] == 1.0][:, 1])]
+    assert np.abs(pl - pr).max() < 1e-12
+
+
+def test_tessellated_seam_loop_through_the_file_api(tmp_path):
+    """wfbridge tessellate writes the trimmed cylinder band as one OBJ with no error."""
+    import subprocess
+    import sys
+
+    src = tmp_path / "band.obj"
+    src.write_text(doc_text(BAND, "trim"))
+    out = tmp_path / "band-mesh.obj"
+    p = subprocess.run([sys.executable, "-m", "wfbridge", "tessellate", str(src), str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    back = wfbridge.read(out)
+    assert back.counts()["f"] > 0 and not back.surfaces
 
 
 def test_a_surface_closed_in_v_is_split_the_same_way():
@@ -217,3 +271,15 @@ def test_a_surface_closed_in_v_is_split_the_same_way():
     faces = faces_of(m.compound())
     assert len(faces) == 2 and all(is_valid(f) for f in faces)
     assert default_area(m.compound()) == pytest.approx(reference_loop_area(BAND), rel=1e-9)
+    # and the tessellator cuts it along v = 0 / v = 1 the same way
+    from wfbridge.converters import tessellate
+
+    report = wfbridge.Report()
+    (mesh,) = tessellate.tessellate_document(doc, report=report, stech="curv 0.001 5").surfaces
+    assert not report.errors and mesh is not None
+    uv, tri, p = mesh.uv, mesh.triangles, mesh.points
+    assert np.ptp(uv[tri][:, :, 1], axis=1).max() < 0.5
+    area = 0.5 * np.linalg.norm(np.cross(p[tri[:, 1]] - p[tri[:, 0]],
+                                         p[tri[:, 2]] - p[tri[:, 0]]), axis=1).sum()
+    assert area == pytest.approx(reference_loop_area(BAND), rel=1e-3)
+    assert np.array_equal(np.sort(uv[uv[:, 1] == 0.0][:, 0]), np.sort(uv[uv[:, 1] == 1.0][:, 0]))

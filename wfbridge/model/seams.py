@@ -3,7 +3,7 @@
 coincide) or in v, a loop whose consecutive pieces jump from one boundary to the
 opposite one at the same other coordinate (they meet in 3D across the seam) is closed,
 provided it comes back across each seam as often as it left. Used by the audit
-(LOOP_ACROSS_SEAM), the B-rep (split at the seam) and the tessellator (refused)."""
+(LOOP_ACROSS_SEAM), the B-rep and the tessellator (both cut the region along the seam)."""
 
 from __future__ import annotations
 

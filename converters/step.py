@@ -379,7 +379,8 @@ class ExportSummary:
 
     def __str__(self) -> str:
         return (f"{self.path}: {self.faces} faces, {self.shells} shells, {self.solids} solids, "
-                f"{self.edges} edges, {self.vertices} vertices in {self.parts} parts; "
+                f"{self.edges} free edges, {self.vertices} free vertices in {self.parts} "
+                f"parts; "
                 f"{self.diagnostics} diagnostics ({self.errors} errors, {self.warnings} "
                 f"warnings, {self.fixes} fixes)")
 

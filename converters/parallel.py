@@ -41,7 +41,7 @@ from .brep.batch import prepare_curves3d
 from .brep.context import BuildContext
 from .brep.curves import space_curve
 from .brep.faces import surface_faces
-from .brep.polygons import polygon_elements, polygon_faces, polyline, sew_polygons
+from .brep.polygons import lines_and_points, polygon_elements, polygon_faces, sew_polygons
 from .brep.results import FaceRecord
 from .brep.sewing import sew_freeform
 
@@ -473,28 +473,6 @@ def _replay_objects(ctx: BuildContext, bins: list[list[int]],
         part.face_names.extend((next(shapes), g) for g in face_groups)
 
 
-def _lines_and_points(ctx: BuildContext) -> None:
-    """The ``l`` and ``p`` of the document, as :func:`polygon_elements` ends."""
-    doc = ctx.doc
-    v = doc.v[:, :3]
-    lines = doc.lines
-    for e in range(len(lines)):
-        state = doc.states[int(lines.state[e])]
-        wire = polyline(ctx, v, lines.element(e)[:, 0], ctx.loc(lines.line[e]))
-        if wire is not None:
-            ctx.parts[ctx.part_for(state)].add(wire, state.material)
-    k = ocp()
-    b = k.BRep_Builder()
-    points = doc.points
-    for e in range(len(points)):
-        state = doc.states[int(points.state[e])]
-        part = ctx.parts[ctx.part_for(state)]
-        for i in points.element(e)[:, 0]:
-            vert = k.TopoDS_Vertex()
-            b.MakeVertex(vert, k.gp_Pnt(*map(float, v[i])), ctx.tol.confusion)
-            part.add(vert, state.material)
-
-
 def polygons_in_workers(ctx: BuildContext, workers: int, options: dict) -> bool:
     """The polygons of ``ctx.doc`` into ``ctx`` with the objects shared out over
     ``workers`` processes; False (nothing done) when there is nothing to share or a
@@ -524,7 +502,7 @@ def polygons_in_workers(ctx: BuildContext, workers: int, options: dict) -> bool:
         return False
     try:
         _replay_objects(ctx, bins, results)
-        _lines_and_points(ctx)
+        lines_and_points(ctx)
     except Exception as exc:
         if not is_kernel_error(exc):
             raise

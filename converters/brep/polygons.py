@@ -16,7 +16,7 @@ from .context import BuildContext
 from .kernel import check_shape, explore, is_kernel_error, kernel_call, ocp, plain, shape_key
 from .sewing import sew_faces, shells_to_part
 
-__all__ = ["polygon_elements", "polygon_faces", "polyline", "sew_polygons"]
+__all__ = ["lines_and_points", "polygon_elements", "polygon_faces", "polyline", "sew_polygons"]
 
 
 def polygon_elements(ctx: BuildContext) -> None:
@@ -48,6 +48,13 @@ def polygon_elements(ctx: BuildContext) -> None:
             part.face_names.append((face, group))
             continue
         sew_polygons(ctx, pi, items, ctx.sew_tolerance_or())
+    lines_and_points(ctx)
+
+
+def lines_and_points(ctx: BuildContext) -> None:
+    """The document's ``l`` (wires) and ``p`` (vertices) into their parts."""
+    doc = ctx.doc
+    v = doc.v[:, :3]
     lines = doc.lines
     for e in range(len(lines)):
         state = doc.states[int(lines.state[e])]

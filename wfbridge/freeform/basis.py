@@ -451,7 +451,12 @@ class Direction:
         parm = self.parm_values
         if self.is_bspline:
             return bspline_basis(parm, n, tau, deriv)
-        seg = self.segment_index(tau)
+        return self.segment_basis(self.segment_index(tau), tau, deriv)
+
+    def segment_basis(self, seg: np.ndarray, tau: np.ndarray, deriv: bool = False):
+        """:meth:`basis` of a polynomial type with each parameter's segment given."""
+        n = int(self.degree)
+        parm = self.parm_values
         t0 = parm[seg]
         h = parm[seg + 1] - t0
         t = (tau - t0) / h
@@ -503,15 +508,6 @@ def basis_from_below(direction: Direction, tau, deriv: bool = False):
     if direction.is_bspline:
         return direction.basis(tau, deriv)
     tau = np.asarray(tau, dtype=np.float64).ravel()
-    n = int(direction.degree)
     parm = direction.parm_values
     seg = np.clip(np.searchsorted(parm, tau, side="left") - 1, 0, parm.size - 2)
-    t0 = parm[seg]
-    h = parm[seg + 1] - t0
-    t = (tau - t0) / h
-    first = seg * direction.segment_step
-    e = direction.bezier_matrix()
-    if not deriv:
-        return first, bernstein(n, t) @ e
-    phi, dphi = bernstein(n, t, deriv=True)
-    return first, phi @ e, (dphi @ e) / h[:, None]
+    return direction.segment_basis(seg, tau, deriv)

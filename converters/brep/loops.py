@@ -154,21 +154,30 @@ def loop_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop, hole:
         raise err from exc
 
 
+def _surface_ends(rec: SurfaceGeom, uv: np.ndarray) -> np.ndarray:
+    """The surface points (3, 3) at the first, middle and last (u, v) of ``uv``."""
+    return np.array([xyz(rec.geom.Value(float(a), float(b))) for a, b in
+                     uv[[0, len(uv) // 2, -1]]])
+
+
 def _junction_vertices(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece],
-                       closed: bool) -> list[Any]:
+                       closed: bool, ends: list[np.ndarray] | None = None) -> list[Any]:
     """One vertex per junction (end of piece j-1 and start of piece j), at the mean of
-    the surface points, its tolerance covering both."""
+    the surface points, its tolerance covering both. ``ends``: each piece's
+    :func:`_surface_ends`, when known (the same points, not evaluated again)."""
     k = ocp()
     b = k.BRep_Builder()
     n = len(pieces)
+    if ends is None:
+        ends = [_surface_ends(rec, p.uv) for p in pieces]
     verts = []
     for j in range(n if closed else n + 1):
-        uvs = []
+        pts = []
         if closed or j > 0:
-            uvs.append(pieces[(j - 1) % n].uv[-1])
+            pts.append(ends[(j - 1) % n][2])
         if closed or j < n:
-            uvs.append(pieces[j % n].uv[0])
-        p3 = np.array([xyz(rec.geom.Value(float(q[0]), float(q[1]))) for q in uvs])
+            pts.append(ends[j % n][0])
+        p3 = np.array(pts)
         mid = p3.mean(axis=0)
         spread = float(np.max(np.linalg.norm(p3 - mid, axis=1))) if len(p3) > 1 else 0.0
         vt = max(ctx.tol.confusion, 1.01 * spread + ctx.tol.confusion)
@@ -183,16 +192,22 @@ def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], cl
     """A wire of edges with p-curves on ``rec.geom``; vertices shared at junctions."""
     k = ocp()
     b = k.BRep_Builder()
-    verts = _junction_vertices(ctx, rec, pieces, closed)
+    # the surface at each piece's ends and middle, once: for the junction vertices and
+    # for which pieces are collapsed (:func:`_collapsed_all`)
+    ends = [_surface_ends(rec, p.uv) for p in pieces]
+    collapsed = [_collapsed(ctx, rec, p.uv, e) and _collapsed(ctx, rec, p.uv)
+                 for p, e in zip(pieces, ends, strict=True)]
+    verts = _junction_vertices(ctx, rec, pieces, closed, ends)
     # a piece along a pole (a collapsed row of control points) starts and ends at one
     # vertex: its edge is degenerate
-    for i, p in enumerate(pieces):
-        if len(pieces) > 1 and _collapsed_all(ctx, rec, p.uv):
+    for i in range(len(pieces)):
+        if len(pieces) > 1 and collapsed[i]:
             verts[(i + 1) % len(verts)] = verts[i]
     wire = k.TopoDS_Wire()
     b.MakeWire(wire)
     for i, p in enumerate(pieces):
-        edge = piece_edge(ctx, rec, p, verts[i], verts[(i + 1) % len(verts)])
+        edge = piece_edge(ctx, rec, p, verts[i], verts[(i + 1) % len(verts)],
+                          collapsed=collapsed[i])
         if orientation is not None:
             edge = edge.Oriented(orientation)
         b.Add(wire, edge)
@@ -202,11 +217,14 @@ def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], cl
 
 
 def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
-               v_end: Any) -> Any:
+               v_end: Any, *, collapsed: bool | None = None) -> Any:
     """The edge of one piece, its p-curve the curv2 restricted to the piece (rational:
     with end weights 1, see :mod:`.reparam`; the ends keep their parameters), refined by
-    ``limits.brep_pcurve_refine`` exact knot insertions per span."""
+    ``limits.brep_pcurve_refine`` exact knot insertions per span. ``collapsed``: the
+    piece's :func:`_collapsed_all`, when known."""
     k = ocp()
+    if collapsed is None:
+        collapsed = _collapsed_all(ctx, rec, p.uv)
     lo, hi = min(p.a, p.b), max(p.a, p.b)
     _, full = ctx.curve2d(p.curve)
     try:
@@ -227,7 +245,7 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
     refine_knots(pc, refine, ctx.tol)
     forward = p.a < p.b
     v1, v2 = (v_start, v_end) if forward else (v_end, v_start)
-    if v1.IsSame(v2) and _collapsed_all(ctx, rec, p.uv):
+    if v1.IsSame(v2) and collapsed:
         return _degenerate_edge(ctx, rec, pc, v1, lo, hi, forward)
     me = k.BRepBuilderAPI_MakeEdge(pc, rec.geom, v1, v2, lo, hi)
     if not me.IsDone():
@@ -235,7 +253,7 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
                         f"({me.Error().name})")
     edge = me.Edge()
     # degenerate piece (collapsed surface side): no 3D extent
-    if _collapsed_all(ctx, rec, p.uv):
+    if collapsed:
         k.BRep_Builder().Degenerated(edge, True)
     else:
         exact_curve3d(ctx, rec, normal, lo, hi, edge)
@@ -342,7 +360,10 @@ def _collapsed_all(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray) -> bool:
             and _collapsed(ctx, rec, uv))
 
 
-def _collapsed(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray) -> bool:
-    """True when the surface maps all these (u, v) points within confusion of one point."""
-    pts = np.array([xyz(rec.geom.Value(float(a), float(b))) for a, b in uv])
+def _collapsed(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray,
+               pts: np.ndarray | None = None) -> bool:
+    """True when the surface maps all these (u, v) points within confusion of one point
+    (``pts``: those surface points, when known)."""
+    if pts is None:
+        pts = np.array([xyz(rec.geom.Value(float(a), float(b))) for a, b in uv])
     return float(np.max(np.linalg.norm(pts - pts[0], axis=1))) <= ctx.tol.confusion

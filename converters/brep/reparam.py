@@ -100,11 +100,15 @@ def _refinement(knots: list[float], per_span: int, tol: Tolerance) -> tuple[list
     insertion tolerance ``tol.knot * max(1, max |knot|)``); a span too short for its new
     knots to stay apart from its ends by that tolerance gets none."""
     eps = tol.knot * max(1.0, *(abs(x) for x in knots))
-    new: list[float] = []
-    for a, b in zip(knots[:-1], knots[1:], strict=True):
-        if (b - a) / (per_span + 1) > eps:
-            new.extend(float(t) for t in np.linspace(a, b, per_span + 2)[1:-1])
-    return new, eps
+    kn = np.asarray(knots, dtype=np.float64)
+    a, b = kn[:-1], kn[1:]
+    keep = (b - a) / (per_span + 1) > eps
+    if not keep.any():
+        return [], eps
+    # every span at once: np.linspace is elementwise in its ends, so these are the
+    # values of one linspace(a, b, per_span + 2) per span, in span order
+    inner = np.linspace(a[keep], b[keep], per_span + 2, axis=1)[:, 1:-1]
+    return inner.ravel().tolist(), eps
 
 
 def refine_knots(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:

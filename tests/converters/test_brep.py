@@ -352,11 +352,11 @@ def test_unexpected_kernel_exception_is_a_diagnostic_and_the_rest_converts(monke
     calls = []
     original = brep.loops.piece_edge
 
-    def flaky(ctx, rec, p, v0, v1):
+    def flaky(ctx, rec, p, v0, v1, **kw):
         calls.append(1)
         if len(calls) == 1:
             raise Standard_Failure("boom")
-        return original(ctx, rec, p, v0, v1)
+        return original(ctx, rec, p, v0, v1, **kw)
 
     monkeypatch.setattr(brep.loops, "piece_edge", flaky)
     doc, model, report = _build(text)

@@ -14,7 +14,7 @@ from wfbridge.geometry import signed_area
 from .compose import compose, surface_patches
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
 from .kernel import bspline_curve, curve_to_occ, is_kernel_error, ocp, plain, xyz
-from .reparam import corner_params, normalise_end_weights, refine_knots
+from .reparam import corner_params, normalise_end_weights, refine_knots, restrict_curve
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
@@ -78,9 +78,10 @@ def _compute_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[st
         inner = sorted({s for s in splits if min(a, b) + margin < s < max(a, b) - margin},
                        reverse=a > b)
         cuts = [a, *inner, b]
-        for c0, c1 in zip(cuts[:-1], cuts[1:], strict=False):
-            pieces.append(TrimPiece(p.curve, c0, c1, nc,
-                                   _sample(nc, c0, c1, ctx.limits.brep_piece_samples)))
+        ends = list(zip(cuts[:-1], cuts[1:], strict=False))
+        for (c0, c1), uv in zip(ends, _sample_many(nc, ends, ctx.limits.brep_piece_samples),
+                                strict=True):
+            pieces.append(TrimPiece(p.curve, c0, c1, nc, uv))
     return pieces
 
 
@@ -128,6 +129,21 @@ def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
 def _sample(nc: Any, a: float, b: float, fewest: int) -> np.ndarray:
     """(u, v) of the curve from ``a`` to ``b``: at least ``fewest`` points, more for high
     degree and many knot spans, every inner knot included."""
+    return np.asarray(nc.evaluate(_sample_params(nc, a, b, fewest)), dtype=np.float64)[:, :2]
+
+
+def _sample_many(nc: Any, ends: list[tuple[float, float]], fewest: int) -> list[np.ndarray]:
+    """:func:`_sample` of each (a, b) of ``ends``, the curve evaluated once for all (the
+    same points: evaluation is point by point)."""
+    if len(ends) == 1:
+        return [_sample(nc, *ends[0], fewest)]
+    ts = [_sample_params(nc, a, b, fewest) for a, b in ends]
+    uv = np.asarray(nc.evaluate(np.concatenate(ts)), dtype=np.float64)[:, :2]
+    return np.split(uv, np.cumsum([t.size for t in ts[:-1]]))
+
+
+def _sample_params(nc: Any, a: float, b: float, fewest: int) -> np.ndarray:
+    """The parameters of :func:`_sample`, from ``a`` to ``b``."""
     lo, hi = min(a, b), max(a, b)
     knots = np.asarray(nc.knots, dtype=np.float64)
     inner = knots[(knots > lo) & (knots < hi)]
@@ -137,7 +153,7 @@ def _sample(nc: Any, a: float, b: float, fewest: int) -> np.ndarray:
     if a > b:
         t = t[::-1]
     t[0], t[-1] = a, b
-    return np.asarray(nc.evaluate(t), dtype=np.float64)[:, :2]
+    return t
 
 
 def loop_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop, hole: bool) -> Any:
@@ -263,7 +279,7 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
 def _piece_nurbs(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> tuple[Any, bool]:
     """(the curv2 restricted to [lo, hi], whether that is all of it)."""
     whole = _piece_is_whole(ctx, p, lo, hi)
-    return (p.nc if whole else p.nc.restrict(lo, hi, ctx.tol)), whole
+    return (p.nc if whole else restrict_curve(p.nc, lo, hi, ctx.tol)), whole
 
 
 def _piece_is_whole(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> bool:

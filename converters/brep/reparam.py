@@ -13,17 +13,21 @@ one edge is remapped, consistently for its p-curve and its 3D curve (built from 
 
 from __future__ import annotations
 
+import bisect
+import math
 from typing import Any
 
 import numpy as np
 
+from wfbridge.freeform.homogeneous import cartesian, homogeneous
 from wfbridge.freeform.knots import merge_knots
 from wfbridge.nurbs import NurbsCurve
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 from .kernel import int_array, is_kernel_error, real_array
 
-__all__ = ["corner_params", "normalise_end_weights", "refine_knots", "refine_surface"]
+__all__ = ["corner_params", "normalise_end_weights", "refine_knots", "refine_surface",
+           "restrict_curve"]
 
 
 def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT, *,
@@ -62,6 +66,59 @@ def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT, *,
                 1.0 - float(a @ b) / (na * nb) > tol.brep_corner:
             out.append(float(k))
     return out
+
+
+def restrict_curve(nc: NurbsCurve, u0: float, u1: float, tol: Tolerance = DEFAULT
+                   ) -> NurbsCurve:
+    """``nc.restrict(u0, u1, tol)``, the same numbers, with less overhead a call: the same
+    snapping, Boehm insertions (the same arithmetic on the same arrays) and slicing as
+    ``wfbridge.freeform.knots.restrict_axis``, the knot searches on a list. A curve with a
+    knot that is not finite and every case ``restrict`` raises for are left to it."""
+    knots = np.asarray(nc.knots, dtype=np.float64)
+    kl = knots.tolist()
+    p = nc.degree
+    n_poles = len(kl) - p - 1
+    if not kl or n_poles < 1 or not all(map(math.isfinite, kl)):
+        return nc.restrict(u0, u1, tol)
+    lo, hi = kl[p], kl[n_poles]
+    scale = tol.knot * max(1.0, max(map(abs, kl)))
+    a, b = _snap(kl, float(u0), scale), _snap(kl, float(u1), scale)
+    eps = tol.knot * max(1.0, abs(lo), abs(hi))
+    if not a < b or a < lo - eps or b > hi + eps:
+        return nc.restrict(u0, u1, tol)
+    a, b = max(a, lo), min(b, hi)
+    h = homogeneous(np.asarray(nc.poles, dtype=np.float64), nc.weights)
+    for u in (a, b):
+        while kl.count(u) < p + 1:
+            knots, h = _insert_knot(knots, kl, h, p, u)
+            kl = knots.tolist()
+    first = bisect.bisect_right(kl, a) - 1 - p
+    last = bisect.bisect_left(kl, b)
+    poles, w = cartesian(h[first:last].copy(), nc.rational)
+    return NurbsCurve(nc.degree, knots[first:last + p + 1].copy(), poles, w,
+                      (float(u0), float(u1)))
+
+
+def _snap(kl: list[float], u: float, scale: float) -> float:
+    """``wfbridge.freeform.knots.snap``: u onto the first nearest knot within ``scale``."""
+    j = min(range(len(kl)), key=lambda i: abs(kl[i] - u))
+    return kl[j] if abs(kl[j] - u) <= scale else u
+
+
+def _insert_knot(knots: np.ndarray, kl: list[float], h: np.ndarray, p: int, u: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """``wfbridge.freeform.knots.insert_knot`` (``kl``: the knots as a list)."""
+    n_poles = len(kl) - p - 1
+    nonempty = [s for s in range(p, n_poles) if kl[s + 1] > kl[s]] or [p]
+    k = min(max(bisect.bisect_right(kl, u) - 1, nonempty[0]), nonempty[-1])
+    q = np.empty((h.shape[0] + 1,) + h.shape[1:])
+    q[: k - p + 1] = h[: k - p + 1]
+    q[k + 1:] = h[k:]
+    i = np.arange(k - p + 1, k + 1)
+    alpha = (u - knots[i]) / (knots[i + p] - knots[i])
+    alpha = alpha.reshape((-1,) + (1,) * (h.ndim - 1))
+    q[k - p + 1: k + 1] = alpha * h[i] + (1.0 - alpha) * h[i - 1]
+    return np.concatenate([knots[:k + 1], [u], knots[k + 1:]]), q
 
 
 def normalise_end_weights(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> NurbsCurve:

@@ -48,6 +48,9 @@ import numpy as np
 from wfbridge.freeform.knots import merge_knots
 from wfbridge.tolerance import DEFAULT, Tolerance
 
+from .compose_pieces import Cuts, cut_rows, gather_pieces, job_curves
+from .compose_pieces import blossom as _blossom
+
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.nurbs import NurbsCurve, NurbsSurface
 
@@ -380,61 +383,6 @@ def compose_many(jobs: list[tuple[Patches, NurbsCurve, float, float]], max_degre
     return out
 
 
-def _homogeneous2(nc: NurbsCurve) -> np.ndarray:
-    poles = np.asarray(nc.poles, dtype=np.float64)
-    hc = np.ones((len(poles), 3))
-    if nc.weights is None:
-        hc[:, :2] = poles[:, :2]
-    else:
-        w = np.asarray(nc.weights, dtype=np.float64)
-        hc[:, :2] = poles[:, :2] * w[:, None]
-        hc[:, 2] = w
-    return hc
-
-
-def _cuts(values: np.ndarray, lo: float, hi: float, eps: float) -> np.ndarray:
-    """Sorted distinct cut parameters from lo to hi, none closer than eps."""
-    t = np.unique(np.concatenate([[lo, hi], values[(values > lo + eps) & (values < hi - eps)]]))
-    t = t[np.concatenate([[True], np.diff(t) > eps])]
-    t[-1] = hi
-    return t
-
-
-def _gather(curves: list[tuple[np.ndarray, np.ndarray]], cuts: list[np.ndarray], d: int
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Bezier pieces (m, d + 1, 3) of every job's p-curve between its cuts, with the
-    piece bounds a, b and the job of each piece."""
-    polys, tts, los, his, owner = [], [], [], [], []
-    for j, ((knots, hc), t) in enumerate(zip(curves, cuts, strict=True)):
-        a, b = t[:-1], t[1:]
-        spans = _spans(knots, d, 0.5 * (a + b))
-        polys.append(hc[spans[:, None] - d + np.arange(d + 1)])
-        tts.append(knots[spans[:, None] - d + 1 + np.arange(2 * d)])
-        los.append(a)
-        his.append(b)
-        owner.append(np.full(a.size, j))
-    a, b = np.concatenate(los), np.concatenate(his)
-    return (_blossom(np.concatenate(polys), np.concatenate(tts), a, b, d), a, b,
-            np.concatenate(owner))
-
-
-def _blossom(poly: np.ndarray, tt: np.ndarray, a: np.ndarray, b: np.ndarray, d: int
-             ) -> np.ndarray:
-    """Bezier control points of the polynomial pieces with de Boor points ``poly``
-    (m, d + 1, D) and knots ``tt`` (m, 2d) on [a, b]: point j is the blossom at
-    (a, .., a, b, .., b) (d - j times a)."""
-    m = poly.shape[0]
-    dd = np.broadcast_to(poly[:, None], (m, d + 1) + poly.shape[1:]).copy()
-    j = np.arange(d + 1)
-    for r in range(1, d + 1):
-        x = np.where(r <= d - j, a[:, None], b[:, None])             # (m, d + 1)
-        left = tt[:, r - 1:d]
-        right = tt[:, d:2 * d - r + 1]
-        alpha = ((x[:, :, None] - left[:, None, :]) / (right - left)[:, None, :])[..., None]
-        dd[:, :, r:] = (1.0 - alpha) * dd[:, :, r - 1:d] + alpha * dd[:, :, r:]
-    return dd[:, :, d]
-
-
 def _padded(arrays: list[np.ndarray], fill: float) -> np.ndarray:
     width = max(a.size for a in arrays)
     out = np.full((len(arrays), max(width, 1)), fill)
@@ -445,11 +393,11 @@ def _padded(arrays: list[np.ndarray], fill: float) -> np.ndarray:
 
 def _compose_group(jobs: list[tuple[Patches, NurbsCurve, float, float]], d: int, p: int,
                    q: int, tol: Tolerance) -> list[Composed | None]:
-    curves = [(np.asarray(nc.knots, dtype=np.float64), _homogeneous2(nc))
-              for _, nc, _, _ in jobs]
-    eps = [tol.brep_parameter_exact * max(1.0, abs(lo), abs(hi)) for _, _, lo, hi in jobs]
-    cuts = [_cuts(k, lo, hi, e) for (k, _), (_, _, lo, hi), e in
-            zip(curves, jobs, eps, strict=True)]
+    jc = job_curves([nc for _, nc, _, _ in jobs], d)
+    lo = np.array([job[2] for job in jobs], dtype=np.float64)
+    hi = np.array([job[3] for job in jobs], dtype=np.float64)
+    eps = tol.brep_parameter_exact * np.maximum(1.0, np.maximum(np.abs(lo), np.abs(hi)))
+    cuts = cut_rows(jc.knots, lo, hi, eps)
     pats: dict[int, int] = {}
     for pat, _, _, _ in jobs:
         pats.setdefault(id(pat), len(pats))
@@ -459,18 +407,14 @@ def _compose_group(jobs: list[tuple[Patches, NurbsCurve, float, float]], d: int,
     kv = _padded([pt.kv for pt in plist], np.inf)
     inner_u = _padded([pt.ku[1:-1] for pt in plist], np.nan)
     inner_v = _padded([pt.kv[1:-1] for pt in plist], np.nan)
-    bez, a, b, owner = _gather(curves, cuts, d)
+    bez, a, b, owner = gather_pieces(jc, cuts)
     found = [_crossings(bez, inner_u[pk[owner]], 0, d, tol),
              _crossings(bez, inner_v[pk[owner]], 1, d, tol)]
     piece = np.concatenate([f[0] for f in found])
     if piece.size:
         s = np.concatenate([f[1] for f in found])
-        tc = a[piece] + s * (b[piece] - a[piece])
-        jc = owner[piece]
-        for j in np.unique(jc):
-            _, _, lo, hi = jobs[j]
-            cuts[j] = _cuts(np.concatenate([cuts[j], tc[jc == j]]), lo, hi, eps[j])
-        bez, a, b, owner = _gather(curves, cuts, d)
+        cuts = _recut(cuts, a[piece] + s * (b[piece] - a[piece]), owner[piece], lo, hi, eps)
+        bez, a, b, owner = gather_pieces(jc, cuts)
     m_ = bez.shape[0]
     mid = np.einsum("j,mjc->mc", _bernstein_at(d, (0.5,))[0], bez)  # (M, 3)
     kp = pk[owner]
@@ -495,20 +439,49 @@ def _compose_group(jobs: list[tuple[Patches, NurbsCurve, float, float]], d: int,
     hh[:-1, -1][same] = ends[same]
     hh[1:, 0][same] = ends[same]
     n_deg = d * (p + q)
+    # every job's poles: each piece's first N, then its last piece's end, all at once
+    last = np.append(~same, True)
+    take = np.ones((m_, n_deg + 1), dtype=bool)
+    take[:, -1] = last
+    allh = hh[take]
+    poles = allh[:, :3] / allh[:, 3:]
+    weights = allh[:, 3].copy()
+    first = np.concatenate([[0], np.cumsum(np.sum(take, axis=1))])[np.append(starts, m_)]
     out: list[Composed | None] = []
-    bounds = np.append(starts, m_)
     for j, (pat, nc, _, _) in enumerate(jobs):
         if not positive[j]:
             out.append(None)
             continue
-        part = hh[bounds[j]:bounds[j + 1]]
-        allh = np.concatenate([part[:, :-1].reshape(-1, 4), part[-1:, -1]])
-        mults = np.full(cuts[j].size, n_deg, dtype=np.int64)
+        knots = cuts.row(j)
+        mults = np.full(knots.size, n_deg, dtype=np.int64)
         mults[0] = mults[-1] = n_deg + 1
         rational = pat.rational or nc.weights is not None
-        out.append(Composed(n_deg, cuts[j], mults, allh[:, :3] / allh[:, 3:],
-                            allh[:, 3].copy() if rational else None, float(worst[j])))
+        lo_j, hi_j = first[j], first[j + 1]
+        out.append(Composed(n_deg, knots, mults, poles[lo_j:hi_j],
+                            weights[lo_j:hi_j] if rational else None, float(worst[j])))
     return out
+
+
+def _recut(cuts: Cuts, tc: np.ndarray, jc: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+           eps: np.ndarray) -> Cuts:
+    """The cuts with the crossing parameters ``tc`` of jobs ``jc`` added (the rows of
+    the jobs with crossings are cut again, the others kept)."""
+    rows = np.unique(jc)
+    order = np.argsort(jc, kind="stable")
+    jc, tc = jc[order], tc[order]
+    rank = np.arange(jc.size) - np.searchsorted(jc, jc, side="left")
+    extra = np.full((rows.size, int(rank.max()) + 1), np.nan)
+    extra[np.searchsorted(rows, jc), rank] = tc
+    new = cut_rows(np.concatenate([cuts.t[rows], extra], axis=1), lo[rows], hi[rows],
+                   eps[rows])
+    width = max(cuts.t.shape[1], new.t.shape[1])
+    t = np.full((cuts.t.shape[0], width), np.inf)
+    t[:, :cuts.t.shape[1]] = cuts.t
+    t[rows] = np.inf
+    t[rows, :new.t.shape[1]] = new.t
+    count = cuts.count.copy()
+    count[rows] = new.count
+    return Cuts(t, count)
 
 
 def _composed_pieces(bez: np.ndarray, h: np.ndarray, box: tuple[np.ndarray, ...], d: int,

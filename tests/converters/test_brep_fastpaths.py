@@ -5,9 +5,12 @@ per span."""
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
+from tests.helpers import ROOT
 from wfbridge.diagnostics import FreeformError
 from wfbridge.nurbs import NurbsCurve
 from wfbridge.tolerance import DEFAULT
@@ -98,3 +101,99 @@ def test_vectorised_knot_refinement_is_one_linspace_per_span():
                 if (b - a) / (per_span + 1) > eps
                 for t in np.linspace(a, b, per_span + 2)[1:-1]]
         assert reparam._refinement(knots.tolist(), per_span, DEFAULT) == (want, eps)
+
+
+# ------------------------------------------------------- p-curve pieces of compose_many
+
+
+def _cuts_one(values, lo, hi, eps):
+    """The cuts of one job as compose.py made them one job at a time."""
+    t = np.unique(np.concatenate([[lo, hi], values[(values > lo + eps) & (values < hi - eps)]]))
+    t = t[np.concatenate([[True], np.diff(t) > eps])]
+    t[-1] = hi
+    return t
+
+
+def _gather_one(knots, hc, t, d):
+    """The Bezier pieces of one job's p-curve between its cuts, one job at a time."""
+    from wfbridge.converters.brep.compose import _spans
+    from wfbridge.converters.brep.compose_pieces import blossom
+
+    a, b = t[:-1], t[1:]
+    spans = _spans(knots, d, 0.5 * (a + b))
+    return blossom(hc[spans[:, None] - d + np.arange(d + 1)],
+                   knots[spans[:, None] - d + 1 + np.arange(2 * d)], a, b, d), a, b
+
+
+def test_cuts_and_pieces_of_all_jobs_are_those_of_each_job():
+    from wfbridge.converters.brep.compose import _recut
+    from wfbridge.converters.brep.compose_pieces import cut_rows, gather_pieces, job_curves
+
+    rng = np.random.default_rng(14)
+    for _ in range(40):
+        d = int(rng.integers(1, 4))
+        curves = []
+        while len(curves) < int(rng.integers(1, 30)):
+            nc = _random_curve(rng)
+            if nc.degree == d:
+                curves.append(nc)
+        lo, hi = [], []
+        for nc in curves:
+            k = nc.knots
+            pick = sorted(rng.choice(np.concatenate([k, rng.uniform(k[0], k[-1], 3)]), 2,
+                                     replace=False))
+            if pick[0] == pick[1]:
+                pick = [float(k[0]), float(k[-1])]
+            lo.append(float(pick[0]))
+            hi.append(float(pick[1]))
+        lo_, hi_ = np.array(lo), np.array(hi)
+        eps = DEFAULT.brep_parameter_exact * np.maximum(1.0, np.maximum(abs(lo_), abs(hi_)))
+        jc = job_curves(curves, d)
+        cuts = cut_rows(jc.knots, lo_, hi_, eps)
+        want = [_cuts_one(np.asarray(nc.knots), lo[j], hi[j], float(eps[j]))
+                for j, nc in enumerate(curves)]
+        for j in range(len(curves)):
+            assert np.array_equal(cuts.row(j), want[j])
+        # extra cuts on some jobs (the surface knot lines they cross)
+        jobs_x = rng.integers(0, len(curves), int(rng.integers(1, 10)))
+        tc = rng.uniform(lo_[jobs_x], hi_[jobs_x])
+        cuts = _recut(cuts, tc, jobs_x, lo_, hi_, eps)
+        for j in np.unique(jobs_x):
+            want[j] = _cuts_one(np.concatenate([want[j], tc[jobs_x == j]]), lo[j], hi[j],
+                                float(eps[j]))
+        bez, a, b, owner = gather_pieces(jc, cuts)
+        for j, nc in enumerate(curves):
+            assert np.array_equal(cuts.row(j), want[j])
+            hc = np.ones((len(nc.poles), 3))
+            w = np.ones(len(nc.poles)) if nc.weights is None else nc.weights
+            hc[:, :2] = nc.poles[:, :2] * (w[:, None] if nc.weights is not None else 1.0)
+            if nc.weights is not None:
+                hc[:, 2] = w
+            wb, wa, wbb = _gather_one(np.asarray(nc.knots), hc, want[j], d)
+            assert np.array_equal(bez[owner == j], wb)
+            assert np.array_equal(a[owner == j], wa) and np.array_equal(b[owner == j], wbb)
+
+
+def test_composed_curves_of_all_jobs_at_once_are_those_of_each_job():
+    import wfbridge
+    from wfbridge.converters.brep.compose import compose, compose_many, surface_patches
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    import bench_brep
+
+    text, _ = bench_brep.generate(12, seed=5)
+    doc = wfbridge.loads(text)
+    jobs = []
+    for s, c in zip(doc.surfaces, doc.curves2d, strict=True):
+        pat = surface_patches(s.to_nurbs())
+        nc = c.to_nurbs()
+        for lo, hi in ((0.0, 4.0), (0.0, 1.0), (1.0, 2.0), (0.5, 3.25)):
+            jobs.append((pat, nc.restrict(lo, hi) if (lo, hi) != (0.0, 4.0) else nc, lo, hi))
+    many = compose_many(jobs, 25)
+    for job, got in zip(jobs, many, strict=True):
+        one = compose(*job, 25)
+        assert got is not None and one is not None
+        assert got.degree == one.degree and got.deviation == one.deviation
+        for x, y in ((got.knots, one.knots), (got.mults, one.mults), (got.poles, one.poles),
+                     (got.weights, one.weights)):
+            assert np.array_equal(x, y)

@@ -20,6 +20,7 @@ from wfbridge.diagnostics import (
     make_error,
     require,
 )
+from wfbridge.freeform.knots import merge_knots
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -154,10 +155,9 @@ def surface_to_occ(ns: NurbsSurface, tol: Tolerance = DEFAULT) -> Any:
     for i, row in enumerate(poles[:, :, :3].tolist(), 1):
         for j, (x, y, z) in enumerate(row, 1):
             set_value(i, j, pnt(x, y, z))
-    ku, mu = ns.multiplicities_u(tol.knot)
-    kv, mv = ns.multiplicities_v(tol.knot)
-    args = (real_array(ku), real_array(kv), int_array(mu), int_array(mv),
-            int(ns.degree_u), int(ns.degree_v))
+    ku, mu = _knot_arrays(np.asarray(ns.knots_u, dtype=np.float64).tobytes(), tol.knot)
+    kv, mv = _knot_arrays(np.asarray(ns.knots_v, dtype=np.float64).tobytes(), tol.knot)
+    args = (ku, kv, mu, mv, int(ns.degree_u), int(ns.degree_v))
     if ns.weights is None:
         return k.Geom_BSplineSurface(arr, *args)
     warr = k.TColStd_Array2OfReal(1, nu, 1, nv)
@@ -183,10 +183,19 @@ def curve_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT, *, dim: int = 3) -> A
     set_value = arr.SetValue
     for i, p in enumerate(poles, 1):
         set_value(i, point(*p))
-    kn, m = nc.multiplicities(tol.knot)
+    kn, m = _knot_arrays(np.asarray(nc.knots, dtype=np.float64).tobytes(), tol.knot)
     if nc.weights is None:
-        return bspline(arr, real_array(kn), int_array(m), int(nc.degree))
-    return bspline(arr, real_array(nc.weights), real_array(kn), int_array(m), int(nc.degree))
+        return bspline(arr, kn, m, int(nc.degree))
+    return bspline(arr, real_array(nc.weights), kn, m, int(nc.degree))
+
+
+@functools.lru_cache(maxsize=256)
+def _knot_arrays(knots: bytes, knot_tol: float) -> tuple[Any, Any]:
+    """The distinct knots and multiplicities (``merge_knots``) of a full knot vector (its
+    float64 bytes) as OCCT arrays; kept, as the curves of one file share a few knot
+    vectors (OCCT copies them into each curve)."""
+    kn, m = merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
+    return real_array(kn), int_array(m)
 
 
 def bspline_curve(degree: int, knots: np.ndarray, mults: np.ndarray, poles: np.ndarray,

@@ -14,6 +14,7 @@ one edge is remapped, consistently for its p-curve and its 3D curve (built from 
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from typing import Any
 
@@ -168,6 +169,18 @@ def _refinement(knots: list[float], per_span: int, tol: Tolerance) -> tuple[list
     return inner.ravel().tolist(), eps
 
 
+@functools.lru_cache(maxsize=256)
+def _insertion(knots: tuple[float, ...], per_span: int, tol: Tolerance
+               ) -> tuple[Any, Any, float] | None:
+    """:func:`_refinement` of these knots as the OCCT arrays ``InsertKnots`` takes (kept:
+    the pieces of one file share a few knot vectors; OCCT copies what it inserts), or
+    None when there is nothing to insert."""
+    new, eps = _refinement(list(knots), per_span, tol)
+    if not new:
+        return None
+    return real_array(new), int_array([1] * len(new)), eps
+
+
 def refine_knots(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
     """Insert ``per_span`` evenly spaced knots into every knot span of an OCCT B-spline
     curve (2D or 3D), in place, in one ``InsertKnots`` call. Knot insertion is exact (the
@@ -176,9 +189,9 @@ def refine_knots(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
     spec's trimmed NURB goes from -6.4% to within 3e-6 with 3 knots per span."""
     if per_span <= 0:
         return
-    new, eps = _refinement([geom.Knot(i) for i in range(1, geom.NbKnots() + 1)], per_span, tol)
-    if new:
-        geom.InsertKnots(real_array(new), int_array([1] * len(new)), eps, True)
+    got = _insertion(tuple(geom.Knot(i) for i in range(1, geom.NbKnots() + 1)), per_span, tol)
+    if got is not None:
+        geom.InsertKnots(got[0], got[1], got[2], True)
 
 
 def refine_surface(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
@@ -192,11 +205,11 @@ def refine_surface(geom: Any, per_span: int, tol: Tolerance = DEFAULT) -> None:
                                   (geom.NbVKnots, geom.VKnot, geom.InsertVKnots,
                                    geom.InsertVKnot)):
         knots = [knot(i) for i in range(1, nb() + 1)]
-        new, eps = _refinement(knots, per_span, tol)
-        if not new:
+        got = _insertion(tuple(knots), per_span, tol)
+        if got is None:
             continue
         try:
-            insert(real_array(new), int_array([1] * len(new)), eps, True)
+            insert(got[0], got[1], got[2], True)
             continue
         except Exception as exc:  # OCCT refuses some knots (e.g. periodic surfaces):
             if not is_kernel_error(exc):  # then one at a time, as far as it goes

@@ -197,3 +197,24 @@ def test_composed_curves_of_all_jobs_at_once_are_those_of_each_job():
         for x, y in ((got.knots, one.knots), (got.mults, one.mults), (got.poles, one.poles),
                      (got.weights, one.weights)):
             assert np.array_equal(x, y)
+
+
+def test_kept_knot_arrays_are_copied_by_occt():
+    """The OCCT knot arrays kept across curves (kernel._knot_arrays, reparam._insertion)
+    are copied into each curve: refining one curve leaves the next one, and the kept
+    arrays, as they were."""
+    from wfbridge.converters.brep import kernel
+
+    nc = NurbsCurve(2, np.array([0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0]),
+                    np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]),
+                    np.array([1.0, 0.7, 1.3, 1.0]), (0.0, 1.0))
+    first = kernel.curve_to_occ(nc, DEFAULT, dim=2)
+    reparam.refine_knots(first, 3, DEFAULT)
+    second = kernel.curve_to_occ(nc, DEFAULT, dim=2)
+    assert first.NbKnots() == 3 + 3 * 2 and second.NbKnots() == 3
+    assert [second.Knot(i) for i in (1, 2, 3)] == [0.0, 0.5, 1.0]
+    reparam.refine_knots(second, 3, DEFAULT)
+    assert [first.Knot(i) for i in range(1, 10)] == [second.Knot(i) for i in range(1, 10)]
+    kn, m = kernel._knot_arrays(nc.knots.tobytes(), DEFAULT.knot)
+    assert [kn.Value(i) for i in (1, 2, 3)] == [0.0, 0.5, 1.0]
+    assert [m.Value(i) for i in (1, 2, 3)] == [3, 1, 3]

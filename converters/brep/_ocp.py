@@ -22,6 +22,7 @@ from OCP.Geom import Geom_BSplineCurve, Geom_BSplineSurface
 from OCP.Geom2d import Geom2d_BSplineCurve
 from OCP.GeomAbs import GeomAbs_C1
 from OCP.gp import gp_Dir, gp_Pln, gp_Pnt, gp_Pnt2d
+from OCP.ShapeAnalysis import ShapeAnalysis_ShapeTolerance
 from OCP.ShapeFix import ShapeFix_Shape
 from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
 from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal, TColStd_Array2OfReal
@@ -68,6 +69,7 @@ __all__ = [
     "Geom2d_BSplineCurve",
     "Geom_BSplineCurve",
     "Geom_BSplineSurface",
+    "ShapeAnalysis_ShapeTolerance",
     "ShapeFix_Shape",
     "TColStd_Array1OfInteger",
     "TColStd_Array1OfReal",

@@ -304,12 +304,8 @@ def xyz(p: Any) -> tuple[float, float, float]:
 def max_tolerance(shape: Any) -> float:
     """The largest edge or vertex tolerance of a shape."""
     k = ocp()
-    t = 0.0
-    for e in explore(shape, k.TopAbs_EDGE):
-        t = max(t, k.BRep_Tool.Tolerance_s(k.TopoDS.Edge_s(e)))
-    for v in explore(shape, k.TopAbs_VERTEX):
-        t = max(t, k.BRep_Tool.Tolerance_s(k.TopoDS.Vertex_s(v)))
-    return t
+    st = k.ShapeAnalysis_ShapeTolerance()   # the largest BRep_Tool.Tolerance of the kind
+    return max(0.0, st.Tolerance(shape, 1, k.TopAbs_EDGE), st.Tolerance(shape, 1, k.TopAbs_VERTEX))
 
 
 def shape_key(shape: Any) -> int:

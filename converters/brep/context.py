@@ -89,6 +89,11 @@ class BuildContext:
     patches_cache: dict[int, Any] = field(default_factory=dict)
     #: surface -> whether it has discontinuities (``jumps.surface_jumps``)
     jumps_cache: dict[int, bool] = field(default_factory=dict)
+    #: curv2 -> its C0 knots (``reparam.corner_params(every_c0=True)``), where trims split
+    corner_cache: dict[int, list[float]] = field(default_factory=dict)
+    #: (curv2, u0, u1) -> (u, v) at u0 and u1 of a loop piece as written, (2, 2), evaluated
+    #: with the piece's samples (``loops._compute_pieces``), for ``seam._ends``
+    ends_cache: dict[tuple[int, float, float], np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.path = self.doc.path or "<string>"

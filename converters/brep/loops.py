@@ -72,15 +72,23 @@ def _compute_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[st
         if abs(b - a) <= eps:
             warnings.append(f"empty piece {p.u0:g} {p.u1:g} of curv2 {p.curve + 1} skipped")
             continue
+        corners = ctx.corner_cache.get(p.curve)
+        if corners is None:
+            corners = ctx.corner_cache[p.curve] = corner_params(nc, tol, every_c0=True)
         splits = (ctx.curve2d_special_params(p.curve) + ctx.con_splits.get((index, p.curve), [])
-                  + corner_params(nc, tol, every_c0=True))
+                  + corners)
         margin = tol.brep_parameter * span
         inner = sorted({s for s in splits if min(a, b) + margin < s < max(a, b) - margin},
                        reverse=a > b)
         cuts = [a, *inner, b]
         ends = list(zip(cuts[:-1], cuts[1:], strict=False))
-        for (c0, c1), uv in zip(ends, _sample_many(nc, ends, ctx.limits.brep_piece_samples),
-                                strict=True):
+        # the piece's ends as written too, for .seam (the same evaluation, point by point)
+        written = (float(p.u0), float(p.u1))
+        extra = written if all(map(math.isfinite, written)) else ()
+        uvs, at_ends = _sample_many(nc, ends, ctx.limits.brep_piece_samples, extra)
+        if extra:
+            ctx.ends_cache[(p.curve, *written)] = at_ends
+        for (c0, c1), uv in zip(ends, uvs, strict=True):
             pieces.append(TrimPiece(p.curve, c0, c1, nc, uv))
     return pieces
 
@@ -126,24 +134,41 @@ def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
     return pieces
 
 
-def _sample(nc: Any, a: float, b: float, fewest: int) -> np.ndarray:
-    """(u, v) of the curve from ``a`` to ``b``: at least ``fewest`` points, more for high
-    degree and many knot spans, every inner knot included."""
-    return np.asarray(nc.evaluate(_sample_params(nc, a, b, fewest)), dtype=np.float64)[:, :2]
+def _sample_many(nc: Any, ends: list[tuple[float, float]], fewest: int,
+                 extra: tuple[float, ...] = ()) -> tuple[list[np.ndarray], np.ndarray]:
+    """((u, v) of the curve from a to b for each (a, b) of ``ends``, at the parameters of
+    :func:`_sample_params`; the (u, v) at the ``extra`` parameters), the curve evaluated
+    once for all (the same points: evaluation is point by point)."""
+    ts = _sample_params_many(nc, ends, fewest)
+    uv = np.asarray(nc.evaluate(np.concatenate([*ts, extra])), dtype=np.float64)[:, :2]
+    n = sum(t.size for t in ts)
+    return np.split(uv[:n], np.cumsum([t.size for t in ts[:-1]])), uv[n:]
 
 
-def _sample_many(nc: Any, ends: list[tuple[float, float]], fewest: int) -> list[np.ndarray]:
-    """:func:`_sample` of each (a, b) of ``ends``, the curve evaluated once for all (the
-    same points: evaluation is point by point)."""
-    if len(ends) == 1:
-        return [_sample(nc, *ends[0], fewest)]
-    ts = [_sample_params(nc, a, b, fewest) for a, b in ends]
-    uv = np.asarray(nc.evaluate(np.concatenate(ts)), dtype=np.float64)[:, :2]
-    return np.split(uv, np.cumsum([t.size for t in ts[:-1]]))
+def _sample_params_many(nc: Any, ends: list[tuple[float, float]], fewest: int
+                        ) -> list[np.ndarray]:
+    """:func:`_sample_params` of each (a, b) of ``ends``; when no knot of the curve is
+    inside any of them (the pieces between its C0 knots), all in one linspace (it is
+    elementwise in its ends)."""
+    knots = np.asarray(nc.knots, dtype=np.float64)
+    e = np.array(ends, dtype=np.float64).reshape(-1, 2)
+    lo, hi = np.minimum(e[:, 0], e[:, 1]), np.maximum(e[:, 0], e[:, 1])
+    m = max(fewest, 4 * (nc.degree + 1))
+    if len(ends) < 2 or m < 2 or np.any((hi - lo) / (m - 1) == 0.0) or \
+            np.any((knots[None, :] > lo[:, None]) & (knots[None, :] < hi[:, None])):
+        return [_sample_params(nc, a, b, fewest) for a, b in ends]
+    rows = np.linspace(lo, hi, m, axis=1)
+    if not np.all(rows[:, 1:] > rows[:, :-1]):   # np.unique would drop a point
+        return [_sample_params(nc, a, b, fewest) for a, b in ends]
+    back = e[:, 0] > e[:, 1]
+    rows[back] = rows[back, ::-1]
+    rows[:, 0], rows[:, -1] = e[:, 0], e[:, 1]
+    return list(rows)
 
 
 def _sample_params(nc: Any, a: float, b: float, fewest: int) -> np.ndarray:
-    """The parameters of :func:`_sample`, from ``a`` to ``b``."""
+    """The sample parameters of a trim piece from ``a`` to ``b``: at least ``fewest``,
+    more for high degree and many knot spans, every inner knot included."""
     lo, hi = min(a, b), max(a, b)
     knots = np.asarray(nc.knots, dtype=np.float64)
     inner = knots[(knots > lo) & (knots < hi)]

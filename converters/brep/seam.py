@@ -44,8 +44,10 @@ def _ends(ctx: BuildContext, loop: Loop) -> list[tuple[np.ndarray, np.ndarray]] 
     out = []
     try:
         for p in loop.pieces:
-            nc, _ = ctx.curve2d(p.curve)
-            uv = np.asarray(nc.evaluate([float(p.u0), float(p.u1)]), dtype=np.float64)
+            uv = ctx.ends_cache.get((p.curve, float(p.u0), float(p.u1)))
+            if uv is None:
+                nc, _ = ctx.curve2d(p.curve)
+                uv = np.asarray(nc.evaluate([float(p.u0), float(p.u1)]), dtype=np.float64)
             out.append((uv[0, :2], uv[1, :2]))
     except (LoopError, WfbridgeError, IndexError, ValueError):
         return None

@@ -75,17 +75,30 @@ def test_restrict_curve_is_restrict_bit_for_bit():
 
 def test_batched_trim_samples_are_the_samples_of_each_piece():
     rng = np.random.default_rng(12)
-    for _ in range(300):
+    fast = 0
+    for _ in range(600):
         nc = _random_curve(rng)
         lo, hi = nc.range
-        cuts = np.sort(rng.uniform(lo, hi, int(rng.integers(1, 6))))
+        if rng.random() < 0.5:       # cut at the curve's own knots: no knot inside a piece
+            cuts = np.unique(nc.knots[(nc.knots > lo) & (nc.knots < hi)])
+        else:
+            cuts = np.sort(rng.uniform(lo, hi, int(rng.integers(1, 6))))
         ends = list(zip([lo, *cuts], [*cuts, hi], strict=True))
         if rng.random() < 0.5:
             ends = [(b, a) for a, b in reversed(ends)]
-        got = loops._sample_many(nc, ends, 16)
-        for (a, b), uv in zip(ends, got, strict=True):
-            want = loops._sample(nc, a, b, 16)
+        extra = tuple(map(float, rng.uniform(lo - 0.1, hi + 0.1, 2)))
+        params = loops._sample_params_many(nc, ends, 16)
+        got, at_extra = loops._sample_many(nc, ends, 16, extra)
+        knots = np.asarray(nc.knots)
+        fast += len(ends) > 1 and not any(np.any((knots > min(e)) & (knots < max(e)))
+                                          for e in ends)
+        for (a, b), t, uv in zip(ends, params, got, strict=True):
+            want_t = loops._sample_params(nc, a, b, 16)
+            assert t.shape == want_t.shape and np.array_equal(t, want_t)
+            want = np.asarray(nc.evaluate(want_t))[:, :2]
             assert uv.shape == want.shape and np.array_equal(uv, want)
+        assert np.array_equal(at_extra, np.asarray(nc.evaluate(list(extra)))[:, :2])
+    assert fast > 100
 
 
 def test_vectorised_knot_refinement_is_one_linspace_per_span():

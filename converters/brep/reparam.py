@@ -72,11 +72,11 @@ def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT, *,
 def restrict_curve(nc: NurbsCurve, u0: float, u1: float, tol: Tolerance = DEFAULT
                    ) -> NurbsCurve:
     """``nc.restrict(u0, u1, tol)``, the same numbers, with less overhead a call: the same
-    snapping, Boehm insertions (the same arithmetic on the same arrays) and slicing as
-    ``wfbridge.freeform.knots.restrict_axis``, the knot searches on a list. A curve with a
-    knot that is not finite and every case ``restrict`` raises for are left to it."""
-    knots = np.asarray(nc.knots, dtype=np.float64)
-    kl = knots.tolist()
+    snapping, Boehm insertions (the same arithmetic, on Python floats: a trim p-curve
+    has a few poles) and slicing as ``wfbridge.freeform.knots.restrict_axis``. A curve
+    with a knot that is not finite, a zero weight, and every case ``restrict`` raises for
+    are left to it."""
+    kl = np.asarray(nc.knots, dtype=np.float64).tolist()
     p = nc.degree
     n_poles = len(kl) - p - 1
     if not kl or n_poles < 1 or not all(map(math.isfinite, kl)):
@@ -88,15 +88,20 @@ def restrict_curve(nc: NurbsCurve, u0: float, u1: float, tol: Tolerance = DEFAUL
     if not a < b or a < lo - eps or b > hi + eps:
         return nc.restrict(u0, u1, tol)
     a, b = max(a, lo), min(b, hi)
-    h = homogeneous(np.asarray(nc.poles, dtype=np.float64), nc.weights)
-    for u in (a, b):
-        while kl.count(u) < p + 1:
-            knots, h = _insert_knot(knots, kl, h, p, u)
-            kl = knots.tolist()
+    h = homogeneous(np.asarray(nc.poles, dtype=np.float64), nc.weights).tolist()
+    try:
+        for u in (a, b):
+            while kl.count(u) < p + 1:
+                kl, h = _insert_knot(kl, h, p, u)
+    except ZeroDivisionError:
+        return nc.restrict(u0, u1, tol)
     first = bisect.bisect_right(kl, a) - 1 - p
     last = bisect.bisect_left(kl, b)
-    poles, w = cartesian(h[first:last].copy(), nc.rational)
-    return NurbsCurve(nc.degree, knots[first:last + p + 1].copy(), poles, w,
+    hh = np.array(h[first:last], dtype=np.float64)
+    if nc.rational and not np.all(hh[:, -1] != 0.0):
+        return nc.restrict(u0, u1, tol)
+    poles, w = cartesian(hh, nc.rational)
+    return NurbsCurve(nc.degree, np.array(kl[first:last + p + 1], dtype=np.float64), poles, w,
                       (float(u0), float(u1)))
 
 
@@ -106,20 +111,18 @@ def _snap(kl: list[float], u: float, scale: float) -> float:
     return kl[j] if abs(kl[j] - u) <= scale else u
 
 
-def _insert_knot(knots: np.ndarray, kl: list[float], h: np.ndarray, p: int, u: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """``wfbridge.freeform.knots.insert_knot`` (``kl``: the knots as a list)."""
+def _insert_knot(kl: list[float], h: list[list[float]], p: int, u: float
+                 ) -> tuple[list[float], list[list[float]]]:
+    """``wfbridge.freeform.knots.insert_knot`` on lists: the new poles
+    ``alpha * h[i] + (1 - alpha) * h[i - 1]`` in the same order of operations."""
     n_poles = len(kl) - p - 1
     nonempty = [s for s in range(p, n_poles) if kl[s + 1] > kl[s]] or [p]
     k = min(max(bisect.bisect_right(kl, u) - 1, nonempty[0]), nonempty[-1])
-    q = np.empty((h.shape[0] + 1,) + h.shape[1:])
-    q[: k - p + 1] = h[: k - p + 1]
-    q[k + 1:] = h[k:]
-    i = np.arange(k - p + 1, k + 1)
-    alpha = (u - knots[i]) / (knots[i + p] - knots[i])
-    alpha = alpha.reshape((-1,) + (1,) * (h.ndim - 1))
-    q[k - p + 1: k + 1] = alpha * h[i] + (1.0 - alpha) * h[i - 1]
-    return np.concatenate([knots[:k + 1], [u], knots[k + 1:]]), q
+    new = []
+    for i in range(k - p + 1, k + 1):
+        alpha = (u - kl[i]) / (kl[i + p] - kl[i])
+        new.append([alpha * x + (1.0 - alpha) * y for x, y in zip(h[i], h[i - 1], strict=True)])
+    return kl[:k + 1] + [u] + kl[k + 1:], h[:k - p + 1] + new + h[k:]
 
 
 def normalise_end_weights(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> NurbsCurve:

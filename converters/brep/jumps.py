@@ -7,6 +7,7 @@ at the cut."""
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -25,10 +26,19 @@ def axis_jumps(knots: np.ndarray, degree: int, lo: float, hi: float,
                tol: Tolerance = DEFAULT) -> list[float]:
     """The knots strictly inside (lo, hi) of multiplicity >= degree + 1: where the
     direction is discontinuous (C-1)."""
-    kn, mult = merge_knots(np.asarray(knots, dtype=np.float64), tol.knot)
-    eps = tol.brep_parameter * max(1.0, abs(lo), abs(hi))
-    return [float(k) for k, m in zip(kn, mult, strict=True)
-            if m >= degree + 1 and lo + eps < k < hi - eps]
+    return list(_axis_jumps(np.asarray(knots, dtype=np.float64).tobytes(), int(degree),
+                            float(lo), float(hi), tol.knot, tol.brep_parameter))
+
+
+@functools.lru_cache(maxsize=256)
+def _axis_jumps(knots: bytes, degree: int, lo: float, hi: float, knot_tol: float,
+                parameter_tol: float) -> tuple[float, ...]:
+    """:func:`axis_jumps` of a knot vector (its float64 bytes), kept: the surfaces of one
+    file share a few knot vectors."""
+    kn, mult = merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
+    eps = parameter_tol * max(1.0, abs(lo), abs(hi))
+    return tuple(float(k) for k, m in zip(kn, mult, strict=True)
+                 if m >= degree + 1 and lo + eps < k < hi - eps)
 
 
 def curve_jumps(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> list[float]:

@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, FreeformError
-from wfbridge.geometry import signed_area
 
 from .compose import compose, surface_patches
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
@@ -125,13 +124,21 @@ def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
         raise LoopError(f"{loop.kind} loop leaves the surface range {s0:g}..{s1:g}, "
                         f"{t0:g}..{t1:g} (at u={u:.6g} v={v:.6g})")
     if closed:
-        area = signed_area(np.concatenate([p.uv[:-1] for p in pieces]))
+        area = _signed_area(np.concatenate([p.uv[:-1] for p in pieces]))
         if abs(area) <= ctx.tol.brep_loop_area * diag * diag:
             raise LoopError(f"{loop.kind} loop encloses no area")
         want_ccw = not hole
         if (area > 0) != want_ccw:
             pieces = [TrimPiece(p.curve, p.b, p.a, p.nc, p.uv[::-1]) for p in reversed(pieces)]
     return pieces
+
+
+def _signed_area(uv: np.ndarray) -> float:
+    """``wfbridge.geometry.signed_area`` (the same products, summed the same way) with the
+    shifted coordinates made by slicing, not ``np.roll``."""
+    x, y = uv[:, 0], uv[:, 1]
+    return 0.5 * float(np.sum(x * np.concatenate([y[1:], y[:1]])
+                              - np.concatenate([x[1:], x[:1]]) * y))
 
 
 def _sample_many(nc: Any, ends: list[tuple[float, float]], fewest: int,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import bisect
 import functools
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -156,7 +157,15 @@ def normalise_end_weights(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> NurbsCurv
     return NurbsCurve(p, s, np.asarray(nc.poles), neww, nc.range)
 
 
-def _refinement(knots: list[float], per_span: int, tol: Tolerance) -> tuple[list[float], float]:
+@dataclass(frozen=True)
+class _KnotTolerance:
+    """The one field of a Tolerance that :func:`_refinement` reads."""
+
+    knot: float
+
+
+def _refinement(knots: list[float], per_span: int, tol: Tolerance | _KnotTolerance
+                ) -> tuple[list[float], float]:
     """(the knots to insert: ``per_span`` evenly spaced ones inside every span, the
     insertion tolerance ``tol.knot * max(1, max |knot|)``); a span too short for its new
     knots to stay apart from its ends by that tolerance gets none."""
@@ -172,13 +181,18 @@ def _refinement(knots: list[float], per_span: int, tol: Tolerance) -> tuple[list
     return inner.ravel().tolist(), eps
 
 
-@functools.lru_cache(maxsize=256)
 def _insertion(knots: tuple[float, ...], per_span: int, tol: Tolerance
                ) -> tuple[Any, Any, float] | None:
     """:func:`_refinement` of these knots as the OCCT arrays ``InsertKnots`` takes (kept:
     the pieces of one file share a few knot vectors; OCCT copies what it inserts), or
     None when there is nothing to insert."""
-    new, eps = _refinement(list(knots), per_span, tol)
+    return _insertion_kept(knots, per_span, tol.knot)
+
+
+@functools.lru_cache(maxsize=256)
+def _insertion_kept(knots: tuple[float, ...], per_span: int, knot_tol: float
+                    ) -> tuple[Any, Any, float] | None:
+    new, eps = _refinement(list(knots), per_span, _KnotTolerance(knot_tol))
     if not new:
         return None
     return real_array(new), int_array([1] * len(new)), eps

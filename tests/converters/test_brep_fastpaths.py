@@ -231,3 +231,14 @@ def test_kept_knot_arrays_are_copied_by_occt():
     kn, m = kernel._knot_arrays(nc.knots.tobytes(), DEFAULT.knot)
     assert [kn.Value(i) for i in (1, 2, 3)] == [0.0, 0.5, 1.0]
     assert [m.Value(i) for i in (1, 2, 3)] == [3, 1, 3]
+
+
+def test_loop_area_is_geometry_signed_area():
+    from wfbridge.geometry import signed_area
+
+    rng = np.random.default_rng(15)
+    for _ in range(500):
+        n = int(rng.integers(3, 400))
+        uv = rng.normal(size=(n, 2)) * 10.0 ** int(rng.integers(-6, 6))
+        assert loops._signed_area(uv) == signed_area(uv)
+        assert loops._signed_area(uv[::-1]) == signed_area(uv[::-1])

@@ -202,35 +202,40 @@ def loop_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop, hole:
         raise err from exc
 
 
-def _surface_ends(rec: SurfaceGeom, uv: np.ndarray) -> np.ndarray:
-    """The surface points (3, 3) at the first, middle and last (u, v) of ``uv``."""
-    return np.array([xyz(rec.geom.Value(float(a), float(b))) for a, b in
-                     uv[[0, len(uv) // 2, -1]]])
+def _surface_ends(rec: SurfaceGeom, pieces: list[TrimPiece]) -> np.ndarray:
+    """The surface points (n, 3, 3) at the first, middle and last (u, v) of each piece."""
+    uv = np.concatenate([p.uv[[0, len(p.uv) // 2, -1]] for p in pieces]).tolist()
+    value = rec.geom.Value
+    return np.array([xyz(value(a, b)) for a, b in uv]).reshape(len(pieces), 3, 3)
 
 
 def _junction_vertices(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece],
-                       closed: bool, ends: list[np.ndarray] | None = None) -> list[Any]:
+                       closed: bool, ends: np.ndarray | None = None) -> list[Any]:
     """One vertex per junction (end of piece j-1 and start of piece j), at the mean of
-    the surface points, its tolerance covering both. ``ends``: each piece's
+    the surface points, its tolerance covering both. ``ends``: the pieces'
     :func:`_surface_ends`, when known (the same points, not evaluated again)."""
     k = ocp()
     b = k.BRep_Builder()
     n = len(pieces)
     if ends is None:
-        ends = [_surface_ends(rec, p.uv) for p in pieces]
+        ends = _surface_ends(rec, pieces)
+    conf = ctx.tol.confusion
+    if closed:                         # every junction at once: two points each
+        p3 = np.stack([np.roll(ends[:, 2], 1, axis=0), ends[:, 0]], axis=1)    # (n, 2, 3)
+        mids = p3.mean(axis=1)
+        spreads = np.max(np.linalg.norm(p3 - mids[:, None], axis=2), axis=1).tolist()
+        junctions = list(zip(mids.tolist(), spreads, strict=True))
+    else:
+        junctions = []
+        for j in range(n + 1):
+            p3 = np.array(([ends[j - 1, 2]] if j > 0 else []) + ([ends[j, 0]] if j < n else []))
+            mid = p3.mean(axis=0)
+            spread = float(np.max(np.linalg.norm(p3 - mid, axis=1))) if len(p3) > 1 else 0.0
+            junctions.append((mid.tolist(), spread))
     verts = []
-    for j in range(n if closed else n + 1):
-        pts = []
-        if closed or j > 0:
-            pts.append(ends[(j - 1) % n][2])
-        if closed or j < n:
-            pts.append(ends[j % n][0])
-        p3 = np.array(pts)
-        mid = p3.mean(axis=0)
-        spread = float(np.max(np.linalg.norm(p3 - mid, axis=1))) if len(p3) > 1 else 0.0
-        vt = max(ctx.tol.confusion, 1.01 * spread + ctx.tol.confusion)
+    for mid, spread in junctions:
         v = k.TopoDS_Vertex()
-        b.MakeVertex(v, k.gp_Pnt(*map(float, mid)), vt)
+        b.MakeVertex(v, k.gp_Pnt(*mid), max(conf, 1.01 * spread + conf))
         verts.append(v)
     return verts
 
@@ -242,9 +247,10 @@ def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], cl
     b = k.BRep_Builder()
     # the surface at each piece's ends and middle, once: for the junction vertices and
     # for which pieces are collapsed (:func:`_collapsed_all`)
-    ends = [_surface_ends(rec, p.uv) for p in pieces]
-    collapsed = [_collapsed(ctx, rec, p.uv, e) and _collapsed(ctx, rec, p.uv)
-                 for p, e in zip(pieces, ends, strict=True)]
+    ends = _surface_ends(rec, pieces)
+    near = np.max(np.linalg.norm(ends - ends[:, :1], axis=2), axis=1) <= ctx.tol.confusion
+    collapsed = [bool(c) and _collapsed(ctx, rec, p.uv)
+                 for p, c in zip(pieces, near, strict=True)]
     verts = _junction_vertices(ctx, rec, pieces, closed, ends)
     # a piece along a pole (a collapsed row of control points) starts and ends at one
     # vertex: its edge is degenerate
@@ -408,10 +414,7 @@ def _collapsed_all(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray) -> bool:
             and _collapsed(ctx, rec, uv))
 
 
-def _collapsed(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray,
-               pts: np.ndarray | None = None) -> bool:
-    """True when the surface maps all these (u, v) points within confusion of one point
-    (``pts``: those surface points, when known)."""
-    if pts is None:
-        pts = np.array([xyz(rec.geom.Value(float(a), float(b))) for a, b in uv])
+def _collapsed(ctx: BuildContext, rec: SurfaceGeom, uv: np.ndarray) -> bool:
+    """True when the surface maps all these (u, v) points within confusion of one point."""
+    pts = np.array([xyz(rec.geom.Value(float(a), float(b))) for a, b in uv])
     return float(np.max(np.linalg.norm(pts - pts[0], axis=1))) <= ctx.tol.confusion

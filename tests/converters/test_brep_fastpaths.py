@@ -242,3 +242,39 @@ def test_loop_area_is_geometry_signed_area():
         uv = rng.normal(size=(n, 2)) * 10.0 ** int(rng.integers(-6, 6))
         assert loops._signed_area(uv) == signed_area(uv)
         assert loops._signed_area(uv[::-1]) == signed_area(uv[::-1])
+
+
+def test_junction_vertices_of_a_closed_loop_at_once_are_those_of_each_junction():
+    """The vertices of a closed loop's junctions, all at once: at the mean of the two
+    surface points, tolerance covering both, as one junction at a time."""
+    from types import SimpleNamespace
+
+    from wfbridge.converters.brep import kernel
+    from wfbridge.converters.brep.context import TrimPiece
+    from wfbridge.nurbs import NurbsSurface
+
+    k = kernel.ocp()
+    rng = np.random.default_rng(16)
+    ku = np.array([0, 0, 0, 0, 0.4, 1, 1, 1, 1], float)
+    ns = NurbsSurface(3, 3, ku, ku, rng.normal(size=(5, 5, 3)),
+                      rng.uniform(0.5, 2.0, (5, 5)), (0.0, 1.0, 0.0, 1.0))
+    rec = SimpleNamespace(geom=kernel.surface_to_occ(ns, DEFAULT))
+    ctx = SimpleNamespace(tol=DEFAULT)
+    for _ in range(50):
+        n = int(rng.integers(1, 7))
+        pieces = [TrimPiece(0, 0.0, 1.0, None, rng.uniform(0, 1, (int(rng.integers(2, 9)), 2)))
+                  for _ in range(n)]
+        ends = loops._surface_ends(rec, pieces)
+        verts = loops._junction_vertices(ctx, rec, pieces, True, ends)
+        for j, v in enumerate(verts):
+            pts = []
+            for q in (pieces[j - 1].uv[-1], pieces[j].uv[0]):
+                p = rec.geom.Value(float(q[0]), float(q[1]))
+                pts.append((p.X(), p.Y(), p.Z()))
+            p3 = np.array(pts)
+            mid = p3.mean(axis=0)
+            spread = float(np.max(np.linalg.norm(p3 - mid, axis=1)))
+            at = k.BRep_Tool.Pnt_s(v)
+            assert (at.X(), at.Y(), at.Z()) == tuple(map(float, mid))
+            assert k.BRep_Tool.Tolerance_s(v) == max(DEFAULT.confusion,
+                                                     1.01 * spread + DEFAULT.confusion)

@@ -18,7 +18,7 @@ from wfbridge.diagnostics import FreeformError
 from .compose import compose_many, surface_patches_many
 from .context import BuildContext
 from .jumps import surface_jumps
-from .loops import NUMERIC_ERRORS, exact_degree, prepare_normal, prepare_pieces
+from .loops import NUMERIC_ERRORS, exact_degree, prepare_normal, prepare_pieces_many
 
 __all__ = ["prepare_curves3d"]
 
@@ -44,22 +44,27 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
             patches = surface_patches_many([ns for _, ns in smooth], ctx.tol)
     except NUMERIC_ERRORS:
         return                         # each edge tries again on its own
+    todo: list[tuple[int, Any]] = []
+    owners: list[Any] = []
     for (index, _), pat in zip(smooth, patches, strict=True):
         ctx.patches_cache[index] = pat
         el = ctx.surfaces[index]
         loops = [loop for outer, holes in el.regions()
                  for loop in ([outer] if outer is not None else []) + list(holes)]
         for loop in [*loops, *el.special_curves]:
-            for piece in prepare_pieces(ctx, index, loop) or ():
-                got = prepare_normal(ctx, piece)
-                if got is None:
-                    continue
-                nc, lo, hi = got
-                key = (id(pat), id(nc), lo, hi)
-                if key not in seen:
-                    seen.add(key)
-                    jobs.append((pat, nc, lo, hi))
-                    keys.append(key)
+            todo.append((index, loop))
+            owners.append(pat)
+    for pat, pieces in zip(owners, prepare_pieces_many(ctx, todo), strict=True):
+        for piece in pieces or ():
+            got = prepare_normal(ctx, piece)
+            if got is None:
+                continue
+            nc, lo, hi = got
+            key = (id(pat), id(nc), lo, hi)
+            if key not in seen:
+                seen.add(key)
+                jobs.append((pat, nc, lo, hi))
+                keys.append(key)
     if not jobs:
         return
     try:

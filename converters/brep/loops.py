@@ -4,6 +4,7 @@ p-curves on the surface that they become."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -14,12 +15,13 @@ from .compose import compose, surface_patches
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
 from .kernel import bspline_curve, curve_to_occ, is_kernel_error, ocp, plain, xyz
 from .reparam import corner_params, normalise_end_weights, refine_knots, restrict_curve
+from .samples import sample_many
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
 
 __all__ = ["exact_curve3d", "exact_degree", "loop_pieces", "loop_wire", "piece_edge",
-           "pieces_wire", "prepare_normal", "prepare_pieces"]
+           "pieces_wire", "prepare_normal", "prepare_pieces", "prepare_pieces_many"]
 
 
 def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
@@ -43,19 +45,87 @@ def prepare_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]
     """:func:`_split_pieces` ahead of the build, kept for it (its warnings are given when
     the build asks); None, nothing kept, when the loop has a problem (the build finds
     and reports it again)."""
-    warnings: list[str] = []
+    return prepare_pieces_many(ctx, [(index, loop)])[0]
+
+
+def prepare_pieces_many(ctx: BuildContext, loops: list[tuple[int, Loop]]
+                        ) -> list[list[TrimPiece] | None]:
+    """:func:`prepare_pieces` of every (surface, loop), the samples of all their pieces
+    evaluated together (:func:`.samples.sample_many`: the same points)."""
+    planned: list[tuple[list[_Plan], list[str]] | None] = []
+    for index, loop in loops:
+        warnings: list[str] = []
+        try:
+            planned.append((_plan_pieces(ctx, index, loop, warnings), warnings))
+        except (LoopError, ConversionError, FreeformError):
+            planned.append(None)
+    fewest = ctx.limits.brep_piece_samples
+    plans = [pl for got in planned if got is not None for pl in got[0]]
     try:
-        pieces = _compute_pieces(ctx, index, loop, warnings)
-    except (LoopError, ConversionError, FreeformError):
-        return None
-    ctx.split_cache[(index, id(loop))] = (pieces, warnings)
-    return pieces
+        sampled = sample_many([(pl.nc, pl.ends, pl.written) for pl in plans], fewest)
+    except NUMERIC_ERRORS:             # one loop piece at a time, as the build would
+        sampled = None
+    out: list[list[TrimPiece] | None] = []
+    at = 0
+    for (index, loop), got in zip(loops, planned, strict=True):
+        if got is None:
+            out.append(None)
+            continue
+        mine, warnings = got
+        try:
+            pieces = _pieces_of(ctx, mine, sampled[at:at + len(mine)] if sampled is not None
+                                else _sampled(ctx, mine))
+        except (LoopError, ConversionError, FreeformError):
+            out.append(None)
+            continue
+        finally:
+            at += len(mine)
+        ctx.split_cache[(index, id(loop))] = (pieces, warnings)
+        out.append(pieces)
+    return out
+
+
+@dataclass
+class _Plan:
+    """One loop piece, validated: its curv2, the (a, b) of its sub-pieces and the
+    parameters as written (for ``ctx.ends_cache``; empty when not finite)."""
+
+    curve: int
+    nc: Any
+    ends: list[tuple[float, float]]
+    written: tuple[float, ...]
 
 
 def _compute_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[str]
                     ) -> list[TrimPiece]:
-    tol = ctx.tol
+    plans = _plan_pieces(ctx, index, loop, warnings)
+    return _pieces_of(ctx, plans, _sampled(ctx, plans))
+
+
+def _sampled(ctx: BuildContext, plans: list[_Plan]) -> list[tuple[list[np.ndarray], np.ndarray]]:
+    """The samples of each planned loop piece, one at a time."""
+    fewest = ctx.limits.brep_piece_samples
+    return [sample_many([(pl.nc, pl.ends, pl.written)], fewest)[0] for pl in plans]
+
+
+def _pieces_of(ctx: BuildContext, plans: list[_Plan],
+               sampled: list[tuple[list[np.ndarray], np.ndarray]]) -> list[TrimPiece]:
+    """The pieces of planned loop pieces from their samples; the ends as written kept."""
     pieces: list[TrimPiece] = []
+    for pl, (uvs, at_ends) in zip(plans, sampled, strict=True):
+        if pl.written:
+            ctx.ends_cache[(pl.curve, *pl.written)] = at_ends
+        for (c0, c1), uv in zip(pl.ends, uvs, strict=True):
+            pieces.append(TrimPiece(pl.curve, c0, c1, pl.nc, uv))
+    return pieces
+
+
+def _plan_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[str]
+                 ) -> list[_Plan]:
+    """The loop's pieces clamped to their curves' ranges and cut (see
+    :func:`_split_pieces`), before sampling; raises LoopError."""
+    tol = ctx.tol
+    plans: list[_Plan] = []
     for p in loop.pieces:
         nc, _ = ctx.curve2d(p.curve)
         lo, hi = nc.range
@@ -80,16 +150,11 @@ def _compute_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[st
         inner = sorted({s for s in splits if min(a, b) + margin < s < max(a, b) - margin},
                        reverse=a > b)
         cuts = [a, *inner, b]
-        ends = list(zip(cuts[:-1], cuts[1:], strict=False))
         # the piece's ends as written too, for .seam (the same evaluation, point by point)
         written = (float(p.u0), float(p.u1))
-        extra = written if all(map(math.isfinite, written)) else ()
-        uvs, at_ends = _sample_many(nc, ends, ctx.limits.brep_piece_samples, extra)
-        if extra:
-            ctx.ends_cache[(p.curve, *written)] = at_ends
-        for (c0, c1), uv in zip(ends, uvs, strict=True):
-            pieces.append(TrimPiece(p.curve, c0, c1, nc, uv))
-    return pieces
+        plans.append(_Plan(p.curve, nc, list(zip(cuts[:-1], cuts[1:], strict=False)),
+                           written if all(map(math.isfinite, written)) else ()))
+    return plans
 
 
 def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
@@ -139,53 +204,6 @@ def _signed_area(uv: np.ndarray) -> float:
     x, y = uv[:, 0], uv[:, 1]
     return 0.5 * float(np.sum(x * np.concatenate([y[1:], y[:1]])
                               - np.concatenate([x[1:], x[:1]]) * y))
-
-
-def _sample_many(nc: Any, ends: list[tuple[float, float]], fewest: int,
-                 extra: tuple[float, ...] = ()) -> tuple[list[np.ndarray], np.ndarray]:
-    """((u, v) of the curve from a to b for each (a, b) of ``ends``, at the parameters of
-    :func:`_sample_params`; the (u, v) at the ``extra`` parameters), the curve evaluated
-    once for all (the same points: evaluation is point by point)."""
-    ts = _sample_params_many(nc, ends, fewest)
-    uv = np.asarray(nc.evaluate(np.concatenate([*ts, extra])), dtype=np.float64)[:, :2]
-    n = sum(t.size for t in ts)
-    return np.split(uv[:n], np.cumsum([t.size for t in ts[:-1]])), uv[n:]
-
-
-def _sample_params_many(nc: Any, ends: list[tuple[float, float]], fewest: int
-                        ) -> list[np.ndarray]:
-    """:func:`_sample_params` of each (a, b) of ``ends``; when no knot of the curve is
-    inside any of them (the pieces between its C0 knots), all in one linspace (it is
-    elementwise in its ends)."""
-    knots = np.asarray(nc.knots, dtype=np.float64)
-    e = np.array(ends, dtype=np.float64).reshape(-1, 2)
-    lo, hi = np.minimum(e[:, 0], e[:, 1]), np.maximum(e[:, 0], e[:, 1])
-    m = max(fewest, 4 * (nc.degree + 1))
-    if len(ends) < 2 or m < 2 or np.any((hi - lo) / (m - 1) == 0.0) or \
-            np.any((knots[None, :] > lo[:, None]) & (knots[None, :] < hi[:, None])):
-        return [_sample_params(nc, a, b, fewest) for a, b in ends]
-    rows = np.linspace(lo, hi, m, axis=1)
-    if not np.all(rows[:, 1:] > rows[:, :-1]):   # np.unique would drop a point
-        return [_sample_params(nc, a, b, fewest) for a, b in ends]
-    back = e[:, 0] > e[:, 1]
-    rows[back] = rows[back, ::-1]
-    rows[:, 0], rows[:, -1] = e[:, 0], e[:, 1]
-    return list(rows)
-
-
-def _sample_params(nc: Any, a: float, b: float, fewest: int) -> np.ndarray:
-    """The sample parameters of a trim piece from ``a`` to ``b``: at least ``fewest``,
-    more for high degree and many knot spans, every inner knot included."""
-    lo, hi = min(a, b), max(a, b)
-    knots = np.asarray(nc.knots, dtype=np.float64)
-    inner = knots[(knots > lo) & (knots < hi)]
-    spans = len(np.unique(inner)) + 1
-    m = max(fewest, 4 * (nc.degree + 1) * spans)
-    t = np.unique(np.concatenate([np.linspace(lo, hi, m), inner]))
-    if a > b:
-        t = t[::-1]
-    t[0], t[-1] = a, b
-    return t
 
 
 def loop_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop, hole: bool) -> Any:

@@ -17,7 +17,7 @@ from wfbridge.tolerance import DEFAULT
 
 pytest.importorskip("OCP")
 
-from wfbridge.converters.brep import loops, reparam  # noqa: E402
+from wfbridge.converters.brep import loops, reparam, samples  # noqa: E402
 
 
 def _same_curve(a: NurbsCurve, b: NurbsCurve) -> bool:
@@ -87,13 +87,13 @@ def test_batched_trim_samples_are_the_samples_of_each_piece():
         if rng.random() < 0.5:
             ends = [(b, a) for a, b in reversed(ends)]
         extra = tuple(map(float, rng.uniform(lo - 0.1, hi + 0.1, 2)))
-        params = loops._sample_params_many(nc, ends, 16)
-        got, at_extra = loops._sample_many(nc, ends, 16, extra)
+        params = samples.sample_params_many(nc, ends, 16)
+        got, at_extra = samples.sample_many([(nc, ends, extra)], 16)[0]
         knots = np.asarray(nc.knots)
         fast += len(ends) > 1 and not any(np.any((knots > min(e)) & (knots < max(e)))
                                           for e in ends)
         for (a, b), t, uv in zip(ends, params, got, strict=True):
-            want_t = loops._sample_params(nc, a, b, 16)
+            want_t = samples.sample_params(nc, a, b, 16)
             assert t.shape == want_t.shape and np.array_equal(t, want_t)
             want = np.asarray(nc.evaluate(want_t))[:, :2]
             assert uv.shape == want.shape and np.array_equal(uv, want)
@@ -278,3 +278,31 @@ def test_junction_vertices_of_a_closed_loop_at_once_are_those_of_each_junction()
             assert (at.X(), at.Y(), at.Z()) == tuple(map(float, mid))
             assert k.BRep_Tool.Tolerance_s(v) == max(DEFAULT.confusion,
                                                      1.01 * spread + DEFAULT.confusion)
+
+
+def test_samples_of_curves_sharing_a_knot_vector_are_those_of_each_curve():
+    """sample_many over loop pieces of many curves (some sharing a knot vector, degree and
+    pole layout: one basis evaluation for them) gives each curve's own evaluate."""
+    rng = np.random.default_rng(17)
+    for _ in range(30):
+        base = _random_curve(rng)
+        items = []
+        for _ in range(int(rng.integers(1, 12))):
+            if rng.random() < 0.7:       # the same knots and layout, other poles
+                w = None if base.weights is None else rng.uniform(0.3, 2.0, len(base.poles))
+                nc = NurbsCurve(base.degree, base.knots.copy(),
+                                rng.normal(size=base.poles.shape), w, base.range)
+            else:
+                nc = _random_curve(rng)
+            lo, hi = nc.range
+            cuts = np.sort(rng.uniform(lo, hi, int(rng.integers(0, 4))))
+            ends = list(zip([lo, *cuts], [*cuts, hi], strict=True))
+            extra = tuple(map(float, rng.uniform(lo, hi, int(rng.integers(0, 3)))))
+            items.append((nc, ends, extra))
+        for (nc, ends, extra), (uvs, at_extra) in zip(items, samples.sample_many(items, 16),
+                                                      strict=True):
+            for (a, b), uv in zip(ends, uvs, strict=True):
+                want = np.asarray(nc.evaluate(samples.sample_params(nc, a, b, 16)))[:, :2]
+                assert np.array_equal(uv, want)
+            want = np.asarray(nc.evaluate(np.asarray(extra, dtype=float)))[:, :2]
+            assert at_extra.shape == (len(extra), 2) and np.array_equal(at_extra, want)

@@ -1,5 +1,6 @@
 """Work done for all the surfaces at once, before their faces are built: the trim
-pieces of every loop, their p-curve NURBS and, in one vectorised pass
+pieces of every loop (their samples evaluated together, :mod:`.samples`), their p-curve
+NURBS and, in one vectorised pass
 (:func:`.compose.compose_many`), the exact 3D curves of their edges. The build then
 takes them from the context's caches (``split_cache``, ``normal_cache``,
 ``exact_cache``, ``patches_cache``) instead of computing them one edge at a time;

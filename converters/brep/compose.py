@@ -162,81 +162,83 @@ def surface_patches(ns: NurbsSurface, tol: Tolerance = DEFAULT) -> Patches:
 def surface_patches_many(surfaces: list[NurbsSurface], tol: Tolerance = DEFAULT
                          ) -> list[Patches]:
     """:func:`surface_patches` of every surface, vectorised over the spans of all the
-    surfaces of one shape (degrees and pole counts) at once."""
+    surfaces of one shape (degrees and pole counts) at once; the surfaces of one shape
+    and one pair of knot vectors (often all of a file's) share their spans, their knots
+    and the gathering of their poles."""
     out: list[Patches | None] = [None] * len(surfaces)
-    groups: dict[tuple[int, ...], list[int]] = {}
+    groups: dict[tuple[int, ...], dict[tuple[bytes, bytes], list[int]]] = {}
     for i, ns in enumerate(surfaces):
         key = (int(ns.degree_u), int(ns.degree_v), *np.shape(ns.poles)[:2])
-        groups.setdefault(key, []).append(i)
-    for (p, q, nu, nv), idx in groups.items():
-        hs, kus, kvs, bus, bvs = [], [], [], [], []
-        for i in idx:
-            ns = surfaces[i]
-            poles = np.asarray(ns.poles, dtype=np.float64)
-            w = np.ones((nu, nv)) if ns.weights is None else \
-                np.asarray(ns.weights, dtype=np.float64)
-            hs.append(np.concatenate([poles[..., :3] * w[..., None], w[..., None]], axis=-1))
-            kus.append(np.asarray(ns.knots_u, dtype=np.float64))
-            kvs.append(np.asarray(ns.knots_v, dtype=np.float64))
-            bus.append(_valid_breaks(kus[-1], p, tol))
-            bvs.append(_valid_breaks(kvs[-1], q, tol))
-        # u: the Bezier rows of every u span of every surface, (sum mu, p + 1, nv * 4)
-        hu = _blossom_rows([h.reshape(nu, -1) for h in hs], kus, bus, p)
-        # v: every row of those along v, (sum mu (p + 1) mv, q + 1, 4)
-        rows = []
-        start = 0
-        for bu in bus:
-            mu = bu.size - 1
-            rows.append(hu[start:start + mu].reshape(mu * (p + 1), nv, 4))
-            start += mu
-        hv = _blossom_cols(rows, kvs, bvs, q)
-        start = 0
-        for j, i in enumerate(idx):
-            mu, mv = bus[j].size - 1, bvs[j].size - 1
-            n = mu * (p + 1) * mv
-            part = hv[start:start + n].reshape(mu, p + 1, mv, q + 1, 4)
+        knots = (np.asarray(ns.knots_u, dtype=np.float64).tobytes(),
+                 np.asarray(ns.knots_v, dtype=np.float64).tobytes())
+        groups.setdefault(key, {}).setdefault(knots, []).append(i)
+    for (p, q, nu, nv), by_knots in groups.items():
+        blocks = [_Block(surfaces, members, p, q, tol) for members in by_knots.values()]
+        # u: the Bezier rows of every u span of every surface, (sum S mu, p + 1, nv * 4)
+        hu = _blossom_blocks([(b.h.reshape(b.n, nu, nv * 4), b.ku_all, b.bu) for b in blocks],
+                             p, axis=1)
+        # v: every row of those along v, (sum S mu (p + 1) mv, q + 1, 4)
+        rows, start = [], 0
+        for b in blocks:
+            n = b.n * (b.bu.size - 1)
+            rows.append((hu[start:start + n].reshape(1, n * (p + 1), nv, 4), b.kv_all, b.bv))
             start += n
-            out[i] = Patches(bus[j], bvs[j], np.ascontiguousarray(part.transpose(0, 2, 1, 3, 4)),
-                             p, q, surfaces[i].weights is not None)
+        hv = _blossom_blocks(rows, q, axis=2)
+        start = 0
+        for b in blocks:
+            mu, mv = b.bu.size - 1, b.bv.size - 1
+            n = b.n * mu * (p + 1) * mv
+            part = hv[start:start + n].reshape(b.n, mu, p + 1, mv, q + 1, 4)
+            start += n
+            for s, i in enumerate(b.members):
+                out[i] = Patches(b.bu.copy(), b.bv.copy(),
+                                 np.ascontiguousarray(part[s].transpose(0, 2, 1, 3, 4)), p, q,
+                                 surfaces[i].weights is not None)
     return [x for x in out if x is not None]
 
 
-def _blossom_rows(hs: list[np.ndarray], knots: list[np.ndarray], breaks: list[np.ndarray],
-                  p: int) -> np.ndarray:
-    """Bezier control points along axis 0 of every h in ``hs`` on its breaks, stacked."""
+class _Block:
+    """Surfaces of one shape and one pair of knot vectors: the knots, the patch breaks
+    and the homogeneous poles (S, nu, nv, 4) of all of them."""
+
+    def __init__(self, surfaces: list[NurbsSurface], members: list[int], p: int, q: int,
+                 tol: Tolerance):
+        first = surfaces[members[0]]
+        self.members = members
+        self.n = len(members)
+        self.ku_all = np.asarray(first.knots_u, dtype=np.float64)
+        self.kv_all = np.asarray(first.knots_v, dtype=np.float64)
+        self.bu = _valid_breaks(self.ku_all, p, tol)
+        self.bv = _valid_breaks(self.kv_all, q, tol)
+        poles = np.stack([np.asarray(surfaces[i].poles, dtype=np.float64)[..., :3]
+                          for i in members])
+        w = np.stack([np.ones(poles.shape[1:3]) if surfaces[i].weights is None else
+                      np.asarray(surfaces[i].weights, dtype=np.float64) for i in members])
+        self.h = np.concatenate([poles * w[..., None], w[..., None]], axis=-1)
+
+
+def _blossom_blocks(blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]], p: int,
+                    axis: int) -> np.ndarray:
+    """Bezier control points along ``axis`` (1 or 2) of every array h of the blocks
+    (h, full knots, breaks) on the breaks, for every leading index (and, for axis 2,
+    every row) and span: (sum of the pieces, p + 1, *rest), blocks in order, the
+    leading index outer, spans inner."""
     polys, tts, los, his = [], [], [], []
-    for h, kn, br in zip(hs, knots, breaks, strict=True):
+    for h, kn, br in blocks:
         a, b = br[:-1], br[1:]
         spans = _spans(kn, p, 0.5 * (a + b))
-        polys.append(h[spans[:, None] - p + np.arange(p + 1)])
-        tts.append(kn[spans[:, None] - p + 1 + np.arange(2 * p)] if p else np.zeros((a.size, 0)))
-        los.append(a)
-        his.append(b)
+        idx = spans[:, None] - p + np.arange(p + 1)                   # (m, p + 1)
+        got = h[:, idx] if axis == 1 else h[:, :, idx]
+        polys.append(got.reshape((-1, p + 1) + h.shape[axis + 1:]))
+        lead = h.shape[0] * (h.shape[1] if axis == 2 else 1)
+        tt = kn[spans[:, None] - p + 1 + np.arange(2 * p)] if p else np.zeros((a.size, 0))
+        tts.append(np.tile(tt, (lead, 1)))
+        los.append(np.tile(a, lead))
+        his.append(np.tile(b, lead))
     poly = np.concatenate(polys)
     if p == 0:
         return poly.copy()
     return _blossom(poly, np.concatenate(tts), np.concatenate(los), np.concatenate(his), p)
-
-
-def _blossom_cols(rows: list[np.ndarray], knots: list[np.ndarray], breaks: list[np.ndarray],
-                  q: int) -> np.ndarray:
-    """Bezier control points along axis 1 of every row array (R, nv, 4), for every row
-    and v span: (sum R mv, q + 1, 4), rows outer, spans inner."""
-    polys, tts, los, his = [], [], [], []
-    for r, kn, br in zip(rows, knots, breaks, strict=True):
-        a, b = br[:-1], br[1:]
-        spans = _spans(kn, q, 0.5 * (a + b))
-        idx = spans[:, None] - q + np.arange(q + 1)                   # (mv, q + 1)
-        polys.append(r[:, idx].reshape(-1, q + 1, 4))                 # (R mv, q + 1, 4)
-        tt = kn[spans[:, None] - q + 1 + np.arange(2 * q)] if q else np.zeros((a.size, 0))
-        n_rows = r.shape[0]
-        tts.append(np.tile(tt, (n_rows, 1)))
-        los.append(np.tile(a, n_rows))
-        his.append(np.tile(b, n_rows))
-    poly = np.concatenate(polys)
-    if q == 0:
-        return poly.copy()
-    return _blossom(poly, np.concatenate(tts), np.concatenate(los), np.concatenate(his), q)
 
 
 @functools.lru_cache(maxsize=64)

@@ -306,3 +306,34 @@ def test_samples_of_curves_sharing_a_knot_vector_are_those_of_each_curve():
                 assert np.array_equal(uv, want)
             want = np.asarray(nc.evaluate(np.asarray(extra, dtype=float)))[:, :2]
             assert at_extra.shape == (len(extra), 2) and np.array_equal(at_extra, want)
+
+
+def test_patches_of_surfaces_sharing_knot_vectors_are_those_of_each_surface():
+    """surface_patches_many over surfaces of a few shapes and knot vectors (those sharing
+    both are gathered together) gives each surface's patches as it alone gives them."""
+    from wfbridge.converters.brep.compose import surface_patches_many
+    from wfbridge.nurbs import NurbsSurface
+
+    rng = np.random.default_rng(18)
+    shapes = [(3, 2, np.array([0, 0, 0, 0, 0.4, 0.4, 1.3, 2, 2, 2, 2], float),
+               np.array([-1, -1, -1, 0.5, 3, 3, 3], float)),
+              (3, 3, np.array([0, 0, 0, 0, 0.5, 1, 1, 1, 1], float),
+               np.array([0, 0, 0, 0, 0.5, 1, 1, 1, 1], float)),
+              (1, 2, np.array([0, 0, 1, 2, 2], float), np.array([0, 0, 0, 1, 1, 1], float))]
+    surfaces = []
+    for _ in range(40):
+        du, dv, ku, kv = shapes[int(rng.integers(0, len(shapes)))]
+        if rng.random() < 0.3:          # the same shape, other knots
+            ku = ku.copy()
+            ku[du + 1] = ku[du + 1] + 0.01 * rng.random()
+        nu, nv = len(ku) - du - 1, len(kv) - dv - 1
+        w = rng.uniform(0.3, 3.0, (nu, nv)) if rng.random() < 0.7 else None
+        surfaces.append(NurbsSurface(du, dv, ku, kv, rng.normal(size=(nu, nv, 3)), w,
+                                     (float(ku[du]), float(ku[-du - 1]), float(kv[dv]),
+                                      float(kv[-dv - 1]))))
+    many = surface_patches_many(surfaces, DEFAULT)
+    for ns, pat in zip(surfaces, many, strict=True):
+        alone = surface_patches_many([ns], DEFAULT)[0]
+        assert (pat.p, pat.q, pat.rational) == (alone.p, alone.q, alone.rational)
+        for x, y in ((pat.ku, alone.ku), (pat.kv, alone.kv), (pat.h, alone.h)):
+            assert x.shape == y.shape and np.array_equal(x, y)

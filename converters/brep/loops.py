@@ -114,7 +114,7 @@ def _pieces_of(ctx: BuildContext, plans: list[_Plan],
     pieces: list[TrimPiece] = []
     for pl, (uvs, at_ends) in zip(plans, sampled, strict=True):
         if pl.written:
-            ctx.ends_cache[(pl.curve, *pl.written)] = at_ends
+            ctx.ends_cache[(pl.curve, pl.written[0], pl.written[1])] = at_ends
         for (c0, c1), uv in zip(pl.ends, uvs, strict=True):
             pieces.append(TrimPiece(pl.curve, c0, c1, pl.nc, uv))
     return pieces

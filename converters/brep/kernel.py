@@ -205,13 +205,22 @@ def bspline_curve(degree: int, knots: np.ndarray, mults: np.ndarray, poles: np.n
     pts = np.asarray(poles, dtype=np.float64)[:, :3].tolist()
     arr = k.TColgp_Array1OfPnt(1, len(pts))
     pnt, set_value = k.gp_Pnt, arr.SetValue
-    for i, (x, y, z) in enumerate(pts, 1):
-        set_value(i, pnt(x, y, z))
+    ws = None if weights is None else np.asarray(weights, dtype=np.float64).tolist()
+    if ws is not None and len(ws) == len(pts):   # poles and weights in one pass
+        warr = k.TColStd_Array1OfReal(1, len(ws))
+        set_weight = warr.SetValue
+        for i, (x, y, z) in enumerate(pts, 1):
+            set_value(i, pnt(x, y, z))
+            set_weight(i, ws[i - 1])
+    else:
+        for i, (x, y, z) in enumerate(pts, 1):
+            set_value(i, pnt(x, y, z))
+        warr = None if ws is None else real_array(ws)
     kn = real_array(knots)
     m = int_array(mults)
-    if weights is None:
+    if warr is None:
         return k.Geom_BSplineCurve(arr, kn, m, int(degree))
-    return k.Geom_BSplineCurve(arr, real_array(weights), kn, m, int(degree))
+    return k.Geom_BSplineCurve(arr, warr, kn, m, int(degree))
 
 
 def curve2d_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> Any:

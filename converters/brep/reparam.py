@@ -108,6 +108,8 @@ def restrict_curve(nc: NurbsCurve, u0: float, u1: float, tol: Tolerance = DEFAUL
 
 def _snap(kl: list[float], u: float, scale: float) -> float:
     """``wfbridge.freeform.knots.snap``: u onto the first nearest knot within ``scale``."""
+    if u in kl:                        # at a knot: the first one equal to it
+        return kl[kl.index(u)]
     j = min(range(len(kl)), key=lambda i: abs(kl[i] - u))
     return kl[j] if abs(kl[j] - u) <= scale else u
 
@@ -136,7 +138,8 @@ def normalise_end_weights(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> NurbsCurv
     w = np.asarray(nc.weights, dtype=np.float64)
     kn = np.asarray(nc.knots, dtype=np.float64)
     a, b = float(kn[p]), float(kn[-p - 1])
-    clamped = np.all(kn[:p + 1] == a) and np.all(kn[-p - 1:] == b) and b > a
+    kl = kn.tolist()
+    clamped = all(x == a for x in kl[:p + 1]) and all(x == b for x in kl[-p - 1:]) and b > a
     if not clamped or p < 1:
         return nc
     ratio = w[0] / w[-1]

@@ -19,7 +19,13 @@ from wfbridge.diagnostics import FreeformError
 from .compose import compose_many, surface_patches_many
 from .context import BuildContext
 from .jumps import surface_jumps
-from .loops import NUMERIC_ERRORS, exact_degree, prepare_normal, prepare_pieces_many
+from .loops import (
+    NUMERIC_ERRORS,
+    exact_degree,
+    prepare_normal,
+    prepare_pieces_many,
+    restrict_ahead,
+)
 
 __all__ = ["prepare_curves3d"]
 
@@ -55,17 +61,19 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
         for loop in [*loops, *el.special_curves]:
             todo.append((index, loop))
             owners.append(pat)
-    for pat, pieces in zip(owners, prepare_pieces_many(ctx, todo), strict=True):
-        for piece in pieces or ():
-            got = prepare_normal(ctx, piece)
-            if got is None:
-                continue
-            nc, lo, hi = got
-            key = (id(pat), id(nc), lo, hi)
-            if key not in seen:
-                seen.add(key)
-                jobs.append((pat, nc, lo, hi))
-                keys.append(key)
+    every = [(pat, piece) for pat, pieces in zip(owners, prepare_pieces_many(ctx, todo),
+                                                 strict=True) for piece in pieces or ()]
+    ahead = restrict_ahead(ctx, [piece for _, piece in every])
+    for pat, piece in every:
+        got = prepare_normal(ctx, piece, ahead)
+        if got is None:
+            continue
+        nc, lo, hi = got
+        key = (id(pat), id(nc), lo, hi)
+        if key not in seen:
+            seen.add(key)
+            jobs.append((pat, nc, lo, hi))
+            keys.append(key)
     if not jobs:
         return
     try:

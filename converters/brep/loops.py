@@ -14,14 +14,21 @@ from wfbridge.diagnostics import Code, ConversionError, FreeformError
 from .compose import compose, surface_patches
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
 from .kernel import bspline_curve, curve_to_occ, is_kernel_error, ocp, plain, xyz
-from .reparam import corner_params, normalise_end_weights, refine_knots, restrict_curve
+from .reparam import (
+    corner_params,
+    normalise_end_weights,
+    refine_knots,
+    restrict_curve,
+    restrict_many,
+)
 from .samples import sample_many
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
 
 __all__ = ["exact_curve3d", "exact_degree", "loop_pieces", "loop_wire", "piece_edge",
-           "pieces_wire", "prepare_normal", "prepare_pieces", "prepare_pieces_many"]
+           "pieces_wire", "prepare_normal", "prepare_pieces", "prepare_pieces_many",
+           "restrict_ahead"]
 
 
 def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
@@ -344,19 +351,41 @@ def _piece_is_whole(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> bo
     return abs(lo - c_lo) <= eps and abs(hi - c_hi) <= eps
 
 
-def prepare_normal(ctx: BuildContext, p: TrimPiece) -> tuple[Any, float, float] | None:
+def prepare_normal(ctx: BuildContext, p: TrimPiece,
+                   ahead: dict[tuple[int, float, float], Any] | None = None
+                   ) -> tuple[Any, float, float] | None:
     """The p-curve NURBS of a piece as :func:`piece_edge` makes it (restricted, end
-    weights 1), ahead of the build and kept for it: (nurbs, lo, hi), or None."""
+    weights 1), ahead of the build and kept for it: (nurbs, lo, hi), or None. ``ahead``:
+    restricted curves by (curv2, lo, hi) (:func:`restrict_ahead`)."""
     lo, hi = min(p.a, p.b), max(p.a, p.b)
     key = (p.curve, lo, hi)
     got = ctx.normal_cache.get(key)
     if got is None:
         try:
-            got = normalise_end_weights(_piece_nurbs(ctx, p, lo, hi)[0], ctx.tol)
+            made = ahead.get(key) if ahead is not None else None
+            if made is None:
+                made = _piece_nurbs(ctx, p, lo, hi)[0]
+            got = normalise_end_weights(made, ctx.tol)
         except FreeformError:
             return None
         ctx.normal_cache[key] = got
     return got, lo, hi
+
+
+def restrict_ahead(ctx: BuildContext, pieces: list[TrimPiece]
+                   ) -> dict[tuple[int, float, float], Any]:
+    """The restricted curv2 of every piece that is not all of its curve (nor known yet),
+    by (curv2, lo, hi), those alike restricted together (:func:`.reparam.restrict_many`:
+    the numbers of :func:`_piece_nurbs`); a piece left out is restricted on its own."""
+    want: dict[tuple[int, float, float], tuple[Any, float, float]] = {}
+    for p in pieces:
+        lo, hi = min(p.a, p.b), max(p.a, p.b)
+        key = (p.curve, lo, hi)
+        if key not in want and key not in ctx.normal_cache and \
+                not _piece_is_whole(ctx, p, lo, hi):
+            want[key] = (p.nc, lo, hi)
+    made = restrict_many(list(want.values()), ctx.tol)
+    return {key: c for key, c in zip(want, made, strict=True) if c is not None}
 
 
 #: OCCT's highest B-spline degree (``Geom_BSplineCurve::MaxDegree``)

@@ -29,7 +29,7 @@ from wfbridge.tolerance import DEFAULT, Tolerance
 from .kernel import int_array, is_kernel_error, real_array
 
 __all__ = ["corner_params", "normalise_end_weights", "refine_knots", "refine_surface",
-           "restrict_curve"]
+           "restrict_curve", "restrict_many"]
 
 
 def corner_params(nc: NurbsCurve, tol: Tolerance = DEFAULT, *,
@@ -104,6 +104,80 @@ def restrict_curve(nc: NurbsCurve, u0: float, u1: float, tol: Tolerance = DEFAUL
     poles, w = cartesian(hh, nc.rational)
     return NurbsCurve(nc.degree, np.array(kl[first:last + p + 1], dtype=np.float64), poles, w,
                       (float(u0), float(u1)))
+
+
+def restrict_many(items: list[tuple[NurbsCurve, float, float]], tol: Tolerance = DEFAULT
+                  ) -> list[NurbsCurve | None]:
+    """:func:`restrict_curve` of each (curve, u0, u1), those of curves with one knot
+    vector, degree and pole layout restricted to one range together (the same snapping
+    and knot insertions, the pole arithmetic on their stacked poles: the same numbers);
+    None for an item left to :func:`restrict_curve` (alone in its group, or a case it
+    hands to ``restrict``)."""
+    out: list[NurbsCurve | None] = [None] * len(items)
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for i, (nc, u0, u1) in enumerate(items):
+        poles = np.asarray(nc.poles)
+        groups.setdefault((np.asarray(nc.knots, dtype=np.float64).tobytes(), nc.degree,
+                           nc.weights is None, poles.shape, poles.dtype.str,
+                           np.float64(u0).tobytes(), np.float64(u1).tobytes()), []).append(i)
+    for idx in groups.values():
+        if len(idx) > 1:
+            _, u0, u1 = items[idx[0]]
+            got = _restrict_alike([items[i][0] for i in idx], u0, u1, tol)
+            if got is not None:
+                for i, c in zip(idx, got, strict=True):
+                    out[i] = c
+    return out
+
+
+def _restrict_alike(curves: list[NurbsCurve], u0: float, u1: float, tol: Tolerance
+                    ) -> list[NurbsCurve] | None:
+    nc = curves[0]
+    kl = np.asarray(nc.knots, dtype=np.float64).tolist()
+    p = nc.degree
+    n_poles = len(kl) - p - 1
+    if not kl or n_poles < 1 or not all(map(math.isfinite, kl)):
+        return None
+    lo, hi = kl[p], kl[n_poles]
+    scale = tol.knot * max(1.0, max(map(abs, kl)))
+    a, b = _snap(kl, float(u0), scale), _snap(kl, float(u1), scale)
+    eps = tol.knot * max(1.0, abs(lo), abs(hi))
+    if not a < b or a < lo - eps or b > hi + eps:
+        return None
+    a, b = max(a, lo), min(b, hi)
+    h = np.stack([homogeneous(np.asarray(c.poles, dtype=np.float64), c.weights)
+                  for c in curves])
+    try:
+        for u in (a, b):
+            while kl.count(u) < p + 1:
+                kl, h = _insert_knot_stacked(kl, h, p, u)
+    except ZeroDivisionError:
+        return None
+    first = bisect.bisect_right(kl, a) - 1 - p
+    last = bisect.bisect_left(kl, b)
+    hh = h[:, first:last]
+    if nc.rational and not np.all(hh[..., -1] != 0.0):
+        return None
+    poles, w = cartesian(hh.copy(), nc.rational)
+    knots = kl[first:last + p + 1]
+    return [NurbsCurve(c.degree, np.array(knots, dtype=np.float64), poles[j].copy(),
+                       None if w is None else w[j].copy(), (float(u0), float(u1)))
+            for j, c in enumerate(curves)]
+
+
+def _insert_knot_stacked(kl: list[float], h: np.ndarray, p: int, u: float
+                         ) -> tuple[list[float], np.ndarray]:
+    """:func:`_insert_knot` of curves with the knots ``kl``, their homogeneous poles
+    stacked (C, n, c): the same operations, elementwise."""
+    n_poles = len(kl) - p - 1
+    nonempty = [s for s in range(p, n_poles) if kl[s + 1] > kl[s]] or [p]
+    k = min(max(bisect.bisect_right(kl, u) - 1, nonempty[0]), nonempty[-1])
+    new = []
+    for i in range(k - p + 1, k + 1):
+        alpha = (u - kl[i]) / (kl[i + p] - kl[i])
+        new.append(alpha * h[:, i] + (1.0 - alpha) * h[:, i - 1])
+    return (kl[:k + 1] + [u] + kl[k + 1:],
+            np.concatenate([h[:, :k - p + 1], np.stack(new, axis=1), h[:, k:]], axis=1))
 
 
 def _snap(kl: list[float], u: float, scale: float) -> float:

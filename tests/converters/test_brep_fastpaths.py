@@ -337,3 +337,29 @@ def test_patches_of_surfaces_sharing_knot_vectors_are_those_of_each_surface():
         assert (pat.p, pat.q, pat.rational) == (alone.p, alone.q, alone.rational)
         for x, y in ((pat.ku, alone.ku), (pat.kv, alone.kv), (pat.h, alone.h)):
             assert x.shape == y.shape and np.array_equal(x, y)
+
+
+def test_restrictions_of_curves_alike_together_are_restrict_bit_for_bit():
+    """reparam.restrict_many: curves with one knot vector and layout, restricted to one
+    range together, give each curve's own restrict (an item it leaves out is None)."""
+    rng = np.random.default_rng(19)
+    together = 0
+    for _ in range(300):
+        base = _random_curve(rng)
+        k = base.knots
+        candidates = [*map(float, k), *rng.uniform(k[0], k[-1], 3)]
+        ranges = [tuple(sorted(map(float, rng.choice(candidates, 2)))) for _ in range(3)]
+        items = []
+        for _ in range(int(rng.integers(1, 10))):
+            w = None if base.weights is None else rng.uniform(0.3, 2.0, len(base.poles))
+            nc = NurbsCurve(base.degree, base.knots.copy(), rng.normal(size=base.poles.shape),
+                            w, base.range)
+            if rng.random() < 0.3:
+                nc.poles[0, 0] = -0.0
+            items.extend((nc, u0, u1) for u0, u1 in ranges)
+        for (nc, u0, u1), got in zip(items, reparam.restrict_many(items, DEFAULT),
+                                     strict=True):
+            if got is not None:
+                together += 1
+                assert _same_curve(got, nc.restrict(u0, u1, DEFAULT))
+    assert together > 1000

@@ -179,11 +179,13 @@ def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
     close_tol = ctx.tol.closure * max(diag, ctx.tol.brep_tiny)
     closed = hole is not None
     n = len(pieces)
-    for i in range(n if closed else n - 1):
-        end = pieces[i].uv[-1]
-        start = pieces[(i + 1) % n].uv[0]
-        gap = float(np.hypot(*(end - start)))
-        if gap > close_tol:
+    m = n if closed else n - 1
+    if m:                              # every junction's gap at once (np.hypot: the same)
+        d = (np.array([p.uv[-1] for p in pieces[:m]])
+             - np.array([pieces[(i + 1) % n].uv[0] for i in range(m)]))
+        gaps = np.hypot(d[:, 0], d[:, 1])
+        for i in np.flatnonzero(gaps > close_tol)[:1].tolist():
+            gap = float(gaps[i])
             where = ("between its last and first piece" if i == n - 1 else
                      f"after piece {i + 1}")
             raise LoopError(f"{loop.kind} loop is open: gap {gap:.3g} {where} "
@@ -246,7 +248,8 @@ def _junction_vertices(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPie
         ends = _surface_ends(rec, pieces)
     conf = ctx.tol.confusion
     if closed:                         # every junction at once: two points each
-        p3 = np.stack([np.roll(ends[:, 2], 1, axis=0), ends[:, 0]], axis=1)    # (n, 2, 3)
+        prev = np.concatenate([ends[-1:, 2], ends[:-1, 2]])       # piece j - 1's end
+        p3 = np.stack([prev, ends[:, 0]], axis=1)                 # (n, 2, 3)
         mids = p3.mean(axis=1)
         spreads = np.max(np.linalg.norm(p3 - mids[:, None], axis=2), axis=1).tolist()
         junctions = list(zip(mids.tolist(), spreads, strict=True))

@@ -151,10 +151,12 @@ def surface_to_occ(ns: NurbsSurface, tol: Tolerance = DEFAULT) -> Any:
     poles = np.asarray(ns.poles, dtype=np.float64)
     nu, nv = poles.shape[:2]
     arr = k.TColgp_Array2OfPnt(1, nu, 1, nv)
-    pnt, set_value = k.gp_Pnt, arr.SetValue
+    pnt = k.gp_Pnt()                   # one point, set and copied in for every pole
+    set_coord, set_value = pnt.SetCoord, arr.SetValue
     for i, row in enumerate(poles[:, :, :3].tolist(), 1):
         for j, (x, y, z) in enumerate(row, 1):
-            set_value(i, j, pnt(x, y, z))
+            set_coord(x, y, z)
+            set_value(i, j, pnt)
     ku, mu = _knot_arrays(np.asarray(ns.knots_u, dtype=np.float64).tobytes(), tol.knot)
     kv, mv = _knot_arrays(np.asarray(ns.knots_v, dtype=np.float64).tobytes(), tol.knot)
     args = (ku, kv, mu, mv, int(ns.degree_u), int(ns.degree_v))
@@ -180,9 +182,11 @@ def curve_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT, *, dim: int = 3) -> A
                               (k.gp_Pnt, k.TColgp_Array1OfPnt, k.Geom_BSplineCurve))
     poles = np.asarray(nc.poles, dtype=np.float64)[:, :dim].tolist()
     arr = points(1, len(poles))
-    set_value = arr.SetValue
+    pnt = point()                      # one point, set and copied in for every pole
+    set_coord, set_value = pnt.SetCoord, arr.SetValue
     for i, p in enumerate(poles, 1):
-        set_value(i, point(*p))
+        set_coord(*p)
+        set_value(i, pnt)
     kn, m = _knot_arrays(np.asarray(nc.knots, dtype=np.float64).tobytes(), tol.knot)
     if nc.weights is None:
         return bspline(arr, kn, m, int(nc.degree))
@@ -204,17 +208,20 @@ def bspline_curve(degree: int, knots: np.ndarray, mults: np.ndarray, poles: np.n
     k = ocp()
     pts = np.asarray(poles, dtype=np.float64)[:, :3].tolist()
     arr = k.TColgp_Array1OfPnt(1, len(pts))
-    pnt, set_value = k.gp_Pnt, arr.SetValue
+    pnt = k.gp_Pnt()                   # one point, set and copied in for every pole
+    set_coord, set_value = pnt.SetCoord, arr.SetValue
     ws = None if weights is None else np.asarray(weights, dtype=np.float64).tolist()
     if ws is not None and len(ws) == len(pts):   # poles and weights in one pass
         warr = k.TColStd_Array1OfReal(1, len(ws))
         set_weight = warr.SetValue
         for i, (x, y, z) in enumerate(pts, 1):
-            set_value(i, pnt(x, y, z))
+            set_coord(x, y, z)
+            set_value(i, pnt)
             set_weight(i, ws[i - 1])
     else:
         for i, (x, y, z) in enumerate(pts, 1):
-            set_value(i, pnt(x, y, z))
+            set_coord(x, y, z)
+            set_value(i, pnt)
         warr = None if ws is None else real_array(ws)
     kn = real_array(knots)
     m = int_array(mults)

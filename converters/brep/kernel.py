@@ -20,6 +20,7 @@ from wfbridge.diagnostics import (
     make_error,
     require,
 )
+from wfbridge.freeform.knots import merge_knots
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -150,14 +151,15 @@ def surface_to_occ(ns: NurbsSurface, tol: Tolerance = DEFAULT) -> Any:
     poles = np.asarray(ns.poles, dtype=np.float64)
     nu, nv = poles.shape[:2]
     arr = k.TColgp_Array2OfPnt(1, nu, 1, nv)
-    pnt, set_value = k.gp_Pnt, arr.SetValue
+    pnt = k.gp_Pnt()                   # one point, set and copied in for every pole
+    set_coord, set_value = pnt.SetCoord, arr.SetValue
     for i, row in enumerate(poles[:, :, :3].tolist(), 1):
         for j, (x, y, z) in enumerate(row, 1):
-            set_value(i, j, pnt(x, y, z))
-    ku, mu = ns.multiplicities_u(tol.knot)
-    kv, mv = ns.multiplicities_v(tol.knot)
-    args = (real_array(ku), real_array(kv), int_array(mu), int_array(mv),
-            int(ns.degree_u), int(ns.degree_v))
+            set_coord(x, y, z)
+            set_value(i, j, pnt)
+    ku, mu = _knot_arrays(np.asarray(ns.knots_u, dtype=np.float64).tobytes(), tol.knot)
+    kv, mv = _knot_arrays(np.asarray(ns.knots_v, dtype=np.float64).tobytes(), tol.knot)
+    args = (ku, kv, mu, mv, int(ns.degree_u), int(ns.degree_v))
     if ns.weights is None:
         return k.Geom_BSplineSurface(arr, *args)
     warr = k.TColStd_Array2OfReal(1, nu, 1, nv)
@@ -180,13 +182,24 @@ def curve_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT, *, dim: int = 3) -> A
                               (k.gp_Pnt, k.TColgp_Array1OfPnt, k.Geom_BSplineCurve))
     poles = np.asarray(nc.poles, dtype=np.float64)[:, :dim].tolist()
     arr = points(1, len(poles))
-    set_value = arr.SetValue
+    pnt = point()                      # one point, set and copied in for every pole
+    set_coord, set_value = pnt.SetCoord, arr.SetValue
     for i, p in enumerate(poles, 1):
-        set_value(i, point(*p))
-    kn, m = nc.multiplicities(tol.knot)
+        set_coord(*p)
+        set_value(i, pnt)
+    kn, m = _knot_arrays(np.asarray(nc.knots, dtype=np.float64).tobytes(), tol.knot)
     if nc.weights is None:
-        return bspline(arr, real_array(kn), int_array(m), int(nc.degree))
-    return bspline(arr, real_array(nc.weights), real_array(kn), int_array(m), int(nc.degree))
+        return bspline(arr, kn, m, int(nc.degree))
+    return bspline(arr, real_array(nc.weights), kn, m, int(nc.degree))
+
+
+@functools.lru_cache(maxsize=256)
+def _knot_arrays(knots: bytes, knot_tol: float) -> tuple[Any, Any]:
+    """The distinct knots and multiplicities (``merge_knots``) of a full knot vector (its
+    float64 bytes) as OCCT arrays; kept, as the curves of one file share a few knot
+    vectors (OCCT copies them into each curve)."""
+    kn, m = merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
+    return real_array(kn), int_array(m)
 
 
 def bspline_curve(degree: int, knots: np.ndarray, mults: np.ndarray, poles: np.ndarray,
@@ -195,14 +208,26 @@ def bspline_curve(degree: int, knots: np.ndarray, mults: np.ndarray, poles: np.n
     k = ocp()
     pts = np.asarray(poles, dtype=np.float64)[:, :3].tolist()
     arr = k.TColgp_Array1OfPnt(1, len(pts))
-    pnt, set_value = k.gp_Pnt, arr.SetValue
-    for i, (x, y, z) in enumerate(pts, 1):
-        set_value(i, pnt(x, y, z))
+    pnt = k.gp_Pnt()                   # one point, set and copied in for every pole
+    set_coord, set_value = pnt.SetCoord, arr.SetValue
+    ws = None if weights is None else np.asarray(weights, dtype=np.float64).tolist()
+    if ws is not None and len(ws) == len(pts):   # poles and weights in one pass
+        warr = k.TColStd_Array1OfReal(1, len(ws))
+        set_weight = warr.SetValue
+        for i, (x, y, z) in enumerate(pts, 1):
+            set_coord(x, y, z)
+            set_value(i, pnt)
+            set_weight(i, ws[i - 1])
+    else:
+        for i, (x, y, z) in enumerate(pts, 1):
+            set_coord(x, y, z)
+            set_value(i, pnt)
+        warr = None if ws is None else real_array(ws)
     kn = real_array(knots)
     m = int_array(mults)
-    if weights is None:
+    if warr is None:
         return k.Geom_BSplineCurve(arr, kn, m, int(degree))
-    return k.Geom_BSplineCurve(arr, real_array(weights), kn, m, int(degree))
+    return k.Geom_BSplineCurve(arr, warr, kn, m, int(degree))
 
 
 def curve2d_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT) -> Any:
@@ -295,12 +320,8 @@ def xyz(p: Any) -> tuple[float, float, float]:
 def max_tolerance(shape: Any) -> float:
     """The largest edge or vertex tolerance of a shape."""
     k = ocp()
-    t = 0.0
-    for e in explore(shape, k.TopAbs_EDGE):
-        t = max(t, k.BRep_Tool.Tolerance_s(k.TopoDS.Edge_s(e)))
-    for v in explore(shape, k.TopAbs_VERTEX):
-        t = max(t, k.BRep_Tool.Tolerance_s(k.TopoDS.Vertex_s(v)))
-    return t
+    st = k.ShapeAnalysis_ShapeTolerance()   # the largest BRep_Tool.Tolerance of the kind
+    return max(0.0, st.Tolerance(shape, 1, k.TopAbs_EDGE), st.Tolerance(shape, 1, k.TopAbs_VERTEX))
 
 
 def shape_key(shape: Any) -> int:

@@ -4,23 +4,31 @@ p-curves on the surface that they become."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, FreeformError
-from wfbridge.geometry import signed_area
 
 from .compose import compose, surface_patches
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
 from .kernel import bspline_curve, curve_to_occ, is_kernel_error, ocp, plain, xyz
-from .reparam import corner_params, normalise_end_weights, refine_knots
+from .reparam import (
+    corner_params,
+    normalise_end_weights,
+    refine_knots,
+    restrict_curve,
+    restrict_many,
+)
+from .samples import sample_many
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop
 
 __all__ = ["exact_curve3d", "exact_degree", "loop_pieces", "loop_wire", "piece_edge",
-           "pieces_wire", "prepare_normal", "prepare_pieces"]
+           "pieces_wire", "prepare_normal", "prepare_pieces", "prepare_pieces_many",
+           "restrict_ahead"]
 
 
 def _split_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]:
@@ -44,19 +52,87 @@ def prepare_pieces(ctx: BuildContext, index: int, loop: Loop) -> list[TrimPiece]
     """:func:`_split_pieces` ahead of the build, kept for it (its warnings are given when
     the build asks); None, nothing kept, when the loop has a problem (the build finds
     and reports it again)."""
-    warnings: list[str] = []
+    return prepare_pieces_many(ctx, [(index, loop)])[0]
+
+
+def prepare_pieces_many(ctx: BuildContext, loops: list[tuple[int, Loop]]
+                        ) -> list[list[TrimPiece] | None]:
+    """:func:`prepare_pieces` of every (surface, loop), the samples of all their pieces
+    evaluated together (:func:`.samples.sample_many`: the same points)."""
+    planned: list[tuple[list[_Plan], list[str]] | None] = []
+    for index, loop in loops:
+        warnings: list[str] = []
+        try:
+            planned.append((_plan_pieces(ctx, index, loop, warnings), warnings))
+        except (LoopError, ConversionError, FreeformError):
+            planned.append(None)
+    fewest = ctx.limits.brep_piece_samples
+    plans = [pl for got in planned if got is not None for pl in got[0]]
     try:
-        pieces = _compute_pieces(ctx, index, loop, warnings)
-    except (LoopError, ConversionError, FreeformError):
-        return None
-    ctx.split_cache[(index, id(loop))] = (pieces, warnings)
-    return pieces
+        sampled = sample_many([(pl.nc, pl.ends, pl.written) for pl in plans], fewest)
+    except NUMERIC_ERRORS:             # one loop piece at a time, as the build would
+        sampled = None
+    out: list[list[TrimPiece] | None] = []
+    at = 0
+    for (index, loop), got in zip(loops, planned, strict=True):
+        if got is None:
+            out.append(None)
+            continue
+        mine, warnings = got
+        try:
+            pieces = _pieces_of(ctx, mine, sampled[at:at + len(mine)] if sampled is not None
+                                else _sampled(ctx, mine))
+        except (LoopError, ConversionError, FreeformError):
+            out.append(None)
+            continue
+        finally:
+            at += len(mine)
+        ctx.split_cache[(index, id(loop))] = (pieces, warnings)
+        out.append(pieces)
+    return out
+
+
+@dataclass
+class _Plan:
+    """One loop piece, validated: its curv2, the (a, b) of its sub-pieces and the
+    parameters as written (for ``ctx.ends_cache``; empty when not finite)."""
+
+    curve: int
+    nc: Any
+    ends: list[tuple[float, float]]
+    written: tuple[float, ...]
 
 
 def _compute_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[str]
                     ) -> list[TrimPiece]:
-    tol = ctx.tol
+    plans = _plan_pieces(ctx, index, loop, warnings)
+    return _pieces_of(ctx, plans, _sampled(ctx, plans))
+
+
+def _sampled(ctx: BuildContext, plans: list[_Plan]) -> list[tuple[list[np.ndarray], np.ndarray]]:
+    """The samples of each planned loop piece, one at a time."""
+    fewest = ctx.limits.brep_piece_samples
+    return [sample_many([(pl.nc, pl.ends, pl.written)], fewest)[0] for pl in plans]
+
+
+def _pieces_of(ctx: BuildContext, plans: list[_Plan],
+               sampled: list[tuple[list[np.ndarray], np.ndarray]]) -> list[TrimPiece]:
+    """The pieces of planned loop pieces from their samples; the ends as written kept."""
     pieces: list[TrimPiece] = []
+    for pl, (uvs, at_ends) in zip(plans, sampled, strict=True):
+        if pl.written:
+            ctx.ends_cache[(pl.curve, pl.written[0], pl.written[1])] = at_ends
+        for (c0, c1), uv in zip(pl.ends, uvs, strict=True):
+            pieces.append(TrimPiece(pl.curve, c0, c1, pl.nc, uv))
+    return pieces
+
+
+def _plan_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[str]
+                 ) -> list[_Plan]:
+    """The loop's pieces clamped to their curves' ranges and cut (see
+    :func:`_split_pieces`), before sampling; raises LoopError."""
+    tol = ctx.tol
+    plans: list[_Plan] = []
     for p in loop.pieces:
         nc, _ = ctx.curve2d(p.curve)
         lo, hi = nc.range
@@ -72,16 +148,20 @@ def _compute_pieces(ctx: BuildContext, index: int, loop: Loop, warnings: list[st
         if abs(b - a) <= eps:
             warnings.append(f"empty piece {p.u0:g} {p.u1:g} of curv2 {p.curve + 1} skipped")
             continue
+        corners = ctx.corner_cache.get(p.curve)
+        if corners is None:
+            corners = ctx.corner_cache[p.curve] = corner_params(nc, tol, every_c0=True)
         splits = (ctx.curve2d_special_params(p.curve) + ctx.con_splits.get((index, p.curve), [])
-                  + corner_params(nc, tol, every_c0=True))
+                  + corners)
         margin = tol.brep_parameter * span
         inner = sorted({s for s in splits if min(a, b) + margin < s < max(a, b) - margin},
                        reverse=a > b)
         cuts = [a, *inner, b]
-        for c0, c1 in zip(cuts[:-1], cuts[1:], strict=False):
-            pieces.append(TrimPiece(p.curve, c0, c1, nc,
-                                   _sample(nc, c0, c1, ctx.limits.brep_piece_samples)))
-    return pieces
+        # the piece's ends as written too, for .seam (the same evaluation, point by point)
+        written = (float(p.u0), float(p.u1))
+        plans.append(_Plan(p.curve, nc, list(zip(cuts[:-1], cuts[1:], strict=False)),
+                           written if all(map(math.isfinite, written)) else ()))
+    return plans
 
 
 def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
@@ -99,11 +179,13 @@ def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
     close_tol = ctx.tol.closure * max(diag, ctx.tol.brep_tiny)
     closed = hole is not None
     n = len(pieces)
-    for i in range(n if closed else n - 1):
-        end = pieces[i].uv[-1]
-        start = pieces[(i + 1) % n].uv[0]
-        gap = float(np.hypot(*(end - start)))
-        if gap > close_tol:
+    m = n if closed else n - 1
+    if m:                              # every junction's gap at once (np.hypot: the same)
+        d = (np.array([p.uv[-1] for p in pieces[:m]])
+             - np.array([pieces[(i + 1) % n].uv[0] for i in range(m)]))
+        gaps = np.hypot(d[:, 0], d[:, 1])
+        for i in np.flatnonzero(gaps > close_tol)[:1].tolist():
+            gap = float(gaps[i])
             where = ("between its last and first piece" if i == n - 1 else
                      f"after piece {i + 1}")
             raise LoopError(f"{loop.kind} loop is open: gap {gap:.3g} {where} "
@@ -116,7 +198,7 @@ def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
         raise LoopError(f"{loop.kind} loop leaves the surface range {s0:g}..{s1:g}, "
                         f"{t0:g}..{t1:g} (at u={u:.6g} v={v:.6g})")
     if closed:
-        area = signed_area(np.concatenate([p.uv[:-1] for p in pieces]))
+        area = _signed_area(np.concatenate([p.uv[:-1] for p in pieces]))
         if abs(area) <= ctx.tol.brep_loop_area * diag * diag:
             raise LoopError(f"{loop.kind} loop encloses no area")
         want_ccw = not hole
@@ -125,19 +207,12 @@ def loop_pieces(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop,
     return pieces
 
 
-def _sample(nc: Any, a: float, b: float, fewest: int) -> np.ndarray:
-    """(u, v) of the curve from ``a`` to ``b``: at least ``fewest`` points, more for high
-    degree and many knot spans, every inner knot included."""
-    lo, hi = min(a, b), max(a, b)
-    knots = np.asarray(nc.knots, dtype=np.float64)
-    inner = knots[(knots > lo) & (knots < hi)]
-    spans = len(np.unique(inner)) + 1
-    m = max(fewest, 4 * (nc.degree + 1) * spans)
-    t = np.unique(np.concatenate([np.linspace(lo, hi, m), inner]))
-    if a > b:
-        t = t[::-1]
-    t[0], t[-1] = a, b
-    return np.asarray(nc.evaluate(t), dtype=np.float64)[:, :2]
+def _signed_area(uv: np.ndarray) -> float:
+    """``wfbridge.geometry.signed_area`` (the same products, summed the same way) with the
+    shifted coordinates made by slicing, not ``np.roll``."""
+    x, y = uv[:, 0], uv[:, 1]
+    return 0.5 * float(np.sum(x * np.concatenate([y[1:], y[:1]])
+                              - np.concatenate([x[1:], x[:1]]) * y))
 
 
 def loop_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop, hole: bool) -> Any:
@@ -154,26 +229,41 @@ def loop_wire(ctx: BuildContext, index: int, rec: SurfaceGeom, loop: Loop, hole:
         raise err from exc
 
 
+def _surface_ends(rec: SurfaceGeom, pieces: list[TrimPiece]) -> np.ndarray:
+    """The surface points (n, 3, 3) at the first, middle and last (u, v) of each piece."""
+    uv = np.concatenate([p.uv[[0, len(p.uv) // 2, -1]] for p in pieces]).tolist()
+    value = rec.geom.Value
+    return np.array([xyz(value(a, b)) for a, b in uv]).reshape(len(pieces), 3, 3)
+
+
 def _junction_vertices(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece],
-                       closed: bool) -> list[Any]:
+                       closed: bool, ends: np.ndarray | None = None) -> list[Any]:
     """One vertex per junction (end of piece j-1 and start of piece j), at the mean of
-    the surface points, its tolerance covering both."""
+    the surface points, its tolerance covering both. ``ends``: the pieces'
+    :func:`_surface_ends`, when known (the same points, not evaluated again)."""
     k = ocp()
     b = k.BRep_Builder()
     n = len(pieces)
+    if ends is None:
+        ends = _surface_ends(rec, pieces)
+    conf = ctx.tol.confusion
+    if closed:                         # every junction at once: two points each
+        prev = np.concatenate([ends[-1:, 2], ends[:-1, 2]])       # piece j - 1's end
+        p3 = np.stack([prev, ends[:, 0]], axis=1)                 # (n, 2, 3)
+        mids = p3.mean(axis=1)
+        spreads = np.max(np.linalg.norm(p3 - mids[:, None], axis=2), axis=1).tolist()
+        junctions = list(zip(mids.tolist(), spreads, strict=True))
+    else:
+        junctions = []
+        for j in range(n + 1):
+            p3 = np.array(([ends[j - 1, 2]] if j > 0 else []) + ([ends[j, 0]] if j < n else []))
+            mid = p3.mean(axis=0)
+            spread = float(np.max(np.linalg.norm(p3 - mid, axis=1))) if len(p3) > 1 else 0.0
+            junctions.append((mid.tolist(), spread))
     verts = []
-    for j in range(n if closed else n + 1):
-        uvs = []
-        if closed or j > 0:
-            uvs.append(pieces[(j - 1) % n].uv[-1])
-        if closed or j < n:
-            uvs.append(pieces[j % n].uv[0])
-        p3 = np.array([xyz(rec.geom.Value(float(q[0]), float(q[1]))) for q in uvs])
-        mid = p3.mean(axis=0)
-        spread = float(np.max(np.linalg.norm(p3 - mid, axis=1))) if len(p3) > 1 else 0.0
-        vt = max(ctx.tol.confusion, 1.01 * spread + ctx.tol.confusion)
+    for mid, spread in junctions:
         v = k.TopoDS_Vertex()
-        b.MakeVertex(v, k.gp_Pnt(*map(float, mid)), vt)
+        b.MakeVertex(v, k.gp_Pnt(*mid), max(conf, 1.01 * spread + conf))
         verts.append(v)
     return verts
 
@@ -183,16 +273,23 @@ def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], cl
     """A wire of edges with p-curves on ``rec.geom``; vertices shared at junctions."""
     k = ocp()
     b = k.BRep_Builder()
-    verts = _junction_vertices(ctx, rec, pieces, closed)
+    # the surface at each piece's ends and middle, once: for the junction vertices and
+    # for which pieces are collapsed (:func:`_collapsed_all`)
+    ends = _surface_ends(rec, pieces)
+    near = np.max(np.linalg.norm(ends - ends[:, :1], axis=2), axis=1) <= ctx.tol.confusion
+    collapsed = [bool(c) and _collapsed(ctx, rec, p.uv)
+                 for p, c in zip(pieces, near, strict=True)]
+    verts = _junction_vertices(ctx, rec, pieces, closed, ends)
     # a piece along a pole (a collapsed row of control points) starts and ends at one
     # vertex: its edge is degenerate
-    for i, p in enumerate(pieces):
-        if len(pieces) > 1 and _collapsed_all(ctx, rec, p.uv):
+    for i in range(len(pieces)):
+        if len(pieces) > 1 and collapsed[i]:
             verts[(i + 1) % len(verts)] = verts[i]
     wire = k.TopoDS_Wire()
     b.MakeWire(wire)
     for i, p in enumerate(pieces):
-        edge = piece_edge(ctx, rec, p, verts[i], verts[(i + 1) % len(verts)])
+        edge = piece_edge(ctx, rec, p, verts[i], verts[(i + 1) % len(verts)],
+                          collapsed=collapsed[i])
         if orientation is not None:
             edge = edge.Oriented(orientation)
         b.Add(wire, edge)
@@ -202,11 +299,14 @@ def pieces_wire(ctx: BuildContext, rec: SurfaceGeom, pieces: list[TrimPiece], cl
 
 
 def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
-               v_end: Any) -> Any:
+               v_end: Any, *, collapsed: bool | None = None) -> Any:
     """The edge of one piece, its p-curve the curv2 restricted to the piece (rational:
     with end weights 1, see :mod:`.reparam`; the ends keep their parameters), refined by
-    ``limits.brep_pcurve_refine`` exact knot insertions per span."""
+    ``limits.brep_pcurve_refine`` exact knot insertions per span. ``collapsed``: the
+    piece's :func:`_collapsed_all`, when known."""
     k = ocp()
+    if collapsed is None:
+        collapsed = _collapsed_all(ctx, rec, p.uv)
     lo, hi = min(p.a, p.b), max(p.a, p.b)
     _, full = ctx.curve2d(p.curve)
     try:
@@ -227,7 +327,7 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
     refine_knots(pc, refine, ctx.tol)
     forward = p.a < p.b
     v1, v2 = (v_start, v_end) if forward else (v_end, v_start)
-    if v1.IsSame(v2) and _collapsed_all(ctx, rec, p.uv):
+    if v1.IsSame(v2) and collapsed:
         return _degenerate_edge(ctx, rec, pc, v1, lo, hi, forward)
     me = k.BRepBuilderAPI_MakeEdge(pc, rec.geom, v1, v2, lo, hi)
     if not me.IsDone():
@@ -235,7 +335,7 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
                         f"({me.Error().name})")
     edge = me.Edge()
     # degenerate piece (collapsed surface side): no 3D extent
-    if _collapsed_all(ctx, rec, p.uv):
+    if collapsed:
         k.BRep_Builder().Degenerated(edge, True)
     else:
         exact_curve3d(ctx, rec, normal, lo, hi, edge)
@@ -245,7 +345,7 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
 def _piece_nurbs(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> tuple[Any, bool]:
     """(the curv2 restricted to [lo, hi], whether that is all of it)."""
     whole = _piece_is_whole(ctx, p, lo, hi)
-    return (p.nc if whole else p.nc.restrict(lo, hi, ctx.tol)), whole
+    return (p.nc if whole else restrict_curve(p.nc, lo, hi, ctx.tol)), whole
 
 
 def _piece_is_whole(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> bool:
@@ -254,19 +354,41 @@ def _piece_is_whole(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> bo
     return abs(lo - c_lo) <= eps and abs(hi - c_hi) <= eps
 
 
-def prepare_normal(ctx: BuildContext, p: TrimPiece) -> tuple[Any, float, float] | None:
+def prepare_normal(ctx: BuildContext, p: TrimPiece,
+                   ahead: dict[tuple[int, float, float], Any] | None = None
+                   ) -> tuple[Any, float, float] | None:
     """The p-curve NURBS of a piece as :func:`piece_edge` makes it (restricted, end
-    weights 1), ahead of the build and kept for it: (nurbs, lo, hi), or None."""
+    weights 1), ahead of the build and kept for it: (nurbs, lo, hi), or None. ``ahead``:
+    restricted curves by (curv2, lo, hi) (:func:`restrict_ahead`)."""
     lo, hi = min(p.a, p.b), max(p.a, p.b)
     key = (p.curve, lo, hi)
     got = ctx.normal_cache.get(key)
     if got is None:
         try:
-            got = normalise_end_weights(_piece_nurbs(ctx, p, lo, hi)[0], ctx.tol)
+            made = ahead.get(key) if ahead is not None else None
+            if made is None:
+                made = _piece_nurbs(ctx, p, lo, hi)[0]
+            got = normalise_end_weights(made, ctx.tol)
         except FreeformError:
             return None
         ctx.normal_cache[key] = got
     return got, lo, hi
+
+
+def restrict_ahead(ctx: BuildContext, pieces: list[TrimPiece]
+                   ) -> dict[tuple[int, float, float], Any]:
+    """The restricted curv2 of every piece that is not all of its curve (nor known yet),
+    by (curv2, lo, hi), those alike restricted together (:func:`.reparam.restrict_many`:
+    the numbers of :func:`_piece_nurbs`); a piece left out is restricted on its own."""
+    want: dict[tuple[int, float, float], tuple[Any, float, float]] = {}
+    for p in pieces:
+        lo, hi = min(p.a, p.b), max(p.a, p.b)
+        key = (p.curve, lo, hi)
+        if key not in want and key not in ctx.normal_cache and \
+                not _piece_is_whole(ctx, p, lo, hi):
+            want[key] = (p.nc, lo, hi)
+    made = restrict_many(list(want.values()), ctx.tol)
+    return {key: c for key, c in zip(want, made, strict=True) if c is not None}
 
 
 #: OCCT's highest B-spline degree (``Geom_BSplineCurve::MaxDegree``)

@@ -33,9 +33,8 @@ from typing import TYPE_CHECKING, Any
 from wfbridge.diagnostics import NOWHERE, Code, Diagnostic, Report
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
-from wfbridge.upgrade import upgraded
 
-from .brep import BrepModel, is_kernel_error, ocp
+from .brep import BrepModel, is_kernel_error, ocp, start_context
 from .brep import build as build_serial
 from .brep.batch import prepare_curves3d
 from .brep.context import BuildContext
@@ -279,12 +278,8 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
             polygons and len(polygon_objects(doc, workers, limits)) > 1):
         return build_serial(doc, report=report, polygons=polygons,
                             sew_tolerance=sew_tolerance, tolerance=tolerance, limits=limits)
-    ocp()
-    rep = report if report is not None else Report()
-    ctx = BuildContext(upgraded(doc, rep), rep, polygons, sew_tolerance, tolerance, limits)
+    ctx = start_context(doc, report, polygons, sew_tolerance, tolerance, limits)
     doc = ctx.doc
-    for c in doc.connections:
-        ctx.register_con_splits(c)
     options = {"polygons": polygons, "sew_tolerance": sew_tolerance, "tolerance": tolerance,
                "limits": limits}
     if parallel_share(len(doc.surfaces), workers, limits) < len(doc.surfaces):
@@ -301,7 +296,7 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
     name = "wfbridge"
     if doc.path:
         name = os.path.splitext(os.path.basename(doc.path))[0] or name
-    return BrepModel(ctx.parts, ctx.faces, rep, name)
+    return BrepModel(ctx.parts, ctx.faces, ctx.report, name)
 
 
 # --------------------------------------------------------------------------- polygons

@@ -88,6 +88,19 @@ __all__ = [
 ]
 
 
+def start_context(doc: Document, report: Report | None, polygons: bool,
+                  sew_tolerance: float | None, tolerance: Tolerance, limits: Limits
+                  ) -> BuildContext:
+    """The build context of a document: OCP present, 2.11 statements upgraded (on a
+    copy), the ``con`` splits registered; ``report`` (or a new one) collects."""
+    ocp()
+    rep = report if report is not None else Report()
+    ctx = BuildContext(upgraded(doc, rep), rep, polygons, sew_tolerance, tolerance, limits)
+    for c in ctx.doc.connections:
+        ctx.register_con_splits(c)
+    return ctx
+
+
 def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
           sew_tolerance: float | None = None, tolerance: Tolerance = DEFAULT,
           limits: Limits = DEFAULT_LIMITS) -> BrepModel:
@@ -111,12 +124,8 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
     Raises:
         MissingExtraError: OCP is not installed.
     """
-    ocp()
-    rep = report if report is not None else Report()
-    ctx = BuildContext(upgraded(doc, rep), rep, polygons, sew_tolerance, tolerance, limits)
+    ctx = start_context(doc, report, polygons, sew_tolerance, tolerance, limits)
     doc = ctx.doc
-    for c in doc.connections:
-        ctx.register_con_splits(c)
     prepare_curves3d(ctx)
     for i, surf in enumerate(doc.surfaces):
         ctx.guard(f"surf {i + 1}", surf.location, Code.BREP_SURFACE_FAILED, surface_faces,
@@ -130,4 +139,4 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
     name = "wfbridge"
     if doc.path:
         name = os.path.splitext(os.path.basename(doc.path))[0] or name
-    return BrepModel(ctx.parts, ctx.faces, rep, name)
+    return BrepModel(ctx.parts, ctx.faces, ctx.report, name)

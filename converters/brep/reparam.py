@@ -165,13 +165,19 @@ def _restrict_alike(curves: list[NurbsCurve], u0: float, u1: float, tol: Toleran
             for j, c in enumerate(curves)]
 
 
+def _span(kl: list[float], p: int, u: float) -> int:
+    """The knot span a knot ``u`` is inserted into (``insert_knot``'s rule: the last
+    non-empty span starting at or before u, clamped to the curve's non-empty spans)."""
+    n_poles = len(kl) - p - 1
+    nonempty = [s for s in range(p, n_poles) if kl[s + 1] > kl[s]] or [p]
+    return min(max(bisect.bisect_right(kl, u) - 1, nonempty[0]), nonempty[-1])
+
+
 def _insert_knot_stacked(kl: list[float], h: np.ndarray, p: int, u: float
                          ) -> tuple[list[float], np.ndarray]:
     """:func:`_insert_knot` of curves with the knots ``kl``, their homogeneous poles
     stacked (C, n, c): the same operations, elementwise."""
-    n_poles = len(kl) - p - 1
-    nonempty = [s for s in range(p, n_poles) if kl[s + 1] > kl[s]] or [p]
-    k = min(max(bisect.bisect_right(kl, u) - 1, nonempty[0]), nonempty[-1])
+    k = _span(kl, p, u)
     new = []
     for i in range(k - p + 1, k + 1):
         alpha = (u - kl[i]) / (kl[i + p] - kl[i])
@@ -192,9 +198,7 @@ def _insert_knot(kl: list[float], h: list[list[float]], p: int, u: float
                  ) -> tuple[list[float], list[list[float]]]:
     """``wfbridge.freeform.knots.insert_knot`` on lists: the new poles
     ``alpha * h[i] + (1 - alpha) * h[i - 1]`` in the same order of operations."""
-    n_poles = len(kl) - p - 1
-    nonempty = [s for s in range(p, n_poles) if kl[s + 1] > kl[s]] or [p]
-    k = min(max(bisect.bisect_right(kl, u) - 1, nonempty[0]), nonempty[-1])
+    k = _span(kl, p, u)
     new = []
     for i in range(k - p + 1, k + 1):
         alpha = (u - kl[i]) / (kl[i + p] - kl[i])

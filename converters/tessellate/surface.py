@@ -307,6 +307,23 @@ def _interior_grid(job: SurfaceJob, grid: _Grid, region_loops: list[Region],
     return gpts[keep], gsegs
 
 
+def _metric_scale(job: SurfaceJob, uv: np.ndarray) -> np.ndarray:
+    """(su, sv) / max: the surface's mean speeds |S_u| and |S_v| at the points, so that
+    the Delaunay triangulation is made in (su u, sv v), closer to the 3D lengths than
+    (u, v) (a cylinder's u runs around it, its v along it); (1, 1) where a speed is
+    not finite or positive."""
+    if len(uv) == 0:
+        return np.ones(2)
+    step = max(1, len(uv) // 256)
+    with np.errstate(all="ignore"):
+        _, su, sv = job.geom.derivatives(uv[::step, 0], uv[::step, 1])
+        speed = np.array([np.mean(np.linalg.norm(su, axis=1)),
+                          np.mean(np.linalg.norm(sv, axis=1))])
+    if not np.all(np.isfinite(speed)) or not np.all(speed > 0):
+        return np.ones(2)
+    return speed / speed.max()
+
+
 def _triangulate_and_refine(job: SurfaceJob, upts: np.ndarray, segs: np.ndarray,
                             region_loops: list[Region]) -> tuple[np.ndarray, np.ndarray]:
     """Constrained triangulation of the points, triangles kept by region, refined by
@@ -315,15 +332,17 @@ def _triangulate_and_refine(job: SurfaceJob, upts: np.ndarray, segs: np.ndarray,
     steiner = np.zeros((0, 2))
     vv = upts
     tris = np.zeros((0, 3), dtype=np.int64)
+    metric = _metric_scale(job, upts)
     for _pass in range(limits.max_refine_passes + 1):
         job.check_time()
         verts = np.concatenate([upts, steiner])
         try:
-            vv, tris, osegs = cdt(verts, segs, tol=job.tol, location=job.location)
+            vv, tris, osegs = cdt(verts * metric, segs, tol=job.tol, location=job.location)
         except (ConversionError, MissingExtraError):
             raise
         except Exception as exc:  # CDT failures (RuntimeError from the C++ side)
             raise _fail(job, f"triangulation failed: {exc}") from exc
+        vv = np.concatenate([verts, vv[len(verts):] / metric])
         if len(tris) == 0:
             break
         cen = vv[tris].mean(axis=1)

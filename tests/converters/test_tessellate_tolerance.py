@@ -138,3 +138,36 @@ def test_fast_evaluator_equals_the_surface_methods(name):
         assert np.allclose(ev.evaluate(u, v), g.evaluate(u, v), rtol=0, atol=1e-12 * scale)
         for a, b in zip(ev.derivatives(u, v), g.derivatives(u, v), strict=True):
             assert np.allclose(a, b, rtol=0, atol=1e-11 * scale)
+
+
+@pytest.mark.parametrize("stech", ["cspace 0.05", "curv 0.001 5"])
+@pytest.mark.parametrize("band", [(0.05, 0.25), (0.6, 0.95), (0.4, 0.6)])
+def test_anisotropic_surface_meets_its_technique(stech, band):
+    """A trimmed band on an exact cylinder (R 1.5, H 2: |S_u| about 4.7 |S_v|): the
+    triangulation is Delaunay in the surface's mean metric, so the technique is met
+    without a stop (in (u, v) it was not: cspace stopped at its 10 passes with edges
+    23 % too long, a fan along the trim marching one sample per pass), checked against
+    the cylinder's own formula (x, y) = R ring(u), z = H v."""
+    from tests.converters.test_brep_seam import _RING, _RING_SPEC, H, R, doc_text
+    from tests.reference.freeform import ref_curve
+
+    lo, hi = band
+    loop = [("bspline", 1, [0, 0, 1, 2, 3, 4, 4],
+             [(hi, .3), (lo, .3), (lo, .7), (hi, .7), (hi, .3)], None)]
+    doc = wfbridge.loads(doc_text(loop, "trim"))
+    rep = Report()
+    mesh = T.tessellate_surface(doc.surfaces[0], stech=stech, report=rep)
+    assert not [d for d in rep if d.code == Code.MESH_TESSELLATION_FAILED], list(rep)
+
+    def ref(u, v):
+        ring = ref_curve(_RING_SPEC, [(x, y) for x, y, _ in _RING], [w for *_, w in _RING],
+                         np.clip(u, 0.0, 1.0))
+        return np.column_stack([R * ring[:, 0], R * ring[:, 1], H * v])
+
+    every = np.arange(mesh.n_triangles)
+    if stech.startswith("cspace"):
+        p, t = mesh.points, mesh.triangles
+        edge = np.linalg.norm(p[t] - p[np.roll(t, 1, axis=1)], axis=2)
+        assert edge.max() <= 0.05 * (1 + 1e-9)
+    else:
+        assert errors(mesh, every, ref).max() <= 1e-3 * (1 + 1e-9)

@@ -33,6 +33,7 @@ from tests.core.test_fastpath import compare_text
 from tests.helpers import corpus_files
 from wfbridge import geometry
 from wfbridge.audit import _Auditor
+from wfbridge.audit.pieces import PieceSampler
 from wfbridge.diagnostics import Report, WfbridgeError
 from wfbridge.freeform import Direction, checks
 from wfbridge.limits import DEFAULT_LIMITS
@@ -245,6 +246,61 @@ def test_the_benchmark_loops_audit_the_same_together_and_one_by_one():
     text, _ = bench_brep.generate(40)
     doc = wfbridge.loads(text, audit=False)
     assert _loop_reports(doc, False, True) == _loop_reports(doc, False, False)
+
+
+def _sample_docs():
+    """Documents of trims: the loops above, the benchmark's rational ones, and both with
+    control data that are not finite (set in code: the reader refuses them)."""
+    docs = [wfbridge.loads_lenient(_loops_text(np.random.default_rng(s), 24),
+                                   audit=False)[0] for s in range(3)]
+    docs.append(wfbridge.loads(bench_brep.generate(30)[0], audit=False))
+    for base in (_loops_text(np.random.default_rng(5), 24), bench_brep.generate(30)[0]):
+        doc = wfbridge.loads_lenient(base, audit=False)[0]
+        doc.vp[3, 0] = np.nan
+        doc.vp[17, 2] = np.inf  # a weight of the benchmark's curves
+        doc.vp[40, 1] = -np.inf
+        docs.append(doc)
+    return docs
+
+
+@pytest.mark.parametrize("k", range(6))
+def test_piece_samples_made_together_are_each_curves_own(k):
+    doc = _sample_docs()[k]
+    curves = doc.curves2d
+    sampler = PieceSampler(curves, DEFAULT_LIMITS.loop_check_samples)
+    sampler.prepare(doc.surfaces, set(range(len(curves))))
+    assert sampler._rows  # curves alike were made together
+    checked = 0
+    for surf in doc.surfaces:
+        for piece in (p for loop in surf.loops for p in loop.pieces):
+            if not 0 <= piece.curve < len(curves):
+                continue
+            try:
+                geom = curves[piece.curve].geometry()
+            except WfbridgeError as exc:
+                with pytest.raises(type(exc)) as got:
+                    sampler.range(piece.curve)
+                assert (got.value.code, str(got.value)) == (exc.code, str(exc))
+                assert piece.curve not in sampler._rows
+                continue
+            assert sampler.range(piece.curve) == geom.range
+            us = np.linspace(piece.u0, piece.u1, DEFAULT_LIMITS.loop_check_samples)
+            got_us, pts = sampler.sample(piece.curve, piece.u0, piece.u1)
+            ref = geom.evaluate(us)
+            assert got_us.tobytes() == us.tobytes()
+            assert pts.shape == ref.shape and pts.tobytes() == ref.tobytes()
+            checked += 1
+    assert checked
+
+
+@pytest.mark.parametrize("k", range(6))
+@pytest.mark.parametrize("strict", [False, True])
+def test_loops_with_data_that_are_not_finite_audit_the_same_together(k, strict):
+    doc = _sample_docs()[k]
+    assert _loop_reports(doc, strict, True) == _loop_reports(doc, strict, False)
+    if k >= 4 and not strict:
+        assert any(c.name == "PIECE_NOT_EVALUABLE" for c, *_ in
+                   _loop_reports(doc, strict, False)[1])
 
 
 # --------------------------------------------------------------------------- parm rule

@@ -128,6 +128,38 @@ def test_malformed_free_form_lines_give_the_same_diagnostics(defect, line):
     compare_text("\n".join(lines))
 
 
+# elements alike but for one thing each (the element checks are remembered per distinct
+# element on the fast path): range, its zero's sign, parm, points, attributes, type
+REPEATS = [
+    f"cstype bspline\ndeg 3 3\nsurf {r} 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16\n"
+    f"parm u {pu}\nparm v 0 0 0 0 1 1 1 1\nend\n"
+    for r in ("0 1 0 1", "0 1 0 1", "0 2 0 1", "-0 -0 0 1", "0 0 0 1", "0 -0 0 1",
+              "0.0 1 0 1", "1 0 0 1", "0 1 -1 1")
+    for pu in ("0 0 0 0 1 1 1 1", "0 0 0 0 2 2 2 2", "0 0 0 0 1 1 1")
+] + [
+    "cstype bezier\ndeg 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1 2\nend\n",
+    "cstype rat bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1 2\nend\n",
+    "cstype bezier\ndeg 1\ncurv 0 1 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv 0 2 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv 0 -0 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv -0 0 1 2\nparm u 0 1\nend\n",
+    "cstype bmatrix\ndeg 1\nstep 1\nbmat u 1 -1 0 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bmatrix\ndeg 1\nstep 1.0\nbmat u 1 -1 0 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bmatrix\ndeg 1\nstep 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 2\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 99\nparm u 0 1\nend\n",
+]
+
+
+@pytest.mark.parametrize("order", range(3))
+def test_elements_alike_are_checked_as_each_one_by_itself(order):
+    items = list(REPEATS)
+    np.random.default_rng(order).shuffle(items)
+    compare_text(VP + V + "".join(items * 2))
+
+
 def test_the_benchmark_file_reads_the_same_in_every_mode():
     text, _ = bench_brep.generate(12)
     snaps = compare_text(text)

@@ -14,6 +14,8 @@ dimensionality and ``con`` pairs. The trim loop checks are in
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..diagnostics import (
@@ -31,6 +33,7 @@ from ..model import (
     Curve,
     Curve2D,
     Document,
+    FreeformAttrs,
     FreeformElement,
     Loop,
     PolygonData,
@@ -45,8 +48,12 @@ from .pieces import PieceSampler
 
 class _Auditor(LoopChecks):
     def __init__(self, doc: Document, report: Report, strict: bool, tol: Tolerance,
-                 counts: dict[str, int] | None = None, limits: Limits = DEFAULT_LIMITS):
+                 counts: dict[str, int] | None = None, limits: Limits = DEFAULT_LIMITS,
+                 remember: bool = True):
         self.doc = doc
+        # the element checks remembered per distinct element, the pieces sampled together
+        # (the reader's general path, WFBRIDGE_FASTPATH=0, checks each one by itself)
+        self.remember = remember
         self.report = report
         self.strict = strict
         self.tol = tol
@@ -74,54 +81,31 @@ class _Auditor(LoopChecks):
     # -- elements -------------------------------------------------------------------
     def element(self, el: FreeformElement) -> bool:
         """Check one element; True when its geometry can be evaluated."""
-        a, loc, kw = el.attrs, el.location, el.keyword
         if el.raw is not None:
             return False  # could not be read: already reported
-        if a.cstype is None:
-            self.emit(Code.MISSING_CSTYPE, f"{kw} has no cstype before it", loc)
-            return False
-        need = len(el.parm_directions)
-        if a.cstype != "cardinal" and (a.degree is None or len(a.degree) < need):
-            self.emit(Code.MISSING_DEGREE, f"{kw} needs deg with {need} degree(s) before it",
-                      loc)
-            return False
-        ok = True
-        if a.cstype == "bmatrix":
-            for k, d in enumerate(el.parm_directions):
-                if (a.bmat_u if d == "u" else a.bmat_v) is None:
-                    self.emit(Code.MISSING_BMAT, f"bmatrix {kw} has no bmat {d}", loc)
-                    ok = False
-                if a.step is None or len(a.step) <= k:
-                    self.emit(Code.MISSING_STEP, f"bmatrix {kw} has no step for {d}", loc)
-                    ok = False
-        for d in el.parm_directions:
-            if el.parm(d) is None:
-                self.emit(Code.MISSING_PARM, f"{kw} has no parm {d}", loc)
-                ok = False
-        if not ok:
-            return False
-        n = len(el.cv)
-        if isinstance(el, Surface):
-            du, dv = el.direction("u"), el.direction("v")
-            nu, nv = expected_points(du), expected_points(dv)
-            if nu * nv != n:
-                self.emit(Code.COUNT_MISMATCH, f"surf has {n} control points; its parm "
-                          f"vectors and degrees need {nu} x {nv} = {nu * nv}", loc)
-                ok = False
-            problems = check_direction(du, max(nu, 0)) + check_direction(dv, max(nv, 0))
-            if ok:
-                problems += check_range(du, el.range[0], el.range[1])
-                problems += check_range(dv, el.range[2], el.range[3])
+        key = _element_key(el) if self.remember else None
+        hit = _ELEMENT_PROBLEMS.get(key) if key is not None else None
+        problems: tuple[tuple[Code, str], ...]
+        if hit is not None and hit[0] is el.attrs:
+            problems, ok, stop = hit[1], hit[2], hit[3]
         else:
-            du = el.direction("u")
-            problems = check_direction(du, n)
-            if isinstance(el, Curve) and not problems:
-                problems += check_range(du, el.range[0], el.range[1])
+            found: list[tuple[Code, str]] = []
+            try:
+                ok, stop = _element_problems(el, found)
+            except Exception:
+                for code, message in found:  # those found before it, as they were
+                    self.emit(code, message, el.location)
+                raise
+            problems = tuple(found)
+            if key is not None:
+                if len(_ELEMENT_PROBLEMS) >= 4096:
+                    _ELEMENT_PROBLEMS.clear()
+                _ELEMENT_PROBLEMS[key] = (el.attrs, problems, ok, stop)
         for code, message in problems:
-            self.emit(code, f"{kw}: {message}", loc)
-        ok = ok and not problems
-        ok = self.references(el) and ok
-        return ok
+            self.emit(code, message, el.location)
+        if stop:
+            return False  # required data missing: references are not checked
+        return self.references(el) and ok and not problems
 
     def references(self, el: FreeformElement) -> bool:
         loc = el.location
@@ -317,6 +301,85 @@ class _Auditor(LoopChecks):
                       Location(path, int(data.line[k]), 1))
 
 
+# (element class, attributes by identity, points, parm vectors, range) -> (attributes
+# (kept alive, compared by identity), problems, ok, stop): files repeat the same few
+_ELEMENT_PROBLEMS: dict[tuple, tuple[FreeformAttrs, tuple[tuple[Code, str], ...], bool,
+                                     bool]] = {}
+
+
+def _element_key(el: FreeformElement) -> tuple | None:
+    """What :func:`_element_problems` depends on, as a dict key (None: not remembered)."""
+    parms: list[tuple | None] = []
+    for d in el.parm_directions:
+        p = el.parm(d)
+        if p is None:
+            parms.append(None)
+        elif isinstance(p, np.ndarray) and p.dtype == np.float64:
+            parms.append((p.shape, p.tobytes()))
+        else:
+            return None
+    rng = getattr(el, "range", ()) if not isinstance(el, Curve2D) else ()
+    if not isinstance(el.cv, np.ndarray):
+        return None
+    key = (type(el), id(el.attrs), len(el.cv), tuple(parms),
+           tuple((type(x), x, math.copysign(1.0, x) if isinstance(x, float) else 0)
+                 for x in rng))
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
+def _element_problems(el: FreeformElement, out: list[tuple[Code, str]]) -> tuple[bool, bool]:
+    """The element checks that need no document, appended to ``out`` in order (the
+    messages as reported); returns (ok, stop): ok False when a count does not match or
+    a required datum is missing, stop True in the latter case (the references are then
+    not checked)."""
+    a, kw = el.attrs, el.keyword
+    if a.cstype is None:
+        out.append((Code.MISSING_CSTYPE, f"{kw} has no cstype before it"))
+        return False, True
+    need = len(el.parm_directions)
+    if a.cstype != "cardinal" and (a.degree is None or len(a.degree) < need):
+        out.append((Code.MISSING_DEGREE, f"{kw} needs deg with {need} degree(s) before it"))
+        return False, True
+    ok = True
+    if a.cstype == "bmatrix":
+        for k, d in enumerate(el.parm_directions):
+            if (a.bmat_u if d == "u" else a.bmat_v) is None:
+                out.append((Code.MISSING_BMAT, f"bmatrix {kw} has no bmat {d}"))
+                ok = False
+            if a.step is None or len(a.step) <= k:
+                out.append((Code.MISSING_STEP, f"bmatrix {kw} has no step for {d}"))
+                ok = False
+    for d in el.parm_directions:
+        if el.parm(d) is None:
+            out.append((Code.MISSING_PARM, f"{kw} has no parm {d}"))
+            ok = False
+    if not ok:
+        return False, True
+    n = len(el.cv)
+    if isinstance(el, Surface):
+        du, dv = el.direction("u"), el.direction("v")
+        nu, nv = expected_points(du), expected_points(dv)
+        if nu * nv != n:
+            out.append((Code.COUNT_MISMATCH, f"surf has {n} control points; its parm "
+                        f"vectors and degrees need {nu} x {nv} = {nu * nv}"))
+            ok = False
+        problems = check_direction(du, max(nu, 0)) + check_direction(dv, max(nv, 0))
+        if ok:
+            problems += check_range(du, el.range[0], el.range[1])
+            problems += check_range(dv, el.range[2], el.range[3])
+    else:
+        du = el.direction("u")
+        problems = check_direction(du, n)
+        if isinstance(el, Curve) and not problems:
+            problems += check_range(du, el.range[0], el.range[1])
+    out.extend((code, f"{kw}: {message}") for code, message in problems)
+    return ok, False
+
+
 def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
     uv = c.geometry().evaluate(np.linspace(q0, q1, n))
     return surf.geometry().evaluate(uv[:, 0], uv[:, 1])
@@ -324,16 +387,17 @@ def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
 
 def check_element(el: FreeformElement, doc: Document, report: Report,
                   counts: dict[str, int], *, strict: bool = False, tol: Tolerance = DEFAULT,
-                  limits: Limits = DEFAULT_LIMITS) -> bool:
+                  limits: Limits = DEFAULT_LIMITS, remember: bool = True) -> bool:
     """Section-4 checks of one element as its ``end`` is read (the reader calls this).
 
     Args:
         counts: the vertex counts so far (the document's arrays are not built yet).
+        remember: use (and fill) the checks remembered per distinct element.
 
     Returns:
         True when the element is consistent (its geometry can be evaluated).
     """
-    a = _Auditor(doc, report, strict, tol, counts, limits)
+    a = _Auditor(doc, report, strict, tol, counts, limits, remember)
     try:
         return a.element(el)
     except WfbridgeError as exc:
@@ -346,7 +410,8 @@ def check_element(el: FreeformElement, doc: Document, report: Report,
 
 def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
           polygons: bool = False, tol: Tolerance = DEFAULT,
-          checked: dict[int, bool] | None = None, limits: Limits = DEFAULT_LIMITS) -> Report:
+          checked: dict[int, bool] | None = None, limits: Limits = DEFAULT_LIMITS,
+          remember: bool = True) -> Report:
     """Run the checks; append to ``report`` (a new one if None) and return it.
 
     Args:
@@ -358,9 +423,11 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
         limits: budgets (samples per trim piece and per con side).
         checked: {id(element): consistent} for elements already checked (by the reader,
             when their ``end`` was read); they are not checked again.
+        remember: remember the element checks per distinct element and sample the
+            trim pieces together (:mod:`wfbridge.audit.pieces`); the same diagnostics.
     """
     report = report if report is not None else Report()
-    a = _Auditor(doc, report, strict, tol, limits=limits)
+    a = _Auditor(doc, report, strict, tol, limits=limits, remember=remember)
     if polygons:
         a.weights()
         a.polygons("f", doc.faces, 3)

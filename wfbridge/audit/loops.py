@@ -34,6 +34,7 @@ class LoopChecks:
     tol: Tolerance
     limits: Limits
     strict: bool
+    remember: bool
     _queue: list | None
     _crossings: list[tuple[np.ndarray, bool, float, Loop]]
     _ranges: list[_RangeJob]
@@ -49,8 +50,9 @@ class LoopChecks:
         pieces' range checks and the loops' self-intersection checks are made together
         (:func:`wfbridge.geometry.polyline_crossings`) when the queue is flushed."""
         self._queue = []
-        self._sampler = PieceSampler(curves2d, self.limits.loop_check_samples)
-        self._sampler.prepare(surfaces, good2d)
+        if self.remember:
+            self._sampler = PieceSampler(curves2d, self.limits.loop_check_samples)
+            self._sampler.prepare(surfaces, good2d)
         try:
             for surf in surfaces:
                 self.loops(surf, curves2d, good2d)

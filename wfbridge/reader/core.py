@@ -65,7 +65,7 @@ class Reader(StatementsMixin):
             self._finalize()
             if self.run_audit:
                 audit(self.doc, self.report, strict=self.strict, checked=self._checked,
-                      tol=self.tol, limits=self.limits)
+                      tol=self.tol, limits=self.limits, remember=self._quick)
         finally:
             if pause:
                 gc.enable()

@@ -252,7 +252,7 @@ class StatementsMixin(CallsMixin):
             return
         self._checked[id(el)] = check_element(el, self.doc, self.report, dict(self._count),
                                               strict=self.strict, tol=self.tol,
-                                              limits=self.limits)
+                                              limits=self.limits, remember=self._quick)
 
     def _body(self, st: Statement) -> None:
         kw = st.keyword

@@ -153,6 +153,47 @@ REPEATS = [
 ]
 
 
+# the lines of the quick lane (wfbridge/reader/quick.py) at the edges of what it reads:
+# each replaces one line of a file of three curv2 and a surf with a trim
+QUICK_CURVES = "cstype bezier\ndeg 1\n" + "curv2 1 2 3 4 1\nparm u 0 1 2 3 4\nend\n" * 3
+QUICK_SURF = "cstype bezier\ndeg 3 3\nsurf 0 1 0 1 {}\nparm u 0 1\nparm v 0 1\n{{}}\nend\n" \
+    .format(" ".join(str(i) for i in range(1, 17)))
+QUICK_LINES = [
+    *(f"trim 0 4 {c}" for c in ("1", "2", "3", "4", "-1", "-2", "-3", "-4", "0", "+1",
+                                "01", "1.0", "999999999999999999", "-999999999999999999")),
+    "trim 0 4 1 0 4 2", "trim 0 4 1 0 4", "trim 0 1e400 1", "trim -1e400 4 1",
+    "trim .5 4. 1", "trim 1e-3 4E+0 -3", "hole 0 4 -1", "scrv 0 2 3", "trim", "trim 0 4",
+    "parm u 0 1 2", "parm v 0 1", "parm w 0 1", "parm u 0", "parm u 0 1e400",
+    "parm u -0 +1", "end", "end 1", "sp 1 2", "deg 3 3", "cstype bezier",
+]
+QUICK_HEADS = [
+    "surf 0 1 0 1 " + " ".join(str(i) for i in range(1, 17)),
+    "surf 0 1 0 1 " + " ".join(str(i) for i in range(2, 18)),  # 17 does not exist
+    "surf 0 1 0 1e400 " + " ".join(str(i) for i in range(1, 17)),
+    "surf -0 1. .0 1 " + " ".join(str(i) for i in range(1, 17)),
+    "surf 0 1 0 1 " + " ".join(str(-i) for i in range(1, 17)),
+    "surf 0 1 0 1 " + " ".join(str(i) for i in range(1, 16)) + " 016",
+    "surf 0 1 0 1", "curv2 1 2 3 4 1", "curv2 1 2 3 4 7", "curv2 1 2 3 4 0", "curv2 1",
+    "deg 3", "deg 3 3 3", "deg 03 3", "deg +3 3", "deg 3.0 3", "deg 3 x", "deg",
+    "cstype rat bezier", "cstype bezierx", "cstype rat", "cstype ra bezier",
+    "cstype rat rat bezier", "cstype cardinal", "cstype bspline",
+]
+
+
+@pytest.mark.parametrize("line", range(len(QUICK_LINES)))
+def test_quick_lane_body_lines_read_as_the_general_code_reads_them(line):
+    compare_text(VP + V + QUICK_CURVES + QUICK_SURF.format(QUICK_LINES[line]))
+
+
+@pytest.mark.parametrize("head", range(len(QUICK_HEADS)))
+@pytest.mark.parametrize("at", [1, 2])  # the surf's deg line or its surf line
+def test_quick_lane_heads_and_attributes_read_as_the_general_code_reads_them(head, at):
+    lines = (VP + V + QUICK_CURVES + QUICK_SURF.format("trim 0 4 1 0 4 -2")).split("\n")
+    first = lines.index("deg 3 3")
+    lines[first + at - 1] = QUICK_HEADS[head]
+    compare_text("\n".join(lines))
+
+
 @pytest.mark.parametrize("order", range(3))
 def test_elements_alike_are_checked_as_each_one_by_itself(order):
     items = list(REPEATS)

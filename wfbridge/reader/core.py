@@ -19,6 +19,7 @@ from ..keywords import scanner_stop_keywords
 from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
 from .base import _Fail, _Source
+from .quick import quick_statement
 from .scan import (
     DEFER,
     FAST_KEYWORDS,
@@ -115,7 +116,10 @@ class Reader(StatementsMixin):
         return pos, line
 
     def _general(self, st: Statement) -> None:
-        """Read one statement with the general per-statement code."""
+        """Read one statement with the general per-statement code (a plain free-form
+        line in its quick lane, :mod:`wfbridge.reader.quick`)."""
+        if st.raw is not None and self._quick and quick_statement(self, st):
+            return
         if st.continued_at_eof:
             self.warning(Code.CONTINUATION_AT_EOF,
                          "the file ends in a continued line ('\\')", st)

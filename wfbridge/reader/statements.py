@@ -168,12 +168,18 @@ class StatementsMixin(CallsMixin):
     # attributes ---------------------------------------------------------------------------
     def _attribute(self, st: Statement) -> None:
         values = attribute_values(self, st)
-        attr = Attribute(st.keyword, values, self._loc(st))
-        if self._quick and st.keyword in _FREEFORM_ATTRIBUTES:
+        self._set_attribute(Attribute(st.keyword, values, self._loc(st)))
+        if st.keyword == "res":
+            self._superseded(st, "stech cparma")
+
+    def _set_attribute(self, attr: Attribute) -> None:
+        """The state after an attribute statement, and the statement as an item."""
+        if self._quick and attr.keyword in _FREEFORM_ATTRIBUTES:
             # cstype/deg/bmat/step change the free-form attributes only, and files repeat
             # the same few: each new value is made once (the types are part of the key:
             # step 1 and step 1.0 are equal but are written back differently)
-            key = (st.keyword, values, tuple(map(type, values)), self._attrs)
+            values = attr.values
+            key = (attr.keyword, values, tuple(map(type, values)), self._attrs)
             attrs = _ATTRS_AFTER.get(key)
             if attrs is None:
                 self._state, attrs = apply_attribute(attr, self._state, self._attrs)
@@ -185,8 +191,6 @@ class StatementsMixin(CallsMixin):
             self._state, self._attrs = apply_attribute(attr, self._state, self._attrs)
         self._state_id = -1
         self._append(attr)
-        if st.keyword == "res":
-            self._superseded(st, "stech cparma")
 
 
     # free-form elements ----------------------------------------------------------------

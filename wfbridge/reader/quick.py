@@ -1,0 +1,170 @@
+"""The quick lane of the per-statement code: plain free-form lines read in one step.
+
+A plain line (:func:`~wfbridge.lexer.plain_statement`: no comment, continuation or
+white space but spaces) of ``cstype``, ``deg``, ``curv2``, ``surf``, ``parm``,
+``trim``/``hole``/``scrv`` or ``end`` whose arguments all have the regular forms
+(plain numbers inside the float64 range, plain references in range, a direction of
+the open element, argument counts within their bounds), in a place where it needs no
+diagnostic, is read here: the same items with the same locations and the same reader
+state as :mod:`wfbridge.reader.statements` makes, without its layers of checks. Any
+other line makes :func:`quick_statement` return False before it changes anything, and
+the general code reads it (and reports what is wrong). Part of the fast path
+(``WFBRIDGE_FASTPATH=0`` turns it off with the rest).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+
+import numpy as np
+
+from ..diagnostics import Location
+from ..freeform.basis import CSTYPES
+from ..lexer import Statement
+from ..model import Attribute, Curve2D, Loop, Parm, Piece, Surface
+from .base import ReaderBase
+from .numbers import INF, NUMBER_PATTERN
+
+# plain numbers, space-separated (as base._NUMBERS); plain positive references (as
+# base._INDICES); loop triples u0 u1 curv2 with a plain positive or negative reference
+_NUMBERS = re.compile(f"{NUMBER_PATTERN}(?: {NUMBER_PATTERN})*\\Z")
+_INDICES = re.compile(r"[1-9][0-9]{0,17}(?: [1-9][0-9]{0,17})*\Z")
+_TRIPLE = f"{NUMBER_PATTERN} {NUMBER_PATTERN} -?[1-9][0-9]{{0,17}}"
+_TRIPLES = re.compile(f"{_TRIPLE}(?: {_TRIPLE})*\\Z")
+_DEGREES = re.compile(r"[0-9]{1,18}(?: [0-9]{1,18})?\Z")
+
+
+class _Reader(ReaderBase):
+    """What the quick lane calls of the reader (the statements part has these)."""
+
+    def _check(self, el) -> None:  # pragma: no cover - the statements part has it
+        raise NotImplementedError
+
+    def _set_attribute(self, attr: Attribute) -> None:  # pragma: no cover - as above
+        raise NotImplementedError
+
+
+def _where(r: ReaderBase, st: Statement) -> Location:
+    src = r._sources[-1].display if r._sources else "<string>"
+    return Location(src, st.line, st.col(-1))
+
+
+def _floats(args: list[str]) -> list[float] | None:
+    """The plain numbers ``args`` as floats, None when one is not plain or overflows."""
+    if not _NUMBERS.match(" ".join(args)):
+        return None
+    vals = list(map(float, args))
+    return None if INF in vals or -INF in vals else vals
+
+
+def _cardinal_warning(r: ReaderBase) -> bool:
+    """An element head here would get the cardinal-degree warning."""
+    a = r._attrs
+    return a.cstype == "cardinal" and a.degree is not None and any(d != 3 for d in a.degree)
+
+
+def _parm(r: _Reader, st: Statement) -> bool:
+    el, args = r._open, st.args
+    if el is None or len(args) < 3 or args[0] not in el.parm_directions:
+        return False
+    vals = _floats(args[1:])
+    if vals is None:
+        return False
+    el.body.append(Parm(args[0], np.array(vals), _where(r, st)))
+    return True
+
+
+def _loop(r: _Reader, st: Statement) -> bool:
+    el, args = r._open, st.args
+    if not isinstance(el, Surface) or len(args) < 3 or len(args) % 3 or \
+            not _TRIPLES.match(" ".join(args)):
+        return False
+    count = r._ncurv2
+    pieces = []
+    for i in range(0, len(args), 3):
+        u0, u1, n = float(args[i]), float(args[i + 1]), int(args[i + 2])
+        idx = n - 1 if n > 0 else count + n
+        if u0 in (INF, -INF) or u1 in (INF, -INF) or not 0 <= idx < count:
+            return False
+        pieces.append(Piece(u0, u1, idx))
+    el.body.append(Loop(st.keyword, pieces, _where(r, st)))
+    return True
+
+
+def _end(r: _Reader, st: Statement) -> bool:
+    el = r._open
+    if el is None or st.args:
+        return False
+    el.closed = True
+    r._open = None
+    r._check(el)
+    return True
+
+
+def _refs(r: ReaderBase, args: list[str], kind: str) -> np.ndarray | None:
+    """0-based indices of plain positive references all in range, else None."""
+    if not _INDICES.match(" ".join(args)):
+        return None
+    idx = [int(t) - 1 for t in args]
+    return np.array(idx, dtype=np.int64) if max(idx) < r._count[kind] else None
+
+
+def _curv2(r: _Reader, st: Statement) -> bool:
+    if r._open is not None or len(st.args) < 2 or _cardinal_warning(r):
+        return False
+    cv = _refs(r, st.args, "vp")
+    if cv is None:
+        return False
+    r._ncurv2 += 1
+    el = Curve2D(r._attrs, cv, [], r._state, _where(r, st), closed=False)
+    r._append(el)
+    r._open = el
+    return True
+
+
+def _surf(r: _Reader, st: Statement) -> bool:
+    args = st.args
+    if r._open is not None or len(args) < 5 or _cardinal_warning(r):
+        return False
+    rng = _floats(args[:4])
+    cv = _refs(r, args[4:], "v")
+    if rng is None or cv is None:
+        return False
+    r._nsurf += 1
+    el = Surface(r._attrs, cv, [], r._state, _where(r, st), closed=False,
+                 range=(rng[0], rng[1], rng[2], rng[3]), cvt=None, cvn=None)
+    r._append(el)
+    r._open = el
+    return True
+
+
+def _cstype(r: _Reader, st: Statement) -> bool:
+    args = st.args
+    if r._open is not None or not 1 <= len(args) <= 2 or args[-1] not in CSTYPES or \
+            (len(args) == 2 and args[0] != "rat"):
+        return False
+    r._set_attribute(Attribute("cstype", tuple(args), _where(r, st)))
+    return True
+
+
+def _deg(r: _Reader, st: Statement) -> bool:
+    if r._open is not None or not _DEGREES.match(" ".join(st.args)):
+        return False
+    r._set_attribute(Attribute("deg", tuple(int(t) for t in st.args), _where(r, st)))
+    return True
+
+
+QUICK: dict[str, Callable[[_Reader, Statement], bool]] = {
+    "parm": _parm, "trim": _loop, "hole": _loop, "scrv": _loop, "end": _end,
+    "curv2": _curv2, "surf": _surf, "cstype": _cstype, "deg": _deg,
+}
+
+
+def quick_statement(r: ReaderBase, st: Statement) -> bool:
+    """Read a plain statement (``st.raw`` set) in the quick lane; False (nothing done)
+    when it is not one the lane reads exactly as the general code would."""
+    handler = QUICK.get(st.keyword)
+    if handler is None or len(st.args) > r.limits.max_statement_args:
+        return False
+    return handler(r, st)  # type: ignore[arg-type]

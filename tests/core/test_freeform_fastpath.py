@@ -19,6 +19,7 @@ independent brute force.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -374,6 +375,29 @@ def test_loops_with_data_that_are_not_finite_audit_the_same_together(k, strict):
     if k >= 4 and not strict:
         assert any(c.name == "PIECE_NOT_EVALUABLE" for c, *_ in
                    _loop_reports(doc, strict, False)[1])
+
+
+@pytest.mark.parametrize("bounds", [(5, 10**9, 10**9), (10**9, 100, 10**9),
+                                    (10**9, 10**9, 3), (5, 100, 3), (6, 102, 4), (0, 0, 0)])
+def test_document_budgets_name_the_element_that_crosses_each(bounds):
+    text = bench_brep.generate(10)[0] + "cstype bezier\ndeg 1\ncurv 0 1 1 2\nparm u 0 1\nend\n"
+    doc = wfbridge.loads(text, audit=False)
+    fields = ("max_elements", "max_control_points", "max_trim_pieces")
+    limits = dataclasses.replace(DEFAULT_LIMITS, **dict(zip(fields, bounds, strict=True)))
+    report = Report()
+    ok = _Auditor(doc, report, False, DEFAULT, limits=limits).budgets()
+    # the rule, element by element
+    want, totals = [], [0, 0, 0]
+    for el in (i for i in doc.iter_items() if isinstance(i, wfbridge.model.FreeformElement)):
+        pieces = sum(len(loop.pieces) for loop in el.loops) if el.keyword == "surf" else 0
+        for k, add in enumerate((1, len(el.cv), pieces)):
+            totals[k] += add
+        for k, field in enumerate(fields):
+            if field not in {f for f, _ in want} and totals[k] > bounds[k]:
+                want.append((field, el.location))
+    assert [(d.message.split("Limits.")[1].split(";")[0], d.location) for d in report] == want
+    assert ok == (not want)
+    assert len(want) == sum(b < 10**9 for b in bounds)
 
 
 # --------------------------------------------------------------------------- parm rule

@@ -168,24 +168,32 @@ class _Auditor(LoopChecks):
                           f"{_pt(uv[k])} is outside the {el.keyword} range", sp.location)
 
     # -- per-document budgets -------------------------------------------------------
-    def budgets(self) -> bool:
+    def budgets(self, elements: list[FreeformElement] | None = None) -> bool:
         """Limits.max_elements, max_control_points and max_trim_pieces for the whole
         document (called files included); each excess is a LIMIT_EXCEEDED error at the
-        element that crosses it. False when one is exceeded."""
+        element that crosses it. False when one is exceeded.
+
+        Args:
+            elements: the document's free-form elements in file order, when known.
+        """
         lim = self.limits
         bounds = {"max_elements": lim.max_elements, "max_control_points": lim.max_control_points,
                   "max_trim_pieces": lim.max_trim_pieces}
         what = {"max_elements": "free-form elements", "max_control_points":
                 "control point references", "max_trim_pieces": "trim, hole and scrv pieces"}
-        total = dict.fromkeys(bounds, 0)
+        if elements is None:
+            elements = [el for el in self.doc.iter_items() if isinstance(el, FreeformElement)]
+        b_el, b_cv, b_tp = lim.max_elements, lim.max_control_points, lim.max_trim_pieces
+        n_el = n_cv = n_tp = 0
         over: set[str] = set()
-        for el in self.doc.iter_items():
-            if not isinstance(el, FreeformElement):
-                continue
-            total["max_elements"] += 1
-            total["max_control_points"] += len(el.cv)
+        for el in elements:
+            n_el += 1
+            n_cv += len(el.cv)
             if isinstance(el, Surface):
-                total["max_trim_pieces"] += sum(len(loop.pieces) for loop in el.loops)
+                n_tp += sum(len(b.pieces) for b in el.body if isinstance(b, Loop))
+            if n_el <= b_el and n_cv <= b_cv and n_tp <= b_tp:
+                continue
+            total = {"max_elements": n_el, "max_control_points": n_cv, "max_trim_pieces": n_tp}
             for field, bound in bounds.items():
                 if field not in over and total[field] > bound:
                     over.add(field)
@@ -439,9 +447,8 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
     goods: set[int] = set()
     index2d = {id(c): k for k, c in enumerate(curves2d)}
     indexs = {id(s): k for k, s in enumerate(surfaces)}
-    for el in doc.iter_items():
-        if not isinstance(el, FreeformElement):
-            continue
+    elements = [el for el in doc.iter_items() if isinstance(el, FreeformElement)]
+    for el in elements:
         if checked is not None and id(el) in checked:
             ok = checked[id(el)]
         else:
@@ -458,7 +465,7 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
             good2d.add(index2d[id(el)])
         if ok and isinstance(el, Surface):
             goods.add(indexs[id(el)])
-    if not a.budgets():
+    if not a.budgets(elements):
         return report  # over a per-document budget: the loop and con checks are not run
     a.all_loops(surfaces, curves2d, good2d)
     for con in doc.connections:

@@ -139,14 +139,13 @@ class Document(DocumentBuilder):
         """Every item in file order, descending into ``call`` contents."""
         stack = [iter(self.items)]
         while stack:
-            try:
-                item = next(stack[-1])
-            except StopIteration:
+            for item in stack[-1]:
+                yield item
+                if into_calls and isinstance(item, Call):
+                    stack.append(iter(item.items))
+                    break  # the call's items next, then the rest of this list
+            else:
                 stack.pop()
-                continue
-            yield item
-            if into_calls and isinstance(item, Call):
-                stack.append(iter(item.items))
 
     def _elements(self, cls: type) -> list:
         """The items of exactly type ``cls`` in file order (a new list), from an index

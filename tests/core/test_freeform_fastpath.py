@@ -195,6 +195,25 @@ def test_quick_lane_heads_and_attributes_read_as_the_general_code_reads_them(hea
     compare_text("\n".join(lines))
 
 
+# attribute lines between vertex lines (the scanner hands them to the general code as a
+# region), plain and not: blank, comment, continued, CRLF, tab, an unknown statement
+REGION_LINES = ["cstype bezier", "deg 1", "", "# note", "deg 1 \\\n1", "cstype \\\nbezier",
+                "deg 1\r", "g a\tb", "s 1 # c", "deg  1", " deg 1", "usemtl m", "zz 1",
+                "deg 1 \\", "bmat u 1 0 0 1"]
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_attribute_regions_between_vertices_read_as_the_general_code_reads_them(seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(12):
+        out.append(f"vp {k * 0.1} 0.5")
+        out += [REGION_LINES[i] for i in rng.integers(0, len(REGION_LINES),
+                                                      int(rng.integers(1, 5)))]
+    out += ["cstype bezier", "deg 1", "curv2 1 2 3", "parm u 0 1 2", "end"]
+    compare_text("\n".join(out) + "\n")
+
+
 @pytest.mark.parametrize("order", range(3))
 def test_elements_alike_are_checked_as_each_one_by_itself(order):
     items = list(REPEATS)

@@ -144,6 +144,22 @@ class Reader(StatementsMixin):
 
     def _general_text(self, text: str, first_line: int) -> None:
         """Read a region (whole statements) that starts on physical line ``first_line``."""
+        if self._quick:
+            # its plain lines one by one (as lex makes them), the rest from the first line
+            # that is not plain (no continuation can be open there: plain lines have none)
+            pos, n = 0, len(text)
+            while pos < n:
+                end = text.find("\n", pos)
+                end = n if end < 0 else end
+                raw = text[pos:end]
+                st = plain_statement(raw[:-1] if raw.endswith("\r") else raw, first_line)
+                if st is None:
+                    break
+                self._general(st)
+                pos, first_line = end + 1, first_line + 1
+            if pos >= n:
+                return
+            text = text[pos:]
         shift = first_line - 1
         for st in lex(text, self._quick):
             if shift:

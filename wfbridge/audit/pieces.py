@@ -35,12 +35,16 @@ class _Group:
         self.range = rng
         self.rational = rational
         self.h = h  # (curves, points, coordinates (+ weight))
-        self.bases: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self.bases: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
-    def basis(self, key: tuple, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def basis(self, key: tuple, u0: float, u1: float, samples: int
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(parameters, first, basis values) of a parameter pair, made once (the
+        parameters are shared by the pieces: they are read, never changed)."""
         got = self.bases.get(key)
         if got is None:
-            got = self.bases[key] = self.direction.basis(us)
+            us = np.linspace(u0, u1, samples)
+            got = self.bases[key] = (us, *self.direction.basis(us))
         return got
 
 
@@ -86,12 +90,12 @@ class PieceSampler:
         return got
 
     def _evaluate(self, k: int, u0: float, u1: float) -> tuple[np.ndarray, np.ndarray]:
-        us = np.linspace(u0, u1, self._samples)
         row = self._rows.get(k)
         if row is None:
+            us = np.linspace(u0, u1, self._samples)
             return us, self._one[k].evaluate(us)
         group, r = row
-        first, vals = group.basis(_params_key(u0, u1), us)
+        us, first, vals = group.basis(_params_key(u0, u1), u0, u1, self._samples)
         return us, project(curve_combine(group.h[r], first, vals), group.rational)
 
     # -- made together ----------------------------------------------------------------

@@ -178,10 +178,13 @@ class Reader(StatementsMixin):
             return self._fast
 
     def _fast_flush(self, scanner) -> None:
-        """Move what the general code read into the scanner, which holds all rows before."""
+        """Move what the general code read into the scanner, which holds all rows before
+        (the counts agree after each scan: they are compared when rows were moved)."""
+        moved = False
         for k, kind in enumerate(VERTEX_KINDS):
             rows = self._vbuf[kind]
             if rows:
+                moved = True
                 width = VWIDTH[k]
                 scanner.add_vertices(k, np.array(rows, dtype=np.float64).reshape(-1, width),
                                      self._arity[kind])
@@ -190,9 +193,12 @@ class Reader(StatementsMixin):
         for k, short in enumerate(SCANNED_POLYGON_KINDS):
             flat, sizes, states, lines = self._pbuf[short]
             if sizes:
+                moved = True
                 scanner.add_polygons(k, flat, sizes, states, lines)
                 for buf in (flat, sizes, states, lines):
                     del buf[:]
+        if not moved:
+            return
         counts = scanner.counts()
         assert counts == (*(self._count[k] for k in VERTEX_KINDS),
                           *(self._pcount[k] for k in SCANNED_POLYGON_KINDS)), counts

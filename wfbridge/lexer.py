@@ -103,10 +103,10 @@ def _split(text: str, lineno: int, out: list[Token]) -> str | None:
 _NOT_PLAIN = re.compile("[#\\\\\t\f\v\r]")
 
 
-def plain_statement(raw: str, lineno: int) -> Statement | None:
-    """The statement of one physical line without comment, continuation, carriage
-    return or white space but spaces (its tokens with their columns are made when
-    asked for); None for any other line (blank lines included)."""
+def plain_words(raw: str) -> list[str] | None:
+    """The words (keyword first) of a plain line: one without comment, continuation,
+    carriage return or white space but spaces; None for any other line (blank lines
+    included)."""
     if _NOT_PLAIN.search(raw) is not None:
         return None
     words = raw.split(" ")
@@ -114,6 +114,15 @@ def plain_statement(raw: str, lineno: int) -> Statement | None:
         words = [w for w in words if w]
         if not words:
             return None
+    return words
+
+
+def plain_statement(raw: str, lineno: int) -> Statement | None:
+    """The statement of a plain line (:func:`plain_words`; its tokens with their columns
+    are made when asked for); None for any other line."""
+    words = plain_words(raw)
+    if words is None:
+        return None
     return Statement(words[0], words[1:], lineno, None, raw=raw)
 
 

@@ -214,6 +214,14 @@ def test_attribute_regions_between_vertices_read_as_the_general_code_reads_them(
     compare_text("\n".join(out) + "\n")
 
 
+@pytest.mark.parametrize("bound", [3, 4, 9, 16, 17])  # v lines have 3
+def test_quick_lane_lines_over_the_argument_bound_are_reported_as_before(bound):
+    limits = dataclasses.replace(DEFAULT_LIMITS, max_statement_args=bound)
+    text = VP + V + QUICK_CURVES + QUICK_SURF.format("trim 0 4 1 0 4 2 0 4 3")
+    compare_text(text, limits=limits)
+    compare_text(text.replace("\n", "\n  "), limits=limits)  # keywords after spaces
+
+
 @pytest.mark.parametrize("order", range(3))
 def test_elements_alike_are_checked_as_each_one_by_itself(order):
     items = list(REPEATS)

@@ -19,7 +19,7 @@ from ..keywords import scanner_stop_keywords
 from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
 from .base import _Fail, _Source
-from .quick import quick_statement
+from .quick import quick_line, quick_statement
 from .scan import (
     DEFER,
     FAST_KEYWORDS,
@@ -104,14 +104,18 @@ class Reader(StatementsMixin):
         no comment, continuation or white space but spaces); returns where it stopped."""
         n = len(text)
         first = True
+        quick = self._quick
         while pos < n and (first or self._open is not None):
             end = text.find("\n", pos)
             end = n if end < 0 else end
             raw = text[pos:end]
-            st = plain_statement(raw[:-1] if raw.endswith("\r") else raw, line)
-            if st is None:
-                break
-            self._general(st)
+            if raw.endswith("\r"):
+                raw = raw[:-1]
+            if not (quick and quick_line(self, raw, line)):
+                st = plain_statement(raw, line)
+                if st is None:
+                    break
+                self._general(st)
             pos, line, first = min(end + 1, n), line + 1, False
         return pos, line
 
@@ -152,10 +156,13 @@ class Reader(StatementsMixin):
                 end = text.find("\n", pos)
                 end = n if end < 0 else end
                 raw = text[pos:end]
-                st = plain_statement(raw[:-1] if raw.endswith("\r") else raw, first_line)
-                if st is None:
-                    break
-                self._general(st)
+                if raw.endswith("\r"):
+                    raw = raw[:-1]
+                if not quick_line(self, raw, first_line):
+                    st = plain_statement(raw, first_line)
+                    if st is None:
+                        break
+                    self._general(st)
                 pos, first_line = end + 1, first_line + 1
             if pos >= n:
                 return

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..diagnostics import Location
 from ..freeform.basis import CSTYPES
-from ..lexer import Statement
+from ..lexer import Statement, plain_words
 from ..model import Attribute, Curve2D, Loop, Parm, Piece, Surface
 from .base import ReaderBase
 from .numbers import INF, NUMBER_PATTERN
@@ -45,9 +45,11 @@ class _Reader(ReaderBase):
         raise NotImplementedError
 
 
-def _where(r: ReaderBase, st: Statement) -> Location:
+def _where(r: ReaderBase, line: int, raw: str) -> Location:
+    """The statement's location (its keyword's column: after the line's leading spaces,
+    as :meth:`~wfbridge.lexer.Statement.col` gives it)."""
     src = r._sources[-1].display if r._sources else "<string>"
-    return Location(src, st.line, st.col(-1))
+    return Location(src, line, len(raw) - len(raw.lstrip(" ")) + 1)
 
 
 def _floats(args: list[str]) -> list[float] | None:
@@ -64,19 +66,19 @@ def _cardinal_warning(r: ReaderBase) -> bool:
     return a.cstype == "cardinal" and a.degree is not None and any(d != 3 for d in a.degree)
 
 
-def _parm(r: _Reader, st: Statement) -> bool:
-    el, args = r._open, st.args
+def _parm(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
+    el = r._open
     if el is None or len(args) < 3 or args[0] not in el.parm_directions:
         return False
     vals = _floats(args[1:])
     if vals is None:
         return False
-    el.body.append(Parm(args[0], np.array(vals), _where(r, st)))
+    el.body.append(Parm(args[0], np.array(vals), _where(r, line, raw)))
     return True
 
 
-def _loop(r: _Reader, st: Statement) -> bool:
-    el, args = r._open, st.args
+def _loop(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
+    el = r._open
     if not isinstance(el, Surface) or len(args) < 3 or len(args) % 3 or \
             not _TRIPLES.match(" ".join(args)):
         return False
@@ -88,13 +90,13 @@ def _loop(r: _Reader, st: Statement) -> bool:
         if u0 in (INF, -INF) or u1 in (INF, -INF) or not 0 <= idx < count:
             return False
         pieces.append(Piece(u0, u1, idx))
-    el.body.append(Loop(st.keyword, pieces, _where(r, st)))
+    el.body.append(Loop(kw, pieces, _where(r, line, raw)))
     return True
 
 
-def _end(r: _Reader, st: Statement) -> bool:
+def _end(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
     el = r._open
-    if el is None or st.args:
+    if el is None or args:
         return False
     el.closed = True
     r._open = None
@@ -110,21 +112,20 @@ def _refs(r: ReaderBase, args: list[str], kind: str) -> np.ndarray | None:
     return np.array(idx, dtype=np.int64) if max(idx) < r._count[kind] else None
 
 
-def _curv2(r: _Reader, st: Statement) -> bool:
-    if r._open is not None or len(st.args) < 2 or _cardinal_warning(r):
+def _curv2(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
+    if r._open is not None or len(args) < 2 or _cardinal_warning(r):
         return False
-    cv = _refs(r, st.args, "vp")
+    cv = _refs(r, args, "vp")
     if cv is None:
         return False
     r._ncurv2 += 1
-    el = Curve2D(r._attrs, cv, [], r._state, _where(r, st), closed=False)
+    el = Curve2D(r._attrs, cv, [], r._state, _where(r, line, raw), closed=False)
     r._append(el)
     r._open = el
     return True
 
 
-def _surf(r: _Reader, st: Statement) -> bool:
-    args = st.args
+def _surf(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
     if r._open is not None or len(args) < 5 or _cardinal_warning(r):
         return False
     rng = _floats(args[:4])
@@ -132,39 +133,50 @@ def _surf(r: _Reader, st: Statement) -> bool:
     if rng is None or cv is None:
         return False
     r._nsurf += 1
-    el = Surface(r._attrs, cv, [], r._state, _where(r, st), closed=False,
+    el = Surface(r._attrs, cv, [], r._state, _where(r, line, raw), closed=False,
                  range=(rng[0], rng[1], rng[2], rng[3]), cvt=None, cvn=None)
     r._append(el)
     r._open = el
     return True
 
 
-def _cstype(r: _Reader, st: Statement) -> bool:
-    args = st.args
+def _cstype(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
     if r._open is not None or not 1 <= len(args) <= 2 or args[-1] not in CSTYPES or \
             (len(args) == 2 and args[0] != "rat"):
         return False
-    r._set_attribute(Attribute("cstype", tuple(args), _where(r, st)))
+    r._set_attribute(Attribute("cstype", tuple(args), _where(r, line, raw)))
     return True
 
 
-def _deg(r: _Reader, st: Statement) -> bool:
-    if r._open is not None or not _DEGREES.match(" ".join(st.args)):
+def _deg(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
+    if r._open is not None or not _DEGREES.match(" ".join(args)):
         return False
-    r._set_attribute(Attribute("deg", tuple(int(t) for t in st.args), _where(r, st)))
+    r._set_attribute(Attribute("deg", tuple(int(t) for t in args), _where(r, line, raw)))
     return True
 
 
-QUICK: dict[str, Callable[[_Reader, Statement], bool]] = {
+QUICK: dict[str, Callable[[_Reader, str, list[str], int, str], bool]] = {
     "parm": _parm, "trim": _loop, "hole": _loop, "scrv": _loop, "end": _end,
     "curv2": _curv2, "surf": _surf, "cstype": _cstype, "deg": _deg,
 }
 
 
-def quick_statement(r: ReaderBase, st: Statement) -> bool:
-    """Read a plain statement (``st.raw`` set) in the quick lane; False (nothing done)
-    when it is not one the lane reads exactly as the general code would."""
-    handler = QUICK.get(st.keyword)
-    if handler is None or len(st.args) > r.limits.max_statement_args:
+def quick_line(r: ReaderBase, raw: str, line: int) -> bool:
+    """Read physical line ``line`` (its text ``raw``, without the line end) in the quick
+    lane; False (nothing done) when it is not one the lane reads exactly as the general
+    code would."""
+    words = plain_words(raw)
+    if words is None:
         return False
-    return handler(r, st)  # type: ignore[arg-type]
+    handler = QUICK.get(words[0])
+    if handler is None or len(words) > r.limits.max_statement_args + 1:
+        return False
+    return handler(r, words[0], words[1:], line, raw)  # type: ignore[arg-type]
+
+
+def quick_statement(r: ReaderBase, st: Statement) -> bool:
+    """:func:`quick_line` of a plain statement (``st.raw`` set)."""
+    handler = QUICK.get(st.keyword)
+    if handler is None or st.raw is None or len(st.args) > r.limits.max_statement_args:
+        return False
+    return handler(r, st.keyword, st.args, st.line, st.raw)  # type: ignore[arg-type]

@@ -37,6 +37,7 @@ from wfbridge.audit import _Auditor
 from wfbridge.audit.pieces import PieceSampler
 from wfbridge.diagnostics import Report, WfbridgeError
 from wfbridge.freeform import Direction, checks
+from wfbridge.geometry import crossings
 from wfbridge.limits import DEFAULT_LIMITS
 from wfbridge.tolerance import DEFAULT, Tolerance
 
@@ -534,8 +535,8 @@ def test_crossings_together_are_the_sweep_and_the_brute_force(seed):
     got = geometry.polyline_crossings(polys, closed, eps, 10**9)
     for poly, shut, e, (hit, complete) in zip(polys, closed, eps, got, strict=True):
         assert complete
-        a, b = geometry._segments(poly, shut, e)
-        sweep = geometry._sweep_crossing(a, b, shut, e, 10**9) if len(a) >= 4 \
+        a, b = crossings._segments(poly, shut, e)
+        sweep = crossings._sweep_crossing(a, b, shut, e, 10**9) if len(a) >= 4 \
             else (None, True)
         assert (hit is None) == (sweep[0] is None)
         if hit is not None:

@@ -549,6 +549,40 @@ def test_crossings_together_are_the_sweep_and_the_brute_force(seed):
                        * (j1[0] - j0[0])) <= 1e-9 * (1 + np.abs(j1 - j0).sum()) ** 2
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_segments_made_together_are_each_polylines_own(seed):
+    rng = np.random.default_rng(seed)
+    polys, closed, eps = [], [], []
+    for k in range(120):
+        n = int(rng.choice([0, 1, 2, 3, 5, 33, 33, 33]))
+        poly = rng.normal(size=(n, int(rng.choice([2, 2, 3]))))
+        kind = k % 8
+        if n and kind == 1:
+            poly = np.vstack([poly, poly[:1]])  # ends equal: the closing point goes
+        elif n and kind == 2:
+            poly = np.vstack([poly, poly[:1] + 1e-9])  # ends within eps, not equal
+        elif n > 2 and kind == 3:
+            poly[2] = poly[1]  # a step of zero
+        elif n and kind == 4:
+            poly = np.vstack([poly, poly[:1]]) * 1e-160  # squares below the normal range
+        elif n and kind == 5:
+            poly[-1, 0] = np.nan
+        elif n and kind == 6:
+            poly = np.vstack([poly, poly[:1]]) * 1e200
+        elif n and kind == 7:  # a closing gap whose square is 0: its norm is 0
+            poly[0] = 1e-165
+            poly = np.vstack([poly, poly[:1] + 1e-170])
+        polys.append(poly)
+        closed.append(bool(rng.integers(0, 2)) or kind in (1, 2, 4, 7))
+        eps.append(1e-175 if kind == 7 else float(rng.choice([0.0, 1e-6, 1e-3, -1.0, 1e-170])))
+    with np.errstate(over="ignore", invalid="ignore"):
+        got = crossings._segments_many(polys, closed, eps)
+        ref = [crossings._segments(p, c, e) for p, c, e in zip(polys, closed, eps, strict=True)]
+    for (a, b), (ra, rb) in zip(got, ref, strict=True):
+        assert a.shape == ra.shape and b.shape == rb.shape
+        assert a.tobytes() == ra.tobytes() and b.tobytes() == rb.tobytes()
+
+
 def test_crossings_budget_is_reported_as_before():
     poly = np.cumsum(np.random.default_rng(3).normal(size=(300, 2)), axis=0)
     (hit, complete), = geometry.polyline_crossings([poly], [False], [1e-9], 10)

@@ -61,6 +61,7 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray, max_pairs: int):
 
 
 _ALL_PAIRS_MAX = 128  # segments up to which all pairs are tested at once
+_NORMAL_ROOT = float(np.sqrt(np.finfo(np.float64).tiny))  # x >= this: x * x is normal
 _TRIU: dict[tuple[int, bool], np.ndarray] = {}  # (n, closed) -> the pairs to test
 
 
@@ -73,6 +74,49 @@ def _segments(poly: np.ndarray, closed: bool, eps: float) -> tuple[np.ndarray, n
         poly = poly[:-1]
     b = np.concatenate((poly[1:], poly[:1])) if closed else poly[1:]  # np.roll(poly, -1)
     return poly[:len(b)], b
+
+
+def _segments_many(polys: list[np.ndarray], closed: list[bool], eps: list[float]
+                   ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`_segments` of each polyline, the same values: float polylines of one shape
+    together (their step lengths and closing gaps at once). One that loses a step, or
+    whose closing gap is neither clearly longer than eps (a coordinate's difference
+    above it; norms are at least that) nor zero, is made by :func:`_segments` itself."""
+    out: list[tuple[np.ndarray, np.ndarray] | None] = [None] * len(polys)
+    groups: dict[tuple, list[int]] = {}
+    for k, (poly, e) in enumerate(zip(polys, eps, strict=True)):
+        if isinstance(poly, np.ndarray) and poly.ndim == 2 and poly.dtype == np.float64 \
+                and len(poly) >= 2 and type(e) in (float, int):
+            groups.setdefault(poly.shape, []).append(k)
+        else:
+            out[k] = _segments(poly, closed[k], e)
+    for ks in groups.values():
+        p = np.stack([polys[k] for k in ks])  # (polylines, points, coordinates)
+        tol = np.array([eps[k] for k in ks], dtype=np.float64)
+        steps = (np.linalg.norm(np.diff(p, axis=1), axis=2) > tol[:, None]).all(axis=1)
+        gap = np.abs(p[:, -1] - p[:, 0])
+        big = gap.max(axis=1)
+        longer = (big > tol) & (big >= _NORMAL_ROOT)  # its square is a normal float
+        zero = ~gap.any(axis=1) & (tol >= 0.0)
+        cases: dict[str, list[int]] = {"open": [], "keep": [], "drop": []}
+        for g, k in enumerate(ks):
+            if not steps[g]:
+                out[k] = _segments(polys[k], closed[k], eps[k])
+            elif not closed[k]:
+                cases["open"].append(g)
+            elif longer[g] or zero[g]:
+                cases["keep" if longer[g] else "drop"].append(g)
+            else:
+                out[k] = _segments(polys[k], closed[k], eps[k])
+        for case, rows in cases.items():
+            if not rows:
+                continue
+            q = p[rows] if case != "drop" else p[rows, :-1]
+            b = q[:, 1:] if case == "open" else np.concatenate((q[:, 1:], q[:, :1]), axis=1)
+            a = q[:, :b.shape[1]]
+            for r, g in enumerate(rows):
+                out[ks[g]] = (a[r], b[r])
+    return out  # type: ignore[return-value]
 
 
 def polyline_crossing(poly: np.ndarray, closed: bool, eps: float,
@@ -89,8 +133,8 @@ def polyline_crossings(polys: list[np.ndarray], closed: list[bool], eps: list[fl
     segments are tested together (all pairs at once), longer ones with the sweep."""
     out: list[tuple[np.ndarray | None, bool]] = [(None, True)] * len(polys)
     small: list[tuple[int, np.ndarray, np.ndarray]] = []
-    for k, (poly, shut, e) in enumerate(zip(polys, closed, eps, strict=True)):
-        a, b = _segments(poly, shut, e)
+    segments = _segments_many(polys, closed, eps)
+    for k, ((a, b), shut, e) in enumerate(zip(segments, closed, eps, strict=True)):
         if 4 <= len(a) <= _ALL_PAIRS_MAX and len(a) ** 2 // 2 <= max_pairs:
             small.append((k, a, b))
         elif len(a) >= 4:

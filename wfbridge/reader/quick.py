@@ -52,12 +52,25 @@ def _where(r: ReaderBase, line: int, raw: str) -> Location:
     return Location(src, line, len(raw) - len(raw.lstrip(" ")) + 1)
 
 
-def _floats(args: list[str]) -> list[float] | None:
+# the values of number runs seen (parm vectors and ranges repeat from element to element)
+_SEEN: dict[str, tuple[float, ...]] = {}
+
+
+def _floats(args: list[str]) -> tuple[float, ...] | None:
     """The plain numbers ``args`` as floats, None when one is not plain or overflows."""
-    if not _NUMBERS.match(" ".join(args)):
+    text = " ".join(args)
+    vals = _SEEN.get(text)
+    if vals is not None:
+        return vals
+    if not _NUMBERS.match(text):
         return None
-    vals = list(map(float, args))
-    return None if INF in vals or -INF in vals else vals
+    vals = tuple(map(float, args))
+    if INF in vals or -INF in vals:
+        return None
+    if len(_SEEN) >= 4096:
+        _SEEN.clear()
+    _SEEN[text] = vals
+    return vals
 
 
 def _cardinal_warning(r: ReaderBase) -> bool:

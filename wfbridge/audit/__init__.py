@@ -15,6 +15,7 @@ dimensionality and ``con`` pairs. The trim loop checks are in
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
@@ -36,6 +37,7 @@ from ..model import (
     FreeformAttrs,
     FreeformElement,
     Loop,
+    Parm,
     PolygonData,
     Surface,
     VertexBlock,
@@ -317,9 +319,13 @@ _ELEMENT_PROBLEMS: dict[tuple, tuple[FreeformAttrs, tuple[tuple[Code, str], ...]
 
 def _element_key(el: FreeformElement) -> tuple | None:
     """What :func:`_element_problems` depends on, as a dict key (None: not remembered)."""
+    found: dict[str, object] = {}
+    for item in el.body:  # the last parm of a direction wins (FreeformElement.parm)
+        if isinstance(item, Parm):
+            found[item.direction] = item.values
     parms: list[tuple | None] = []
     for d in el.parm_directions:
-        p = el.parm(d)
+        p = found.get(d)
         if p is None:
             parms.append(None)
         elif isinstance(p, np.ndarray) and p.dtype == np.float64:
@@ -329,9 +335,12 @@ def _element_key(el: FreeformElement) -> tuple | None:
     rng = getattr(el, "range", ()) if not isinstance(el, Curve2D) else ()
     if not isinstance(el.cv, np.ndarray):
         return None
-    key = (type(el), id(el.attrs), len(el.cv), tuple(parms),
-           tuple((type(x), x, math.copysign(1.0, x) if isinstance(x, float) else 0)
-                 for x in rng))
+    if all(type(x) is float for x in rng):
+        where: object = struct.pack(f"{len(rng)}d", *rng)  # the bits: -0.0 is not 0.0
+    else:
+        where = tuple((type(x), x, math.copysign(1.0, x) if isinstance(x, float) else 0)
+                      for x in rng)
+    key = (type(el), id(el.attrs), len(el.cv), tuple(parms), where)
     try:
         hash(key)
     except TypeError:

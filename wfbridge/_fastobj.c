@@ -14,6 +14,9 @@
  * Long runs are split in two halves parsed by two threads; the second half
  * resolves references relative to its start and is checked and rebased when
  * it is merged (or re-parsed sequentially if it cannot be).
+ * `freeform_lines()` tokenises the plain free-form body lines (parm, trim/hole/scrv,
+ * end, curv2, surf) that the reader's quick lane reads (wfbridge/reader/quick.py,
+ * whose pure-Python code reads the same lines to the same items without it).
  *
  * Numbers: the token syntax is the general reader's regex
  *     [+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?
@@ -2321,10 +2324,290 @@ py_fast_repr(PyObject *mod, PyObject *arg)
     return PyUnicode_FromStringAndSize(buf, n);
 }
 
+/* ------------------------------------------------------------------ free-form lines */
+
+/* The free-form body lines the reader's quick lane reads (wfbridge/reader/quick.py),
+ * tokenised: plain lines (no comment, continuation, tab or other white space but
+ * spaces) of parm, trim/hole/scrv, end, curv2 and surf whose tokens all have the
+ * regular forms (numbers as parse_float reads them, within the float64 range;
+ * references [1-9][0-9]{0,17}, loops' curv2 references with an optional '-'). */
+
+enum { FF_PARM, FF_TRIM, FF_HOLE, FF_SCRV, FF_END, FF_CURV2, FF_SURF };
+
+#define FF_MAXW 1024  /* words of a line read here (longer lines: the Python code) */
+
+typedef struct {
+    const unsigned char *s[FF_MAXW];
+    const unsigned char *e[FF_MAXW];
+    int n;
+} Words;
+
+/* the space-separated words of [p, end); 0 when the line is not plain or too long */
+static int
+ff_words(const unsigned char *p, const unsigned char *end, Words *w)
+{
+    w->n = 0;
+    while (p < end) {
+        unsigned char c = *p;
+        if (c == ' ') {
+            p++;
+            continue;
+        }
+        if (w->n == FF_MAXW)
+            return 0;
+        w->s[w->n] = p;
+        while (p < end && *p != ' ') {
+            c = *p;
+            if (c == '#' || c == '\\' || c == '\t' || c == '\f' || c == '\v' || c == '\r')
+                return 0;
+            p++;
+        }
+        w->e[w->n++] = p;
+    }
+    return 1;
+}
+
+static int
+ff_is(const Words *w, int i, const char *kw)
+{
+    size_t n = strlen(kw);
+    return (size_t)(w->e[i] - w->s[i]) == n && memcmp(w->s[i], kw, n) == 0;
+}
+
+static int
+ff_float(const Words *w, int i, double *out)
+{
+    const unsigned char *p = w->s[i];
+    return parse_float(&p, w->e[i], out) && p == w->e[i];
+}
+
+/* [1-9][0-9]{0,17}, with a leading '-' when `sign` */
+static int
+ff_ref(const Words *w, int i, int sign, int64_t *out)
+{
+    const unsigned char *p = w->s[i], *e = w->e[i];
+    int neg = 0;
+    int64_t v = 0;
+    if (sign && p < e && *p == '-') {
+        neg = 1;
+        p++;
+    }
+    if (p >= e || *p < '1' || *p > '9' || e - p > 18)
+        return 0;
+    for (; p < e; p++) {
+        if (!is_digit(*p))
+            return 0;
+        v = v * 10 + (*p - '0');
+    }
+    *out = neg ? -v : v;
+    return 1;
+}
+
+/* bytes of the 0-based int64 references words[first..], and their largest value */
+static PyObject *
+ff_refs(const Words *w, int first, int64_t *max)
+{
+    PyObject *b = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)(w->n - first) * 8);
+    int64_t *d, v;
+    int i;
+    if (b == NULL)
+        return NULL;
+    d = (int64_t *)PyBytes_AS_STRING(b);
+    *max = -1;
+    for (i = first; i < w->n; i++) {
+        if (!ff_ref(w, i, 0, &v)) {
+            Py_DECREF(b);
+            Py_RETURN_NONE;
+        }
+        d[i - first] = v - 1;
+        if (v - 1 > *max)
+            *max = v - 1;
+    }
+    return b;
+}
+
+static PyObject *
+ff_float_tuple(const Words *w, int first, int last)
+{
+    PyObject *t = PyTuple_New(last - first);
+    double v;
+    int i;
+    if (t == NULL)
+        return NULL;
+    for (i = first; i < last; i++) {
+        PyObject *f;
+        if (!ff_float(w, i, &v)) {
+            Py_DECREF(t);
+            Py_RETURN_NONE;
+        }
+        f = PyFloat_FromDouble(v);
+        if (f == NULL) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(t, i - first, f);
+    }
+    return t;
+}
+
+/* the payload of one line (a new reference), Py_None when the line is not read here
+ * (a borrowed-style marker: the caller compares and does not keep it), NULL on error */
+static PyObject *
+ff_payload(const Words *w, int *code)
+{
+    int64_t max, v;
+    double x;
+    int i;
+    if (ff_is(w, 0, "parm")) {
+        PyObject *vals, *res;
+        if (w->n < 4 || !(ff_is(w, 1, "u") || ff_is(w, 1, "v")))
+            Py_RETURN_NONE;
+        vals = ff_float_tuple(w, 2, w->n);
+        if (vals == NULL || vals == Py_None)
+            return vals;
+        *code = FF_PARM;
+        res = Py_BuildValue("(s#N)", (const char *)w->s[1], (Py_ssize_t)1, vals);
+        return res;
+    }
+    if (ff_is(w, 0, "trim") || ff_is(w, 0, "hole") || ff_is(w, 0, "scrv")) {
+        PyObject *t;
+        if (w->n < 4 || (w->n - 1) % 3)
+            Py_RETURN_NONE;
+        t = PyTuple_New(w->n - 1);
+        if (t == NULL)
+            return NULL;
+        for (i = 1; i < w->n; i++) {
+            PyObject *o;
+            if (i % 3 == 0) {
+                if (!ff_ref(w, i, 1, &v)) {
+                    Py_DECREF(t);
+                    Py_RETURN_NONE;
+                }
+                o = PyLong_FromLongLong((long long)v);
+            }
+            else {
+                if (!ff_float(w, i, &x)) {
+                    Py_DECREF(t);
+                    Py_RETURN_NONE;
+                }
+                o = PyFloat_FromDouble(x);
+            }
+            if (o == NULL) {
+                Py_DECREF(t);
+                return NULL;
+            }
+            PyTuple_SET_ITEM(t, i - 1, o);
+        }
+        *code = ff_is(w, 0, "trim") ? FF_TRIM : ff_is(w, 0, "hole") ? FF_HOLE : FF_SCRV;
+        return t;
+    }
+    if (ff_is(w, 0, "end")) {
+        if (w->n != 1)
+            Py_RETURN_NONE;
+        *code = FF_END;
+        return PyTuple_New(0);
+    }
+    if (ff_is(w, 0, "curv2") || ff_is(w, 0, "surf")) {
+        int surf = ff_is(w, 0, "surf");
+        PyObject *rng = NULL, *refs;
+        if (w->n < (surf ? 6 : 3))
+            Py_RETURN_NONE;
+        if (surf) {
+            rng = ff_float_tuple(w, 1, 5);
+            if (rng == NULL || rng == Py_None)
+                return rng;
+        }
+        refs = ff_refs(w, surf ? 5 : 1, &max);
+        if (refs == NULL || refs == Py_None) {
+            Py_XDECREF(rng);
+            return refs;
+        }
+        *code = surf ? FF_SURF : FF_CURV2;
+        if (surf)
+            return Py_BuildValue("(NNL)", rng, refs, (long long)max);
+        return Py_BuildValue("(NL)", refs, (long long)max);
+    }
+    Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(freeform_lines_doc,
+"freeform_lines(text, pos, line) -> (items, pos, line)\n\n"
+"Tokenise the free-form lines from pos (a line start on physical line `line`) up\n"
+"to the first line it does not read (see above) or after the first end line.\n"
+"items: (code, start, line, col, payload) per line, code 0 parm (direction,\n"
+"values), 1-3 trim/hole/scrv (u0, u1, curv2, ...), 4 end (), 5 curv2 (refs, max)\n"
+"and 6 surf ((s0, s1, t0, t1), refs, max), refs the bytes of 0-based int64\n"
+"references; pos and line: where it stopped.");
+
+static PyObject *
+freeform_lines(PyObject *mod, PyObject *args)
+{
+    PyObject *obj, *items, *res;
+    const unsigned char *data, *p, *e, *end;
+    Py_ssize_t len, pos;
+    long long line;
+    Words *w;
+    if (!PyArg_ParseTuple(args, "OnL", &obj, &pos, &line))
+        return NULL;
+    if (text_view(obj, &data, &len) < 0)
+        return NULL;
+    if (pos < 0 || pos > len) {
+        PyErr_SetString(PyExc_ValueError, "pos outside the text");
+        return NULL;
+    }
+    w = (Words *)PyMem_Malloc(sizeof(Words));
+    items = PyList_New(0);
+    if (w == NULL || items == NULL) {
+        PyMem_Free(w);
+        Py_XDECREF(items);
+        return PyErr_NoMemory();
+    }
+    end = data + len;
+    while (pos < len) {
+        PyObject *payload, *item;
+        int code = -1, col;
+        p = data + pos;
+        e = memchr(p, '\n', (size_t)(end - p));
+        if (e == NULL)
+            e = end;
+        {
+            const unsigned char *le = (e > p && e[-1] == '\r') ? e - 1 : e;
+            if (!ff_words(p, le, w) || w->n == 0)
+                break;
+        }
+        col = (int)(w->s[0] - p) + 1;
+        payload = ff_payload(w, &code);
+        if (payload == NULL)
+            goto fail;
+        if (payload == Py_None) {
+            Py_DECREF(payload);
+            break;
+        }
+        item = Py_BuildValue("(inLiN)", code, pos, line, col, payload);
+        if (item == NULL || PyList_Append(items, item) < 0) {
+            Py_XDECREF(item);
+            goto fail;
+        }
+        Py_DECREF(item);
+        pos = (e < end) ? (Py_ssize_t)(e - data) + 1 : len;
+        line++;
+        if (code == FF_END)
+            break;
+    }
+    PyMem_Free(w);
+    res = Py_BuildValue("(NnL)", items, pos, line);
+    return res;
+fail:
+    PyMem_Free(w);
+    Py_DECREF(items);
+    return NULL;
+}
+
 static PyMethodDef module_methods[] = {
     {"format_vertices", format_vertices, METH_VARARGS, format_vertices_doc},
     {"format_polygons", format_polygons, METH_VARARGS, format_polygons_doc},
     {"ucs1", ucs1, METH_O, ucs1_doc},
+    {"freeform_lines", freeform_lines, METH_VARARGS, freeform_lines_doc},
     {"parse_float", py_parse_float, METH_O,
      "parse_float(token: bytes) -> float or None (test hook: the reader's number parser)"},
     {"repr_float", py_repr_float, METH_O,

@@ -215,12 +215,14 @@ def test_attribute_regions_between_vertices_read_as_the_general_code_reads_them(
     compare_text("\n".join(out) + "\n")
 
 
-@pytest.mark.parametrize("bound", [3, 4, 9, 16, 17])  # v lines have 3
+@pytest.mark.parametrize("bound", [3, 4, 8, 9, 16, 17, 19, 20])  # v lines have 3
 def test_quick_lane_lines_over_the_argument_bound_are_reported_as_before(bound):
     limits = dataclasses.replace(DEFAULT_LIMITS, max_statement_args=bound)
-    text = VP + V + QUICK_CURVES + QUICK_SURF.format("trim 0 4 1 0 4 2 0 4 3")
-    compare_text(text, limits=limits)
-    compare_text(text.replace("\n", "\n  "), limits=limits)  # keywords after spaces
+    # parm lines of 3 and 9 arguments, curv2 of 5, surf of 20, trim of 9
+    for text in (VP + V + QUICK_CURVES + QUICK_SURF.format("trim 0 4 1 0 4 2 0 4 3"),
+                 VP + V + BEZIER_LOOP + SURF.format(refs=REFS["v"], body=BODIES[0])):
+        compare_text(text, limits=limits)
+        compare_text(text.replace("\n", "\n  "), limits=limits)  # keywords after spaces
 
 
 @pytest.mark.parametrize("order", range(3))

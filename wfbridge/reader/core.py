@@ -19,7 +19,7 @@ from ..keywords import scanner_stop_keywords
 from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
 from .base import _Fail, _Source
-from .quick import quick_line, quick_statement
+from .quick import native_lines, quick_line, quick_statement
 from .scan import (
     DEFER,
     FAST_KEYWORDS,
@@ -27,6 +27,7 @@ from .scan import (
     VERTEX_KINDS,
     VWIDTH,
     finalize,
+    freeform_tokeniser,
     new_scanner,
     text_view,
 )
@@ -83,6 +84,7 @@ class Reader(StatementsMixin):
         # into arrays and stops at whatever it does not read exactly as _general
         # would; that statement (all its continued lines) is read here.
         view = text_view(scanner, text)
+        tokenise = freeform_tokeniser(scanner)
         pos, line, n = 0, 1, len(text)
         while pos < n:
             if self._open is None:
@@ -92,20 +94,28 @@ class Reader(StatementsMixin):
                 if pos >= n:
                     break
             start = pos
-            pos, line = self._plain_lines(text, pos, line)
+            pos, line = self._plain_lines(text, pos, line, view, tokenise)
             if pos == start:
                 end, lines = scanner.extent(view, pos)
                 self._general_text(text[pos:end], line)
                 pos, line = end, line + lines
 
-    def _plain_lines(self, text: str, pos: int, line: int) -> tuple[int, int]:
+    def _plain_lines(self, text: str, pos: int, line: int, view=None,
+                     tokenise=None) -> tuple[int, int]:
         """Read the statement at ``pos`` and, while a free-form body is open, the ones
         after it, as long as each is one plain line (:func:`~wfbridge.lexer.plain_statement`:
-        no comment, continuation or white space but spaces); returns where it stopped."""
+        no comment, continuation or white space but spaces); returns where it stopped.
+        With ``tokenise`` (the native tokeniser) and ``view`` (what it reads), the lines
+        it reads are read from its tokens (:func:`~wfbridge.reader.quick.native_lines`)."""
         n = len(text)
         first = True
         quick = self._quick
         while pos < n and (first or self._open is not None):
+            if tokenise is not None:
+                pos, line, read = native_lines(self, tokenise, view, pos, line, first)
+                if read:
+                    first = False
+                    continue
             end = text.find("\n", pos)
             end = n if end < 0 else end
             raw = text[pos:end]

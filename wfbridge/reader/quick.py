@@ -193,3 +193,95 @@ def quick_statement(r: ReaderBase, st: Statement) -> bool:
     if handler is None or st.raw is None or len(st.args) > r.limits.max_statement_args:
         return False
     return handler(r, st.keyword, st.args, st.line, st.raw)  # type: ignore[arg-type]
+
+
+# -- lines tokenised by the native code (_fastobj.freeform_lines) ------------------------
+# each (reader, code, line, column, payload) -> read? (the same checks and items as above)
+
+
+def _at(r: ReaderBase, line: int, col: int) -> Location:
+    return Location(r._sources[-1].display if r._sources else "<string>", line, col)
+
+
+def _n_parm(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+    d, vals = payload
+    el = r._open
+    if el is None or d not in el.parm_directions or len(vals) >= r.limits.max_statement_args:
+        return False
+    el.body.append(Parm(d, np.array(vals), _at(r, line, col)))
+    return True
+
+
+_LOOPS = ("trim", "hole", "scrv")
+
+
+def _n_loop(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+    el = r._open
+    if not isinstance(el, Surface) or len(payload) > r.limits.max_statement_args:
+        return False
+    count = r._ncurv2
+    pieces = []
+    for i in range(0, len(payload), 3):
+        n = payload[i + 2]
+        idx = n - 1 if n > 0 else count + n
+        if not 0 <= idx < count:
+            return False
+        pieces.append(Piece(payload[i], payload[i + 1], idx))
+    el.body.append(Loop(_LOOPS[code - 1], pieces, _at(r, line, col)))
+    return True
+
+
+def _n_end(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+    el = r._open
+    if el is None:
+        return False
+    el.closed = True
+    r._open = None
+    r._check(el)
+    return True
+
+
+def _n_curv2(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+    refs, top = payload
+    if r._open is not None or len(refs) // 8 > r.limits.max_statement_args or \
+            top >= r._count["vp"] or _cardinal_warning(r):
+        return False
+    r._ncurv2 += 1
+    el = Curve2D(r._attrs, np.frombuffer(refs, dtype=np.int64).copy(), [], r._state,
+                 _at(r, line, col), closed=False)
+    r._append(el)
+    r._open = el
+    return True
+
+
+def _n_surf(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+    rng, refs, top = payload
+    if r._open is not None or 4 + len(refs) // 8 > r.limits.max_statement_args or \
+            top >= r._count["v"] or _cardinal_warning(r):
+        return False
+    r._nsurf += 1
+    el = Surface(r._attrs, np.frombuffer(refs, dtype=np.int64).copy(), [], r._state,
+                 _at(r, line, col), closed=False, range=rng, cvt=None, cvn=None)
+    r._append(el)
+    r._open = el
+    return True
+
+
+NATIVE = (_n_parm, _n_loop, _n_loop, _n_loop, _n_end, _n_curv2, _n_surf)
+
+
+def native_lines(r: ReaderBase, tokenise: Callable, view, pos: int, line: int,
+                 first: bool) -> tuple[int, int, bool]:
+    """Read the lines from ``pos`` that the native tokeniser reads and the handlers
+    above accept, the first one always, the others while an element is open (as
+    ``Reader._plain_lines`` reads them); returns (pos, line) where it stopped and
+    whether it read any."""
+    items, stop, stop_line = tokenise(view, pos, line)
+    read = False
+    for code, start, ln, col, payload in items:
+        if not (first or r._open is not None) or \
+                not NATIVE[code](r, code, ln, col, payload):  # type: ignore[arg-type]
+            return start, ln, read
+        read, first = True, False
+    return stop, stop_line, read
+

@@ -120,6 +120,15 @@ def new_scanner(stop: Sequence[str]):
     return PyScanner(stop)
 
 
+def freeform_tokeniser(scanner):
+    """The native tokeniser of free-form body lines (``_fastobj.freeform_lines``) with a
+    native scanner, else None (the pure-Python scanner reads them with the Python code:
+    the same results, :mod:`wfbridge.reader.quick`)."""
+    if scanner is None or isinstance(scanner, PyScanner):
+        return None
+    return getattr(_native_module, "freeform_lines", None)
+
+
 def text_view(scanner, text: str):
     """What ``scanner.scan`` reads: the text itself, or its one-byte form (native)."""
     if isinstance(scanner, PyScanner):

@@ -2332,7 +2332,7 @@ py_fast_repr(PyObject *mod, PyObject *arg)
  * regular forms (numbers as parse_float reads them, within the float64 range;
  * references [1-9][0-9]{0,17}, loops' curv2 references with an optional '-'). */
 
-enum { FF_PARM, FF_TRIM, FF_HOLE, FF_SCRV, FF_END, FF_CURV2, FF_SURF };
+enum { FF_PARM, FF_TRIM, FF_HOLE, FF_SCRV, FF_END, FF_CURV2, FF_SURF, FF_CSTYPE, FF_DEG };
 
 #define FF_MAXW 1024  /* words of a line read here (longer lines: the Python code) */
 
@@ -2507,6 +2507,63 @@ ff_payload(const Words *w, int *code)
         *code = FF_END;
         return PyTuple_New(0);
     }
+    if (ff_is(w, 0, "cstype")) {
+        PyObject *t;
+        if (w->n < 2 || w->n > 3)
+            Py_RETURN_NONE;
+        for (i = 1; i < w->n; i++) {  /* lower-case words (the reader checks which) */
+            const unsigned char *q;
+            for (q = w->s[i]; q < w->e[i]; q++)
+                if (*q < 'a' || *q > 'z')
+                    Py_RETURN_NONE;
+        }
+        t = PyTuple_New(w->n - 1);
+        if (t == NULL)
+            return NULL;
+        for (i = 1; i < w->n; i++) {
+            PyObject *o = PyUnicode_FromStringAndSize((const char *)w->s[i],
+                                                      w->e[i] - w->s[i]);
+            if (o == NULL) {
+                Py_DECREF(t);
+                return NULL;
+            }
+            PyTuple_SET_ITEM(t, i - 1, o);
+        }
+        *code = FF_CSTYPE;
+        return t;
+    }
+    if (ff_is(w, 0, "deg")) {
+        PyObject *t;
+        if (w->n < 2 || w->n > 3)
+            Py_RETURN_NONE;
+        t = PyTuple_New(w->n - 1);
+        if (t == NULL)
+            return NULL;
+        for (i = 1; i < w->n; i++) {  /* [0-9]{1,18} */
+            const unsigned char *q;
+            PyObject *o;
+            v = 0;
+            if (w->e[i] - w->s[i] > 18) {
+                Py_DECREF(t);
+                Py_RETURN_NONE;
+            }
+            for (q = w->s[i]; q < w->e[i]; q++) {
+                if (!is_digit(*q)) {
+                    Py_DECREF(t);
+                    Py_RETURN_NONE;
+                }
+                v = v * 10 + (*q - '0');
+            }
+            o = PyLong_FromLongLong((long long)v);
+            if (o == NULL) {
+                Py_DECREF(t);
+                return NULL;
+            }
+            PyTuple_SET_ITEM(t, i - 1, o);
+        }
+        *code = FF_DEG;
+        return t;
+    }
     if (ff_is(w, 0, "curv2") || ff_is(w, 0, "surf")) {
         int surf = ff_is(w, 0, "surf");
         PyObject *rng = NULL, *refs;
@@ -2531,13 +2588,14 @@ ff_payload(const Words *w, int *code)
 }
 
 PyDoc_STRVAR(freeform_lines_doc,
-"freeform_lines(text, pos, line) -> (items, pos, line)\n\n"
+"freeform_lines(text, pos, line, stop=len(text)) -> (items, pos, line)\n\n"
 "Tokenise the free-form lines from pos (a line start on physical line `line`) up\n"
-"to the first line it does not read (see above) or after the first end line.\n"
-"items: (code, start, line, col, payload) per line, code 0 parm (direction,\n"
-"values), 1-3 trim/hole/scrv (u0, u1, curv2, ...), 4 end (), 5 curv2 (refs, max)\n"
-"and 6 surf ((s0, s1, t0, t1), refs, max), refs the bytes of 0-based int64\n"
-"references; pos and line: where it stopped.");
+"to the first line it does not read (see above), after the first end line, or at\n"
+"stop. items: (code, start, line, col, payload) per line, code 0 parm (direction,\n"
+"values), 1-3 trim/hole/scrv (u0, u1, curv2, ...), 4 end (), 5 curv2 (refs, max),\n"
+"6 surf ((s0, s1, t0, t1), refs, max), 7 cstype (its lower-case words) and 8 deg\n"
+"(its [0-9]{1,18} numbers), refs the bytes of 0-based int64 references; pos and\n"
+"line: where it stopped.");
 
 static PyObject *
 freeform_lines(PyObject *mod, PyObject *args)
@@ -2547,10 +2605,13 @@ freeform_lines(PyObject *mod, PyObject *args)
     Py_ssize_t len, pos;
     long long line;
     Words *w;
-    if (!PyArg_ParseTuple(args, "OnL", &obj, &pos, &line))
+    Py_ssize_t stop = PY_SSIZE_T_MAX;
+    if (!PyArg_ParseTuple(args, "OnL|n", &obj, &pos, &line, &stop))
         return NULL;
     if (text_view(obj, &data, &len) < 0)
         return NULL;
+    if (stop < len)
+        len = stop < 0 ? 0 : stop;
     if (pos < 0 || pos > len) {
         PyErr_SetString(PyExc_ValueError, "pos outside the text");
         return NULL;

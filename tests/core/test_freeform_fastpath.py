@@ -30,7 +30,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import wfbridge
-from tests.core.test_fastpath import compare_text
+from tests.core.test_fastpath import compare_file, compare_text
 from tests.helpers import corpus_files
 from wfbridge import geometry
 from wfbridge.audit import _Auditor
@@ -178,7 +178,9 @@ QUICK_HEADS = [
     "surf 0 1 0 1", "curv2 1 2 3 4 1", "curv2 1 2 3 4 7", "curv2 1 2 3 4 0", "curv2 1",
     "deg 3", "deg 3 3 3", "deg 03 3", "deg +3 3", "deg 3.0 3", "deg 3 x", "deg",
     "cstype rat bezier", "cstype bezierx", "cstype rat", "cstype ra bezier",
-    "cstype rat rat bezier", "cstype cardinal", "cstype bspline",
+    "cstype rat rat bezier", "cstype cardinal", "cstype bspline", "cstype Bezier",
+    "cstype rat bezier1", "deg 0 3", "deg 123456789012345678 3", "deg 1234567890123456789 3",
+    "deg 3 3 # c", "deg 3  3", "  deg 3 3",
 ]
 
 
@@ -223,6 +225,22 @@ def test_quick_lane_lines_over_the_argument_bound_are_reported_as_before(bound):
                  VP + V + BEZIER_LOOP + SURF.format(refs=REFS["v"], body=BODIES[0])):
         compare_text(text, limits=limits)
         compare_text(text.replace("\n", "\n  "), limits=limits)  # keywords after spaces
+
+
+def test_free_form_lines_after_a_call_read_from_the_callers_text(tmp_path):
+    # the called file is read with its own text (and its own native view) in the middle
+    # of the caller's: the caller's later regions and bodies are read from its own
+    sub = "# " + "x" * 300 + "\n" + VP + "cstype bezier\ndeg 1\ncurv2 1 2 3 4 1\n" \
+        "parm u 0 1 2 3 4\nend\n"
+    (tmp_path / "sub.obj").write_text(sub)
+    main = (VP + "cstype bezier\ndeg 1\ncall sub.obj\n" + VP + "cstype rat bezier\n"
+            "deg 2\nvp 0.5 0.5\ncstype bezier\ndeg 1\ncurv2 1 2 3 4 1\nparm u 0 1 2 3 4\n"
+            "end\n" + V + QUICK_SURF.format("trim 0 4 -1 0 4 1"))
+    (tmp_path / "main.obj").write_text(main)
+    compare_file(tmp_path / "main.obj")
+    doc = wfbridge.read(tmp_path / "main.obj")
+    assert [a.values for a in doc.items if getattr(a, "keyword", "") == "deg"] == \
+        [(1,), (2,), (1,), (3, 3)]
 
 
 @pytest.mark.parametrize("order", range(3))

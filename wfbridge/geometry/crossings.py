@@ -99,13 +99,14 @@ def _segments_many(polys: list[np.ndarray], closed: list[bool], eps: list[float]
         longer = (big > tol) & (big >= _NORMAL_ROOT)  # its square is a normal float
         zero = ~gap.any(axis=1) & (tol >= 0.0)
         cases: dict[str, list[int]] = {"open": [], "keep": [], "drop": []}
-        for g, k in enumerate(ks):
-            if not steps[g]:
+        for g, (k, step, far, none) in enumerate(zip(ks, steps.tolist(), longer.tolist(),
+                                                     zero.tolist(), strict=True)):
+            if not step:
                 out[k] = _segments(polys[k], closed[k], eps[k])
             elif not closed[k]:
                 cases["open"].append(g)
-            elif longer[g] or zero[g]:
-                cases["keep" if longer[g] else "drop"].append(g)
+            elif far or none:
+                cases["keep" if far else "drop"].append(g)
             else:
                 out[k] = _segments(polys[k], closed[k], eps[k])
         for case, rows in cases.items():
@@ -114,8 +115,8 @@ def _segments_many(polys: list[np.ndarray], closed: list[bool], eps: list[float]
             q = p[rows] if case != "drop" else p[rows, :-1]
             b = q[:, 1:] if case == "open" else np.concatenate((q[:, 1:], q[:, :1]), axis=1)
             a = q[:, :b.shape[1]]
-            for r, g in enumerate(rows):
-                out[ks[g]] = (a[r], b[r])
+            for g, sa, sb in zip(rows, a, b, strict=True):  # rows of the stacks (views)
+                out[ks[g]] = (sa, sb)
     return out  # type: ignore[return-value]
 
 

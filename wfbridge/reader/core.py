@@ -19,7 +19,7 @@ from ..keywords import scanner_stop_keywords
 from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
 from .base import _Fail, _Source
-from .quick import native_lines, quick_line, quick_statement
+from .quick import native_lines, native_region, quick_line, quick_statement
 from .scan import (
     DEFER,
     FAST_KEYWORDS,
@@ -85,12 +85,13 @@ class Reader(StatementsMixin):
         # would; that statement (all its continued lines) is read here.
         view = text_view(scanner, text)
         tokenise = freeform_tokeniser(scanner)
+        native = None if tokenise is None else (view, tokenise)
         pos, line, n = 0, 1, len(text)
         while pos < n:
             if self._open is None:
                 self._fast_flush(scanner)
                 pos, line, events = scanner.scan(view, pos, line)
-                self._fast_replay(scanner, text, events)
+                self._fast_replay(scanner, text, events, native)
                 if pos >= n:
                     break
             start = pos
@@ -156,6 +157,17 @@ class Reader(StatementsMixin):
         if st.comment is not None:
             self._append(Comment(st.comment, self._loc(st)))
 
+    def _deferred(self, text: str, first: int, stop: int, line: int, native=None) -> None:
+        """Read a region the scanner defers, ``text[first:stop]`` from physical line
+        ``line``: with ``native`` (the text's view and the native tokeniser) what it
+        reads from its tokens, the rest (from the first line it does not read) with
+        :meth:`_general_text`."""
+        if native is not None:
+            first, line = native_region(self, native[1], native[0], first, stop, line)
+            if first >= stop:
+                return
+        self._general_text(text[first:stop], line)
+
     def _general_text(self, text: str, first_line: int) -> None:
         """Read a region (whole statements) that starts on physical line ``first_line``."""
         if self._quick:
@@ -220,7 +232,7 @@ class Reader(StatementsMixin):
         assert counts == (*(self._count[k] for k in VERTEX_KINDS),
                           *(self._pcount[k] for k in SCANNED_POLYGON_KINDS)), counts
 
-    def _fast_replay(self, scanner, text: str, events: list) -> None:
+    def _fast_replay(self, scanner, text: str, events: list, native=None) -> None:
         """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
         counts = scanner.counts()
         self._count.update(zip(VERTEX_KINDS, counts[:4], strict=True))
@@ -231,12 +243,12 @@ class Reader(StatementsMixin):
         if pause:
             gc.disable()
         try:
-            self._fast_blocks(scanner, text, events)
+            self._fast_blocks(scanner, text, events, native)
         finally:
             if pause:
                 gc.enable()
 
-    def _fast_blocks(self, scanner, text: str, events: list) -> None:
+    def _fast_blocks(self, scanner, text: str, events: list, native=None) -> None:
         src = self._sources[-1].display if self._sources else "<string>"
         target = self._target  # deferred statements never open an element or a call
         kinds = (*VERTEX_KINDS, *SCANNED_POLYGON_KINDS)
@@ -244,7 +256,7 @@ class Reader(StatementsMixin):
         last = target[-1] if target else None
         for typ, first, count, line, col in events:
             if typ == DEFER:
-                self._general_text(text[first:count], line)
+                self._deferred(text, first, count, line, native)
                 last = target[-1] if target else None
                 continue
             cls, kind = classes[typ], kinds[typ]

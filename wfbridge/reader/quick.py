@@ -267,7 +267,34 @@ def _n_surf(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
     return True
 
 
-NATIVE = (_n_parm, _n_loop, _n_loop, _n_loop, _n_end, _n_curv2, _n_surf)
+def _n_cstype(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+    if r._open is not None or len(payload) > r.limits.max_statement_args or \
+            payload[-1] not in CSTYPES or (len(payload) == 2 and payload[0] != "rat"):
+        return False
+    r._set_attribute(Attribute("cstype", payload, _at(r, line, col)))
+    return True
+
+
+def _n_deg(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+    if r._open is not None or len(payload) > r.limits.max_statement_args:
+        return False
+    r._set_attribute(Attribute("deg", payload, _at(r, line, col)))
+    return True
+
+
+NATIVE = (_n_parm, _n_loop, _n_loop, _n_loop, _n_end, _n_curv2, _n_surf, _n_cstype, _n_deg)
+
+
+def native_region(r: ReaderBase, tokenise: Callable, view, pos: int, stop: int, line: int
+                  ) -> tuple[int, int]:
+    """Read the lines of ``view[pos:stop]`` (a region the scanner defers) that the native
+    tokeniser reads and the handlers above accept; returns (pos, line) where it stopped
+    (``stop`` when it read them all)."""
+    items, end, end_line = tokenise(view, pos, line, stop)
+    for code, start, ln, col, payload in items:
+        if not NATIVE[code](r, code, ln, col, payload):  # type: ignore[arg-type]
+            return start, ln
+    return end, end_line
 
 
 def native_lines(r: ReaderBase, tokenise: Callable, view, pos: int, line: int,

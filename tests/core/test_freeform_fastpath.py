@@ -370,12 +370,36 @@ def test_the_benchmark_loops_audit_the_same_together_and_one_by_one():
     assert _loop_reports(doc, False, True) == _loop_reports(doc, False, False)
 
 
+def _bspline_trims() -> str:
+    """Rational and plain bspline trims of degrees 2 to 5, pieces sharing parameters."""
+    rng = np.random.default_rng(11)
+    out, nvp, curves = [], 0, []
+    for k in range(24):
+        deg = 2 + k % 4
+        npts = deg + 1 + k % 3
+        ang = np.linspace(0, 2 * np.pi, npts)
+        out += [f"vp {0.5 + 0.3 * math.cos(a)!r} {0.5 + 0.3 * math.sin(a)!r} "
+                f"{float(rng.uniform(0.5, 2))!r}" for a in ang.tolist()]
+        knots = [0] * (deg + 1) + list(range(1, npts - deg)) + [npts - deg] * (deg + 1)
+        out += [f"cstype {'rat ' if k % 2 else ''}bspline", f"deg {deg}",
+                "curv2 " + " ".join(str(nvp + i + 1) for i in range(npts)),
+                "parm u " + " ".join(map(str, knots)), "end"]
+        nvp += npts
+        curves.append((k + 1, npts - deg))
+    out += ["v 0 0 0", "v 1 0 0", "v 0 1 0", "v 1 1 0", "cstype bezier", "deg 1 1"]
+    for c, top in curves:
+        out += ["surf 0 1 0 1 1 2 3 4", "parm u 0 1", "parm v 0 1",
+                f"trim 0 {top} {c}", f"scrv 0.5 {top / 2} {c}", f"scrv 0 {top + 1} {c}", "end"]
+    return "\n".join(out) + "\n"
+
+
 def _sample_docs():
     """Documents of trims: the loops above, the benchmark's rational ones, and both with
     control data that are not finite (set in code: the reader refuses them)."""
     docs = [wfbridge.loads_lenient(_loops_text(np.random.default_rng(s), 24),
                                    audit=False)[0] for s in range(3)]
     docs.append(wfbridge.loads(bench_brep.generate(30)[0], audit=False))
+    docs.append(wfbridge.loads_lenient(_bspline_trims(), audit=False)[0])
     for base in (_loops_text(np.random.default_rng(5), 24), bench_brep.generate(30)[0]):
         doc = wfbridge.loads_lenient(base, audit=False)[0]
         doc.vp[3, 0] = np.nan
@@ -385,7 +409,7 @@ def _sample_docs():
     return docs
 
 
-@pytest.mark.parametrize("k", range(6))
+@pytest.mark.parametrize("k", range(7))
 def test_piece_samples_made_together_are_each_curves_own(k):
     doc = _sample_docs()[k]
     curves = doc.curves2d
@@ -415,12 +439,12 @@ def test_piece_samples_made_together_are_each_curves_own(k):
     assert checked
 
 
-@pytest.mark.parametrize("k", range(6))
+@pytest.mark.parametrize("k", range(7))
 @pytest.mark.parametrize("strict", [False, True])
 def test_loops_with_data_that_are_not_finite_audit_the_same_together(k, strict):
     doc = _sample_docs()[k]
     assert _loop_reports(doc, strict, True) == _loop_reports(doc, strict, False)
-    if k >= 4 and not strict:
+    if k >= 5 and not strict:
         assert any(c.name == "PIECE_NOT_EVALUABLE" for c, *_ in
                    _loop_reports(doc, strict, False)[1])
 

@@ -52,7 +52,7 @@ class LoopChecks:
         self._queue = []
         if self.remember:
             self._sampler = PieceSampler(curves2d, self.limits.loop_check_samples)
-            self._sampler.prepare(surfaces, good2d)
+            self._sampler.prepare(surfaces, good2d, self.tol)
         try:
             for surf in surfaces:
                 self.loops(surf, curves2d, good2d)

@@ -22,6 +22,7 @@ from ..freeform import Direction, FreeformCurve, check_direction
 from ..freeform.homogeneous import curve_combine, homogeneous, project
 from ..freeform.validate import range_values
 from ..model import Curve2D, Surface
+from ..tolerance import DEFAULT, Tolerance
 
 
 class _Group:
@@ -99,24 +100,63 @@ class PieceSampler:
         return us, project(curve_combine(group.h[r], first, vals), group.rational)
 
     # -- made together ----------------------------------------------------------------
-    def prepare(self, surfaces: list[Surface], good2d: set[int]) -> None:
+    def prepare(self, surfaces: list[Surface], good2d: set[int],
+                tol: Tolerance = DEFAULT) -> None:
         """Group the consistent curves the loops of ``surfaces`` use (their order of
-        first use) and check and gather each group's data at once."""
+        first use), check and gather each group's data at once, and sample the pieces
+        of each group that share a parameter pair together (those whose parameters
+        the loop checks evaluate: within the curve's range, ``tol.parameter``)."""
         groups: dict[tuple, list[int]] = {}
+        params: dict[int, list[tuple[float, float]]] = {}
         n = len(self._curves2d)
-        seen: set[int] = set()
         for surf in surfaces:
             for loop in surf.loops:
                 for piece in loop.pieces:
                     k = piece.curve
-                    if k in seen or not 0 <= k < n or k not in good2d:
+                    if not 0 <= k < n or k not in good2d:
                         continue
-                    seen.add(k)
-                    key = self._group_key(self._curves2d[k])
-                    if key is not None:
-                        groups.setdefault(key, []).append(k)
+                    if k not in params:
+                        params[k] = []
+                        key = self._group_key(self._curves2d[k])
+                        if key is not None:
+                            groups.setdefault(key, []).append(k)
+                    params[k].append((piece.u0, piece.u1))
         for members in groups.values():
             self._make_group(members)
+        self._sample_groups(params, tol)
+
+    def _sample_groups(self, params: dict[int, list[tuple[float, float]]],
+                       tol: Tolerance) -> None:
+        """The pieces of the grouped curves, one basis and one sum for all the pieces
+        of a group with the same parameters (the sums of ``curve_combine``, per piece)."""
+        jobs: dict[tuple, tuple[_Group, float, float, list[int], list[int]]] = {}
+        planned: set[tuple] = set()
+        for k, pairs in params.items():
+            row = self._rows.get(k)
+            if row is None:
+                continue
+            group, r = row
+            lo, hi = group.range
+            span = max(abs(hi - lo), 1.0)
+            near = tol.parameter * span
+            for u0, u1 in pairs:
+                if not (lo - near <= u0 <= hi + near and lo - near <= u1 <= hi + near):
+                    continue  # reported, not sampled
+                key = _params_key(u0, u1)
+                if (k, *key) in planned:
+                    continue
+                planned.add((k, *key))
+                job = jobs.setdefault((id(group), *key), (group, u0, u1, [], []))
+                job[3].append(r)
+                job[4].append(k)
+        for job_key, (group, u0, u1, rows, ks) in jobs.items():
+            key = job_key[1:]
+            us, first, vals = group.basis(key, u0, u1, self._samples)
+            idx = first[:, None] + np.arange(vals.shape[1])
+            a = np.einsum("mk,pmkc->pmc", vals, group.h[rows][:, idx])
+            pts = a[..., :-1] / a[..., -1:] if group.rational else a
+            for k, p in zip(ks, pts, strict=True):
+                self._points[(k, *key)] = (us, p)
 
     @staticmethod
     def _group_key(c: Curve2D) -> tuple | None:

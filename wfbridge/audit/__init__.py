@@ -31,6 +31,7 @@ from ..diagnostics import (
 from ..freeform import check_direction, check_range
 from ..limits import DEFAULT_LIMITS, Limits
 from ..model import (
+    Connection,
     Curve,
     Curve2D,
     Document,
@@ -450,13 +451,21 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
         a.polygons("f", doc.faces, 3)
         a.polygons("l", doc.lines, 2)
         a.polygons("p", doc.points, 1)
-    curves2d = doc.curves2d
-    surfaces = doc.surfaces
+    # one pass: the elements and con statements in file order (what doc.curves2d,
+    # doc.surfaces and doc.connections give: the items of exactly that type)
+    elements: list[FreeformElement] = []
+    connections: list[Connection] = []
+    for item in doc.iter_items():
+        if isinstance(item, FreeformElement):
+            elements.append(item)
+        elif type(item) is Connection:
+            connections.append(item)
+    curves2d = [el for el in elements if type(el) is Curve2D]
+    surfaces = [el for el in elements if type(el) is Surface]
     good2d: set[int] = set()
     goods: set[int] = set()
     index2d = {id(c): k for k, c in enumerate(curves2d)}
     indexs = {id(s): k for k, s in enumerate(surfaces)}
-    elements = [el for el in doc.iter_items() if isinstance(el, FreeformElement)]
     for el in elements:
         if checked is not None and id(el) in checked:
             ok = checked[id(el)]
@@ -477,7 +486,7 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
     if not a.budgets(elements):
         return report  # over a per-document budget: the loop and con checks are not run
     a.all_loops(surfaces, curves2d, good2d)
-    for con in doc.connections:
+    for con in connections:
         a.connect(con, surfaces, curves2d, goods, good2d)
     return report
 

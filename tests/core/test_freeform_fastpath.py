@@ -250,6 +250,31 @@ def test_elements_alike_are_checked_as_each_one_by_itself(order):
     compare_text(VP + V + "".join(items * 2))
 
 
+def _big_surface(side: int) -> str:
+    """A bspline surf of side x side control points (more words than the native
+    tokeniser reads on one line when side > 31)."""
+    v = "".join(f"v {i % side} {i // side} 0\n" for i in range(side * side))
+    knots = " ".join(map(str, [0] * 4 + list(range(1, side - 3)) + [side - 3] * 4))
+    refs = " ".join(str(i) for i in range(1, side * side + 1))
+    return (VP + v + BEZIER_LOOP + f"cstype bspline\ndeg 3 3\nsurf 0 {side - 3} 0 {side - 3} "
+            f"{refs}\nparm u {knots}\nparm v {knots}\ntrim 0 4 1\nend\n")
+
+
+@pytest.mark.parametrize("side", [4, 31, 32, 33])
+def test_long_free_form_lines_read_the_same(side):
+    compare_text(_big_surface(side))
+
+
+@pytest.mark.parametrize("form", ["crlf", "latin1", "wide"])
+def test_the_benchmark_file_in_other_encodings_reads_the_same(form):
+    text, _ = bench_brep.generate(6)
+    if form == "crlf":
+        text = text.replace("\n", "\r\n")
+    else:  # a comment that makes the text 1-byte (Latin-1) or wider than that
+        text = ("# caf\u00e9\n" if form == "latin1" else "# \u2603 snow\n") + text
+    compare_text(text)
+
+
 def test_the_benchmark_file_reads_the_same_in_every_mode():
     text, _ = bench_brep.generate(12)
     snaps = compare_text(text)

@@ -7,9 +7,14 @@ white space but spaces) of ``cstype``, ``deg``, ``curv2``, ``surf``, ``parm``,
 the open element, argument counts within their bounds), in a place where it needs no
 diagnostic, is read here: the same items with the same locations and the same reader
 state as :mod:`wfbridge.reader.statements` makes, without its layers of checks. Any
-other line makes :func:`quick_statement` return False before it changes anything, and
-the general code reads it (and reports what is wrong). Part of the fast path
-(``WFBRIDGE_FASTPATH=0`` turns it off with the rest).
+other line makes :func:`quick_line` (or :func:`quick_statement`) return False before it
+changes anything, and the general code reads it (and reports what is wrong).
+
+With the native scanner, the lines come as tokens from ``_fastobj.freeform_lines``
+(C: the same forms, the numbers as ``float()`` reads them) and :func:`native_lines` /
+:func:`native_region` apply the same checks to them (``NATIVE``); the pure-Python
+scanner, or a build without that function, reads them from their words. Part of the
+fast path (``WFBRIDGE_FASTPATH=0`` turns it off with the rest).
 """
 
 from __future__ import annotations

@@ -652,6 +652,20 @@ def test_segments_made_together_are_each_polylines_own(seed):
         assert a.tobytes() == ra.tobytes() and b.tobytes() == rb.tobytes()
 
 
+def test_loop_gaps_are_numpys_norms():
+    from wfbridge.audit.loops import _norm
+
+    rng = np.random.default_rng(5)
+    vecs = [rng.normal(size=int(rng.integers(1, 4))) * 10.0 ** rng.uniform(-170, 170)
+            for _ in range(20000)]
+    vecs += [np.array(v) for v in ([0.0, -0.0], [np.nan, 1.0], [np.inf, 1.0], [1e-320, 0.0],
+                                   [1e200, 1e200], [3, 4])]
+    with np.errstate(over="ignore"):
+        for v in vecs:
+            got, want = _norm(v), float(np.linalg.norm(v))
+            assert got == want or (math.isnan(got) and math.isnan(want)), (v, got, want)
+
+
 def test_crossings_budget_is_reported_as_before():
     poly = np.cumsum(np.random.default_rng(3).normal(size=(300, 2)), axis=0)
     (hit, complete), = geometry.polyline_crossings([poly], [False], [1e-9], 10)

@@ -11,6 +11,8 @@ checks made surface by surface, one piece and one loop at a time.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..diagnostics import Code, Location, Severity, WfbridgeError
@@ -134,7 +136,7 @@ class LoopChecks:
             ends = self.across_seam(surf, loop, ends, eps)
             joined = True
             for k in range(len(ends) - 1):
-                gap = float(np.linalg.norm(ends[k][-1] - ends[k + 1][0]))
+                gap = _norm(ends[k][-1] - ends[k + 1][0])
                 if gap > eps:
                     joined = False
                     self.emit(Code.LOOP_GAP, f"{loop.kind}: piece {k + 1} ends at "
@@ -142,7 +144,7 @@ class LoopChecks:
                               f"{_pt(ends[k + 1][0])} (gap {gap:.3g})", loop.location)
             closed = loop.kind in ("trim", "hole")
             if closed:
-                gap = float(np.linalg.norm(ends[-1][-1] - ends[0][0]))
+                gap = _norm(ends[-1][-1] - ends[0][0])
                 if gap > eps:
                     joined = False
                     self.emit(Code.LOOP_NOT_CLOSED, f"{loop.kind} loop does not close: it ends "
@@ -232,6 +234,14 @@ def _first_outside(pts: list[np.ndarray], bounds: list[tuple[float, float, float
         for k, f in zip(group, first.tolist(), strict=True):
             out[k] = f
     return out
+
+
+def _norm(x: np.ndarray) -> float:
+    """``float(np.linalg.norm(x))``, the same value: for a float vector that is
+    ``sqrt(x.dot(x))`` (numpy's own steps; both square roots are correctly rounded)."""
+    if x.dtype == np.float64 and x.ndim == 1:
+        return math.sqrt(x.dot(x))
+    return float(np.linalg.norm(x))
 
 
 def _why(exc: WfbridgeError) -> str:

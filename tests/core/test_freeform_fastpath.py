@@ -652,6 +652,30 @@ def test_segments_made_together_are_each_polylines_own(seed):
         assert a.tobytes() == ra.tobytes() and b.tobytes() == rb.tobytes()
 
 
+@pytest.mark.parametrize("bad", [-1, 0, "last", "count", "far"])
+@pytest.mark.parametrize("size", [3, 70])
+def test_reference_checks_of_elements_built_in_code(bad, size):
+    # the element checks (wfbridge.check) of references set in code, small arrays (read
+    # in Python) and large ones alike: the first reference outside is named
+    doc = wfbridge.loads(VP + "cstype bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1 2\nend\n")
+    count = len(doc.vp)
+    el = doc.curves2d[0]
+    cv = np.zeros(size, dtype=np.int64)
+    cv[: size // 2] = 1
+    value = {"last": count - 1, "count": count, "far": 10**6}.get(bad, bad)
+    cv[size // 2] = value
+    el.cv = cv
+    el.body = [b for b in el.body if b.__class__.__name__ != "Parm"]
+    el.body.append(wfbridge.model.Parm("u", np.arange(size, dtype=float)))
+    codes = [(d.code.name, d.message) for d in wfbridge.check(doc)
+             if d.code.name == "REF_OUT_OF_RANGE"]
+    if 0 <= value < count:
+        assert codes == []
+    else:
+        assert codes == [("REF_OUT_OF_RANGE", f"curv2: vp {value + 1} does not exist "
+                                              f"({count} in the document)")]
+
+
 def test_loop_gaps_are_numpys_norms():
     from wfbridge.audit.loops import _norm
 

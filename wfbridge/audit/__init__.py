@@ -130,6 +130,10 @@ class _Auditor(LoopChecks):
         return len(getattr(self.doc, kind))
 
     def _in_range(self, refs: np.ndarray, count: int, kind: str, kw: str, loc: Location) -> bool:
+        if refs.dtype.kind in "iu" and refs.size <= 64:  # a few whole numbers: in Python
+            vals = refs.tolist()
+            if not vals or (min(vals) >= 0 and max(vals) < count):
+                return True
         bad = refs[(refs < 0) | (refs >= count)]
         if bad.size:
             self.emit(Code.REF_OUT_OF_RANGE, f"{kw}: {kind} {int(bad[0]) + 1} does not exist "

@@ -14,7 +14,6 @@ dimensionality and ``con`` pairs. The trim loop checks are in
 
 from __future__ import annotations
 
-import math
 import struct
 
 import numpy as np
@@ -323,7 +322,8 @@ _ELEMENT_PROBLEMS: dict[tuple, tuple[FreeformAttrs, tuple[tuple[Code, str], ...]
 
 
 def _element_key(el: FreeformElement) -> tuple | None:
-    """What :func:`_element_problems` depends on, as a dict key (None: not remembered)."""
+    """What :func:`_element_problems` depends on, as a dict key (None: not remembered).
+    The range by the bits of its values as floats: the checks read ``float()`` of them."""
     found: dict[str, object] = {}
     for item in el.body:  # the last parm of a direction wins (FreeformElement.parm)
         if isinstance(item, Parm):
@@ -337,20 +337,14 @@ def _element_key(el: FreeformElement) -> tuple | None:
             parms.append((p.shape, p.tobytes()))
         else:
             return None
-    rng = getattr(el, "range", ()) if not isinstance(el, Curve2D) else ()
     if not isinstance(el.cv, np.ndarray):
         return None
-    if all(type(x) is float for x in rng):
-        where: object = struct.pack(f"{len(rng)}d", *rng)  # the bits: -0.0 is not 0.0
-    else:
-        where = tuple((type(x), x, math.copysign(1.0, x) if isinstance(x, float) else 0)
-                      for x in rng)
-    key = (type(el), id(el.attrs), len(el.cv), tuple(parms), where)
+    rng = () if isinstance(el, Curve2D) else getattr(el, "range", ())
     try:
-        hash(key)
-    except TypeError:
-        return None
-    return key
+        where: object = struct.pack(f"{len(rng)}d", *rng)  # -0.0 is not 0.0
+    except (struct.error, TypeError, OverflowError):
+        return None  # not numbers: checked each time
+    return (type(el), id(el.attrs), len(el.cv), tuple(parms), where)
 
 
 def _element_problems(el: FreeformElement, out: list[tuple[Code, str]]) -> tuple[bool, bool]:

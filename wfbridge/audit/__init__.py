@@ -319,6 +319,7 @@ class _Auditor(LoopChecks):
 # (kept alive, compared by identity), problems, ok, stop): files repeat the same few
 _ELEMENT_PROBLEMS: dict[tuple, tuple[FreeformAttrs, tuple[tuple[Code, str], ...], bool,
                                      bool]] = {}
+_KEY_VALUES = 256  # parm values of the longest vector in a key
 
 
 def _element_key(el: FreeformElement) -> tuple | None:
@@ -333,10 +334,10 @@ def _element_key(el: FreeformElement) -> tuple | None:
         p = found.get(d)
         if p is None:
             parms.append(None)
-        elif isinstance(p, np.ndarray) and p.dtype == np.float64:
+        elif isinstance(p, np.ndarray) and p.dtype == np.float64 and p.size <= _KEY_VALUES:
             parms.append((p.shape, p.tobytes()))
         else:
-            return None
+            return None  # not plain floats, or long (the keys stay small)
     if not isinstance(el.cv, np.ndarray):
         return None
     rng = () if isinstance(el, Curve2D) else getattr(el, "range", ())

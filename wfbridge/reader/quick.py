@@ -59,6 +59,7 @@ def _where(r: ReaderBase, line: int, raw: str) -> Location:
 
 # the values of number runs seen (parm vectors and ranges repeat from element to element)
 _SEEN: dict[str, tuple[float, ...]] = {}
+_SEEN_TEXT = 512  # characters of the longest run remembered
 
 
 def _floats(args: list[str]) -> tuple[float, ...] | None:
@@ -72,9 +73,10 @@ def _floats(args: list[str]) -> tuple[float, ...] | None:
     vals = tuple(map(float, args))
     if INF in vals or -INF in vals:
         return None
-    if len(_SEEN) >= 4096:
-        _SEEN.clear()
-    _SEEN[text] = vals
+    if len(text) <= _SEEN_TEXT:  # short runs only: the memory stays small
+        if len(_SEEN) >= 4096:
+            _SEEN.clear()
+        _SEEN[text] = vals
     return vals
 
 

@@ -19,6 +19,7 @@ independent brute force.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -29,12 +30,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import wfbridge
-from tests.core.test_fastpath import compare_text
+from tests.core.test_fastpath import compare_file, compare_text
 from tests.helpers import corpus_files
 from wfbridge import geometry
 from wfbridge.audit import _Auditor
+from wfbridge.audit.pieces import PieceSampler
 from wfbridge.diagnostics import Report, WfbridgeError
 from wfbridge.freeform import Direction, checks
+from wfbridge.geometry import crossings
 from wfbridge.limits import DEFAULT_LIMITS
 from wfbridge.tolerance import DEFAULT, Tolerance
 
@@ -125,6 +128,151 @@ def test_malformed_free_form_lines_give_the_same_diagnostics(defect, line):
     elif old in lines[k]:
         lines[k] = lines[k].replace(old, new, 1)
     compare_text("\n".join(lines))
+
+
+# elements alike but for one thing each (the element checks are remembered per distinct
+# element on the fast path): range, its zero's sign, parm, points, attributes, type
+REPEATS = [
+    f"cstype bspline\ndeg 3 3\nsurf {r} 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16\n"
+    f"parm u {pu}\nparm v 0 0 0 0 1 1 1 1\nend\n"
+    for r in ("0 1 0 1", "0 1 0 1", "0 2 0 1", "-0 -0 0 1", "0 0 0 1", "0 -0 0 1",
+              "0.0 1 0 1", "1 0 0 1", "0 1 -1 1")
+    for pu in ("0 0 0 0 1 1 1 1", "0 0 0 0 2 2 2 2", "0 0 0 0 1 1 1")
+] + [
+    "cstype bezier\ndeg 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1 2\nend\n",
+    "cstype rat bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1 2\nend\n",
+    "cstype bezier\ndeg 1\ncurv 0 1 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv 0 2 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv 0 -0 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv -0 0 1 2\nparm u 0 1\nend\n",
+    "cstype bmatrix\ndeg 1\nstep 1\nbmat u 1 -1 0 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bmatrix\ndeg 1\nstep 1.0\nbmat u 1 -1 0 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bmatrix\ndeg 1\nstep 1\ncurv2 1 2\nparm u 0 1\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 2\nend\n",
+    "cstype bezier\ndeg 1\ncurv2 1 99\nparm u 0 1\nend\n",
+]
+
+
+# the lines of the quick lane (wfbridge/reader/quick.py) at the edges of what it reads:
+# each replaces one line of a file of three curv2 and a surf with a trim
+QUICK_CURVES = "cstype bezier\ndeg 1\n" + "curv2 1 2 3 4 1\nparm u 0 1 2 3 4\nend\n" * 3
+QUICK_SURF = "cstype bezier\ndeg 3 3\nsurf 0 1 0 1 {}\nparm u 0 1\nparm v 0 1\n{{}}\nend\n" \
+    .format(" ".join(str(i) for i in range(1, 17)))
+QUICK_LINES = [
+    *(f"trim 0 4 {c}" for c in ("1", "2", "3", "4", "-1", "-2", "-3", "-4", "0", "+1",
+                                "01", "1.0", "999999999999999999", "-999999999999999999")),
+    "trim 0 4 1 0 4 2", "trim 0 4 1 0 4", "trim 0 1e400 1", "trim -1e400 4 1",
+    "trim .5 4. 1", "trim 1e-3 4E+0 -3", "hole 0 4 -1", "scrv 0 2 3", "trim", "trim 0 4",
+    "parm u 0 1 2", "parm v 0 1", "parm w 0 1", "parm u 0", "parm u 0 1e400",
+    "parm u -0 +1", "end", "end 1", "sp 1 2", "deg 3 3", "cstype bezier",
+]
+QUICK_HEADS = [
+    "surf 0 1 0 1 " + " ".join(str(i) for i in range(1, 17)),
+    "surf 0 1 0 1 " + " ".join(str(i) for i in range(2, 18)),  # 17 does not exist
+    "surf 0 1 0 1e400 " + " ".join(str(i) for i in range(1, 17)),
+    "surf -0 1. .0 1 " + " ".join(str(i) for i in range(1, 17)),
+    "surf 0 1 0 1 " + " ".join(str(-i) for i in range(1, 17)),
+    "surf 0 1 0 1 " + " ".join(str(i) for i in range(1, 16)) + " 016",
+    "surf 0 1 0 1", "curv2 1 2 3 4 1", "curv2 1 2 3 4 7", "curv2 1 2 3 4 0", "curv2 1",
+    "deg 3", "deg 3 3 3", "deg 03 3", "deg +3 3", "deg 3.0 3", "deg 3 x", "deg",
+    "cstype rat bezier", "cstype bezierx", "cstype rat", "cstype ra bezier",
+    "cstype rat rat bezier", "cstype cardinal", "cstype bspline", "cstype Bezier",
+    "cstype rat bezier1", "deg 0 3", "deg 123456789012345678 3", "deg 1234567890123456789 3",
+    "deg 3 3 # c", "deg 3  3", "  deg 3 3",
+]
+
+
+@pytest.mark.parametrize("line", range(len(QUICK_LINES)))
+def test_quick_lane_body_lines_read_as_the_general_code_reads_them(line):
+    compare_text(VP + V + QUICK_CURVES + QUICK_SURF.format(QUICK_LINES[line]))
+
+
+@pytest.mark.parametrize("head", range(len(QUICK_HEADS)))
+@pytest.mark.parametrize("at", [1, 2])  # the surf's deg line or its surf line
+def test_quick_lane_heads_and_attributes_read_as_the_general_code_reads_them(head, at):
+    lines = (VP + V + QUICK_CURVES + QUICK_SURF.format("trim 0 4 1 0 4 -2")).split("\n")
+    first = lines.index("deg 3 3")
+    lines[first + at - 1] = QUICK_HEADS[head]
+    compare_text("\n".join(lines))
+
+
+# attribute lines between vertex lines (the scanner hands them to the general code as a
+# region), plain and not: blank, comment, continued, CRLF, tab, an unknown statement
+REGION_LINES = ["cstype bezier", "deg 1", "", "# note", "deg 1 \\\n1", "cstype \\\nbezier",
+                "deg 1\r", "g a\tb", "s 1 # c", "deg  1", " deg 1", "usemtl m", "zz 1",
+                "deg 1 \\", "bmat u 1 0 0 1"]
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_attribute_regions_between_vertices_read_as_the_general_code_reads_them(seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(12):
+        out.append(f"vp {k * 0.1} 0.5")
+        out += [REGION_LINES[i] for i in rng.integers(0, len(REGION_LINES),
+                                                      int(rng.integers(1, 5)))]
+    out += ["cstype bezier", "deg 1", "curv2 1 2 3", "parm u 0 1 2", "end"]
+    compare_text("\n".join(out) + "\n")
+
+
+@pytest.mark.parametrize("bound", [3, 4, 8, 9, 16, 17, 19, 20])  # v lines have 3
+def test_quick_lane_lines_over_the_argument_bound_are_reported_as_before(bound):
+    limits = dataclasses.replace(DEFAULT_LIMITS, max_statement_args=bound)
+    # parm lines of 3 and 9 arguments, curv2 of 5, surf of 20, trim of 9
+    for text in (VP + V + QUICK_CURVES + QUICK_SURF.format("trim 0 4 1 0 4 2 0 4 3"),
+                 VP + V + BEZIER_LOOP + SURF.format(refs=REFS["v"], body=BODIES[0])):
+        compare_text(text, limits=limits)
+        compare_text(text.replace("\n", "\n  "), limits=limits)  # keywords after spaces
+
+
+def test_free_form_lines_after_a_call_read_from_the_callers_text(tmp_path):
+    # the called file is read with its own text (and its own native view) in the middle
+    # of the caller's: the caller's later regions and bodies are read from its own
+    sub = "# " + "x" * 300 + "\n" + VP + "cstype bezier\ndeg 1\ncurv2 1 2 3 4 1\n" \
+        "parm u 0 1 2 3 4\nend\n"
+    (tmp_path / "sub.obj").write_text(sub)
+    main = (VP + "cstype bezier\ndeg 1\ncall sub.obj\n" + VP + "cstype rat bezier\n"
+            "deg 2\nvp 0.5 0.5\ncstype bezier\ndeg 1\ncurv2 1 2 3 4 1\nparm u 0 1 2 3 4\n"
+            "end\n" + V + QUICK_SURF.format("trim 0 4 -1 0 4 1"))
+    (tmp_path / "main.obj").write_text(main)
+    compare_file(tmp_path / "main.obj")
+    doc = wfbridge.read(tmp_path / "main.obj")
+    assert [a.values for a in doc.items if getattr(a, "keyword", "") == "deg"] == \
+        [(1,), (2,), (1,), (3, 3)]
+
+
+@pytest.mark.parametrize("order", range(3))
+def test_elements_alike_are_checked_as_each_one_by_itself(order):
+    items = list(REPEATS)
+    np.random.default_rng(order).shuffle(items)
+    compare_text(VP + V + "".join(items * 2))
+
+
+def _big_surface(side: int) -> str:
+    """A bspline surf of side x side control points (more words than the native
+    tokeniser reads on one line when side > 31)."""
+    v = "".join(f"v {i % side} {i // side} 0\n" for i in range(side * side))
+    knots = " ".join(map(str, [0] * 4 + list(range(1, side - 3)) + [side - 3] * 4))
+    refs = " ".join(str(i) for i in range(1, side * side + 1))
+    return (VP + v + BEZIER_LOOP + f"cstype bspline\ndeg 3 3\nsurf 0 {side - 3} 0 {side - 3} "
+            f"{refs}\nparm u {knots}\nparm v {knots}\ntrim 0 4 1\nend\n")
+
+
+@pytest.mark.parametrize("side", [4, 31, 32, 33])
+def test_long_free_form_lines_read_the_same(side):
+    compare_text(_big_surface(side))
+
+
+@pytest.mark.parametrize("form", ["crlf", "latin1", "wide"])
+def test_the_benchmark_file_in_other_encodings_reads_the_same(form):
+    text, _ = bench_brep.generate(6)
+    if form == "crlf":
+        text = text.replace("\n", "\r\n")
+    else:  # a comment that makes the text 1-byte (Latin-1) or wider than that
+        text = ("# caf\u00e9\n" if form == "latin1" else "# \u2603 snow\n") + text
+    compare_text(text)
 
 
 def test_the_benchmark_file_reads_the_same_in_every_mode():
@@ -247,6 +395,108 @@ def test_the_benchmark_loops_audit_the_same_together_and_one_by_one():
     assert _loop_reports(doc, False, True) == _loop_reports(doc, False, False)
 
 
+def _bspline_trims() -> str:
+    """Rational and plain bspline trims of degrees 2 to 5, pieces sharing parameters."""
+    rng = np.random.default_rng(11)
+    out, nvp, curves = [], 0, []
+    for k in range(24):
+        deg = 2 + k % 4
+        npts = deg + 1 + k % 3
+        ang = np.linspace(0, 2 * np.pi, npts)
+        out += [f"vp {0.5 + 0.3 * math.cos(a)!r} {0.5 + 0.3 * math.sin(a)!r} "
+                f"{float(rng.uniform(0.5, 2))!r}" for a in ang.tolist()]
+        knots = [0] * (deg + 1) + list(range(1, npts - deg)) + [npts - deg] * (deg + 1)
+        out += [f"cstype {'rat ' if k % 2 else ''}bspline", f"deg {deg}",
+                "curv2 " + " ".join(str(nvp + i + 1) for i in range(npts)),
+                "parm u " + " ".join(map(str, knots)), "end"]
+        nvp += npts
+        curves.append((k + 1, npts - deg))
+    out += ["v 0 0 0", "v 1 0 0", "v 0 1 0", "v 1 1 0", "cstype bezier", "deg 1 1"]
+    for c, top in curves:
+        out += ["surf 0 1 0 1 1 2 3 4", "parm u 0 1", "parm v 0 1",
+                f"trim 0 {top} {c}", f"scrv 0.5 {top / 2} {c}", f"scrv 0 {top + 1} {c}", "end"]
+    return "\n".join(out) + "\n"
+
+
+def _sample_docs():
+    """Documents of trims: the loops above, the benchmark's rational ones, and both with
+    control data that are not finite (set in code: the reader refuses them)."""
+    docs = [wfbridge.loads_lenient(_loops_text(np.random.default_rng(s), 24),
+                                   audit=False)[0] for s in range(3)]
+    docs.append(wfbridge.loads(bench_brep.generate(30)[0], audit=False))
+    docs.append(wfbridge.loads_lenient(_bspline_trims(), audit=False)[0])
+    for base in (_loops_text(np.random.default_rng(5), 24), bench_brep.generate(30)[0]):
+        doc = wfbridge.loads_lenient(base, audit=False)[0]
+        doc.vp[3, 0] = np.nan
+        doc.vp[17, 2] = np.inf  # a weight of the benchmark's curves
+        doc.vp[40, 1] = -np.inf
+        docs.append(doc)
+    return docs
+
+
+@pytest.mark.parametrize("k", range(7))
+def test_piece_samples_made_together_are_each_curves_own(k):
+    doc = _sample_docs()[k]
+    curves = doc.curves2d
+    sampler = PieceSampler(curves, DEFAULT_LIMITS.loop_check_samples)
+    sampler.prepare(doc.surfaces, set(range(len(curves))))
+    assert sampler._rows  # curves alike were made together
+    checked = 0
+    for surf in doc.surfaces:
+        for piece in (p for loop in surf.loops for p in loop.pieces):
+            if not 0 <= piece.curve < len(curves):
+                continue
+            try:
+                geom = curves[piece.curve].geometry()
+            except WfbridgeError as exc:
+                with pytest.raises(type(exc)) as got:
+                    sampler.range(piece.curve)
+                assert (got.value.code, str(got.value)) == (exc.code, str(exc))
+                assert piece.curve not in sampler._rows
+                continue
+            assert sampler.range(piece.curve) == geom.range
+            us = np.linspace(piece.u0, piece.u1, DEFAULT_LIMITS.loop_check_samples)
+            got_us, pts = sampler.sample(piece.curve, piece.u0, piece.u1)
+            ref = geom.evaluate(us)
+            assert got_us.tobytes() == us.tobytes()
+            assert pts.shape == ref.shape and pts.tobytes() == ref.tobytes()
+            checked += 1
+    assert checked
+
+
+@pytest.mark.parametrize("k", range(7))
+@pytest.mark.parametrize("strict", [False, True])
+def test_loops_with_data_that_are_not_finite_audit_the_same_together(k, strict):
+    doc = _sample_docs()[k]
+    assert _loop_reports(doc, strict, True) == _loop_reports(doc, strict, False)
+    if k >= 5 and not strict:
+        assert any(c.name == "PIECE_NOT_EVALUABLE" for c, *_ in
+                   _loop_reports(doc, strict, False)[1])
+
+
+@pytest.mark.parametrize("bounds", [(5, 10**9, 10**9), (10**9, 100, 10**9),
+                                    (10**9, 10**9, 3), (5, 100, 3), (6, 102, 4), (0, 0, 0)])
+def test_document_budgets_name_the_element_that_crosses_each(bounds):
+    text = bench_brep.generate(10)[0] + "cstype bezier\ndeg 1\ncurv 0 1 1 2\nparm u 0 1\nend\n"
+    doc = wfbridge.loads(text, audit=False)
+    fields = ("max_elements", "max_control_points", "max_trim_pieces")
+    limits = dataclasses.replace(DEFAULT_LIMITS, **dict(zip(fields, bounds, strict=True)))
+    report = Report()
+    ok = _Auditor(doc, report, False, DEFAULT, limits=limits).budgets()
+    # the rule, element by element
+    want, totals = [], [0, 0, 0]
+    for el in (i for i in doc.iter_items() if isinstance(i, wfbridge.model.FreeformElement)):
+        pieces = sum(len(loop.pieces) for loop in el.loops) if el.keyword == "surf" else 0
+        for k, add in enumerate((1, len(el.cv), pieces)):
+            totals[k] += add
+        for k, field in enumerate(fields):
+            if field not in {f for f, _ in want} and totals[k] > bounds[k]:
+                want.append((field, el.location))
+    assert [(d.message.split("Limits.")[1].split(";")[0], d.location) for d in report] == want
+    assert ok == (not want)
+    assert len(want) == sum(b < 10**9 for b in bounds)
+
+
 # --------------------------------------------------------------------------- parm rule
 
 PARMS = st.lists(st.one_of(st.floats(-5, 5, allow_nan=False), st.sampled_from(
@@ -354,8 +604,8 @@ def test_crossings_together_are_the_sweep_and_the_brute_force(seed):
     got = geometry.polyline_crossings(polys, closed, eps, 10**9)
     for poly, shut, e, (hit, complete) in zip(polys, closed, eps, got, strict=True):
         assert complete
-        a, b = geometry._segments(poly, shut, e)
-        sweep = geometry._sweep_crossing(a, b, shut, e, 10**9) if len(a) >= 4 \
+        a, b = crossings._segments(poly, shut, e)
+        sweep = crossings._sweep_crossing(a, b, shut, e, 10**9) if len(a) >= 4 \
             else (None, True)
         assert (hit is None) == (sweep[0] is None)
         if hit is not None:
@@ -366,6 +616,78 @@ def test_crossings_together_are_the_sweep_and_the_brute_force(seed):
             j0, j1 = a[ref[1]], b[ref[1]]
             assert abs((hit[0] - j0[0]) * (j1[1] - j0[1]) - (hit[1] - j0[1])
                        * (j1[0] - j0[0])) <= 1e-9 * (1 + np.abs(j1 - j0).sum()) ** 2
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_segments_made_together_are_each_polylines_own(seed):
+    rng = np.random.default_rng(seed)
+    polys, closed, eps = [], [], []
+    for k in range(120):
+        n = int(rng.choice([0, 1, 2, 3, 5, 33, 33, 33]))
+        poly = rng.normal(size=(n, int(rng.choice([2, 2, 3]))))
+        kind = k % 8
+        if n and kind == 1:
+            poly = np.vstack([poly, poly[:1]])  # ends equal: the closing point goes
+        elif n and kind == 2:
+            poly = np.vstack([poly, poly[:1] + 1e-9])  # ends within eps, not equal
+        elif n > 2 and kind == 3:
+            poly[2] = poly[1]  # a step of zero
+        elif n and kind == 4:
+            poly = np.vstack([poly, poly[:1]]) * 1e-160  # squares below the normal range
+        elif n and kind == 5:
+            poly[-1, 0] = np.nan
+        elif n and kind == 6:
+            poly = np.vstack([poly, poly[:1]]) * 1e200
+        elif n and kind == 7:  # a closing gap whose square is 0: its norm is 0
+            poly[0] = 1e-165
+            poly = np.vstack([poly, poly[:1] + 1e-170])
+        polys.append(poly)
+        closed.append(bool(rng.integers(0, 2)) or kind in (1, 2, 4, 7))
+        eps.append(1e-175 if kind == 7 else float(rng.choice([0.0, 1e-6, 1e-3, -1.0, 1e-170])))
+    with np.errstate(over="ignore", invalid="ignore"):
+        got = crossings._segments_many(polys, closed, eps)
+        ref = [crossings._segments(p, c, e) for p, c, e in zip(polys, closed, eps, strict=True)]
+    for (a, b), (ra, rb) in zip(got, ref, strict=True):
+        assert a.shape == ra.shape and b.shape == rb.shape
+        assert a.tobytes() == ra.tobytes() and b.tobytes() == rb.tobytes()
+
+
+@pytest.mark.parametrize("bad", [-1, 0, "last", "count", "far"])
+@pytest.mark.parametrize("size", [3, 70])
+def test_reference_checks_of_elements_built_in_code(bad, size):
+    # the element checks (wfbridge.check) of references set in code, small arrays (read
+    # in Python) and large ones alike: the first reference outside is named
+    doc = wfbridge.loads(VP + "cstype bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1 2\nend\n")
+    count = len(doc.vp)
+    el = doc.curves2d[0]
+    cv = np.zeros(size, dtype=np.int64)
+    cv[: size // 2] = 1
+    value = {"last": count - 1, "count": count, "far": 10**6}.get(bad, bad)
+    cv[size // 2] = value
+    el.cv = cv
+    el.body = [b for b in el.body if b.__class__.__name__ != "Parm"]
+    el.body.append(wfbridge.model.Parm("u", np.arange(size, dtype=float)))
+    codes = [(d.code.name, d.message) for d in wfbridge.check(doc)
+             if d.code.name == "REF_OUT_OF_RANGE"]
+    if 0 <= value < count:
+        assert codes == []
+    else:
+        assert codes == [("REF_OUT_OF_RANGE", f"curv2: vp {value + 1} does not exist "
+                                              f"({count} in the document)")]
+
+
+def test_loop_gaps_are_numpys_norms():
+    from wfbridge.audit.loops import _norm
+
+    rng = np.random.default_rng(5)
+    vecs = [rng.normal(size=int(rng.integers(1, 4))) * 10.0 ** rng.uniform(-170, 170)
+            for _ in range(20000)]
+    vecs += [np.array(v) for v in ([0.0, -0.0], [np.nan, 1.0], [np.inf, 1.0], [1e-320, 0.0],
+                                   [1e200, 1e200], [3, 4])]
+    with np.errstate(over="ignore"):
+        for v in vecs:
+            got, want = _norm(v), float(np.linalg.norm(v))
+            assert got == want or (math.isnan(got) and math.isnan(want)), (v, got, want)
 
 
 def test_crossings_budget_is_reported_as_before():

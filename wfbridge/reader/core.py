@@ -19,6 +19,7 @@ from ..keywords import scanner_stop_keywords
 from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
 from .base import _Fail, _Source
+from .quick import native_lines, native_region, quick_line, quick_statement
 from .scan import (
     DEFER,
     FAST_KEYWORDS,
@@ -26,6 +27,7 @@ from .scan import (
     VERTEX_KINDS,
     VWIDTH,
     finalize,
+    freeform_tokeniser,
     new_scanner,
     text_view,
 )
@@ -65,7 +67,7 @@ class Reader(StatementsMixin):
             self._finalize()
             if self.run_audit:
                 audit(self.doc, self.report, strict=self.strict, checked=self._checked,
-                      tol=self.tol, limits=self.limits)
+                      tol=self.tol, limits=self.limits, remember=self._quick)
         finally:
             if pause:
                 gc.enable()
@@ -82,40 +84,57 @@ class Reader(StatementsMixin):
         # into arrays and stops at whatever it does not read exactly as _general
         # would; that statement (all its continued lines) is read here.
         view = text_view(scanner, text)
+        tokenise = freeform_tokeniser(scanner)
+        native = None if tokenise is None else (view, tokenise)
         pos, line, n = 0, 1, len(text)
         while pos < n:
             if self._open is None:
                 self._fast_flush(scanner)
                 pos, line, events = scanner.scan(view, pos, line)
-                self._fast_replay(scanner, text, events)
+                self._fast_replay(scanner, text, events, native)
                 if pos >= n:
                     break
             start = pos
-            pos, line = self._plain_lines(text, pos, line)
+            pos, line = self._plain_lines(text, pos, line, view, tokenise)
             if pos == start:
                 end, lines = scanner.extent(view, pos)
                 self._general_text(text[pos:end], line)
                 pos, line = end, line + lines
 
-    def _plain_lines(self, text: str, pos: int, line: int) -> tuple[int, int]:
+    def _plain_lines(self, text: str, pos: int, line: int, view=None,
+                     tokenise=None) -> tuple[int, int]:
         """Read the statement at ``pos`` and, while a free-form body is open, the ones
         after it, as long as each is one plain line (:func:`~wfbridge.lexer.plain_statement`:
-        no comment, continuation or white space but spaces); returns where it stopped."""
+        no comment, continuation or white space but spaces); returns where it stopped.
+        With ``tokenise`` (the native tokeniser) and ``view`` (what it reads), the lines
+        it reads are read from its tokens (:func:`~wfbridge.reader.quick.native_lines`)."""
         n = len(text)
         first = True
+        quick = self._quick
         while pos < n and (first or self._open is not None):
+            if tokenise is not None:
+                pos, line, read = native_lines(self, tokenise, view, pos, line, first)
+                if read:
+                    first = False
+                    continue
             end = text.find("\n", pos)
             end = n if end < 0 else end
             raw = text[pos:end]
-            st = plain_statement(raw[:-1] if raw.endswith("\r") else raw, line)
-            if st is None:
-                break
-            self._general(st)
+            if raw.endswith("\r"):
+                raw = raw[:-1]
+            if not (quick and quick_line(self, raw, line)):
+                st = plain_statement(raw, line)
+                if st is None:
+                    break
+                self._general(st)
             pos, line, first = min(end + 1, n), line + 1, False
         return pos, line
 
     def _general(self, st: Statement) -> None:
-        """Read one statement with the general per-statement code."""
+        """Read one statement with the general per-statement code (a plain free-form
+        line in its quick lane, :mod:`wfbridge.reader.quick`)."""
+        if st.raw is not None and self._quick and quick_statement(self, st):
+            return
         if st.continued_at_eof:
             self.warning(Code.CONTINUATION_AT_EOF,
                          "the file ends in a continued line ('\\')", st)
@@ -138,8 +157,38 @@ class Reader(StatementsMixin):
         if st.comment is not None:
             self._append(Comment(st.comment, self._loc(st)))
 
+    def _deferred(self, text: str, first: int, stop: int, line: int, native=None) -> None:
+        """Read a region the scanner defers, ``text[first:stop]`` from physical line
+        ``line``: with ``native`` (the text's view and the native tokeniser) what it
+        reads from its tokens, the rest (from the first line it does not read) with
+        :meth:`_general_text`."""
+        if native is not None:
+            first, line = native_region(self, native[1], native[0], first, stop, line)
+            if first >= stop:
+                return
+        self._general_text(text[first:stop], line)
+
     def _general_text(self, text: str, first_line: int) -> None:
         """Read a region (whole statements) that starts on physical line ``first_line``."""
+        if self._quick:
+            # its plain lines one by one (as lex makes them), the rest from the first line
+            # that is not plain (no continuation can be open there: plain lines have none)
+            pos, n = 0, len(text)
+            while pos < n:
+                end = text.find("\n", pos)
+                end = n if end < 0 else end
+                raw = text[pos:end]
+                if raw.endswith("\r"):
+                    raw = raw[:-1]
+                if not quick_line(self, raw, first_line):
+                    st = plain_statement(raw, first_line)
+                    if st is None:
+                        break
+                    self._general(st)
+                pos, first_line = end + 1, first_line + 1
+            if pos >= n:
+                return
+            text = text[pos:]
         shift = first_line - 1
         for st in lex(text, self._quick):
             if shift:
@@ -158,10 +207,13 @@ class Reader(StatementsMixin):
             return self._fast
 
     def _fast_flush(self, scanner) -> None:
-        """Move what the general code read into the scanner, which holds all rows before."""
+        """Move what the general code read into the scanner, which holds all rows before
+        (the counts agree after each scan: they are compared when rows were moved)."""
+        moved = False
         for k, kind in enumerate(VERTEX_KINDS):
             rows = self._vbuf[kind]
             if rows:
+                moved = True
                 width = VWIDTH[k]
                 scanner.add_vertices(k, np.array(rows, dtype=np.float64).reshape(-1, width),
                                      self._arity[kind])
@@ -170,14 +222,17 @@ class Reader(StatementsMixin):
         for k, short in enumerate(SCANNED_POLYGON_KINDS):
             flat, sizes, states, lines = self._pbuf[short]
             if sizes:
+                moved = True
                 scanner.add_polygons(k, flat, sizes, states, lines)
                 for buf in (flat, sizes, states, lines):
                     del buf[:]
+        if not moved:
+            return
         counts = scanner.counts()
         assert counts == (*(self._count[k] for k in VERTEX_KINDS),
                           *(self._pcount[k] for k in SCANNED_POLYGON_KINDS)), counts
 
-    def _fast_replay(self, scanner, text: str, events: list) -> None:
+    def _fast_replay(self, scanner, text: str, events: list, native=None) -> None:
         """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
         counts = scanner.counts()
         self._count.update(zip(VERTEX_KINDS, counts[:4], strict=True))
@@ -188,12 +243,12 @@ class Reader(StatementsMixin):
         if pause:
             gc.disable()
         try:
-            self._fast_blocks(scanner, text, events)
+            self._fast_blocks(scanner, text, events, native)
         finally:
             if pause:
                 gc.enable()
 
-    def _fast_blocks(self, scanner, text: str, events: list) -> None:
+    def _fast_blocks(self, scanner, text: str, events: list, native=None) -> None:
         src = self._sources[-1].display if self._sources else "<string>"
         target = self._target  # deferred statements never open an element or a call
         kinds = (*VERTEX_KINDS, *SCANNED_POLYGON_KINDS)
@@ -201,7 +256,7 @@ class Reader(StatementsMixin):
         last = target[-1] if target else None
         for typ, first, count, line, col in events:
             if typ == DEFER:
-                self._general_text(text[first:count], line)
+                self._deferred(text, first, count, line, native)
                 last = target[-1] if target else None
                 continue
             cls, kind = classes[typ], kinds[typ]

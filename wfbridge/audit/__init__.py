@@ -8,14 +8,17 @@ The per-direction count, degree, bmat, step, parameter-order and knot rules
 live in one place, :func:`wfbridge.freeform.check_direction`; this module
 adds what needs the document: required data, surface grids, references,
 trim loops (pieces join end to end and close, inside the range), ``sp``
-dimensionality and ``con`` pairs.
+dimensionality and ``con`` pairs. The trim loop checks are in
+:mod:`wfbridge.audit.loops`, the pieces' samples in :mod:`wfbridge.audit.pieces`.
 """
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 
-from .diagnostics import (
+from ..diagnostics import (
     Code,
     Diagnostic,
     Location,
@@ -24,33 +27,35 @@ from .diagnostics import (
     WfbridgeError,
     exception_for,
 )
-from .freeform import check_direction, check_range
-from .geometry import polyline_crossing, polyline_crossings
-from .limits import DEFAULT_LIMITS, Limits
-from .model import (
+from ..freeform import check_direction, check_range
+from ..limits import DEFAULT_LIMITS, Limits
+from ..model import (
+    Connection,
     Curve,
     Curve2D,
     Document,
+    FreeformAttrs,
     FreeformElement,
     Loop,
+    Parm,
     PolygonData,
     Surface,
     VertexBlock,
     expected_points,
 )
-from .model.seams import seam_shifts
-from .tolerance import DEFAULT, Tolerance
-
-_SAMPLES = DEFAULT_LIMITS.loop_check_samples  # the default (the name stays for imports)
-# a piece's range check: loop, points, bounds (x0, x1, y0, y1), curv2, parameters, surf
-_RangeJob = tuple[Loop, np.ndarray, tuple[float, float, float, float], int, np.ndarray,
-                  Surface]
+from ..tolerance import DEFAULT, Tolerance
+from .loops import _SAMPLES, LoopChecks, _pt, _RangeJob, _why  # noqa: F401 (_SAMPLES: imports)
+from .pieces import PieceSampler
 
 
-class _Auditor:
+class _Auditor(LoopChecks):
     def __init__(self, doc: Document, report: Report, strict: bool, tol: Tolerance,
-                 counts: dict[str, int] | None = None, limits: Limits = DEFAULT_LIMITS):
+                 counts: dict[str, int] | None = None, limits: Limits = DEFAULT_LIMITS,
+                 remember: bool = True):
         self.doc = doc
+        # the element checks remembered per distinct element, the pieces sampled together
+        # (the reader's general path, WFBRIDGE_FASTPATH=0, checks each one by itself)
+        self.remember = remember
         self.report = report
         self.strict = strict
         self.tol = tol
@@ -61,6 +66,7 @@ class _Auditor:
         self._queue: list | None = None
         self._crossings: list[tuple[np.ndarray, bool, float, Loop]] = []
         self._ranges: list[_RangeJob] = []
+        self._sampler: PieceSampler | None = None  # while all_loops runs
 
     def emit(self, code: Code, message: str, loc: Location,
              severity: Severity = Severity.ERROR) -> None:
@@ -77,54 +83,31 @@ class _Auditor:
     # -- elements -------------------------------------------------------------------
     def element(self, el: FreeformElement) -> bool:
         """Check one element; True when its geometry can be evaluated."""
-        a, loc, kw = el.attrs, el.location, el.keyword
         if el.raw is not None:
             return False  # could not be read: already reported
-        if a.cstype is None:
-            self.emit(Code.MISSING_CSTYPE, f"{kw} has no cstype before it", loc)
-            return False
-        need = len(el.parm_directions)
-        if a.cstype != "cardinal" and (a.degree is None or len(a.degree) < need):
-            self.emit(Code.MISSING_DEGREE, f"{kw} needs deg with {need} degree(s) before it",
-                      loc)
-            return False
-        ok = True
-        if a.cstype == "bmatrix":
-            for k, d in enumerate(el.parm_directions):
-                if (a.bmat_u if d == "u" else a.bmat_v) is None:
-                    self.emit(Code.MISSING_BMAT, f"bmatrix {kw} has no bmat {d}", loc)
-                    ok = False
-                if a.step is None or len(a.step) <= k:
-                    self.emit(Code.MISSING_STEP, f"bmatrix {kw} has no step for {d}", loc)
-                    ok = False
-        for d in el.parm_directions:
-            if el.parm(d) is None:
-                self.emit(Code.MISSING_PARM, f"{kw} has no parm {d}", loc)
-                ok = False
-        if not ok:
-            return False
-        n = len(el.cv)
-        if isinstance(el, Surface):
-            du, dv = el.direction("u"), el.direction("v")
-            nu, nv = expected_points(du), expected_points(dv)
-            if nu * nv != n:
-                self.emit(Code.COUNT_MISMATCH, f"surf has {n} control points; its parm "
-                          f"vectors and degrees need {nu} x {nv} = {nu * nv}", loc)
-                ok = False
-            problems = check_direction(du, max(nu, 0)) + check_direction(dv, max(nv, 0))
-            if ok:
-                problems += check_range(du, el.range[0], el.range[1])
-                problems += check_range(dv, el.range[2], el.range[3])
+        key = _element_key(el) if self.remember else None
+        hit = _ELEMENT_PROBLEMS.get(key) if key is not None else None
+        problems: tuple[tuple[Code, str], ...]
+        if hit is not None and hit[0] is el.attrs:
+            problems, ok, stop = hit[1], hit[2], hit[3]
         else:
-            du = el.direction("u")
-            problems = check_direction(du, n)
-            if isinstance(el, Curve) and not problems:
-                problems += check_range(du, el.range[0], el.range[1])
+            found: list[tuple[Code, str]] = []
+            try:
+                ok, stop = _element_problems(el, found)
+            except Exception:
+                for code, message in found:  # those found before it, as they were
+                    self.emit(code, message, el.location)
+                raise
+            problems = tuple(found)
+            if key is not None:
+                if len(_ELEMENT_PROBLEMS) >= 4096:
+                    _ELEMENT_PROBLEMS.clear()
+                _ELEMENT_PROBLEMS[key] = (el.attrs, problems, ok, stop)
         for code, message in problems:
-            self.emit(code, f"{kw}: {message}", loc)
-        ok = ok and not problems
-        ok = self.references(el) and ok
-        return ok
+            self.emit(code, message, el.location)
+        if stop:
+            return False  # required data missing: references are not checked
+        return self.references(el) and ok and not problems
 
     def references(self, el: FreeformElement) -> bool:
         loc = el.location
@@ -146,6 +129,10 @@ class _Auditor:
         return len(getattr(self.doc, kind))
 
     def _in_range(self, refs: np.ndarray, count: int, kind: str, kw: str, loc: Location) -> bool:
+        if refs.dtype.kind in "iu" and refs.size <= 64:  # a few whole numbers: in Python
+            vals = refs.tolist()
+            if not vals or (min(vals) >= 0 and max(vals) < count):
+                return True
         bad = refs[(refs < 0) | (refs >= count)]
         if bad.size:
             self.emit(Code.REF_OUT_OF_RANGE, f"{kw}: {kind} {int(bad[0]) + 1} does not exist "
@@ -187,24 +174,32 @@ class _Auditor:
                           f"{_pt(uv[k])} is outside the {el.keyword} range", sp.location)
 
     # -- per-document budgets -------------------------------------------------------
-    def budgets(self) -> bool:
+    def budgets(self, elements: list[FreeformElement] | None = None) -> bool:
         """Limits.max_elements, max_control_points and max_trim_pieces for the whole
         document (called files included); each excess is a LIMIT_EXCEEDED error at the
-        element that crosses it. False when one is exceeded."""
+        element that crosses it. False when one is exceeded.
+
+        Args:
+            elements: the document's free-form elements in file order, when known.
+        """
         lim = self.limits
         bounds = {"max_elements": lim.max_elements, "max_control_points": lim.max_control_points,
                   "max_trim_pieces": lim.max_trim_pieces}
         what = {"max_elements": "free-form elements", "max_control_points":
                 "control point references", "max_trim_pieces": "trim, hole and scrv pieces"}
-        total = dict.fromkeys(bounds, 0)
+        if elements is None:
+            elements = [el for el in self.doc.iter_items() if isinstance(el, FreeformElement)]
+        b_el, b_cv, b_tp = lim.max_elements, lim.max_control_points, lim.max_trim_pieces
+        n_el = n_cv = n_tp = 0
         over: set[str] = set()
-        for el in self.doc.iter_items():
-            if not isinstance(el, FreeformElement):
-                continue
-            total["max_elements"] += 1
-            total["max_control_points"] += len(el.cv)
+        for el in elements:
+            n_el += 1
+            n_cv += len(el.cv)
             if isinstance(el, Surface):
-                total["max_trim_pieces"] += sum(len(loop.pieces) for loop in el.loops)
+                n_tp += sum(len(b.pieces) for b in el.body if isinstance(b, Loop))
+            if n_el <= b_el and n_cv <= b_cv and n_tp <= b_tp:
+                continue
+            total = {"max_elements": n_el, "max_control_points": n_cv, "max_trim_pieces": n_tp}
             for field, bound in bounds.items():
                 if field not in over and total[field] > bound:
                     over.add(field)
@@ -214,165 +209,6 @@ class _Auditor:
                               f"{field}=...)); the loop and con checks are not run",
                               el.location)
         return not over
-
-    # -- loops ----------------------------------------------------------------------
-    def all_loops(self, surfaces: list[Surface], curves2d: list[Curve2D],
-                  good2d: set[int]) -> None:
-        """The loop checks of every surface, diagnostics in the order of the checks; the
-        pieces' range checks and the loops' self-intersection checks are made together
-        (:func:`wfbridge.geometry.polyline_crossings`) when the queue is flushed."""
-        self._queue = []
-        try:
-            for surf in surfaces:
-                self.loops(surf, curves2d, good2d)
-            self._flush()
-        finally:
-            self._queue = None
-            self._crossings, self._ranges = [], []
-
-    def _flush(self) -> None:
-        """Emit the queued diagnostics in order, with the results of the queued checks."""
-        queue, self._queue = self._queue or [], None
-        jobs, self._crossings = self._crossings, []
-        ranges, self._ranges = self._ranges, []
-        found = polyline_crossings([j[0] for j in jobs], [j[1] for j in jobs],
-                                   [j[2] for j in jobs], self.limits.max_loop_pairs)
-        outside = _first_outside([r[1] for r in ranges], [r[2] for r in ranges])
-        try:
-            for item in queue:
-                if len(item) == 4:
-                    self.emit(*item)
-                elif item[0] == "cross":
-                    self._crossing_result(jobs[item[1]][3], *found[item[1]])
-                elif outside[item[1]] >= 0:
-                    loop, pts, _, curve, us, surf = ranges[item[1]]
-                    self._outside_result(loop, pts, curve, us, surf, outside[item[1]])
-        finally:
-            self._queue = []
-
-    def _crossing(self, loop: Loop, poly: np.ndarray, closed: bool, eps: float) -> None:
-        if self._queue is None:
-            hit, complete = polyline_crossing(poly, closed, eps, self.limits.max_loop_pairs)
-            self._crossing_result(loop, hit, complete)
-            return
-        self._queue.append(("cross", len(self._crossings)))
-        self._crossings.append((poly, closed, eps, loop))
-
-    def _crossing_result(self, loop: Loop, hit: np.ndarray | None, complete: bool) -> None:
-        if not complete:
-            self.emit(Code.LIMIT_EXCEEDED, f"{loop.kind} loop: the self-intersection "
-                      f"check needs more than {self.limits.max_loop_pairs} segment "
-                      "pairs (Limits.max_loop_pairs; raise it with limits=); not "
-                      "checked", loop.location, Severity.WARNING)
-        if hit is not None:
-            self.emit(Code.LOOP_SELF_INTERSECTS, f"{loop.kind} loop crosses itself near "
-                      f"{_pt(hit)} (sampled at {_SAMPLES} points a piece)",
-                      loop.location, Severity.WARNING)
-
-    def _outside(self, job: _RangeJob) -> None:
-        """LOOP_OUTSIDE_RANGE of a piece: job = (loop, pts, bounds, curve, us, surface)."""
-        if self._queue is None:
-            k = _first_outside([job[1]], [job[2]])[0]
-            if k >= 0:
-                self._outside_result(job[0], job[1], job[3], job[4], job[5], k)
-            return
-        self._queue.append(("range", len(self._ranges)))
-        self._ranges.append(job)
-
-    def _outside_result(self, loop: Loop, pts, curve: int, us, surf: Surface, k: int) -> None:
-        s0, s1, t0, t1 = surf.range
-        self.emit(Code.LOOP_OUTSIDE_RANGE, f"{loop.kind}: curv2 {curve + 1} at "
-                  f"{us[k]:g} is at {_pt(pts[k])}, outside the surface range "
-                  f"{s0:g}..{s1:g} x {t0:g}..{t1:g}", loop.location)
-
-    def loops(self, surf: Surface, curves2d: list[Curve2D], good2d: set[int]) -> None:
-        s0, s1, t0, t1 = surf.range
-        hyp = float(np.hypot(s1 - s0, t1 - t0))
-        size = hyp or 1.0
-        eps = self.tol.closure * size
-        # a piece's points may leave the range by closure * max(size, 1)
-        grow = self.tol.closure * max(hyp, 1.0)
-        bounds = (min(s0, s1) - grow, max(s0, s1) + grow, min(t0, t1) - grow,
-                  max(t0, t1) + grow)
-        for loop in surf.loops:
-            ends = [self.piece(loop, piece, curves2d, good2d, surf, bounds)
-                    for piece in loop.pieces]
-            if any(e is None for e in ends) or not ends:
-                continue
-            ends = self.across_seam(surf, loop, ends, eps)
-            joined = True
-            for k in range(len(ends) - 1):
-                gap = float(np.linalg.norm(ends[k][-1] - ends[k + 1][0]))
-                if gap > eps:
-                    joined = False
-                    self.emit(Code.LOOP_GAP, f"{loop.kind}: piece {k + 1} ends at "
-                              f"{_pt(ends[k][-1])} but piece {k + 2} starts at "
-                              f"{_pt(ends[k + 1][0])} (gap {gap:.3g})", loop.location)
-            closed = loop.kind in ("trim", "hole")
-            if closed:
-                gap = float(np.linalg.norm(ends[-1][-1] - ends[0][0]))
-                if gap > eps:
-                    joined = False
-                    self.emit(Code.LOOP_NOT_CLOSED, f"{loop.kind} loop does not close: it ends "
-                              f"at {_pt(ends[-1][-1])}, {gap:.3g} from its start "
-                              f"{_pt(ends[0][0])}", loop.location)
-            if joined:
-                # one piece: its own points (the check does not change them)
-                poly = ends[0] if len(ends) == 1 else \
-                    np.vstack([e[:-1] for e in ends] + [ends[-1][-1:]])
-                self._crossing(loop, poly, closed, eps)
-
-    def across_seam(self, surf: Surface, loop: Loop, ends: list[np.ndarray], eps: float
-                    ) -> list[np.ndarray]:
-        """The pieces' samples unwrapped across the seams of a closed surface (project
-        decision, docs/reference.md: a loop whose consecutive pieces meet in 3D across
-        the seam is closed; a LOOP_ACROSS_SEAM warning names each crossing); ``ends``
-        itself when no gap is a seam crossing or the loop does not come back across
-        (the gap checks then report it as before)."""
-        shifts = seam_shifts(surf, [(e[0], e[-1]) for e in ends],
-                             loop.kind in ("trim", "hole"), eps, self.tol,
-                             self.limits.loop_check_samples)
-        if shifts is None:
-            return ends
-        n = len(ends)
-        steps = [(k, shifts[(k + 1) % n] - shifts[k]) for k in range(n)]
-        where = [(f"after piece {k + 1}" if k < n - 1 else "between its last and first "
-                  "piece") + f" (seam in {'u' if d[0] else 'v'})" for k, d in steps if d.any()]
-        self.emit(Code.LOOP_ACROSS_SEAM, f"{loop.kind} loop crosses the seam of the closed "
-                  f"surface {', '.join(where)}; joined across it (split at the seam in "
-                  "B-rep output)", loop.location, Severity.WARNING)
-        return [e + d for e, d in zip(ends, shifts, strict=True)]
-
-    def piece(self, loop: Loop, piece, curves2d, good2d, surf: Surface,
-              bounds: tuple[float, float, float, float]):
-        if not 0 <= piece.curve < len(curves2d):
-            self.emit(Code.ELEMENT_REF_OUT_OF_RANGE, f"{loop.kind}: curv2 {piece.curve + 1} "
-                      f"does not exist ({len(curves2d)} in the document)", loop.location)
-            return None
-        if piece.curve not in good2d:
-            self.emit(Code.PIECE_NOT_EVALUABLE, f"{loop.kind}: curv2 {piece.curve + 1} is "
-                      "not consistent (see its own diagnostics)", loop.location,
-                      Severity.WARNING)
-            return None
-        c = curves2d[piece.curve]
-        try:
-            geom = c.geometry()
-        except WfbridgeError as exc:  # e.g. control points that are not finite
-            self.emit(Code.PIECE_NOT_EVALUABLE, f"{loop.kind}: curv2 {piece.curve + 1} cannot "
-                      f"be evaluated: {_why(exc)}", loop.location, Severity.WARNING)
-            good2d.discard(piece.curve)
-            return None
-        lo, hi = geom.range
-        span = max(abs(hi - lo), 1.0)
-        for u in (piece.u0, piece.u1):
-            if u < lo - self.tol.parameter * span or u > hi + self.tol.parameter * span:
-                self.emit(Code.PIECE_OUTSIDE_CURVE, f"{loop.kind}: parameter {u:g} is outside "
-                          f"curv2 {piece.curve + 1}'s range {lo:g}..{hi:g}", loop.location)
-                return None
-        us = np.linspace(piece.u0, piece.u1, self.limits.loop_check_samples)
-        pts = geom.evaluate(us)
-        self._outside((loop, pts, bounds, piece.curve, us, surf))
-        return pts
 
     # -- con ------------------------------------------------------------------------
     def connect(self, con, surfaces, curves2d, good_s: set[int], good_c: set[int]) -> None:
@@ -479,33 +315,86 @@ class _Auditor:
                       Location(path, int(data.line[k]), 1))
 
 
-def _first_outside(pts: list[np.ndarray], bounds: list[tuple[float, float, float, float]]
-                   ) -> list[int]:
-    """For each (m, 2) point array, the first point outside its bounds (x0, x1, y0, y1),
-    or -1; arrays of one size are compared together."""
-    out = [-1] * len(pts)
-    sizes: dict[int, list[int]] = {}
-    for k, p in enumerate(pts):
-        sizes.setdefault(len(p), []).append(k)
-    for m, group in sizes.items():
-        if not m:
-            continue
-        p = np.stack([pts[k] for k in group])
-        b = np.array([bounds[k] for k in group], dtype=np.float64)
-        x, y = p[:, :, 0], p[:, :, 1]
-        bad = ((x < b[:, 0:1]) | (x > b[:, 1:2]) | (y < b[:, 2:3]) | (y > b[:, 3:4]))
-        first = np.where(bad.any(axis=1), np.argmax(bad, axis=1), -1)
-        for k, f in zip(group, first.tolist(), strict=True):
-            out[k] = f
-    return out
+# (element class, attributes by identity, points, parm vectors, range) -> (attributes
+# (kept alive, compared by identity), problems, ok, stop): files repeat the same few
+_ELEMENT_PROBLEMS: dict[tuple, tuple[FreeformAttrs, tuple[tuple[Code, str], ...], bool,
+                                     bool]] = {}
+_KEY_VALUES = 256  # parm values of the longest vector in a key
 
 
-def _why(exc: WfbridgeError) -> str:
-    return exc.diagnostic.message if exc.diagnostic is not None else str(exc)
+def _element_key(el: FreeformElement) -> tuple | None:
+    """What :func:`_element_problems` depends on, as a dict key (None: not remembered).
+    The range by the bits of its values as floats: the checks read ``float()`` of them."""
+    found: dict[str, object] = {}
+    for item in el.body:  # the last parm of a direction wins (FreeformElement.parm)
+        if isinstance(item, Parm):
+            found[item.direction] = item.values
+    parms: list[tuple | None] = []
+    for d in el.parm_directions:
+        p = found.get(d)
+        if p is None:
+            parms.append(None)
+        elif isinstance(p, np.ndarray) and p.dtype == np.float64 and p.size <= _KEY_VALUES:
+            parms.append((p.shape, p.tobytes()))
+        else:
+            return None  # not plain floats, or long (the keys stay small)
+    if not isinstance(el.cv, np.ndarray):
+        return None
+    rng = () if isinstance(el, Curve2D) else getattr(el, "range", ())
+    try:
+        where: object = struct.pack(f"{len(rng)}d", *rng)  # -0.0 is not 0.0
+    except (struct.error, TypeError, OverflowError):
+        return None  # not numbers: checked each time
+    return (type(el), id(el.attrs), len(el.cv), tuple(parms), where)
 
 
-def _pt(p) -> str:
-    return "(" + ", ".join(f"{x:.6g}" for x in p) + ")"
+def _element_problems(el: FreeformElement, out: list[tuple[Code, str]]) -> tuple[bool, bool]:
+    """The element checks that need no document, appended to ``out`` in order (the
+    messages as reported); returns (ok, stop): ok False when a count does not match or
+    a required datum is missing, stop True in the latter case (the references are then
+    not checked)."""
+    a, kw = el.attrs, el.keyword
+    if a.cstype is None:
+        out.append((Code.MISSING_CSTYPE, f"{kw} has no cstype before it"))
+        return False, True
+    need = len(el.parm_directions)
+    if a.cstype != "cardinal" and (a.degree is None or len(a.degree) < need):
+        out.append((Code.MISSING_DEGREE, f"{kw} needs deg with {need} degree(s) before it"))
+        return False, True
+    ok = True
+    if a.cstype == "bmatrix":
+        for k, d in enumerate(el.parm_directions):
+            if (a.bmat_u if d == "u" else a.bmat_v) is None:
+                out.append((Code.MISSING_BMAT, f"bmatrix {kw} has no bmat {d}"))
+                ok = False
+            if a.step is None or len(a.step) <= k:
+                out.append((Code.MISSING_STEP, f"bmatrix {kw} has no step for {d}"))
+                ok = False
+    for d in el.parm_directions:
+        if el.parm(d) is None:
+            out.append((Code.MISSING_PARM, f"{kw} has no parm {d}"))
+            ok = False
+    if not ok:
+        return False, True
+    n = len(el.cv)
+    if isinstance(el, Surface):
+        du, dv = el.direction("u"), el.direction("v")
+        nu, nv = expected_points(du), expected_points(dv)
+        if nu * nv != n:
+            out.append((Code.COUNT_MISMATCH, f"surf has {n} control points; its parm "
+                        f"vectors and degrees need {nu} x {nv} = {nu * nv}"))
+            ok = False
+        problems = check_direction(du, max(nu, 0)) + check_direction(dv, max(nv, 0))
+        if ok:
+            problems += check_range(du, el.range[0], el.range[1])
+            problems += check_range(dv, el.range[2], el.range[3])
+    else:
+        du = el.direction("u")
+        problems = check_direction(du, n)
+        if isinstance(el, Curve) and not problems:
+            problems += check_range(du, el.range[0], el.range[1])
+    out.extend((code, f"{kw}: {message}") for code, message in problems)
+    return ok, False
 
 
 def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
@@ -515,16 +404,17 @@ def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
 
 def check_element(el: FreeformElement, doc: Document, report: Report,
                   counts: dict[str, int], *, strict: bool = False, tol: Tolerance = DEFAULT,
-                  limits: Limits = DEFAULT_LIMITS) -> bool:
+                  limits: Limits = DEFAULT_LIMITS, remember: bool = True) -> bool:
     """Section-4 checks of one element as its ``end`` is read (the reader calls this).
 
     Args:
         counts: the vertex counts so far (the document's arrays are not built yet).
+        remember: use (and fill) the checks remembered per distinct element.
 
     Returns:
         True when the element is consistent (its geometry can be evaluated).
     """
-    a = _Auditor(doc, report, strict, tol, counts, limits)
+    a = _Auditor(doc, report, strict, tol, counts, limits, remember)
     try:
         return a.element(el)
     except WfbridgeError as exc:
@@ -537,7 +427,8 @@ def check_element(el: FreeformElement, doc: Document, report: Report,
 
 def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
           polygons: bool = False, tol: Tolerance = DEFAULT,
-          checked: dict[int, bool] | None = None, limits: Limits = DEFAULT_LIMITS) -> Report:
+          checked: dict[int, bool] | None = None, limits: Limits = DEFAULT_LIMITS,
+          remember: bool = True) -> Report:
     """Run the checks; append to ``report`` (a new one if None) and return it.
 
     Args:
@@ -549,23 +440,32 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
         limits: budgets (samples per trim piece and per con side).
         checked: {id(element): consistent} for elements already checked (by the reader,
             when their ``end`` was read); they are not checked again.
+        remember: remember the element checks per distinct element and sample the
+            trim pieces together (:mod:`wfbridge.audit.pieces`); the same diagnostics.
     """
     report = report if report is not None else Report()
-    a = _Auditor(doc, report, strict, tol, limits=limits)
+    a = _Auditor(doc, report, strict, tol, limits=limits, remember=remember)
     if polygons:
         a.weights()
         a.polygons("f", doc.faces, 3)
         a.polygons("l", doc.lines, 2)
         a.polygons("p", doc.points, 1)
-    curves2d = doc.curves2d
-    surfaces = doc.surfaces
+    # one pass: the elements and con statements in file order (what doc.curves2d,
+    # doc.surfaces and doc.connections give: the items of exactly that type)
+    elements: list[FreeformElement] = []
+    connections: list[Connection] = []
+    for item in doc.iter_items():
+        if isinstance(item, FreeformElement):
+            elements.append(item)
+        elif type(item) is Connection:
+            connections.append(item)
+    curves2d = [el for el in elements if type(el) is Curve2D]
+    surfaces = [el for el in elements if type(el) is Surface]
     good2d: set[int] = set()
     goods: set[int] = set()
     index2d = {id(c): k for k, c in enumerate(curves2d)}
     indexs = {id(s): k for k, s in enumerate(surfaces)}
-    for el in doc.iter_items():
-        if not isinstance(el, FreeformElement):
-            continue
+    for el in elements:
         if checked is not None and id(el) in checked:
             ok = checked[id(el)]
         else:
@@ -582,10 +482,10 @@ def audit(doc: Document, report: Report | None = None, *, strict: bool = False,
             good2d.add(index2d[id(el)])
         if ok and isinstance(el, Surface):
             goods.add(indexs[id(el)])
-    if not a.budgets():
+    if not a.budgets(elements):
         return report  # over a per-document budget: the loop and con checks are not run
     a.all_loops(surfaces, curves2d, good2d)
-    for con in doc.connections:
+    for con in connections:
         a.connect(con, surfaces, curves2d, goods, good2d)
     return report
 

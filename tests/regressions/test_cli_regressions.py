@@ -251,10 +251,13 @@ def test_batch_report_written_after_ctrl_c(tmp_path):
     assert len(statuses) == 30 and "ok" in statuses and "not run" in statuses
     # Ctrl-C stops the run (not only the file at hand), and every output that was
     # written is in the report as written
-    written = sorted(p.name for p in (tmp_path / "out").glob("*.obj"))
+    written = sorted(p.name for p in (tmp_path / "out").glob("*.obj")
+                     if not p.name.startswith("."))
     assert len(written) < 30
     ok = sorted(Path(f["output"]).name for f in report["files"] if f["status"] == "ok")
-    assert ok == written
+    assert ok == written, [(f["input"], f["status"], f["details"]) for f in report["files"]
+                           if f["status"] != "not run"]
+    _no_temporaries(tmp_path / "out")
 
 
 def test_batch_in_one_process_records_each_file_as_it_ends(tmp_path):

@@ -159,7 +159,7 @@ def _chunks(indices: list[int], workers: int, limits: Limits) -> list[list[int]]
     """``indices`` (ascending) cut into chunks of consecutive surfaces: a gap (a
     surface built here) always ends a chunk, so each chunk replays in its place."""
     size = max(1, min(limits.parallel_chunk_surfaces,
-                      -(-len(indices) // max(1, 2 * (workers - 1)))))
+                      -(-len(indices) // max(1, workers - 1))))
     out: list[list[int]] = []
     for i in indices:
         if out and len(out[-1]) < size and out[-1][-1] == i - 1:

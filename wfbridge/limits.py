@@ -96,7 +96,9 @@ class Limits:
         parallel_own_share: the part of an even share of the surfaces the exporting
             process builds itself (it also reads the workers' faces back).
         parallel_chunk_surfaces: at most this many consecutive surfaces go to a worker
-            at a time.
+            at a time (by default each worker gets its whole share in one call: a
+            worker waiting for its next chunk waited for the exporting process, whose
+            build holds the interpreter lock the pool's feeder thread needs).
         parallel_min_polygons: an export with fewer ``f`` builds the polygon faces in
             one process (with more, the objects are shared out between workers).
     """
@@ -172,7 +174,7 @@ class Limits:
     # -- both cores, issue 13 (converters.parallel, converters.batch)
     parallel_min_surfaces: int = 200
     parallel_own_share: float = 1.0
-    parallel_chunk_surfaces: int = 256
+    parallel_chunk_surfaces: int = 50_000
     parallel_min_polygons: int = 500
 
 

@@ -417,3 +417,15 @@ def test_native_writer_large_blocks_in_parallel_pieces(monkeypatch):
     fast = doc.dumps()
     monkeypatch.setenv("WFBRIDGE_NO_NATIVE", "1")
     assert fast == doc.dumps()
+
+
+@pytest.mark.parametrize("bound", [0, 2, 3, 6])
+def test_a_low_statement_argument_bound_reads_the_same(bound):
+    """Limits.max_statement_args below what a scanned vertex line can hold: every mode
+    reports each statement over the bound at its own line (the scanner read vertex
+    lines without the bound and reported only the polygons, after the fact)."""
+    from wfbridge.limits import Limits
+
+    text = ("v 0 0 0\nv 1 0 0 1\nv 0 1 0 0.5 0.5 0.5\nvt 0.1 0.2\nvn 0 0 1\n"
+            "f 1/1/1 2/1/1 3/1/1\nl 1 2\np 3\n")
+    compare_text(text, limits=Limits(max_statement_args=bound))

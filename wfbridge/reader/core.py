@@ -24,6 +24,7 @@ from .scan import (
     DEFER,
     FAST_KEYWORDS,
     SCANNED_POLYGON_KINDS,
+    SCANNED_VERTEX_ARGS,
     VERTEX_KINDS,
     VWIDTH,
     finalize,
@@ -203,7 +204,11 @@ class Reader(StatementsMixin):
         try:
             return self._fast
         except AttributeError:
-            self._fast = new_scanner(scanner_stop_keywords(FAST_KEYWORDS))
+            # the scanner reads vertex lines of up to 7 numbers without the general
+            # code's argument bound: below that bound only the general code gives the
+            # same diagnostics
+            self._fast = None if self.limits.max_statement_args < SCANNED_VERTEX_ARGS \
+                else new_scanner(scanner_stop_keywords(FAST_KEYWORDS))
             return self._fast
 
     def _fast_flush(self, scanner) -> None:

@@ -207,6 +207,8 @@ _REFS = re.compile(rf"(?:[ \t\f\v]+{_REF}(?:/(?:{_REF})?(?:/{_REF})?)?)*[ \t\f\v
 _KEYWORD = re.compile(r"[^ \t\f\v]+")
 _FAST = {k: i for i, k in enumerate(FAST_KEYWORDS)}
 _VCOUNT = {0: (3, 4, 6, 7), 1: (1, 2, 3), 2: (3,), 3: (1, 2, 3)}
+#: the most numbers of a vertex statement the scanner reads (``v x y z w r g b``)
+SCANNED_VERTEX_ARGS = max(max(n) for n in _VCOUNT.values())
 _NAN = float("nan")
 _INF = float("inf")
 

@@ -37,7 +37,7 @@ from wfbridge.tolerance import DEFAULT, Tolerance
 from .brep import BrepModel, is_kernel_error, ocp, start_context
 from .brep import build as build_serial
 from .brep.batch import prepare_curves3d
-from .brep.context import BuildContext
+from .brep.context import BuildContext, without_gc
 from .brep.curves import space_curve
 from .brep.faces import surface_faces
 from .brep.polygons import lines_and_points, polygon_elements, polygon_faces, sew_polygons
@@ -96,6 +96,7 @@ def _surface(ctx: BuildContext, i: int) -> None:
               i, surf)
 
 
+@without_gc
 def build_chunk(indices: list[int]) -> tuple[bytes, list[SurfaceResult]]:
     """(the chunk's faces as one BinTools stream, per-surface results); runs in a
     worker process after :func:`_init`."""
@@ -263,6 +264,7 @@ def _surfaces(ctx: BuildContext, workers: int, options: dict) -> None:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+@without_gc
 def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
           sew_tolerance: float | None = None, tolerance: Tolerance = DEFAULT,
           limits: Limits = DEFAULT_LIMITS, workers: int = 1) -> BrepModel:

@@ -46,7 +46,7 @@ from wfbridge.tolerance import DEFAULT, Tolerance
 from wfbridge.upgrade import upgraded
 
 from .batch import prepare_curves3d
-from .context import BuildContext
+from .context import BuildContext, without_gc
 from .curves import space_curve
 from .faces import surface_faces
 from .kernel import (
@@ -101,6 +101,7 @@ def start_context(doc: Document, report: Report | None, polygons: bool,
     return ctx
 
 
+@without_gc
 def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
           sew_tolerance: float | None = None, tolerance: Tolerance = DEFAULT,
           limits: Limits = DEFAULT_LIMITS) -> BrepModel:

@@ -9,7 +9,6 @@ import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, make_error
 from wfbridge.geometry import point_segment_distance
-from wfbridge.model.seams import loop_crosses_seam
 
 from .job import SurfaceJob
 from .sampling import CurveFuncs, geometry_or_fail, sample
@@ -52,11 +51,6 @@ def curve_sp_params(doc, curve2d) -> np.ndarray:
     return np.asarray(doc.vp[refs, 0], dtype=np.float64)
 
 
-def crosses_seam(job: SurfaceJob, loop) -> bool:
-    """Whether a closed loop joins only across the seams of the (closed) surface."""
-    return loop_crosses_seam(job.surface, loop, job.doc.curves2d, job.tol)
-
-
 def piece_points(job: SurfaceJob, loop, *, quiet: bool = False) -> list[np.ndarray]:
     """The (u, v) samples of each piece of a loop, from its u0 to its u1 (both ends).
 
@@ -86,9 +80,10 @@ def piece_points(job: SurfaceJob, loop, *, quiet: bool = False) -> list[np.ndarr
 
 
 def loop_polyline(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline:
-    """The polyline of a ``trim``/``hole``/``scrv`` loop; ``quiet`` gives no warnings and
-    does not mark the job capped. A loop across the seam of a closed surface is
-    :func:`~.seamloops.seam_loop`'s (this refuses it: its pieces do not join).
+    """The polyline of a ``scrv``, or of a ``trim``/``hole`` loop whose pieces join
+    inside the range; ``quiet`` gives no warnings and does not mark the job capped.
+    Trim and hole loops go through :func:`~.seamloops.loop_shape`, which gives a loop
+    across the seam of a closed surface to :func:`~.seamloops.seam_loop` instead.
 
     Raises:
         ConversionError: a curve of the loop is missing or cannot be evaluated, or the
@@ -96,10 +91,6 @@ def loop_polyline(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline:
     """
     geom, tol = job.geom, job.tol
     loc = job.at(loop)
-    if loop.kind != "scrv" and crosses_seam(job, loop):
-        raise make_error(Code.MESH_TRIM_FAILED, f"{loop.kind} loop crosses the seam of the "
-                         "closed surface: tessellate it with seam_loop", loc,
-                         cls=ConversionError)
     pts = piece_points(job, loop, quiet=quiet)
     pts = [pts[0], *(p[1:] for p in pts[1:])] if pts else []
     uv = np.concatenate(pts) if pts else np.zeros((0, 2))

@@ -21,12 +21,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, make_error
-from wfbridge.model.seams import seam_shifts
+from wfbridge.model.seams import loop_crosses_seam, seam_shifts
 
-from .boundary import Polyline, piece_points
+from .boundary import Polyline, loop_polyline, piece_points
 from .job import SurfaceJob
 
-__all__ = ["SeamLoop", "seam_loop"]
+__all__ = ["SeamLoop", "loop_shape", "seam_loop"]
 
 
 @dataclass
@@ -39,6 +39,16 @@ class SeamLoop:
     chains: list[Polyline]
     region: np.ndarray
     ends: tuple[list[float], list[float], list[float], list[float]]
+
+
+def loop_shape(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline | SeamLoop:
+    """A ``trim`` or ``hole`` loop as the tessellator uses it: its :func:`seam_loop`
+    when it joins only across the seams of the closed surface
+    (:func:`~wfbridge.model.seams.loop_crosses_seam`), else its closed
+    :func:`~.boundary.loop_polyline`."""
+    if loop_crosses_seam(job.surface, loop, job.doc.curves2d, job.tol):
+        return seam_loop(job, loop, quiet=quiet)
+    return loop_polyline(job, loop, quiet=quiet)
 
 
 def seam_loop(job: SurfaceJob, loop, *, quiet: bool = False) -> SeamLoop:

@@ -28,7 +28,7 @@ from wfbridge.geometry import numpy_quiet, points_near_segments
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .boundary import Polyline, crosses_seam, insert_forced, loop_polyline, range_polyline
+from .boundary import Polyline, insert_forced, loop_polyline, range_polyline
 from .cdt import cdt, dedupe_points, unique_sorted
 from .grids import Region, cparma_lines, crossing, in_domain, leaf_graph, quadtree, structured
 from .job import SurfaceJob
@@ -36,7 +36,7 @@ from .jumps import surface_jumps
 from .refine import finish, jump_sides, refine_points
 from .results import SurfaceMesh
 from .sampling import element_location, geometry_or_fail
-from .seamloops import SeamLoop, seam_loop
+from .seamloops import SeamLoop, loop_shape
 from .techniques import cap_surface_techniques, parse_technique, surface_techniques
 
 Forced = Sequence[tuple[np.ndarray, object]]
@@ -141,16 +141,6 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
     geom = job.geom
     s0, s1, t0, t1 = geom.range
     need_range = any(o is None for o, _ in regions)
-    shapes = {}            # id(loop) -> Polyline or SeamLoop, each loop sampled once
-
-    def shape(loop, quiet=False):
-        if quiet or id(loop) not in shapes:
-            got = seam_loop(job, loop, quiet=quiet) if crosses_seam(job, loop) else \
-                loop_polyline(job, loop, quiet=quiet)
-            if quiet:
-                return got
-            shapes[id(loop)] = got
-        return shapes[id(loop)]
 
     def constraint_uv(got) -> np.ndarray:
         return np.concatenate([c.uv for c in got.chains]) if isinstance(got, SeamLoop) \
@@ -160,7 +150,8 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
         bbox = None
         if not need_range:
             # refine only where the trims are
-            allp = np.concatenate([constraint_uv(shape(o, quiet=True)) for o, _ in regions])
+            allp = np.concatenate([constraint_uv(loop_shape(job, o, quiet=True))
+                                   for o, _ in regions])
             bbox = (allp[:, 0].min(), allp[:, 0].max(), allp[:, 1].min(), allp[:, 1].max())
         ub, vb = (np.asarray(b, dtype=np.float64) for b in geom.patches)
         leaves = grid.leaves = quadtree(job, ub, vb, bbox)
@@ -179,7 +170,7 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
     seam_ends: tuple[list[float], ...] = ([], [], [], [])
 
     def add(loop) -> np.ndarray:
-        got = shape(loop)
+        got = loop_shape(job, loop)
         if isinstance(got, SeamLoop):
             loop_polys.extend(got.chains)
             for side, vals in zip(seam_ends, got.ends, strict=True):

@@ -120,16 +120,24 @@ class Reader(StatementsMixin):
                     continue
             end = text.find("\n", pos)
             end = n if end < 0 else end
-            raw = text[pos:end]
-            if raw.endswith("\r"):
-                raw = raw[:-1]
-            if not (quick and quick_line(self, raw, line)):
-                st = plain_statement(raw, line)
-                if st is None:
-                    break
-                self._general(st)
+            if not self._plain_line(text[pos:end], line, quick):
+                break
             pos, line, first = min(end + 1, n), line + 1, False
         return pos, line
+
+    def _plain_line(self, raw: str, line: int, quick: bool) -> bool:
+        """Read physical line ``line`` (``raw``, without its newline) when it is one plain
+        statement: in the quick lane when ``quick`` and it takes it, else through
+        :func:`~wfbridge.lexer.plain_statement`; False (nothing read) when it is not."""
+        if raw.endswith("\r"):
+            raw = raw[:-1]
+        if quick and quick_line(self, raw, line):
+            return True
+        st = plain_statement(raw, line)
+        if st is None:
+            return False
+        self._general(st)
+        return True
 
     def _general(self, st: Statement) -> None:
         """Read one statement with the general per-statement code (a plain free-form
@@ -178,14 +186,8 @@ class Reader(StatementsMixin):
             while pos < n:
                 end = text.find("\n", pos)
                 end = n if end < 0 else end
-                raw = text[pos:end]
-                if raw.endswith("\r"):
-                    raw = raw[:-1]
-                if not quick_line(self, raw, first_line):
-                    st = plain_statement(raw, first_line)
-                    if st is None:
-                        break
-                    self._general(st)
+                if not self._plain_line(text[pos:end], first_line, True):
+                    break
                 pos, first_line = end + 1, first_line + 1
             if pos >= n:
                 return

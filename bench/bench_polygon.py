@@ -4,7 +4,10 @@ Generates a scan-like OBJ (a height-field grid with v, vt, vn and triangle
 faces in v/vt/vn form: 1M vertices and 2M triangles by default, about 209 MB),
 then times each reader in a fresh Python process and reports the whole-process
 wall time, the time of the load call itself, the ratio to wfbridge and the
-peak memory (ru_maxrss of the child, from os.wait4)::
+peak memory (ru_maxrss of the child, from os.wait4). wfbridge's modules are first
+compiled to bytecode, as ``pip install`` leaves an installed package and the peers
+in site-packages (an editable install under ``PYTHONDONTWRITEBYTECODE=1``, as on the
+benchmark machine, would compile them again in every process)::
 
     python bench/bench_polygon.py                 # the 209 MB file
     python bench/bench_polygon.py --size 10M      # 10M triangles (about 1.1 GB)
@@ -145,6 +148,22 @@ def run_child(name: str, path: Path, env: dict) -> dict:
     return res
 
 
+def compile_wfbridge() -> str:
+    """Compile wfbridge's modules to bytecode (``__pycache__``), as ``pip install`` does
+    for an installed package and for the peers in site-packages; an editable install
+    under ``PYTHONDONTWRITEBYTECODE=1`` would otherwise compile every module again in
+    every child (about 50 ms of each wfbridge process). Returns what was done."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("wfbridge")
+    if spec is None or not spec.submodule_search_locations:
+        return "not found"
+    folder = list(spec.submodule_search_locations)[0]
+    done = subprocess.run([sys.executable, "-m", "compileall", "-q", folder],
+                          capture_output=True, check=False)
+    return "compiled (as installed)" if done.returncode == 0 else "not compiled"
+
+
 def available(name: str) -> bool:
     mod = MODULES.get(name)
     if mod is None:
@@ -182,6 +201,7 @@ def main(argv=None) -> int:
 
     names = [n for n in CHILDREN if not args.only or n in args.only.split(",")]
     env = dict(os.environ)
+    compiled = compile_wfbridge()
     if args.threads:
         env["WFBRIDGE_THREADS"] = args.threads
     contenders: list[tuple[str, dict]] = []
@@ -204,7 +224,7 @@ def main(argv=None) -> int:
 
     ref = next((r for n, r, _ in runs if n == "wfbridge-read" and "error" not in r), None)
     say(f"\nfile: {path.name}, {size / 1e6:.0f} MB; python {sys.version.split()[0]}; "
-          f"{os.cpu_count()} cores")
+          f"{os.cpu_count()} cores; wfbridge's bytecode: {compiled}")
     say("| run | whole process (s) | load call (s) | x wfbridge read (whole) | "
           "peak RSS (MB) | read |")
     say("|---|---:|---:|---:|---:|---|")

@@ -1356,10 +1356,20 @@ ready(ScannerObject *self)
     return 1;
 }
 
-/* the UCS-1 bytes of a str of kind 1, or of a bytes object */
+/* The UCS-1 bytes of a str of kind 1, of a bytes object, or of any other object with
+ * a simple buffer (an ASCII file's memory map, read without decoding it). A TextView
+ * holds such a buffer until text_release; str and bytes need no release. */
+typedef struct {
+    const unsigned char *data;
+    Py_ssize_t len;
+    Py_buffer buf;
+    int held;
+} TextView;
+
 static int
-text_view(PyObject *obj, const unsigned char **data, Py_ssize_t *len)
+text_get(PyObject *obj, TextView *tv)
 {
+    tv->held = 0;
     if (PyUnicode_Check(obj)) {
         if (PyUnicode_READY(obj) < 0)
             return -1;
@@ -1367,17 +1377,34 @@ text_view(PyObject *obj, const unsigned char **data, Py_ssize_t *len)
             PyErr_SetString(PyExc_ValueError, "text must be Latin-1 (use ucs1())");
             return -1;
         }
-        *data = PyUnicode_1BYTE_DATA(obj);
-        *len = PyUnicode_GET_LENGTH(obj);
+        tv->data = PyUnicode_1BYTE_DATA(obj);
+        tv->len = PyUnicode_GET_LENGTH(obj);
         return 0;
     }
     if (PyBytes_Check(obj)) {
-        *data = (const unsigned char *)PyBytes_AS_STRING(obj);
-        *len = PyBytes_GET_SIZE(obj);
+        tv->data = (const unsigned char *)PyBytes_AS_STRING(obj);
+        tv->len = PyBytes_GET_SIZE(obj);
         return 0;
     }
-    PyErr_SetString(PyExc_TypeError, "text must be str or bytes");
+    if (PyObject_CheckBuffer(obj)) {
+        if (PyObject_GetBuffer(obj, &tv->buf, PyBUF_SIMPLE) < 0)
+            return -1;
+        tv->held = 1;
+        tv->data = (const unsigned char *)tv->buf.buf;
+        tv->len = tv->buf.len;
+        return 0;
+    }
+    PyErr_SetString(PyExc_TypeError, "text must be str, bytes or a buffer");
     return -1;
+}
+
+static void
+text_release(TextView *tv)
+{
+    if (tv->held) {
+        PyBuffer_Release(&tv->buf);
+        tv->held = 0;
+    }
 }
 
 static PyObject *
@@ -1418,11 +1445,15 @@ Scanner_scan(ScannerObject *self, PyObject *args)
     int64_t line;
     int rc;
     ScanCtx c;
+    TextView tv;
     if (!ready(self) || !PyArg_ParseTuple(args, "OnL", &text, &pos, &line_in))
         return NULL;
-    if (text_view(text, &c.text, &c.len) < 0)
+    if (text_get(text, &tv) < 0)
         return NULL;
+    c.text = tv.data;
+    c.len = tv.len;
     if (pos < 0 || pos > c.len) {
+        text_release(&tv);
         PyErr_SetString(PyExc_ValueError, "pos out of range");
         return NULL;
     }
@@ -1438,6 +1469,7 @@ Scanner_scan(ScannerObject *self, PyObject *args)
     rc = scan_all(&self->out, &c, self->threads, pos, &line, &stop);
     Py_END_ALLOW_THREADS
     self->busy = 0;
+    text_release(&tv);
     Py_DECREF(text);
     if (rc == SCAN_OOM) {
         self->out.oom = 0;
@@ -1462,10 +1494,13 @@ Scanner_extent(ScannerObject *self, PyObject *args)
     Py_ssize_t pos, len;
     const unsigned char *data;
     long long lines = 0;
+    TextView tv;
     if (!PyArg_ParseTuple(args, "On", &text, &pos))
         return NULL;
-    if (text_view(text, &data, &len) < 0)
+    if (text_get(text, &tv) < 0)
         return NULL;
+    data = tv.data;
+    len = tv.len;
     while (pos < len) {
         const unsigned char *ls = data + pos, *nl, *t;
         nl = (const unsigned char *)memchr(ls, '\n', (size_t)(len - pos));
@@ -1478,6 +1513,7 @@ Scanner_extent(ScannerObject *self, PyObject *args)
         if (!(t > ls && t[-1] == '\\'))
             break;
     }
+    text_release(&tv);
     return Py_BuildValue("(nL)", pos, lines);
 }
 
@@ -2606,19 +2642,24 @@ freeform_lines(PyObject *mod, PyObject *args)
     long long line;
     Words *w;
     Py_ssize_t stop = PY_SSIZE_T_MAX;
+    TextView tv;
     if (!PyArg_ParseTuple(args, "OnL|n", &obj, &pos, &line, &stop))
         return NULL;
-    if (text_view(obj, &data, &len) < 0)
+    if (text_get(obj, &tv) < 0)
         return NULL;
+    data = tv.data;
+    len = tv.len;
     if (stop < len)
         len = stop < 0 ? 0 : stop;
     if (pos < 0 || pos > len) {
+        text_release(&tv);
         PyErr_SetString(PyExc_ValueError, "pos outside the text");
         return NULL;
     }
     w = (Words *)PyMem_Malloc(sizeof(Words));
     items = PyList_New(0);
     if (w == NULL || items == NULL) {
+        text_release(&tv);
         PyMem_Free(w);
         Py_XDECREF(items);
         return PyErr_NoMemory();
@@ -2656,15 +2697,54 @@ freeform_lines(PyObject *mod, PyObject *args)
             break;
     }
     PyMem_Free(w);
+    text_release(&tv);
     res = Py_BuildValue("(NnL)", items, pos, line);
     return res;
 fail:
+    text_release(&tv);
     PyMem_Free(w);
     Py_DECREF(items);
     return NULL;
 }
 
+PyDoc_STRVAR(is_ascii_doc,
+"is_ascii(data) -> bool\n\n"
+"Whether every byte of data (bytes, or any object with a simple buffer: a memory\n"
+"map) is below 0x80, so that its bytes are its characters (byte offsets are\n"
+"character offsets and no decoding can fail).");
+
+static PyObject *
+is_ascii(PyObject *mod, PyObject *obj)
+{
+    Py_buffer b;
+    const unsigned char *p, *e;
+    uint64_t acc = 0;
+    int ok = 1;
+    if (PyObject_GetBuffer(obj, &b, PyBUF_SIMPLE) < 0)
+        return NULL;
+    p = (const unsigned char *)b.buf;
+    e = p + b.len;
+    Py_BEGIN_ALLOW_THREADS
+    while (p < e && ((uintptr_t)p & 7u)) {
+        acc |= *p++;
+    }
+    while (e - p >= 64 && !(acc & 0x80u)) {
+        uint64_t w[8];
+        memcpy(w, p, 64);
+        acc |= w[0] | w[1] | w[2] | w[3] | w[4] | w[5] | w[6] | w[7];
+        acc = (acc & 0x8080808080808080ull) ? 0x80u : 0;
+        p += 64;
+    }
+    while (p < e)
+        acc |= *p++;
+    ok = !(acc & 0x80u);
+    Py_END_ALLOW_THREADS
+    PyBuffer_Release(&b);
+    return PyBool_FromLong(ok);
+}
+
 static PyMethodDef module_methods[] = {
+    {"is_ascii", is_ascii, METH_O, is_ascii_doc},
     {"format_vertices", format_vertices, METH_VARARGS, format_vertices_doc},
     {"format_polygons", format_polygons, METH_VARARGS, format_polygons_doc},
     {"ucs1", ucs1, METH_O, ucs1_doc},

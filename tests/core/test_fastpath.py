@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,9 @@ import pytest
 import wfbridge
 from wfbridge import fastpath
 from wfbridge.diagnostics import WfbridgeError
+from wfbridge.limits import DEFAULT_LIMITS
 from wfbridge.model import Call, Element
+from wfbridge.reader.inputs import not_text
 
 ROOT = Path(__file__).resolve().parents[2]
 CORPUS = ROOT / "corpus"
@@ -125,8 +128,29 @@ def compare_text(text: str, *, strict: bool = True, lenient: bool = True, **opti
                 snaps[mode] = snapshot(lambda fn=fn: fn(text, **options))
         for mode in FAST_MODES:
             assert_same(snaps["general"], snaps[mode], f"{mode} strict={is_strict}")
+        if NATIVE and text.isascii() and not options.get("root") and \
+                not_text(text.encode("ascii"), options.get("limits", DEFAULT_LIMITS)) is None:
+            _compare_ascii_file(text, is_strict, options)
         out.append(snaps["general"])
     return out
+
+
+def _compare_ascii_file(text: str, strict: bool, options: dict) -> None:
+    """An ASCII text read from a file (the scanner reads its bytes, nothing is decoded
+    whole: AsciiText) gives what the general reader gives on the decoded text."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "t.obj"
+        path.write_bytes(text.encode("ascii"))
+        opts = dict(options, root=tmp)
+        fn = wfbridge.read if strict else (lambda p, **o: wfbridge.read_lenient(p, **o)[0])
+        with fast_mode("native"):
+            from_file = snapshot(lambda: fn(path, **opts))
+        load = wfbridge.loads if strict else (lambda t, **o: wfbridge.loads_lenient(t, **o)[0])
+        with fast_mode("general"):
+            general = snapshot(lambda: load(text, path=str(path), **opts))
+        if general[0] == "doc" and from_file[0] == "doc":
+            general[1].path = from_file[1].path  # a read records the resolved path
+        assert_same(general, from_file, f"ascii file strict={strict}")
 
 
 def compare_file(path: Path) -> None:

@@ -33,9 +33,10 @@ from .base import ReaderBase, _Source
 from .base import _Fail as _Fail
 from .calls import MAX_CALL_BYTES, MAX_CALLS
 from .core import Reader
-from .inputs import open_input, refuse_binary
+from .inputs import AsciiText, open_input, refuse_binary
 from .numbers import _INT as _INT
 from .numbers import _NUMBER as _NUMBER
+from .scan import is_ascii
 from .statements import HANDLERS
 
 __all__ = [
@@ -61,6 +62,9 @@ def _read_file(path: str | os.PathLike, strict: bool, **options) -> Document:
         real = p.resolve()
         if reader.root is None:
             reader.root = real.parent
+        if isinstance(data, mmap.mmap) and reader.reads_bytes() and is_ascii(data):
+            # its bytes are its text: the scanner reads the map, nothing is decoded whole
+            return reader.read_text(AsciiText(data), str(p), str(real), real.parent)
         text = _decode_file(reader, data, str(p))
     finally:
         if isinstance(data, mmap.mmap):

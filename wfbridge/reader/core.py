@@ -19,6 +19,7 @@ from ..keywords import scanner_stop_keywords
 from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
 from .base import _Fail, _Source
+from .inputs import AsciiText
 from .quick import native_lines, native_region, quick_line, quick_statement
 from .scan import (
     DEFER,
@@ -30,6 +31,7 @@ from .scan import (
     finalize,
     freeform_tokeniser,
     new_scanner,
+    reads_bytes,
     text_view,
 )
 from .statements import StatementsMixin
@@ -50,7 +52,7 @@ class Reader(StatementsMixin):
     """
 
     # -- entry --------------------------------------------------------------------
-    def read_text(self, text: str, display: str = "<string>", real: str | None = None,
+    def read_text(self, text: str | AsciiText, display: str = "<string>", real: str | None = None,
                   folder: Path | None = None) -> Document:
         self._display = display
         self._sources.append(_Source(display, real, folder))
@@ -75,9 +77,17 @@ class Reader(StatementsMixin):
         self.doc.report = self.report
         return self.doc
 
-    def _process(self, text: str) -> None:
+    def reads_bytes(self) -> bool:
+        """Whether this reader reads an ASCII file from its bytes (:class:`AsciiText`): its
+        body loop runs on the native scanner."""
+        return reads_bytes(self._fast_scanner())
+
+    def _process(self, text: str | AsciiText) -> None:
         scanner = self._fast_scanner()
+        if not isinstance(text, str) and not reads_bytes(scanner):
+            text = str(text)  # only the native scanner reads bytes
         if scanner is None:
+            assert isinstance(text, str)
             for st in lex(text, self._quick):
                 self._general(st)
             return
@@ -102,7 +112,7 @@ class Reader(StatementsMixin):
                 self._general_text(text[pos:end], line)
                 pos, line = end, line + lines
 
-    def _plain_lines(self, text: str, pos: int, line: int, view=None,
+    def _plain_lines(self, text: str | AsciiText, pos: int, line: int, view=None,
                      tokenise=None) -> tuple[int, int]:
         """Read the statement at ``pos`` and, while a free-form body is open, the ones
         after it, as long as each is one plain line (:func:`~wfbridge.lexer.plain_statement`:
@@ -166,7 +176,8 @@ class Reader(StatementsMixin):
         if st.comment is not None:
             self._append(Comment(st.comment, self._loc(st)))
 
-    def _deferred(self, text: str, first: int, stop: int, line: int, native=None) -> None:
+    def _deferred(self, text: str | AsciiText, first: int, stop: int, line: int,
+                  native=None) -> None:
         """Read a region the scanner defers, ``text[first:stop]`` from physical line
         ``line``: with ``native`` (the text's view and the native tokeniser) what it
         reads from its tokens, the rest (from the first line it does not read) with
@@ -239,7 +250,7 @@ class Reader(StatementsMixin):
         assert counts == (*(self._count[k] for k in VERTEX_KINDS),
                           *(self._pcount[k] for k in SCANNED_POLYGON_KINDS)), counts
 
-    def _fast_replay(self, scanner, text: str, events: list, native=None) -> None:
+    def _fast_replay(self, scanner, text: str | AsciiText, events: list, native=None) -> None:
         """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
         counts = scanner.counts()
         self._count.update(zip(VERTEX_KINDS, counts[:4], strict=True))
@@ -255,7 +266,7 @@ class Reader(StatementsMixin):
             if pause:
                 gc.enable()
 
-    def _fast_blocks(self, scanner, text: str, events: list, native=None) -> None:
+    def _fast_blocks(self, scanner, text: str | AsciiText, events: list, native=None) -> None:
         src = self._sources[-1].display if self._sources else "<string>"
         target = self._target  # deferred statements never open an element or a call
         kinds = (*VERTEX_KINDS, *SCANNED_POLYGON_KINDS)

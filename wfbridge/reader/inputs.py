@@ -12,6 +12,10 @@
   each line that is not gets a located BAD_ENCODING warning and is read as Latin-1
   (names stay ordinary text for every engine), and the document records the line
   (``Document.latin1_lines``), so that the writer writes its original bytes back.
+* An ASCII main file (every byte below 0x80: the common case) is not decoded at all
+  when the native scanner reads it: :class:`AsciiText` hands the scanner the memory map
+  itself and decodes only the regions the general code reads, as they are sliced (the
+  same text: an ASCII byte is its character, so byte offsets are character offsets).
 """
 
 from __future__ import annotations
@@ -132,6 +136,33 @@ def refuse_binary(data, display: str, limits: Limits, cls: type = ObjFileError) 
     col = pos - (head.rfind(b"\n") + 1) + 1
     raise _refuse(Code.FILE_NOT_TEXT, f"{display} is not an OBJ text file ({why}; binary "
                   "data, or a UTF-16/UTF-32 file)", display, line, col, cls)
+
+
+class AsciiText:
+    """The text of an ASCII file, read from its bytes without decoding them whole.
+
+    What the reader's body loop uses of its text, with the same results as on the
+    decoded ``str``: ``len``, ``find`` and slices (decoded as they are taken); ``data``
+    is what the native scanner reads (bytes, or a memory map that stays open while the
+    reader reads). Only for data that :func:`is_ascii` accepts."""
+
+    __slots__ = ("data",)
+
+    def __init__(self, data) -> None:
+        self.data = data
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def find(self, sub: str, start: int = 0, end: int | None = None) -> int:
+        return self.data.find(sub.encode("ascii"), start,
+                              len(self.data) if end is None else end)
+
+    def __getitem__(self, key: slice) -> str:
+        return bytes(self.data[key]).decode("ascii")
+
+    def __str__(self) -> str:
+        return self[:]
 
 
 def original_bytes_text(line: str) -> str:

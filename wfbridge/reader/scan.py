@@ -129,11 +129,27 @@ def freeform_tokeniser(scanner):
     return getattr(_native_module, "freeform_lines", None)
 
 
-def text_view(scanner, text: str):
-    """What ``scanner.scan`` reads: the text itself, or its one-byte form (native)."""
+def reads_bytes(scanner) -> bool:
+    """Whether ``scanner`` reads bytes as they are (native): the reader then reads an ASCII
+    file from its bytes (:class:`~wfbridge.reader.inputs.AsciiText`), not decoded."""
+    return scanner is not None and not isinstance(scanner, PyScanner)
+
+
+def text_view(scanner, text):
+    """What ``scanner.scan`` reads: the text itself, or its one-byte form (native); the
+    bytes of an :class:`~wfbridge.reader.inputs.AsciiText` (native only)."""
     if isinstance(scanner, PyScanner):
         return text
+    if not isinstance(text, str):
+        return text.data
     return _native_module.ucs1(text)
+
+
+def is_ascii(data) -> bool:
+    """Whether every byte of ``data`` (bytes or a memory map) is ASCII (native: False
+    without the extension, so that the text is decoded)."""
+    mod = native()
+    return mod is not None and mod.is_ascii(data)
 
 
 def finalize(doc, scanner, vcolor: dict) -> None:

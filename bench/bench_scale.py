@@ -2,7 +2,7 @@
 
     python bench/bench_scale.py                       # 100, 1,000, 10,000 surfaces
     python bench/bench_scale.py --sizes 100,1000      # a quicker table
-    python bench/bench_scale.py --huge                # also 100,000 (long: hours)
+    python bench/bench_scale.py --huge                # also 100,000 (about 20 minutes, 20 GB)
     python bench/bench_scale.py --profile build --sizes 3000   # where the time goes
 
 The file is ``bench_brep.generate(n)`` (trimmed rational bicubic surfaces, each

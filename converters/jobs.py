@@ -177,7 +177,9 @@ def export(in_path: str, out_path: str, options: dict, report: Report | None = N
     doc, report = read_input(in_path, options, report)
     if doc is None:
         return {"report": report, "result": None}
-    summary = step.export(doc, out_path, report=report, **_picked(options, _EXPORT_KEYS))
+    # out_path is the temporary of the command's (or the batch's) own atomic write
+    summary = step.export(doc, out_path, report=report, atomic=False,
+                          **_picked(options, _EXPORT_KEYS))
     return {"report": report, "details": {"summary": str(summary)}, "result": summary}
 
 

@@ -450,8 +450,8 @@ EXPORTERS: dict[str, Callable[[BrepModel, Document, str, str, str, Report], None
 
 def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
            schema: str = "AP214", units: str = "mm", sew_tolerance: float | None = None,
-           polygons: bool = True, report: Report | None = None, workers: int = 1
-           ) -> ExportSummary:
+           polygons: bool = True, report: Report | None = None, workers: int = 1,
+           atomic: bool = True) -> ExportSummary:
     """Convert a document to an exact B-rep and write it as STEP, IGES or .brep.
 
     The format comes from the extension of ``out_path``: ``.step``/``.stp``,
@@ -472,6 +472,9 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
         report: diagnostics go here (a new Report when None).
         workers: processes that build the faces (this one included; see
             :mod:`wfbridge.converters.parallel`): the same file as with 1.
+        atomic: write through a temporary renamed into place (False: ``out_path`` is
+            itself the temporary of the caller's atomic write, as the command line and
+            batch jobs hand it, so that a killed run leaves one temporary, not two).
 
     Returns:
         ExportSummary (``str()`` gives a one-line summary).
@@ -503,8 +506,11 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
         if not any(model.counts().values()):
             raise make_error(Code.BREP_EMPTY, f"no geometry to convert; {out} not written",
                              Location(doc.path or "<string>"), cls=ConversionError)
-        with atomic_path(out) as tmp:
-            EXPORTERS[fmt](model, doc, tmp, schema, units, report)
+        if not atomic:
+            EXPORTERS[fmt](model, doc, out, schema, units, report)
+        else:
+            with atomic_path(out) as tmp:
+                EXPORTERS[fmt](model, doc, tmp, schema, units, report)
     except WfbridgeError as exc:
         if exc.diagnostic is not None:
             report.add(exc.diagnostic)

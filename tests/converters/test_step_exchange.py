@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import re
 
+from pathlib import Path
+
 import pytest
 
 import wfbridge
@@ -132,6 +134,37 @@ def test_outputs_are_atomic(suffix, tmp_path, monkeypatch):
     monkeypatch.setitem(step.EXPORTERS, fmt, real)
     step.export(SPEC / "square.obj", out)
     assert out.read_text() != "old"
+
+
+@pytest.mark.parametrize("jobs", [None, "1"])
+def test_command_exports_through_one_temporary(jobs, tmp_path, monkeypatch):
+    """``wfbridge export`` (and ``batch export``) write through one temporary beside the
+    output, renamed into place: the job writes into the command's temporary itself, so
+    a killed run leaves one hidden file, not a temporary inside a temporary."""
+    from wfbridge.cli import main
+
+    fmt = step.FORMATS[".step"]
+    real = step.EXPORTERS[fmt]
+    seen: list[list[str]] = []
+
+    def watching(model, doc, path, *args):
+        seen.append(sorted(p.name for p in Path(path).parent.iterdir()))
+        real(model, doc, path, *args)
+
+    monkeypatch.setitem(step.EXPORTERS, fmt, watching)
+    out = tmp_path / "out"
+    out.mkdir()
+    if jobs is None:
+        rc = main(["export", str(SPEC / "square.obj"), str(out / "square.step")])
+    else:
+        rc = main(["batch", "export", str(SPEC / "square.obj"), "--out", str(out),
+                   "--jobs", jobs])
+    assert rc == 0
+    assert len(seen) == 1
+    (temporary,) = seen[0]  # one temporary, nothing else
+    assert temporary.startswith(".square") and temporary.count(".wfb-") == 1, temporary
+    assert (out / "square.step").stat().st_size > 0
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
 
 
 def test_cli_empty_output_exit_code(tmp_path):

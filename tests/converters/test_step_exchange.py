@@ -5,7 +5,6 @@ to the STEP export; atomic outputs; one rule for a document with no geometry."""
 from __future__ import annotations
 
 import re
-
 from pathlib import Path
 
 import pytest

@@ -91,7 +91,7 @@ def _context(doc: Document, report: Report, options: dict) -> BuildContext:
 
 def _surface(ctx: BuildContext, i: int) -> None:
     """One surface, exactly as the one-process build does it."""
-    surf = ctx.doc.surfaces[i]
+    surf = ctx.surfaces[i]
     ctx.guard(f"surf {i + 1}", surf.location, Code.BREP_SURFACE_FAILED, surface_faces,
               i, surf)
 
@@ -188,7 +188,7 @@ class _Replay:
         parts: dict[int, int] = {}  # the chunk's part index -> ctx's
         for res in results:
             if res.new_part:  # the chunk's parts come one per such surface, in order
-                parts[len(parts)] = ctx.part_for(ctx.doc.surfaces[res.index].state)
+                parts[len(parts)] = ctx.part_for(ctx.surfaces[res.index].state)
             for d in res.diagnostics:
                 ctx.report.add(d)
             for rec in res.records:
@@ -197,7 +197,7 @@ class _Replay:
                 ctx.split.add(res.index)
 
     def lost(self, index: int, exc: BaseException) -> None:
-        el = self.ctx.doc.surfaces[index]
+        el = self.ctx.surfaces[index]
         self.ctx.report.error(
             Code.WORKER_FAILED,
             f"surf {index + 1}: the worker process died while converting it (out of "

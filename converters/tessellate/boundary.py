@@ -9,6 +9,7 @@ import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, make_error
 from wfbridge.geometry import point_segment_distance
+from wfbridge.model import Curve2D
 
 from .job import SurfaceJob
 from .sampling import CurveFuncs, geometry_or_fail, sample
@@ -61,7 +62,7 @@ def piece_points(job: SurfaceJob, loop, *, quiet: bool = False) -> list[np.ndarr
     geom, doc = job.geom, job.doc
     loc = job.at(loop)
     pts: list[np.ndarray] = []
-    curves2d = doc.curves2d
+    curves2d = doc.shared(Curve2D)  # no copy per loop (O(curves) each)
     for piece in loop.pieces:
         if not 0 <= piece.curve < len(curves2d):
             raise make_error(Code.MESH_TRIM_FAILED, f"{loop.kind}: curv2 {piece.curve + 1} "

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, make_error
+from wfbridge.model import Curve2D
 from wfbridge.model.seams import loop_crosses_seam, seam_shifts
 
 from .boundary import Polyline, loop_polyline, piece_points
@@ -46,7 +47,7 @@ def loop_shape(job: SurfaceJob, loop, *, quiet: bool = False) -> Polyline | Seam
     when it joins only across the seams of the closed surface
     (:func:`~wfbridge.model.seams.loop_crosses_seam`), else its closed
     :func:`~.boundary.loop_polyline`."""
-    if loop_crosses_seam(job.surface, loop, job.doc.curves2d, job.tol):
+    if loop_crosses_seam(job.surface, loop, job.doc.shared(Curve2D), job.tol):
         return seam_loop(job, loop, quiet=quiet)
     return loop_polyline(job, loop, quiet=quiet)
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from wfbridge.diagnostics import Code, MissingExtraError, Report, WfbridgeError
 from wfbridge.geometry import UnionFind
+from wfbridge.model import Curve2D
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 from .boundary import curve_sp_params, surface_curve_funcs
@@ -32,7 +33,7 @@ def _con_params(doc, con, side: int, surf, geom, kc, options: TessellateOptions
     stech, ct = cap_surface_techniques(stech, ct, geom, None, None, True, options.limits)
     funcs = surface_curve_funcs(geom, kc)
     q0, q1 = (con.q0_1, con.q1_1) if side == 1 else (con.q0_2, con.q1_2)
-    own = doc.curves2d[con.curve1 if side == 1 else con.curve2]
+    own = doc.shared(Curve2D)[con.curve1 if side == 1 else con.curve2]
     t, _ = sample(kc.direction.segment_breaks((q0, q1)), kc.degree, ct,
                   funcs,
                   extra=curve_sp_params(doc, own),

@@ -21,6 +21,7 @@ from wfbridge.converters import executors, parallel  # noqa: E402
 from wfbridge.converters.brep import build, count_shapes, explore, ocp  # noqa: E402
 from wfbridge.diagnostics import Code  # noqa: E402
 from wfbridge.limits import DEFAULT_LIMITS  # noqa: E402
+from wfbridge.tolerance import DEFAULT  # noqa: E402
 
 # every surface size counts: 2 surfaces are enough to share out, 3 per worker chunk
 SMALL = replace(DEFAULT_LIMITS, parallel_min_surfaces=2, parallel_chunk_surfaces=3)
@@ -349,3 +350,36 @@ def test_a_dying_polygon_worker_is_worker_failed_at_its_first_face(tmp_path, mon
     objs = {doc.states[int(doc.faces.state[bins[0][0]])].object}
     assert objs <= kept and not kept & {doc.states[int(doc.faces.state[e])].object
                                         for e in bins[1]}
+
+
+@pytest.mark.parametrize("where", ["tessellate", "worker chunk"])
+def test_per_surface_work_does_not_copy_the_element_lists(where, monkeypatch):
+    """``doc.surfaces`` / ``doc.curves2d`` copy a list as long as the document; taken
+    per surface (or per trim loop) that is quadratic in the surfaces (it was 0.9 ms of
+    the 5.4 ms per surface of a 100,000-surface tessellation). The tessellator and a
+    worker's chunk take the lists a fixed number of times, whatever the surface count."""
+    from wfbridge.converters.tessellate import tessellate
+    from wfbridge.model import Document
+
+    real = Document._elements
+    calls = {"n": 0}
+
+    def counting(self, cls):
+        calls["n"] += 1
+        return real(self, cls)
+
+    monkeypatch.setattr(Document, "_elements", counting)
+    counts = []
+    for n in (4, 16):
+        doc = wfbridge.loads(patches(n))
+        calls["n"] = 0
+        if where == "tessellate":
+            mesh = tessellate(doc, stech=("cparma", 1.0, 1.0))
+            assert len(mesh.faces.sizes) >= 2 * n
+        else:
+            parallel._init(doc, {"polygons": True, "sew_tolerance": None,
+                                 "tolerance": DEFAULT, "limits": DEFAULT_LIMITS})
+            _, results = parallel.build_chunk(list(range(n)))
+            assert sum(len(r.records) for r in results) == n
+        counts.append(calls["n"])
+    assert counts[0] == counts[1], counts

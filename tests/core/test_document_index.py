@@ -27,10 +27,10 @@ def scan(doc: Document, cls: type) -> list:
 
 def assert_same(doc: Document) -> None:
     for name, cls in KINDS.items():
-        got = getattr(doc, name)
         want = scan(doc, cls)
-        assert len(got) == len(want), name
-        assert all(a is b for a, b in zip(got, want, strict=True)), name
+        for got in (getattr(doc, name), doc.shared(cls)):
+            assert len(got) == len(want), name
+            assert all(a is b for a, b in zip(got, want, strict=True)), name
 
 
 def curve2d(doc: Document, x: float = 0.0) -> Curve2D:
@@ -149,3 +149,18 @@ def test_copies_and_pickles_keep_consistent_lookups():
 def test_corpus_lookups_equal_a_linear_scan(path):
     doc, _ = wfbridge.read_lenient(str(path))
     assert_same(doc)
+
+
+def test_shared_is_one_tuple_until_the_document_changes():
+    """``doc.shared(cls)`` does not copy (lookups inside loops over elements stay O(1));
+    ``doc.curves2d`` stays a new list each time (callers may change it)."""
+    doc = Document()
+    a, b = curve2d(doc), curve2d(doc, 2.0)
+    first = doc.shared(Curve2D)
+    assert first == (a, b) and doc.shared(Curve2D) is first
+    got = doc.curves2d
+    got.append("not in the document")
+    assert doc.curves2d == [a, b] and doc.curves2d is not doc.curves2d
+    c = curve2d(doc, 4.0)
+    assert doc.shared(Curve2D) == (a, b, c) and first == (a, b)
+    assert doc.shared(Surface) == ()

@@ -97,7 +97,7 @@ class Document(DocumentBuilder):
     """
 
     #: (items version, [(call, its items list, length)], {type: [items]}) or None
-    _index: tuple[int, list, dict[type, list]] | None = None
+    _index: tuple[int, list, dict[type, tuple]] | None = None
 
     def __init__(self, path: str | None = None):
         self.path = path
@@ -147,9 +147,9 @@ class Document(DocumentBuilder):
             else:
                 stack.pop()
 
-    def _elements(self, cls: type) -> list:
-        """The items of exactly type ``cls`` in file order (a new list), from an index
-        built in one pass and rebuilt when ``items`` or a ``call``'s items changed."""
+    def _by_type(self) -> dict[type, tuple]:
+        """{type: its items in file order}, from an index built in one pass and rebuilt
+        when ``items`` or a ``call``'s items changed."""
         index = self._index
         if index is None or index[0] != self._items.version or any(
                 c.items is not lst or len(lst) != n for c, lst, n in index[1]):
@@ -159,8 +159,20 @@ class Document(DocumentBuilder):
                 by_type.setdefault(type(item), []).append(item)
                 if isinstance(item, Call):
                     calls.append((item, item.items, len(item.items)))
-            index = self._index = (self._items.version, calls, by_type)
-        return list(index[2].get(cls, ()))
+            index = self._index = (self._items.version, calls,
+                                   {k: tuple(v) for k, v in by_type.items()})
+        return index[2]
+
+    def _elements(self, cls: type) -> list:
+        """The items of exactly type ``cls`` in file order (a new list)."""
+        return list(self._by_type().get(cls, ()))
+
+    def shared(self, cls: type) -> tuple:
+        """The items of exactly type ``cls`` (``Curve2D``, ``Surface``, ...) in file order,
+        as one tuple shared until the document changes: for lookups by number inside
+        a loop over elements (``doc.curves2d`` and the like make a new list on each
+        call, as long as the document)."""
+        return self._by_type().get(cls, ())
 
     @property
     def curves(self) -> list[Curve]:

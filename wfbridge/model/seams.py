@@ -7,6 +7,8 @@ provided it comes back across each seam as often as it left. Used by the audit
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from ..diagnostics import WfbridgeError
@@ -92,7 +94,7 @@ def seam_shifts(surf: Surface, ends: list[tuple[np.ndarray, np.ndarray]], closed
     return shifts
 
 
-def loop_crosses_seam(surf: Surface, loop: Loop, curves2d: list[Curve2D],
+def loop_crosses_seam(surf: Surface, loop: Loop, curves2d: Sequence[Curve2D],
                       tol: Tolerance = DEFAULT, samples: int = _SAMPLES) -> bool:
     """True when the pieces of a closed loop, as written, join only across the seams of
     the (closed) surface (:func:`seam_shifts`); False when a piece cannot be evaluated."""

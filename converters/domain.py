@@ -490,8 +490,9 @@ def domain_svg_text(doc, *, surface=None, report: Report | None = None,
     diags = _diagnostics(doc, report, tol)
     panels = _build_panels(doc, surface, limits)
     by_line: dict[int, _Panel] = {}
+    curves2d = doc.curves2d
     for panel in panels:
-        for line in _surface_lines(panel.surface, doc.curves2d):
+        for line in _surface_lines(panel.surface, curves2d):
             by_line.setdefault(line, panel)
         for line, _ in panel.cons:
             by_line.setdefault(line, panel)

@@ -64,28 +64,114 @@ def _side_dev(a: np.ndarray, b: np.ndarray, mid: np.ndarray, q1: np.ndarray,
                               np.linalg.norm(q3 - 0.25 * a - 0.75 * b, axis=1)])
 
 
+def _norm(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum("...i,...i->...", x, x))
+
+
+def inner_error(e1: np.ndarray, e2: np.ndarray, e3: np.ndarray) -> np.ndarray:
+    """How far a triangle whose sides' midpoints are off the surface by the vectors
+    ``e1``, ``e2``, ``e3`` (surface minus chord) is off it at the three inner points
+    (1/2, 1/4, 1/4) of the measure, where a quadratic surface is off by 1/2, 1/2, 1/4 of
+    the sides' vectors."""
+    return np.maximum.reduce([_norm(0.5 * (e1 + e2) + 0.25 * e3),
+                              _norm(0.5 * (e1 + e3) + 0.25 * e2),
+                              _norm(0.5 * (e2 + e3) + 0.25 * e1)])
+
+
+def triangle_error(e1: np.ndarray, e2: np.ndarray, e3: np.ndarray) -> np.ndarray:
+    """The largest of :func:`inner_error` and the sides' midpoint distances."""
+    return np.maximum.reduce([_norm(e1), _norm(e2), _norm(e3), inner_error(e1, e2, e3)])
+
+
+def _diagonal_errors(mb, mt, ml, mr, m1, m2) -> tuple[np.ndarray, np.ndarray]:
+    """The errors of a cell's two triangles on the diagonal 00-11 and on 10-01, from the
+    midpoint vectors of its bottom, top, left, right sides and of the two diagonals."""
+    e1 = np.maximum(triangle_error(mb, mr, m1), triangle_error(m1, mt, ml))
+    e2 = np.maximum(triangle_error(mb, m2, ml), triangle_error(mr, mt, m2))
+    return e1, e2
+
+
+#: the most pieces a quadtree cell is cut into in one direction and level
+MAX_PIECES = 16
+#: the extra pieces per direction tried beyond those the sides need
+_EXTRA = 3
+
+
+def _pieces(dev: np.ndarray, ang_: np.ndarray, lim: float, ang: float) -> np.ndarray:
+    """Into how many equal pieces a side must be cut so that each meets the criterion, as
+    the side's deviation goes with the square of its length and the angle with the length
+    (at least 1, at most :data:`MAX_PIECES`)."""
+    with np.errstate(all="ignore"):
+        k = np.maximum(np.ceil(np.sqrt(dev / lim)), np.ceil(ang_ / max(ang, 1e-300)))
+    k = np.nan_to_num(k, nan=2.0, posinf=MAX_PIECES)
+    return np.clip(k, 1, MAX_PIECES).astype(np.int64)
+
+
+def _curv_pieces(ku0, kv0, mb, mt, ml, mr, m1, m2, lim: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The fewest pieces (ku, kv) >= (ku0, kv0) whose triangles meet ``lim`` under the
+    quadratic model of the cell (a side's vector goes with the square of its length, the
+    twist with the product of both); the least bad when none does."""
+    a = 0.5 * (mb + mt)
+    c = 0.5 * (ml + mr)
+    t = 0.5 * (m1 - m2)
+    best_n = np.full(len(ku0), np.inf)
+    best_e = np.full(len(ku0), np.inf)
+    ku, kv = ku0.copy(), kv0.copy()
+    for du in range(_EXTRA):
+        for dv in range(_EXTRA):
+            cu = np.minimum(ku0 + du, MAX_PIECES)
+            cv = np.minimum(kv0 + dv, MAX_PIECES)
+            fu = (1.0 / cu**2)[:, None]
+            fv = (1.0 / cv**2)[:, None]
+            ft = (1.0 / (cu * cv))[:, None]
+            sa, sc, st = a * fu, c * fv, t * ft
+            err = np.minimum(*_diagonal_errors(sa, sa, sc, sc, sa + sc + st, sa + sc - st))
+            cnt = (cu * cv).astype(np.float64)
+            ok = err <= lim
+            # feasible and fewer pieces, or nothing feasible yet and a smaller error
+            take = np.where(ok, cnt < best_n, (best_n == np.inf) & (err < best_e))
+            take |= ok & (cnt == best_n) & (err < best_e)
+            ku = np.where(take, cu, ku)
+            kv = np.where(take, cv, kv)
+            best_n = np.where(take & ok, cnt, best_n)
+            best_e = np.where(take, err, best_e)
+    return ku, kv
+
+
 def _curv_splits(p: np.ndarray, nrm: np.ndarray, q: np.ndarray, lim: float, ang: float
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Split masks (u, v) of the cells off the surface by more than ``lim`` or whose corner
-    normals differ by more than ``ang`` degrees, and how far each is from the criterion;
-    ``q`` (n, 8, 3) are the points at 1/4 and 3/4 of the bottom, top, left and right
-    sides."""
+    """Into how many pieces (u, v) each cell is cut (1: not) whose sides are off the
+    surface by more than ``lim``, whose corner normals differ by more than ``ang`` degrees,
+    or whose two triangles on the better diagonal are off by more than ``lim``, and how
+    far each is from the criterion; ``q`` (n, 8, 3) are the points at 1/4 and 3/4 of the
+    bottom, top, left and right sides."""
     p00, p10, p01, p11, pb, pt, pl, pr, pc = (p[:, i] for i in range(9))
     dev_u = np.maximum(_side_dev(p00, p10, pb, q[:, 0], q[:, 1]),
                        _side_dev(p01, p11, pt, q[:, 2], q[:, 3]))
     dev_v = np.maximum(_side_dev(p00, p01, pl, q[:, 4], q[:, 5]),
                        _side_dev(p10, p11, pr, q[:, 6], q[:, 7]))
-    dev_c = np.maximum(np.linalg.norm(pc - 0.5 * (p00 + p11), axis=1),
-                       np.linalg.norm(pc - 0.5 * (p10 + p01), axis=1))
+    mb, mt = pb - 0.5 * (p00 + p10), pt - 0.5 * (p01 + p11)
+    ml, mr = pl - 0.5 * (p00 + p01), pr - 0.5 * (p10 + p11)
+    m1, m2 = pc - 0.5 * (p00 + p11), pc - 0.5 * (p10 + p01)
+    dev_c = np.minimum(*_diagonal_errors(mb, mt, ml, mr, m1, m2))
     n00, n10, n01, n11 = (nrm[:, i] for i in range(4))
     ang_u = np.maximum(angle_between(n00, n10), angle_between(n01, n11))
     ang_v = np.maximum(angle_between(n00, n01), angle_between(n10, n11))
-    split_u = (dev_u > lim) | (ang_u > ang)
-    split_v = (dev_v > lim) | (ang_v > ang)
-    centre = ~split_u & ~split_v & (dev_c > lim)
+    split = (dev_u > lim) | (ang_u > ang) | (dev_v > lim) | (ang_v > ang) | (dev_c > lim)
     score = np.maximum(np.maximum.reduce([dev_u, dev_v, dev_c]) / lim,
                        np.maximum(ang_u, ang_v) / max(ang, 1.0))
-    return split_u | centre, split_v | centre, score
+    ku = np.ones(len(p), dtype=np.int64)
+    kv = np.ones(len(p), dtype=np.int64)
+    s = np.nonzero(split)[0]
+    if len(s):
+        ku[s], kv[s] = _curv_pieces(_pieces(dev_u[s], ang_u[s], lim, ang),
+                                    _pieces(dev_v[s], ang_v[s], lim, ang),
+                                    mb[s], mt[s], ml[s], mr[s], m1[s], m2[s], lim)
+        # a cell that fails is cut, even where the model says it need not be
+        none = (ku[s] == 1) & (kv[s] == 1)
+        ku[s[none]] = kv[s[none]] = 2
+    return ku, kv, score
 
 
 def _child_values(a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
@@ -130,6 +216,58 @@ def _child_values(a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
     return np.concatenate(cells), np.concatenate(vals)
 
 
+def _children(job: SurfaceJob, a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
+               ku: np.ndarray, kv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pieces of the split cells ``a`` (n, 4): ``ku`` x ``kv`` equal ones each, and the
+    values at their corners (halves and quarters from the parents' corners and
+    midpoints, the other corners evaluated)."""
+    small = (ku <= 2) & (kv <= 2)
+    cells, vals = [], []
+    if small.any():
+        c, w = _child_values(a[small], corners[small], mids[small], ku[small] == 2,
+                             kv[small] == 2)
+        cells.append(c)
+        vals.append(w)
+    big = ~small
+    if big.any():
+        curv = job.stech[0] == "curv"
+        pairs = np.unique(ku[big] * (MAX_PIECES + 1) + kv[big])
+        for key in pairs:
+            p, q = int(key) // (MAX_PIECES + 1), int(key) % (MAX_PIECES + 1)
+            sel = big & (ku == p) & (kv == q)
+            c, w = _grid_children(job, a[sel], corners[sel], p, q, curv)
+            cells.append(c)
+            vals.append(w)
+    if not cells:
+        return np.zeros((0, 4)), np.zeros((0,) + corners.shape[1:])
+    return np.concatenate(cells), np.concatenate(vals)
+
+
+def _grid_children(job: SurfaceJob, x: np.ndarray, corners: np.ndarray, p: int, q: int,
+                   curv: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The cells ``x`` (m, 4) each cut into ``p`` x ``q`` equal pieces, and the values at
+    the pieces' corners (the parents' corners kept, the others evaluated)."""
+    m = len(x)
+    uu = x[:, :1] + (x[:, 1:2] - x[:, :1]) * (np.arange(p + 1) / p)[None, :]
+    vv = x[:, 2:3] + (x[:, 3:4] - x[:, 2:3]) * (np.arange(q + 1) / q)[None, :]
+    uu[:, 0], uu[:, p], vv[:, 0], vv[:, q] = x[:, 0], x[:, 1], x[:, 2], x[:, 3]
+    gu = np.broadcast_to(uu[:, :, None], (m, p + 1, q + 1))
+    gv = np.broadcast_to(vv[:, None, :], (m, p + 1, q + 1))
+    ii, jj = np.meshgrid(np.arange(p + 1), np.arange(q + 1), indexing="ij")
+    new = ~(((ii == 0) | (ii == p)) & ((jj == 0) | (jj == q)))
+    eu, ev_ = gu[:, new].ravel(), gv[:, new].ravel()
+    lu, lv = _high_side(job, eu, ev_, np.tile((ii == p)[new], m), np.tile((jj == q)[new], m))
+    vals = np.empty((m, p + 1, q + 1, corners.shape[2]))
+    vals[:, new] = _evaluate(job, eu, ev_, curv, lu, lv).reshape(m, int(new.sum()), -1)
+    vals[:, 0, 0], vals[:, p, 0] = corners[:, 0], corners[:, 1]
+    vals[:, 0, q], vals[:, p, q] = corners[:, 2], corners[:, 3]
+    cells = np.stack([gu[:, :-1, :-1], gu[:, 1:, :-1], gv[:, :-1, :-1], gv[:, :-1, 1:]],
+                     axis=-1).reshape(-1, 4)
+    cv = np.stack([vals[:, :-1, :-1], vals[:, 1:, :-1], vals[:, :-1, 1:], vals[:, 1:, 1:]],
+                  axis=3).reshape(-1, 4, corners.shape[2])
+    return cells, cv
+
+
 def _evaluate(job: SurfaceJob, u: np.ndarray, v: np.ndarray, curv: bool, lu=None,
               lv=None) -> np.ndarray:
     """Positions (m, 3), with ``curv`` positions and normals (m, 6), at (u, v) (from
@@ -153,9 +291,9 @@ def _high_side(job: SurfaceJob, u: np.ndarray, v: np.ndarray, on_u1: np.ndarray,
 
 def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, vb
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Split masks (u, v) of the active cells under the job's cspace or curv criterion,
-    the values at their midpoints (n, 5, k): bottom, top, left, right, centre, and how far
-    each cell is from the criterion (1: just met)."""
+    """Into how many pieces (u, v) each active cell is cut under the job's cspace or curv
+    criterion (1: not), the values at their midpoints (n, 5, k): bottom, top, left,
+    right, centre, and how far each cell is from the criterion (1: just met)."""
     tech = job.stech
     curv = tech[0] == "curv"
     u0, u1, v0, v1 = active.T
@@ -176,15 +314,17 @@ def _cell_splits(job: SurfaceJob, active: np.ndarray, corners: np.ndarray, ub, v
                             np.tile([0, 0, 0, 0, 0, 0, 1, 1], n) > 0,
                             np.tile([0, 0, 1, 1, 0, 0, 0, 0], n) > 0)
         q = job.evaluator.evaluate(qu.ravel(), qv.ravel(), lu, lv).reshape(n, 8, 3)
-        split_u, split_v, score = _curv_splits(p, corners[:, :, 3:], q, tech[1], tech[2])
+        ku, kv, score = _curv_splits(p, corners[:, :, 3:], q, tech[1], tech[2])
     else:
         split_u, split_v, score = _cspace_splits(p, tech[1])
+        ku, kv = np.where(split_u, 2, 1), np.where(split_v, 2, 1)
     min_split = job.tol.min_split
     tiny_u = (u1 - u0) <= min_split * max(1.0, abs(float(ub[-1] - ub[0])))
     tiny_v = (v1 - v0) <= min_split * max(1.0, abs(float(vb[-1] - vb[0])))
     # a pole (rational weights 0 or of mixed sign) is not refined towards
     finite = np.isfinite(p).all(axis=(1, 2))
-    return split_u & ~tiny_u & finite, split_v & ~tiny_v & finite, mids, score
+    return (np.where(tiny_u | ~finite, 1, ku), np.where(tiny_v | ~finite, 1, kv), mids,
+            score)
 
 
 def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarray:
@@ -234,9 +374,9 @@ def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarra
         if len(active) == 0:
             break
         job.check_time()
-        split_u, split_v, mids, score = _cell_splits(job, active, corners, ub, vb)
-        keep = ~(split_u | split_v)
-        grow = np.where(split_u & split_v, 3, np.where(keep, 0, 1))
+        ku, kv, mids, score = _cell_splits(job, active, corners, ub, vb)
+        keep = (ku == 1) & (kv == 1)
+        grow = ku * kv - 1
         room = limits.max_quadtree_leaves - n_done - len(active)
         if int(grow.sum()) > room:
             # at the limit: the cells farthest from the criterion split, as many as fit
@@ -244,16 +384,17 @@ def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarra
             fits = np.cumsum(grow[order]) <= room
             allowed = np.zeros(len(active), dtype=bool)
             allowed[order[fits]] = True
-            split_u &= allowed
-            split_v &= allowed
-            keep = ~(split_u | split_v)
-            children, child_corners = _child_values(active, corners, mids, split_u, split_v)
+            ku, kv = np.where(allowed, ku, 1), np.where(allowed, kv, 1)
+            keep = (ku == 1) & (kv == 1)
+            children, child_corners = _children(job, active[~keep], corners[~keep],
+                                                mids[~keep], ku[~keep], kv[~keep])
             done += [active[keep], children]
             job.stopped("quadtree refinement stopped at the size limit",
                         "max_quadtree_leaves")
             active = np.zeros((0, 4))
             break
-        children, child_corners = _child_values(active, corners, mids, split_u, split_v)
+        children, child_corners = _children(job, active[~keep], corners[~keep],
+                                            mids[~keep], ku[~keep], kv[~keep])
         done.append(active[keep])
         n_done += int(keep.sum())
         active, corners = children, child_corners

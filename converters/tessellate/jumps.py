@@ -104,3 +104,39 @@ def split_at_jumps(uv: np.ndarray, tris: np.ndarray, ju: np.ndarray, jv: np.ndar
     lu = np.concatenate([np.zeros(n, dtype=bool), (kind & 1).astype(bool)])
     lv = np.concatenate([np.zeros(n, dtype=bool), (kind & 2).astype(bool)])
     return out_uv, index.reshape(-1, 3), lu, lv, np.concatenate([np.arange(n), keys % n])
+
+
+def cross_jump_lines(polys: list, ju: np.ndarray, jv: np.ndarray) -> tuple[list, list]:
+    """Where the constraint polylines ``polys`` cross the jump lines u = ``ju`` and
+    v = ``jv``: the crossing points are put into the polylines (in place), and returned
+    per jump line with the polylines' own points on it, so that the jump polylines go
+    through them too (a jump polyline that crosses a trim segment near its ends leaves
+    the triangulation a split vertex it cannot place)."""
+    on_u: list = [[] for _ in ju]
+    on_v: list = [[] for _ in jv]
+    for pl in polys:
+        uv = pl.uv
+        if len(uv) < 2:
+            continue
+        for axis, jumps, on in ((0, ju, on_u), (1, jv, on_v)):
+            for k, j in enumerate(jumps):
+                x = uv[:, axis]
+                on[k].append(uv[x == j, 1 - axis])
+                a = np.arange(len(uv) if pl.closed else len(uv) - 1)
+                b = (a + 1) % len(uv)
+                hit = a[((x[a] < j) & (x[b] > j)) | ((x[a] > j) & (x[b] < j))]
+                if len(hit) == 0:
+                    continue
+                t = (j - x[hit]) / (x[(hit + 1) % len(uv)] - x[hit])
+                p = uv[hit] + t[:, None] * (uv[(hit + 1) % len(uv)] - uv[hit])
+                p[:, axis] = j
+                on[k].append(p[:, 1 - axis])
+                uv = np.insert(uv, hit + 1, p, axis=0)
+                tags = list(pl.tags)
+                for h in hit[::-1]:
+                    tags.insert(int(h) + 1, None)
+                pl.tags = tags
+                pl.uv = uv
+    cat = [np.concatenate(c) if c else np.zeros(0) for c in on_u]
+    cat_v = [np.concatenate(c) if c else np.zeros(0) for c in on_v]
+    return cat, cat_v

@@ -5,89 +5,46 @@ from __future__ import annotations
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, make_error
-from wfbridge.geometry import angle_between
 
 from .cdt import edge_keys, edges, unique_sorted
+from .curvcheck import curv_check
 from .job import SurfaceJob
 from .jumps import split_at_jumps
 from .results import SurfaceMesh
 
 
-def _curv_points(job: SurfaceJob, uv, tris, osegs, free: np.ndarray, base: np.ndarray,
-                 sides) -> list[np.ndarray]:
-    """``curv``: midpoints of the free edges and centroids of the triangles off the surface
-    by more than maxdist or whose normals differ by more than maxangle. ``uv`` / ``tris``
-    have one vertex per side of a jump line (``base``: the original vertex of each,
-    ``sides``: the one-sided flags), ``osegs`` index the original vertices."""
-    ev, (lim, ang) = job.evaluator, job.stech[1:3]
-    n = len(uv)
-    n0 = int(base.max()) + 1 if len(base) else 0
-    used = unique_sorted(tris)
-    pts = np.zeros((n, 3))
-    lu, lv = (None, None) if sides[0] is None else (sides[0][used], sides[1][used])
-    p, su, sv = ev.derivatives(uv[used, 0], uv[used, 1], lu, lv)
-    pts[used] = p
-    nrm = np.zeros((n, 3))
-    nrm[used] = np.cross(su, sv)
-    te = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
-    exempt_tri: np.ndarray = np.zeros(len(tris), dtype=bool)
-    if len(osegs):
-        # a triangle on a constraint edge that itself is off the surface by more than
-        # maxdist (the curve's ctech is coarser than the stech) cannot be fixed inside
-        sm = 0.5 * (uv[osegs[:, 0]] + uv[osegs[:, 1]])
-        sdev = np.linalg.norm(ev.evaluate(sm[:, 0], sm[:, 1])
-                              - 0.5 * (pts[osegs[:, 0]] + pts[osegs[:, 1]]), axis=1)
-        coarse = edge_keys(osegs[sdev > lim], n0)
-        if len(coarse):
-            exempt_tri = np.asarray(np.isin(edge_keys(base[te], n0), coarse).reshape(3, -1)
-                                    .any(axis=0))
-    out = []
-    if len(free):
-        if exempt_tri.any():
-            ex = edge_keys(te.reshape(3, -1, 2)[:, exempt_tri].reshape(-1, 2), n)
-            free = free[~np.isin(edge_keys(free, n), ex)]
-        mid = 0.5 * (uv[free[:, 0]] + uv[free[:, 1]])
-        pm = ev.evaluate(mid[:, 0], mid[:, 1])
-        dev = np.linalg.norm(pm - 0.5 * (pts[free[:, 0]] + pts[free[:, 1]]), axis=1)
-        bad = (dev > lim) | (angle_between(nrm[free[:, 0]], nrm[free[:, 1]]) > ang)
-        out.append(mid[bad])
-    cen = uv[tris].mean(axis=1)
-    pc = ev.evaluate(cen[:, 0], cen[:, 1])
-    devc = np.linalg.norm(pc - pts[tris].mean(axis=1), axis=1)
-    badc = (devc > lim) & ~exempt_tri
-    if badc.any():
-        out.append(cen[badc])
-    return out
-
-
-def refine_points(job: SurfaceJob, uv, tris, osegs) -> np.ndarray:
-    """Steiner points (uv) for edges and triangles that break the technique's criterion
-    (judged with one vertex per side of a jump line, each with its own limit)."""
+def refine_points(job: SurfaceJob, uv, tris, osegs, where: list | None = None,
+                  flip: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(Steiner points (uv) for edges and triangles that break the technique's criterion,
+    the triangles): judged with one vertex per side of a jump line, each with its own
+    limit; ``curv`` flips diagonals first when ``flip`` and the surface has no jump line,
+    and then ``where``, when given, gets [the edges (k, 2) whose midpoints, the
+    triangles (indices) whose centroids the points are] (:func:`~.curvcheck.curv_check`)."""
     n0 = len(uv)
-    uv, tris, base, sides = jump_sides(job, uv, tris)
+    uv, tris2, base, sides = jump_sides(job, uv, tris)
     n = len(uv)
-    free = edges(tris)
+    name = job.stech[0]
+    if name == "curv":
+        jumps = sides[0] is not None
+        out, add = curv_check(job, uv, tris2, osegs, base, sides, flip and not jumps,
+                              None if jumps else where)
+        return add, (tris if jumps else out)
+    free = edges(tris2)
     if len(osegs):
         free = free[~np.isin(edge_keys(base[free], n0), edge_keys(osegs, n0))]
-    name = job.stech[0]
-    if len(free) == 0 and name != "curv":
-        return np.zeros((0, 2))
+    if len(free) == 0:
+        return np.zeros((0, 2)), tris
     a, b = uv[free[:, 0]], uv[free[:, 1]]
     mid = 0.5 * (a + b)
     if name == "cparmb":
         d = np.linalg.norm((b - a) / np.asarray(job.uv_scale)[None, :], axis=1)
-        return mid[d > 1.0 + job.tol.length_slack]
-    if name == "cspace":
-        used = unique_sorted(tris)
-        pts = np.zeros((n, 3))
-        lu, lv = (None, None) if sides[0] is None else (sides[0][used], sides[1][used])
-        pts[used] = job.evaluator.evaluate(uv[used, 0], uv[used, 1], lu, lv)
-        d = np.linalg.norm(pts[free[:, 0]] - pts[free[:, 1]], axis=1)
-        return mid[d > job.stech[1]]
-    out = _curv_points(job, uv, tris, osegs, free, base, sides)
-    if not out:
-        return np.zeros((0, 2))
-    return np.concatenate(out)
+        return mid[d > 1.0 + job.tol.length_slack], tris
+    used = unique_sorted(tris2)
+    pts = np.zeros((n, 3))
+    lu, lv = (None, None) if sides[0] is None else (sides[0][used], sides[1][used])
+    pts[used] = job.evaluator.evaluate(uv[used, 0], uv[used, 1], lu, lv)
+    d = np.linalg.norm(pts[free[:, 0]] - pts[free[:, 1]], axis=1)
+    return mid[d > job.stech[1]], tris
 
 
 def jump_sides(job: SurfaceJob, uv, tris):

@@ -32,11 +32,12 @@ from .boundary import Polyline, insert_forced, loop_polyline, range_polyline
 from .cdt import cdt, dedupe_points, unique_sorted
 from .grids import Region, cparma_lines, crossing, in_domain, leaf_graph, quadtree, structured
 from .job import SurfaceJob
-from .jumps import surface_jumps
+from .jumps import cross_jump_lines, surface_jumps
 from .refine import finish, jump_sides, refine_points
 from .results import SurfaceMesh
 from .sampling import element_location, geometry_or_fail
 from .seamloops import SeamLoop, loop_shape
+from .splits import split_locally
 from .techniques import cap_surface_techniques, parse_technique, surface_techniques
 
 Forced = Sequence[tuple[np.ndarray, object]]
@@ -192,7 +193,7 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
     polys += loop_polys
     for sc in job.surface.special_curves:
         polys.append(loop_polyline(job, sc))
-    polys += _jump_polylines(job, grid)
+    polys += _jump_polylines(job, grid, cross_jump_lines(polys, *job.jumps))
     if forced:
         insert_forced(job, polys, list(forced))
     if job.capped:
@@ -200,10 +201,11 @@ def _boundary_polylines(job: SurfaceJob, grid: _Grid, regions, forced: Forced
     return polys, region_loops
 
 
-def _jump_polylines(job: SurfaceJob, grid: _Grid) -> list[Polyline]:
+def _jump_polylines(job: SurfaceJob, grid: _Grid, crossings) -> list[Polyline]:
     """The jump lines as open constraint polylines through the grid's points on them
-    (``cparmb``: pieces no longer than its parameter length), so that no triangle
-    crosses a jump."""
+    (``cparmb``: pieces no longer than its parameter length) and the ``crossings`` of
+    the other constraints (per u jump, per v jump), so that no triangle crosses a
+    jump."""
     ju, jv = job.jumps
     if len(ju) == 0 and len(jv) == 0:
         return []
@@ -211,7 +213,7 @@ def _jump_polylines(job: SurfaceJob, grid: _Grid) -> list[Polyline]:
     out = []
     for jumps, is_u in ((ju, True), (jv, False)):
         lo, hi = (t0, t1) if is_u else (s0, s1)
-        for j in jumps:
+        for j, cross in zip(jumps, crossings[0 if is_u else 1], strict=True):
             if grid.leaves is not None:
                 lv = grid.leaves
                 a, b = (lv[:, 0], lv[:, 1]) if is_u else (lv[:, 2], lv[:, 3])
@@ -222,7 +224,7 @@ def _jump_polylines(job: SurfaceJob, grid: _Grid) -> list[Polyline]:
             else:
                 step = job.uv_scale[1 if is_u else 0] if job.uv_scale else hi - lo
                 ts = np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / step)) + 1))
-            ts = np.unique(np.concatenate([[lo, hi], ts]))
+            ts = np.unique(np.concatenate([[lo, hi], ts, cross]))
             ts = ts[(ts >= lo) & (ts <= hi)]
             fixed = np.full_like(ts, j)
             uv = np.stack([fixed, ts] if is_u else [ts, fixed], axis=1)
@@ -324,30 +326,55 @@ def _triangulate_and_refine(job: SurfaceJob, upts: np.ndarray, segs: np.ndarray,
     vv = upts
     tris = np.zeros((0, 3), dtype=np.int64)
     metric = _metric_scale(job, upts)
+    # curv without jump lines: after the first triangulation the points go in where they
+    # are (their edges halved, their triangles cut in three), and only the triangles that
+    # changed are checked again
+    local = job.stech[0] == "curv" and not len(job.jumps[0]) and not len(job.jumps[1])
+    check = None
+    fresh = False
+    osegs = np.zeros((0, 2), dtype=np.int64)
     for _pass in range(limits.max_refine_passes + 1):
         job.check_time()
-        verts = np.concatenate([upts, steiner])
-        try:
-            vv, tris, osegs = cdt(verts * metric, segs, tol=job.tol, location=job.location)
-        except (ConversionError, MissingExtraError):
-            raise
-        except Exception as exc:  # CDT failures (RuntimeError from the C++ side)
-            raise _fail(job, f"triangulation failed: {exc}") from exc
-        vv = np.concatenate([verts, vv[len(verts):] / metric])
-        if len(tris) == 0:
-            break
-        cen = vv[tris].mean(axis=1)
-        tris = tris[in_domain(cen, region_loops, limits)]
-        if job.stech[0] == "cparma" or len(tris) == 0:
-            break
-        add = refine_points(job, vv, tris, osegs)
+        if check is None:
+            verts = np.concatenate([upts, steiner])
+            try:
+                vv, tris, osegs = cdt(verts * metric, segs, tol=job.tol,
+                                      location=job.location)
+            except (ConversionError, MissingExtraError):
+                raise
+            except Exception as exc:  # CDT failures (RuntimeError from the C++ side)
+                raise _fail(job, f"triangulation failed: {exc}") from exc
+            vv = np.concatenate([verts, vv[len(verts):] / metric])
+            if len(tris) == 0:
+                break
+            cen = vv[tris].mean(axis=1)
+            tris = tris[in_domain(cen, region_loops, limits)]
+            if job.stech[0] == "cparma" or len(tris) == 0:
+                break
+            check = np.arange(len(tris))
+            fresh = True
+        where: list = [np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)]
+        if fresh:
+            # the whole triangulation, its diagonals flipped first
+            add, tris = refine_points(job, vv, tris, osegs, where, flip=True)
+            fresh = False
+        else:
+            add, _ = refine_points(job, vv, tris[check], osegs, where)
         if len(add) == 0:
             break
         if len(vv) + len(add) > limits.max_surface_points:
             job.stopped("refinement stopped at the size limit", "max_surface_points")
             break
+        if local:
+            e_pts, t_pts = where[0], check[where[1]]
+            cen = vv[tris[t_pts]].mean(axis=1)
+            tris, ins_e, ins_c, check = split_locally(tris, len(vv), e_pts, t_pts)
+            mids = 0.5 * (vv[e_pts[ins_e, 0]] + vv[e_pts[ins_e, 1]])
+            vv = np.concatenate([vv, mids, cen[ins_c]])
+            continue
         # points CDT added (segment intersections) become explicit Steiner points
         steiner = np.concatenate([vv[len(upts):], add])
+        check = None
     else:
         job.stopped("refinement stopped after the maximum number of passes",
                     "max_refine_passes")

@@ -102,7 +102,7 @@ def _pieces(dev: np.ndarray, ang_: np.ndarray, lim: float, ang: float) -> np.nda
     the side's deviation goes with the square of its length and the angle with the length
     (at least 1, at most :data:`MAX_PIECES`)."""
     with np.errstate(all="ignore"):
-        k = np.maximum(np.ceil(np.sqrt(dev / lim)), np.ceil(ang_ / max(ang, 1e-300)))
+        k = np.maximum(np.ceil(np.sqrt(dev / lim)), np.ceil(ang_ / np.float64(ang)))
     k = np.nan_to_num(k, nan=2.0, posinf=MAX_PIECES)
     return np.clip(k, 1, MAX_PIECES).astype(np.int64)
 

@@ -164,13 +164,27 @@ def curv_check(job: SurfaceJob, uv, tris, osegs, base, sides, flip: bool = False
     ex_edge[e.eid[:, exempt].ravel()] = True
     bad_e = free_e & ~ex_edge & ((dev > lim)
                                  | (angle_between(nrm[e.ends[:, 0]], nrm[e.ends[:, 1]]) > ang))
+    # the free edges' quarter points (an inflection the midpoint misses); how far they
+    # are from the quadratic model (1/4, 3/4 off by 3/4 of the midpoint's vector) says
+    # how far the model of their triangles can be trusted
+    fe = np.nonzero(free_e & ~ex_edge & ~bad_e)[0]
+    a, b = uv[e.ends[fe, 0]], uv[e.ends[fe, 1]]
+    pa, pb = pts[e.ends[fe, 0]], pts[e.ends[fe, 1]]
+    qq = np.concatenate([0.75 * a + 0.25 * b, 0.25 * a + 0.75 * b])
+    sq = ev.evaluate(qq[:, 0], qq[:, 1])
+    k = len(fe)
+    d1, d3 = sq[:k] - (0.75 * pa + 0.25 * pb), sq[k:] - (0.25 * pa + 0.75 * pb)
+    bad_e[fe[(np.linalg.norm(d1, axis=1) > lim) | (np.linalg.norm(d3, axis=1) > lim)]] = True
+    off = np.zeros(len(dev))
+    off[fe] = np.maximum(np.linalg.norm(d1 - 0.75 * vec[fe], axis=1),
+                         np.linalg.norm(d3 - 0.75 * vec[fe], axis=1))
     has_bad = bad_e[e.eid].any(axis=0)
     v0, v1, v2 = vec[e.eid[0]], vec[e.eid[1]], vec[e.eid[2]]
     inner = inner_error(v0, v1, v2)
     cand = ~exempt & ~has_bad
     bad_t = cand & (inner > lim)
-    near = np.nonzero(cand & ~bad_t & (np.maximum(inner, dev[e.eid].max(axis=0))
-                                        > NEAR * lim))[0]
+    model = np.maximum(inner, dev[e.eid].max(axis=0)) + 2.0 * off[e.eid].max(axis=0)
+    near = np.nonzero(cand & ~bad_t & (model > NEAR * lim))[0]
     if len(near):
         # the quarter points of the sides and the inner points, evaluated
         w = np.concatenate([_QUARTERS, _INNER])

@@ -94,7 +94,10 @@ def _diagonal_errors(mb, mt, ml, mr, m1, m2) -> tuple[np.ndarray, np.ndarray]:
 #: the most pieces a quadtree cell is cut into in one direction and level
 MAX_PIECES = 16
 #: the extra pieces per direction tried beyond those the sides need
-_EXTRA = 3
+_EXTRA = 2
+#: a cell that needs more pieces than this in a direction is cut into half as many (its
+#: pieces are judged again: where the surface bends less they need fewer)
+_AT_ONCE = 3
 
 
 def _pieces(dev: np.ndarray, ang_: np.ndarray, lim: float, ang: float) -> np.ndarray:
@@ -165,9 +168,11 @@ def _curv_splits(p: np.ndarray, nrm: np.ndarray, q: np.ndarray, lim: float, ang:
     kv = np.ones(len(p), dtype=np.int64)
     s = np.nonzero(split)[0]
     if len(s):
-        ku[s], kv[s] = _curv_pieces(_pieces(dev_u[s], ang_u[s], lim, ang),
-                                    _pieces(dev_v[s], ang_v[s], lim, ang),
-                                    mb[s], mt[s], ml[s], mr[s], m1[s], m2[s], lim)
+        pu, pv = _curv_pieces(_pieces(dev_u[s], ang_u[s], lim, ang),
+                              _pieces(dev_v[s], ang_v[s], lim, ang),
+                              mb[s], mt[s], ml[s], mr[s], m1[s], m2[s], lim)
+        ku[s] = np.where(pu > _AT_ONCE, (pu + 1) // 2, pu)
+        kv[s] = np.where(pv > _AT_ONCE, (pv + 1) // 2, pv)
         # a cell that fails is cut, even where the model says it need not be
         none = (ku[s] == 1) & (kv[s] == 1)
         ku[s[none]] = kv[s[none]] = 2

@@ -222,10 +222,10 @@ def _child_values(a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
 
 
 def _children(job: SurfaceJob, a: np.ndarray, corners: np.ndarray, mids: np.ndarray,
-               ku: np.ndarray, kv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+              ku: np.ndarray, kv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The pieces of the split cells ``a`` (n, 4): ``ku`` x ``kv`` equal ones each, and the
     values at their corners (halves and quarters from the parents' corners and
-    midpoints, the other corners evaluated)."""
+    midpoints, the other corners evaluated, all in one call)."""
     small = (ku <= 2) & (kv <= 2)
     cells, vals = [], []
     if small.any():
@@ -235,12 +235,19 @@ def _children(job: SurfaceJob, a: np.ndarray, corners: np.ndarray, mids: np.ndar
         vals.append(w)
     big = ~small
     if big.any():
-        curv = job.stech[0] == "curv"
-        pairs = np.unique(ku[big] * (MAX_PIECES + 1) + kv[big])
-        for key in pairs:
-            p, q = int(key) // (MAX_PIECES + 1), int(key) % (MAX_PIECES + 1)
-            sel = big & (ku == p) & (kv == q)
-            c, w = _grid_children(job, a[sel], corners[sel], p, q, curv)
+        plans = [_grid_plan(a[sel], p, q) + (sel,)
+                 for p, q, sel in _groups(ku, kv, big)]
+        eu = np.concatenate([pl[2] for pl in plans])
+        ev_ = np.concatenate([pl[3] for pl in plans])
+        hu = np.concatenate([pl[4] for pl in plans])
+        hv = np.concatenate([pl[5] for pl in plans])
+        lu, lv = _high_side(job, eu, ev_, hu, hv)
+        got = _evaluate(job, eu, ev_, job.stech[0] == "curv", lu, lv)
+        start = 0
+        for gu, gv, pu, _, _, _, new, sel in plans:
+            k = len(pu)
+            c, w = _grid_children(gu, gv, new, got[start:start + k], corners[sel])
+            start += k
             cells.append(c)
             vals.append(w)
     if not cells:
@@ -248,10 +255,17 @@ def _children(job: SurfaceJob, a: np.ndarray, corners: np.ndarray, mids: np.ndar
     return np.concatenate(cells), np.concatenate(vals)
 
 
-def _grid_children(job: SurfaceJob, x: np.ndarray, corners: np.ndarray, p: int, q: int,
-                   curv: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The cells ``x`` (m, 4) each cut into ``p`` x ``q`` equal pieces, and the values at
-    the pieces' corners (the parents' corners kept, the others evaluated)."""
+def _groups(ku: np.ndarray, kv: np.ndarray, sel: np.ndarray):
+    """(p, q, mask) of the cells in ``sel`` cut into p x q pieces, per distinct (p, q)."""
+    key = ku * (MAX_PIECES + 1) + kv
+    for k in np.unique(key[sel]):
+        yield int(k) // (MAX_PIECES + 1), int(k) % (MAX_PIECES + 1), sel & (key == k)
+
+
+def _grid_plan(x: np.ndarray, p: int, q: int):
+    """The corners (gu, gv) (m, p + 1, q + 1) of the cells ``x`` (m, 4) each cut into
+    ``p`` x ``q`` equal pieces, the (u, v) of the new ones and whether they lie on the
+    cells' high sides (u, v), and which corners are new."""
     m = len(x)
     uu = x[:, :1] + (x[:, 1:2] - x[:, :1]) * (np.arange(p + 1) / p)[None, :]
     vv = x[:, 2:3] + (x[:, 3:4] - x[:, 2:3]) * (np.arange(q + 1) / q)[None, :]
@@ -260,10 +274,18 @@ def _grid_children(job: SurfaceJob, x: np.ndarray, corners: np.ndarray, p: int, 
     gv = np.broadcast_to(vv[:, None, :], (m, p + 1, q + 1))
     ii, jj = np.meshgrid(np.arange(p + 1), np.arange(q + 1), indexing="ij")
     new = ~(((ii == 0) | (ii == p)) & ((jj == 0) | (jj == q)))
-    eu, ev_ = gu[:, new].ravel(), gv[:, new].ravel()
-    lu, lv = _high_side(job, eu, ev_, np.tile((ii == p)[new], m), np.tile((jj == q)[new], m))
-    vals = np.empty((m, p + 1, q + 1, corners.shape[2]))
-    vals[:, new] = _evaluate(job, eu, ev_, curv, lu, lv).reshape(m, int(new.sum()), -1)
+    return (gu, gv, gu[:, new].ravel(), gv[:, new].ravel(), np.tile((ii == p)[new], m),
+            np.tile((jj == q)[new], m), new)
+
+
+def _grid_children(gu: np.ndarray, gv: np.ndarray, new: np.ndarray, got: np.ndarray,
+                   corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pieces of :func:`_grid_plan` and the values at their corners: the parents'
+    ``corners`` and the evaluated ``got`` at the new ones."""
+    m, p1, q1 = gu.shape
+    p, q = p1 - 1, q1 - 1
+    vals = np.empty((m, p1, q1, corners.shape[2]))
+    vals[:, new] = got.reshape(m, int(new.sum()), -1)
     vals[:, 0, 0], vals[:, p, 0] = corners[:, 0], corners[:, 1]
     vals[:, 0, q], vals[:, p, q] = corners[:, 2], corners[:, 3]
     cells = np.stack([gu[:, :-1, :-1], gu[:, 1:, :-1], gv[:, :-1, :-1], gv[:, :-1, 1:]],

@@ -90,13 +90,13 @@ def test_curv_keeps_maxdist_inside_every_triangle(rational, relative):
     assert lib.max() > 0.3 * maxdist
 
 
-@pytest.mark.parametrize("rational", [False, True])
-def test_curv_triangles_use_their_tolerance(rational):
+@pytest.mark.parametrize("rational,most", [(False, 12_000), (True, 17_000)])
+def test_curv_triangles_use_their_tolerance(rational, most):
     """The quadtree cuts a cell into as many pieces as its quadratic model needs (not
     always halves, which leave most cells at a quarter of maxdist) and the diagonals lie
     on the side nearer the surface: most triangles come near maxdist, none over it
     (checked with the reference formulas), and there are fewer of them (halving gave
-    about 30,500 and 31,200 triangles here, the median triangle at 0.3 of maxdist)."""
+    20,153 and 32,219 triangles here, the median triangle at 0.3 of maxdist)."""
     doc, spec, pts, w = wavy(rational)
     diag = float(np.linalg.norm(np.ptp(pts.reshape(-1, 3), axis=0)))
     maxdist = 1e-4 * diag
@@ -107,7 +107,7 @@ def test_curv_triangles_use_their_tolerance(rational):
     exact = errors(mesh, worst, lambda u, v: ref_surface(spec, spec, pts, w, u, v))
     assert exact.max() <= maxdist * (1 + 1e-9)
     assert np.median(lib) > 0.6 * maxdist
-    assert mesh.n_triangles < 24_000
+    assert mesh.n_triangles < most
 
 
 def test_limit_that_stops_curv_is_reported_with_what_it_reached():

@@ -100,9 +100,10 @@ def vertex_values(job: SurfaceJob, u, v, left_u=None, left_v=None):
     return p, tex, nrm
 
 
-#: where the reached error of a stopped refinement is measured: the edge midpoints and
-#: the centroid of every triangle (barycentric coordinates)
-_PROBES = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.5, 0.0, 0.5], [1 / 3, 1 / 3, 1 / 3]])
+#: where the reached error of a stopped refinement is measured: the 12 points (i, j, k) / 4
+#: of every triangle other than its corners (barycentric coordinates), as the check does
+_PROBES = np.array([(i, j, 4 - i - j) for i in range(5) for j in range(5 - i)
+                    if max(i, j, 4 - i - j) < 4], dtype=np.float64) / 4.0
 
 
 def _report_reached(job: SurfaceJob, uv, pts, tris, left_u, left_v) -> None:

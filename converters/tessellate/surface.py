@@ -42,6 +42,11 @@ from .techniques import cap_surface_techniques, parse_technique, surface_techniq
 
 Forced = Sequence[tuple[np.ndarray, object]]
 
+#: ``curv`` refinement points are put in where they are while they are at most this share
+#: of the triangles (more: the triangulation is made again, Delaunay, which also moves
+#: the edges that a few splits in place would not)
+LOCAL_SHARE = 0.02
+
 
 def _fail(job_or_loc, message: str, code: Code = Code.MESH_TESSELLATION_FAILED
           ) -> ConversionError:
@@ -365,7 +370,7 @@ def _triangulate_and_refine(job: SurfaceJob, upts: np.ndarray, segs: np.ndarray,
         if len(vv) + len(add) > limits.max_surface_points:
             job.stopped("refinement stopped at the size limit", "max_surface_points")
             break
-        if local:
+        if local and len(add) <= LOCAL_SHARE * len(tris):
             e_pts, t_pts = where[0], check[where[1]]
             cen = vv[tris[t_pts]].mean(axis=1)
             tris, ins_e, ins_c, check = split_locally(tris, len(vv), e_pts, t_pts)

@@ -128,7 +128,7 @@ def test_limit_that_stops_curv_is_reported_with_what_it_reached():
     assert reached > 1e-5 * diag
     ev = SurfaceEvaluator(mesh.geometry)
     worst = errors(mesh, np.arange(mesh.n_triangles), ev.evaluate).max()
-    assert reached <= worst * (1 + 1e-3)
+    assert reached <= worst * (1 + 5e-3)          # the message has 3 digits
     assert worst <= 3 * reached
 
 

@@ -142,12 +142,14 @@ def curv_check(job: SurfaceJob, uv, tris, osegs, base, sides, flip: bool = False
     nrm[used] = np.cross(su, sv)
     e = _Edges(tris, n)
     vec = _midpoint_vectors(ev, uv, pts, e.ends)
-    ok_keys = edge_keys(osegs, n0) if len(osegs) else np.zeros(0, dtype=np.int64)
+    ok_keys = np.sort(edge_keys(osegs, n0)) if len(osegs) else np.zeros(0, dtype=np.int64)
 
     def free_of(edges: _Edges) -> np.ndarray:
         if not len(ok_keys):
             return np.ones(len(edges.keys), dtype=bool)
-        return ~np.isin(edge_keys(base[edges.ends], n0), ok_keys)
+        keys = edge_keys(base[edges.ends], n0)
+        pos = np.minimum(np.searchsorted(ok_keys, keys), len(ok_keys) - 1)
+        return ok_keys[pos] != keys
 
     free_e = free_of(e)
     if flip:

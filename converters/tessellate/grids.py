@@ -359,7 +359,11 @@ def quadtree(job: SurfaceJob, ub: np.ndarray, vb: np.ndarray, bbox) -> np.ndarra
     (only the cells that meet ``bbox`` (u0, u1, v0, v1), when given, are refined).
 
     The surface is evaluated once at the patch corners, then at the five midpoints of
-    each cell of a level; children take their corner values from their parent."""
+    each cell of a level; children take their corner values from their parent. ``cspace``
+    halves a cell; ``curv`` cuts it into as many equal pieces per direction as its
+    quadratic model says the sides and the two triangles on the better diagonal need
+    (halved again where that is more than ``_AT_ONCE``: the pieces are judged anew), so
+    that leaves come near maxdist instead of a quarter of it after a last halving."""
     curv = job.stech[0] == "curv"
     uu0, vv0 = np.meshgrid(ub[:-1], vb[:-1], indexing="ij")
     uu1, vv1 = np.meshgrid(ub[1:], vb[1:], indexing="ij")

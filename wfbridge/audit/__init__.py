@@ -397,6 +397,28 @@ def _element_problems(el: FreeformElement, out: list[tuple[Code, str]]) -> tuple
     return ok, False
 
 
+def _references_fine(el: FreeformElement, counts: dict[str, int]) -> bool:
+    """True when :meth:`_Auditor.references` of ``el`` reports nothing, for the usual
+    elements (a few whole-number references, a surface without vt/vn); False when it
+    may report (the auditor then checks)."""
+    cv = el.cv
+    if type(el) is Surface:
+        if el.cvt is not None or el.cvn is not None:
+            return False
+        count = counts["v"]
+    elif type(el) is Curve2D:
+        count = counts["vp"]
+    elif type(el) is Curve:
+        count = counts["v"]
+    else:
+        return False
+    if not isinstance(cv, np.ndarray) or cv.dtype.kind not in "iu" or cv.ndim != 1 or \
+            cv.size > 64:
+        return False
+    vals = cv.tolist()
+    return not vals or (min(vals) >= 0 and max(vals) < count)
+
+
 def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
     uv = c.geometry().evaluate(np.linspace(q0, q1, n))
     return surf.geometry().evaluate(uv[:, 0], uv[:, 1])
@@ -414,6 +436,14 @@ def check_element(el: FreeformElement, doc: Document, report: Report,
     Returns:
         True when the element is consistent (its geometry can be evaluated).
     """
+    if remember and el.raw is None:
+        # an element remembered without problems: only its references are checked here
+        # (when one is out of range, the auditor below reports it)
+        key = _element_key(el)
+        hit = _ELEMENT_PROBLEMS.get(key) if key is not None else None
+        if hit is not None and hit[0] is el.attrs and not hit[1] and not hit[3] and \
+                _references_fine(el, counts):
+            return hit[2]
     a = _Auditor(doc, report, strict, tol, counts, limits, remember)
     try:
         return a.element(el)

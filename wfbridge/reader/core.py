@@ -63,19 +63,38 @@ class Reader(StatementsMixin):
         pause = gc.isenabled() and self._quick
         if pause:
             gc.disable()
+        # the document's items are appended to as a plain list while the file is read
+        # (ItemList counts each change in Python): moved in at once, counted as appends
+        items = self.doc.items if self._target is self.doc.items else None
+        if items is not None:
+            self._target = list(items)
         try:
             self._process(text)
             self._finish_open(None)
+            self._move_items(items)
             self._sources.pop()
             self._finalize()
             if self.run_audit:
                 audit(self.doc, self.report, strict=self.strict, checked=self._checked,
                       tol=self.tol, limits=self.limits, remember=self._quick)
         finally:
+            self._move_items(items)
             if pause:
                 gc.enable()
         self.doc.report = self.report
         return self.doc
+
+    def _move_items(self, items) -> None:
+        """Move the items read into the document's own list ``items`` (an
+        :class:`~wfbridge.model.document.ItemList`, None when the read appends to another
+        list): its ``version`` counts one change per item, as if each had been appended."""
+        plain = self._target
+        if items is None or plain is items:
+            return
+        new = plain[len(items):]
+        list.extend(items, new)
+        items.version += len(new)
+        self._target = items
 
     def reads_bytes(self) -> bool:
         """Whether this reader reads an ASCII file from its bytes (:class:`AsciiText`): its

@@ -254,7 +254,7 @@ class StatementsMixin(CallsMixin):
         """Check an element when its end is read (strict: in file order; docs/reference.md)."""
         if not self.run_audit:
             return
-        self._checked[id(el)] = check_element(el, self.doc, self.report, dict(self._count),
+        self._checked[id(el)] = check_element(el, self.doc, self.report, self._count,
                                               strict=self.strict, tol=self.tol,
                                               limits=self.limits, remember=self._quick)
 

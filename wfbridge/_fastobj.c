@@ -41,6 +41,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include "pythread.h"
+#include "structmember.h"
 
 #include <float.h>
 #include <math.h>
@@ -2623,15 +2624,124 @@ ff_payload(const Words *w, int *code)
     Py_RETURN_NONE;
 }
 
+/* The model classes freeform_lines() makes (register_classes): frozen dataclasses with
+ * __slots__ (Location, Attribute), made as their __init__ makes them: every field set
+ * (a new reference each), nothing else. */
+typedef struct {
+    PyTypeObject *type;
+    Py_ssize_t off[4];
+} SlotClass;
+
+static SlotClass ff_location = {NULL, {0}}, ff_attribute = {NULL, {0}};
+static PyObject *ff_empty, *ff_cstype_kw, *ff_deg_kw;
+
+/* the offsets of the fields `names` of `cls`, which must be exactly its slots */
+static int
+slot_class(PyObject *cls, const char *const *names, int n, SlotClass *out)
+{
+    PyTypeObject *t;
+    int i;
+    if (!PyType_Check(cls)) {
+        PyErr_SetString(PyExc_TypeError, "register_classes: not a class");
+        return -1;
+    }
+    t = (PyTypeObject *)cls;
+    if (t->tp_dictoffset != 0 || t->tp_weaklistoffset != 0 || t->tp_itemsize != 0 ||
+        t->tp_basicsize != (Py_ssize_t)(sizeof(PyObject) + n * sizeof(PyObject *)) ||
+        t->tp_base != &PyBaseObject_Type) {
+        PyErr_Format(PyExc_TypeError, "register_classes: %s is not a plain slots class",
+                     t->tp_name);
+        return -1;
+    }
+    for (i = 0; i < n; i++) {
+        PyObject *d = PyDict_GetItemString(t->tp_dict, names[i]);  /* borrowed */
+        PyMemberDef *m;
+        if (d == NULL || Py_TYPE(d) != &PyMemberDescr_Type) {
+            PyErr_Format(PyExc_TypeError, "register_classes: %s.%s is not a slot",
+                         t->tp_name, names[i]);
+            return -1;
+        }
+        m = ((PyMemberDescrObject *)d)->d_member;
+        if (m->type != T_OBJECT_EX || (m->flags & READONLY)) {
+            PyErr_Format(PyExc_TypeError, "register_classes: %s.%s is not an object slot",
+                         t->tp_name, names[i]);
+            return -1;
+        }
+        out->off[i] = m->offset;
+    }
+    Py_INCREF(cls);
+    Py_XSETREF(out->type, t);
+    return 0;
+}
+
+/* a new instance of c with the fields vals (new references taken here) */
+static PyObject *
+slot_new(const SlotClass *c, PyObject *const *vals, int n)
+{
+    PyObject *o = c->type->tp_alloc(c->type, 0);
+    int i;
+    if (o == NULL)
+        return NULL;
+    for (i = 0; i < n; i++) {
+        Py_INCREF(vals[i]);
+        *(PyObject **)((char *)o + c->off[i]) = vals[i];
+    }
+    return o;
+}
+
+PyDoc_STRVAR(register_classes_doc,
+"register_classes(Location, Attribute)\n\n"
+"The classes freeform_lines() makes when it is given a path: wfbridge.diagnostics.\n"
+"Location (path, line, col, element) and wfbridge.model.Attribute (keyword, values,\n"
+"location), frozen or plain dataclasses whose slots are exactly those fields.");
+
+static PyObject *
+register_classes(PyObject *mod, PyObject *args)
+{
+    static const char *const loc_names[] = {"path", "line", "col", "element"};
+    static const char *const attr_names[] = {"keyword", "values", "location"};
+    PyObject *loc, *attr;
+    if (!PyArg_ParseTuple(args, "OO", &loc, &attr))
+        return NULL;
+    if (ff_empty == NULL) {
+        ff_empty = PyUnicode_InternFromString("");
+        ff_cstype_kw = PyUnicode_InternFromString("cstype");
+        ff_deg_kw = PyUnicode_InternFromString("deg");
+        if (ff_empty == NULL || ff_cstype_kw == NULL || ff_deg_kw == NULL)
+            return NULL;
+    }
+    if (slot_class(loc, loc_names, 4, &ff_location) < 0 ||
+        slot_class(attr, attr_names, 3, &ff_attribute) < 0)
+        return NULL;
+    Py_RETURN_NONE;
+}
+
+/* Location(path, line, col) */
+static PyObject *
+ff_make_location(PyObject *path, long long line, int col)
+{
+    PyObject *vals[4], *o;
+    vals[0] = path;
+    vals[1] = PyLong_FromLongLong(line);
+    vals[2] = PyLong_FromLong(col);
+    vals[3] = ff_empty;
+    o = (vals[1] == NULL || vals[2] == NULL) ? NULL : slot_new(&ff_location, vals, 4);
+    Py_XDECREF(vals[1]);
+    Py_XDECREF(vals[2]);
+    return o;
+}
+
 PyDoc_STRVAR(freeform_lines_doc,
-"freeform_lines(text, pos, line, stop=len(text)) -> (items, pos, line)\n\n"
+"freeform_lines(text, pos, line, stop=len(text), path=None) -> (items, pos, line)\n\n"
 "Tokenise the free-form lines from pos (a line start on physical line `line`) up\n"
 "to the first line it does not read (see above), after the first end line, or at\n"
 "stop. items: (code, start, line, col, payload) per line, code 0 parm (direction,\n"
 "values), 1-3 trim/hole/scrv (u0, u1, curv2, ...), 4 end (), 5 curv2 (refs, max),\n"
 "6 surf ((s0, s1, t0, t1), refs, max), 7 cstype (its lower-case words) and 8 deg\n"
 "(its [0-9]{1,18} numbers), refs the bytes of 0-based int64 references; pos and\n"
-"line: where it stopped.");
+"line: where it stopped. With `path` (after register_classes), each item is\n"
+"(code, start, line, location, payload): the line's Location (path, line, col), and\n"
+"for cstype and deg the payload is the statement's Attribute (its location that).");
 
 static PyObject *
 freeform_lines(PyObject *mod, PyObject *args)
@@ -2642,9 +2752,15 @@ freeform_lines(PyObject *mod, PyObject *args)
     long long line;
     Words *w;
     Py_ssize_t stop = PY_SSIZE_T_MAX;
+    PyObject *path = Py_None;
     TextView tv;
-    if (!PyArg_ParseTuple(args, "OnL|n", &obj, &pos, &line, &stop))
+    if (!PyArg_ParseTuple(args, "OnL|nO", &obj, &pos, &line, &stop, &path))
         return NULL;
+    if (path != Py_None && (!PyUnicode_Check(path) || ff_location.type == NULL)) {
+        PyErr_SetString(PyExc_TypeError, "freeform_lines: path must be a str, after "
+                        "register_classes");
+        return NULL;
+    }
     if (text_get(obj, &tv) < 0)
         return NULL;
     data = tv.data;
@@ -2685,7 +2801,26 @@ freeform_lines(PyObject *mod, PyObject *args)
             Py_DECREF(payload);
             break;
         }
-        item = Py_BuildValue("(inLiN)", code, pos, line, col, payload);
+        if (path == Py_None)
+            item = Py_BuildValue("(inLiN)", code, pos, line, col, payload);
+        else {
+            PyObject *loc = ff_make_location(path, line, col);
+            if (loc != NULL && (code == FF_CSTYPE || code == FF_DEG)) {
+                PyObject *vals[3], *attr;
+                vals[0] = code == FF_CSTYPE ? ff_cstype_kw : ff_deg_kw;
+                vals[1] = payload;
+                vals[2] = loc;
+                attr = slot_new(&ff_attribute, vals, 3);
+                Py_DECREF(payload);
+                payload = attr;
+            }
+            if (loc == NULL || payload == NULL) {
+                Py_XDECREF(loc);
+                Py_XDECREF(payload);
+                goto fail;
+            }
+            item = Py_BuildValue("(inLNN)", code, pos, line, loc, payload);
+        }
         if (item == NULL || PyList_Append(items, item) < 0) {
             Py_XDECREF(item);
             goto fail;
@@ -2749,6 +2884,7 @@ static PyMethodDef module_methods[] = {
     {"format_polygons", format_polygons, METH_VARARGS, format_polygons_doc},
     {"ucs1", ucs1, METH_O, ucs1_doc},
     {"freeform_lines", freeform_lines, METH_VARARGS, freeform_lines_doc},
+    {"register_classes", register_classes, METH_VARARGS, register_classes_doc},
     {"parse_float", py_parse_float, METH_O,
      "parse_float(token: bytes) -> float or None (test hook: the reader's number parser)"},
     {"repr_float", py_repr_float, METH_O,

@@ -426,12 +426,15 @@ def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
 
 def check_element(el: FreeformElement, doc: Document, report: Report,
                   counts: dict[str, int], *, strict: bool = False, tol: Tolerance = DEFAULT,
-                  limits: Limits = DEFAULT_LIMITS, remember: bool = True) -> bool:
+                  limits: Limits = DEFAULT_LIMITS, remember: bool = True,
+                  references_known: bool = False) -> bool:
     """Section-4 checks of one element as its ``end`` is read (the reader calls this).
 
     Args:
         counts: the vertex counts so far (the document's arrays are not built yet).
         remember: use (and fill) the checks remembered per distinct element.
+        references_known: its references were in range when it was read (the counts
+            only grow): with ``remember``, they are not checked again.
 
     Returns:
         True when the element is consistent (its geometry can be evaluated).
@@ -442,7 +445,7 @@ def check_element(el: FreeformElement, doc: Document, report: Report,
         key = _element_key(el)
         hit = _ELEMENT_PROBLEMS.get(key) if key is not None else None
         if hit is not None and hit[0] is el.attrs and not hit[1] and not hit[3] and \
-                _references_fine(el, counts):
+                (references_known or _references_fine(el, counts)):
             return hit[2]
     a = _Auditor(doc, report, strict, tol, counts, limits, remember)
     try:

@@ -81,6 +81,8 @@ class ReaderBase:
         self._state_id = 0
         self._attrs = FreeformAttrs()
         self._open: FreeformElement | None = None
+        # the element the quick lane made with its references in range (they stay so)
+        self._refs_in_range: FreeformElement | None = None
         self._target: list = self.doc.items
         self._sources: list[_Source] = []
         self._calls = 0

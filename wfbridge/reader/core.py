@@ -36,6 +36,8 @@ from .scan import (
 )
 from .statements import StatementsMixin
 
+assert VERTEX_KINDS == ("v", "vt", "vn", "vp") and SCANNED_POLYGON_KINDS == ("f", "l", "p")
+
 
 class Reader(StatementsMixin):
     """Reads statements into a document. Use :func:`~wfbridge.read` /
@@ -271,9 +273,8 @@ class Reader(StatementsMixin):
 
     def _fast_replay(self, scanner, text: str | AsciiText, events: list, native=None) -> None:
         """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
-        counts = scanner.counts()
-        self._count.update(zip(VERTEX_KINDS, counts[:4], strict=True))
-        self._pcount.update(zip(SCANNED_POLYGON_KINDS, counts[4:], strict=True))
+        c, pc = self._count, self._pcount  # the kinds in the order of scanner.counts()
+        c["v"], c["vt"], c["vn"], c["vp"], pc["f"], pc["l"], pc["p"] = scanner.counts()
         # many short runs (v/vt/vn interleaved per vertex) make one block each, as the
         # general code does: no cyclic GC passes over them while they are made
         pause = len(events) > 4096 and gc.isenabled()

@@ -20,6 +20,7 @@ fast path (``WFBRIDGE_FASTPATH=0`` turns it off with the rest).
 from __future__ import annotations
 
 import re
+import sys
 from collections.abc import Callable
 
 import numpy as np
@@ -141,7 +142,7 @@ def _curv2(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
     r._ncurv2 += 1
     el = Curve2D(r._attrs, cv, [], r._state, _where(r, line, raw), closed=False)
     r._append(el)
-    r._open = el
+    r._open = r._refs_in_range = el
     return True
 
 
@@ -156,7 +157,7 @@ def _surf(r: _Reader, kw: str, args: list[str], line: int, raw: str) -> bool:
     el = Surface(r._attrs, cv, [], r._state, _where(r, line, raw), closed=False,
                  range=(rng[0], rng[1], rng[2], rng[3]), cvt=None, cvn=None)
     r._append(el)
-    r._open = el
+    r._open = r._refs_in_range = el
     return True
 
 
@@ -203,26 +204,23 @@ def quick_statement(r: ReaderBase, st: Statement) -> bool:
 
 
 # -- lines tokenised by the native code (_fastobj.freeform_lines) ------------------------
-# each (reader, code, line, column, payload) -> read? (the same checks and items as above)
+# each (reader, code, location, payload) -> read? (the same checks and items as above);
+# the native code makes the line's Location and, for cstype and deg, its Attribute
 
 
-def _at(r: ReaderBase, line: int, col: int) -> Location:
-    return Location(r._sources[-1].display if r._sources else "<string>", line, col)
-
-
-def _n_parm(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+def _n_parm(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
     d, vals = payload
     el = r._open
     if el is None or d not in el.parm_directions or len(vals) >= r.limits.max_statement_args:
         return False
-    el.body.append(Parm(d, np.array(vals), _at(r, line, col)))
+    el.body.append(Parm(d, np.array(vals), loc))
     return True
 
 
 _LOOPS = ("trim", "hole", "scrv")
 
 
-def _n_loop(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+def _n_loop(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
     el = r._open
     if not isinstance(el, Surface) or len(payload) > r.limits.max_statement_args:
         return False
@@ -234,11 +232,11 @@ def _n_loop(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
         if not 0 <= idx < count:
             return False
         pieces.append(Piece(payload[i], payload[i + 1], idx))
-    el.body.append(Loop(_LOOPS[code - 1], pieces, _at(r, line, col)))
+    el.body.append(Loop(_LOOPS[code - 1], pieces, loc))
     return True
 
 
-def _n_end(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+def _n_end(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
     el = r._open
     if el is None:
         return False
@@ -248,48 +246,53 @@ def _n_end(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
     return True
 
 
-def _n_curv2(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+def _n_curv2(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
     refs, top = payload
     if r._open is not None or len(refs) // 8 > r.limits.max_statement_args or \
             top >= r._count["vp"] or _cardinal_warning(r):
         return False
     r._ncurv2 += 1
-    el = Curve2D(r._attrs, np.frombuffer(refs, dtype=np.int64).copy(), [], r._state,
-                 _at(r, line, col), closed=False)
+    el = Curve2D(r._attrs, np.frombuffer(refs, dtype=np.int64).copy(), [], r._state, loc,
+                 closed=False)
     r._append(el)
-    r._open = el
+    r._open = r._refs_in_range = el
     return True
 
 
-def _n_surf(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
+def _n_surf(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
     rng, refs, top = payload
     if r._open is not None or 4 + len(refs) // 8 > r.limits.max_statement_args or \
             top >= r._count["v"] or _cardinal_warning(r):
         return False
     r._nsurf += 1
-    el = Surface(r._attrs, np.frombuffer(refs, dtype=np.int64).copy(), [], r._state,
-                 _at(r, line, col), closed=False, range=rng, cvt=None, cvn=None)
+    el = Surface(r._attrs, np.frombuffer(refs, dtype=np.int64).copy(), [], r._state, loc,
+                 closed=False, range=rng, cvt=None, cvn=None)
     r._append(el)
-    r._open = el
+    r._open = r._refs_in_range = el
     return True
 
 
-def _n_cstype(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
-    if r._open is not None or len(payload) > r.limits.max_statement_args or \
-            payload[-1] not in CSTYPES or (len(payload) == 2 and payload[0] != "rat"):
+def _n_cstype(r: _Reader, code: int, loc: Location, attr: Attribute) -> bool:
+    vals = attr.values
+    if r._open is not None or len(vals) > r.limits.max_statement_args or \
+            vals[-1] not in CSTYPES or (len(vals) == 2 and vals[0] != "rat"):
         return False
-    r._set_attribute(Attribute("cstype", payload, _at(r, line, col)))
+    r._set_attribute(attr)
     return True
 
 
-def _n_deg(r: _Reader, code: int, line: int, col: int, payload: tuple) -> bool:
-    if r._open is not None or len(payload) > r.limits.max_statement_args:
+def _n_deg(r: _Reader, code: int, loc: Location, attr: Attribute) -> bool:
+    if r._open is not None or len(attr.values) > r.limits.max_statement_args:
         return False
-    r._set_attribute(Attribute("deg", payload, _at(r, line, col)))
+    r._set_attribute(attr)
     return True
 
 
 NATIVE = (_n_parm, _n_loop, _n_loop, _n_loop, _n_end, _n_curv2, _n_surf, _n_cstype, _n_deg)
+
+
+def _display(r: ReaderBase) -> str:
+    return r._sources[-1].display if r._sources else "<string>"
 
 
 def native_region(r: ReaderBase, tokenise: Callable, view, pos: int, stop: int, line: int
@@ -297,9 +300,9 @@ def native_region(r: ReaderBase, tokenise: Callable, view, pos: int, stop: int, 
     """Read the lines of ``view[pos:stop]`` (a region the scanner defers) that the native
     tokeniser reads and the handlers above accept; returns (pos, line) where it stopped
     (``stop`` when it read them all)."""
-    items, end, end_line = tokenise(view, pos, line, stop)
-    for code, start, ln, col, payload in items:
-        if not NATIVE[code](r, code, ln, col, payload):  # type: ignore[arg-type]
+    items, end, end_line = tokenise(view, pos, line, stop, _display(r))
+    for code, start, ln, loc, payload in items:
+        if not NATIVE[code](r, code, loc, payload):  # type: ignore[arg-type]
             return start, ln
     return end, end_line
 
@@ -310,12 +313,11 @@ def native_lines(r: ReaderBase, tokenise: Callable, view, pos: int, line: int,
     above accept, the first one always, the others while an element is open (as
     ``Reader._plain_lines`` reads them); returns (pos, line) where it stopped and
     whether it read any."""
-    items, stop, stop_line = tokenise(view, pos, line)
+    items, stop, stop_line = tokenise(view, pos, line, sys.maxsize, _display(r))
     read = False
-    for code, start, ln, col, payload in items:
+    for code, start, ln, loc, payload in items:
         if not (first or r._open is not None) or \
-                not NATIVE[code](r, code, ln, col, payload):  # type: ignore[arg-type]
+                not NATIVE[code](r, code, loc, payload):  # type: ignore[arg-type]
             return start, ln, read
         read, first = True, False
     return stop, stop_line, read
-

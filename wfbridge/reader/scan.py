@@ -126,7 +126,23 @@ def freeform_tokeniser(scanner):
     the same results, :mod:`wfbridge.reader.quick`)."""
     if scanner is None or isinstance(scanner, PyScanner):
         return None
-    return getattr(_native_module, "freeform_lines", None)
+    return _registered_tokeniser()
+
+
+_TOKENISER: list = []  # the native tokeniser once its classes are registered (or None)
+
+
+def _registered_tokeniser():
+    """``_fastobj.freeform_lines`` after ``register_classes`` (the Location and Attribute
+    it makes); None for a build without them (the Python quick lane then reads)."""
+    if not _TOKENISER:
+        from ..model import Attribute  # the model imports nothing of the reader
+
+        register = getattr(_native_module, "register_classes", None)
+        if register is not None:
+            register(Location, Attribute)
+        _TOKENISER.append(None if register is None else _native_module.freeform_lines)
+    return _TOKENISER[0]
 
 
 def reads_bytes(scanner) -> bool:

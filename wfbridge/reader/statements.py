@@ -256,7 +256,8 @@ class StatementsMixin(CallsMixin):
             return
         self._checked[id(el)] = check_element(el, self.doc, self.report, self._count,
                                               strict=self.strict, tol=self.tol,
-                                              limits=self.limits, remember=self._quick)
+                                              limits=self.limits, remember=self._quick,
+                                              references_known=el is self._refs_in_range)
 
     def _body(self, st: Statement) -> None:
         kw = st.keyword

@@ -1,0 +1,119 @@
+"""The model objects the native tokeniser makes, and the document's item list after a read.
+
+``_fastobj.freeform_lines`` given a path makes each line's :class:`Location` and the
+``Attribute`` of ``cstype``/``deg`` lines itself (``register_classes``): they must be
+the objects the constructors make (equal, same hash, repr, fields, frozen). The reader
+appends items to a plain list while it reads and moves them into ``doc.items`` at once:
+the :class:`ItemList` must count them as appends.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import pytest
+
+import wfbridge
+from wfbridge.diagnostics import Location
+from wfbridge.model import Attribute
+from wfbridge.model.document import ItemList
+from wfbridge.reader import scan
+
+tokenise = scan._registered_tokeniser()
+needs_native = pytest.mark.skipif(tokenise is None, reason="no native tokeniser")
+
+TEXT = b"cstype rat bspline\n  deg 3 3\nsurf 0 1 0 1 1 2\nparm u 0 1\n   end\n"
+
+
+@needs_native
+def test_native_locations_are_the_constructors_locations():
+    items, pos, line = tokenise(TEXT, 0, 41, sys.maxsize, "dir/f.obj")
+    assert pos == len(TEXT) - 0 and line == 46
+    plain, _, _ = tokenise(TEXT, 0, 41)  # without a path: (code, start, line, col, payload)
+    assert len(items) == len(plain) == 5
+    cols = [1, 3, 1, 1, 4]
+    for (code, start, ln, loc, payload), old, col in zip(items, plain, cols, strict=True):
+        want = Location("dir/f.obj", ln, col)
+        assert (code, start, ln, col) == old[:4]
+        assert type(loc) is Location
+        assert loc == want and hash(loc) == hash(want) and repr(loc) == repr(want)
+        assert str(loc) == str(want) and loc.element == ""
+        assert [getattr(loc, f.name) for f in dataclasses.fields(Location)] == \
+            ["dir/f.obj", ln, col, ""]
+        assert dataclasses.replace(loc, col=9) == Location("dir/f.obj", ln, 9)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            loc.line = 1  # type: ignore[misc]
+        if code in (7, 8):  # cstype, deg: the statement's Attribute
+            kw = "cstype" if code == 7 else "deg"
+            assert type(payload) is Attribute
+            assert payload.keyword == kw and payload.values == old[4]
+            assert payload.location is loc
+            assert repr(payload) == repr(Attribute(kw, old[4], want))
+            assert payload.key() == Attribute(kw, old[4], want).key()
+        else:
+            assert payload == old[4]
+
+
+@needs_native
+def test_native_objects_hold_their_references_as_made_objects():
+    path = "f" + ".obj" * 3  # a str of its own
+    base = sys.getrefcount(path)
+    items, _, _ = tokenise(TEXT, 0, 1, sys.maxsize, path)
+    assert sys.getrefcount(path) == base + 5  # one per Location
+    loc, attr = items[1][3], items[1][4]
+    values = attr.values
+    del items
+    assert sys.getrefcount(loc) == 3  # loc, attr.location and the argument
+    assert sys.getrefcount(values) == 3  # values, attr.values and the argument
+    del attr
+    assert sys.getrefcount(loc) == 2
+    assert sys.getrefcount(path) == base + 1
+    del loc
+    assert sys.getrefcount(path) == base
+
+
+@needs_native
+@pytest.mark.parametrize("classes", [(object, Attribute), (Location, dict),
+                                     (Location, Location), (int, Attribute)])
+def test_register_classes_refuses_what_is_not_a_plain_slots_class(classes):
+    native = scan.native()
+    with pytest.raises(TypeError):
+        native.register_classes(*classes)
+    # the registered classes are unchanged
+    items, _, _ = tokenise(b"deg 2\n", 0, 1, sys.maxsize, "f.obj")
+    assert type(items[0][3]) is Location and type(items[0][4]) is Attribute
+
+
+@needs_native
+def test_a_path_needs_a_str():
+    with pytest.raises(TypeError):
+        tokenise(TEXT, 0, 1, sys.maxsize, b"f.obj")
+
+
+@pytest.mark.parametrize("fast", ["1", "0"])
+def test_the_items_read_are_counted_as_appends(fast, monkeypatch, tmp_path):
+    monkeypatch.setenv("WFBRIDGE_FASTPATH", fast)
+    text = "v 0 0 0\nvp 0 0\nvp 1 1\ncstype bezier\ndeg 1\ncurv2 1 2\nparm u 0 1\nend\n" \
+        "g a\n# note\nv 1 0 0\nf 1 1 1\n"
+    for doc in (wfbridge.loads_lenient(text)[0], wfbridge.loads(text)):
+        assert type(doc.items) is ItemList
+        assert doc.items.version == len(doc.items) == 9
+        assert len(doc.curves2d) == 1
+        doc.items.append(doc.items[0])
+        assert doc.items.version == 10
+    path = tmp_path / "a.obj"
+    path.write_text(text)
+    doc = wfbridge.read(path)
+    assert doc.items.version == len(doc.items) == 9
+
+
+def test_a_failed_read_keeps_what_was_read_in_the_reader(monkeypatch):
+    from wfbridge.reader import Reader
+
+    reader = Reader(strict=True)
+    with pytest.raises(wfbridge.WfbridgeError):
+        reader.read_text("g a\nv 0 0 0\nf 1 2 3\n")
+    assert type(reader.doc.items) is ItemList
+    assert reader.doc.items.version == len(reader.doc.items) >= 1
+    assert reader._target is reader.doc.items

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 
+import numpy as np
 import pytest
 
 import wfbridge
@@ -117,3 +118,81 @@ def test_a_failed_read_keeps_what_was_read_in_the_reader(monkeypatch):
     assert type(reader.doc.items) is ItemList
     assert reader.doc.items.version == len(reader.doc.items) >= 1
     assert reader._target is reader.doc.items
+
+
+def _hits_both_ways(monkeypatch, segs_a, segs_b, eps, n, shut):
+    from wfbridge.geometry import crossings
+
+    groups = list(range(len(segs_a)))
+    native = [None] * len(groups)
+    with np.errstate(all="ignore"):  # the numpy form of values that are not finite
+        crossings._bucket_hits(segs_a, segs_b, eps, groups, n, shut, native)
+    monkeypatch.setattr(crossings, "_NATIVE_FIRST", None)
+    numpy_form = [None] * len(groups)
+    with np.errstate(all="ignore"):
+        crossings._bucket_hits(segs_a, segs_b, eps, groups, n, shut, numpy_form)
+    monkeypatch.undo()
+    return native, numpy_form
+
+
+@needs_native
+@pytest.mark.parametrize("seed", range(10))
+@pytest.mark.parametrize("shut", [True, False])
+def test_native_crossings_are_the_numpy_forms(seed, shut, monkeypatch):
+    from wfbridge.geometry import crossings
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.choice([4, 5, 8, 32]))
+    segs_a, segs_b, eps = [], [], []
+    for k in range(60):
+        kind = k % 6
+        if kind == 0:  # a circle, maybe bent into itself
+            ang = np.sort(rng.uniform(0, 2 * np.pi, n + 1))
+            poly = np.c_[np.cos(ang), np.sin(ang) * rng.choice([1.0, -0.3])]
+        elif kind == 1:
+            poly = np.cumsum(rng.normal(size=(n + 1, 2)), axis=0)
+        elif kind == 2:  # on a grid: touching and collinear segments
+            poly = np.cumsum(rng.integers(-1, 2, size=(n + 1, 2)), axis=0).astype(float)
+        elif kind == 3:  # tiny and huge scales, below and above the native bound
+            poly = rng.normal(size=(n + 1, 2)) * 10.0 ** float(rng.choice([-160, -20, 74,
+                                                                            76, 150]))
+        elif kind == 4:  # a value that is not finite: the numpy form checks the group
+            poly = rng.normal(size=(n + 1, 2))
+            poly[int(rng.integers(0, n + 1)), int(rng.integers(0, 2))] = \
+                float(rng.choice([np.nan, np.inf]))
+        else:  # a zigzag that crosses itself near the tolerance
+            poly = np.c_[np.arange(n + 1.0), (np.arange(n + 1) % 2) * 1e-9]
+            poly[-1] = poly[1] + [0.0, float(rng.choice([0.0, 1e-12, -1e-12]))]
+        segs_a.append(np.ascontiguousarray(poly[:n]))
+        segs_b.append(np.ascontiguousarray(poly[1:n + 1]))
+        eps.append(float(rng.choice([0.0, 1e-12, 1e-9, 1e-3, 0.5])))
+    # whole buckets (one with a value the native code leaves to numpy, one without)
+    hits = 0
+    for pick in (range(60), [k for k in range(60) if k % 6 not in (3, 4)]):
+        a = [segs_a[k] for k in pick]
+        b = [segs_b[k] for k in pick]
+        e = [eps[k] for k in pick]
+        native, numpy_form = _hits_both_ways(monkeypatch, a, b, e, n, shut)
+        assert len(native) == len(numpy_form)
+        for got, want in zip(native, numpy_form, strict=True):
+            assert (got is None) == (want is None)
+            if got is not None:
+                assert got.dtype == want.dtype and got.shape == want.shape == (2,)
+                assert got.tobytes() == want.tobytes()
+                hits += 1
+    assert hits >= 10
+    assert crossings._native_first() is not None
+    monkeypatch.setenv("WFBRIDGE_NO_NATIVE", "1")
+    assert crossings._native_first() is None
+
+
+@needs_native
+def test_native_crossings_refuse_what_does_not_fit():
+    native = scan.native()
+    a = np.zeros((2, 4, 2))
+    with pytest.raises(ValueError):
+        native.first_crossings(a, a, np.zeros(3), 4, True)
+    with pytest.raises(ValueError):
+        native.first_crossings(a, a, np.zeros(2), 0, True)
+    assert native.first_crossings(a, a, np.array([0.0, 1e76]), 4, True) is None
+    assert native.first_crossings(a, a, np.zeros(2), 4, True) == [None, None]

@@ -7,7 +7,23 @@ pairs at once (grouped by size), longer ones with a sweep over the segments' box
 
 from __future__ import annotations
 
+import importlib
+import os
+
 import numpy as np
+
+try:  # the native check of small polylines (the same arithmetic as _bucket_hits)
+    _NATIVE_FIRST = getattr(importlib.import_module("wfbridge._fastobj"), "first_crossings",
+                            None)
+except ImportError:  # pragma: no cover - depends on the build
+    _NATIVE_FIRST = None
+
+
+def _native_first():
+    """``_fastobj.first_crossings``, or None (not built, or ``WFBRIDGE_NO_NATIVE=1``)."""
+    if os.environ.get("WFBRIDGE_NO_NATIVE", "") not in ("", "0"):
+        return None
+    return _NATIVE_FIRST
 
 
 def _cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -208,9 +224,22 @@ def _first_hits(segs_a: list[np.ndarray], segs_b: list[np.ndarray], eps: list[fl
 
 def _bucket_hits(segs_a, segs_b, eps, groups: list[int], n: int, shut: bool,
                  found: list[np.ndarray | None]) -> None:
-    """:func:`_first_hits` of groups of n segments each (all closed or all open)."""
+    """:func:`_first_hits` of groups of n segments each (all closed or all open); by the
+    native code when it is there and the values are plain (float64 points in the plane,
+    float tolerances, finite and at most 1e75), with the same arithmetic."""
     a = np.stack([segs_a[g] for g in groups])  # (G, n, 2)
-    b, e = np.stack([segs_b[g] for g in groups]), np.array([eps[g] for g in groups])[:, None]
+    b = np.stack([segs_b[g] for g in groups])
+    native = _native_first()
+    if native is not None and a.dtype == np.float64 and b.dtype == np.float64 and \
+            a.shape[-1] == 2 and b.shape == a.shape and \
+            all(type(eps[g]) is float for g in groups):
+        got = native(a, b, np.array([eps[g] for g in groups], dtype=np.float64), n, shut)
+        if got is not None:
+            for q, point in enumerate(got):
+                if point is not None:
+                    found[groups[q]] = np.array(point, dtype=np.float64)
+            return
+    e = np.array([eps[g] for g in groups])[:, None]
     lo_x, hi_x = np.minimum(a[..., 0], b[..., 0]) - e, np.maximum(a[..., 0], b[..., 0]) + e
     lo_y, hi_y = np.minimum(a[..., 1], b[..., 1]) - e, np.maximum(a[..., 1], b[..., 1]) + e
     keep = ((lo_x[:, None, :] <= hi_x[:, :, None]) & (lo_x[:, :, None] <= hi_x[:, None, :])

@@ -196,3 +196,28 @@ def test_native_crossings_refuse_what_does_not_fit():
         native.first_crossings(a, a, np.zeros(2), 0, True)
     assert native.first_crossings(a, a, np.array([0.0, 1e76]), 4, True) is None
     assert native.first_crossings(a, a, np.zeros(2), 4, True) == [None, None]
+
+
+def test_gaps_clearly_within_eps_are_within_by_numpys_hypot():
+    # seam_shifts skips its np.hypot gaps when every one is clearly within eps: whenever
+    # that says so, np.hypot says so too (near the bound, at every scale)
+    from wfbridge.model.seams import _clearly_within
+
+    rng = np.random.default_rng(11)
+    said = 0
+    for _ in range(20000):
+        scale = 10.0 ** rng.uniform(-300, 300)
+        p = rng.normal(size=2) * scale
+        q = p + rng.normal(size=2) * scale * 10.0 ** rng.uniform(-17, 0)
+        h = float(np.hypot(*(p - q)))
+        eps = h * float(rng.choice([1 - 1e-15, 1.0, 1 + 1e-15, 1 + 1e-13, 1.5, 2.0]))
+        if _clearly_within(p, q, eps):
+            said += 1
+            assert h <= eps, (p, q, eps)
+    assert said > 1000
+    for p, q, eps in (([np.nan, 0.0], [0.0, 0.0], 1.0), ([0.0, 0.0], [0.0, 0.0], np.nan),
+                      ([np.inf, 0.0], [0.0, 0.0], np.inf), ([0.0, 0.0], [0.0, 0.0], -1.0)):
+        assert not _clearly_within(np.array(p), np.array(q), eps)
+    assert not _clearly_within(np.zeros(3), np.zeros(3), 1.0)  # only (u, v) points
+    assert not _clearly_within(np.zeros(2, dtype=np.float32), np.zeros(2), 1.0)
+    assert _clearly_within(np.zeros(2), np.zeros(2), 1e-300)

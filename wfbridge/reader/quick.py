@@ -272,19 +272,41 @@ def _n_surf(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
     return True
 
 
+# (code, values, id of the attributes before) -> (attributes before (kept alive, compared
+# by identity), after): the native values have one type each (cstype str, deg int)
+_AFTER: dict[tuple, tuple] = {}
+
+
+def _n_attribute(r: _Reader, code: int, attr: Attribute) -> None:
+    """``r._set_attribute(attr)`` of a native cstype or deg: the attributes after it
+    remembered per (values, attributes before), as ``_set_attribute`` remembers them."""
+    before = r._attrs
+    key = (code, attr.values, id(before))
+    hit = _AFTER.get(key)
+    if hit is None or hit[0] is not before:
+        r._set_attribute(attr)
+        if len(_AFTER) >= 4096:
+            _AFTER.clear()
+        _AFTER[key] = (before, r._attrs)
+        return
+    r._attrs = hit[1]
+    r._state_id = -1
+    r._append(attr)
+
+
 def _n_cstype(r: _Reader, code: int, loc: Location, attr: Attribute) -> bool:
     vals = attr.values
     if r._open is not None or len(vals) > r.limits.max_statement_args or \
             vals[-1] not in CSTYPES or (len(vals) == 2 and vals[0] != "rat"):
         return False
-    r._set_attribute(attr)
+    _n_attribute(r, code, attr)
     return True
 
 
 def _n_deg(r: _Reader, code: int, loc: Location, attr: Attribute) -> bool:
     if r._open is not None or len(attr.values) > r.limits.max_statement_args:
         return False
-    r._set_attribute(attr)
+    _n_attribute(r, code, attr)
     return True
 
 

@@ -10,6 +10,7 @@ the :class:`ItemList` must count them as appends.
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 
 import numpy as np
@@ -198,12 +199,13 @@ def test_native_crossings_refuse_what_does_not_fit():
     assert native.first_crossings(a, a, np.zeros(2), 4, True) == [None, None]
 
 
-def test_gaps_clearly_within_eps_are_within_by_numpys_hypot():
+@pytest.mark.parametrize("seed", range(4))
+def test_gaps_clearly_within_eps_are_within_by_numpys_hypot(seed):
     # seam_shifts skips its np.hypot gaps when every one is clearly within eps: whenever
     # that says so, np.hypot says so too (near the bound, at every scale)
     from wfbridge.model.seams import _clearly_within
 
-    rng = np.random.default_rng(11)
+    rng = np.random.default_rng(11 + 10 * seed)
     said = 0
     for _ in range(20000):
         scale = 10.0 ** rng.uniform(-300, 300)
@@ -221,3 +223,33 @@ def test_gaps_clearly_within_eps_are_within_by_numpys_hypot():
     assert not _clearly_within(np.zeros(3), np.zeros(3), 1.0)  # only (u, v) points
     assert not _clearly_within(np.zeros(2, dtype=np.float32), np.zeros(2), 1.0)
     assert _clearly_within(np.zeros(2), np.zeros(2), 1e-300)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_loops_clearly_closed_are_closed_by_the_norm_and_hypot_is_numpys(seed):
+    from wfbridge.audit.loops import _clearly_closed, _hypot, _norm
+
+    rng = np.random.default_rng(12 + seed)
+    said = 0
+    for _ in range(20000):
+        scale = 10.0 ** rng.uniform(-300, 300)
+        p = rng.normal(size=2) * scale
+        q = p + rng.normal(size=2) * scale * 10.0 ** rng.uniform(-17, 0)
+        if rng.integers(0, 4) == 0:  # one difference of zero
+            q[int(rng.integers(0, 2))] = p[0]
+        with np.errstate(over="ignore", under="ignore"):
+            gap = _norm(p - q)
+        eps = max(gap, abs(float(np.hypot(*(p - q))))) * \
+            float(rng.choice([1 - 1e-15, 1.0, 1 + 1e-15, 1 + 1e-13, 1.5, 2.0]))
+        if _clearly_closed(p, q, eps):
+            said += 1
+            assert gap <= eps, (p, q, eps)
+        du, dv = float(p[0]), float(q[1])
+        assert _hypot(du, dv) == float(np.hypot(du, dv)) == _hypot(du, dv)
+    assert said > 1000
+    # squares that overflow: the norm is inf, never clearly closed
+    assert not _clearly_closed(np.array([1e200, 0.0]), np.zeros(2), 1e201)
+    assert not _clearly_closed(np.array([np.nan, 0.0]), np.zeros(2), 1.0)
+    assert not _clearly_closed(np.zeros(3), np.zeros(3), 1.0)
+    assert _hypot(3, 4) == 5.0 and type(_hypot(3, 4)) is float
+    assert math.isnan(_hypot(float("nan"), 1.0))

@@ -121,7 +121,7 @@ class LoopChecks:
 
     def loops(self, surf: Surface, curves2d: list[Curve2D], good2d: set[int]) -> None:
         s0, s1, t0, t1 = surf.range
-        hyp = float(np.hypot(s1 - s0, t1 - t0))
+        hyp = _hypot(s1 - s0, t1 - t0)
         size = hyp or 1.0
         eps = self.tol.closure * size
         # a piece's points may leave the range by closure * max(size, 1)
@@ -143,7 +143,7 @@ class LoopChecks:
                               f"{_pt(ends[k][-1])} but piece {k + 2} starts at "
                               f"{_pt(ends[k + 1][0])} (gap {gap:.3g})", loop.location)
             closed = loop.kind in ("trim", "hole")
-            if closed:
+            if closed and not _clearly_closed(ends[-1][-1], ends[0][0], eps):
                 gap = _norm(ends[-1][-1] - ends[0][0])
                 if gap > eps:
                     joined = False
@@ -234,6 +234,33 @@ def _first_outside(pts: list[np.ndarray], bounds: list[tuple[float, float, float
         for k, f in zip(group, first.tolist(), strict=True):
             out[k] = f
     return out
+
+
+_HYPOT: dict[tuple[float, float], float] = {}  # surfaces repeat the same few ranges
+
+
+def _hypot(du: float, dv: float) -> float:
+    """``float(np.hypot(du, dv))``, remembered per (du, dv) (bounded)."""
+    key = (du, dv)
+    h = _HYPOT.get(key)
+    if h is None or type(du) is not float or type(dv) is not float:
+        h = float(np.hypot(du, dv))
+        if len(_HYPOT) >= 1024:
+            _HYPOT.clear()
+        _HYPOT[key] = h
+    return h
+
+
+def _clearly_closed(p: np.ndarray, q: np.ndarray, eps: float) -> bool:
+    """True when ``_norm(p - q) <= eps`` surely, for (u, v) float points: the norm is at
+    most the differences' sum of magnitudes (rounded up by far less than the margin;
+    from 1e-140 to 1e150 no square overflows or loses digits below the normal range);
+    False when not sure."""
+    if p.shape != (2,) or q.shape != (2,) or p.dtype != np.float64 or q.dtype != np.float64:
+        return False
+    (px, py), (qx, qy) = p.tolist(), q.tolist()
+    total = abs(px - qx) + abs(py - qy)
+    return (total == 0.0 or 1e-140 < total < 1e150) and total * (1.0 + 1e-14) < eps
 
 
 def _norm(x: np.ndarray) -> float:

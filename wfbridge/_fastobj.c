@@ -2641,7 +2641,7 @@ slot_class(PyObject *cls, const char *const *names, int n, SlotClass *out)
 {
     PyTypeObject *t;
     int i;
-    if (!PyType_Check(cls)) {
+    if (!PyType_Check(cls) || !PyType_IS_GC((PyTypeObject *)cls)) {
         PyErr_SetString(PyExc_TypeError, "register_classes: not a class");
         return -1;
     }
@@ -2716,7 +2716,8 @@ register_classes(PyObject *mod, PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* Location(path, line, col) */
+/* Location(path, line, col), not tracked by the cyclic GC: a frozen object of a str and
+ * ints can be part of no cycle (as CPython untracks tuples and dicts of such values) */
 static PyObject *
 ff_make_location(PyObject *path, long long line, int col)
 {
@@ -2728,6 +2729,8 @@ ff_make_location(PyObject *path, long long line, int col)
     o = (vals[1] == NULL || vals[2] == NULL) ? NULL : slot_new(&ff_location, vals, 4);
     Py_XDECREF(vals[1]);
     Py_XDECREF(vals[2]);
+    if (o != NULL && PyObject_GC_IsTracked(o))
+        PyObject_GC_UnTrack(o);
     return o;
 }
 

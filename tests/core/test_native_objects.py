@@ -10,6 +10,7 @@ the :class:`ItemList` must count them as appends.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import sys
 
@@ -46,6 +47,7 @@ def test_native_locations_are_the_constructors_locations():
         assert dataclasses.replace(loc, col=9) == Location("dir/f.obj", ln, 9)
         with pytest.raises(dataclasses.FrozenInstanceError):
             loc.line = 1  # type: ignore[misc]
+        assert not gc.is_tracked(loc)  # a str and ints: no cycle can pass through it
         if code in (7, 8):  # cstype, deg: the statement's Attribute
             kw = "cstype" if code == 7 else "deg"
             assert type(payload) is Attribute

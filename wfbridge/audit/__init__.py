@@ -15,6 +15,7 @@ dimensionality and ``con`` pairs. The trim loop checks are in
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 
 import numpy as np
 
@@ -327,14 +328,15 @@ def _element_key(el: FreeformElement) -> tuple | None:
     The range by the bits of its values as floats: the checks read ``float()`` of them."""
     found: dict[str, object] = {}
     for item in el.body:  # the last parm of a direction wins (FreeformElement.parm)
-        if isinstance(item, Parm):
+        if type(item) is Parm or isinstance(item, Parm):
             found[item.direction] = item.values
     parms: list[tuple | None] = []
     for d in el.parm_directions:
         p = found.get(d)
         if p is None:
             parms.append(None)
-        elif isinstance(p, np.ndarray) and p.dtype == np.float64 and p.size <= _KEY_VALUES:
+        elif isinstance(p, np.ndarray) and (p.dtype is _F64 or p.dtype == np.float64) and \
+                p.size <= _KEY_VALUES:
             parms.append((p.shape, p.tobytes()))
         else:
             return None  # not plain floats, or long (the keys stay small)
@@ -342,10 +344,17 @@ def _element_key(el: FreeformElement) -> tuple | None:
         return None
     rng = () if isinstance(el, Curve2D) else getattr(el, "range", ())
     try:
-        where: object = struct.pack(f"{len(rng)}d", *rng)  # -0.0 is not 0.0
+        pack = _PACK.get(len(rng))
+        if pack is None:
+            pack = _PACK[len(rng)] = struct.Struct(f"{len(rng)}d").pack
+        where: object = pack(*rng)  # -0.0 is not 0.0
     except (struct.error, TypeError, OverflowError):
         return None  # not numbers: checked each time
     return (type(el), id(el.attrs), len(el.cv), tuple(parms), where)
+
+
+_F64 = np.dtype(np.float64)
+_PACK: dict[int, Callable[..., bytes]] = {}  # struct packers of ranges by length
 
 
 def _element_problems(el: FreeformElement, out: list[tuple[Code, str]]) -> tuple[bool, bool]:

@@ -89,6 +89,34 @@ static const double P10[23] = {
 };
 
 #define TWO53 9007199254740992ULL
+
+/* The extended step of parse_float: a long double with a 64-bit significand (x87 on
+ * x86-64 and i386 Linux/BSD/macOS) holds every 19-digit significand and 10^k up to
+ * k = 27 exactly, so one extended multiplication or division rounds once; checked at
+ * import (ext_ok: the x87 precision control may have been lowered). */
+#if WF_EXACT_FP && LDBL_MANT_DIG == 64 && (defined(__x86_64__) || defined(__i386__))
+#  define WF_EXT_FP 1
+static const long double P10L[28] = {
+    1e0L, 1e1L, 1e2L, 1e3L, 1e4L, 1e5L, 1e6L, 1e7L, 1e8L, 1e9L, 1e10L, 1e11L, 1e12L,
+    1e13L, 1e14L, 1e15L, 1e16L, 1e17L, 1e18L, 1e19L, 1e20L, 1e21L, 1e22L, 1e23L, 1e24L,
+    1e25L, 1e26L, 1e27L,
+};
+static int ext_ok = 0;
+
+/* whether long double operations round to 64 bits (set once, at import) */
+static void
+ext_check(void)
+{
+    volatile long double one = 1.0L, tiny = 0x1p-63L, x;
+    volatile long double a = 9007199254740993.0L, b = 3.0L, q;  /* (2^53 + 1) / 3 */
+    x = one + tiny;
+    q = a * b;
+    ext_ok = x != one && q == 27021597764222979.0L && P10L[27] == 1e27L &&
+             (uint64_t)(P10L[27] / 1e8L) == 10000000000000000000ULL;
+}
+#else
+#  define WF_EXT_FP 0
+#endif
 #define BIAS ((int64_t)1 << 61)
 #define NEG_MARK (-((int64_t)1 << 60))
 
@@ -416,6 +444,27 @@ parse_float(const unsigned char **pp, const unsigned char *end, double *out)
             }
         }
     }
+#endif
+#if WF_EXT_FP
+    /* m exact, 10^|exp10| exact: q is m * 10^exp10 rounded once to 64 bits; rounding q
+     * to double gives m * 10^exp10 correctly rounded unless q is exactly halfway between
+     * two doubles. (The halfway points of doubles need 54 bits: q is the nearest 64-bit
+     * value to the exact one, so no halfway point lies strictly between them; if the
+     * exact value were on the other side of the one nearest to q, that point would be
+     * nearer to it than q.) |q| is within 1e-27..1e46: no subnormal, no overflow. */
+    if (!many && ext_ok && exp10 >= -27 && exp10 <= 27) {
+        long double q = exp10 >= 0 ? (long double)m * P10L[exp10]
+                                   : (long double)m / P10L[-exp10];
+        double d = (double)q;
+        if ((long double)d != q) {
+            double d2 = nextafter(d, q > (long double)d ? INFINITY : -INFINITY);
+            if (((long double)d + (long double)d2) * 0.5L == q)
+                goto exact;  /* halfway: ties to even, strtod says which */
+        }
+        v = d;
+        goto done;
+    }
+exact:
 #endif
 #ifdef WF_STRTOD_L
     if (!have_c_locale)
@@ -3072,6 +3121,9 @@ PyInit__fastobj(void)
     PyObject *m;
     if (PyType_Ready(&BlockType) < 0 || PyType_Ready(&ScannerType) < 0)
         return NULL;
+#if WF_EXT_FP
+    ext_check();
+#endif
 #ifdef WF_STRTOD_L
     if (!have_c_locale) {
         c_locale = WF_NEWLOCALE();
@@ -3084,6 +3136,10 @@ PyInit__fastobj(void)
     Py_INCREF(&ScannerType);
     if (PyModule_AddObject(m, "Scanner", (PyObject *)&ScannerType) < 0) {
         Py_DECREF(&ScannerType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    if (PyModule_AddIntConstant(m, "EXTENDED_FP", WF_EXT_FP && ext_ok) < 0) {
         Py_DECREF(m);
         return NULL;
     }

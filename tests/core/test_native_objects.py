@@ -255,3 +255,84 @@ def test_loops_clearly_closed_are_closed_by_the_norm_and_hypot_is_numpys(seed):
     assert not _clearly_closed(np.zeros(3), np.zeros(3), 1.0)
     assert _hypot(3, 4) == 5.0 and type(_hypot(3, 4)) is float
     assert math.isnan(_hypot(float("nan"), 1.0))
+
+
+def _halfway_strings():
+    """Decimal strings of at most 19 digits exactly halfway between two doubles: from
+    2^53 on doubles are ``step`` apart, j + step / 2 is halfway (written with its
+    trailing zeros as an exponent); times 5^k over 10^k, a halfway point between
+    doubles 2^k times smaller."""
+    out = []
+    for base in (2**53, 2**54, 2**55, 2**58, 2**60, 2**63):
+        step = base // 2**52
+        for j in range(base, base + 200 * step, step):
+            mid = j + step // 2
+            t, e = mid, 0
+            while t % 10 == 0:
+                t, e = t // 10, e + 1
+            if e:
+                out.append(f"{t}e{e}")
+            for k in range(0, 5):
+                m = mid * 5**k
+                if len(str(m)) <= 19:
+                    out.append(f"{m}e-{k}")
+                    if k:
+                        out.append(f"{str(m)[:-k]}.{str(m)[-k:]}")
+    return out
+
+
+def _near_halfway_strings():
+    """19-digit decimals m / 10^18 in [1, 10) that are not halfway between two doubles but
+    within 2^-64 of such a point h (the 64-bit rounding of m / 10^18 is h): the extended
+    step must leave them to strtod (rounding h to double would round to even)."""
+    from fractions import Fraction
+
+    out = []
+    for a in range(2**52, 2**52 + 4000, 7):
+        for scale in (1, 2, 4, 8):  # h in [1, 2), [2, 4), [4, 8), [8, 16)
+            h = Fraction(2 * a + 1, 2**53) * scale
+            if h >= 10:
+                continue
+            exact = h * 10**18
+            m = round(exact)
+            if m != exact and abs(m - exact) < Fraction(10**18 * scale, 2**64) / 2:
+                out.append(f"{m}e-18")
+    return out
+
+
+def test_the_halfway_strings_are_halfway():
+    from decimal import Decimal
+
+    assert len(_near_halfway_strings()) > 100
+    strings = _halfway_strings()
+    assert len(strings) > 500
+    for tok in strings:
+        d, f = Decimal(tok), float(tok)
+        assert d in ((Decimal(f) + Decimal(math.nextafter(f, math.inf))) / 2,
+                     (Decimal(f) + Decimal(math.nextafter(f, -math.inf))) / 2), tok
+
+
+@needs_native
+@pytest.mark.parametrize("seed", range(8))
+def test_native_numbers_of_17_to_19_digits_are_pythons_floats(seed):
+    native = scan.native()
+    rng = np.random.default_rng(seed)
+    toks = []
+    for _ in range(20000):
+        ndig = int(rng.integers(15, 20))
+        digits = "".join(str(int(d)) for d in rng.integers(0, 10, ndig))
+        digits = str(int(rng.integers(1, 10))) + digits[1:]
+        dot = int(rng.integers(0, ndig + 1))
+        body = digits[:dot] + "." + digits[dot:] if dot < ndig else digits
+        exp = int(rng.integers(-40, 41))
+        sign = str(rng.choice(["", "-", "+"]))
+        toks.append(sign + body + (f"e{exp}" if rng.integers(0, 2) else ""))
+    for x in rng.normal(size=3000) * 10.0 ** rng.uniform(-30, 40, 3000):
+        toks.append(repr(float(x)))
+        toks.append(repr(float(np.nextafter(x, np.inf))))
+    toks += _halfway_strings() + _near_halfway_strings()
+    toks += ["9007199254740993", "9007199254740995", "18014398509481987", "1e27",
+             "9999999999999999999e27", "1000000000000000000e-27", "0.1", "1e-27"]
+    for tok in toks:
+        got, want = native.parse_float(tok.encode()), float(tok)
+        assert got is not None and got.hex() == want.hex(), tok

@@ -45,6 +45,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -1457,6 +1458,34 @@ text_release(TextView *tv)
     }
 }
 
+/* A tuple of n new references, taken (released on failure; NULL ones mean an error is
+ * set): what Py_BuildValue("(N...)") makes, without parsing a format per call. */
+static PyObject *
+tuple_steal(int n, ...)
+{
+    va_list ap;
+    PyObject *t = PyTuple_New(n);
+    int i, bad = t == NULL;
+    va_start(ap, n);
+    for (i = 0; i < n; i++) {
+        PyObject *o = va_arg(ap, PyObject *);
+        if (o == NULL)
+            bad = 1;
+        else if (bad)
+            Py_DECREF(o);
+        else
+            PyTuple_SET_ITEM(t, i, o);
+    }
+    va_end(ap);
+    if (bad) {
+        Py_XDECREF(t);
+        return NULL;
+    }
+    return t;
+}
+
+#define LL(x) PyLong_FromLongLong((long long)(x))
+
 static PyObject *
 events_list(Out *o)
 {
@@ -1466,8 +1495,7 @@ events_list(Out *o)
     if (list == NULL)
         return NULL;
     for (i = 0; i < n; i++, e += 5) {
-        PyObject *t = Py_BuildValue("(LLLLL)", (long long)e[0], (long long)e[1],
-                                    (long long)e[2], (long long)e[3], (long long)e[4]);
+        PyObject *t = tuple_steal(5, LL(e[0]), LL(e[1]), LL(e[2]), LL(e[3]), LL(e[4]));
         if (t == NULL) {
             Py_DECREF(list);
             return NULL;
@@ -1528,7 +1556,7 @@ Scanner_scan(ScannerObject *self, PyObject *args)
     events = events_list(&self->out);
     if (events == NULL)
         return NULL;
-    return Py_BuildValue("(nLN)", stop, (long long)line, events);
+    return tuple_steal(3, PyLong_FromSsize_t(stop), LL(line), events);
 }
 
 PyDoc_STRVAR(Scanner_extent_doc,
@@ -1749,9 +1777,8 @@ Scanner_counts(ScannerObject *self, PyObject *Py_UNUSED(ignored))
     Out *o = &self->out;
     if (!ready(self))
         return NULL;
-    return Py_BuildValue("(LLLLLLL)", (long long)o->nv[0], (long long)o->nv[1],
-                         (long long)o->nv[2], (long long)o->nv[3], (long long)o->np[0],
-                         (long long)o->np[1], (long long)o->np[2]);
+    return tuple_steal(7, LL(o->nv[0]), LL(o->nv[1]), LL(o->nv[2]), LL(o->nv[3]),
+                       LL(o->np[0]), LL(o->np[1]), LL(o->np[2]));
 }
 
 PyDoc_STRVAR(Scanner_take_doc,
@@ -2552,7 +2579,7 @@ ff_payload(const Words *w, int *code)
         if (vals == NULL || vals == Py_None)
             return vals;
         *code = FF_PARM;
-        res = Py_BuildValue("(s#N)", (const char *)w->s[1], (Py_ssize_t)1, vals);
+        res = tuple_steal(2, PyUnicode_FromStringAndSize((const char *)w->s[1], 1), vals);
         return res;
     }
     if (ff_is(w, 0, "trim") || ff_is(w, 0, "hole") || ff_is(w, 0, "scrv")) {
@@ -2667,8 +2694,8 @@ ff_payload(const Words *w, int *code)
         }
         *code = surf ? FF_SURF : FF_CURV2;
         if (surf)
-            return Py_BuildValue("(NNL)", rng, refs, (long long)max);
-        return Py_BuildValue("(NL)", refs, (long long)max);
+            return tuple_steal(3, rng, refs, LL(max));
+        return tuple_steal(2, refs, LL(max));
     }
     Py_RETURN_NONE;
 }
@@ -2854,7 +2881,8 @@ freeform_lines(PyObject *mod, PyObject *args)
             break;
         }
         if (path == Py_None)
-            item = Py_BuildValue("(inLiN)", code, pos, line, col, payload);
+            item = tuple_steal(5, PyLong_FromLong(code), PyLong_FromSsize_t(pos), LL(line),
+                               PyLong_FromLong(col), payload);
         else {
             PyObject *loc = ff_make_location(path, line, col);
             if (loc != NULL && (code == FF_CSTYPE || code == FF_DEG)) {
@@ -2871,7 +2899,8 @@ freeform_lines(PyObject *mod, PyObject *args)
                 Py_XDECREF(payload);
                 goto fail;
             }
-            item = Py_BuildValue("(inLNN)", code, pos, line, loc, payload);
+            item = tuple_steal(5, PyLong_FromLong(code), PyLong_FromSsize_t(pos), LL(line),
+                               loc, payload);
         }
         if (item == NULL || PyList_Append(items, item) < 0) {
             Py_XDECREF(item);
@@ -2885,7 +2914,7 @@ freeform_lines(PyObject *mod, PyObject *args)
     }
     PyMem_Free(w);
     text_release(&tv);
-    res = Py_BuildValue("(NnL)", items, pos, line);
+    res = tuple_steal(3, items, PyLong_FromSsize_t(pos), LL(line));
     return res;
 fail:
     text_release(&tv);

@@ -2539,6 +2539,16 @@ ff_refs(const Words *w, int first, int64_t *max)
     return b;
 }
 
+/* t, no longer tracked by the cyclic GC: a tuple of str, int or float values, which
+ * CPython itself stops tracking at the first collection that sees it */
+static PyObject *
+untracked(PyObject *t)
+{
+    if (PyObject_GC_IsTracked(t))
+        PyObject_GC_UnTrack(t);
+    return t;
+}
+
 static PyObject *
 ff_float_tuple(const Words *w, int first, int last)
 {
@@ -2643,7 +2653,7 @@ ff_payload(const Words *w, int *code)
             PyTuple_SET_ITEM(t, i - 1, o);
         }
         *code = FF_CSTYPE;
-        return t;
+        return untracked(t);
     }
     if (ff_is(w, 0, "deg")) {
         PyObject *t;
@@ -2675,7 +2685,7 @@ ff_payload(const Words *w, int *code)
             PyTuple_SET_ITEM(t, i - 1, o);
         }
         *code = FF_DEG;
-        return t;
+        return untracked(t);
     }
     if (ff_is(w, 0, "curv2") || ff_is(w, 0, "surf")) {
         int surf = ff_is(w, 0, "surf");
@@ -2686,6 +2696,7 @@ ff_payload(const Words *w, int *code)
             rng = ff_float_tuple(w, 1, 5);
             if (rng == NULL || rng == Py_None)
                 return rng;
+            untracked(rng);
         }
         refs = ff_refs(w, surf ? 5 : 1, &max);
         if (refs == NULL || refs == Py_None) {

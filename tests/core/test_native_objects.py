@@ -55,8 +55,11 @@ def test_native_locations_are_the_constructors_locations():
             assert payload.location is loc
             assert repr(payload) == repr(Attribute(kw, old[4], want))
             assert payload.key() == Attribute(kw, old[4], want).key()
+            assert not gc.is_tracked(payload.values)  # strs or ints, as CPython untracks
         else:
             assert payload == old[4]
+            if code == 6:  # surf: its range, floats
+                assert not gc.is_tracked(payload[0])
 
 
 @needs_native
@@ -336,3 +339,30 @@ def test_native_numbers_of_17_to_19_digits_are_pythons_floats(seed):
     for tok in toks:
         got, want = native.parse_float(tok.encode()), float(tok)
         assert got is not None and got.hex() == want.hex(), tok
+
+
+def test_stack_alike_is_np_stack():
+    from wfbridge.geometry import stack_alike
+
+    rng = np.random.default_rng(4)
+    base = rng.normal(size=(6, 33, 2))
+    cases = [
+        [base[k] for k in range(6)],  # views of one array
+        [base[k, ::2] for k in range(6)],  # strided views
+        [np.ascontiguousarray(base[k]) for k in range(6)],
+        [rng.integers(0, 9, size=25) for _ in range(4)],
+        [np.arange(3.0)],
+        [np.zeros((0, 2)) for _ in range(3)],
+        [np.zeros(3), np.zeros(3, dtype=np.float32)],  # dtypes differ: np.stack promotes
+        [np.zeros(3), [1.0, 2.0, 3.0]],  # not all arrays
+        [np.float64(1.0), np.float64(2.0)],  # 0-d
+    ]
+    for arrays in cases:
+        got, want = stack_alike(arrays), np.stack(arrays)
+        assert got.shape == want.shape and got.dtype == want.dtype
+        assert got.tobytes() == want.tobytes() and got.flags.c_contiguous
+    for bad in ([], [np.zeros((4, 2)), np.zeros((4, 3))], [np.zeros(3), np.zeros(4)]):
+        with pytest.raises(ValueError):
+            np.stack(bad)
+        with pytest.raises(ValueError):
+            stack_alike(bad)

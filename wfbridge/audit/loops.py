@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ..diagnostics import Code, Location, Severity, WfbridgeError
-from ..geometry import polyline_crossing, polyline_crossings
+from ..geometry import polyline_crossing, polyline_crossings, stack_alike
 from ..limits import DEFAULT_LIMITS, Limits
 from ..model import Curve2D, Loop, Surface
 from ..model.seams import seam_shifts
@@ -226,7 +226,7 @@ def _first_outside(pts: list[np.ndarray], bounds: list[tuple[float, float, float
     for m, group in sizes.items():
         if not m:
             continue
-        p = np.stack([pts[k] for k in group])
+        p = stack_alike([pts[k] for k in group])
         b = np.array([bounds[k] for k in group], dtype=np.float64)
         x, y = p[:, :, 0], p[:, :, 1]
         bad = ((x < b[:, 0:1]) | (x > b[:, 1:2]) | (y < b[:, 2:3]) | (y > b[:, 3:4]))

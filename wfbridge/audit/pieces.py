@@ -21,6 +21,7 @@ import numpy as np
 from ..freeform import Direction, FreeformCurve, check_direction
 from ..freeform.homogeneous import curve_combine, homogeneous, project
 from ..freeform.validate import range_values
+from ..geometry import stack_alike
 from ..model import Curve2D, Surface
 from ..tolerance import DEFAULT, Tolerance
 
@@ -174,7 +175,7 @@ class PieceSampler:
             if check_direction(d, n):
                 return  # geometry() raises it, curve by curve
             rng = range_values(d.valid_range(), 2)
-            cv = np.stack([self._curves2d[k].cv for k in members])
+            cv = stack_alike([self._curves2d[k].cv for k in members])
             data = first.doc.vp[cv]  # (curves, points, 3)
         except Exception:  # noqa: BLE001 - geometry() of each curve says what is wrong
             return

@@ -30,6 +30,7 @@ __all__ = [
     "point_segment_distance",
     "polyline_crossing",
     "polyline_crossings",
+    "stack_alike",
     "points_in_polygon",
     "points_in_polygon_sweep",
     "points_near_segments",
@@ -428,4 +429,4 @@ def component_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return labels
 
 
-from .crossings import polyline_crossing, polyline_crossings  # noqa: E402
+from .crossings import polyline_crossing, polyline_crossings, stack_alike  # noqa: E402

@@ -19,6 +19,20 @@ except ImportError:  # pragma: no cover - depends on the build
     _NATIVE_FIRST = None
 
 
+def stack_alike(arrays: list) -> np.ndarray:
+    """``np.stack(arrays)``, the same array: when all are ndarrays of one shape and dtype
+    (at least 1-D), by one ``np.concatenate`` (np.stack first makes a view of each one
+    with a new axis); anything else by ``np.stack`` itself."""
+    if arrays:
+        first = arrays[0]
+        if type(first) is np.ndarray and first.ndim >= 1:
+            shape, dtype = first.shape, first.dtype
+            if all(type(a) is np.ndarray and a.shape == shape and a.dtype == dtype
+                   for a in arrays):
+                return np.concatenate(arrays).reshape(len(arrays), *shape)
+    return np.stack(arrays)
+
+
 def _native_first():
     """``_fastobj.first_crossings``, or None (not built, or ``WFBRIDGE_NO_NATIVE=1``)."""
     if os.environ.get("WFBRIDGE_NO_NATIVE", "") not in ("", "0"):
@@ -107,7 +121,7 @@ def _segments_many(polys: list[np.ndarray], closed: list[bool], eps: list[float]
         else:
             out[k] = _segments(poly, closed[k], e)
     for ks in groups.values():
-        p = np.stack([polys[k] for k in ks])  # (polylines, points, coordinates)
+        p = stack_alike([polys[k] for k in ks])  # (polylines, points, coordinates)
         tol = np.array([eps[k] for k in ks], dtype=np.float64)
         steps = (np.linalg.norm(np.diff(p, axis=1), axis=2) > tol[:, None]).all(axis=1)
         gap = np.abs(p[:, -1] - p[:, 0])
@@ -227,8 +241,8 @@ def _bucket_hits(segs_a, segs_b, eps, groups: list[int], n: int, shut: bool,
     """:func:`_first_hits` of groups of n segments each (all closed or all open); by the
     native code when it is there and the values are plain (float64 points in the plane,
     float tolerances, finite and at most 1e75), with the same arithmetic."""
-    a = np.stack([segs_a[g] for g in groups])  # (G, n, 2)
-    b = np.stack([segs_b[g] for g in groups])
+    a = stack_alike([segs_a[g] for g in groups])  # (G, n, 2)
+    b = stack_alike([segs_b[g] for g in groups])
     native = _native_first()
     if native is not None and a.dtype == np.float64 and b.dtype == np.float64 and \
             a.shape[-1] == 2 and b.shape == a.shape and \

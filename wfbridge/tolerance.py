@@ -187,4 +187,13 @@ class Tolerance:
 
 DEFAULT = Tolerance()
 
-__all__ = ["DEFAULT", "MAX_CALL_DEPTH", "MAX_DEGREE", "MAX_STATEMENT_ARGS", "Tolerance"]
+# Rounding bounds of exact shortcuts (not tolerances: the shortcuts give the results of
+# the full computation only with these, so they are not options). A float sum, hypot or
+# sqrt of a dot product is within a few ulps (1e-15 relative) of its exact value;
+# squares of magnitudes within SQUARE_RANGE neither overflow nor fall below the normal
+# range (the audit's "clearly within eps" tests, wfbridge.audit.loops, model.seams).
+ROUNDING_MARGIN = 1e-14
+SQUARE_RANGE = (1e-140, 1e150)
+
+__all__ = ["DEFAULT", "MAX_CALL_DEPTH", "MAX_DEGREE", "MAX_STATEMENT_ARGS", "ROUNDING_MARGIN",
+           "SQUARE_RANGE", "Tolerance"]

@@ -20,7 +20,7 @@ from ..geometry import polyline_crossing, polyline_crossings, stack_alike
 from ..limits import DEFAULT_LIMITS, Limits
 from ..model import Curve2D, Loop, Surface
 from ..model.seams import seam_shifts
-from ..tolerance import Tolerance
+from ..tolerance import ROUNDING_MARGIN, SQUARE_RANGE, Tolerance
 from .pieces import PieceSampler
 
 _SAMPLES = DEFAULT_LIMITS.loop_check_samples  # the default (the name stays for imports)
@@ -253,14 +253,15 @@ def _hypot(du: float, dv: float) -> float:
 
 def _clearly_closed(p: np.ndarray, q: np.ndarray, eps: float) -> bool:
     """True when ``_norm(p - q) <= eps`` surely, for (u, v) float points: the norm is at
-    most the differences' sum of magnitudes (rounded up by far less than the margin;
-    from 1e-140 to 1e150 no square overflows or loses digits below the normal range);
-    False when not sure."""
+    most the differences' sum of magnitudes (rounded up by far less than the margin,
+    ``tolerance.ROUNDING_MARGIN``; within ``tolerance.SQUARE_RANGE`` no square overflows
+    or loses digits below the normal range); False when not sure."""
     if p.shape != (2,) or q.shape != (2,) or p.dtype != np.float64 or q.dtype != np.float64:
         return False
     (px, py), (qx, qy) = p.tolist(), q.tolist()
     total = abs(px - qx) + abs(py - qy)
-    return (total == 0.0 or 1e-140 < total < 1e150) and total * (1.0 + 1e-14) < eps
+    lo, hi = SQUARE_RANGE
+    return (total == 0.0 or lo < total < hi) and total * (1.0 + ROUNDING_MARGIN) < eps
 
 
 def _norm(x: np.ndarray) -> float:

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..diagnostics import WfbridgeError
 from ..limits import DEFAULT_LIMITS
-from ..tolerance import DEFAULT, Tolerance
+from ..tolerance import DEFAULT, ROUNDING_MARGIN, Tolerance
 from .elements import Curve2D, Loop, Surface
 
 __all__ = ["closed_directions", "loop_crosses_seam", "seam_shifts", "seam_step"]
@@ -69,7 +69,7 @@ def _clearly_within(p: np.ndarray, q: np.ndarray, eps: float) -> bool:
     if p.shape != (2,) or q.shape != (2,) or p.dtype != np.float64 or q.dtype != np.float64:
         return False
     (px, py), (qx, qy) = p.tolist(), q.tolist()
-    return (abs(px - qx) + abs(py - qy)) * (1.0 + 1e-14) < eps
+    return (abs(px - qx) + abs(py - qy)) * (1.0 + ROUNDING_MARGIN) < eps
 
 
 def seam_shifts(surf: Surface, ends: list[tuple[np.ndarray, np.ndarray]], closed: bool,

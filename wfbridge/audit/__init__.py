@@ -406,6 +406,21 @@ def _element_problems(el: FreeformElement, out: list[tuple[Code, str]]) -> tuple
     return ok, False
 
 
+def remembered_ok(el: FreeformElement, counts: dict[str, int],
+                  references_known: bool = False) -> bool | None:
+    """What :func:`check_element` (``remember=True``) returns for an element remembered
+    without problems whose references are in range (it reports nothing then); None when
+    it is not such an element (:func:`check_element` then checks it)."""
+    if el.raw is not None:
+        return None
+    key = _element_key(el)
+    hit = _ELEMENT_PROBLEMS.get(key) if key is not None else None
+    if hit is not None and hit[0] is el.attrs and not hit[1] and not hit[3] and \
+            (references_known or _references_fine(el, counts)):
+        return hit[2]
+    return None
+
+
 def _references_fine(el: FreeformElement, counts: dict[str, int]) -> bool:
     """True when :meth:`_Auditor.references` of ``el`` reports nothing, for the usual
     elements (a few whole-number references, a surface without vt/vn); False when it
@@ -448,14 +463,10 @@ def check_element(el: FreeformElement, doc: Document, report: Report,
     Returns:
         True when the element is consistent (its geometry can be evaluated).
     """
-    if remember and el.raw is None:
-        # an element remembered without problems: only its references are checked here
-        # (when one is out of range, the auditor below reports it)
-        key = _element_key(el)
-        hit = _ELEMENT_PROBLEMS.get(key) if key is not None else None
-        if hit is not None and hit[0] is el.attrs and not hit[1] and not hit[3] and \
-                (references_known or _references_fine(el, counts)):
-            return hit[2]
+    if remember:
+        ok = remembered_ok(el, counts, references_known)
+        if ok is not None:
+            return ok
     a = _Auditor(doc, report, strict, tol, counts, limits, remember)
     try:
         return a.element(el)

@@ -253,8 +253,8 @@ def _n_curv2(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
         return False
     r._ncurv2 += 1
     el = Curve2D(r._attrs, np.frombuffer(refs, dtype=np.int64).copy(), [], r._state, loc,
-                 closed=False)
-    r._append(el)
+                 closed=False, doc=r.doc)
+    r._target.append(el)  # r._append of an element (no element is open)
     r._open = r._refs_in_range = el
     return True
 
@@ -266,8 +266,8 @@ def _n_surf(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
         return False
     r._nsurf += 1
     el = Surface(r._attrs, np.frombuffer(refs, dtype=np.int64).copy(), [], r._state, loc,
-                 closed=False, range=rng, cvt=None, cvn=None)
-    r._append(el)
+                 closed=False, doc=r.doc, range=rng, cvt=None, cvn=None)
+    r._target.append(el)  # r._append of an element (no element is open)
     r._open = r._refs_in_range = el
     return True
 

@@ -2719,8 +2719,8 @@ typedef struct {
     Py_ssize_t off[4];
 } SlotClass;
 
-static SlotClass ff_location = {NULL, {0}}, ff_attribute = {NULL, {0}};
-static PyObject *ff_empty, *ff_cstype_kw, *ff_deg_kw;
+static SlotClass ff_location = {NULL, {0}}, ff_attribute = {NULL, {0}}, ff_parm = {NULL, {0}};
+static PyObject *ff_empty, *ff_cstype_kw, *ff_deg_kw, *ff_array;
 
 /* the offsets of the fields `names` of `cls`, which must be exactly its slots */
 static int
@@ -2777,18 +2777,22 @@ slot_new(const SlotClass *c, PyObject *const *vals, int n)
 }
 
 PyDoc_STRVAR(register_classes_doc,
-"register_classes(Location, Attribute)\n\n"
+"register_classes(Location, Attribute, Parm=None, array=None)\n\n"
 "The classes freeform_lines() makes when it is given a path: wfbridge.diagnostics.\n"
 "Location (path, line, col, element) and wfbridge.model.Attribute (keyword, values,\n"
-"location), frozen or plain dataclasses whose slots are exactly those fields.");
+"location), and with Parm and array (numpy.array) wfbridge.model.Parm (direction,\n"
+"values, location; values = array(the numbers)): dataclasses whose slots are exactly\n"
+"those fields.");
 
 static PyObject *
 register_classes(PyObject *mod, PyObject *args)
 {
     static const char *const loc_names[] = {"path", "line", "col", "element"};
     static const char *const attr_names[] = {"keyword", "values", "location"};
+    static const char *const parm_names[] = {"direction", "values", "location"};
+    PyObject *parm = Py_None, *array = Py_None;
     PyObject *loc, *attr;
-    if (!PyArg_ParseTuple(args, "OO", &loc, &attr))
+    if (!PyArg_ParseTuple(args, "OO|OO", &loc, &attr, &parm, &array))
         return NULL;
     if (ff_empty == NULL) {
         ff_empty = PyUnicode_InternFromString("");
@@ -2800,6 +2804,16 @@ register_classes(PyObject *mod, PyObject *args)
     if (slot_class(loc, loc_names, 4, &ff_location) < 0 ||
         slot_class(attr, attr_names, 3, &ff_attribute) < 0)
         return NULL;
+    if (parm != Py_None) {
+        if (!PyCallable_Check(array)) {
+            PyErr_SetString(PyExc_TypeError, "register_classes: array must be callable");
+            return NULL;
+        }
+        if (slot_class(parm, parm_names, 3, &ff_parm) < 0)
+            return NULL;
+        Py_INCREF(array);
+        Py_XSETREF(ff_array, array);
+    }
     Py_RETURN_NONE;
 }
 
@@ -2830,8 +2844,9 @@ PyDoc_STRVAR(freeform_lines_doc,
 "6 surf ((s0, s1, t0, t1), refs, max), 7 cstype (its lower-case words) and 8 deg\n"
 "(its [0-9]{1,18} numbers), refs the bytes of 0-based int64 references; pos and\n"
 "line: where it stopped. With `path` (after register_classes), each item is\n"
-"(code, start, line, location, payload): the line's Location (path, line, col), and\n"
-"for cstype and deg the payload is the statement's Attribute (its location that).");
+"(code, start, line, location, payload): the line's Location (path, line, col); for\n"
+"cstype and deg the payload is the statement's Attribute, for parm its Parm (when\n"
+"registered), their location that.");
 
 static PyObject *
 freeform_lines(PyObject *mod, PyObject *args)
@@ -2896,7 +2911,18 @@ freeform_lines(PyObject *mod, PyObject *args)
                                PyLong_FromLong(col), payload);
         else {
             PyObject *loc = ff_make_location(path, line, col);
-            if (loc != NULL && (code == FF_CSTYPE || code == FF_DEG)) {
+            if (loc != NULL && code == FF_PARM && ff_parm.type != NULL) {
+                /* Parm(direction, array(values), location) */
+                PyObject *vals[3], *parm;
+                vals[0] = PyTuple_GET_ITEM(payload, 0);
+                vals[1] = PyObject_CallOneArg(ff_array, PyTuple_GET_ITEM(payload, 1));
+                vals[2] = loc;
+                parm = vals[1] == NULL ? NULL : slot_new(&ff_parm, vals, 3);
+                Py_XDECREF(vals[1]);
+                Py_DECREF(payload);
+                payload = parm;
+            }
+            else if (loc != NULL && (code == FF_CSTYPE || code == FF_DEG)) {
                 PyObject *vals[3], *attr;
                 vals[0] = code == FF_CSTYPE ? ff_cstype_kw : ff_deg_kw;
                 vals[1] = payload;

@@ -19,7 +19,7 @@ import pytest
 
 import wfbridge
 from wfbridge.diagnostics import Location
-from wfbridge.model import Attribute
+from wfbridge.model import Attribute, Parm
 from wfbridge.model.document import ItemList
 from wfbridge.reader import scan
 
@@ -56,6 +56,18 @@ def test_native_locations_are_the_constructors_locations():
             assert repr(payload) == repr(Attribute(kw, old[4], want))
             assert payload.key() == Attribute(kw, old[4], want).key()
             assert not gc.is_tracked(payload.values)  # strs or ints, as CPython untracks
+        elif code == 0:  # parm: its Parm, the values as np.array makes them
+            d, vals = old[4]
+            want_values = np.array(vals)
+            assert type(payload) is Parm and payload.direction == d
+            assert type(payload.values) is np.ndarray
+            assert payload.values.dtype == want_values.dtype
+            assert payload.values.shape == want_values.shape
+            assert payload.values.tobytes() == want_values.tobytes()
+            assert payload.values.flags.owndata and payload.values.flags.writeable
+            assert payload.location is loc
+            assert payload.key() == Parm(d, want_values, want).key()
+            assert repr(payload) == repr(Parm(d, want_values, want))
         else:
             assert payload == old[4]
             if code == 6:  # surf: its range, floats
@@ -82,14 +94,17 @@ def test_native_objects_hold_their_references_as_made_objects():
 
 @needs_native
 @pytest.mark.parametrize("classes", [(object, Attribute), (Location, dict),
-                                     (Location, Location), (int, Attribute)])
+                                     (Location, Location), (int, Attribute),
+                                     (Location, Attribute, Location, np.array),
+                                     (Location, Attribute, Parm, 3)])
 def test_register_classes_refuses_what_is_not_a_plain_slots_class(classes):
     native = scan.native()
     with pytest.raises(TypeError):
         native.register_classes(*classes)
     # the registered classes are unchanged
-    items, _, _ = tokenise(b"deg 2\n", 0, 1, sys.maxsize, "f.obj")
+    items, _, _ = tokenise(b"deg 2\nparm u 0 1\n", 0, 1, sys.maxsize, "f.obj")
     assert type(items[0][3]) is Location and type(items[0][4]) is Attribute
+    assert type(items[1][4]) is Parm
 
 
 @needs_native

@@ -37,6 +37,9 @@ from .scan import (
 from .statements import StatementsMixin
 
 assert VERTEX_KINDS == ("v", "vt", "vn", "vp") and SCANNED_POLYGON_KINDS == ("f", "l", "p")
+# the kind and item class of each scanner event type (0-3 vertices, 4-6 polygons)
+_EVENT_KINDS = (*VERTEX_KINDS, *SCANNED_POLYGON_KINDS)
+_EVENT_CLASSES = (VertexBlock,) * 4 + (PolygonBlock,) * 3
 
 
 class Reader(StatementsMixin):
@@ -289,8 +292,7 @@ class Reader(StatementsMixin):
     def _fast_blocks(self, scanner, text: str | AsciiText, events: list, native=None) -> None:
         src = self._sources[-1].display if self._sources else "<string>"
         target = self._target  # deferred statements never open an element or a call
-        kinds = (*VERTEX_KINDS, *SCANNED_POLYGON_KINDS)
-        classes = (VertexBlock,) * 4 + (PolygonBlock,) * 3
+        kinds, classes = _EVENT_KINDS, _EVENT_CLASSES
         last = target[-1] if target else None
         for typ, first, count, line, col in events:
             if typ == DEFER:

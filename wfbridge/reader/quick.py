@@ -205,15 +205,16 @@ def quick_statement(r: ReaderBase, st: Statement) -> bool:
 
 # -- lines tokenised by the native code (_fastobj.freeform_lines) ------------------------
 # each (reader, code, location, payload) -> read? (the same checks and items as above);
-# the native code makes the line's Location and, for cstype and deg, its Attribute
+# the native code makes the line's Location and, for parm, cstype and deg, its Parm or
+# Attribute
 
 
-def _n_parm(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
-    d, vals = payload
+def _n_parm(r: _Reader, code: int, loc: Location, parm: Parm) -> bool:
     el = r._open
-    if el is None or d not in el.parm_directions or len(vals) >= r.limits.max_statement_args:
+    if el is None or parm.direction not in el.parm_directions or \
+            len(parm.values) >= r.limits.max_statement_args:
         return False
-    el.body.append(Parm(d, np.array(vals), loc))
+    el.body.append(parm)
     return True
 
 

@@ -133,14 +133,14 @@ _TOKENISER: list = []  # the native tokeniser once its classes are registered (o
 
 
 def _registered_tokeniser():
-    """``_fastobj.freeform_lines`` after ``register_classes`` (the Location and Attribute
-    it makes); None for a build without them (the Python quick lane then reads)."""
+    """``_fastobj.freeform_lines`` after ``register_classes`` (the Location, Attribute and
+    Parm it makes); None for a build without them (the Python quick lane then reads)."""
     if not _TOKENISER:
-        from ..model import Attribute  # the model imports nothing of the reader
+        from ..model import Attribute, Parm  # the model imports nothing of the reader
 
         register = getattr(_native_module, "register_classes", None)
         if register is not None:
-            register(Location, Attribute)
+            register(Location, Attribute, Parm, np.array)
         _TOKENISER.append(None if register is None else _native_module.freeform_lines)
     return _TOKENISER[0]
 

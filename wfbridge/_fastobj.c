@@ -45,6 +45,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <limits.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -2835,6 +2836,32 @@ ff_make_location(PyObject *path, long long line, int col)
     return o;
 }
 
+PyDoc_STRVAR(make_location_doc,
+"make_location(path, line, col) -> Location\n\n"
+"Location(path, line, col) as freeform_lines() makes it (after register_classes).");
+
+static PyObject *
+make_location(PyObject *mod, PyObject *const *args, Py_ssize_t nargs)
+{
+    long long line;
+    long col;
+    if (nargs != 3 || !PyUnicode_Check(args[0]) || !PyLong_CheckExact(args[1]) ||
+        !PyLong_CheckExact(args[2]) || ff_location.type == NULL) {
+        PyErr_SetString(PyExc_TypeError, "make_location(path: str, line: int, col: int), "
+                        "after register_classes");
+        return NULL;
+    }
+    line = PyLong_AsLongLong(args[1]);
+    col = PyLong_AsLong(args[2]);
+    if ((line == -1 || col == -1) && PyErr_Occurred())
+        return NULL;
+    if (col < INT_MIN || col > INT_MAX) {
+        PyErr_SetString(PyExc_OverflowError, "make_location: col out of range");
+        return NULL;
+    }
+    return ff_make_location(args[0], line, (int)col);
+}
+
 PyDoc_STRVAR(freeform_lines_doc,
 "freeform_lines(text, pos, line, stop=len(text), path=None) -> (items, pos, line)\n\n"
 "Tokenise the free-form lines from pos (a line start on physical line `line`) up\n"
@@ -3165,6 +3192,8 @@ static PyMethodDef module_methods[] = {
     {"ucs1", ucs1, METH_O, ucs1_doc},
     {"freeform_lines", freeform_lines, METH_VARARGS, freeform_lines_doc},
     {"register_classes", register_classes, METH_VARARGS, register_classes_doc},
+    {"make_location", (PyCFunction)(void (*)(void))make_location, METH_FASTCALL,
+     make_location_doc},
     {"first_crossings", first_crossings, METH_VARARGS, first_crossings_doc},
     {"parse_float", py_parse_float, METH_O,
      "parse_float(token: bytes) -> float or None (test hook: the reader's number parser)"},

@@ -381,3 +381,21 @@ def test_stack_alike_is_np_stack():
             np.stack(bad)
         with pytest.raises(ValueError):
             stack_alike(bad)
+
+
+@needs_native
+def test_native_make_location_is_the_constructor():
+    make = scan.native().make_location
+    for path, line, col in (("f.obj", 1, 1), ("<string>", 10**12, 7), ("é/ü.obj", 0, 0)):
+        loc, want = make(path, line, col), Location(path, line, col)
+        assert type(loc) is Location and loc == want and hash(loc) == hash(want)
+        assert repr(loc) == repr(want) and not gc.is_tracked(loc)
+    for bad in ((b"f", 1, 1), ("f", 1.0, 1), ("f", 1, 2**40), ("f", 1), ("f", True, 1)):
+        with pytest.raises((TypeError, OverflowError)):
+            make(*bad)
+    # the blocks of the scanner's runs get them
+    doc = wfbridge.loads("v 0 0 0\nv 1 0 0\ng a\nvp 0 0\n")
+    blocks = [item for item in doc.items if type(item).__name__ == "VertexBlock"]
+    assert [b.location for b in blocks] == [Location("<string>", 1, 1),
+                                            Location("<string>", 4, 1)]
+    assert scan.location_maker(None) is Location

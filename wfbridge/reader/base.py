@@ -83,6 +83,7 @@ class ReaderBase:
         self._open: FreeformElement | None = None
         # the element the quick lane made with its references in range (they stay so)
         self._refs_in_range: FreeformElement | None = None
+        self._make_location = Location  # of the scanner's blocks (core._process sets it)
         self._target: list = self.doc.items
         self._sources: list[_Source] = []
         self._calls = 0

@@ -30,6 +30,7 @@ from .scan import (
     VWIDTH,
     finalize,
     freeform_tokeniser,
+    location_maker,
     new_scanner,
     reads_bytes,
     text_view,
@@ -121,6 +122,7 @@ class Reader(StatementsMixin):
         view = text_view(scanner, text)
         tokenise = freeform_tokeniser(scanner)
         native = None if tokenise is None else (view, tokenise)
+        self._make_location = location_maker(scanner)
         pos, line, n = 0, 1, len(text)
         while pos < n:
             if self._open is None:
@@ -293,6 +295,7 @@ class Reader(StatementsMixin):
         src = self._sources[-1].display if self._sources else "<string>"
         target = self._target  # deferred statements never open an element or a call
         kinds, classes = _EVENT_KINDS, _EVENT_CLASSES
+        make_location = self._make_location
         last = target[-1] if target else None
         for typ, first, count, line, col in events:
             if typ == DEFER:
@@ -305,7 +308,7 @@ class Reader(StatementsMixin):
             if type(last) is cls and last.kind == kind and last.stop == first:
                 last.stop = first + count
             else:
-                last = cls(kind, first, first + count, Location(src, line, col))
+                last = cls(kind, first, first + count, make_location(src, line, col))
                 target.append(last)
 
     # finish -------------------------------------------------------------------------------

@@ -132,6 +132,14 @@ def freeform_tokeniser(scanner):
 _TOKENISER: list = []  # the native tokeniser once its classes are registered (or None)
 
 
+def location_maker(scanner):
+    """What makes the Locations of the blocks of ``scanner``'s runs: with the native
+    tokeniser its ``make_location`` (the objects its lines get), else :class:`Location`."""
+    if freeform_tokeniser(scanner) is None:
+        return Location
+    return getattr(_native_module, "make_location", Location)
+
+
 def _registered_tokeniser():
     """``_fastobj.freeform_lines`` after ``register_classes`` (the Location, Attribute and
     Parm it makes); None for a build without them (the Python quick lane then reads)."""

@@ -2446,7 +2446,8 @@ py_fast_repr(PyObject *mod, PyObject *arg)
  * regular forms (numbers as parse_float reads them, within the float64 range;
  * references [1-9][0-9]{0,17}, loops' curv2 references with an optional '-'). */
 
-enum { FF_PARM, FF_TRIM, FF_HOLE, FF_SCRV, FF_END, FF_CURV2, FF_SURF, FF_CSTYPE, FF_DEG };
+enum { FF_PARM, FF_TRIM, FF_HOLE, FF_SCRV, FF_END, FF_CURV2, FF_SURF, FF_CSTYPE, FF_DEG,
+       FF_MADE_LOOP };  /* 9-11: trim/hole/scrv made (Loop, top), with a path */
 
 #define FF_MAXW 1024  /* words of a line read here (longer lines: the Python code) */
 
@@ -2721,7 +2722,8 @@ typedef struct {
 } SlotClass;
 
 static SlotClass ff_location = {NULL, {0}}, ff_attribute = {NULL, {0}}, ff_parm = {NULL, {0}};
-static PyObject *ff_empty, *ff_cstype_kw, *ff_deg_kw, *ff_array;
+static SlotClass ff_loop = {NULL, {0}}, ff_piece = {NULL, {0}};
+static PyObject *ff_empty, *ff_cstype_kw, *ff_deg_kw, *ff_array, *ff_loop_kw[3];
 
 /* the offsets of the fields `names` of `cls`, which must be exactly its slots */
 static int
@@ -2778,12 +2780,14 @@ slot_new(const SlotClass *c, PyObject *const *vals, int n)
 }
 
 PyDoc_STRVAR(register_classes_doc,
-"register_classes(Location, Attribute, Parm=None, array=None)\n\n"
+"register_classes(Location, Attribute, Parm=None, array=None, Loop=None,\n"
+"                 Piece=None)\n\n"
 "The classes freeform_lines() makes when it is given a path: wfbridge.diagnostics.\n"
 "Location (path, line, col, element) and wfbridge.model.Attribute (keyword, values,\n"
 "location), and with Parm and array (numpy.array) wfbridge.model.Parm (direction,\n"
-"values, location; values = array(the numbers)): dataclasses whose slots are exactly\n"
-"those fields.");
+"values, location; values = array(the numbers)), with Loop and Piece wfbridge.model.\n"
+"Loop (kind, pieces, location) and Piece (u0, u1, curve): dataclasses whose slots are\n"
+"exactly those fields.");
 
 static PyObject *
 register_classes(PyObject *mod, PyObject *args)
@@ -2791,15 +2795,21 @@ register_classes(PyObject *mod, PyObject *args)
     static const char *const loc_names[] = {"path", "line", "col", "element"};
     static const char *const attr_names[] = {"keyword", "values", "location"};
     static const char *const parm_names[] = {"direction", "values", "location"};
-    PyObject *parm = Py_None, *array = Py_None;
+    static const char *const loop_names[] = {"kind", "pieces", "location"};
+    static const char *const piece_names[] = {"u0", "u1", "curve"};
+    PyObject *parm = Py_None, *array = Py_None, *loop = Py_None, *piece = Py_None;
     PyObject *loc, *attr;
-    if (!PyArg_ParseTuple(args, "OO|OO", &loc, &attr, &parm, &array))
+    if (!PyArg_ParseTuple(args, "OO|OOOO", &loc, &attr, &parm, &array, &loop, &piece))
         return NULL;
     if (ff_empty == NULL) {
         ff_empty = PyUnicode_InternFromString("");
         ff_cstype_kw = PyUnicode_InternFromString("cstype");
         ff_deg_kw = PyUnicode_InternFromString("deg");
-        if (ff_empty == NULL || ff_cstype_kw == NULL || ff_deg_kw == NULL)
+        ff_loop_kw[0] = PyUnicode_InternFromString("trim");
+        ff_loop_kw[1] = PyUnicode_InternFromString("hole");
+        ff_loop_kw[2] = PyUnicode_InternFromString("scrv");
+        if (ff_empty == NULL || ff_cstype_kw == NULL || ff_deg_kw == NULL ||
+            ff_loop_kw[0] == NULL || ff_loop_kw[1] == NULL || ff_loop_kw[2] == NULL)
             return NULL;
     }
     if (slot_class(loc, loc_names, 4, &ff_location) < 0 ||
@@ -2815,6 +2825,9 @@ register_classes(PyObject *mod, PyObject *args)
         Py_INCREF(array);
         Py_XSETREF(ff_array, array);
     }
+    if (loop != Py_None && (slot_class(loop, loop_names, 3, &ff_loop) < 0 ||
+                            slot_class(piece, piece_names, 3, &ff_piece) < 0))
+        return NULL;
     Py_RETURN_NONE;
 }
 
@@ -2834,6 +2847,54 @@ ff_make_location(PyObject *path, long long line, int col)
     if (o != NULL && PyObject_GC_IsTracked(o))
         PyObject_GC_UnTrack(o);
     return o;
+}
+
+/* (Loop(kind, [Piece(u0, u1, n - 1) ...], loc), the largest n - 1) of a loop payload
+ * (u0, u1, n, ...) whose references n are all positive; Py_None when one is not */
+static PyObject *
+ff_make_loop(int code, PyObject *payload, PyObject *loc)
+{
+    Py_ssize_t n = PyTuple_GET_SIZE(payload) / 3, i;
+    long long top = -1;
+    PyObject *pieces, *vals[3], *loop;
+    for (i = 0; i < n; i++) {
+        long long r = PyLong_AsLongLong(PyTuple_GET_ITEM(payload, 3 * i + 2));
+        if (r == -1 && PyErr_Occurred())
+            return NULL;
+        if (r <= 0)
+            Py_RETURN_NONE;
+        if (r - 1 > top)
+            top = r - 1;
+    }
+    pieces = PyList_New(n);
+    if (pieces == NULL)
+        return NULL;
+    for (i = 0; i < n; i++) {
+        PyObject *idx = PyLong_FromLongLong(
+            PyLong_AsLongLong(PyTuple_GET_ITEM(payload, 3 * i + 2)) - 1), *piece;
+        if (idx == NULL) {
+            Py_DECREF(pieces);
+            return NULL;
+        }
+        vals[0] = PyTuple_GET_ITEM(payload, 3 * i);
+        vals[1] = PyTuple_GET_ITEM(payload, 3 * i + 1);
+        vals[2] = idx;
+        piece = slot_new(&ff_piece, vals, 3);
+        Py_DECREF(idx);
+        if (piece == NULL) {
+            Py_DECREF(pieces);
+            return NULL;
+        }
+        PyList_SET_ITEM(pieces, i, piece);
+    }
+    vals[0] = ff_loop_kw[code - FF_TRIM];
+    vals[1] = pieces;
+    vals[2] = loc;
+    loop = slot_new(&ff_loop, vals, 3);
+    Py_DECREF(pieces);
+    if (loop == NULL)
+        return NULL;
+    return tuple_steal(2, loop, LL(top));
 }
 
 PyDoc_STRVAR(make_location_doc,
@@ -2938,7 +2999,22 @@ freeform_lines(PyObject *mod, PyObject *args)
                                PyLong_FromLong(col), payload);
         else {
             PyObject *loc = ff_make_location(path, line, col);
-            if (loc != NULL && code == FF_PARM && ff_parm.type != NULL) {
+            if (loc != NULL && code >= FF_TRIM && code <= FF_SCRV && ff_loop.type != NULL) {
+                /* positive references: (Loop, top), code 9-11 */
+                PyObject *made = ff_make_loop(code, payload, loc);
+                if (made == NULL) {
+                    Py_DECREF(payload);
+                    payload = NULL;
+                }
+                else if (made == Py_None)
+                    Py_DECREF(made);
+                else {
+                    Py_DECREF(payload);
+                    payload = made;
+                    code += FF_MADE_LOOP - FF_TRIM;
+                }
+            }
+            else if (loc != NULL && code == FF_PARM && ff_parm.type != NULL) {
                 /* Parm(direction, array(values), location) */
                 PyObject *vals[3], *parm;
                 vals[0] = PyTuple_GET_ITEM(payload, 0);

@@ -96,7 +96,8 @@ def test_native_objects_hold_their_references_as_made_objects():
 @pytest.mark.parametrize("classes", [(object, Attribute), (Location, dict),
                                      (Location, Location), (int, Attribute),
                                      (Location, Attribute, Location, np.array),
-                                     (Location, Attribute, Parm, 3)])
+                                     (Location, Attribute, Parm, 3),
+                                     (Location, Attribute, Parm, np.array, Parm, Parm)])
 def test_register_classes_refuses_what_is_not_a_plain_slots_class(classes):
     native = scan.native()
     with pytest.raises(TypeError):
@@ -399,3 +400,36 @@ def test_native_make_location_is_the_constructor():
     assert [b.location for b in blocks] == [Location("<string>", 1, 1),
                                             Location("<string>", 4, 1)]
     assert scan.location_maker(None) is Location
+
+
+@needs_native
+def test_native_loops_are_the_constructors_loops():
+    from wfbridge.model import Loop, Piece
+
+    text = (b"trim 0 1 1 0.5 2.5 3\nhole -0.0 1e2 2\nscrv 0 1 12345678901\n"
+            b"trim 0 1 -1\nhole 0 1 2 0 1 -2\n")
+    items, _, _ = tokenise(text, 0, 1, sys.maxsize, "f.obj")
+    plain, _, _ = tokenise(text, 0, 1)
+    codes = [item[0] for item in items]
+    assert codes == [9, 11 - 1, 11, 1, 2]
+    for (code, _, ln, loc, payload), old in zip(items, plain, strict=True):
+        if code < 9:
+            assert payload == old[4]  # a reference that is not positive: as before
+            continue
+        kind = ("trim", "hole", "scrv")[code - 9]
+        vals = old[4]
+        pieces = [Piece(vals[i], vals[i + 1], vals[i + 2] - 1) for i in range(0, len(vals), 3)]
+        loop, top = payload
+        want = Loop(kind, pieces, Location("f.obj", ln, 1))
+        assert type(loop) is Loop and loop.kind == kind and loop.location is loc
+        assert type(loop.pieces) is list and all(type(p) is Piece for p in loop.pieces)
+        assert loop.pieces == pieces  # Piece compares by value
+        assert [(p.u0, p.u1, p.curve) for p in loop.pieces] == \
+            [(p.u0, p.u1, p.curve) for p in pieces]
+        assert [math.copysign(1, p.u0) for p in loop.pieces] == \
+            [math.copysign(1, p.u0) for p in pieces]
+        assert loop.key() == want.key() and repr(loop) == repr(want)
+        assert top == max(p.curve for p in pieces)
+        assert hash(loop.pieces[0]) == hash(pieces[0])
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            loop.pieces[0].u0 = 2.0  # type: ignore[misc]

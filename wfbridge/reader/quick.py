@@ -206,7 +206,7 @@ def quick_statement(r: ReaderBase, st: Statement) -> bool:
 # -- lines tokenised by the native code (_fastobj.freeform_lines) ------------------------
 # each (reader, code, location, payload) -> read? (the same checks and items as above);
 # the native code makes the line's Location and, for parm, cstype and deg, its Parm or
-# Attribute
+# Attribute, for a loop of positive references its Loop (codes 9-11)
 
 
 def _n_parm(r: _Reader, code: int, loc: Location, parm: Parm) -> bool:
@@ -234,6 +234,18 @@ def _n_loop(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
             return False
         pieces.append(Piece(payload[i], payload[i + 1], idx))
     el.body.append(Loop(_LOOPS[code - 1], pieces, loc))
+    return True
+
+
+def _n_made_loop(r: _Reader, code: int, loc: Location, payload: tuple) -> bool:
+    """A loop whose references are all positive, made natively: (Loop, its largest
+    0-based curv2); the checks of :func:`_n_loop`."""
+    loop, top = payload
+    el = r._open
+    if not isinstance(el, Surface) or 3 * len(loop.pieces) > r.limits.max_statement_args \
+            or top >= r._ncurv2:
+        return False
+    el.body.append(loop)
     return True
 
 
@@ -292,7 +304,7 @@ def _n_attribute(r: _Reader, code: int, attr: Attribute) -> None:
         return
     r._attrs = hit[1]
     r._state_id = -1
-    r._append(attr)
+    r._target.append(attr)  # r._append outside an element (the handlers check r._open)
 
 
 def _n_cstype(r: _Reader, code: int, loc: Location, attr: Attribute) -> bool:
@@ -311,7 +323,8 @@ def _n_deg(r: _Reader, code: int, loc: Location, attr: Attribute) -> bool:
     return True
 
 
-NATIVE = (_n_parm, _n_loop, _n_loop, _n_loop, _n_end, _n_curv2, _n_surf, _n_cstype, _n_deg)
+NATIVE = (_n_parm, _n_loop, _n_loop, _n_loop, _n_end, _n_curv2, _n_surf, _n_cstype, _n_deg,
+          _n_made_loop, _n_made_loop, _n_made_loop)
 
 
 def _display(r: ReaderBase) -> str:

@@ -141,14 +141,16 @@ def location_maker(scanner):
 
 
 def _registered_tokeniser():
-    """``_fastobj.freeform_lines`` after ``register_classes`` (the Location, Attribute and
-    Parm it makes); None for a build without them (the Python quick lane then reads)."""
+    """``_fastobj.freeform_lines`` after ``register_classes`` (the Location, Attribute,
+    Parm, Loop and Piece it makes); None for a build without them (the Python quick lane
+    then reads)."""
     if not _TOKENISER:
-        from ..model import Attribute, Parm  # the model imports nothing of the reader
+        # the model imports nothing of the reader
+        from ..model import Attribute, Loop, Parm, Piece
 
         register = getattr(_native_module, "register_classes", None)
         if register is not None:
-            register(Location, Attribute, Parm, np.array)
+            register(Location, Attribute, Parm, np.array, Loop, Piece)
         _TOKENISER.append(None if register is None else _native_module.freeform_lines)
     return _TOKENISER[0]
 

@@ -206,6 +206,9 @@ def test_native_crossings_are_the_numpy_forms(seed, shut, monkeypatch):
     assert crossings._native_first() is not None
     monkeypatch.setenv("WFBRIDGE_NO_NATIVE", "1")
     assert crossings._native_first() is None
+    monkeypatch.setenv("WFBRIDGE_NO_NATIVE", "0")
+    monkeypatch.setenv("WFBRIDGE_FASTPATH", "0")
+    assert crossings._native_first() is None
 
 
 @needs_native

@@ -34,8 +34,11 @@ def stack_alike(arrays: list) -> np.ndarray:
 
 
 def _native_first():
-    """``_fastobj.first_crossings``, or None (not built, or ``WFBRIDGE_NO_NATIVE=1``)."""
-    if os.environ.get("WFBRIDGE_NO_NATIVE", "") not in ("", "0"):
+    """``_fastobj.first_crossings``, or None (not built, ``WFBRIDGE_NO_NATIVE=1``, or the
+    fast path off, ``WFBRIDGE_FASTPATH=0``: the equality tests of the reader's modes then
+    compare it with the numpy form too)."""
+    if os.environ.get("WFBRIDGE_NO_NATIVE", "") not in ("", "0") or \
+            os.environ.get("WFBRIDGE_FASTPATH", "1") in ("0", "off", "no", "false"):
         return None
     return _NATIVE_FIRST
 

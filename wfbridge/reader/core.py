@@ -253,6 +253,10 @@ class Reader(StatementsMixin):
     def _fast_flush(self, scanner) -> None:
         """Move what the general code read into the scanner, which holds all rows before
         (the counts agree after each scan: they are compared when rows were moved)."""
+        vb, pb = self._vbuf, self._pbuf
+        if not (vb["v"] or vb["vt"] or vb["vn"] or vb["vp"] or pb["f"][1] or pb["l"][1]
+                or pb["p"][1]):
+            return  # nothing read by the general code (the usual case)
         moved = False
         for k, kind in enumerate(VERTEX_KINDS):
             rows = self._vbuf[kind]

@@ -41,9 +41,12 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include "pythread.h"
+#include "structmember.h"
 
 #include <float.h>
 #include <math.h>
+#include <limits.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -88,6 +91,34 @@ static const double P10[23] = {
 };
 
 #define TWO53 9007199254740992ULL
+
+/* The extended step of parse_float: a long double with a 64-bit significand (x87 on
+ * x86-64 and i386 Linux/BSD/macOS) holds every 19-digit significand and 10^k up to
+ * k = 27 exactly, so one extended multiplication or division rounds once; checked at
+ * import (ext_ok: the x87 precision control may have been lowered). */
+#if WF_EXACT_FP && LDBL_MANT_DIG == 64 && (defined(__x86_64__) || defined(__i386__))
+#  define WF_EXT_FP 1
+static const long double P10L[28] = {
+    1e0L, 1e1L, 1e2L, 1e3L, 1e4L, 1e5L, 1e6L, 1e7L, 1e8L, 1e9L, 1e10L, 1e11L, 1e12L,
+    1e13L, 1e14L, 1e15L, 1e16L, 1e17L, 1e18L, 1e19L, 1e20L, 1e21L, 1e22L, 1e23L, 1e24L,
+    1e25L, 1e26L, 1e27L,
+};
+static int ext_ok = 0;
+
+/* whether long double operations round to 64 bits (set once, at import) */
+static void
+ext_check(void)
+{
+    volatile long double one = 1.0L, tiny = 0x1p-63L, x;
+    volatile long double a = 9007199254740993.0L, b = 3.0L, q;  /* (2^53 + 1) / 3 */
+    x = one + tiny;
+    q = a * b;
+    ext_ok = x != one && q == 27021597764222979.0L && P10L[27] == 1e27L &&
+             (uint64_t)(P10L[27] / 1e8L) == 10000000000000000000ULL;
+}
+#else
+#  define WF_EXT_FP 0
+#endif
 #define BIAS ((int64_t)1 << 61)
 #define NEG_MARK (-((int64_t)1 << 60))
 
@@ -415,6 +446,27 @@ parse_float(const unsigned char **pp, const unsigned char *end, double *out)
             }
         }
     }
+#endif
+#if WF_EXT_FP
+    /* m exact, 10^|exp10| exact: q is m * 10^exp10 rounded once to 64 bits; rounding q
+     * to double gives m * 10^exp10 correctly rounded unless q is exactly halfway between
+     * two doubles. (The halfway points of doubles need 54 bits: q is the nearest 64-bit
+     * value to the exact one, so no halfway point lies strictly between them; if the
+     * exact value were on the other side of the one nearest to q, that point would be
+     * nearer to it than q.) |q| is within 1e-27..1e46: no subnormal, no overflow. */
+    if (!many && ext_ok && exp10 >= -27 && exp10 <= 27) {
+        long double q = exp10 >= 0 ? (long double)m * P10L[exp10]
+                                   : (long double)m / P10L[-exp10];
+        double d = (double)q;
+        if ((long double)d != q) {
+            double d2 = nextafter(d, q > (long double)d ? INFINITY : -INFINITY);
+            if (((long double)d + (long double)d2) * 0.5L == q)
+                goto exact;  /* halfway: ties to even, strtod says which */
+        }
+        v = d;
+        goto done;
+    }
+exact:
 #endif
 #ifdef WF_STRTOD_L
     if (!have_c_locale)
@@ -1407,6 +1459,34 @@ text_release(TextView *tv)
     }
 }
 
+/* A tuple of n new references, taken (released on failure; NULL ones mean an error is
+ * set): what Py_BuildValue("(N...)") makes, without parsing a format per call. */
+static PyObject *
+tuple_steal(int n, ...)
+{
+    va_list ap;
+    PyObject *t = PyTuple_New(n);
+    int i, bad = t == NULL;
+    va_start(ap, n);
+    for (i = 0; i < n; i++) {
+        PyObject *o = va_arg(ap, PyObject *);
+        if (o == NULL)
+            bad = 1;
+        else if (bad)
+            Py_DECREF(o);
+        else
+            PyTuple_SET_ITEM(t, i, o);
+    }
+    va_end(ap);
+    if (bad) {
+        Py_XDECREF(t);
+        return NULL;
+    }
+    return t;
+}
+
+#define LL(x) PyLong_FromLongLong((long long)(x))
+
 static PyObject *
 events_list(Out *o)
 {
@@ -1416,8 +1496,7 @@ events_list(Out *o)
     if (list == NULL)
         return NULL;
     for (i = 0; i < n; i++, e += 5) {
-        PyObject *t = Py_BuildValue("(LLLLL)", (long long)e[0], (long long)e[1],
-                                    (long long)e[2], (long long)e[3], (long long)e[4]);
+        PyObject *t = tuple_steal(5, LL(e[0]), LL(e[1]), LL(e[2]), LL(e[3]), LL(e[4]));
         if (t == NULL) {
             Py_DECREF(list);
             return NULL;
@@ -1478,7 +1557,7 @@ Scanner_scan(ScannerObject *self, PyObject *args)
     events = events_list(&self->out);
     if (events == NULL)
         return NULL;
-    return Py_BuildValue("(nLN)", stop, (long long)line, events);
+    return tuple_steal(3, PyLong_FromSsize_t(stop), LL(line), events);
 }
 
 PyDoc_STRVAR(Scanner_extent_doc,
@@ -1699,9 +1778,8 @@ Scanner_counts(ScannerObject *self, PyObject *Py_UNUSED(ignored))
     Out *o = &self->out;
     if (!ready(self))
         return NULL;
-    return Py_BuildValue("(LLLLLLL)", (long long)o->nv[0], (long long)o->nv[1],
-                         (long long)o->nv[2], (long long)o->nv[3], (long long)o->np[0],
-                         (long long)o->np[1], (long long)o->np[2]);
+    return tuple_steal(7, LL(o->nv[0]), LL(o->nv[1]), LL(o->nv[2]), LL(o->nv[3]),
+                       LL(o->np[0]), LL(o->np[1]), LL(o->np[2]));
 }
 
 PyDoc_STRVAR(Scanner_take_doc,
@@ -2368,7 +2446,8 @@ py_fast_repr(PyObject *mod, PyObject *arg)
  * regular forms (numbers as parse_float reads them, within the float64 range;
  * references [1-9][0-9]{0,17}, loops' curv2 references with an optional '-'). */
 
-enum { FF_PARM, FF_TRIM, FF_HOLE, FF_SCRV, FF_END, FF_CURV2, FF_SURF, FF_CSTYPE, FF_DEG };
+enum { FF_PARM, FF_TRIM, FF_HOLE, FF_SCRV, FF_END, FF_CURV2, FF_SURF, FF_CSTYPE, FF_DEG,
+       FF_MADE_LOOP };  /* 9-11: trim/hole/scrv made (Loop, top), with a path */
 
 #define FF_MAXW 1024  /* words of a line read here (longer lines: the Python code) */
 
@@ -2462,6 +2541,16 @@ ff_refs(const Words *w, int first, int64_t *max)
     return b;
 }
 
+/* t, no longer tracked by the cyclic GC: a tuple of str, int or float values, which
+ * CPython itself stops tracking at the first collection that sees it */
+static PyObject *
+untracked(PyObject *t)
+{
+    if (PyObject_GC_IsTracked(t))
+        PyObject_GC_UnTrack(t);
+    return t;
+}
+
 static PyObject *
 ff_float_tuple(const Words *w, int first, int last)
 {
@@ -2502,7 +2591,7 @@ ff_payload(const Words *w, int *code)
         if (vals == NULL || vals == Py_None)
             return vals;
         *code = FF_PARM;
-        res = Py_BuildValue("(s#N)", (const char *)w->s[1], (Py_ssize_t)1, vals);
+        res = tuple_steal(2, PyUnicode_FromStringAndSize((const char *)w->s[1], 1), vals);
         return res;
     }
     if (ff_is(w, 0, "trim") || ff_is(w, 0, "hole") || ff_is(w, 0, "scrv")) {
@@ -2566,7 +2655,7 @@ ff_payload(const Words *w, int *code)
             PyTuple_SET_ITEM(t, i - 1, o);
         }
         *code = FF_CSTYPE;
-        return t;
+        return untracked(t);
     }
     if (ff_is(w, 0, "deg")) {
         PyObject *t;
@@ -2598,7 +2687,7 @@ ff_payload(const Words *w, int *code)
             PyTuple_SET_ITEM(t, i - 1, o);
         }
         *code = FF_DEG;
-        return t;
+        return untracked(t);
     }
     if (ff_is(w, 0, "curv2") || ff_is(w, 0, "surf")) {
         int surf = ff_is(w, 0, "surf");
@@ -2609,6 +2698,7 @@ ff_payload(const Words *w, int *code)
             rng = ff_float_tuple(w, 1, 5);
             if (rng == NULL || rng == Py_None)
                 return rng;
+            untracked(rng);
         }
         refs = ff_refs(w, surf ? 5 : 1, &max);
         if (refs == NULL || refs == Py_None) {
@@ -2617,21 +2707,234 @@ ff_payload(const Words *w, int *code)
         }
         *code = surf ? FF_SURF : FF_CURV2;
         if (surf)
-            return Py_BuildValue("(NNL)", rng, refs, (long long)max);
-        return Py_BuildValue("(NL)", refs, (long long)max);
+            return tuple_steal(3, rng, refs, LL(max));
+        return tuple_steal(2, refs, LL(max));
     }
     Py_RETURN_NONE;
 }
 
+/* The model classes freeform_lines() makes (register_classes): frozen dataclasses with
+ * __slots__ (Location, Attribute), made as their __init__ makes them: every field set
+ * (a new reference each), nothing else. */
+typedef struct {
+    PyTypeObject *type;
+    Py_ssize_t off[4];
+} SlotClass;
+
+static SlotClass ff_location = {NULL, {0}}, ff_attribute = {NULL, {0}}, ff_parm = {NULL, {0}};
+static SlotClass ff_loop = {NULL, {0}}, ff_piece = {NULL, {0}};
+static PyObject *ff_empty, *ff_cstype_kw, *ff_deg_kw, *ff_array, *ff_loop_kw[3];
+
+/* the offsets of the fields `names` of `cls`, which must be exactly its slots */
+static int
+slot_class(PyObject *cls, const char *const *names, int n, SlotClass *out)
+{
+    PyTypeObject *t;
+    int i;
+    if (!PyType_Check(cls) || !PyType_IS_GC((PyTypeObject *)cls)) {
+        PyErr_SetString(PyExc_TypeError, "register_classes: not a class");
+        return -1;
+    }
+    t = (PyTypeObject *)cls;
+    if (t->tp_dictoffset != 0 || t->tp_weaklistoffset != 0 || t->tp_itemsize != 0 ||
+        t->tp_basicsize != (Py_ssize_t)(sizeof(PyObject) + n * sizeof(PyObject *)) ||
+        t->tp_base != &PyBaseObject_Type) {
+        PyErr_Format(PyExc_TypeError, "register_classes: %s is not a plain slots class",
+                     t->tp_name);
+        return -1;
+    }
+    for (i = 0; i < n; i++) {
+        PyObject *d = PyDict_GetItemString(t->tp_dict, names[i]);  /* borrowed */
+        PyMemberDef *m;
+        if (d == NULL || Py_TYPE(d) != &PyMemberDescr_Type) {
+            PyErr_Format(PyExc_TypeError, "register_classes: %s.%s is not a slot",
+                         t->tp_name, names[i]);
+            return -1;
+        }
+        m = ((PyMemberDescrObject *)d)->d_member;
+        if (m->type != T_OBJECT_EX || (m->flags & READONLY)) {
+            PyErr_Format(PyExc_TypeError, "register_classes: %s.%s is not an object slot",
+                         t->tp_name, names[i]);
+            return -1;
+        }
+        out->off[i] = m->offset;
+    }
+    Py_INCREF(cls);
+    Py_XSETREF(out->type, t);
+    return 0;
+}
+
+/* a new instance of c with the fields vals (new references taken here) */
+static PyObject *
+slot_new(const SlotClass *c, PyObject *const *vals, int n)
+{
+    PyObject *o = c->type->tp_alloc(c->type, 0);
+    int i;
+    if (o == NULL)
+        return NULL;
+    for (i = 0; i < n; i++) {
+        Py_INCREF(vals[i]);
+        *(PyObject **)((char *)o + c->off[i]) = vals[i];
+    }
+    return o;
+}
+
+PyDoc_STRVAR(register_classes_doc,
+"register_classes(Location, Attribute, Parm=None, array=None, Loop=None,\n"
+"                 Piece=None)\n\n"
+"The classes freeform_lines() makes when it is given a path: wfbridge.diagnostics.\n"
+"Location (path, line, col, element) and wfbridge.model.Attribute (keyword, values,\n"
+"location), and with Parm and array (numpy.array) wfbridge.model.Parm (direction,\n"
+"values, location; values = array(the numbers)), with Loop and Piece wfbridge.model.\n"
+"Loop (kind, pieces, location) and Piece (u0, u1, curve): dataclasses whose slots are\n"
+"exactly those fields.");
+
+static PyObject *
+register_classes(PyObject *mod, PyObject *args)
+{
+    static const char *const loc_names[] = {"path", "line", "col", "element"};
+    static const char *const attr_names[] = {"keyword", "values", "location"};
+    static const char *const parm_names[] = {"direction", "values", "location"};
+    static const char *const loop_names[] = {"kind", "pieces", "location"};
+    static const char *const piece_names[] = {"u0", "u1", "curve"};
+    PyObject *parm = Py_None, *array = Py_None, *loop = Py_None, *piece = Py_None;
+    PyObject *loc, *attr;
+    if (!PyArg_ParseTuple(args, "OO|OOOO", &loc, &attr, &parm, &array, &loop, &piece))
+        return NULL;
+    if (ff_empty == NULL) {
+        ff_empty = PyUnicode_InternFromString("");
+        ff_cstype_kw = PyUnicode_InternFromString("cstype");
+        ff_deg_kw = PyUnicode_InternFromString("deg");
+        ff_loop_kw[0] = PyUnicode_InternFromString("trim");
+        ff_loop_kw[1] = PyUnicode_InternFromString("hole");
+        ff_loop_kw[2] = PyUnicode_InternFromString("scrv");
+        if (ff_empty == NULL || ff_cstype_kw == NULL || ff_deg_kw == NULL ||
+            ff_loop_kw[0] == NULL || ff_loop_kw[1] == NULL || ff_loop_kw[2] == NULL)
+            return NULL;
+    }
+    if (slot_class(loc, loc_names, 4, &ff_location) < 0 ||
+        slot_class(attr, attr_names, 3, &ff_attribute) < 0)
+        return NULL;
+    if (parm != Py_None) {
+        if (!PyCallable_Check(array)) {
+            PyErr_SetString(PyExc_TypeError, "register_classes: array must be callable");
+            return NULL;
+        }
+        if (slot_class(parm, parm_names, 3, &ff_parm) < 0)
+            return NULL;
+        Py_INCREF(array);
+        Py_XSETREF(ff_array, array);
+    }
+    if (loop != Py_None && (slot_class(loop, loop_names, 3, &ff_loop) < 0 ||
+                            slot_class(piece, piece_names, 3, &ff_piece) < 0))
+        return NULL;
+    Py_RETURN_NONE;
+}
+
+/* Location(path, line, col), not tracked by the cyclic GC: a frozen object of a str and
+ * ints can be part of no cycle (as CPython untracks tuples and dicts of such values) */
+static PyObject *
+ff_make_location(PyObject *path, long long line, int col)
+{
+    PyObject *vals[4], *o;
+    vals[0] = path;
+    vals[1] = PyLong_FromLongLong(line);
+    vals[2] = PyLong_FromLong(col);
+    vals[3] = ff_empty;
+    o = (vals[1] == NULL || vals[2] == NULL) ? NULL : slot_new(&ff_location, vals, 4);
+    Py_XDECREF(vals[1]);
+    Py_XDECREF(vals[2]);
+    if (o != NULL && PyObject_GC_IsTracked(o))
+        PyObject_GC_UnTrack(o);
+    return o;
+}
+
+/* (Loop(kind, [Piece(u0, u1, n - 1) ...], loc), the largest n - 1) of a loop payload
+ * (u0, u1, n, ...) whose references n are all positive; Py_None when one is not */
+static PyObject *
+ff_make_loop(int code, PyObject *payload, PyObject *loc)
+{
+    Py_ssize_t n = PyTuple_GET_SIZE(payload) / 3, i;
+    long long top = -1;
+    PyObject *pieces, *vals[3], *loop;
+    for (i = 0; i < n; i++) {
+        long long r = PyLong_AsLongLong(PyTuple_GET_ITEM(payload, 3 * i + 2));
+        if (r == -1 && PyErr_Occurred())
+            return NULL;
+        if (r <= 0)
+            Py_RETURN_NONE;
+        if (r - 1 > top)
+            top = r - 1;
+    }
+    pieces = PyList_New(n);
+    if (pieces == NULL)
+        return NULL;
+    for (i = 0; i < n; i++) {
+        PyObject *idx = PyLong_FromLongLong(
+            PyLong_AsLongLong(PyTuple_GET_ITEM(payload, 3 * i + 2)) - 1), *piece;
+        if (idx == NULL) {
+            Py_DECREF(pieces);
+            return NULL;
+        }
+        vals[0] = PyTuple_GET_ITEM(payload, 3 * i);
+        vals[1] = PyTuple_GET_ITEM(payload, 3 * i + 1);
+        vals[2] = idx;
+        piece = slot_new(&ff_piece, vals, 3);
+        Py_DECREF(idx);
+        if (piece == NULL) {
+            Py_DECREF(pieces);
+            return NULL;
+        }
+        PyList_SET_ITEM(pieces, i, piece);
+    }
+    vals[0] = ff_loop_kw[code - FF_TRIM];
+    vals[1] = pieces;
+    vals[2] = loc;
+    loop = slot_new(&ff_loop, vals, 3);
+    Py_DECREF(pieces);
+    if (loop == NULL)
+        return NULL;
+    return tuple_steal(2, loop, LL(top));
+}
+
+PyDoc_STRVAR(make_location_doc,
+"make_location(path, line, col) -> Location\n\n"
+"Location(path, line, col) as freeform_lines() makes it (after register_classes).");
+
+static PyObject *
+make_location(PyObject *mod, PyObject *const *args, Py_ssize_t nargs)
+{
+    long long line;
+    long col;
+    if (nargs != 3 || !PyUnicode_Check(args[0]) || !PyLong_CheckExact(args[1]) ||
+        !PyLong_CheckExact(args[2]) || ff_location.type == NULL) {
+        PyErr_SetString(PyExc_TypeError, "make_location(path: str, line: int, col: int), "
+                        "after register_classes");
+        return NULL;
+    }
+    line = PyLong_AsLongLong(args[1]);
+    col = PyLong_AsLong(args[2]);
+    if ((line == -1 || col == -1) && PyErr_Occurred())
+        return NULL;
+    if (col < INT_MIN || col > INT_MAX) {
+        PyErr_SetString(PyExc_OverflowError, "make_location: col out of range");
+        return NULL;
+    }
+    return ff_make_location(args[0], line, (int)col);
+}
+
 PyDoc_STRVAR(freeform_lines_doc,
-"freeform_lines(text, pos, line, stop=len(text)) -> (items, pos, line)\n\n"
+"freeform_lines(text, pos, line, stop=len(text), path=None) -> (items, pos, line)\n\n"
 "Tokenise the free-form lines from pos (a line start on physical line `line`) up\n"
 "to the first line it does not read (see above), after the first end line, or at\n"
 "stop. items: (code, start, line, col, payload) per line, code 0 parm (direction,\n"
 "values), 1-3 trim/hole/scrv (u0, u1, curv2, ...), 4 end (), 5 curv2 (refs, max),\n"
 "6 surf ((s0, s1, t0, t1), refs, max), 7 cstype (its lower-case words) and 8 deg\n"
 "(its [0-9]{1,18} numbers), refs the bytes of 0-based int64 references; pos and\n"
-"line: where it stopped.");
+"line: where it stopped. With `path` (after register_classes), each item is\n"
+"(code, start, line, location, payload): the line's Location (path, line, col); for\n"
+"cstype and deg the payload is the statement's Attribute, for parm its Parm (when\n"
+"registered), their location that.");
 
 static PyObject *
 freeform_lines(PyObject *mod, PyObject *args)
@@ -2642,9 +2945,15 @@ freeform_lines(PyObject *mod, PyObject *args)
     long long line;
     Words *w;
     Py_ssize_t stop = PY_SSIZE_T_MAX;
+    PyObject *path = Py_None;
     TextView tv;
-    if (!PyArg_ParseTuple(args, "OnL|n", &obj, &pos, &line, &stop))
+    if (!PyArg_ParseTuple(args, "OnL|nO", &obj, &pos, &line, &stop, &path))
         return NULL;
+    if (path != Py_None && (!PyUnicode_Check(path) || ff_location.type == NULL)) {
+        PyErr_SetString(PyExc_TypeError, "freeform_lines: path must be a str, after "
+                        "register_classes");
+        return NULL;
+    }
     if (text_get(obj, &tv) < 0)
         return NULL;
     data = tv.data;
@@ -2685,7 +2994,54 @@ freeform_lines(PyObject *mod, PyObject *args)
             Py_DECREF(payload);
             break;
         }
-        item = Py_BuildValue("(inLiN)", code, pos, line, col, payload);
+        if (path == Py_None)
+            item = tuple_steal(5, PyLong_FromLong(code), PyLong_FromSsize_t(pos), LL(line),
+                               PyLong_FromLong(col), payload);
+        else {
+            PyObject *loc = ff_make_location(path, line, col);
+            if (loc != NULL && code >= FF_TRIM && code <= FF_SCRV && ff_loop.type != NULL) {
+                /* positive references: (Loop, top), code 9-11 */
+                PyObject *made = ff_make_loop(code, payload, loc);
+                if (made == NULL) {
+                    Py_DECREF(payload);
+                    payload = NULL;
+                }
+                else if (made == Py_None)
+                    Py_DECREF(made);
+                else {
+                    Py_DECREF(payload);
+                    payload = made;
+                    code += FF_MADE_LOOP - FF_TRIM;
+                }
+            }
+            else if (loc != NULL && code == FF_PARM && ff_parm.type != NULL) {
+                /* Parm(direction, array(values), location) */
+                PyObject *vals[3], *parm;
+                vals[0] = PyTuple_GET_ITEM(payload, 0);
+                vals[1] = PyObject_CallOneArg(ff_array, PyTuple_GET_ITEM(payload, 1));
+                vals[2] = loc;
+                parm = vals[1] == NULL ? NULL : slot_new(&ff_parm, vals, 3);
+                Py_XDECREF(vals[1]);
+                Py_DECREF(payload);
+                payload = parm;
+            }
+            else if (loc != NULL && (code == FF_CSTYPE || code == FF_DEG)) {
+                PyObject *vals[3], *attr;
+                vals[0] = code == FF_CSTYPE ? ff_cstype_kw : ff_deg_kw;
+                vals[1] = payload;
+                vals[2] = loc;
+                attr = slot_new(&ff_attribute, vals, 3);
+                Py_DECREF(payload);
+                payload = attr;
+            }
+            if (loc == NULL || payload == NULL) {
+                Py_XDECREF(loc);
+                Py_XDECREF(payload);
+                goto fail;
+            }
+            item = tuple_steal(5, PyLong_FromLong(code), PyLong_FromSsize_t(pos), LL(line),
+                               loc, payload);
+        }
         if (item == NULL || PyList_Append(items, item) < 0) {
             Py_XDECREF(item);
             goto fail;
@@ -2698,13 +3054,175 @@ freeform_lines(PyObject *mod, PyObject *args)
     }
     PyMem_Free(w);
     text_release(&tv);
-    res = Py_BuildValue("(NnL)", items, pos, line);
+    res = tuple_steal(3, items, PyLong_FromSsize_t(pos), LL(line));
     return res;
 fail:
     text_release(&tv);
     PyMem_Free(w);
     Py_DECREF(items);
     return NULL;
+}
+
+/* ---- the crossing check of small polylines (wfbridge/geometry/crossings.py) ----
+ * The same candidates (boxes grown by eps meet, pairs that are not neighbours) and the
+ * same IEEE operations in the same order as its numpy form (_bucket_hits), one group
+ * at a time: no contraction into fused multiply-adds. */
+
+#define CR_LIMIT 1e75  /* coordinates and eps up to this: no product overflows */
+
+#if defined(__clang__)
+#define CR_NO_CONTRACT _Pragma("clang fp contract(off)")
+#define CR_ATTR
+#elif defined(__GNUC__)
+#define CR_NO_CONTRACT
+#define CR_ATTR __attribute__((optimize("fp-contract=off")))
+#else
+#define CR_NO_CONTRACT
+#define CR_ATTR
+#endif
+
+static inline double
+cr_min(double x, double y)
+{
+    return x < y ? x : y;
+}
+
+static inline double
+cr_max(double x, double y)
+{
+    return x > y ? x : y;
+}
+
+/* the first crossing of one polyline's n segments a[i] -> b[i] ((n, 2) each), in
+ * segment pair order: 1 and (*x, *y) when found */
+static CR_ATTR int
+cr_first(const double *a, const double *b, double e, Py_ssize_t n, int closed,
+         double *lo, double *x, double *y)
+{
+    CR_NO_CONTRACT
+    double *hi = lo + 2 * n, *d = lo + 4 * n;
+    double tol = e * e;
+    Py_ssize_t i, j;
+    for (i = 0; i < n; i++) {
+        lo[2 * i] = cr_min(a[2 * i], b[2 * i]) - e;
+        hi[2 * i] = cr_max(a[2 * i], b[2 * i]) + e;
+        lo[2 * i + 1] = cr_min(a[2 * i + 1], b[2 * i + 1]) - e;
+        hi[2 * i + 1] = cr_max(a[2 * i + 1], b[2 * i + 1]) + e;
+        d[2 * i] = b[2 * i] - a[2 * i];
+        d[2 * i + 1] = b[2 * i + 1] - a[2 * i + 1];
+    }
+    for (i = 0; i < n; i++) {
+        for (j = i + 2; j < n; j++) {
+            double o1, o2, o3, o4;
+            if (closed && i == 0 && j == n - 1)
+                continue;
+            if (!(lo[2 * j] <= hi[2 * i] && lo[2 * i] <= hi[2 * j] &&
+                  lo[2 * j + 1] <= hi[2 * i + 1] && lo[2 * i + 1] <= hi[2 * j + 1]))
+                continue;
+            o1 = d[2 * i] * (a[2 * j + 1] - a[2 * i + 1]) -
+                 d[2 * i + 1] * (a[2 * j] - a[2 * i]);
+            o2 = d[2 * i] * (b[2 * j + 1] - a[2 * i + 1]) -
+                 d[2 * i + 1] * (b[2 * j] - a[2 * i]);
+            o3 = d[2 * j] * (a[2 * i + 1] - a[2 * j + 1]) -
+                 d[2 * j + 1] * (a[2 * i] - a[2 * j]);
+            o4 = d[2 * j] * (b[2 * i + 1] - a[2 * j + 1]) -
+                 d[2 * j + 1] * (b[2 * i] - a[2 * j]);
+            if (fabs(o1) <= tol && fabs(o2) <= tol && fabs(o3) <= tol && fabs(o4) <= tol)
+                continue;  /* collinear */
+            if (o1 * o2 <= tol && o3 * o4 <= tol) {
+                double den = o1 - o2, t = den != 0.0 ? o1 / den : 0.0;
+                double px = t * d[2 * j], py = t * d[2 * j + 1];
+                *x = a[2 * j] + px;
+                *y = a[2 * j + 1] + py;
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+PyDoc_STRVAR(first_crossings_doc,
+"first_crossings(a, b, eps, n, closed) -> list | None\n\n"
+"The crossing check of polylines of n segments each: a and b the segments' starts\n"
+"and ends (float64 buffers of (polylines, n, 2)), eps (float64, one per polyline).\n"
+"Per polyline None or (x, y), the point of its first crossing in segment pair order\n"
+"(as wfbridge.geometry.crossings._bucket_hits gives it); None when a value is not\n"
+"finite or beyond 1e75 (the numpy form then checks them).");
+
+static PyObject *
+first_crossings(PyObject *mod, PyObject *args)
+{
+    PyObject *oa, *ob, *oe, *out = NULL;
+    Py_buffer ba, bb, be;
+    Py_ssize_t n, g, groups, k, total;
+    int closed, ok = 1;
+    double *work;
+    if (!PyArg_ParseTuple(args, "OOOnp", &oa, &ob, &oe, &n, &closed))
+        return NULL;
+    if (n < 1) {
+        PyErr_SetString(PyExc_ValueError, "first_crossings: n must be positive");
+        return NULL;
+    }
+    if (PyObject_GetBuffer(oa, &ba, PyBUF_C_CONTIGUOUS) < 0)
+        return NULL;
+    if (PyObject_GetBuffer(ob, &bb, PyBUF_C_CONTIGUOUS) < 0) {
+        PyBuffer_Release(&ba);
+        return NULL;
+    }
+    if (PyObject_GetBuffer(oe, &be, PyBUF_C_CONTIGUOUS) < 0) {
+        PyBuffer_Release(&ba);
+        PyBuffer_Release(&bb);
+        return NULL;
+    }
+    groups = be.len / (Py_ssize_t)sizeof(double);
+    total = groups * n * 2;
+    if (be.len % (Py_ssize_t)sizeof(double) || ba.len != total * (Py_ssize_t)sizeof(double) ||
+        bb.len != ba.len) {
+        PyErr_SetString(PyExc_ValueError, "first_crossings: sizes do not match");
+        goto done;
+    }
+    {
+        const double *a = (const double *)ba.buf, *b = (const double *)bb.buf;
+        const double *e = (const double *)be.buf;
+        for (k = 0; k < total && ok; k++)
+            ok = fabs(a[k]) <= CR_LIMIT && fabs(b[k]) <= CR_LIMIT;
+        for (k = 0; k < groups && ok; k++)
+            ok = fabs(e[k]) <= CR_LIMIT;
+        if (!ok) {
+            Py_INCREF(Py_None);
+            out = Py_None;
+            goto done;
+        }
+        work = (double *)PyMem_Malloc((size_t)n * 6 * sizeof(double));
+        out = PyList_New(groups);
+        if (work == NULL || out == NULL) {
+            PyMem_Free(work);
+            Py_CLEAR(out);
+            PyErr_NoMemory();
+            goto done;
+        }
+        for (g = 0; g < groups; g++) {
+            double x, y;
+            PyObject *item;
+            if (cr_first(a + g * n * 2, b + g * n * 2, e[g], n, closed, work, &x, &y))
+                item = Py_BuildValue("(dd)", x, y);
+            else {
+                Py_INCREF(Py_None);
+                item = Py_None;
+            }
+            if (item == NULL) {
+                Py_CLEAR(out);
+                break;
+            }
+            PyList_SET_ITEM(out, g, item);
+        }
+        PyMem_Free(work);
+    }
+done:
+    PyBuffer_Release(&ba);
+    PyBuffer_Release(&bb);
+    PyBuffer_Release(&be);
+    return out;
 }
 
 PyDoc_STRVAR(is_ascii_doc,
@@ -2749,6 +3267,10 @@ static PyMethodDef module_methods[] = {
     {"format_polygons", format_polygons, METH_VARARGS, format_polygons_doc},
     {"ucs1", ucs1, METH_O, ucs1_doc},
     {"freeform_lines", freeform_lines, METH_VARARGS, freeform_lines_doc},
+    {"register_classes", register_classes, METH_VARARGS, register_classes_doc},
+    {"make_location", (PyCFunction)(void (*)(void))make_location, METH_FASTCALL,
+     make_location_doc},
+    {"first_crossings", first_crossings, METH_VARARGS, first_crossings_doc},
     {"parse_float", py_parse_float, METH_O,
      "parse_float(token: bytes) -> float or None (test hook: the reader's number parser)"},
     {"repr_float", py_repr_float, METH_O,
@@ -2770,6 +3292,9 @@ PyInit__fastobj(void)
     PyObject *m;
     if (PyType_Ready(&BlockType) < 0 || PyType_Ready(&ScannerType) < 0)
         return NULL;
+#if WF_EXT_FP
+    ext_check();
+#endif
 #ifdef WF_STRTOD_L
     if (!have_c_locale) {
         c_locale = WF_NEWLOCALE();
@@ -2782,6 +3307,10 @@ PyInit__fastobj(void)
     Py_INCREF(&ScannerType);
     if (PyModule_AddObject(m, "Scanner", (PyObject *)&ScannerType) < 0) {
         Py_DECREF(&ScannerType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    if (PyModule_AddIntConstant(m, "EXTENDED_FP", WF_EXT_FP && ext_ok) < 0) {
         Py_DECREF(m);
         return NULL;
     }

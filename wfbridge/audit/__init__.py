@@ -15,6 +15,7 @@ dimensionality and ``con`` pairs. The trim loop checks are in
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 
 import numpy as np
 
@@ -327,14 +328,15 @@ def _element_key(el: FreeformElement) -> tuple | None:
     The range by the bits of its values as floats: the checks read ``float()`` of them."""
     found: dict[str, object] = {}
     for item in el.body:  # the last parm of a direction wins (FreeformElement.parm)
-        if isinstance(item, Parm):
+        if type(item) is Parm or isinstance(item, Parm):
             found[item.direction] = item.values
     parms: list[tuple | None] = []
     for d in el.parm_directions:
         p = found.get(d)
         if p is None:
             parms.append(None)
-        elif isinstance(p, np.ndarray) and p.dtype == np.float64 and p.size <= _KEY_VALUES:
+        elif isinstance(p, np.ndarray) and (p.dtype is _F64 or p.dtype == np.float64) and \
+                p.size <= _KEY_VALUES:
             parms.append((p.shape, p.tobytes()))
         else:
             return None  # not plain floats, or long (the keys stay small)
@@ -342,10 +344,17 @@ def _element_key(el: FreeformElement) -> tuple | None:
         return None
     rng = () if isinstance(el, Curve2D) else getattr(el, "range", ())
     try:
-        where: object = struct.pack(f"{len(rng)}d", *rng)  # -0.0 is not 0.0
+        pack = _PACK.get(len(rng))
+        if pack is None:
+            pack = _PACK[len(rng)] = struct.Struct(f"{len(rng)}d").pack
+        where: object = pack(*rng)  # -0.0 is not 0.0
     except (struct.error, TypeError, OverflowError):
         return None  # not numbers: checked each time
     return (type(el), id(el.attrs), len(el.cv), tuple(parms), where)
+
+
+_F64 = np.dtype(np.float64)
+_PACK: dict[int, Callable[..., bytes]] = {}  # struct packers of ranges by length
 
 
 def _element_problems(el: FreeformElement, out: list[tuple[Code, str]]) -> tuple[bool, bool]:
@@ -397,6 +406,43 @@ def _element_problems(el: FreeformElement, out: list[tuple[Code, str]]) -> tuple
     return ok, False
 
 
+def remembered_ok(el: FreeformElement, counts: dict[str, int],
+                  references_known: bool = False) -> bool | None:
+    """What :func:`check_element` (``remember=True``) returns for an element remembered
+    without problems whose references are in range (it reports nothing then); None when
+    it is not such an element (:func:`check_element` then checks it)."""
+    if el.raw is not None:
+        return None
+    key = _element_key(el)
+    hit = _ELEMENT_PROBLEMS.get(key) if key is not None else None
+    if hit is not None and hit[0] is el.attrs and not hit[1] and not hit[3] and \
+            (references_known or _references_fine(el, counts)):
+        return hit[2]
+    return None
+
+
+def _references_fine(el: FreeformElement, counts: dict[str, int]) -> bool:
+    """True when :meth:`_Auditor.references` of ``el`` reports nothing, for the usual
+    elements (a few whole-number references, a surface without vt/vn); False when it
+    may report (the auditor then checks)."""
+    cv = el.cv
+    if type(el) is Surface:
+        if el.cvt is not None or el.cvn is not None:
+            return False
+        count = counts["v"]
+    elif type(el) is Curve2D:
+        count = counts["vp"]
+    elif type(el) is Curve:
+        count = counts["v"]
+    else:
+        return False
+    if not isinstance(cv, np.ndarray) or cv.dtype.kind not in "iu" or cv.ndim != 1 or \
+            cv.size > 64:
+        return False
+    vals = cv.tolist()
+    return not vals or (min(vals) >= 0 and max(vals) < count)
+
+
 def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
     uv = c.geometry().evaluate(np.linspace(q0, q1, n))
     return surf.geometry().evaluate(uv[:, 0], uv[:, 1])
@@ -404,16 +450,23 @@ def _curve_on_surface(surf: Surface, c: Curve2D, q0: float, q1: float, n: int):
 
 def check_element(el: FreeformElement, doc: Document, report: Report,
                   counts: dict[str, int], *, strict: bool = False, tol: Tolerance = DEFAULT,
-                  limits: Limits = DEFAULT_LIMITS, remember: bool = True) -> bool:
+                  limits: Limits = DEFAULT_LIMITS, remember: bool = True,
+                  references_known: bool = False) -> bool:
     """Section-4 checks of one element as its ``end`` is read (the reader calls this).
 
     Args:
         counts: the vertex counts so far (the document's arrays are not built yet).
         remember: use (and fill) the checks remembered per distinct element.
+        references_known: its references were in range when it was read (the counts
+            only grow): with ``remember``, they are not checked again.
 
     Returns:
         True when the element is consistent (its geometry can be evaluated).
     """
+    if remember:
+        ok = remembered_ok(el, counts, references_known)
+        if ok is not None:
+            return ok
     a = _Auditor(doc, report, strict, tol, counts, limits, remember)
     try:
         return a.element(el)

@@ -7,7 +7,40 @@ pairs at once (grouped by size), longer ones with a sweep over the segments' box
 
 from __future__ import annotations
 
+import importlib
+import os
+
 import numpy as np
+
+try:  # the native check of small polylines (the same arithmetic as _bucket_hits)
+    _NATIVE_FIRST = getattr(importlib.import_module("wfbridge._fastobj"), "first_crossings",
+                            None)
+except ImportError:  # pragma: no cover - depends on the build
+    _NATIVE_FIRST = None
+
+
+def stack_alike(arrays: list) -> np.ndarray:
+    """``np.stack(arrays)``, the same array: when all are ndarrays of one shape and dtype
+    (at least 1-D), by one ``np.concatenate`` (np.stack first makes a view of each one
+    with a new axis); anything else by ``np.stack`` itself."""
+    if arrays:
+        first = arrays[0]
+        if type(first) is np.ndarray and first.ndim >= 1:
+            shape, dtype = first.shape, first.dtype
+            if all(type(a) is np.ndarray and a.shape == shape and a.dtype == dtype
+                   for a in arrays):
+                return np.concatenate(arrays).reshape(len(arrays), *shape)
+    return np.stack(arrays)
+
+
+def _native_first():
+    """``_fastobj.first_crossings``, or None (not built, ``WFBRIDGE_NO_NATIVE=1``, or the
+    fast path off, ``WFBRIDGE_FASTPATH=0``: the equality tests of the reader's modes then
+    compare it with the numpy form too)."""
+    if os.environ.get("WFBRIDGE_NO_NATIVE", "") not in ("", "0") or \
+            os.environ.get("WFBRIDGE_FASTPATH", "1") in ("0", "off", "no", "false"):
+        return None
+    return _NATIVE_FIRST
 
 
 def _cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -91,7 +124,7 @@ def _segments_many(polys: list[np.ndarray], closed: list[bool], eps: list[float]
         else:
             out[k] = _segments(poly, closed[k], e)
     for ks in groups.values():
-        p = np.stack([polys[k] for k in ks])  # (polylines, points, coordinates)
+        p = stack_alike([polys[k] for k in ks])  # (polylines, points, coordinates)
         tol = np.array([eps[k] for k in ks], dtype=np.float64)
         steps = (np.linalg.norm(np.diff(p, axis=1), axis=2) > tol[:, None]).all(axis=1)
         gap = np.abs(p[:, -1] - p[:, 0])
@@ -208,9 +241,22 @@ def _first_hits(segs_a: list[np.ndarray], segs_b: list[np.ndarray], eps: list[fl
 
 def _bucket_hits(segs_a, segs_b, eps, groups: list[int], n: int, shut: bool,
                  found: list[np.ndarray | None]) -> None:
-    """:func:`_first_hits` of groups of n segments each (all closed or all open)."""
-    a = np.stack([segs_a[g] for g in groups])  # (G, n, 2)
-    b, e = np.stack([segs_b[g] for g in groups]), np.array([eps[g] for g in groups])[:, None]
+    """:func:`_first_hits` of groups of n segments each (all closed or all open); by the
+    native code when it is there and the values are plain (float64 points in the plane,
+    float tolerances, finite and at most 1e75), with the same arithmetic."""
+    a = stack_alike([segs_a[g] for g in groups])  # (G, n, 2)
+    b = stack_alike([segs_b[g] for g in groups])
+    native = _native_first()
+    if native is not None and a.dtype == np.float64 and b.dtype == np.float64 and \
+            a.shape[-1] == 2 and b.shape == a.shape and \
+            all(type(eps[g]) is float for g in groups):
+        got = native(a, b, np.array([eps[g] for g in groups], dtype=np.float64), n, shut)
+        if got is not None:
+            for q, point in enumerate(got):
+                if point is not None:
+                    found[groups[q]] = np.array(point, dtype=np.float64)
+            return
+    e = np.array([eps[g] for g in groups])[:, None]
     lo_x, hi_x = np.minimum(a[..., 0], b[..., 0]) - e, np.maximum(a[..., 0], b[..., 0]) + e
     lo_y, hi_y = np.minimum(a[..., 1], b[..., 1]) - e, np.maximum(a[..., 1], b[..., 1]) + e
     keep = ((lo_x[:, None, :] <= hi_x[:, :, None]) & (lo_x[:, :, None] <= hi_x[:, None, :])

@@ -30,11 +30,17 @@ from .scan import (
     VWIDTH,
     finalize,
     freeform_tokeniser,
+    location_maker,
     new_scanner,
     reads_bytes,
     text_view,
 )
 from .statements import StatementsMixin
+
+assert VERTEX_KINDS == ("v", "vt", "vn", "vp") and SCANNED_POLYGON_KINDS == ("f", "l", "p")
+# the kind and item class of each scanner event type (0-3 vertices, 4-6 polygons)
+_EVENT_KINDS = (*VERTEX_KINDS, *SCANNED_POLYGON_KINDS)
+_EVENT_CLASSES = (VertexBlock,) * 4 + (PolygonBlock,) * 3
 
 
 class Reader(StatementsMixin):
@@ -63,19 +69,38 @@ class Reader(StatementsMixin):
         pause = gc.isenabled() and self._quick
         if pause:
             gc.disable()
+        # the document's items are appended to as a plain list while the file is read
+        # (ItemList counts each change in Python): moved in at once, counted as appends
+        items = self.doc.items if self._target is self.doc.items else None
+        if items is not None:
+            self._target = list(items)
         try:
             self._process(text)
             self._finish_open(None)
+            self._move_items(items)
             self._sources.pop()
             self._finalize()
             if self.run_audit:
                 audit(self.doc, self.report, strict=self.strict, checked=self._checked,
                       tol=self.tol, limits=self.limits, remember=self._quick)
         finally:
+            self._move_items(items)
             if pause:
                 gc.enable()
         self.doc.report = self.report
         return self.doc
+
+    def _move_items(self, items) -> None:
+        """Move the items read into the document's own list ``items`` (an
+        :class:`~wfbridge.model.document.ItemList`, None when the read appends to another
+        list): its ``version`` counts one change per item, as if each had been appended."""
+        plain = self._target
+        if items is None or plain is items:
+            return
+        new = plain[len(items):]
+        list.extend(items, new)
+        items.version += len(new)
+        self._target = items
 
     def reads_bytes(self) -> bool:
         """Whether this reader reads an ASCII file from its bytes (:class:`AsciiText`): its
@@ -97,6 +122,7 @@ class Reader(StatementsMixin):
         view = text_view(scanner, text)
         tokenise = freeform_tokeniser(scanner)
         native = None if tokenise is None else (view, tokenise)
+        self._make_location = location_maker(scanner)
         pos, line, n = 0, 1, len(text)
         while pos < n:
             if self._open is None:
@@ -227,6 +253,10 @@ class Reader(StatementsMixin):
     def _fast_flush(self, scanner) -> None:
         """Move what the general code read into the scanner, which holds all rows before
         (the counts agree after each scan: they are compared when rows were moved)."""
+        vb, pb = self._vbuf, self._pbuf
+        if not (vb["v"] or vb["vt"] or vb["vn"] or vb["vp"] or pb["f"][1] or pb["l"][1]
+                or pb["p"][1]):
+            return  # nothing read by the general code (the usual case)
         moved = False
         for k, kind in enumerate(VERTEX_KINDS):
             rows = self._vbuf[kind]
@@ -252,9 +282,8 @@ class Reader(StatementsMixin):
 
     def _fast_replay(self, scanner, text: str | AsciiText, events: list, native=None) -> None:
         """Blocks for the scanner's runs, the general code for its deferred regions, in order."""
-        counts = scanner.counts()
-        self._count.update(zip(VERTEX_KINDS, counts[:4], strict=True))
-        self._pcount.update(zip(SCANNED_POLYGON_KINDS, counts[4:], strict=True))
+        c, pc = self._count, self._pcount  # the kinds in the order of scanner.counts()
+        c["v"], c["vt"], c["vn"], c["vp"], pc["f"], pc["l"], pc["p"] = scanner.counts()
         # many short runs (v/vt/vn interleaved per vertex) make one block each, as the
         # general code does: no cyclic GC passes over them while they are made
         pause = len(events) > 4096 and gc.isenabled()
@@ -269,8 +298,8 @@ class Reader(StatementsMixin):
     def _fast_blocks(self, scanner, text: str | AsciiText, events: list, native=None) -> None:
         src = self._sources[-1].display if self._sources else "<string>"
         target = self._target  # deferred statements never open an element or a call
-        kinds = (*VERTEX_KINDS, *SCANNED_POLYGON_KINDS)
-        classes = (VertexBlock,) * 4 + (PolygonBlock,) * 3
+        kinds, classes = _EVENT_KINDS, _EVENT_CLASSES
+        make_location = self._make_location
         last = target[-1] if target else None
         for typ, first, count, line, col in events:
             if typ == DEFER:
@@ -283,7 +312,7 @@ class Reader(StatementsMixin):
             if type(last) is cls and last.kind == kind and last.stop == first:
                 last.stop = first + count
             else:
-                last = cls(kind, first, first + count, Location(src, line, col))
+                last = cls(kind, first, first + count, make_location(src, line, col))
                 target.append(last)
 
     # finish -------------------------------------------------------------------------------

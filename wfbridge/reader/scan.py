@@ -126,7 +126,33 @@ def freeform_tokeniser(scanner):
     the same results, :mod:`wfbridge.reader.quick`)."""
     if scanner is None or isinstance(scanner, PyScanner):
         return None
-    return getattr(_native_module, "freeform_lines", None)
+    return _registered_tokeniser()
+
+
+_TOKENISER: list = []  # the native tokeniser once its classes are registered (or None)
+
+
+def location_maker(scanner):
+    """What makes the Locations of the blocks of ``scanner``'s runs: with the native
+    tokeniser its ``make_location`` (the objects its lines get), else :class:`Location`."""
+    if freeform_tokeniser(scanner) is None:
+        return Location
+    return getattr(_native_module, "make_location", Location)
+
+
+def _registered_tokeniser():
+    """``_fastobj.freeform_lines`` after ``register_classes`` (the Location, Attribute,
+    Parm, Loop and Piece it makes); None for a build without them (the Python quick lane
+    then reads)."""
+    if not _TOKENISER:
+        # the model imports nothing of the reader
+        from ..model import Attribute, Loop, Parm, Piece
+
+        register = getattr(_native_module, "register_classes", None)
+        if register is not None:
+            register(Location, Attribute, Parm, np.array, Loop, Piece)
+        _TOKENISER.append(None if register is None else _native_module.freeform_lines)
+    return _TOKENISER[0]
 
 
 def reads_bytes(scanner) -> bool:

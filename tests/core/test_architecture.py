@@ -21,13 +21,14 @@ ROOT = Path(__file__).resolve().parents[2]
 # The first pattern that matches a module name gives its layer.
 LAYERS: list[tuple[str, list[str]]] = [
     ("foundation", [r"wfbridge\._typing", r"wfbridge\.diagnostics", r"wfbridge\.tolerance",
-                    r"wfbridge\.limits", r"wfbridge\.keywords", r"wfbridge\.atomic"]),
+                    r"wfbridge\.limits", r"wfbridge\.keywords", r"wfbridge\.atomic",
+                    r"wfbridge\.native", r"wfbridge\._fastobj"]),
     ("geometry", [r"wfbridge\.geometry(\..*)?"]),
     ("freeform", [r"wfbridge\.freeform(\..*)?", r"wfbridge\.nurbs"]),
     ("lexer", [r"wfbridge\.lexer"]),
     ("model", [r"wfbridge\.model(\..*)?"]),
     ("audit", [r"wfbridge\.audit(\..*)?"]),
-    ("reader", [r"wfbridge\.reader(\..*)?", r"wfbridge\.fastpath", r"wfbridge\._fastobj"]),
+    ("reader", [r"wfbridge\.reader(\..*)?", r"wfbridge\.fastpath"]),
     ("passes", [r"wfbridge\.upgrade", r"wfbridge\.writer"]),
     ("api", [r"wfbridge", r"wfbridge\.mtl"]),
     ("converters", [r"wfbridge\.converters(\..*)?"]),

@@ -7,16 +7,12 @@ pairs at once (grouped by size), longer ones with a sweep over the segments' box
 
 from __future__ import annotations
 
-import importlib
-import os
-
 import numpy as np
 
-try:  # the native check of small polylines (the same arithmetic as _bucket_hits)
-    _NATIVE_FIRST = getattr(importlib.import_module("wfbridge._fastobj"), "first_crossings",
-                            None)
-except ImportError:  # pragma: no cover - depends on the build
-    _NATIVE_FIRST = None
+from .. import native
+
+# the native check of small polylines (the same arithmetic as _bucket_hits)
+_NATIVE_FIRST = getattr(native.MODULE, "first_crossings", None)
 
 
 def stack_alike(arrays: list) -> np.ndarray:
@@ -37,8 +33,7 @@ def _native_first():
     """``_fastobj.first_crossings``, or None (not built, ``WFBRIDGE_NO_NATIVE=1``, or the
     fast path off, ``WFBRIDGE_FASTPATH=0``: the equality tests of the reader's modes then
     compare it with the numpy form too)."""
-    if os.environ.get("WFBRIDGE_NO_NATIVE", "") not in ("", "0") or \
-            os.environ.get("WFBRIDGE_FASTPATH", "1") in ("0", "off", "no", "false"):
+    if native.module() is None or not native.fastpath_enabled():
         return None
     return _NATIVE_FIRST
 

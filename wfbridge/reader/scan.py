@@ -39,7 +39,6 @@ there (byte-identical to the Python writer) and the Python code otherwise.
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 from array import array
@@ -48,15 +47,12 @@ from typing import Any
 
 import numpy as np
 
+from .. import native as native_switches
 from ..diagnostics import Code, Location, WfbridgeError, make_error
 from ..keywords import VERTEX_KEYWORDS
 from .numbers import INT, INT_PATTERN, NUMBER_PATTERN, parse_int, show
 
-_native_module: Any
-try:
-    _native_module = importlib.import_module("wfbridge._fastobj")
-except ImportError:  # pragma: no cover - depends on the build
-    _native_module = None
+_native_module: Any = native_switches.MODULE  # the extension, whatever the switches say
 
 VERTEX_KINDS = VERTEX_KEYWORDS
 SCANNED_POLYGON_KINDS = ("f", "l", "p")  # not fo: the general reader reads it
@@ -68,14 +64,12 @@ DEFER = 7  # event type of a deferred region
 
 def native():
     """The native module, or None (not built, or ``WFBRIDGE_NO_NATIVE=1``)."""
-    if os.environ.get("WFBRIDGE_NO_NATIVE", "") not in ("", "0"):
-        return None
-    return _native_module
+    return native_switches.module()
 
 
 def enabled() -> bool:
     """False when ``WFBRIDGE_FASTPATH=0``: the general reader reads everything."""
-    return os.environ.get("WFBRIDGE_FASTPATH", "1") not in ("0", "off", "no", "false")
+    return native_switches.fastpath_enabled()
 
 
 def threads() -> int:

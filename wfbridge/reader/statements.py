@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..audit import check_element, remembered_ok
+from ..audit import check_element
 from ..diagnostics import Code, Severity
 from ..keywords import (
     ATTRIBUTE,
@@ -254,11 +254,7 @@ class StatementsMixin(CallsMixin):
         """Check an element when its end is read (strict: in file order; docs/reference.md)."""
         if not self.run_audit:
             return
-        if self._quick:  # an element alike checked before: its result (reports nothing)
-            ok = remembered_ok(el, self._count, el is self._refs_in_range)
-            if ok is not None:
-                self._checked[id(el)] = ok
-                return
+        # with remember, an element alike one checked before gets its remembered result
         self._checked[id(el)] = check_element(el, self.doc, self.report, self._count,
                                               strict=self.strict, tol=self.tol,
                                               limits=self.limits, remember=self._quick,

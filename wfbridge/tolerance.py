@@ -191,7 +191,7 @@ DEFAULT = Tolerance()
 # the full computation only with these, so they are not options). A float sum, hypot or
 # sqrt of a dot product is within a few ulps (1e-15 relative) of its exact value;
 # squares of magnitudes within SQUARE_RANGE neither overflow nor fall below the normal
-# range (the audit's "clearly within eps" tests, wfbridge.audit.loops, model.seams).
+# range (the "clearly within eps" test, wfbridge.geometry.clearly_within).
 ROUNDING_MARGIN = 1e-14
 SQUARE_RANGE = (1e-140, 1e150)
 

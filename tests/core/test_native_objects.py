@@ -227,7 +227,7 @@ def test_native_crossings_refuse_what_does_not_fit():
 def test_gaps_clearly_within_eps_are_within_by_numpys_hypot(seed):
     # seam_shifts skips its np.hypot gaps when every one is clearly within eps: whenever
     # that says so, np.hypot says so too (near the bound, at every scale)
-    from wfbridge.model.seams import _clearly_within
+    from wfbridge.geometry import clearly_within as _clearly_within  # seam_shifts' test
 
     rng = np.random.default_rng(11 + 10 * seed)
     said = 0
@@ -251,7 +251,11 @@ def test_gaps_clearly_within_eps_are_within_by_numpys_hypot(seed):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_loops_clearly_closed_are_closed_by_the_norm_and_hypot_is_numpys(seed):
-    from wfbridge.audit.loops import _clearly_closed, _hypot, _norm
+    from wfbridge.audit.loops import _hypot, _norm
+    from wfbridge.geometry import clearly_within
+
+    def _clearly_closed(p, q, eps):  # the loop check's test (its norm squares)
+        return clearly_within(p, q, eps, squares=True)
 
     rng = np.random.default_rng(12 + seed)
     said = 0

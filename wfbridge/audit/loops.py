@@ -16,11 +16,11 @@ import math
 import numpy as np
 
 from ..diagnostics import Code, Location, Severity, WfbridgeError
-from ..geometry import polyline_crossing, polyline_crossings, stack_alike
+from ..geometry import clearly_within, polyline_crossing, polyline_crossings, stack_alike
 from ..limits import DEFAULT_LIMITS, Limits
 from ..model import Curve2D, Loop, Surface
 from ..model.seams import seam_shifts
-from ..tolerance import ROUNDING_MARGIN, SQUARE_RANGE, Tolerance
+from ..tolerance import Tolerance
 from .pieces import PieceSampler
 
 _SAMPLES = DEFAULT_LIMITS.loop_check_samples  # the default (the name stays for imports)
@@ -143,7 +143,7 @@ class LoopChecks:
                               f"{_pt(ends[k][-1])} but piece {k + 2} starts at "
                               f"{_pt(ends[k + 1][0])} (gap {gap:.3g})", loop.location)
             closed = loop.kind in ("trim", "hole")
-            if closed and not _clearly_closed(ends[-1][-1], ends[0][0], eps):
+            if closed and not clearly_within(ends[-1][-1], ends[0][0], eps, squares=True):
                 gap = _norm(ends[-1][-1] - ends[0][0])
                 if gap > eps:
                     joined = False
@@ -249,19 +249,6 @@ def _hypot(du: float, dv: float) -> float:
             _HYPOT.clear()
         _HYPOT[key] = h
     return h
-
-
-def _clearly_closed(p: np.ndarray, q: np.ndarray, eps: float) -> bool:
-    """True when ``_norm(p - q) <= eps`` surely, for (u, v) float points: the norm is at
-    most the differences' sum of magnitudes (rounded up by far less than the margin,
-    ``tolerance.ROUNDING_MARGIN``; within ``tolerance.SQUARE_RANGE`` no square overflows
-    or loses digits below the normal range); False when not sure."""
-    if p.shape != (2,) or q.shape != (2,) or p.dtype != np.float64 or q.dtype != np.float64:
-        return False
-    (px, py), (qx, qy) = p.tolist(), q.tolist()
-    total = abs(px - qx) + abs(py - qy)
-    lo, hi = SQUARE_RANGE
-    return (total == 0.0 or lo < total < hi) and total * (1.0 + ROUNDING_MARGIN) < eps
 
 
 def _norm(x: np.ndarray) -> float:

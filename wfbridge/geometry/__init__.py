@@ -16,11 +16,12 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ..limits import DEFAULT_LIMITS
-from ..tolerance import DEFAULT, Tolerance
+from ..tolerance import DEFAULT, ROUNDING_MARGIN, SQUARE_RANGE, Tolerance
 
 __all__ = [
     "UnionFind",
     "angle_between",
+    "clearly_within",
     "component_labels",
     "min_scaled_distance",
     "newell_normal",
@@ -40,6 +41,25 @@ __all__ = [
 
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+
+def clearly_within(p: np.ndarray, q: np.ndarray, eps: float, *, squares: bool = False
+                   ) -> bool:
+    """True when the distance of the (u, v) float points ``p`` and ``q`` is surely at most
+    ``eps``: ``np.hypot(*(p - q))``, and with ``squares`` also ``sqrt((p - q) . (p - q))``
+    (the audit's norm), are at most the differences' sum of magnitudes, rounded up by far
+    less than ``tolerance.ROUNDING_MARGIN``; with ``squares`` that sum must lie within
+    ``tolerance.SQUARE_RANGE`` (or be 0), where no square overflows or loses digits below
+    the normal range. False when not sure (then the distance itself decides)."""
+    if p.shape != (2,) or q.shape != (2,) or p.dtype != np.float64 or q.dtype != np.float64:
+        return False
+    (px, py), (qx, qy) = p.tolist(), q.tolist()
+    total = abs(px - qx) + abs(py - qy)
+    if squares:
+        lo, hi = SQUARE_RANGE
+        if not (total == 0.0 or lo < total < hi):
+            return False
+    return total * (1.0 + ROUNDING_MARGIN) < eps
 
 
 def numpy_quiet(fn: F) -> F:

@@ -12,8 +12,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..diagnostics import WfbridgeError
+from ..geometry import clearly_within
 from ..limits import DEFAULT_LIMITS
-from ..tolerance import DEFAULT, ROUNDING_MARGIN, Tolerance
+from ..tolerance import DEFAULT, Tolerance
 from .elements import Curve2D, Loop, Surface
 
 __all__ = ["closed_directions", "loop_crosses_seam", "seam_shifts", "seam_step"]
@@ -64,16 +65,6 @@ def seam_step(rng: tuple[float, float, float, float], closed: tuple[bool, bool],
     return d if np.any(d) else None
 
 
-def _clearly_within(p: np.ndarray, q: np.ndarray, eps: float) -> bool:
-    """True when ``np.hypot(*(p - q)) <= eps`` surely, for (u, v) float points: the
-    differences are the same IEEE subtractions and hypot is at most their sum of
-    magnitudes (rounded up by far less than the margin); False when not sure."""
-    if p.shape != (2,) or q.shape != (2,) or p.dtype != np.float64 or q.dtype != np.float64:
-        return False
-    (px, py), (qx, qy) = p.tolist(), q.tolist()
-    return (abs(px - qx) + abs(py - qy)) * (1.0 + ROUNDING_MARGIN) < eps
-
-
 def seam_shifts(surf: Surface, ends: list[tuple[np.ndarray, np.ndarray]], closed: bool,
                 eps: float, tol: Tolerance = DEFAULT, samples: int = _SAMPLES
                 ) -> list[np.ndarray] | None:
@@ -84,7 +75,7 @@ def seam_shifts(surf: Surface, ends: list[tuple[np.ndarray, np.ndarray]], closed
     around the surface)."""
     n = len(ends)
     pairs = range(n if closed else n - 1)
-    if all(_clearly_within(ends[k][1], ends[(k + 1) % n][0], eps) for k in pairs):
+    if all(clearly_within(ends[k][1], ends[(k + 1) % n][0], eps) for k in pairs):
         return None  # every gap within eps: nothing to unwrap
     gaps = [float(np.hypot(*(ends[k][1] - ends[(k + 1) % n][0]))) > eps for k in pairs]
     if not any(gaps):

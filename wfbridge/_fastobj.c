@@ -2551,28 +2551,39 @@ untracked(PyObject *t)
     return t;
 }
 
+/* words[first..last) as a tuple of floats, but every `ref_every`-th one (counted from
+ * first, 1-based; 0: none) a positive whole-number reference as an int; Py_None when a
+ * word is not of its form, NULL on error */
 static PyObject *
-ff_float_tuple(const Words *w, int first, int last)
+ff_value_tuple(const Words *w, int first, int last, int ref_every)
 {
     PyObject *t = PyTuple_New(last - first);
-    double v;
+    double x;
+    int64_t v;
     int i;
     if (t == NULL)
         return NULL;
     for (i = first; i < last; i++) {
-        PyObject *f;
-        if (!ff_float(w, i, &v)) {
+        PyObject *o;
+        int ref = ref_every && (i - first + 1) % ref_every == 0;
+        if (ref ? !ff_ref(w, i, 1, &v) : !ff_float(w, i, &x)) {
             Py_DECREF(t);
             Py_RETURN_NONE;
         }
-        f = PyFloat_FromDouble(v);
-        if (f == NULL) {
+        o = ref ? PyLong_FromLongLong((long long)v) : PyFloat_FromDouble(x);
+        if (o == NULL) {
             Py_DECREF(t);
             return NULL;
         }
-        PyTuple_SET_ITEM(t, i - first, f);
+        PyTuple_SET_ITEM(t, i - first, o);
     }
     return t;
+}
+
+static PyObject *
+ff_float_tuple(const Words *w, int first, int last)
+{
+    return ff_value_tuple(w, first, last, 0);
 }
 
 /* the payload of one line (a new reference), Py_None when the line is not read here
@@ -2581,7 +2592,6 @@ static PyObject *
 ff_payload(const Words *w, int *code)
 {
     int64_t max, v;
-    double x;
     int i;
     if (ff_is(w, 0, "parm")) {
         PyObject *vals, *res;
@@ -2598,31 +2608,9 @@ ff_payload(const Words *w, int *code)
         PyObject *t;
         if (w->n < 4 || (w->n - 1) % 3)
             Py_RETURN_NONE;
-        t = PyTuple_New(w->n - 1);
-        if (t == NULL)
-            return NULL;
-        for (i = 1; i < w->n; i++) {
-            PyObject *o;
-            if (i % 3 == 0) {
-                if (!ff_ref(w, i, 1, &v)) {
-                    Py_DECREF(t);
-                    Py_RETURN_NONE;
-                }
-                o = PyLong_FromLongLong((long long)v);
-            }
-            else {
-                if (!ff_float(w, i, &x)) {
-                    Py_DECREF(t);
-                    Py_RETURN_NONE;
-                }
-                o = PyFloat_FromDouble(x);
-            }
-            if (o == NULL) {
-                Py_DECREF(t);
-                return NULL;
-            }
-            PyTuple_SET_ITEM(t, i - 1, o);
-        }
+        t = ff_value_tuple(w, 1, w->n, 3);  /* u0 u1 curv2, ...: every third a reference */
+        if (t == NULL || t == Py_None)
+            return t;
         *code = ff_is(w, 0, "trim") ? FF_TRIM : ff_is(w, 0, "hole") ? FF_HOLE : FF_SCRV;
         return t;
     }

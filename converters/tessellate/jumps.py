@@ -127,8 +127,9 @@ def cross_jump_lines(polys: list, ju: np.ndarray, jv: np.ndarray) -> tuple[list,
                 hit = a[((x[a] < j) & (x[b] > j)) | ((x[a] > j) & (x[b] < j))]
                 if len(hit) == 0:
                     continue
-                t = (j - x[hit]) / (x[(hit + 1) % len(uv)] - x[hit])
-                p = uv[hit] + t[:, None] * (uv[(hit + 1) % len(uv)] - uv[hit])
+                nxt = b[hit]
+                t = (j - x[hit]) / (x[nxt] - x[hit])
+                p = uv[hit] + t[:, None] * (uv[nxt] - uv[hit])
                 p[:, axis] = j
                 on[k].append(p[:, 1 - axis])
                 uv = np.insert(uv, hit + 1, p, axis=0)

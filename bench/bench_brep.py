@@ -11,8 +11,8 @@ the same run:
 * wfbridge: ``wfbridge.converters.brep.build(doc)`` (exact NURBS conversion
   with ``to_nurbs()``, loop checks and orientation, edges, exact 3D curves
   S(C(t)) (``converters/brep/compose.py``, all edges in one pass before the faces:
-  ``converters/brep/batch.py``), ``BRepCheck_Analyzer`` on every face); reading the
-  file is timed apart;
+  ``converters/brep/batch.py``), ``BRepCheck_Analyzer`` on every face, a few hundred
+  faces at a time: ``converters/brep/pending.py``); reading the file is timed apart;
 * direct: a minimal OCP script building the same faces from the same numbers
   (Geom_BSplineSurface, Geom2d_BSplineCurve, one edge, wire, face,
   BRepLib.BuildCurves3d_s with the same tolerance), the orientation known in
@@ -209,11 +209,12 @@ def breakdown(doc) -> dict[str, float]:
     """One brep.build with its steps timed from inside (wrappers around the functions
     that do them)."""
     from wfbridge.converters import brep
-    from wfbridge.converters.brep import faces, loops
+    from wfbridge.converters.brep import faces, loops, pending
 
     spent = {"to_nurbs (surf and curv2)": 0.0, "pieces + S(C(t)), batched": 0.0,
              "3D curves onto the edges": 0.0, "face checks": 0.0}
-    originals = (faces.check_shape, loops.exact_curve3d, brep.prepare_curves3d)
+    originals = (faces.check_shape, pending.check_shape, loops.exact_curve3d,
+                 brep.prepare_curves3d)
 
     def timed(key, fn):
         def run(*args, **kwargs):
@@ -224,7 +225,8 @@ def breakdown(doc) -> dict[str, float]:
                 spent[key] += time.perf_counter() - t
         return run
 
-    faces.check_shape = timed("face checks", faces.check_shape)
+    faces.check_shape = timed("face checks", faces.check_shape)       # repairs, specials
+    pending.check_shape = timed("face checks", pending.check_shape)   # the batched checks
     loops.exact_curve3d = timed("3D curves onto the edges", loops.exact_curve3d)
     brep.prepare_curves3d = timed("pieces + S(C(t)), batched", brep.prepare_curves3d)
     try:
@@ -232,7 +234,8 @@ def breakdown(doc) -> dict[str, float]:
         brep.build(doc)
         total = time.perf_counter() - t
     finally:
-        faces.check_shape, loops.exact_curve3d, brep.prepare_curves3d = originals
+        (faces.check_shape, pending.check_shape, loops.exact_curve3d,
+         brep.prepare_curves3d) = originals
     t = time.perf_counter()
     for s in doc.surfaces:
         s.to_nurbs()

@@ -40,6 +40,7 @@ from .brep.batch import prepare_curves3d
 from .brep.context import BuildContext, without_gc
 from .brep.curves import space_curve
 from .brep.faces import surface_faces
+from .brep.pending import finish_all, finish_if_full, finish_pending, start_surface
 from .brep.polygons import lines_and_points, polygon_elements, polygon_faces, sew_polygons
 from .brep.results import FaceRecord
 from .brep.sewing import sew_freeform
@@ -90,10 +91,10 @@ def _context(doc: Document, report: Report, options: dict) -> BuildContext:
 
 
 def _surface(ctx: BuildContext, i: int) -> None:
-    """One surface, exactly as the one-process build does it."""
-    surf = ctx.surfaces[i]
-    ctx.guard(f"surf {i + 1}", surf.location, Code.BREP_SURFACE_FAILED, surface_faces,
-              i, surf)
+    """One surface, exactly as the one-process build does it: built and queued
+    (``brep.pending``); the queue is finished when it is full."""
+    start_surface(ctx, i, ctx.surfaces[i], surface_faces)
+    finish_if_full(ctx)
 
 
 @without_gc
@@ -107,24 +108,36 @@ def build_chunk(indices: list[int]) -> tuple[bytes, list[SurfaceResult]]:
 
     doc = _WORKER["doc"]
     ctx = _context(doc, Report(), _WORKER["options"])
-    results = []
+    results: list[SurfaceResult] = []
+    new_part: dict[int, bool] = {}
     builder = BRep_Builder()
     compound = TopoDS_Compound()
     builder.MakeCompound(compound)
-    prepare_curves3d(ctx, indices)
-    for i in indices:
+
+    def finish() -> None:
+        """The queued surfaces finished, each one's records and diagnostics apart."""
         rep = ctx.report
         marks = (len(rep.errors), len(rep.fixes), len(rep.warnings))
-        n_faces, n_parts = len(ctx.faces), len(ctx.parts)
-        _surface(ctx, i)
-        records = []
-        for rec in ctx.faces[n_faces:]:
-            builder.Add(compound, rec.face)
-            records.append(replace(rec, face=None))
-        added = [d for kind, k in zip((rep.errors, rep.fixes, rep.warnings), marks,
-                                      strict=True) for d in kind[k:]]
-        results.append(SurfaceResult(i, len(ctx.parts) > n_parts, records, i in ctx.split,
-                                     added))
+        n_faces = len(ctx.faces)
+        for i in finish_pending(ctx):
+            records = []
+            for rec in ctx.faces[n_faces:]:
+                builder.Add(compound, rec.face)
+                records.append(replace(rec, face=None))
+            added = [d for kind, k in zip((rep.errors, rep.fixes, rep.warnings), marks,
+                                          strict=True) for d in kind[k:]]
+            results.append(SurfaceResult(i, new_part[i], records, i in ctx.split, added))
+            marks = (len(rep.errors), len(rep.fixes), len(rep.warnings))
+            n_faces = len(ctx.faces)
+
+    prepare_curves3d(ctx, indices)
+    for i in indices:
+        n_parts = len(ctx.parts)
+        start_surface(ctx, i, ctx.surfaces[i], surface_faces)
+        new_part[i] = len(ctx.parts) > n_parts   # parts are made while building
+        if len(ctx.pending) >= ctx.limits.brep_check_batch:
+            finish()
+    finish()
     stream = io.BytesIO()
     BinTools.Write_s(compound, stream)
     return stream.getvalue(), results
@@ -235,6 +248,7 @@ def _surfaces(ctx: BuildContext, workers: int, options: dict) -> None:
         prepare_curves3d(ctx)
         for i in range(n):
             _surface(ctx, i)
+        finish_all(ctx)
         return
     chunks = _chunks(rest, workers, ctx.limits)
     # the first surface imports every module the build uses: forked workers inherit them
@@ -253,6 +267,7 @@ def _surfaces(ctx: BuildContext, workers: int, options: dict) -> None:
             if i in in_con:
                 _surface(ctx, i)
             elif i in pending:
+                finish_all(ctx)        # the surfaces before the chunk's, in order
                 chunk, fut = pending.pop(i)
                 try:
                     data, results = fut.result()
@@ -260,6 +275,7 @@ def _surfaces(ctx: BuildContext, workers: int, options: dict) -> None:
                     _isolated(chunk, ctx.doc, options, replay)
                     continue
                 replay.chunk(data, results)
+        finish_all(ctx)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
@@ -289,6 +305,7 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
     else:
         for i in range(len(doc.surfaces)):
             _surface(ctx, i)
+        finish_all(ctx)
     for i, curve in enumerate(doc.curves):
         ctx.guard(f"curv {i + 1}", curve.location, Code.BREP_CURVE_FAILED, space_curve,
                   i, curve)

@@ -91,6 +91,10 @@ class Limits:
         brep_curve3d_exact_degree: the highest degree d (p + q) of an exact 3D trim edge
             curve S(C(t)) (p-curve degree d, surface degrees p, q); above it (and never
             above OCCT's 25) the 3D curve is approximated (``BRepLib.BuildCurve3d_s``).
+        brep_check_batch: surfaces built before their faces are checked
+            (``BRepCheck_Analyzer``) in one loop; 1 checks each surface's faces as soon
+            as they are made. Every face is checked either way, with the same model and
+            report; the batch only makes the checks cheaper (docs/performance.md).
         parallel_min_surfaces: an export with fewer ``surf`` builds them in one process
             whatever ``workers`` says (starting workers does not pay below).
         parallel_own_share: the part of an even share of the surfaces the exporting
@@ -171,6 +175,7 @@ class Limits:
 
     # -- B-rep build speed, issue 13 (converters.brep)
     brep_curve3d_exact_degree: int = 25
+    brep_check_batch: int = 256
     # -- both cores, issue 13 (converters.parallel, converters.batch)
     parallel_min_surfaces: int = 200
     parallel_own_share: float = 1.0

@@ -30,9 +30,10 @@ file still converts.
 
 The package follows the phases of :func:`build`: ``kernel`` (OCP bindings, NURBS to
 OCCT geometry, shape queries), ``results`` (what build returns), ``context`` (the
-state the phases share), ``faces`` and ``loops`` (surf to trimmed faces), ``curves``
-(curv), ``sewing`` (mg and con) and ``polygons`` (f, l, p). Importing it does not
-load OCP; the first conversion does.
+state the phases share), ``faces`` and ``loops`` (surf to trimmed faces), ``pending``
+(their checks, a few hundred surfaces at a time), ``curves`` (curv), ``sewing`` (mg
+and con) and ``polygons`` (f, l, p). Importing it does not load OCP; the first
+conversion does.
 """
 
 from __future__ import annotations
@@ -48,7 +49,6 @@ from wfbridge.upgrade import upgraded
 from .batch import prepare_curves3d
 from .context import BuildContext, without_gc
 from .curves import space_curve
-from .faces import surface_faces
 from .kernel import (
     check_shape,
     compound_of,
@@ -62,6 +62,7 @@ from .kernel import (
     ocp,
     surface_to_occ,
 )
+from .pending import finish_all, finish_if_full, start_surface
 from .polygons import polygon_elements
 from .results import BrepModel, FaceRecord, Part
 from .sewing import sew_freeform
@@ -129,8 +130,9 @@ def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
     doc = ctx.doc
     prepare_curves3d(ctx)
     for i, surf in enumerate(doc.surfaces):
-        ctx.guard(f"surf {i + 1}", surf.location, Code.BREP_SURFACE_FAILED, surface_faces,
-                  i, surf)
+        start_surface(ctx, i, surf)
+        finish_if_full(ctx)
+    finish_all(ctx)
     for i, curve in enumerate(doc.curves):
         ctx.guard(f"curv {i + 1}", curve.location, Code.BREP_CURVE_FAILED, space_curve,
                   i, curve)

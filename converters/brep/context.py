@@ -79,6 +79,26 @@ class SurfaceGeom:
 
 
 @dataclass
+class PendingSurface:
+    """A surface built but not finished: its faces wait for the batched check
+    (:mod:`.pending`). ``built`` holds (face, region, checked); a surface cut at its
+    discontinuities has its ``records`` made already; ``report`` is what the surface
+    reported while it was built (it joins the real report when the surface is
+    finished, so the report keeps the surfaces' order)."""
+
+    index: int
+    el: Any
+    report: Report
+    rec: SurfaceGeom | None = None
+    part: int = 0
+    built: list[tuple[Any, int, bool]] = field(default_factory=list)
+    records: list[FaceRecord] | None = None
+    #: per face of ``built``: its BRepCheck problems ([] when valid), or the kernel
+    #: exception the check raised (raised again when the surface is finished)
+    problems: list[Any] = field(default_factory=list)
+
+
+@dataclass
 class BuildContext:
     """What the phases share: the input, the options, the results so far and caches."""
 
@@ -97,6 +117,8 @@ class BuildContext:
     _c2d_failed: dict[int, str] = field(default_factory=dict)
     _surf: dict[int, SurfaceGeom | None] = field(default_factory=dict)
     _ns: dict[int, Any] = field(default_factory=dict)
+    #: surfaces built whose faces wait for the batched check (:mod:`.pending`)
+    pending: list[PendingSurface] = field(default_factory=list)
     #: surfaces cut at their discontinuities into several faces (sewn together)
     split: set[int] = field(default_factory=set)
     #: what :func:`.batch.prepare_curves3d` computed ahead, all the surfaces at once:

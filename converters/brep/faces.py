@@ -11,7 +11,7 @@ import numpy as np
 from wfbridge.diagnostics import Code, ConversionError, FreeformError, make_error
 
 from .clip import clipped_faces
-from .context import BuildContext, LoopError, SurfaceGeom
+from .context import BuildContext, LoopError, PendingSurface, SurfaceGeom
 from .jumps import split_surface, surface_jumps
 from .kernel import (
     at,
@@ -34,12 +34,15 @@ from .seam import seam_faces
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Loop, Surface
 
-__all__ = ["region_face", "split_surface_faces", "surface_faces"]
+__all__ = ["region_face", "region_shape", "settle_face", "special_records",
+           "split_surface_faces", "surface_faces"]
 
 
 def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
-    """The faces of surface ``index`` (one per trimming region) into ``ctx.faces``; a
-    surface with discontinuities goes to :func:`split_surface_faces`."""
+    """The faces of surface ``index`` (one per trimming region), built and queued in
+    ``ctx.pending``: their check, their ``scrv`` and ``sp`` and their records come in
+    :func:`.pending.finish_pending`. A surface with discontinuities goes to
+    :func:`split_surface_faces`."""
     try:
         ns = ctx.surface_nurbs(index)
     except FreeformError:
@@ -52,17 +55,23 @@ def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
     if rec is None:
         return
     part = ctx.part_for(el.state)
-    built: list[tuple[Any, int]] = []
+    built: list[tuple[Any, int, bool]] = []
     for r, (outer, holes) in enumerate(el.regions()):
         across = seam_faces(ctx, index, el, rec, r, outer, holes, curves3d)  # seam.py
         if across is not None:
-            built.extend((f, r) for f in across)
+            built.extend((f, r, True) for f in across)       # checked there
             continue
-        face = region_face(ctx, index, el, rec, r, outer, holes)
+        face = region_shape(ctx, index, el, rec, r, outer, holes)
         if face is not None:
-            built.append((face, r))
-    if not built:
-        return
+            built.append((face, r, False))
+    if built:
+        ctx.pending.append(PendingSurface(index, el, ctx.report, rec, part, built))
+
+
+def special_records(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, part: int,
+                    built: list[tuple[Any, int]]) -> None:
+    """The ``scrv`` and ``sp`` of surface ``index`` embedded in its checked faces
+    ``built`` ((face, region)), and their records into ``ctx.faces``."""
     faces = [f for f, _ in built]
     try:
         n_sc, n_sp = embed_specials(ctx, index, el, rec, faces)
@@ -109,6 +118,7 @@ def split_surface_faces(ctx: BuildContext, index: int, el: Surface, ns: Any) -> 
                            f"{what}: special curves and points of a discontinuous surface "
                            "are not embedded; skipped", el.location)
     part = ctx.part_for(el.state)
+    records: list[FaceRecord] = []
     for r, (outer, holes) in enumerate(el.regions()):
         targets = cells if outer is None and not holes else \
             _cell_of(ctx, index, cells, [outer, *holes] if outer else holes)
@@ -116,11 +126,10 @@ def split_surface_faces(ctx: BuildContext, index: int, el: Surface, ns: Any) -> 
             made = [region_face(ctx, index, el, rec, r, outer, holes) for _, rec in targets]
         else:
             made = _clipped(ctx, index, el, ns, cells, r, outer, holes, names)
-        for face in made:
-            if face is not None:
-                ctx.faces.append(FaceRecord(face, index, r, el.location, max_tolerance(face),
-                                            part, el.state.material))
+        records.extend(FaceRecord(face, index, r, el.location, max_tolerance(face), part,
+                                  el.state.material) for face in made if face is not None)
     ctx.split.add(index)
+    ctx.pending.append(PendingSurface(index, el, ctx.report, records=records))
 
 
 def _clipped(ctx: BuildContext, index: int, el: Surface, ns: Any, cells: list[Any], r: int,
@@ -195,30 +204,45 @@ def _region_wires(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, 
 def region_face(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, r: int,
                 outer: Loop | None, holes: list[Loop]) -> Any:
     """The checked face of trimming region ``r``, or None (with a diagnostic)."""
+    face = region_shape(ctx, index, el, rec, r, outer, holes)
+    if face is None:
+        return None
+    return settle_face(ctx, index, el, r, face, check_shape(face))
+
+
+def region_shape(ctx: BuildContext, index: int, el: Surface, rec: SurfaceGeom, r: int,
+                 outer: Loop | None, holes: list[Loop]) -> Any:
+    """The face of trimming region ``r``, not checked yet, or None (with a diagnostic)."""
     what = f"surf {index + 1} region {r + 1}"
     wires = _region_wires(ctx, index, el, rec, what, outer, holes)
     if wires is None:
         return None
     try:
-        face = kernel_call(f"{what}: face", at(el.location, f"surf {index + 1}"),
+        return kernel_call(f"{what}: face", at(el.location, f"surf {index + 1}"),
                            _assemble_face, ctx, rec, outer is None, wires,
                            code=Code.BREP_FACE_INVALID)
     except ConversionError as exc:
         reemit(ctx.report, exc, Code.BREP_FACE_INVALID, el.location, "; region skipped")
         return None
-    problems = check_shape(face)
-    if problems:
-        fixed = _try_fix(face)
-        if fixed is not None:
-            ctx.report.fix(Code.BREP_FIXED,
-                           f"{what}: ShapeFix repaired the face ({', '.join(problems)})",
-                           el.location)
-            return fixed
-        ctx.report.error(Code.BREP_FACE_INVALID,
-                         f"{what}: face fails BRepCheck_Analyzer ({', '.join(problems)}); "
-                         "region skipped", el.location)
-        return None
-    return face
+
+
+def settle_face(ctx: BuildContext, index: int, el: Surface, r: int, face: Any,
+                problems: list[str]) -> Any:
+    """The face of region ``r`` after its check found ``problems``: itself when there
+    are none, else ShapeFix's repair (reported) or None (with an error)."""
+    if not problems:
+        return face
+    what = f"surf {index + 1} region {r + 1}"
+    fixed = _try_fix(face)
+    if fixed is not None:
+        ctx.report.fix(Code.BREP_FIXED,
+                       f"{what}: ShapeFix repaired the face ({', '.join(problems)})",
+                       el.location)
+        return fixed
+    ctx.report.error(Code.BREP_FACE_INVALID,
+                     f"{what}: face fails BRepCheck_Analyzer ({', '.join(problems)}); "
+                     "region skipped", el.location)
+    return None
 
 
 def _try_fix(face: Any) -> Any:

@@ -15,12 +15,11 @@ import pytest
 pytest.importorskip("OCP")
 
 import wfbridge  # noqa: E402
+from tests.converters.test_parallel import SMALL, brep_bytes, patches, summary, write  # noqa: E402
 from wfbridge.converters import parallel  # noqa: E402
 from wfbridge.converters.brep import build, pending  # noqa: E402
 from wfbridge.diagnostics import Code  # noqa: E402
 from wfbridge.limits import DEFAULT_LIMITS  # noqa: E402
-
-from tests.converters.test_parallel import SMALL, brep_bytes, patches, summary, write  # noqa: E402
 
 FIXED, RAISES = 5, 11   # 0-based surfaces whose check is made to fail / to raise
 BAD = (2, 14)           # trims that leave the surface: errors while building

@@ -381,3 +381,53 @@ def test_texture_and_vertex_normals_use_the_non_rational_basis():
     # without texture vertices: (u, v, 0)
     plain = FreeformSurface(d, d, pts, w, (0, 1, 0, 1))
     np.testing.assert_array_equal(plain.texture(u, v), np.stack([u, v, 0 * u], axis=1))
+
+
+def _general_poles(direction, h, axis):
+    """direction_poles' general form: the Bernstein operator, then join_segments."""
+    from wfbridge.freeform.convert import join_segments
+
+    a = direction.bezier_operator(h.shape[axis])
+    stacked = np.moveaxis(np.tensordot(a, np.moveaxis(h, axis, 0), axes=(1, 0)), 0, axis)
+    knots, poles, _ = join_segments(direction, stacked, axis)
+    return knots, poles
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3, 5, 9])
+@pytest.mark.parametrize("nseg", [1, 2, 4])
+def test_bezier_shortcut_gives_the_general_numbers(degree, nseg):
+    # convert.bezier_poles (the control points as poles) against the operator and the
+    # joins, bit for bit, on curve data (rational or not) and along either axis of a
+    # surface's control net; values near and above the overflow bound, inf and nan go
+    # the general way (the shortcut declines them)
+    from wfbridge.freeform.convert import bezier_poles, direction_poles
+
+    rng = _seed("bezier-shortcut", degree, nseg)
+    parm = np.cumsum(rng.uniform(0.1, 2.0, nseg + 1)) - 1.0
+    d = Direction("bezier", degree, parm)
+    m = nseg * degree + 1
+    cases = [(rng.normal(size=(m, 3)) * 10.0 ** rng.integers(-3, 4), 0),
+             (np.column_stack([rng.normal(size=(m, 2)), rng.uniform(0.5, 2.0, m)]), 0),
+             (rng.normal(size=(m, 4, 4)), 0), (rng.normal(size=(4, m, 4)), 1)]
+    for h, axis in cases:
+        fast = bezier_poles(d, h, axis)
+        assert fast is not None
+        knots, poles = _general_poles(d, h, axis)
+        assert fast[0].tobytes() == knots.tobytes()
+        assert fast[1].shape == poles.shape and fast[1].tobytes() == poles.tobytes()
+        got = direction_poles(d, h, axis)
+        assert got[0].tobytes() == knots.tobytes() and got[1].tobytes() == poles.tobytes()
+    h = rng.normal(size=(m, 3))
+    for bad in (np.inf, np.nan, 2.0 ** 1022):
+        odd = h.copy()
+        odd[m // 2, 1] = bad
+        assert bezier_poles(d, odd, 0) is None
+        with np.errstate(invalid="ignore", over="ignore"):
+            knots, poles = direction_poles(d, odd, 0)
+            ref = _general_poles(d, odd, 0)
+        assert knots.tobytes() == ref[0].tobytes()
+        assert np.array_equal(poles, ref[1], equal_nan=True)
+    # too many or too few points for the segments: the general path decides
+    assert bezier_poles(d, rng.normal(size=(m + 1, 3)), 0) is None
+    assert bezier_poles(Direction("cardinal", 3, parm), rng.normal(size=(nseg + 3, 3)),
+                        0) is None

@@ -91,7 +91,43 @@ def direction_poles(direction: Direction, h: np.ndarray, axis: int,
     """
     if direction.is_bspline:
         return np.array(direction.parm_values, dtype=np.float64), np.array(h, dtype=np.float64)
+    fast = bezier_poles(direction, h, axis)
+    if fast is not None:
+        return fast
     a = direction.bezier_operator(h.shape[axis])
     stacked = np.moveaxis(np.tensordot(a, np.moveaxis(h, axis, 0), axes=(1, 0)), 0, axis)
     knots, poles, _ = join_segments(direction, stacked, axis, tol)
     return knots, poles
+
+
+#: below this size ``0.5 * (x + x)`` (how :func:`join_segments` averages a shared end
+#: pole) is ``x`` exactly; at 2**1023 and above the sum overflows
+_HALF_MAX = 2.0 ** 1022
+
+
+def bezier_poles(direction: Direction, h: np.ndarray, axis: int
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`direction_poles` of a ``bezier`` direction without the general operator:
+    its Bernstein coefficients are the control points, and neighbours share their end
+    point, so the poles are the control points and each interior ``parm`` value is a
+    knot of multiplicity n. The same numbers as the general conversion, which adds
+    zeros and averages equal end poles: None (use it) unless every value is finite and
+    below 2**1022 in size, the matrix is the identity and the points fill the segments
+    exactly."""
+    if direction.cstype != "bezier":
+        return None
+    n = int(direction.degree)
+    parm = direction.parm_values
+    nseg = parm.size - 1
+    h = np.asarray(h, dtype=np.float64)
+    if n < 1 or nseg < 1 or h.shape[axis] != nseg * n + 1:
+        return None
+    e = direction.bezier_matrix()
+    if e.shape != (n + 1, n + 1) or not np.array_equal(e, np.eye(n + 1)):
+        return None
+    if not bool(np.all(np.abs(h) < _HALF_MAX)):      # also False for inf and nan
+        return None
+    p = parm.astype(np.float64, copy=False)
+    mult = np.full(nseg + 1, n)
+    mult[0] = mult[-1] = n + 1
+    return np.repeat(p, mult), h.copy()

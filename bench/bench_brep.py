@@ -21,7 +21,8 @@ the same run:
 
 Prints faces/second for each and the ratios; best of ``--repeat`` interleaved runs. Then a
 breakdown of one more wfbridge build (its steps timed inside it: the pass ahead over all
-surfaces (trim pieces, p-curves, exact 3D curves), moving the curves onto the edges, the
+surfaces (trim pieces, p-curves, exact 3D curves, and both made as OCCT curves in one
+stream each: ``converters/brep/streams.py``), moving the curves onto the edges, the
 face checks, the rest; and ``to_nurbs()`` of every surf and curv2 alone), and the 3D
 curves of the same edges made both ways, the exact composition against
 ``BRepLib.BuildCurve3d_s`` (time, and the worst distance between the 3D curve and the

@@ -16,12 +16,14 @@ import numpy as np
 
 from wfbridge.diagnostics import FreeformError
 
+from . import streams
 from .compose import compose_many, surface_patches_many
 from .context import BuildContext
 from .jumps import surface_jumps
 from .loops import (
     NUMERIC_ERRORS,
     exact_degree,
+    piece_is_whole,
     prepare_normal,
     prepare_pieces_many,
     restrict_ahead,
@@ -64,16 +66,23 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
     every = [(pat, piece) for pat, pieces in zip(owners, prepare_pieces_many(ctx, todo),
                                                  strict=True) for piece in pieces or ()]
     ahead = restrict_ahead(ctx, [piece for _, piece in every])
+    pcurves: list[tuple[tuple[int, float, float], Any]] = []   # one per edge to make
+    uses: list[tuple[int, int, float, float]] = []
     for pat, piece in every:
         got = prepare_normal(ctx, piece, ahead)
         if got is None:
             continue
         nc, lo, hi = got
+        if not (nc is piece.nc and piece_is_whole(ctx, piece, lo, hi)):
+            pcurves.append(((piece.curve, lo, hi), nc))    # piece_edge's curve_to_occ
         key = (id(pat), id(nc), lo, hi)
+        uses.append(key)
         if key not in seen:
             seen.add(key)
             jobs.append((pat, nc, lo, hi))
             keys.append(key)
+    _make_ahead(ctx.pcurves_made, [key for key, _ in pcurves],
+                streams.nurbs_curves2d([nc for _, nc in pcurves], ctx.tol))
     if not jobs:
         return
     try:
@@ -82,3 +91,17 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
     except NUMERIC_ERRORS:
         return                         # each edge tries again on its own
     ctx.exact_cache.update(zip(keys, made, strict=True))
+    ready = [key for key in uses if ctx.exact_cache[key] is not None]
+    comps = [ctx.exact_cache[key] for key in ready]
+    _make_ahead(ctx.curves3d_made, ready, streams.bspline_curves(
+        [(c.degree, c.knots, c.mults, c.poles, c.weights) for c in comps]))
+
+
+def _make_ahead(into: dict[Any, list[Any]], keys: list[Any], curves: list[Any] | None
+                ) -> None:
+    """The OCCT curves made in one stream, a list by key, one curve for each edge that
+    will ask (none when the stream gave None: each edge then makes its own)."""
+    if curves is not None:
+        for key, c in zip(keys, curves, strict=True):
+            if c is not None:
+                into.setdefault(key, []).append(c)

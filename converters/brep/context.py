@@ -78,6 +78,12 @@ class SurfaceGeom:
     patches: Any = None
 
 
+def take_made(made: dict[Any, list[Any]], key: Any) -> Any:
+    """One of the curves made ahead for ``key`` (it is the edge's own), or None."""
+    got = made.get(key)
+    return got.pop() if got else None
+
+
 @dataclass
 class PendingSurface:
     """A surface built but not finished: its faces wait for the batched check
@@ -129,6 +135,12 @@ class BuildContext:
     normal_cache: dict[tuple[int, float, float], Any] = field(default_factory=dict)
     exact_cache: dict[tuple[int, int, float, float], Any] = field(default_factory=dict)
     patches_cache: dict[int, Any] = field(default_factory=dict)
+    #: OCCT curves made ahead in one stream (:mod:`.streams`), one for each edge that will
+    #: take one (:func:`take_made`): exact 3D curves by exact_cache key, p-curves by
+    #: normal_cache key
+    curves3d_made: dict[tuple[int, int, float, float], list[Any]] = field(
+        default_factory=dict)
+    pcurves_made: dict[tuple[int, float, float], list[Any]] = field(default_factory=dict)
     #: surface -> whether it has discontinuities (``jumps.surface_jumps``)
     jumps_cache: dict[int, bool] = field(default_factory=dict)
     #: curv2 -> its C0 knots (``reparam.corner_params(every_c0=True)``), where trims split

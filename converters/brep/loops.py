@@ -12,7 +12,7 @@ import numpy as np
 from wfbridge.diagnostics import Code, ConversionError, FreeformError
 
 from .compose import compose, surface_patches
-from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
+from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece, take_made
 from .kernel import bspline_curve, curve_to_occ, is_kernel_error, ocp, plain, xyz
 from .reparam import (
     corner_params,
@@ -315,13 +315,15 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
             nc, whole = _piece_nurbs(ctx, p, lo, hi)
             normal = normalise_end_weights(nc, ctx.tol)
         else:
-            whole = _piece_is_whole(ctx, p, lo, hi)
+            whole = piece_is_whole(ctx, p, lo, hi)
             nc = p.nc if whole else None
         refine = ctx.limits.brep_pcurve_refine
         if whole and normal is nc:     # the curv2's own curve (a copy when refined)
             pc = full.Copy() if refine else full
         else:
-            pc = curve_to_occ(normal, ctx.tol, dim=2)
+            pc = take_made(ctx.pcurves_made, (p.curve, lo, hi))   # made ahead (batch.py)
+            if pc is None:
+                pc = curve_to_occ(normal, ctx.tol, dim=2)
     except FreeformError as exc:
         raise LoopError(f"piece {p.a:g} {p.b:g} of curv2 {p.curve + 1}: {exc}") from exc
     refine_knots(pc, refine, ctx.tol)
@@ -344,11 +346,11 @@ def piece_edge(ctx: BuildContext, rec: SurfaceGeom, p: TrimPiece, v_start: Any,
 
 def _piece_nurbs(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> tuple[Any, bool]:
     """(the curv2 restricted to [lo, hi], whether that is all of it)."""
-    whole = _piece_is_whole(ctx, p, lo, hi)
+    whole = piece_is_whole(ctx, p, lo, hi)
     return (p.nc if whole else restrict_curve(p.nc, lo, hi, ctx.tol)), whole
 
 
-def _piece_is_whole(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> bool:
+def piece_is_whole(ctx: BuildContext, p: TrimPiece, lo: float, hi: float) -> bool:
     c_lo, c_hi = p.nc.range
     eps = ctx.tol.brep_parameter_exact * max(1.0, abs(c_lo), abs(c_hi))
     return abs(lo - c_lo) <= eps and abs(hi - c_hi) <= eps
@@ -385,7 +387,7 @@ def restrict_ahead(ctx: BuildContext, pieces: list[TrimPiece]
         lo, hi = min(p.a, p.b), max(p.a, p.b)
         key = (p.curve, lo, hi)
         if key not in want and key not in ctx.normal_cache and \
-                not _piece_is_whole(ctx, p, lo, hi):
+                not piece_is_whole(ctx, p, lo, hi):
             want[key] = (p.nc, lo, hi)
     made = restrict_many(list(want.values()), ctx.tol)
     return {key: c for key, c in zip(want, made, strict=True) if c is not None}
@@ -428,12 +430,15 @@ def exact_curve3d(ctx: BuildContext, rec: SurfaceGeom, nc: Any, lo: float, hi: f
     tol3d = max(ctx.tol.confusion, ctx.tol.brep_curve3d * rec.size)
     if comp is None or not comp.deviation <= tol3d:
         return False
-    try:
-        curve = bspline_curve(comp.degree, comp.knots, comp.mults, comp.poles, comp.weights)
-    except Exception as exc:
-        if not is_kernel_error(exc):
-            raise
-        return False
+    curve = take_made(ctx.curves3d_made, key)      # made ahead (batch.py)
+    if curve is None:
+        try:
+            curve = bspline_curve(comp.degree, comp.knots, comp.mults, comp.poles,
+                                  comp.weights)
+        except Exception as exc:
+            if not is_kernel_error(exc):
+                raise
+            return False
     b = k.BRep_Builder()
     b.UpdateEdge(edge, curve, k.TopLoc_Location(), max(ctx.tol.confusion, comp.deviation))
     b.SameRange(edge, True)

@@ -48,6 +48,10 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
         jumps = ctx.jumps_cache[index] = any(surface_jumps(ns, ctx.tol))
         if not jumps:
             smooth.append((index, ns))
+    made = streams.nurbs_surfaces([ns for _, ns in smooth], ctx.tol)
+    if made is not None:
+        ctx.surfaces_made.update((index, g) for (index, _), g in zip(smooth, made, strict=True)
+                                 if g is not None)
     try:
         with np.errstate(all="ignore"):
             patches = surface_patches_many([ns for _, ns in smooth], ctx.tol)

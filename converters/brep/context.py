@@ -141,6 +141,8 @@ class BuildContext:
     curves3d_made: dict[tuple[int, int, float, float], list[Any]] = field(
         default_factory=dict)
     pcurves_made: dict[tuple[int, float, float], list[Any]] = field(default_factory=dict)
+    #: surface -> its Geom_BSplineSurface, made ahead in one stream (taken once)
+    surfaces_made: dict[int, Any] = field(default_factory=dict)
     #: surface -> whether it has discontinuities (``jumps.surface_jumps``)
     jumps_cache: dict[int, bool] = field(default_factory=dict)
     #: curv2 -> its C0 knots (``reparam.corner_params(every_c0=True)``), where trims split
@@ -271,8 +273,10 @@ class BuildContext:
         self._surf[index] = None
         try:
             ns = self.surface_nurbs(index)
-            geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ, ns,
-                               self.tol)
+            geom = self.surfaces_made.pop(index, None)      # made ahead (batch.py)
+            if geom is None:
+                geom = kernel_call(f"{what}: Geom_BSplineSurface", where, surface_to_occ,
+                                   ns, self.tol)
             refine_surface(geom, self.limits.brep_surface_refine, self.tol)
         except (FreeformError, ConversionError) as exc:
             self.report.error(Code.BREP_SURFACE_FAILED,

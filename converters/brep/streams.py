@@ -1,4 +1,4 @@
-"""Many OCCT B-spline curves made in one call.
+"""Many OCCT B-spline curves (and surfaces) made in one call.
 
 Filling OCCT arrays from Python costs a call per pole and weight (about 20 us for a
 trim edge's exact 3D curve of 30 poles). :func:`bspline_curves` writes the curves
@@ -14,10 +14,14 @@ The layout, per set: a header line (``Curves N`` / ``Curve2ds N``), then per cur
 the type byte 7 (B-spline), rational and periodic flags (bytes), the degree (16-bit),
 the numbers of poles and of distinct knots (32-bit), the poles (x, y[, z][, w] as
 doubles) and the knots (a double and a 32-bit multiplicity each), little-endian.
-Before its first use, :func:`available` writes a small curve of each kind both ways
-and compares the bytes; if OCCT's format differs, every curve is made one call each,
-as before. A set OCCT refuses (a curve its constructor rejects) gives None, and the
-caller makes each curve on its own, which reports the one at fault as before.
+Surfaces (``Surfaces N``, :func:`nurbs_surfaces`, as :func:`.kernel.surface_to_occ`
+makes them): the type byte 9, u and v rational and periodic flags, both degrees, the
+numbers of poles and of distinct knots both ways, the poles row by row along u, then
+the knots of u and of v. Before its first use, :func:`available` writes a small curve
+of each kind and a surface both ways and compares the bytes; if OCCT's format
+differs, every curve and surface is made one call each, as before. A set OCCT refuses
+(one its constructor rejects) gives None, and the caller makes each on its own, which
+reports the one at fault as before.
 """
 
 from __future__ import annotations
@@ -31,16 +35,19 @@ from typing import Any
 import numpy as np
 
 from wfbridge.freeform.knots import merge_knots
-from wfbridge.tolerance import Tolerance
+from wfbridge.freeform.nurbs import NurbsSurface
+from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .kernel import bspline_curve, is_kernel_error, ocp
+from .kernel import bspline_curve, is_kernel_error, ocp, surface_to_occ
 
-__all__ = ["available", "bspline_curves", "nurbs_curves2d"]
+__all__ = ["available", "bspline_curves", "nurbs_curves2d", "nurbs_surfaces"]
 
 _HEAD = struct.Struct("<BBBHii")   # type, rational, periodic, degree, poles, knots
 _BSPLINE = 7
 _KNOT = np.dtype([("k", "<f8"), ("m", "<i4")])
-_HEADERS = {2: b"Curve2ds", 3: b"Curves"}
+_HEADERS = {2: b"Curve2ds", 3: b"Curves", 0: b"Surfaces"}
+_SURFACE = struct.Struct("<BBBBBHHiiii")   # type, rational u v, periodic u v, degrees,
+_BSPLINE_SURFACE = 9                       # poles u v, knots u v
 
 #: (degree, distinct knots, multiplicities, poles (n, >= dim), weights (n,) or None)
 Item = tuple[int, np.ndarray, np.ndarray, np.ndarray, "np.ndarray | None"]
@@ -74,9 +81,10 @@ def _stream(dim: int, records: Sequence[bytes]) -> bytes:
 
 
 def _set(dim: int) -> Any:
-    from OCP.BinTools import BinTools_Curve2dSet, BinTools_CurveSet
+    """An empty set of curves (``dim`` 2 or 3) or surfaces (``dim`` 0)."""
+    from OCP.BinTools import BinTools_Curve2dSet, BinTools_CurveSet, BinTools_SurfaceSet
 
-    return BinTools_Curve2dSet() if dim == 2 else BinTools_CurveSet()
+    return {0: BinTools_SurfaceSet, 2: BinTools_Curve2dSet, 3: BinTools_CurveSet}[dim]()
 
 
 def _written(dim: int, curves: Sequence[Any]) -> bytes:
@@ -117,6 +125,11 @@ def available() -> bool:
             record = _record(dim, item)
             if record is None or _written(dim, [curve]) != _stream(dim, [record]):
                 return False
+        ns = _sample_surface()
+        record = _surface_record(ns, DEFAULT)
+        if record is None or _written(0, [surface_to_occ(ns, DEFAULT)]) != _stream(
+                0, [record]):
+            return False
     except Exception as exc:
         if not is_kernel_error(exc) and not isinstance(exc, (ImportError, AttributeError)):
             raise
@@ -161,3 +174,61 @@ def nurbs_curves2d(curves: Sequence[Any], tol: Tolerance) -> list[Any] | None:
         kn, m = _merged(np.asarray(nc.knots, dtype=np.float64).tobytes(), tol.knot)
         items.append((int(nc.degree), kn, m, nc.poles, nc.weights))
     return bspline_curves(items, dim=2)
+
+
+def _knots(knots: Any, tol: Tolerance) -> bytes:
+    kn, m = _merged(np.asarray(knots, dtype=np.float64).tobytes(), tol.knot)
+    rec = np.empty(len(kn), dtype=_KNOT)
+    rec["k"] = kn
+    rec["m"] = m
+    return rec.tobytes()
+
+
+def _surface_record(ns: Any, tol: Tolerance) -> bytes | None:
+    poles = np.asarray(ns.poles, dtype=np.float64)
+    if poles.ndim != 3 or poles.shape[2] < 3:
+        return None
+    nu, nv = poles.shape[:2]
+    block = poles[:, :, :3]
+    rational = ns.weights is not None
+    if rational:
+        w = np.asarray(ns.weights, dtype=np.float64)
+        if w.shape != (nu, nv):
+            return None                # the constructor's problem: made on its own
+        block = np.concatenate([block, w[:, :, None]], axis=2)
+    du, dv = int(ns.degree_u), int(ns.degree_v)
+    if not (1 <= du <= 0xFFFF and 1 <= dv <= 0xFFFF):
+        return None
+    ku, kv = _knots(ns.knots_u, tol), _knots(ns.knots_v, tol)
+    head = _SURFACE.pack(_BSPLINE_SURFACE, rational, rational, 0, 0, du, dv, nu, nv,
+                         len(ku) // _KNOT.itemsize, len(kv) // _KNOT.itemsize)
+    return head + np.ascontiguousarray(block, dtype="<f8").tobytes() + ku + kv
+
+
+def nurbs_surfaces(surfaces: Sequence[Any], tol: Tolerance) -> list[Any] | None:
+    """``Geom_BSplineSurface`` of every NURBS form, as :func:`.kernel.surface_to_occ`
+    makes them (knots merged within ``tol.knot``); None as :func:`bspline_curves`."""
+    if not surfaces or not available():
+        return None
+    records = [_surface_record(ns, tol) for ns in surfaces]
+    kept = [r for r in records if r is not None]
+    if not kept:
+        return [None] * len(surfaces)
+    s = _set(0)
+    try:
+        s.Read(io.BytesIO(_stream(0, kept)))
+    except Exception as exc:
+        if not is_kernel_error(exc):
+            raise
+        return None
+    made = iter(range(1, len(kept) + 1))
+    return [None if r is None else s.Surface(next(made)) for r in records]
+
+
+def _sample_surface() -> NurbsSurface:
+    """A small surface rational both ways, unequal degrees and knots: the layout check."""
+    u = np.array([0.0, 0.0, 0.4, 1.0, 1.0])
+    v = np.array([-1.0, -1.0, -1.0, 2.0, 2.0, 2.0])
+    poles = np.arange(3 * 3 * 3, dtype=np.float64).reshape(3, 3, 3) * 0.375 - 1.5
+    weights = np.array([[1.0, 0.5, 2.0], [1.25, 1.0, 0.75], [1.5, 0.625, 1.0]])
+    return NurbsSurface(1, 2, u, v, poles, weights, (0.0, 1.0, -1.0, 2.0))

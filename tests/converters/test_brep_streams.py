@@ -16,8 +16,12 @@ pytest.importorskip("OCP")
 import wfbridge  # noqa: E402
 from tests.converters.test_parallel import brep_bytes, patches, write  # noqa: E402
 from wfbridge.converters.brep import build, streams  # noqa: E402
-from wfbridge.converters.brep.kernel import bspline_curve, curve_to_occ  # noqa: E402
-from wfbridge.nurbs import NurbsCurve  # noqa: E402
+from wfbridge.converters.brep.kernel import (  # noqa: E402
+    bspline_curve,
+    curve_to_occ,
+    surface_to_occ,
+)
+from wfbridge.nurbs import NurbsCurve, NurbsSurface  # noqa: E402
 from wfbridge.tolerance import DEFAULT  # noqa: E402
 
 
@@ -83,6 +87,32 @@ def test_nurbs_curves2d_merges_knots_as_curve_to_occ():
         assert streams._written(2, [curve]) == streams._written(2, [ref])
 
 
+def random_surface(rng, du: int, dv: int, rational: bool) -> NurbsSurface:
+    (_, ku, mu, _, _), (_, kv, mv, _, _) = (random_item(rng, du, 3, False),
+                                            random_item(rng, dv, 3, False))
+    nu, nv = int(mu.sum()) - du - 1, int(mv.sum()) - dv - 1
+    poles = rng.normal(size=(nu, nv, 3)) * 10.0 ** float(rng.uniform(-4, 4))
+    weights = rng.uniform(0.2, 5.0, (nu, nv)) if rational else None
+    if rational and rng.uniform() < 0.5:       # rational along u only
+        weights = np.repeat(weights[:, :1], nv, axis=1)
+    return NurbsSurface(du, dv, np.repeat(ku, mu), np.repeat(kv, mv), poles, weights,
+                        (float(ku[0]), float(ku[-1]), float(kv[0]), float(kv[-1])))
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_streamed_surfaces_are_the_surfaces_made_one_by_one(rational):
+    rng = rng_for("surfaces", rational)
+    surfaces = [random_surface(rng, du, dv, rational)
+                for du, dv in [(1, 1), (1, 3), (3, 3), (2, 5), (9, 4), (25, 1)] for _ in range(2)]
+    made = streams.nurbs_surfaces(surfaces, DEFAULT)
+    assert made is not None and all(g is not None for g in made)
+    for ns, geom in zip(surfaces, made, strict=True):
+        assert streams._written(0, [geom]) == streams._written(0, [surface_to_occ(ns)])
+    bad = random_surface(rng, 2, 2, True)
+    bad.weights[1, 1] = -1.0                    # the constructor refuses it
+    assert streams.nurbs_surfaces([surfaces[0], bad], DEFAULT) is None
+
+
 def test_what_the_layout_cannot_hold_is_left_out_and_refusals_give_none():
     rng = rng_for("odd")
     good = random_item(rng, 3, 3, True)
@@ -108,11 +138,19 @@ def test_a_build_with_streams_is_the_build_without(tmp_path, monkeypatch):
         calls.append((dim, len(items), got is not None))
         return got
 
+    def surfaces_spy(nss, tol):
+        got = real_surfaces(nss, tol)
+        calls.append((0, len(nss), got is not None))
+        return got
+
+    real_surfaces = streams.nurbs_surfaces
     monkeypatch.setattr(streams, "bspline_curves", spy)
+    monkeypatch.setattr(streams, "nurbs_surfaces", surfaces_spy)
     with_streams = build(doc)
-    # both kinds made in one stream each, one curve for every trim edge: 12 outer
-    # loops and 2 holes (every fifth patch), four pieces each (split at the corners)
-    assert sorted(calls) == [(2, 56, True), (3, 56, True)]
+    # the 12 surfaces in one stream, both kinds of curve in one stream each, one curve
+    # for every trim edge: 12 outer loops and 2 holes (every fifth patch), four pieces
+    # each (split at the corners)
+    assert sorted(calls) == [(0, 12, True), (2, 56, True), (3, 56, True)]
     monkeypatch.setattr(streams, "available", lambda: False)
     without = build(doc)
     assert len(with_streams.faces) == len(without.faces) == 12

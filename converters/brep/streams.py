@@ -144,10 +144,15 @@ def bspline_curves(items: Sequence[Item], dim: int = 3) -> list[Any] | None:
     for all when the stream is not available or OCCT refuses the set."""
     if not items or not available():
         return None
-    records = [_record(dim, it) for it in items]
+    return _read_all(dim, [_record(dim, it) for it in items])
+
+
+def _read_all(dim: int, records: list[bytes | None]) -> list[Any] | None:
+    """The objects of ``records`` (``dim``: 0 surfaces, 2 or 3 curves) read in one set,
+    None where a record is None; None for all when OCCT refuses the set."""
     kept = [r for r in records if r is not None]
     if not kept:
-        return [None] * len(items)
+        return [None] * len(records)
     s = _set(dim)
     try:
         s.Read(io.BytesIO(_stream(dim, kept)))
@@ -155,9 +160,9 @@ def bspline_curves(items: Sequence[Item], dim: int = 3) -> list[Any] | None:
         if not is_kernel_error(exc):
             raise
         return None
+    get = getattr(s, {0: "Surface", 2: "Curve2d", 3: "Curve"}[dim])
     made = iter(range(1, len(kept) + 1))
-    return [None if r is None else s.Curve2d(next(made)) if dim == 2 else s.Curve(next(made))
-            for r in records]
+    return [None if r is None else get(next(made)) for r in records]
 
 
 @functools.lru_cache(maxsize=256)
@@ -210,19 +215,7 @@ def nurbs_surfaces(surfaces: Sequence[Any], tol: Tolerance) -> list[Any] | None:
     makes them (knots merged within ``tol.knot``); None as :func:`bspline_curves`."""
     if not surfaces or not available():
         return None
-    records = [_surface_record(ns, tol) for ns in surfaces]
-    kept = [r for r in records if r is not None]
-    if not kept:
-        return [None] * len(surfaces)
-    s = _set(0)
-    try:
-        s.Read(io.BytesIO(_stream(0, kept)))
-    except Exception as exc:
-        if not is_kernel_error(exc):
-            raise
-        return None
-    made = iter(range(1, len(kept) + 1))
-    return [None if r is None else s.Surface(next(made)) for r in records]
+    return _read_all(0, [_surface_record(ns, tol) for ns in surfaces])
 
 
 def _sample_surface() -> NurbsSurface:

@@ -406,9 +406,15 @@ def test_bezier_shortcut_gives_the_general_numbers(degree, nseg):
     parm = np.cumsum(rng.uniform(0.1, 2.0, nseg + 1)) - 1.0
     d = Direction("bezier", degree, parm)
     m = nseg * degree + 1
+    signed = rng.normal(size=(m, 3))
+    signed[:, 0] = -np.abs(signed[:, 0])       # a column all negative, one -0.0 in it
+    signed[m // 2, :] = -0.0                    # and -0.0 in columns of either sign
+    signed[0, 2] = 0.0
     cases = [(rng.normal(size=(m, 3)) * 10.0 ** rng.integers(-3, 4), 0),
              (np.column_stack([rng.normal(size=(m, 2)), rng.uniform(0.5, 2.0, m)]), 0),
-             (rng.normal(size=(m, 4, 4)), 0), (rng.normal(size=(4, m, 4)), 1)]
+             (rng.normal(size=(m, 4, 4)), 0), (rng.normal(size=(4, m, 4)), 1),
+             (signed, 0), (np.stack([signed, -signed], axis=1), 0),
+             (np.stack([signed, -signed], axis=0), 1)]
     for h, axis in cases:
         fast = bezier_poles(d, h, axis)
         assert fast is not None

@@ -111,9 +111,9 @@ def bezier_poles(direction: Direction, h: np.ndarray, axis: int
     its Bernstein coefficients are the control points, and neighbours share their end
     point, so the poles are the control points and each interior ``parm`` value is a
     knot of multiplicity n. The same numbers as the general conversion, which adds
-    zeros and averages equal end poles: None (use it) unless every value is finite and
-    below 2**1022 in size, the matrix is the identity and the points fill the segments
-    exactly."""
+    zeros (so a -0.0 comes out +0.0, as from its sums) and averages equal end poles:
+    None (use it) unless every value is finite and below 2**1022 in size, the matrix is
+    the identity and the points fill the segments exactly."""
     if direction.cstype != "bezier":
         return None
     n = int(direction.degree)
@@ -130,4 +130,6 @@ def bezier_poles(direction: Direction, h: np.ndarray, axis: int
     p = parm.astype(np.float64, copy=False)
     mult = np.full(nseg + 1, n)
     mult[0] = mult[-1] = n + 1
-    return np.repeat(p, mult), h.copy()
+    # + 0.0: a -0.0 comes out of the operator's sums as +0.0 (they start from +0.0, in
+    # numpy's loops and in BLAS); every other value is unchanged
+    return np.repeat(p, mult), h + 0.0

@@ -87,7 +87,8 @@ def take_made(made: dict[Any, list[Any]], key: Any) -> Any:
 @dataclass
 class PendingSurface:
     """A surface built but not finished: its faces wait for the batched check
-    (:mod:`.pending`). ``built`` holds (face, region, checked); a surface cut at its
+    (:mod:`.pending`). ``built`` holds (face, region, checked, the counts of ``report``'s
+    errors, fixes and warnings once the face was built); a surface cut at its
     discontinuities has its ``records`` made already; ``report`` is what the surface
     reported while it was built (it joins the real report when the surface is
     finished, so the report keeps the surfaces' order)."""
@@ -97,7 +98,7 @@ class PendingSurface:
     report: Report
     rec: SurfaceGeom | None = None
     part: int = 0
-    built: list[tuple[Any, int, bool]] = field(default_factory=list)
+    built: list[tuple[Any, int, bool, tuple[int, int, int]]] = field(default_factory=list)
     records: list[FaceRecord] | None = None
     #: per face of ``built``: its BRepCheck problems ([] when valid), or the kernel
     #: exception the check raised (raised again when the surface is finished)

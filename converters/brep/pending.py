@@ -56,9 +56,8 @@ def finish_pending(ctx: BuildContext) -> Iterator[int]:
     yielding each one's index once its diagnostics and records are in ``ctx``."""
     items, ctx.pending = ctx.pending, []
     for p in items:
-        p.problems = [[] if checked else _check(face) for face, _, checked in p.built]
+        p.problems = [[] if checked else _check(face) for face, _, checked, _ in p.built]
     for p in items:
-        ctx.report.extend(p.report)
         ctx.guard(f"surf {p.index + 1}", p.el.location, Code.BREP_SURFACE_FAILED,
                   _finish, p)
         yield p.index
@@ -87,15 +86,34 @@ def _check(face: Any) -> Any:
 
 
 def _finish(ctx: BuildContext, p: PendingSurface) -> None:
+    """The surface's diagnostics, each face's check's in the place it had when the face
+    was checked as soon as it was built (after what its building reported), then its
+    ``scrv``/``sp`` and records."""
+    at = (0, 0, 0)
+    kept = []
+    try:
+        for (face, r, _, marks), problems in zip(p.built, p.problems, strict=True):
+            at = _replay(ctx.report, p.report, at, marks)
+            if isinstance(problems, BaseException):
+                raise problems         # as it did inside the surface's build: skipped
+            face = settle_face(ctx, p.index, p.el, r, face, problems)
+            if face is not None:
+                kept.append((face, r))
+    finally:
+        _replay(ctx.report, p.report, at, None)
     if p.records is not None:
         ctx.faces.extend(p.records)
-        return
-    kept = []
-    for (face, r, _), problems in zip(p.built, p.problems, strict=True):
-        if isinstance(problems, BaseException):
-            raise problems             # as it did inside the surface's build: skipped
-        face = settle_face(ctx, p.index, p.el, r, face, problems)
-        if face is not None:
-            kept.append((face, r))
-    if kept and p.rec is not None:
+    elif kept and p.rec is not None:
         special_records(ctx, p.index, p.el, p.rec, p.part, kept)
+
+
+def _replay(real: Report, held: Report, start: tuple[int, int, int],
+            stop: tuple[int, int, int] | None) -> tuple[int, int, int]:
+    """Move ``held``'s errors, fixes and warnings from ``start`` up to ``stop`` (their
+    counts; None: to the end) into ``real``; returns where it stopped."""
+    kinds = ((real.errors, held.errors), (real.fixes, held.fixes),
+             (real.warnings, held.warnings))
+    end = tuple(len(h) for _, h in kinds) if stop is None else stop
+    for (r, h), a, b in zip(kinds, start, end, strict=True):
+        r.extend(h[a:b])
+    return (end[0], end[1], end[2])

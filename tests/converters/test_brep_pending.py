@@ -22,7 +22,20 @@ from wfbridge.diagnostics import Code  # noqa: E402
 from wfbridge.limits import DEFAULT_LIMITS  # noqa: E402
 
 FIXED, RAISES = 5, 11   # 0-based surfaces whose check is made to fail / to raise
+DROPPED = 7             # two regions: the first fails its check, the second its building
 BAD = (2, 14)           # trims that leave the surface: errors while building
+
+
+def two_region_patches() -> str:
+    """``patches(23, ...)`` with a second region on surface DROPPED whose trim leaves
+    the surface."""
+    lines, surfs = [], 0
+    for line in patches(23, bad=BAD, con=(17, 18), merge=(8, 10)).splitlines():
+        lines.append(line)
+        surfs += line.startswith("surf ")
+        if line.startswith("trim ") and surfs == DROPPED + 1:
+            lines.append("trim 0 3 3")
+    return "\n".join(lines) + "\n"
 
 
 def surface_of(face) -> int:
@@ -37,29 +50,33 @@ def surface_of(face) -> int:
 
 @pytest.fixture
 def checks(monkeypatch):
-    """The batched check, with surface FIXED's faces failing it (ShapeFix then
-    repairs them: they are valid) and surface RAISES's check raising; the surfaces
-    checked are recorded."""
+    """The batched check, with the faces of surfaces FIXED and DROPPED failing it
+    (ShapeFix then repairs FIXED's, which are valid, and is made to give up on
+    DROPPED's) and surface RAISES's check raising; the surfaces checked are recorded."""
     from OCP.Standard import Standard_Failure
 
-    real = pending.check_shape
+    from wfbridge.converters.brep import faces
+
+    real, real_fix = pending.check_shape, faces._try_fix
     seen: list[int] = []
 
     def check(face):
         k = surface_of(face)
         seen.append(k)
-        if k == FIXED:
+        if k in (FIXED, DROPPED):
             return ["BRepCheck_Injected"]
         if k == RAISES:
             raise Standard_Failure("injected check failure")
         return real(face)
 
     monkeypatch.setattr(pending, "check_shape", check)
+    monkeypatch.setattr(faces, "_try_fix",
+                        lambda f: None if surface_of(f) == DROPPED else real_fix(f))
     return seen
 
 
 def test_every_batch_gives_the_same_model_in_surface_order(tmp_path, checks):
-    path = write(tmp_path, "p.obj", patches(23, bad=BAD, con=(17, 18), merge=(8, 10)))
+    path = write(tmp_path, "p.obj", two_region_patches())
     doc = wfbridge.read_lenient(str(path))[0]
     models = {b: build(doc, limits=replace(DEFAULT_LIMITS, brep_check_batch=b))
               for b in (1, 2, 7, 10_000)}
@@ -74,20 +91,24 @@ def test_every_batch_gives_the_same_model_in_surface_order(tmp_path, checks):
     model = models[10_000]
     # every face built was checked (the seamless bilinear patches: one face each)
     assert sorted(set(checks)) == sorted(set(range(23)) - set(BAD))
-    assert {r.surface for r in model.faces} == set(range(23)) - set(BAD) - {RAISES}
+    assert {r.surface for r in model.faces} == set(range(23)) - set(BAD) - {RAISES, DROPPED}
     # the repaired face is there and says why; the raising check skipped its surface
     (fix,) = model.report.fixes
     assert fix.code == Code.BREP_FIXED and "BRepCheck_Injected" in fix.message
     assert f"surf {FIXED + 1} region 1" in fix.message
     assert fix.location.line == doc.surfaces[FIXED].location.line
-    # the errors in surface order, though surface RAISES's came after the others'
-    # building when its check ran: [trim of 3, check of 12, trim of 15]
+    # the errors in surface order, though the checks ran after the building of all:
+    # [trim of 3, check of 8 region 1, trim of 8 region 2 (built after region 1 was
+    # checked, when each face was checked as it was made), check of 12, trim of 15]
     errors = model.report.errors
-    assert [d.code for d in errors] == [Code.BREP_TRIM_FAILED, Code.BREP_SURFACE_FAILED,
-                                        Code.BREP_TRIM_FAILED]
-    assert f"surf {RAISES + 1}:" in errors[1].message
-    assert "injected check failure" in errors[1].message
-    assert errors[1].location.line == doc.surfaces[RAISES].location.line
+    assert [d.code for d in errors] == [
+        Code.BREP_TRIM_FAILED, Code.BREP_FACE_INVALID, Code.BREP_TRIM_FAILED,
+        Code.BREP_SURFACE_FAILED, Code.BREP_TRIM_FAILED]
+    assert f"surf {DROPPED + 1} region 1: face fails" in errors[1].message
+    assert f"surf {DROPPED + 1} region 2:" in errors[2].message
+    assert f"surf {RAISES + 1}:" in errors[3].message
+    assert "injected check failure" in errors[3].message
+    assert errors[3].location.line == doc.surfaces[RAISES].location.line
     lines = [d.location.line for d in errors]
     assert lines == sorted(lines)
 

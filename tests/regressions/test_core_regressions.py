@@ -355,3 +355,30 @@ def test_odd_but_legal_inputs_round_trip(text):
     doc = loads(text)
     back, out = _roundtrip(doc)
     assert back == doc and dumps(back) == out
+
+
+@pytest.mark.parametrize("surface, code", [
+    # a degree 2 x 2 bezier patch needs 3 x 3 control points: four are a count error
+    ("deg 2 2\nsurf 0 1 0 1 1 2 4 3\nparm u 0 1\nparm v 0 1\n", Code.COUNT_MISMATCH),
+    # parm u 0 -0.0: no segment at all
+    ("deg 1 1\nsurf 0 1 0 1 1 2 4 3\nparm u 0 -0.0\nparm v 0 1\n", Code.PARM_NOT_STRICT),
+])
+def test_a_trimmed_surface_without_geometry_is_a_diagnostic_not_an_abort(surface, code,
+                                                                          tmp_path, capsys):
+    # the loop check looked for a seam on the surface's geometry, which raised the
+    # surface's own error out of the lenient read: the whole file was "cannot be read"
+    # and every other diagnostic of it was lost (found by a mutation fuzz)
+    text = ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvp 1 0\nvp 1 1\nvp 0 1\n"
+            "cstype bezier\ndeg 1\ncurv2 1 2 3\nparm u 0 1 2\nend\n"
+            f"cstype bezier\n{surface}trim 0 2 1\nend\nf 1 2 3\nf 1 2 3 9\n")
+    doc, rep = loads_lenient(text)
+    codes = [d.code for d in rep]
+    assert code in codes                          # the surface's own problem, at its line
+    assert Code.LOOP_NOT_CLOSED in codes          # its loop still checked (it stays open)
+    assert Code.REF_OUT_OF_RANGE in codes         # and the rest of the file read: f ... 9
+    assert len(doc.surfaces) == 1 and len(doc.faces) == 1   # the bad f is kept raw
+    f = tmp_path / "s.obj"
+    f.write_text(text)
+    rc, out, err = _main(["check", f], capsys)
+    assert rc == 1 and "Traceback" not in out + err
+    assert code.name in out and "REF_OUT_OF_RANGE" in out

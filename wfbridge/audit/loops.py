@@ -163,9 +163,13 @@ class LoopChecks:
         the seam is closed; a LOOP_ACROSS_SEAM warning names each crossing); ``ends``
         itself when no gap is a seam crossing or the loop does not come back across
         (the gap checks then report it as before)."""
-        shifts = seam_shifts(surf, [(e[0], e[-1]) for e in ends],
-                             loop.kind in ("trim", "hole"), eps, self.tol,
-                             self.limits.loop_check_samples)
+        try:
+            shifts = seam_shifts(surf, [(e[0], e[-1]) for e in ends],
+                                 loop.kind in ("trim", "hole"), eps, self.tol,
+                                 self.limits.loop_check_samples)
+        except WfbridgeError:
+            # the surface has no geometry (its own check reported why): no seam to cross
+            return ends
         if shifts is None:
             return ends
         n = len(ends)

@@ -36,9 +36,6 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
     """Fill the context's caches for every surface (or those of ``indices``) without
     discontinuities (a discontinuous one is cut into cells first; its edges are made
     one at a time)."""
-    jobs: list[tuple[Any, Any, float, float]] = []
-    keys: list[tuple[int, int, float, float]] = []
-    seen: set[tuple[int, int, float, float]] = set()
     smooth: list[tuple[int, Any]] = []
     for index in (range(len(ctx.surfaces)) if indices is None else indices):
         try:
@@ -48,10 +45,27 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
         jumps = ctx.jumps_cache[index] = any(surface_jumps(ns, ctx.tol))
         if not jumps:
             smooth.append((index, ns))
-    made = streams.nurbs_surfaces([ns for _, ns in smooth], ctx.tol)
-    if made is not None:
-        ctx.surfaces_made.update((index, g) for (index, _), g in zip(smooth, made, strict=True)
-                                 if g is not None)
+    pcurves: list[tuple[tuple[int, float, float], Any]] = []   # one per edge to make
+    try:
+        _ahead(ctx, smooth, pcurves)
+    finally:
+        # the OCCT surfaces and p-curves last, when the numpy work is done and freed
+        # (made before it, they added to the build's peak memory)
+        made = streams.nurbs_surfaces([ns for _, ns in smooth], ctx.tol)
+        if made is not None:
+            ctx.surfaces_made.update((index, g) for (index, _), g in
+                                     zip(smooth, made, strict=True) if g is not None)
+        _make_ahead(ctx.pcurves_made, [key for key, _ in pcurves],
+                    streams.nurbs_curves2d([nc for _, nc in pcurves], ctx.tol))
+
+
+def _ahead(ctx: BuildContext, smooth: list[tuple[int, Any]],
+           pcurves: list[tuple[tuple[int, float, float], Any]]) -> None:
+    """The pieces, p-curve NURBS (``pcurves``: the ones piece_edge converts, filled
+    here) and exact 3D curves of the ``smooth`` surfaces into the context's caches."""
+    jobs: list[tuple[Any, Any, float, float]] = []
+    keys: list[tuple[int, int, float, float]] = []
+    seen: set[tuple[int, int, float, float]] = set()
     try:
         with np.errstate(all="ignore"):
             patches = surface_patches_many([ns for _, ns in smooth], ctx.tol)
@@ -70,7 +84,6 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
     every = [(pat, piece) for pat, pieces in zip(owners, prepare_pieces_many(ctx, todo),
                                                  strict=True) for piece in pieces or ()]
     ahead = restrict_ahead(ctx, [piece for _, piece in every])
-    pcurves: list[tuple[tuple[int, float, float], Any]] = []   # one per edge to make
     uses: list[tuple[int, int, float, float]] = []
     for pat, piece in every:
         got = prepare_normal(ctx, piece, ahead)
@@ -85,8 +98,6 @@ def prepare_curves3d(ctx: BuildContext, indices: Iterable[int] | None = None) ->
             seen.add(key)
             jobs.append((pat, nc, lo, hi))
             keys.append(key)
-    _make_ahead(ctx.pcurves_made, [key for key, _ in pcurves],
-                streams.nurbs_curves2d([nc for _, nc in pcurves], ctx.tol))
     if not jobs:
         return
     try:

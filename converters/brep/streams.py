@@ -20,8 +20,8 @@ numbers of poles and of distinct knots both ways, the poles row by row along u, 
 the knots of u and of v. Before its first use, :func:`available` writes a small curve
 of each kind and a surface both ways and compares the bytes; if OCCT's format
 differs, every curve and surface is made one call each, as before. A set OCCT refuses
-(one its constructor rejects) gives None, and the caller makes each on its own, which
-reports the one at fault as before.
+(one its constructor rejects) gives None for its items, and the caller makes each on
+its own, which reports the one at fault as before.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from __future__ import annotations
 import functools
 import io
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -40,7 +40,7 @@ from wfbridge.tolerance import DEFAULT, Tolerance
 
 from .kernel import bspline_curve, is_kernel_error, ocp, surface_to_occ
 
-__all__ = ["available", "bspline_curves", "nurbs_curves2d", "nurbs_surfaces"]
+__all__ = ["CHUNK", "available", "bspline_curves", "nurbs_curves2d", "nurbs_surfaces"]
 
 _HEAD = struct.Struct("<BBBHii")   # type, rational, periodic, degree, poles, knots
 _BSPLINE = 7
@@ -140,11 +140,30 @@ def available() -> bool:
 def bspline_curves(items: Sequence[Item], dim: int = 3) -> list[Any] | None:
     """``Geom_BSplineCurve`` (``dim`` 3) or ``Geom2d_BSplineCurve`` (2) of every item, as
     :func:`.kernel.bspline_curve` makes them (the poles' first ``dim`` coordinates, the
-    knots and multiplicities as given); None for an item this layout cannot hold. None
-    for all when the stream is not available or OCCT refuses the set."""
+    knots and multiplicities as given), in streams of at most :data:`CHUNK`; None for an
+    item this layout cannot hold or whose stream OCCT refuses (each is then made on its
+    own). None for all when the stream is not available."""
     if not items or not available():
         return None
-    return _read_all(dim, [_record(dim, it) for it in items])
+    return _in_chunks(dim, items, lambda it: _record(dim, it))
+
+
+#: records per stream: a file's curves go in streams of at most this many, so that
+#: the bytes held at once stay a few MB whatever the file (a refused stream leaves
+#: only its own items to be made one by one)
+CHUNK = 4096
+
+
+def _in_chunks(dim: int, items: Sequence[Any], record: Callable[[Any], bytes | None]
+               ) -> list[Any]:
+    """The objects of ``items`` read from streams of :data:`CHUNK` records each, each
+    stream's records made when it is read (only one stream's bytes held at a time)."""
+    out: list[Any] = []
+    for start in range(0, len(items), CHUNK):
+        part = [record(it) for it in items[start:start + CHUNK]]
+        got = _read_all(dim, part)
+        out.extend(got if got is not None else [None] * len(part))
+    return out
 
 
 def _read_all(dim: int, records: list[bytes | None]) -> list[Any] | None:
@@ -215,7 +234,7 @@ def nurbs_surfaces(surfaces: Sequence[Any], tol: Tolerance) -> list[Any] | None:
     makes them (knots merged within ``tol.knot``); None as :func:`bspline_curves`."""
     if not surfaces or not available():
         return None
-    return _read_all(0, [_surface_record(ns, tol) for ns in surfaces])
+    return _in_chunks(0, surfaces, lambda ns: _surface_record(ns, tol))
 
 
 def _sample_surface() -> NurbsSurface:

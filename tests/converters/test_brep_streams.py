@@ -1,8 +1,8 @@
-"""OCCT curves made in one stream (``converters/brep/streams.py``) are the curves one
-call each makes: OCCT writes both back to the same bytes, for 3D and 2D, rational or
-not, every degree OCCT takes; what the layout cannot hold is made apart, a set OCCT
-refuses gives None, and a B-rep build with the streams gives the same .brep bytes as
-one without them."""
+"""OCCT curves and surfaces made in one stream (``converters/brep/streams.py``) are
+the ones one call each makes: OCCT writes both back to the same bytes, for 3D and 2D,
+rational or not, every degree OCCT takes; what the layout cannot hold is made apart,
+a stream OCCT refuses gives None for its items, and a B-rep build with the streams
+gives the same .brep bytes as one without them."""
 
 from __future__ import annotations
 
@@ -110,7 +110,7 @@ def test_streamed_surfaces_are_the_surfaces_made_one_by_one(rational):
         assert streams._written(0, [geom]) == streams._written(0, [surface_to_occ(ns)])
     bad = random_surface(rng, 2, 2, True)
     bad.weights[1, 1] = -1.0                    # the constructor refuses it
-    assert streams.nurbs_surfaces([surfaces[0], bad], DEFAULT) is None
+    assert streams.nurbs_surfaces([surfaces[0], bad], DEFAULT) == [None, None]
 
 
 def test_what_the_layout_cannot_hold_is_left_out_and_refusals_give_none():
@@ -123,8 +123,22 @@ def test_what_the_layout_cannot_hold_is_left_out_and_refusals_give_none():
     assert made[0] is not None and made[2] is not None
     assert streams._written(3, [made[2]]) == streams._written(3, [bspline_curve(*good)])
     negative = (degree, knots, mults, poles, -weights)      # the constructor refuses it
-    assert streams.bspline_curves([good, negative]) is None
+    assert streams.bspline_curves([good, negative]) == [None, None]
     assert streams.bspline_curves([]) is None
+
+
+def test_a_refused_stream_costs_only_its_own_items(monkeypatch):
+    # streams of CHUNK items: the refused one's items are None, the others made
+    monkeypatch.setattr(streams, "CHUNK", 3)
+    rng = rng_for("chunks")
+    items = [random_item(rng, 2, 3, True) for _ in range(8)]
+    degree, knots, mults, poles, weights = items[4]
+    items[4] = (degree, knots, mults, poles, -weights)
+    made = streams.bspline_curves(items)
+    assert [c is None for c in made] == [False] * 3 + [True] * 3 + [False] * 2
+    for item, curve in zip(items, made, strict=True):
+        if curve is not None:
+            assert streams._written(3, [curve]) == streams._written(3, [bspline_curve(*item)])
 
 
 def test_a_build_with_streams_is_the_build_without(tmp_path, monkeypatch):

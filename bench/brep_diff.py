@@ -6,14 +6,17 @@ checked with it (docs/performance.md, B-rep build).
 
     python bench/brep_diff.py mutate DIR [-n 1000] [--seed 12]   # mutated corpus files
     python bench/brep_diff.py dump OUT.pkl FILE...                # with each install
+    python bench/brep_diff.py dump --raise-checks 5 OUT.pkl FILE...
     python bench/brep_diff.py compare A.pkl B.pkl
 
 ``mutate`` writes N files, each a free-form corpus file (or a small bench_brep file)
 with one to five mutations: a number scaled, negated, zeroed (also -0.0) or nudged,
 a line deleted, doubled or swapped, a free-form statement inserted. ``dump`` reads
 each file leniently and builds it with ``brep.build`` and with
-``parallel.build(workers=2)`` (small chunks); ``compare`` prints the files whose
-results differ and exits 1 if any do.
+``parallel.build(workers=2)`` (small chunks); ``--raise-checks N`` makes the face
+check raise an OCCT exception for about one face in N, chosen by the face's bounding
+box (so both installs pick the same faces, whenever they check them); ``compare``
+prints the files whose results differ and exits 1 if any do.
 """
 
 from __future__ import annotations
@@ -70,12 +73,49 @@ def mutate(lines: list[str], rng: random.Random) -> list[str]:
     return lines
 
 
-def dump(out: str, files: list[str]) -> int:
+def raise_checks(every: int) -> None:
+    """Make ``check_shape`` raise Standard_Failure for the faces whose bounding box
+    hashes to 0 modulo ``every`` (in every module that checks faces)."""
+    import importlib
+    import zlib
+
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+    from OCP.Standard import Standard_Failure
+
+    def picked(shape) -> bool:
+        box = Bnd_Box()
+        BRepBndLib.Add_s(shape, box)
+        if box.IsVoid():
+            return False
+        corners = box.CornerMin(), box.CornerMax()
+        key = repr([round(c, 9) for p in corners for c in (p.X(), p.Y(), p.Z())])
+        return zlib.crc32(key.encode()) % every == 0
+
+    for name in ("faces", "pending"):
+        try:
+            mod = importlib.import_module(f"wfbridge.converters.brep.{name}")
+        except ImportError:
+            continue                   # an install from before pending.py
+        real = mod.check_shape
+
+        def check(shape, real=real):
+            if picked(shape):
+                raise Standard_Failure("injected by brep_diff")
+            return real(shape)
+
+        mod.check_shape = check
+
+
+def dump(out: str, files: list[str], raise_every: int = 0) -> int:
     from OCP.BinTools import BinTools
 
     import wfbridge
     from wfbridge.converters import brep, parallel
     from wfbridge.limits import DEFAULT_LIMITS
+
+    if raise_every:
+        raise_checks(raise_every)
 
     def shape_bytes(shape) -> bytes:
         b = io.BytesIO()
@@ -141,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     m.add_argument("-n", type=int, default=1000)
     m.add_argument("--seed", type=int, default=12)
     d = sub.add_parser("dump")
+    d.add_argument("--raise-checks", type=int, default=0, metavar="N")
     d.add_argument("out")
     d.add_argument("files", nargs="+")
     c = sub.add_parser("compare")
@@ -158,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{args.n} files in {out}")
         return 0
     if args.cmd == "dump":
-        return dump(args.out, args.files)
+        return dump(args.out, args.files, args.raise_checks)
     return compare(args.a, args.b)
 
 

@@ -122,17 +122,22 @@ def split_surface_faces(ctx: BuildContext, index: int, el: Surface, ns: Any) -> 
                            "are not embedded; skipped", el.location)
     part = ctx.part_for(el.state)
     records: list[FaceRecord] = []
-    for r, (outer, holes) in enumerate(el.regions()):
-        targets = cells if outer is None and not holes else \
-            _cell_of(ctx, index, cells, [outer, *holes] if outer else holes)
-        if targets:
-            made = [region_face(ctx, index, el, rec, r, outer, holes) for _, rec in targets]
-        else:
-            made = _clipped(ctx, index, el, ns, cells, r, outer, holes, names)
-        records.extend(FaceRecord(face, index, r, el.location, max_tolerance(face), part,
-                                  el.state.material) for face in made if face is not None)
+    try:
+        for r, (outer, holes) in enumerate(el.regions()):
+            targets = cells if outer is None and not holes else \
+                _cell_of(ctx, index, cells, [outer, *holes] if outer else holes)
+            if targets:
+                made = [region_face(ctx, index, el, rec, r, outer, holes)
+                        for _, rec in targets]
+            else:
+                made = _clipped(ctx, index, el, ns, cells, r, outer, holes, names)
+            records.extend(FaceRecord(face, index, r, el.location, max_tolerance(face), part,
+                                      el.state.material) for face in made if face is not None)
+    finally:
+        # queued also when a region raises: the faces made before it are kept (the
+        # guard reports the rest skipped), as when they went to ctx.faces one by one
+        ctx.pending.append(PendingSurface(index, el, ctx.report, records=records))
     ctx.split.add(index)
-    ctx.pending.append(PendingSurface(index, el, ctx.report, records=records))
 
 
 def _clipped(ctx: BuildContext, index: int, el: Surface, ns: Any, cells: list[Any], r: int,

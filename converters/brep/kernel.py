@@ -193,13 +193,22 @@ def curve_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT, *, dim: int = 3) -> A
     return bspline(arr, real_array(nc.weights), kn, m, int(nc.degree))
 
 
-@functools.lru_cache(maxsize=256)
 def _knot_arrays(knots: bytes, knot_tol: float) -> tuple[Any, Any]:
     """The distinct knots and multiplicities (``merge_knots``) of a full knot vector (its
-    float64 bytes) as OCCT arrays; kept, as the curves of one file share a few knot
-    vectors (OCCT copies them into each curve)."""
+    float64 bytes) as OCCT arrays; kept for vectors of up to 256 knots, as the curves of
+    one file share a few (OCCT copies them into each curve), made each time for longer
+    ones so that the cache stays small."""
+    if len(knots) > 8 * 256:
+        return _made_knot_arrays(knots, knot_tol)
+    return _kept_knot_arrays(knots, knot_tol)
+
+
+def _made_knot_arrays(knots: bytes, knot_tol: float) -> tuple[Any, Any]:
     kn, m = merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
     return real_array(kn), int_array(m)
+
+
+_kept_knot_arrays = functools.lru_cache(maxsize=256)(_made_knot_arrays)
 
 
 def bspline_curve(degree: int, knots: np.ndarray, mults: np.ndarray, poles: np.ndarray,

@@ -91,16 +91,17 @@ def _finish(ctx: BuildContext, p: PendingSurface) -> None:
     ``scrv``/``sp`` and records."""
     at = (0, 0, 0)
     kept = []
-    try:
-        for (face, r, _, marks), problems in zip(p.built, p.problems, strict=True):
-            at = _replay(ctx.report, p.report, at, marks)
-            if isinstance(problems, BaseException):
-                raise problems         # as it did inside the surface's build: skipped
-            face = settle_face(ctx, p.index, p.el, r, face, problems)
-            if face is not None:
-                kept.append((face, r))
-    finally:
-        _replay(ctx.report, p.report, at, None)
+    for (face, r, _, marks), problems in zip(p.built, p.problems, strict=True):
+        at = _replay(ctx.report, p.report, at, marks)
+        # an exception (the check's, kept; or ShapeFix's) ends the surface here, with
+        # what it had reported so far, as when the surface stopped at this face: the
+        # regions after it were never built then, so what they report is dropped
+        if isinstance(problems, BaseException):
+            raise problems             # the guard reports the surface skipped
+        face = settle_face(ctx, p.index, p.el, r, face, problems)
+        if face is not None:
+            kept.append((face, r))
+    _replay(ctx.report, p.report, at, None)
     if p.records is not None:
         ctx.faces.extend(p.records)
     elif kept and p.rec is not None:

@@ -40,7 +40,8 @@ from wfbridge.tolerance import DEFAULT, Tolerance
 
 from .kernel import bspline_curve, is_kernel_error, ocp, surface_to_occ
 
-__all__ = ["CHUNK", "available", "bspline_curves", "nurbs_curves2d", "nurbs_surfaces"]
+__all__ = ["CHUNK", "CHUNK_BYTES", "available", "bspline_curves", "nurbs_curves2d",
+           "nurbs_surfaces"]
 
 _HEAD = struct.Struct("<BBBHii")   # type, rational, periodic, degree, poles, knots
 _BSPLINE = 7
@@ -148,21 +149,36 @@ def bspline_curves(items: Sequence[Item], dim: int = 3) -> list[Any] | None:
     return _in_chunks(dim, items, lambda it: _record(dim, it))
 
 
-#: records per stream: a file's curves go in streams of at most this many, so that
-#: the bytes held at once stay a few MB whatever the file (a refused stream leaves
-#: only its own items to be made one by one)
+#: a stream holds at most this many records and about this many bytes (one record
+#: may pass it), so that the bytes held at once stay a few MB whatever the file and
+#: its curves' sizes; a refused stream leaves only its own items to be made one by one
 CHUNK = 4096
+CHUNK_BYTES = 4 << 20
 
 
 def _in_chunks(dim: int, items: Sequence[Any], record: Callable[[Any], bytes | None]
                ) -> list[Any]:
-    """The objects of ``items`` read from streams of :data:`CHUNK` records each, each
-    stream's records made when it is read (only one stream's bytes held at a time)."""
+    """The objects of ``items`` read from streams of at most :data:`CHUNK` records and
+    about :data:`CHUNK_BYTES`, each stream's records made when it is read (one
+    stream's bytes held at a time)."""
     out: list[Any] = []
-    for start in range(0, len(items), CHUNK):
-        part = [record(it) for it in items[start:start + CHUNK]]
+    part: list[bytes | None] = []
+    size = 0
+
+    def read() -> None:
         got = _read_all(dim, part)
         out.extend(got if got is not None else [None] * len(part))
+        part.clear()
+
+    for it in items:
+        r = record(it)
+        part.append(r)
+        size += len(r) if r is not None else 0
+        if len(part) >= CHUNK or size >= CHUNK_BYTES:
+            read()
+            size = 0
+    if part:
+        read()
     return out
 
 
@@ -184,8 +200,19 @@ def _read_all(dim: int, records: list[bytes | None]) -> list[Any] | None:
     return [None if r is None else get(next(made)) for r in records]
 
 
-@functools.lru_cache(maxsize=256)
 def _merged(knots: bytes, knot_tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """``merge_knots`` of a knot vector (its float64 bytes), kept for the short ones a
+    file's curves share (a long one is merged each time: the cache stays small)."""
+    if len(knots) > _KEEP_KNOTS:
+        return merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
+    return _merged_kept(knots, knot_tol)
+
+
+_KEEP_KNOTS = 8 * 256                  # bytes: knot vectors of up to 256 knots are kept
+
+
+@functools.lru_cache(maxsize=256)
+def _merged_kept(knots: bytes, knot_tol: float) -> tuple[np.ndarray, np.ndarray]:
     return merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
 
 

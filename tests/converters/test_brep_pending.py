@@ -27,13 +27,13 @@ BAD = (2, 14)           # trims that leave the surface: errors while building
 
 
 def two_region_patches() -> str:
-    """``patches(23, ...)`` with a second region on surface DROPPED whose trim leaves
-    the surface."""
+    """``patches(23, ...)`` with a second region on surfaces DROPPED and RAISES whose
+    trim leaves the surface."""
     lines, surfs = [], 0
     for line in patches(23, bad=BAD, con=(17, 18), merge=(8, 10)).splitlines():
         lines.append(line)
         surfs += line.startswith("surf ")
-        if line.startswith("trim ") and surfs == DROPPED + 1:
+        if line.startswith("trim ") and surfs in (DROPPED + 1, RAISES + 1):
             lines.append("trim 0 3 3")
     return "\n".join(lines) + "\n"
 
@@ -99,7 +99,8 @@ def test_every_batch_gives_the_same_model_in_surface_order(tmp_path, checks):
     assert fix.location.line == doc.surfaces[FIXED].location.line
     # the errors in surface order, though the checks ran after the building of all:
     # [trim of 3, check of 8 region 1, trim of 8 region 2 (built after region 1 was
-    # checked, when each face was checked as it was made), check of 12, trim of 15]
+    # checked, when each face was checked as it was made), check of 12 (its region 2,
+    # never built then, reports nothing), trim of 15]
     errors = model.report.errors
     assert [d.code for d in errors] == [
         Code.BREP_TRIM_FAILED, Code.BREP_FACE_INVALID, Code.BREP_TRIM_FAILED,
@@ -128,3 +129,37 @@ def test_a_failing_face_is_dropped_with_its_error(tmp_path, monkeypatch):
                for d in model.report.errors)
     assert [d.location.line for d in model.report.errors] == \
         [s.location.line for s in doc.surfaces]
+
+
+def test_a_split_surface_keeps_the_faces_made_before_a_region_raises(monkeypatch):
+    # a surface cut at a discontinuity (one region per cell) whose second region's
+    # check raises: the first region's face stays, the surface's error says the rest
+    # was skipped
+    from OCP.Standard import Standard_Failure
+
+    from tests.converters.test_brep_jumps import _surface_case
+    from wfbridge.converters.brep import faces
+
+    text, *_ = _surface_case("taylor", False, meet=False)
+    loops = ("vp 0.2 0.2\nvp 0.8 0.2\nvp 0.8 0.8\nvp 0.2 0.8\nvp 0.2 0.2\n"
+             "vp 1.2 0.2\nvp 1.8 0.2\nvp 1.8 0.8\nvp 1.2 0.8\nvp 1.2 0.2\n"
+             "cstype bspline\ndeg 1\ncurv2 1 2 3 4 5\nparm u 0 0 1 2 3 4 4\nend\n"
+             "curv2 6 7 8 9 10\nparm u 0 0 1 2 3 4 4\nend\n")
+    doc = wfbridge.loads(loops + text.replace("end\n", "") + "trim 0 4 1\ntrim 0 4 2\nend\n")
+    whole = build(doc)
+    assert [(r.surface, r.region) for r in whole.faces] == [(0, 0), (0, 1)]
+    real, calls = faces.check_shape, []
+
+    def check(face):
+        calls.append(1)
+        if len(calls) == 2:
+            raise Standard_Failure("injected")
+        return real(face)
+
+    monkeypatch.setattr(faces, "check_shape", check)
+    model = build(doc)
+    assert [(r.surface, r.region) for r in model.faces] == [(0, 0)]
+    (err,) = model.report.errors
+    assert err.code == Code.BREP_SURFACE_FAILED and "injected; skipped" in err.message
+    # the cut is reported; the cells are not sewn (the surface did not finish)
+    assert [d.code for d in model.report.warnings] == [Code.BREP_DISCONTINUOUS]

@@ -170,3 +170,27 @@ def test_a_build_with_streams_is_the_build_without(tmp_path, monkeypatch):
     assert len(with_streams.faces) == len(without.faces) == 12
     assert brep_bytes(with_streams, tmp_path / "a.brep") == brep_bytes(without,
                                                                        tmp_path / "b.brep")
+
+
+def test_streams_are_bounded_by_bytes_too(monkeypatch):
+    # large records (a 40 x 40 rational surface is about 51 kB) go in streams of about
+    # CHUNK_BYTES, not CHUNK records: the same objects, more streams
+    rng = rng_for("bytes")
+    surfaces = [random_surface(rng, 3, 3, True) for _ in range(6)]
+    reads = []
+    real = streams._read_all
+
+    def counted(dim, records):
+        reads.append(len(records))
+        return real(dim, records)
+
+    monkeypatch.setattr(streams, "_read_all", counted)
+    one = streams.nurbs_surfaces(surfaces, DEFAULT)
+    assert reads == [6]
+    size = len(streams._surface_record(surfaces[0], DEFAULT))
+    monkeypatch.setattr(streams, "CHUNK_BYTES", 2 * size)
+    reads.clear()
+    several = streams.nurbs_surfaces(surfaces, DEFAULT)
+    assert sum(reads) == 6 and len(reads) >= 3 and max(reads) <= 3
+    assert [streams._written(0, [g]) for g in one] == [streams._written(0, [g])
+                                                         for g in several]

@@ -17,7 +17,11 @@ the same run:
   (Geom_BSplineSurface, Geom2d_BSplineCurve, one edge, wire, face,
   BRepLib.BuildCurves3d_s with the same tolerance), the orientation known in
   advance, no checks;
-* direct + check: the same plus ``BRepCheck_Analyzer`` per face.
+* direct + check: the same plus ``BRepCheck_Analyzer`` per face;
+* direct, 4 edges, + check: the same with the circle as four edges, one per arc, as
+  wfbridge makes it (its trims end an edge at every C0 knot, for the clients' area
+  integration, docs/performance.md); for information: the issue's ratio is against
+  the one-edge script.
 
 Prints faces/second for each and the ratios; best of ``--repeat`` interleaved runs. Then a
 breakdown of one more wfbridge build (its steps timed inside it: the pass ahead over all
@@ -84,8 +88,9 @@ def generate(n: int, seed: int = 7):
     return "\n".join(lines) + "\n", data
 
 
-def direct(data, tol3d: float, check: bool) -> int:
-    """The minimal OCP script: build every face from the numbers, no wfbridge."""
+def direct(data, tol3d: float, check: bool, edges: int = 1) -> int:
+    """The minimal OCP script: build every face from the numbers, no wfbridge. ``edges``
+    4: the circle as four edges, one per arc, as wfbridge makes it (its C0 knots)."""
     from OCP.BRep import BRep_Builder
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
     from OCP.BRepCheck import BRepCheck_Analyzer
@@ -129,10 +134,16 @@ def direct(data, tol3d: float, check: bool) -> int:
             cp.SetValue(i, gp_Pnt2d(x, y))
             cw.SetValue(i, ww)
         c2d = Geom2d_BSplineCurve(cp, cw, cknots, cmults, 2)
-        edge = BRepBuilderAPI_MakeEdge(c2d, surf, 0.0, 4.0).Edge()
         face = TopoDS_Face()
         b.MakeFace(face, surf, 1e-7)
-        b.Add(face, BRepBuilderAPI_MakeWire(edge).Wire())   # circle is CCW already
+        if edges == 1:
+            wire = BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(c2d, surf, 0.0, 4.0).Edge())
+        else:                          # the arcs' edges, joined at their shared ends
+            mw = BRepBuilderAPI_MakeWire()
+            for k in range(4):
+                mw.Add(BRepBuilderAPI_MakeEdge(c2d, surf, float(k), float(k + 1)).Edge())
+            wire = mw
+        b.Add(face, wire.Wire())       # the circle is CCW already
         BRepLib.BuildCurves3d_s(face, tol3d, GeomAbs_C1, 14, 200)
         if check and not BRepCheck_Analyzer(face).IsValid():
             raise RuntimeError("direct face invalid")
@@ -164,7 +175,8 @@ def main(argv=None) -> int:
     t_read, doc = once(lambda: wfbridge.read(path))
     # the same 3D-curve tolerance wfbridge uses: max(confusion, 1e-9 * patch size)
     tol3d = max(1e-7, 1e-9 * math.sqrt(3.0))
-    runs = {"wfbridge": [], "nurbs": [], "direct": [], "direct+check": [], "read": [t_read]}
+    runs = {"wfbridge": [], "nurbs": [], "direct": [], "direct+check": [], "read": [t_read],
+            "direct4+check": []}
     for _ in range(ns.repeat):  # interleaved, so that machine load hits all alike
         runs["read"].append(once(lambda: wfbridge.read(path))[0])
         t, model = once(lambda: brep.build(doc))
@@ -176,7 +188,9 @@ def main(argv=None) -> int:
         runs["direct"].append(t)
         t, made2 = once(lambda: direct(data, tol3d, True))
         runs["direct+check"].append(t)
-        assert made == made2 == ns.n
+        t, made4 = once(lambda: direct(data, tol3d, True, edges=4))
+        runs["direct4+check"].append(t)
+        assert made == made2 == made4 == ns.n
     t_ours, t_nurbs, t_direct, t_check = (min(runs[k]) for k in
                                           ("wfbridge", "nurbs", "direct", "direct+check"))
 
@@ -195,6 +209,10 @@ def main(argv=None) -> int:
     w(f"  direct OCP + BRepCheck       {t_check:8.3f} s  {rate['direct+check']:8.0f} faces/s\n")
     w(f"  ratio wfbridge / direct            {rate['wfbridge'] / rate['direct']:.2f}\n")
     w(f"  ratio wfbridge / direct+check      {rate['wfbridge'] / rate['direct+check']:.2f}\n")
+    t4 = min(runs["direct4+check"])
+    w(f"  direct OCP, 4 edges, + BRepCheck {t4:8.3f} s  {ns.n / t4:8.0f} faces/s "
+      "(wfbridge's topology; not refined, 3D curves approximated)\n")
+    w(f"  ratio wfbridge / that              {t4 / t_ours:.2f}\n")
     steps = breakdown(doc)
     w("  breakdown of one wfbridge build (steps timed inside it):\n")
     for name, t in steps.items():

@@ -40,7 +40,13 @@ from .brep.batch import prepare_curves3d
 from .brep.context import BuildContext, without_gc
 from .brep.curves import space_curve
 from .brep.faces import surface_faces
-from .brep.pending import finish_all, finish_if_full, finish_pending, start_surface
+from .brep.pending import (
+    finish_all,
+    finish_if_full,
+    finish_pending,
+    queue_full,
+    start_surface,
+)
 from .brep.polygons import lines_and_points, polygon_elements, polygon_faces, sew_polygons
 from .brep.results import FaceRecord
 from .brep.sewing import sew_freeform
@@ -116,26 +122,22 @@ def build_chunk(indices: list[int]) -> tuple[bytes, list[SurfaceResult]]:
 
     def finish() -> None:
         """The queued surfaces finished, each one's records and diagnostics apart."""
-        rep = ctx.report
-        marks = (len(rep.errors), len(rep.fixes), len(rep.warnings))
-        n_faces = len(ctx.faces)
+        marks, n_faces = ctx.report.counts(), len(ctx.faces)
         for i in finish_pending(ctx):
             records = []
             for rec in ctx.faces[n_faces:]:
                 builder.Add(compound, rec.face)
                 records.append(replace(rec, face=None))
-            added = [d for kind, k in zip((rep.errors, rep.fixes, rep.warnings), marks,
-                                          strict=True) for d in kind[k:]]
-            results.append(SurfaceResult(i, new_part[i], records, i in ctx.split, added))
-            marks = (len(rep.errors), len(rep.fixes), len(rep.warnings))
-            n_faces = len(ctx.faces)
+            results.append(SurfaceResult(i, new_part[i], records, i in ctx.split,
+                                         ctx.report.since(marks)))
+            marks, n_faces = ctx.report.counts(), len(ctx.faces)
 
     prepare_curves3d(ctx, indices)
     for i in indices:
         n_parts = len(ctx.parts)
         start_surface(ctx, i, ctx.surfaces[i], surface_faces)
         new_part[i] = len(ctx.parts) > n_parts   # parts are made while building
-        if len(ctx.pending) >= ctx.limits.brep_check_batch:
+        if queue_full(ctx):
             finish()
     finish()
     stream = io.BytesIO()
@@ -360,15 +362,6 @@ class ObjectsResult:
     failed: bool = False
 
 
-def _added(rep: Report, marks: tuple[int, int, int]) -> list[Diagnostic]:
-    return [d for kind, k in zip((rep.errors, rep.fixes, rep.warnings), marks, strict=True)
-            for d in kind[k:]]
-
-
-def _marks(rep: Report) -> tuple[int, int, int]:
-    return len(rep.errors), len(rep.fixes), len(rep.warnings)
-
-
 def _object_faces(ctx: BuildContext, elements: list[int], res: ObjectsResult
                   ) -> dict[int, list[tuple[Any, str | None, str]]]:
     """The faces of ``elements`` by part, as :func:`polygon_elements` makes them."""
@@ -378,7 +371,7 @@ def _object_faces(ctx: BuildContext, elements: list[int], res: ObjectsResult
     for e in elements:
         state = doc.states[int(doc.faces.state[e])]
         loc = ctx.loc(doc.faces.line[e])
-        marks = _marks(ctx.report)
+        marks = ctx.report.counts()
         try:
             made = polygon_faces(ctx, v, doc.faces.element(e)[:, 0], loc)
         except Exception as exc:
@@ -388,7 +381,7 @@ def _object_faces(ctx: BuildContext, elements: list[int], res: ObjectsResult
                              loc)
             made = []
         res.made.append(bool(made))
-        res.diagnostics.append(_added(ctx.report, marks))
+        res.diagnostics.append(ctx.report.since(marks))
         group = " ".join(state.groups) or "default"
         for face in made:
             by_part.setdefault(ctx.polygon_part_for(state), []).append(
@@ -415,7 +408,7 @@ def build_objects(doc: Document, options: dict, elements: list[int]) -> tuple[by
         by_part = _object_faces(ctx, elements, res)
         for pi, items in by_part.items():
             part = ctx.parts[pi]
-            marks = _marks(ctx.report)
+            marks = ctx.report.counts()
             if len(items) == 1:
                 face, material, group = items[0]
                 part.add(face, material)
@@ -425,7 +418,7 @@ def build_objects(doc: Document, options: dict, elements: list[int]) -> tuple[by
             for shape in [*part.shapes, *(f for f, _ in part.face_materials),
                           *(f for f, _ in part.face_names)]:
                 builder.Add(compound, shape)
-            res.parts.append((_added(ctx.report, marks), list(part.materials),
+            res.parts.append((ctx.report.since(marks), list(part.materials),
                               [m for _, m in part.face_materials],
                               [g for _, g in part.face_names]))
     except Exception as exc:

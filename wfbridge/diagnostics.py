@@ -240,6 +240,16 @@ class Report:
         self.fixes.extend(other.fixes)
         self.warnings.extend(other.warnings)
 
+    def counts(self) -> tuple[int, int, int]:
+        """How many errors, fixes and warnings it holds: a mark for :meth:`since`."""
+        return len(self.errors), len(self.fixes), len(self.warnings)
+
+    def since(self, counts: tuple[int, int, int]) -> list[Diagnostic]:
+        """The errors, fixes and warnings added after ``counts`` (:meth:`counts`), in
+        that order."""
+        return [d for kind, k in zip((self.errors, self.fixes, self.warnings), counts,
+                                     strict=True) for d in kind[k:]]
+
     def __iter__(self) -> Iterator[Diagnostic]:
         """All diagnostics in file order (path, line, column)."""
         items = [*self.errors, *self.fixes, *self.warnings]

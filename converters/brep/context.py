@@ -4,7 +4,6 @@ the conversions cached across them (curv2 and surf to OCCT geometry)."""
 from __future__ import annotations
 
 import functools
-import gc
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -13,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from wfbridge.diagnostics import Code, ConversionError, FreeformError, Location, Report
+from wfbridge.gcpause import paused as gc_paused
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import Tolerance
 
@@ -36,23 +36,17 @@ class LoopError(Exception):
     location: Location | None = None
 
 
-
 def without_gc(fn: Callable) -> Callable:
-    """Run ``fn`` with the cyclic garbage collector paused (as the reader does): a build
-    keeps what it makes, and the collector's passes over its growing heap were 18 % of
-    the B-rep build of 10,000 surfaces (12.6 s against 10.4 s paused). Reference
-    counting still frees everything else; the collector runs again afterwards."""
+    """Run ``fn`` with the cyclic garbage collector paused (``wfbridge.gcpause``, as the
+    reader does): a build keeps what it makes, and the collector's passes over its
+    growing heap were 18 % of the B-rep build of 10,000 surfaces (12.6 s against 10.4 s
+    paused)."""
     @functools.wraps(fn)
     def run(*args: Any, **kwargs: Any) -> Any:
-        pause = gc.isenabled()
-        if pause:
-            gc.disable()
-        try:
+        with gc_paused():
             return fn(*args, **kwargs)
-        finally:
-            if pause:
-                gc.enable()
     return run
+
 
 @dataclass
 class TrimPiece:

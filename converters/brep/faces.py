@@ -56,17 +56,14 @@ def surface_faces(ctx: BuildContext, index: int, el: Surface) -> None:
         return
     part = ctx.part_for(el.state)
     built: list[tuple[Any, int, bool, tuple[int, int, int]]] = []
-    rep = ctx.report
     for r, (outer, holes) in enumerate(el.regions()):
         across = seam_faces(ctx, index, el, rec, r, outer, holes, curves3d)  # seam.py
-        marks = (len(rep.errors), len(rep.fixes), len(rep.warnings))
         if across is not None:
-            built.extend((f, r, True, marks) for f in across)       # checked there
+            built.extend((f, r, True, ctx.report.counts()) for f in across)  # checked there
             continue
         face = region_shape(ctx, index, el, rec, r, outer, holes)
         if face is not None:
-            built.append((face, r, False, (len(rep.errors), len(rep.fixes),
-                                           len(rep.warnings))))
+            built.append((face, r, False, ctx.report.counts()))
     if built:
         ctx.pending.append(PendingSurface(index, el, ctx.report, rec, part, built))
 

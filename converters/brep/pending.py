@@ -29,7 +29,7 @@ from .kernel import check_shape, is_kernel_error
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Surface
 
-__all__ = ["finish_all", "finish_if_full", "finish_pending", "start_surface"]
+__all__ = ["finish_all", "finish_if_full", "finish_pending", "queue_full", "start_surface"]
 
 
 def start_surface(ctx: BuildContext, index: int, el: Surface,
@@ -63,10 +63,15 @@ def finish_pending(ctx: BuildContext) -> Iterator[int]:
         yield p.index
 
 
+def queue_full(ctx: BuildContext) -> bool:
+    """Whether ``ctx.limits.brep_check_batch`` surfaces wait (the gain grows up to a
+    few hundred; the queue holds only faces the build keeps)."""
+    return len(ctx.pending) >= ctx.limits.brep_check_batch
+
+
 def finish_if_full(ctx: BuildContext) -> None:
-    """:func:`finish_all` once ``ctx.limits.brep_check_batch`` surfaces wait (the gain
-    grows up to a few hundred; the queue holds only faces the build keeps)."""
-    if len(ctx.pending) >= ctx.limits.brep_check_batch:
+    """:func:`finish_all` once the queue is full (:func:`queue_full`)."""
+    if queue_full(ctx):
         finish_all(ctx)
 
 
@@ -114,7 +119,7 @@ def _replay(real: Report, held: Report, start: tuple[int, int, int],
     counts; None: to the end) into ``real``; returns where it stopped."""
     kinds = ((real.errors, held.errors), (real.fixes, held.fixes),
              (real.warnings, held.warnings))
-    end = tuple(len(h) for _, h in kinds) if stop is None else stop
+    end = held.counts() if stop is None else stop
     for (r, h), a, b in zip(kinds, start, end, strict=True):
         r.extend(h[a:b])
-    return (end[0], end[1], end[2])
+    return end

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 LAYERS: list[tuple[str, list[str]]] = [
     ("foundation", [r"wfbridge\._typing", r"wfbridge\.diagnostics", r"wfbridge\.tolerance",
                     r"wfbridge\.limits", r"wfbridge\.keywords", r"wfbridge\.atomic",
-                    r"wfbridge\.native", r"wfbridge\._fastobj"]),
+                    r"wfbridge\.native", r"wfbridge\._fastobj", r"wfbridge\.gcpause"]),
     ("geometry", [r"wfbridge\.geometry(\..*)?"]),
     ("freeform", [r"wfbridge\.freeform(\..*)?", r"wfbridge\.nurbs"]),
     ("lexer", [r"wfbridge\.lexer"]),

@@ -8,13 +8,13 @@ the general per-statement code (:mod:`wfbridge.reader.statements`); then the aud
 
 from __future__ import annotations
 
-import gc
 from pathlib import Path
 
 import numpy as np
 
 from ..audit import audit
 from ..diagnostics import Code, Location, Severity
+from ..gcpause import paused as gc_paused
 from ..keywords import scanner_stop_keywords
 from ..lexer import Statement, lex, plain_statement
 from ..model import Comment, Document, PolygonBlock, RawStatement, VertexBlock
@@ -66,27 +66,24 @@ class Reader(StatementsMixin):
         # a read makes many small objects that all stay (items, locations, parm vectors):
         # no cyclic GC passes over them while they are made (the passes grow with the
         # document and made free-form reading slower than linear)
-        pause = gc.isenabled() and self._quick
-        if pause:
-            gc.disable()
-        # the document's items are appended to as a plain list while the file is read
-        # (ItemList counts each change in Python): moved in at once, counted as appends
-        items = self.doc.items if self._target is self.doc.items else None
-        if items is not None:
-            self._target = list(items)
-        try:
-            self._process(text)
-            self._finish_open(None)
-            self._move_items(items)
-            self._sources.pop()
-            self._finalize()
-            if self.run_audit:
-                audit(self.doc, self.report, strict=self.strict, checked=self._checked,
-                      tol=self.tol, limits=self.limits, remember=self._quick)
-        finally:
-            self._move_items(items)
-            if pause:
-                gc.enable()
+        with gc_paused(self._quick):
+            # the document's items are appended to as a plain list while the file is
+            # read (ItemList counts each change in Python): moved in at once, counted
+            # as appends
+            items = self.doc.items if self._target is self.doc.items else None
+            if items is not None:
+                self._target = list(items)
+            try:
+                self._process(text)
+                self._finish_open(None)
+                self._move_items(items)
+                self._sources.pop()
+                self._finalize()
+                if self.run_audit:
+                    audit(self.doc, self.report, strict=self.strict, checked=self._checked,
+                          tol=self.tol, limits=self.limits, remember=self._quick)
+            finally:
+                self._move_items(items)
         self.doc.report = self.report
         return self.doc
 
@@ -286,14 +283,8 @@ class Reader(StatementsMixin):
         c["v"], c["vt"], c["vn"], c["vp"], pc["f"], pc["l"], pc["p"] = scanner.counts()
         # many short runs (v/vt/vn interleaved per vertex) make one block each, as the
         # general code does: no cyclic GC passes over them while they are made
-        pause = len(events) > 4096 and gc.isenabled()
-        if pause:
-            gc.disable()
-        try:
+        with gc_paused(len(events) > 4096):
             self._fast_blocks(scanner, text, events, native)
-        finally:
-            if pause:
-                gc.enable()
 
     def _fast_blocks(self, scanner, text: str | AsciiText, events: list, native=None) -> None:
         src = self._sources[-1].display if self._sources else "<string>"

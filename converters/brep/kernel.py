@@ -193,22 +193,34 @@ def curve_to_occ(nc: NurbsCurve, tol: Tolerance = DEFAULT, *, dim: int = 3) -> A
     return bspline(arr, real_array(nc.weights), kn, m, int(nc.degree))
 
 
-def _knot_arrays(knots: bytes, knot_tol: float) -> tuple[Any, Any]:
+#: bytes: knot vectors of up to 256 knots are kept by the caches below (the curves of
+#: one file share a few); longer ones are made each time, so the caches stay small
+_KEEP_KNOTS = 8 * 256
+
+
+def _kept_when_short(fn: Callable[[bytes, float], Any]) -> Callable[[bytes, float], Any]:
+    """``fn(knots, knot_tol)`` kept in a cache of 256 for knot vectors (float64 bytes) of
+    up to 256 knots, made each time for longer ones."""
+    kept = functools.lru_cache(maxsize=256)(fn)
+
+    @functools.wraps(fn)
+    def run(knots: bytes, knot_tol: float) -> Any:
+        return fn(knots, knot_tol) if len(knots) > _KEEP_KNOTS else kept(knots, knot_tol)
+    return run
+
+
+@_kept_when_short
+def merged_knots(knots: bytes, knot_tol: float) -> tuple[np.ndarray, np.ndarray]:
     """The distinct knots and multiplicities (``merge_knots``) of a full knot vector (its
-    float64 bytes) as OCCT arrays; kept for vectors of up to 256 knots, as the curves of
-    one file share a few (OCCT copies them into each curve), made each time for longer
-    ones so that the cache stays small."""
-    if len(knots) > 8 * 256:
-        return _made_knot_arrays(knots, knot_tol)
-    return _kept_knot_arrays(knots, knot_tol)
+    float64 bytes)."""
+    return merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
 
 
-def _made_knot_arrays(knots: bytes, knot_tol: float) -> tuple[Any, Any]:
-    kn, m = merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
+@_kept_when_short
+def _knot_arrays(knots: bytes, knot_tol: float) -> tuple[Any, Any]:
+    """:func:`merged_knots` as OCCT arrays (OCCT copies them into each curve)."""
+    kn, m = merged_knots(knots, knot_tol)
     return real_array(kn), int_array(m)
-
-
-_kept_knot_arrays = functools.lru_cache(maxsize=256)(_made_knot_arrays)
 
 
 def bspline_curve(degree: int, knots: np.ndarray, mults: np.ndarray, poles: np.ndarray,

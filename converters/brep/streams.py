@@ -34,11 +34,17 @@ from typing import Any
 
 import numpy as np
 
-from wfbridge.freeform.knots import merge_knots
-from wfbridge.freeform.nurbs import NurbsSurface
+from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .kernel import bspline_curve, is_kernel_error, ocp, surface_to_occ
+from .kernel import (
+    bspline_curve,
+    curve_to_occ,
+    is_kernel_error,
+    merged_knots,
+    ocp,
+    surface_to_occ,
+)
 
 __all__ = ["CHUNK", "CHUNK_BYTES", "available", "bspline_curves", "nurbs_curves2d",
            "nurbs_surfaces"]
@@ -70,11 +76,16 @@ def _record(dim: int, item: Item) -> bytes | None:
     mu = np.asarray(mults)
     if kn.shape != mu.shape or kn.ndim != 1:
         return None
-    rec = np.empty(len(kn), dtype=_KNOT)
-    rec["k"] = kn
-    rec["m"] = mu
     head = _HEAD.pack(_BSPLINE, weights is not None, 0, int(degree), n, len(kn))
-    return head + np.ascontiguousarray(block, dtype="<f8").tobytes() + rec.tobytes()
+    return head + np.ascontiguousarray(block, dtype="<f8").tobytes() + _knot_block(kn, mu)
+
+
+def _knot_block(knots: np.ndarray, mults: np.ndarray) -> bytes:
+    """The knots of a record: a double and a 32-bit multiplicity each."""
+    rec = np.empty(len(knots), dtype=_KNOT)
+    rec["k"] = knots
+    rec["m"] = mults
+    return rec.tobytes()
 
 
 def _stream(dim: int, records: Sequence[bytes]) -> bytes:
@@ -103,26 +114,13 @@ def available() -> bool:
     """True when OCCT writes this module's layout (checked once, both kinds)."""
     ocp()
     poles = np.array([[0.5, -1.25, 2.0], [1.0, 3.5, -0.75], [2.25, 0.125, 1.5]])
-    item = (2, np.array([0.0, 1.0]), np.array([3, 3]), poles, np.array([1.0, 0.625, 1.5]))
+    weights = np.array([1.0, 0.625, 1.5])
+    item = (2, np.array([0.0, 1.0]), np.array([3, 3]), poles, weights)
     try:
         for dim in (2, 3):
-            k = ocp()
-            if dim == 3:
-                curve = bspline_curve(*item)
-            else:
-                arr = k.TColgp_Array1OfPnt2d(1, 3)
-                for i, (x, y, _) in enumerate(poles.tolist(), 1):
-                    arr.SetValue(i, k.gp_Pnt2d(x, y))
-                w = k.TColStd_Array1OfReal(1, 3)
-                for i, x in enumerate(item[4].tolist(), 1):
-                    w.SetValue(i, x)
-                kn = k.TColStd_Array1OfReal(1, 2)
-                kn.SetValue(1, 0.0)
-                kn.SetValue(2, 1.0)
-                m = k.TColStd_Array1OfInteger(1, 2)
-                m.SetValue(1, 3)
-                m.SetValue(2, 3)
-                curve = k.Geom2d_BSplineCurve(arr, w, kn, m, 2)
+            curve = bspline_curve(*item) if dim == 3 else curve_to_occ(
+                NurbsCurve(2, np.repeat([0.0, 1.0], 3), poles[:, :2], weights, (0.0, 1.0)),
+                DEFAULT, dim=2)
             record = _record(dim, item)
             if record is None or _written(dim, [curve]) != _stream(dim, [record]):
                 return False
@@ -200,39 +198,20 @@ def _read_all(dim: int, records: list[bytes | None]) -> list[Any] | None:
     return [None if r is None else get(next(made)) for r in records]
 
 
-def _merged(knots: bytes, knot_tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """``merge_knots`` of a knot vector (its float64 bytes), kept for the short ones a
-    file's curves share (a long one is merged each time: the cache stays small)."""
-    if len(knots) > _KEEP_KNOTS:
-        return merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
-    return _merged_kept(knots, knot_tol)
-
-
-_KEEP_KNOTS = 8 * 256                  # bytes: knot vectors of up to 256 knots are kept
-
-
-@functools.lru_cache(maxsize=256)
-def _merged_kept(knots: bytes, knot_tol: float) -> tuple[np.ndarray, np.ndarray]:
-    return merge_knots(np.frombuffer(knots, dtype=np.float64), knot_tol)
-
-
 def nurbs_curves2d(curves: Sequence[Any], tol: Tolerance) -> list[Any] | None:
     """``Geom2d_BSplineCurve`` of every NURBS form, as :func:`.kernel.curve_to_occ` with
     ``dim=2`` makes them (knots merged within ``tol.knot``); None as
     :func:`bspline_curves`."""
     items: list[Item] = []
     for nc in curves:
-        kn, m = _merged(np.asarray(nc.knots, dtype=np.float64).tobytes(), tol.knot)
+        kn, m = merged_knots(np.asarray(nc.knots, dtype=np.float64).tobytes(), tol.knot)
         items.append((int(nc.degree), kn, m, nc.poles, nc.weights))
     return bspline_curves(items, dim=2)
 
 
 def _knots(knots: Any, tol: Tolerance) -> bytes:
-    kn, m = _merged(np.asarray(knots, dtype=np.float64).tobytes(), tol.knot)
-    rec = np.empty(len(kn), dtype=_KNOT)
-    rec["k"] = kn
-    rec["m"] = m
-    return rec.tobytes()
+    return _knot_block(*merged_knots(np.asarray(knots, dtype=np.float64).tobytes(),
+                                     tol.knot))
 
 
 def _surface_record(ns: Any, tol: Tolerance) -> bytes | None:

@@ -87,7 +87,7 @@ def geometric_error(ev, rng, uv: np.ndarray, pts: np.ndarray, tris: np.ndarray,
 def occt_face(surf):
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
 
-    from wfbridge.converters.brep import surface_to_occ
+    from wfbridge.converters.cadexport.brep import surface_to_occ
 
     gs = surface_to_occ(surf.geometry().to_nurbs())
     return BRepBuilderAPI_MakeFace(gs, 1e-7).Face()
@@ -122,7 +122,7 @@ def occt_mesh(face, deflection: float):
 
 def wfbridge_mesh(surf, stech: str, limits, repeat: int):
     """(mesh, best seconds, warnings) of ``tessellate_surface`` with ``stech``."""
-    from wfbridge.converters.tessellate import tessellate_surface
+    from wfbridge.converters.mesh.tessellate import tessellate_surface
     from wfbridge.diagnostics import Report
 
     best, mesh, rep = math.inf, None, Report()
@@ -156,7 +156,7 @@ def equal_error(face, ev, target: float, d0: float, e0: float, tries: int = 3):
 
 
 def run_adaptive(a, surf, out) -> None:
-    from wfbridge.converters.tessellate.techniques import bbox_diagonal
+    from wfbridge.converters.mesh.tessellate.techniques import bbox_diagonal
     from wfbridge.freeform.tensor import SurfaceEvaluator
     from wfbridge.limits import DEFAULT_LIMITS
 

@@ -8,11 +8,11 @@ poles, one interior knot each way, random weights; each trimmed by its own
 exact rational circle, a curv2 of four rational quadratic Bezier arcs), then in
 the same run:
 
-* wfbridge: ``wfbridge.converters.brep.build(doc)`` (exact NURBS conversion
+* wfbridge: ``wfbridge.converters.cadexport.brep.build(doc)`` (exact NURBS conversion
   with ``to_nurbs()``, loop checks and orientation, edges, exact 3D curves
-  S(C(t)) (``converters/brep/compose.py``, all edges in one pass before the faces:
-  ``converters/brep/batch.py``), ``BRepCheck_Analyzer`` on every face, a few hundred
-  faces at a time: ``converters/brep/pending.py``); reading the file is timed apart;
+  S(C(t)) (``converters/cadexport/brep/compose.py``, all edges in one pass before the faces:
+  ``converters/cadexport/brep/batch.py``), ``BRepCheck_Analyzer`` on every face, a few hundred
+  faces at a time: ``converters/cadexport/brep/pending.py``); reading the file is timed apart;
 * direct: a minimal OCP script building the same faces from the same numbers
   (Geom_BSplineSurface, Geom2d_BSplineCurve, one edge, wire, face,
   BRepLib.BuildCurves3d_s with the same tolerance), the orientation known in
@@ -26,7 +26,7 @@ the same run:
 Prints faces/second for each and the ratios; best of ``--repeat`` interleaved runs. Then a
 breakdown of one more wfbridge build (its steps timed inside it: the pass ahead over all
 surfaces (trim pieces, p-curves, exact 3D curves, and both made as OCCT curves in one
-stream each: ``converters/brep/streams.py``), moving the curves onto the edges, the
+stream each: ``converters/cadexport/brep/streams.py``), moving the curves onto the edges, the
 face checks, the rest; and ``to_nurbs()`` of every surf and curv2 alone), and the 3D
 curves of the same edges made both ways, the exact composition against
 ``BRepLib.BuildCurve3d_s`` (time, and the worst distance between the 3D curve and the
@@ -160,7 +160,7 @@ def main(argv=None) -> int:
     import OCP  # noqa: F401  (fail early without the extra)
 
     import wfbridge
-    from wfbridge.converters import brep
+    from wfbridge.converters.cadexport import brep
 
     text, data = generate(ns.n)
     path = os.path.join(tempfile.mkdtemp(prefix="wfbridge-bench-"), "bench.obj")
@@ -227,8 +227,8 @@ def main(argv=None) -> int:
 def breakdown(doc) -> dict[str, float]:
     """One brep.build with its steps timed from inside (wrappers around the functions
     that do them)."""
-    from wfbridge.converters import brep
-    from wfbridge.converters.brep import faces, loops, pending
+    from wfbridge.converters.cadexport import brep
+    from wfbridge.converters.cadexport.brep import faces, loops, pending
 
     spent = {"to_nurbs (surf and curv2)": 0.0, "pieces + S(C(t)), batched": 0.0,
              "3D curves onto the edges": 0.0, "face checks": 0.0}
@@ -279,8 +279,8 @@ def curves_both_ways(doc, model, tol3d: float) -> dict[str, tuple[float, float]]
     from OCP.TopLoc import TopLoc_Location
     from OCP.TopoDS import TopoDS
 
-    from wfbridge.converters.brep.compose import compose_many, surface_patches
-    from wfbridge.converters.brep.kernel import bspline_curve
+    from wfbridge.converters.cadexport.brep.compose import compose_many, surface_patches
+    from wfbridge.converters.cadexport.brep.kernel import bspline_curve
 
     surfaces = doc.surfaces
     curves2d = doc.curves2d

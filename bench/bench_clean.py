@@ -1,4 +1,4 @@
-"""Clean-up speed: ``wfbridge.converters.meshlab.clean`` against the same pymeshlab
+"""Clean-up speed: ``wfbridge.converters.mesh.meshlab.clean`` against the same pymeshlab
 filter chain called directly, on one generated mesh, in the same run.
 
     python bench/bench_clean.py [--size 1001] [--repeat 1]
@@ -41,7 +41,7 @@ def make_mesh(path: Path, size: int) -> int:
 def peer(src: Path, dst: Path) -> float:
     import pymeshlab as pm
 
-    from wfbridge.converters.meshlab import CLEAN_STEPS
+    from wfbridge.converters.mesh.meshlab import CLEAN_STEPS
 
     t = time.perf_counter()
     ms = pm.MeshSet()
@@ -59,7 +59,7 @@ def peer(src: Path, dst: Path) -> float:
 
 
 def ours(src: Path, dst: Path, quiet: bool) -> float:
-    from wfbridge.converters.meshlab import clean
+    from wfbridge.converters.mesh.meshlab import clean
 
     t = time.perf_counter()
 

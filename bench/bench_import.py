@@ -102,7 +102,8 @@ def accuracy() -> None:
     from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID
 
     import wfbridge
-    from wfbridge.converters import cadimport, step
+    from wfbridge.converters import cadimport
+    from wfbridge.converters.cadexport import step
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     sys.path.insert(0, root)

@@ -50,7 +50,7 @@ def _peak_mb() -> float:
 def child_chain(path: str, out: str) -> dict:
     """read -> build -> STEP write in this process: {step: (seconds, peak MB)}."""
     import wfbridge
-    from wfbridge.converters import brep, step
+    from wfbridge.converters.cadexport import brep, step
     from wfbridge.diagnostics import Report
 
     brep.ocp()
@@ -73,7 +73,7 @@ def child_tessellate(path: str, stech: str) -> dict:
     from dataclasses import replace
 
     import wfbridge
-    from wfbridge.converters.tessellate import tessellate
+    from wfbridge.converters.mesh.tessellate import tessellate
     from wfbridge.limits import DEFAULT_LIMITS
 
     big = replace(DEFAULT_LIMITS, max_document_points=1 << 40,

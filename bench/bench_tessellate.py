@@ -27,7 +27,7 @@ measured error as wfbridge.
 triangulation library involved). ``--case trimmed`` is the same surface trimmed
 to an annulus (exact circles: a rational quadratic ``curv2`` as ``trim`` and one as
 ``hole``): wfbridge's constrained Delaunay path (pythoncdt), and the B-rep face of
-``wfbridge.converters.brep.build`` for OCCT. ``both`` (the default) runs the two.
+``wfbridge.converters.cadexport.brep.build`` for OCCT. ``both`` (the default) runs the two.
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def make_trimmed_surface(n: int):
 
 
 def bench_wfbridge(surf, res: float, repeat: int):
-    from wfbridge.converters.tessellate import tessellate_surface
+    from wfbridge.converters.mesh.tessellate import tessellate_surface
 
     best = np.inf
     mesh = None
@@ -116,14 +116,14 @@ def occt_mesh(face, deflection: float):
 
 def occt_face(surf, trimmed: bool):
     if trimmed:
-        from wfbridge.converters.brep import build
+        from wfbridge.converters.cadexport.brep import build
 
         model = build(surf.doc, polygons=False)
         (rec,) = model.faces
         return rec.face
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
 
-    from wfbridge.converters.brep import surface_to_occ
+    from wfbridge.converters.cadexport.brep import surface_to_occ
 
     gs = surface_to_occ(surf.geometry().to_nurbs())
     return BRepBuilderAPI_MakeFace(gs, 1e-7).Face()

@@ -94,7 +94,7 @@ def raise_checks(every: int) -> None:
 
     for name in ("faces", "pending"):
         try:
-            mod = importlib.import_module(f"wfbridge.converters.brep.{name}")
+            mod = importlib.import_module(f"wfbridge.converters.cadexport.brep.{name}")
         except ImportError:
             continue                   # an install from before pending.py
         real = mod.check_shape
@@ -111,7 +111,7 @@ def dump(out: str, files: list[str], raise_every: int = 0) -> int:
     from OCP.BinTools import BinTools
 
     import wfbridge
-    from wfbridge.converters import brep, parallel
+    from wfbridge.converters.cadexport import brep, parallel
     from wfbridge.limits import DEFAULT_LIMITS
 
     if raise_every:

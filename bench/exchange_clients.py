@@ -33,7 +33,7 @@ from tests.reference.brep import (  # noqa: E402
     read_step_tree,
     reference_area,
 )
-from wfbridge.converters import step  # noqa: E402
+from wfbridge.converters.cadexport import step  # noqa: E402
 
 TWO = ("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 3 0 0\nv 4 0 0\nv 4 1 0\n"
        "v 3 1 0\no north\nusemtl red\nf 1 2 3 4\no south\nusemtl blue\nf 5 6 7 8\n")

@@ -123,7 +123,8 @@ def _work(path: str, engines: bool) -> None:
     except WfbridgeError:
         pass
     if engines:
-        from wfbridge.converters import brep, tessellate
+        from wfbridge.converters.cadexport import brep
+        from wfbridge.converters.mesh import tessellate
 
         for fn in (brep.build, tessellate.tessellate):
             try:

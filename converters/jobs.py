@@ -150,7 +150,7 @@ def upgrade(in_path: str, out_path: str | None, options: dict,
 
 def _step_module():
     try:
-        from . import step
+        from .cadexport import step
     except ImportError as exc:  # the B-rep side or OCP is missing
         raise make_error(Code.EXTRA_MISSING,
                          f"export needs the cad extra: pip install 'wfbridge[cad]' ({exc})",
@@ -188,7 +188,7 @@ def export(in_path: str, out_path: str, options: dict, report: Report | None = N
 
 def validate_tessellate(options: dict, suffix: str) -> None:
     """Refuse a technique that does not parse (OptionError naming the option)."""
-    from .tessellate import parse_technique
+    from .mesh.tessellate import parse_technique
 
     for kind in ("stech", "ctech", "default_stech", "default_ctech"):
         value = options.get(kind)
@@ -202,7 +202,7 @@ def validate_tessellate(options: dict, suffix: str) -> None:
 def tessellate(in_path: str, out_path: str, options: dict,
                report: Report | None = None) -> dict:
     """Free-form to polylines and triangles, written as .obj or a pymeshlab format."""
-    from .tessellate import tessellate_file
+    from .mesh.tessellate import tessellate_file
 
     doc, report = read_input(in_path, options, report)
     if doc is None:
@@ -219,7 +219,7 @@ def tessellate(in_path: str, out_path: str, options: dict,
 
 def validate_clean(options: dict, suffix: str) -> None:
     """Refuse an unknown clean-up step name (OptionError)."""
-    from .meshlab import STEP_NAMES
+    from .mesh.meshlab import STEP_NAMES
 
     named = set(options.get("steps") or ()) | set(options.get("skip") or ())
     unknown = named - set(STEP_NAMES)
@@ -236,7 +236,7 @@ def _clean_source(in_path: str, options: dict):
         return in_path
     from wfbridge.reader import read
 
-    from .tessellate import tessellate as tessellate_document
+    from .mesh.tessellate import tessellate as tessellate_document
 
     doc = read(in_path, **ropts)
     return tessellate_document(doc) if (doc.surfaces or doc.curves) else doc
@@ -245,7 +245,7 @@ def _clean_source(in_path: str, options: dict):
 def clean(in_path: str, out_path: str | None, options: dict,
           report: Report | None = None) -> dict:
     """The pymeshlab clean-up pipeline (``out_path`` None: nothing written)."""
-    from .meshlab import clean as clean_mesh
+    from .mesh.meshlab import clean as clean_mesh
 
     report = report if report is not None else Report()
     # a progress callback comes from the single-file command only (batch options

@@ -4,10 +4,10 @@
     python docs/make_pictures.py --list       # what it makes, from what
     python docs/make_pictures.py --only mesh-clean.png --out /tmp/img
 
-Shaded pictures are :func:`wfbridge.converters.render.render_array` (VTK, offscreen);
-trim diagrams are :func:`wfbridge.converters.domain.domain_svg` (written as SVG, and
+Shaded pictures are :func:`wfbridge.converters.pictures.render.render_array` (VTK, offscreen);
+trim diagrams are :func:`wfbridge.converters.pictures.domain.domain_svg` (written as SVG, and
 rasterised for the PNGs by headless Chromium, ``apt-get install -y chromium``);
-the batch page is :func:`wfbridge.converters.htmlreport.html_report`, photographed by
+the batch page is :func:`wfbridge.converters.pictures.htmlreport.html_report`, photographed by
 the same Chromium. Every file is written atomically.
 """
 
@@ -38,7 +38,7 @@ def _chromium() -> str:
 
 def screenshot(url: str, width: int, height: int) -> np.ndarray:
     """A page (SVG or HTML) as pixels, by headless Chromium."""
-    from wfbridge.converters.render import read_png
+    from wfbridge.converters.pictures.render import read_png
 
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "shot.png")
@@ -84,9 +84,9 @@ def messy_cube() -> str:
 
 def mesh_trimmed(out: Path, tmp: Path) -> str:
     import wfbridge
-    from wfbridge.converters.domain import domain_svg
-    from wfbridge.converters.render import render_array
-    from wfbridge.converters.tessellate import tessellate
+    from wfbridge.converters.mesh.tessellate import tessellate
+    from wfbridge.converters.pictures.domain import domain_svg
+    from wfbridge.converters.pictures.render import render_array
 
     src = SPEC / "trim-special-curve.obj"
     doc = wfbridge.read(str(src))
@@ -99,8 +99,8 @@ def mesh_trimmed(out: Path, tmp: Path) -> str:
 
 
 def mesh_clean(out: Path, tmp: Path) -> str:
-    from wfbridge.converters.meshlab import clean
-    from wfbridge.converters.render import render_array
+    from wfbridge.converters.mesh.meshlab import clean
+    from wfbridge.converters.pictures.render import render_array
 
     before = tmp / "messy.obj"
     before.write_text(messy_cube())
@@ -113,9 +113,9 @@ def mesh_clean(out: Path, tmp: Path) -> str:
 
 
 def step_trimmed(out: Path, tmp: Path) -> str:
-    from wfbridge.converters import step
-    from wfbridge.converters.domain import domain_svg
-    from wfbridge.converters.render import render_array
+    from wfbridge.converters.cadexport import step
+    from wfbridge.converters.pictures.domain import domain_svg
+    from wfbridge.converters.pictures.render import render_array
 
     src = SPEC / "trim-special-curve.obj"
     path = tmp / "trim-special-curve.step"
@@ -127,8 +127,8 @@ def step_trimmed(out: Path, tmp: Path) -> str:
 
 
 def step_cube_materials(out: Path, tmp: Path) -> str:
-    from wfbridge.converters import step
-    from wfbridge.converters.render import render_array
+    from wfbridge.converters.cadexport import step
+    from wfbridge.converters.pictures.render import render_array
 
     path = tmp / "cube-materials.step"
     step.export(str(SPEC / "cube-materials.obj"), str(path))
@@ -137,14 +137,14 @@ def step_cube_materials(out: Path, tmp: Path) -> str:
 
 
 def render_cube_materials(out: Path, tmp: Path) -> str:
-    from wfbridge.converters.render import render_array
+    from wfbridge.converters.pictures.render import render_array
 
     _write(render_array(SPEC / "cube-materials.obj", size=(480, 400)), out)
     return "wfbridge render corpus/spec/cube-materials.obj (Kd of master.mtl, iso view)"
 
 
 def domain_loop_gap(out: Path, tmp: Path) -> str:
-    from wfbridge.converters.domain import domain_svg
+    from wfbridge.converters.pictures.domain import domain_svg
 
     svg = out.with_suffix(".svg")
     domain_svg(str(DIAG / "402-loop-gap.obj"), svg)
@@ -153,7 +153,7 @@ def domain_loop_gap(out: Path, tmp: Path) -> str:
 
 
 def domain_two_regions(out: Path, tmp: Path) -> str:
-    from wfbridge.converters.domain import domain_svg
+    from wfbridge.converters.pictures.domain import domain_svg
 
     svg = out.with_suffix(".svg")
     domain_svg(str(SPEC / "trim-special-points.obj"), svg)
@@ -163,7 +163,7 @@ def domain_two_regions(out: Path, tmp: Path) -> str:
 
 def batch_report(out: Path, tmp: Path) -> str:
     from wfbridge.converters.batch import run_batch
-    from wfbridge.converters.htmlreport import html_report
+    from wfbridge.converters.pictures.htmlreport import html_report
 
     src = tmp / "batch-in"
     src.mkdir()
@@ -191,7 +191,7 @@ PICTURES = {
 
 
 def _write(pixels: np.ndarray, out: Path) -> None:
-    from wfbridge.converters.render import write_png
+    from wfbridge.converters.pictures.render import write_png
 
     write_png(pixels, out)
 

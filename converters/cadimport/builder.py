@@ -171,7 +171,7 @@ class DocBuilder:
             nc = k.BRepBuilderAPI_NurbsConvert(shape, True)
             converted = nc.Shape()
         except Exception as exc:
-            from wfbridge.converters.brep import is_kernel_error
+            from wfbridge.converters.cadexport.brep import is_kernel_error
 
             if not is_kernel_error(exc):
                 raise
@@ -209,7 +209,7 @@ class DocBuilder:
     def guarded(self, fn, *args) -> None:
         """``fn(*args)``; an OCCT exception becomes an IMPORT_NOT_CONVERTED error for
         that face or edge (the rest of the model is converted)."""
-        from wfbridge.converters.brep import is_kernel_error
+        from wfbridge.converters.cadexport.brep import is_kernel_error
 
         try:
             fn(*args)

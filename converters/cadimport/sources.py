@@ -3,7 +3,7 @@ assemblies), ``.brep`` files, and OCP / build123d / cadquery objects.
 
 Each source gives a list of :class:`~.builder.PartSpec`: a located shape, its
 part name (``g``), its object name (``o``: the assembly it belongs to) and its
-colours. The XCAF walk mirrors ``wfbridge.converters.step.make_xcaf``: the root
+colours. The XCAF walk mirrors ``wfbridge.converters.cadexport.step.make_xcaf``: the root
 assembly (named after the file) is not an object; an assembly under it is one
 ``o``; a simple shape is a part, named by its label.
 """
@@ -71,7 +71,7 @@ def read_xcaf(path: str, fmt: str):
         reader = IGESCAFControl_Reader()
     reader.SetNameMode(True)
     reader.SetColorMode(True)
-    from ..step import quiet_messenger
+    from ..cadexport.step import quiet_messenger
 
     with quiet_messenger():  # OCCT's readers print their statistics otherwise
         if reader.ReadFile(path) != IFSelect_ReturnStatus.IFSelect_RetDone:

@@ -130,7 +130,7 @@ def test_batch_scheduler_without_dask_is_extra_missing(tmp_path, monkeypatch):
 
 def test_batch_export_job(tmp_path):
     pytest.importorskip("OCP")
-    step = pytest.importorskip("wfbridge.converters.step")
+    step = pytest.importorskip("wfbridge.converters.cadexport.step")
     assert hasattr(step, "export")
     res = B.run_batch("export", [str(SPEC / "cube.obj"), str(SPEC / "two-trim-regions.obj")],
                       tmp_path / "s", jobs=1)
@@ -167,7 +167,7 @@ def test_main_batch_cli(tmp_path, capsys):
 
 
 def test_distinct_stems_never_collide(tmp_path):
-    from wfbridge.converters.batchfiles import distinct_stems
+    from wfbridge.converters.batch.files import distinct_stems
 
     files = [("x/a.obj", "a"), ("y/a.obj", "a"), ("a-1.obj", "a-1"), ("z/A.obj", "A"),
              ("m/b.obj", "b"), ("m/b.ply", "b")]
@@ -181,7 +181,7 @@ def test_distinct_stems_never_collide(tmp_path):
 
 
 def test_shorten_cuts_at_a_word():
-    from wfbridge.converters.batchfiles import shorten
+    from wfbridge.converters.batch.files import shorten
 
     assert shorten("short", 10) == "short"
     text = "alpha beta gamma delta"

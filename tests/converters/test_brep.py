@@ -11,7 +11,7 @@ import pytest
 import wfbridge
 from tests.helpers import SPEC
 from tests.reference.brep import doc_region_area, occ_face_area
-from wfbridge.converters import brep
+from wfbridge.converters.cadexport import brep
 from wfbridge.diagnostics import Code, ConversionError, Location, MissingExtraError
 from wfbridge.geometry import triangulate_polygon
 from wfbridge.nurbs import NurbsCurve, NurbsSurface
@@ -400,8 +400,8 @@ def test_curve_to_occ_dim_2_is_curve2d_to_occ():
 def test_importing_the_brep_package_does_not_load_ocp():
     import subprocess
 
-    code = ("import sys, wfbridge.converters.brep, wfbridge.converters.step, "
-            "wfbridge.converters.cad\n"
+    code = ("import sys, wfbridge.converters.cadexport.brep, wfbridge.converters.cadexport.step, "
+            "wfbridge.converters.cadexport.shapes\n"
             "print(sorted(m for m in sys.modules if m.split('.')[0] == 'OCP'))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
@@ -414,7 +414,8 @@ def test_no_literal_tolerances_in_the_brep_bridge():
     from pathlib import Path
 
     root = Path(brep.__file__).parent
-    files = [*root.glob("*.py"), *(root.parent / n for n in ("step.py", "cad.py", "mtl.py"))]
+    files = [*root.glob("*.py"), *(root.parent / n for n in ("step.py", "shapes.py")),
+             root.parent.parent / "mtl.py"]
     found = []
     for f in files:
         for node in ast.walk(ast.parse(f.read_text())):

@@ -1,4 +1,4 @@
-"""Exact 3D trim edge curves S(C(t)) (converters/brep/compose.py): against an independent
+"""Exact 3D trim edge curves S(C(t)) (converters/cadexport/brep/compose.py): against an independent
 Cox-de Boor evaluation of the surface at the p-curve, on the faces the bridge builds
 (valid, small edge tolerances), and the BuildCurve3d fallback giving the same
 diagnostics."""
@@ -15,7 +15,7 @@ import pytest
 import wfbridge
 from tests.helpers import CORPUS, ROOT
 from tests.reference.freeform import ref_cox_de_boor_all
-from wfbridge.converters.brep.compose import (
+from wfbridge.converters.cadexport.brep.compose import (
     compose,
     compose_many,
     surface_patches,
@@ -190,7 +190,7 @@ pytest.importorskip("OCP")
 sys.path.insert(0, str(ROOT / "bench"))
 import bench_brep  # noqa: E402
 
-from wfbridge.converters import brep  # noqa: E402
+from wfbridge.converters.cadexport import brep  # noqa: E402
 
 
 def _edges(model):

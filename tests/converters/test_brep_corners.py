@@ -20,9 +20,9 @@ from tests.reference.brep import (
     read_iges,
     read_step,
 )
-from wfbridge.converters import step
-from wfbridge.converters.brep import build
-from wfbridge.converters.brep.reparam import corner_params, normalise_end_weights
+from wfbridge.converters.cadexport import step
+from wfbridge.converters.cadexport.brep import build
+from wfbridge.converters.cadexport.brep.reparam import corner_params, normalise_end_weights
 from wfbridge.nurbs import NurbsCurve
 
 pytest.importorskip("OCP")

@@ -17,7 +17,7 @@ from wfbridge.tolerance import DEFAULT
 
 pytest.importorskip("OCP")
 
-from wfbridge.converters.brep import loops, reparam, samples  # noqa: E402
+from wfbridge.converters.cadexport.brep import loops, reparam, samples  # noqa: E402
 
 
 def _same_curve(a: NurbsCurve, b: NurbsCurve) -> bool:
@@ -129,8 +129,8 @@ def _cuts_one(values, lo, hi, eps):
 
 def _gather_one(knots, hc, t, d):
     """The Bezier pieces of one job's p-curve between its cuts, one job at a time."""
-    from wfbridge.converters.brep.compose import _spans
-    from wfbridge.converters.brep.compose_pieces import blossom
+    from wfbridge.converters.cadexport.brep.compose import _spans
+    from wfbridge.converters.cadexport.brep.compose_pieces import blossom
 
     a, b = t[:-1], t[1:]
     spans = _spans(knots, d, 0.5 * (a + b))
@@ -139,8 +139,12 @@ def _gather_one(knots, hc, t, d):
 
 
 def test_cuts_and_pieces_of_all_jobs_are_those_of_each_job():
-    from wfbridge.converters.brep.compose import _recut
-    from wfbridge.converters.brep.compose_pieces import cut_rows, gather_pieces, job_curves
+    from wfbridge.converters.cadexport.brep.compose import _recut
+    from wfbridge.converters.cadexport.brep.compose_pieces import (
+        cut_rows,
+        gather_pieces,
+        job_curves,
+    )
 
     rng = np.random.default_rng(14)
     for _ in range(40):
@@ -189,7 +193,7 @@ def test_cuts_and_pieces_of_all_jobs_are_those_of_each_job():
 
 def test_composed_curves_of_all_jobs_at_once_are_those_of_each_job():
     import wfbridge
-    from wfbridge.converters.brep.compose import compose, compose_many, surface_patches
+    from wfbridge.converters.cadexport.brep.compose import compose, compose_many, surface_patches
 
     sys.path.insert(0, str(ROOT / "bench"))
     import bench_brep
@@ -216,7 +220,7 @@ def test_kept_knot_arrays_are_copied_by_occt():
     """The OCCT knot arrays kept across curves (kernel._knot_arrays, reparam._insertion)
     are copied into each curve: refining one curve leaves the next one, and the kept
     arrays, as they were."""
-    from wfbridge.converters.brep import kernel
+    from wfbridge.converters.cadexport.brep import kernel
 
     nc = NurbsCurve(2, np.array([0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0]),
                     np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]),
@@ -249,8 +253,8 @@ def test_junction_vertices_of_a_closed_loop_at_once_are_those_of_each_junction()
     surface points, tolerance covering both, as one junction at a time."""
     from types import SimpleNamespace
 
-    from wfbridge.converters.brep import kernel
-    from wfbridge.converters.brep.context import TrimPiece
+    from wfbridge.converters.cadexport.brep import kernel
+    from wfbridge.converters.cadexport.brep.context import TrimPiece
     from wfbridge.nurbs import NurbsSurface
 
     k = kernel.ocp()
@@ -311,7 +315,7 @@ def test_samples_of_curves_sharing_a_knot_vector_are_those_of_each_curve():
 def test_patches_of_surfaces_sharing_knot_vectors_are_those_of_each_surface():
     """surface_patches_many over surfaces of a few shapes and knot vectors (those sharing
     both are gathered together) gives each surface's patches as it alone gives them."""
-    from wfbridge.converters.brep.compose import surface_patches_many
+    from wfbridge.converters.cadexport.brep.compose import surface_patches_many
     from wfbridge.nurbs import NurbsSurface
 
     rng = np.random.default_rng(18)

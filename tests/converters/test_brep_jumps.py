@@ -12,8 +12,8 @@ import pytest
 import wfbridge
 from tests.reference.brep import faces_of, is_valid, read_brep, read_step, shared_edges
 from tests.reference.freeform import BMAT_BEZIER3, ref_curve, ref_surface
-from wfbridge.converters import step
-from wfbridge.converters.brep import build
+from wfbridge.converters.cadexport import step
+from wfbridge.converters.cadexport.brep import build
 from wfbridge.diagnostics import Code
 
 pytest.importorskip("OCP")

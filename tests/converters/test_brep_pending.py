@@ -1,4 +1,4 @@
-"""Face checks in batches (``converters/brep/pending.py``): the faces of many surfaces
+"""Face checks in batches (``converters/cadexport/brep/pending.py``): the faces of many surfaces
 are checked in one loop after they are built. Whatever the batch, every face is
 checked, a face that fails is repaired or dropped as before, a check that raises
 skips its surface only, and the faces and the report come in surface order: the
@@ -16,8 +16,8 @@ pytest.importorskip("OCP")
 
 import wfbridge  # noqa: E402
 from tests.converters.test_parallel import SMALL, brep_bytes, patches, summary, write  # noqa: E402
-from wfbridge.converters import parallel  # noqa: E402
-from wfbridge.converters.brep import build, pending  # noqa: E402
+from wfbridge.converters.cadexport import parallel  # noqa: E402
+from wfbridge.converters.cadexport.brep import build, pending  # noqa: E402
 from wfbridge.diagnostics import Code  # noqa: E402
 from wfbridge.limits import DEFAULT_LIMITS  # noqa: E402
 
@@ -55,7 +55,7 @@ def checks(monkeypatch):
     DROPPED's) and surface RAISES's check raising; the surfaces checked are recorded."""
     from OCP.Standard import Standard_Failure
 
-    from wfbridge.converters.brep import faces
+    from wfbridge.converters.cadexport.brep import faces
 
     real, real_fix = pending.check_shape, faces._try_fix
     seen: list[int] = []
@@ -116,7 +116,7 @@ def test_every_batch_gives_the_same_model_in_surface_order(tmp_path, checks):
 
 def test_a_failing_face_is_dropped_with_its_error(tmp_path, monkeypatch):
     # ShapeFix cannot repair what the check keeps refusing: the region is skipped
-    from wfbridge.converters.brep import faces
+    from wfbridge.converters.cadexport.brep import faces
 
     path = write(tmp_path, "p.obj", patches(4))
     doc = wfbridge.read_lenient(str(path))[0]
@@ -138,7 +138,7 @@ def test_a_split_surface_keeps_the_faces_made_before_a_region_raises(monkeypatch
     from OCP.Standard import Standard_Failure
 
     from tests.converters.test_brep_jumps import _surface_case
-    from wfbridge.converters.brep import faces
+    from wfbridge.converters.cadexport.brep import faces
 
     text, *_ = _surface_case("taylor", False, meet=False)
     loops = ("vp 0.2 0.2\nvp 0.8 0.2\nvp 0.8 0.8\nvp 0.2 0.8\nvp 0.2 0.2\n"

@@ -20,8 +20,8 @@ import pytest
 import wfbridge
 from tests.reference.brep import CLIENTS, default_area, faces_of, is_valid, shared_edges
 from tests.reference.freeform import ref_curve
-from wfbridge.converters import step
-from wfbridge.converters.brep import build
+from wfbridge.converters.cadexport import step
+from wfbridge.converters.cadexport.brep import build
 from wfbridge.diagnostics import Code
 
 R, H = 1.5, 2.0
@@ -207,7 +207,7 @@ def test_tessellator_cuts_a_loop_across_the_seam(name, stech):
     chord error of the boundary allowed), the mesh area is the reference quadrature's
     within the technique's error, and both sides of the seam get the same vertices
     (the mesh closes there once welded by position)."""
-    from wfbridge.converters import tessellate
+    from wfbridge.converters.mesh import tessellate
 
     curves, statement, reference = CASES[name]
     doc = wfbridge.loads(doc_text(curves, statement))
@@ -272,7 +272,7 @@ def test_a_surface_closed_in_v_is_split_the_same_way():
     assert len(faces) == 2 and all(is_valid(f) for f in faces)
     assert default_area(m.compound()) == pytest.approx(reference_loop_area(BAND), rel=1e-9)
     # and the tessellator cuts it along v = 0 / v = 1 the same way
-    from wfbridge.converters import tessellate
+    from wfbridge.converters.mesh import tessellate
 
     report = wfbridge.Report()
     (mesh,) = tessellate.tessellate_document(doc, report=report, stech="curv 0.001 5").surfaces

@@ -1,4 +1,4 @@
-"""OCCT curves and surfaces made in one stream (``converters/brep/streams.py``) are
+"""OCCT curves and surfaces made in one stream (``converters/cadexport/brep/streams.py``) are
 the ones one call each makes: OCCT writes both back to the same bytes, for 3D and 2D,
 rational or not, every degree OCCT takes; what the layout cannot hold is made apart,
 a stream OCCT refuses gives None for its items, and a B-rep build with the streams
@@ -15,8 +15,8 @@ pytest.importorskip("OCP")
 
 import wfbridge  # noqa: E402
 from tests.converters.test_parallel import brep_bytes, patches, write  # noqa: E402
-from wfbridge.converters.brep import build, streams  # noqa: E402
-from wfbridge.converters.brep.kernel import (  # noqa: E402
+from wfbridge.converters.cadexport.brep import build, streams  # noqa: E402
+from wfbridge.converters.cadexport.brep.kernel import (  # noqa: E402
     bspline_curve,
     curve_to_occ,
     surface_to_occ,

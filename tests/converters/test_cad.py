@@ -8,7 +8,8 @@ import pytest
 import wfbridge
 from tests.helpers import SPEC
 from tests.reference.brep import occ_face_area
-from wfbridge.converters import brep, cad
+from wfbridge.converters.cadexport import brep
+from wfbridge.converters.cadexport import shapes as cad
 
 b3d = pytest.importorskip("build123d")
 cq = pytest.importorskip("cadquery")

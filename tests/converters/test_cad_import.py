@@ -12,7 +12,8 @@ import pytest
 import wfbridge
 from tests.helpers import SPEC
 from tests.reference import cad_models as m
-from wfbridge.converters import cadimport, step
+from wfbridge.converters import cadimport
+from wfbridge.converters.cadexport import step
 from wfbridge.diagnostics import Code, ConversionError, ObjFileError
 
 pytest.importorskip("OCP")
@@ -295,7 +296,7 @@ def _open_edges(doc) -> int:
     pytest.importorskip("pythoncdt")
     from dataclasses import replace
 
-    from wfbridge.converters import tessellate
+    from wfbridge.converters.mesh import tessellate
     from wfbridge.limits import DEFAULT_LIMITS
 
     # a correctness test: the document's time budget must not decide the result on a

@@ -1,5 +1,5 @@
 """OBJ -> STEP -> OBJ for every free-form corpus file: the existing export
-(wfbridge.converters.step) and the import (wfbridge.converters.cadimport) in turn.
+(wfbridge.converters.cadexport.step) and the import (wfbridge.converters.cadimport) in turn.
 Every re-imported surface equals the surface it came from to 1e-12 relative at
 sampled (u, v), the trims and holes come back, and the trimmed areas (Green's
 theorem on each document alone) agree to 1e-9."""
@@ -11,7 +11,8 @@ import pytest
 
 import wfbridge
 from tests.helpers import SPEC
-from wfbridge.converters import cadimport, step
+from wfbridge.converters import cadimport
+from wfbridge.converters.cadexport import step
 
 pytest.importorskip("OCP")
 

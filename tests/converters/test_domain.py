@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import wfbridge
-from wfbridge.converters.domain import domain_svg, domain_svg_text
+from wfbridge.converters.pictures.domain import domain_svg, domain_svg_text
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "corpus" / "spec"

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from wfbridge.converters.htmlreport import html_report, html_text
+from wfbridge.converters.pictures.htmlreport import html_report, html_text
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "corpus" / "spec"

@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 
 from tests.reference.brep import faces_of, is_valid, read_iges, read_step_tree
-from wfbridge.converters import step
+from wfbridge.converters.cadexport import step
 
 pytest.importorskip("OCP")
 

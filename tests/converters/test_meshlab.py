@@ -9,9 +9,9 @@ import pytest
 
 import wfbridge
 from tests.helpers import SPEC
-from wfbridge.converters import manifold as M
-from wfbridge.converters import meshlab as ML
-from wfbridge.converters import tessellate as T
+from wfbridge.converters.mesh import manifold as M
+from wfbridge.converters.mesh import meshlab as ML
+from wfbridge.converters.mesh import tessellate as T
 
 pytest.importorskip("pymeshlab")
 pytest.importorskip("pythoncdt")
@@ -206,7 +206,7 @@ def test_manifold_refuses_freeform_documents():
 
 
 def test_writer_registry(tmp_path):
-    from wfbridge.converters import formats
+    from wfbridge.converters.mesh import formats
 
     assert formats.writer_for("a.OBJ") is formats.write_obj
     assert formats.writer_for("a.ply") is ML.save          # named lazily, not imported

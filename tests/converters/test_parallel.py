@@ -17,8 +17,9 @@ pytest.importorskip("OCP")
 import wfbridge  # noqa: E402
 from wfbridge.cli import main  # noqa: E402
 from wfbridge.converters import batch as B  # noqa: E402
-from wfbridge.converters import executors, parallel  # noqa: E402
-from wfbridge.converters.brep import build, count_shapes, explore, ocp  # noqa: E402
+from wfbridge.converters.batch import executors  # noqa: E402
+from wfbridge.converters.cadexport import parallel  # noqa: E402
+from wfbridge.converters.cadexport.brep import build, count_shapes, explore, ocp  # noqa: E402
 from wfbridge.diagnostics import Code  # noqa: E402
 from wfbridge.limits import DEFAULT_LIMITS  # noqa: E402
 from wfbridge.tolerance import DEFAULT  # noqa: E402
@@ -78,7 +79,7 @@ def area(face) -> float:
 
 
 def brep_bytes(model, path: Path) -> bytes:
-    from wfbridge.converters.step import write_brep
+    from wfbridge.converters.cadexport.step import write_brep
 
     write_brep(model.compound(), str(path))
     return path.read_bytes()
@@ -358,7 +359,7 @@ def test_per_surface_work_does_not_copy_the_element_lists(where, monkeypatch):
     per surface (or per trim loop) that is quadratic in the surfaces (it was 0.9 ms of
     the 5.4 ms per surface of a 100,000-surface tessellation). The tessellator and a
     worker's chunk take the lists a fixed number of times, whatever the surface count."""
-    from wfbridge.converters.tessellate import tessellate
+    from wfbridge.converters.mesh.tessellate import tessellate
     from wfbridge.model import Document
 
     real = Document._elements

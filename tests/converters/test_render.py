@@ -10,12 +10,12 @@ import pytest
 
 import wfbridge
 from tests.helpers import ROOT, SPEC
-from wfbridge.converters.render import (
+from wfbridge.converters.pictures.render import (
     read_png,
     render,
     render_array,
 )
-from wfbridge.converters.render.offscreen import BACKENDS
+from wfbridge.converters.pictures.render.offscreen import BACKENDS
 from wfbridge.diagnostics import Code, ConversionError
 
 pytest.importorskip("vtk", reason="rendering needs VTK (the cad extra)")
@@ -23,7 +23,7 @@ WHITE = np.array([255, 255, 255])
 
 
 def _offscreen_ok() -> str | None:
-    from wfbridge.converters.render.offscreen import render_window
+    from wfbridge.converters.pictures.render.offscreen import render_window
 
     try:
         render_window(8, 8).Finalize()
@@ -136,7 +136,7 @@ def test_document_input_equals_path_input():
 @pytest.mark.parametrize("suffix", [".step", ".brep"])
 def test_cad_file_keeps_its_colours(tmp_path, suffix):
     pytest.importorskip("OCP", reason="CAD files need OCP (the cad extra)")
-    from wfbridge.converters import step
+    from wfbridge.converters.cadexport import step
 
     path = tmp_path / f"cube{suffix}"
     step.export(str(SPEC / "cube-materials.obj"), str(path))
@@ -153,7 +153,7 @@ def test_cad_file_keeps_its_colours(tmp_path, suffix):
 
 def test_mesh_format_through_pymeshlab(tmp_path):
     pytest.importorskip("pymeshlab", reason="mesh formats need pymeshlab (the mesh extra)")
-    from wfbridge.converters.meshlab import save
+    from wfbridge.converters.mesh.meshlab import save
 
     path = tmp_path / "cube.ply"
     save(wfbridge.read(str(SPEC / "cube.obj")), str(path))
@@ -189,7 +189,7 @@ def test_command_line(tmp_path, capsys):
 
     from wfbridge.cli import main
     from wfbridge.cli.render import VIEWS as CLI_VIEWS
-    from wfbridge.converters.render.offscreen import VIEWS
+    from wfbridge.converters.pictures.render.offscreen import VIEWS
 
     assert set(CLI_VIEWS) == set(VIEWS)
 
@@ -245,7 +245,7 @@ def test_cad_readers_print_nothing_of_their_own(tmp_path):
     import subprocess
     import sys
 
-    from wfbridge.converters import step
+    from wfbridge.converters.cadexport import step
 
     iges = tmp_path / "c.iges"
     step.export(wfbridge.read(SPEC / "cube-materials.obj"), iges)

@@ -8,7 +8,7 @@ import pytest
 import wfbridge
 from tests.helpers import SPEC
 from tests.reference.brep import faces_of, read_step, read_step_tree
-from wfbridge.converters import step
+from wfbridge.converters.cadexport import step
 from wfbridge.diagnostics import Code, ConversionError, WfbridgeError
 
 pytest.importorskip("OCP")
@@ -211,7 +211,7 @@ def test_special_curves_and_points_reach_step_as_free_edges_and_vertices(tmp_pat
     from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_INTERNAL, TopAbs_VERTEX
     from OCP.TopoDS import TopoDS
 
-    from wfbridge.converters import brep
+    from wfbridge.converters.cadexport import brep
 
     doc = wfbridge.read(SPEC / "trim-special-curve.obj")
     out = tmp_path / "s.step"
@@ -269,7 +269,7 @@ def test_concurrent_exports_in_threads_keep_their_own_settings(tmp_path):
 
 
 def test_validate_options_and_the_exporter_table():
-    from wfbridge.converters import step
+    from wfbridge.converters.cadexport import step
 
     assert step.check_options is step.validate_options
     assert step.validate_options("a.STP", schema="ap242", units="MM") == ("step", "AP242", "mm")

@@ -19,7 +19,7 @@ from tests.reference.brep import (
     is_valid,
     reference_area,
 )
-from wfbridge.converters import step
+from wfbridge.converters.cadexport import step
 
 pytest.importorskip("OCP")
 pytest.importorskip("build123d")

@@ -20,7 +20,7 @@ from tests.reference.brep import (
     shared_edges,
     surface_deviation,
 )
-from wfbridge.converters import brep, step
+from wfbridge.converters.cadexport import brep, step
 from wfbridge.diagnostics import Code
 
 pytest.importorskip("OCP")

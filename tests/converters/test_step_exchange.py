@@ -19,7 +19,7 @@ from tests.reference.brep import (
     read_iges,
     read_step,
 )
-from wfbridge.converters import step
+from wfbridge.converters.cadexport import step
 from wfbridge.diagnostics import Code, ConversionError
 
 pytest.importorskip("OCP")

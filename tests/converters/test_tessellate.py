@@ -7,8 +7,8 @@ import pytest
 
 import wfbridge
 from tests.helpers import SPEC
-from wfbridge.converters import tessellate as T
-from wfbridge.converters.tessellate.seams import boundary_edges
+from wfbridge.converters.mesh import tessellate as T
+from wfbridge.converters.mesh.tessellate.seams import boundary_edges
 from wfbridge.geometry import min_scaled_distance, point_segment_distance
 
 pytest.importorskip("pythoncdt")

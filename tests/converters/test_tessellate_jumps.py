@@ -15,7 +15,7 @@ import pytest
 
 import wfbridge
 from tests.reference.freeform import BMAT_BEZIER3, ref_curve, ref_surface
-from wfbridge.converters import tessellate as T
+from wfbridge.converters.mesh import tessellate as T
 
 pytest.importorskip("pythoncdt")
 

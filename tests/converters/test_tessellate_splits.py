@@ -1,4 +1,4 @@
-"""Refinement points put into a triangulation where they are (converters/tessellate/
+"""Refinement points put into a triangulation where they are (converters/mesh/tessellate/
 splits.py): the triangles still tile the same region, keep their orientation, and a
 triangle takes at most one point per pass (the others are checked again)."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wfbridge.converters.tessellate.splits import split_locally
+from wfbridge.converters.mesh.tessellate.splits import split_locally
 
 
 def _grid(n: int) -> tuple[np.ndarray, np.ndarray]:

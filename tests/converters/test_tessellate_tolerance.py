@@ -17,7 +17,7 @@ import pytest
 import wfbridge
 from tests.converters.test_tessellate import TYPED_SURFACES
 from tests.reference.freeform import ref_surface
-from wfbridge.converters import tessellate as T
+from wfbridge.converters.mesh import tessellate as T
 from wfbridge.diagnostics import Code, Report
 from wfbridge.freeform.tensor import SurfaceEvaluator
 from wfbridge.limits import DEFAULT_LIMITS

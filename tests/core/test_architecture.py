@@ -31,7 +31,14 @@ LAYERS: list[tuple[str, list[str]]] = [
     ("reader", [r"wfbridge\.reader(\..*)?", r"wfbridge\.fastpath"]),
     ("passes", [r"wfbridge\.upgrade", r"wfbridge\.writer"]),
     ("api", [r"wfbridge", r"wfbridge\.mtl"]),
-    ("converters", [r"wfbridge\.converters(\..*)?"]),
+    # converters/, by the job a user comes for (docs/architecture.md): what every job
+    # shares (the engine boundary, the OCP names, MTL colours) at the bottom
+    ("engines", [r"wfbridge\.converters(\..*)?"]),
+    ("cad export", [r"wfbridge\.converters\.cadexport(\..*)?"]),
+    ("cad import", [r"wfbridge\.converters\.cadimport(\..*)?"]),
+    ("meshes", [r"wfbridge\.converters\.mesh(\..*)?"]),
+    ("pictures", [r"wfbridge\.converters\.pictures(\..*)?"]),
+    ("jobs", [r"wfbridge\.converters\.jobs"]),
     ("runner", [r"wfbridge\.converters\.batch(\..*)?"]),
     ("cli", [r"wfbridge\.cli(\..*)?", r"wfbridge\.__main__"]),
 ]
@@ -169,7 +176,7 @@ def test_no_import_from_a_higher_layer():
 
 def _may_share_private(module: str, target: str) -> bool:
     """A private name is shared only inside one split package (``wfbridge.model.*``,
-    ``wfbridge.converters.brep.*``), or by a package with its own submodules; never
+    ``wfbridge.converters.cadexport.brep.*``), or by a package with its own submodules; never
     between the top-level modules of ``wfbridge`` or of ``wfbridge.converters``."""
     if target.startswith(module + "."):
         return True
@@ -260,3 +267,18 @@ def test_no_tolerance_literals_outside_tolerance_and_limits():
                     and 0 < abs(node.value) < 1e-5):
                 bad.append(f"{path}:{node.lineno}: {node.value!r} in {module}")
     assert not bad, "name these in wfbridge/tolerance.py:\n" + "\n".join(bad)
+
+
+#: the packages of converters/, one per job a user comes for (docs/architecture.md)
+JOB_PACKAGES = {"cadexport", "cadimport", "mesh", "pictures", "batch"}
+#: the modules at the top of converters/: only what every job shares
+SHARED_MODULES = {"__init__", "jobs", "mtl", "engine", "ocp"}
+
+
+def test_converters_are_grouped_by_job():
+    top = ROOT / "converters"
+    packages = {p.name for p in top.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    modules = {p.stem for p in top.glob("*.py")}
+    assert packages == JOB_PACKAGES, f"converters/ packages: {sorted(packages)}"
+    assert modules <= SHARED_MODULES, (f"loose modules in converters/ (put them in the "
+                                       f"package of their job): {sorted(modules - SHARED_MODULES)}")

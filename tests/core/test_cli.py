@@ -169,7 +169,7 @@ def test_cli_imports_no_converter():
 
 def test_clean_step_names_match_the_pipeline():
     from wfbridge.cli import clean
-    from wfbridge.converters import meshlab
+    from wfbridge.converters.mesh import meshlab
 
     assert clean.STEP_NAMES == meshlab.STEP_NAMES
 

@@ -330,7 +330,7 @@ def read_step_tree(path, subshapes: bool = False, subshape_names: bool = False,
     doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
     app = XCAFApp_Application.GetApplication_s()
     app.NewDocument(TCollection_ExtendedString("MDTV-XCAF"), doc)
-    from wfbridge.converters.step import interface_static
+    from wfbridge.converters.cadexport.step import interface_static
 
     if iges:
         from OCP.IGESCAFControl import IGESCAFControl_Reader

@@ -10,7 +10,7 @@ import pytest
 import wfbridge
 from tests.helpers import SPEC
 from tests.reference.brep import doc_region_area, occ_face_area
-from wfbridge.converters import brep
+from wfbridge.converters.cadexport import brep
 
 
 def test_reference_area_of_a_flat_trimmed_square():

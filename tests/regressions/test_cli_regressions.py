@@ -484,7 +484,7 @@ def test_sweep_removes_nested_temporaries_of_a_killed_run(tmp_path):
     """A job writes its temporary output through an atomic write of its own, so a kill
     can leave ``.f.obj.wfb-X.obj`` and ``..f.obj.wfb-X.obj.wfb-Y.obj``: both go; the
     temporaries of other outputs and ordinary hidden files stay."""
-    from wfbridge.converters.batchfiles import sweep_temporaries
+    from wfbridge.converters.batch.files import sweep_temporaries
     gone = [".f.obj.wfb-ab12.obj", "..f.obj.wfb-ab12.obj.wfb-cd34.obj"]
     kept = [".g.obj.wfb-ab12.obj", ".f.obj", "f.obj", ".xf.obj.wfb-1.obj"]
     for name in gone + kept:

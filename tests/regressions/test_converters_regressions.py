@@ -499,7 +499,7 @@ def test_export_leaves_no_xcaf_document_open(tmp_path):
     # batch / dask workers), failed writes included.
     from OCP.XCAFApp import XCAFApp_Application
 
-    from wfbridge.converters import step
+    from wfbridge.converters.cadexport import step
 
     app = XCAFApp_Application.GetApplication_s()
     before = app.NbDocuments()

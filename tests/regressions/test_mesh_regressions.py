@@ -89,7 +89,7 @@ def test_tessellate_full_disk_leaves_the_old_target(tmp_path, suffix):
     out = write(tmp_path, "out" + suffix, "old content\n")
     rc, _, err, _ = bounded(f"""
         import sys
-        from wfbridge.converters.tessellate import tessellate_file
+        from wfbridge.converters.mesh.tessellate import tessellate_file
         try:
             tessellate_file({str(src)!r}, {str(out)!r})
         except Exception as exc:
@@ -106,7 +106,7 @@ def test_clean_killed_mid_write_leaves_old_or_complete(tmp_path):
     # finding: SIGKILL during a write left a prefix that `check` calls clean
     src = write(tmp_path, "g.obj", grid_obj(400))
     out = write(tmp_path, "out.obj", "old content\n")
-    code = (f"from wfbridge.converters.meshlab import clean\n"
+    code = (f"from wfbridge.converters.mesh.meshlab import clean\n"
             f"clean({str(src)!r}, {str(out)!r})\n")
     p = subprocess.Popen([sys.executable, "-c", code], preexec_fn=_limits(),
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -125,7 +125,7 @@ def test_clean_killed_mid_write_leaves_old_or_complete(tmp_path):
 
 def test_clean_report_json_is_atomic(tmp_path):
     src = write(tmp_path, "g.obj", grid_obj(5))
-    from wfbridge.converters.meshlab import clean
+    from wfbridge.converters.mesh.meshlab import clean
 
     res = clean(src)
     target = tmp_path / "report.json"
@@ -209,7 +209,7 @@ def test_900_holes_are_bounded(tmp_path):
 def test_document_budget_names_the_field_and_is_raisable(tmp_path):
     import dataclasses
 
-    from wfbridge.converters.tessellate import tessellate_document
+    from wfbridge.converters.mesh.tessellate import tessellate_document
     from wfbridge.limits import DEFAULT_LIMITS
 
     doc = wfbridge.loads("stech cparma 10 10\n" + SQUARE_V + PATCH * 4)
@@ -232,7 +232,7 @@ def test_document_budget_names_the_field_and_is_raisable(tmp_path):
 def test_close_holes_keeps_an_open_sheet_open(tmp_path):
     # finding: a square became a double-sided closed pillow of zero volume, and the
     # report said "not a closed manifold (NoError): 0 boundary edge(s)"
-    from wfbridge.converters.meshlab import clean
+    from wfbridge.converters.mesh.meshlab import clean
 
     res = clean(wfbridge.loads("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"))
     step = {s.name: s for s in res.steps}["close_holes"]
@@ -251,7 +251,7 @@ def test_close_holes_closes_an_inner_hole_only(tmp_path):
                 continue                            # the hole: one cell
             a = i * n + j + 1
             lines += [f"f {a} {a + n} {a + n + 1}", f"f {a} {a + n + 1} {a + 1}"]
-    from wfbridge.converters.meshlab import clean
+    from wfbridge.converters.mesh.meshlab import clean
 
     res = clean(wfbridge.loads("\n".join(lines) + "\n"))
     step = {s.name: s for s in res.steps}["close_holes"]
@@ -262,8 +262,8 @@ def test_close_holes_closes_an_inner_hole_only(tmp_path):
 
 
 def test_close_holes_fills_with_consistent_orientation():
-    from wfbridge.converters.holes import hole_fill
-    from wfbridge.converters.manifold import edge_topology
+    from wfbridge.converters.mesh.holes import hole_fill
+    from wfbridge.converters.mesh.manifold import edge_topology
 
     # a cube with two holes of different sizes: a face (4 edges) and half a face (3)
     v = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
@@ -351,7 +351,7 @@ def test_saving_3mf_keeps_the_process_locale(tmp_path):
     # which Python's default text encoding was ASCII (later read_text() calls failed)
     import locale
 
-    from wfbridge.converters.meshlab import save
+    from wfbridge.converters.mesh.meshlab import save
 
     before = locale.getpreferredencoding(False)
     save(wfbridge.loads(grid_obj(3)), tmp_path / "a.3mf")
@@ -361,8 +361,8 @@ def test_saving_3mf_keeps_the_process_locale(tmp_path):
 def test_close_holes_closes_the_one_hole_of_a_closed_surface():
     # a closed mesh with one small hole (an octahedron-refined sphere without one
     # triangle) has one boundary loop only: it is a hole, not the rim of a tray
-    from wfbridge.converters.holes import hole_fill
-    from wfbridge.converters.manifold import edge_topology
+    from wfbridge.converters.mesh.holes import hole_fill
+    from wfbridge.converters.mesh.manifold import edge_topology
 
     v = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
                  float)

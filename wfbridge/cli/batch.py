@@ -134,7 +134,7 @@ class Batch(Command):
 
     @staticmethod
     def _html(res, ns: argparse.Namespace) -> int:
-        from wfbridge.converters.htmlreport import html_report
+        from wfbridge.converters.pictures.htmlreport import html_report
 
         try:
             page = html_report(res, ns.html, thumbnails=not ns.no_thumbnails)

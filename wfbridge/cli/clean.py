@@ -21,7 +21,7 @@ from .command import (
     usage_error,
 )
 
-#: The clean-up steps, in order (as ``wfbridge.converters.meshlab.STEP_NAMES``; written
+#: The clean-up steps, in order (as ``wfbridge.converters.mesh.meshlab.STEP_NAMES``; written
 #: out here so that building the parser imports no converter; a test keeps them equal).
 STEP_NAMES = (
     "remove_duplicate_vertices",

@@ -23,7 +23,7 @@ SCHEMAS = ("AP203", "AP214", "AP242")
 
 
 def _cores() -> int:
-    from wfbridge.converters.executors import usable_cores
+    from wfbridge.converters.batch.executors import usable_cores
 
     return usable_cores()
 

@@ -104,11 +104,11 @@ class Render(Command):
         summary: object
         try:
             if ns.domain or ns.output.lower().endswith(".svg"):
-                from wfbridge.converters.domain import domain_svg
+                from wfbridge.converters.pictures.domain import domain_svg
 
                 summary = domain_svg(ns.input, ns.output, surface=ns.surface, report=report)
             else:
-                from wfbridge.converters.render import render
+                from wfbridge.converters.pictures.render import render
 
                 summary = render(ns.input, ns.output, view=ns.view, size=ns.size,
                                  background=ns.background, up=ns.up, edges=not ns.no_edges,

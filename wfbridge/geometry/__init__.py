@@ -1,7 +1,7 @@
 """Shared plane and space geometry (numpy only).
 
-The B-rep path (``wfbridge.converters.brep``), the mesh path
-(``wfbridge.converters.tessellate``, ``manifold``) and the audit use these
+The B-rep path (``wfbridge.converters.cadexport.brep``), the mesh path
+(``wfbridge.converters.mesh.tessellate``, ``manifold``) and the audit use these
 helpers; each one exists here once so that, for example, a non-planar polygon
 is triangulated the same way in a STEP file and in a mesh. The polyline crossing
 check is in :mod:`wfbridge.geometry.crossings`.

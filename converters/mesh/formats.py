@@ -3,7 +3,7 @@
 A writer is ``write(doc, path, *, report=None) -> None`` for a polygon
 :class:`wfbridge.Document`. ``.obj`` is :func:`wfbridge.write` (groups, objects,
 materials, vt and vn kept). Every other suffix (``.ply``, ``.stl``, ``.off``, ``.3mf``
-...) goes to pymeshlab through :func:`wfbridge.converters.meshlab.save`.
+...) goes to pymeshlab through :func:`wfbridge.converters.mesh.meshlab.save`.
 
 The mesh writers live above the tessellator (meshlab imports tessellate), so this
 module, which the tessellator uses, names them as ``"module:function"`` and imports
@@ -27,7 +27,7 @@ Writer = Callable[..., None]
 
 #: Writers by lower-case suffix (without the dot); ``"*"`` writes every other suffix.
 WRITERS: dict[str, Writer | str] = {
-    "*": "wfbridge.converters.meshlab:save",
+    "*": "wfbridge.converters.mesh.meshlab:save",
 }
 
 

@@ -23,8 +23,8 @@ def tessellate_file(source, out_path: str | os.PathLike,
 
     ``.obj`` output is written by :func:`wfbridge.write` (groups, objects, materials,
     vt and vn kept); other extensions (``.ply``, ``.stl``, ``.off``, ``.3mf`` ...)
-    by pymeshlab, see :func:`wfbridge.converters.meshlab.save` (the registry is
-    :mod:`wfbridge.converters.formats`).
+    by pymeshlab, see :func:`wfbridge.converters.mesh.meshlab.save` (the registry is
+    :mod:`wfbridge.converters.mesh.formats`).
 
     Args:
         source: a path (read with :func:`wfbridge.read`) or a Document.

@@ -109,8 +109,8 @@ def scene_of_document(doc, report: Report | None = None) -> Scene:
     """The scene of an OBJ document: free-form elements tessellated as the file asks
     (``converters.tessellate.tessellate``, polygons of more than three corners
     triangulated), materials coloured by the ``Kd`` of their ``.mtl`` library."""
-    from ..mtl import material_colours
-    from ..tessellate import tessellate
+    from ...mesh.tessellate import tessellate
+    from ...mtl import material_colours
 
     report = report if report is not None else Report()
     kd = material_colours(doc, report)
@@ -155,7 +155,7 @@ def _xcaf_of(path: str, ext: str):
     from OCP.XCAFDoc import XCAFDoc_DocumentTool
 
     if ext not in (".brep", ".brp"):
-        from ..cadimport.sources import read_xcaf
+        from ...cadimport.sources import read_xcaf
 
         return read_xcaf(path, "step" if ext in (".step", ".stp") else "iges")
     doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
@@ -268,7 +268,7 @@ def scene_of_file(path: str | os.PathLike, report: Report | None = None, *,
                 exc.diagnostic is not None else str(exc)
             raise make_error(Code.RENDER_FAILED, why, loc, cls=ConversionError) from exc
     if ext in MESH_EXTENSIONS:
-        from ..meshlab import load
+        from ...mesh.meshlab import load
 
         try:
             doc = load(p)

@@ -27,7 +27,7 @@ def pool_size(jobs: int | None, files: int, export: bool, options: dict) -> int:
 
     When the default leaves one worker for an ``export`` (one file, ``export`` True,
     no scheduler), the cores go to that file's faces instead: ``options["workers"]``
-    (unless set) for :func:`wfbridge.converters.parallel.build`."""
+    (unless set) for :func:`wfbridge.converters.cadexport.parallel.build`."""
     if jobs is not None:
         return jobs
     cores = usable_cores()

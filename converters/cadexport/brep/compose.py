@@ -24,7 +24,7 @@ The deviation from ``S(C(t))`` (the surface patch evaluated at the p-curve's poi
 at interior samples of every piece) is measured and returned, for the edge
 tolerance.
 
-Which is used when (:func:`wfbridge.converters.brep.loops.piece_edge` and
+Which is used when (:func:`wfbridge.converters.cadexport.brep.loops.piece_edge` and
 ``faces.curves3d``): this exact curve for every trim and ``scrv`` edge whose p-curve
 and surface are B-splines known to wfbridge (every ``surf`` face) and whose
 composed degree N is at most ``limits.brep_curve3d_exact_degree`` (at most OCCT's

@@ -1,4 +1,4 @@
-"""What :func:`wfbridge.converters.brep.build` returns: faces, named parts, the model."""
+"""What :func:`wfbridge.converters.cadexport.brep.build` returns: faces, named parts, the model."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """STEP, IGES and .brep writers for the exact B-rep of an OBJ document.
 
-    from wfbridge.converters import step
+    from wfbridge.converters.cadexport import step
     summary = step.export(doc, "part.step", schema="AP242", units="mm")
     print(summary)      # part.step: 3 faces, 1 shells, 0 solids, 0 diagnostics
 
@@ -39,10 +39,10 @@ from wfbridge.diagnostics import (
 )
 from wfbridge.tolerance import DEFAULT, Tolerance
 
+from ..mtl import material_colours
 from .brep import BrepModel, build, count_shapes, is_kernel_error, ocp
 from .brep.kernel import max_tolerance
 from .brep.xcaf import UNITS, close_xcaf, make_xcaf
-from .mtl import material_colours
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Document
@@ -467,11 +467,11 @@ def export(doc: Document | str | os.PathLike, out_path: str | os.PathLike, *,
             OBJ coordinates are in; it is declared in the file, the numbers are
             written unscaled.
         sew_tolerance: one sewing tolerance for everything (see
-            :func:`wfbridge.converters.brep.build`); None uses the merge resolutions.
+            :func:`wfbridge.converters.cadexport.brep.build`); None uses the merge resolutions.
         polygons: also convert ``f``/``l``/``p`` elements.
         report: diagnostics go here (a new Report when None).
         workers: processes that build the faces (this one included; see
-            :mod:`wfbridge.converters.parallel`): the same file as with 1.
+            :mod:`wfbridge.converters.cadexport.parallel`): the same file as with 1.
         atomic: write through a temporary renamed into place (False: ``out_path`` is
             itself the temporary of the caller's atomic write, as the command line and
             batch jobs hand it, so that a killed run leaves one temporary, not two).

@@ -19,7 +19,7 @@ from typing import Any
 from wfbridge.atomic import atomic_path, replace_with_backup
 from wfbridge.diagnostics import Code, Diagnostic, Location, Report, Severity, WfbridgeError
 
-from .batchfiles import copy_materials
+from .files import copy_materials
 
 __all__ = ["Abandon", "Progress", "fail_outcome", "fill_outcome", "produce_output", "untemp",
            "upgrade_in_place"]

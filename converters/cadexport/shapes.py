@@ -1,6 +1,6 @@
 """build123d and cadquery objects from an OBJ document (``pip install 'wfbridge[cad]'``).
 
-    from wfbridge.converters import cad
+    from wfbridge.converters.cadexport import shapes as cad
     part = cad.to_build123d(doc)          # build123d Compound: labels and colours kept
     assy = cad.to_cadquery(doc)           # cadquery Assembly: names and colours kept
     cad.export_step(doc, "part.step")     # STEP straight from the document
@@ -10,7 +10,7 @@ here pass between them in the same process without copying:
 :func:`to_cadquery_shape` / :func:`to_build123d_shape` rewrap a shape of one for
 the other.
 
-The tree is the one :func:`wfbridge.converters.step.make_xcaf` writes: a root
+The tree is the one :func:`wfbridge.converters.cadexport.step.make_xcaf` writes: a root
 named after the document, one node per ``o`` object, one leaf per group set
 (``g``); a leaf whose elements share one material carries its ``Kd`` colour;
 otherwise its shapes are children, each with its own colour.
@@ -23,9 +23,9 @@ from typing import TYPE_CHECKING, Any
 
 from wfbridge.diagnostics import Report, require
 
+from ..mtl import material_colours
 from .brep import BrepModel, Part, build, compound_of
 from .brep.kernel import shape_key
-from .mtl import material_colours
 from .step import ExportSummary, export
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -56,7 +56,7 @@ def to_build123d(doc: Document, *, report: Report | None = None, polygons: bool 
         doc: the document.
         report: diagnostics of the conversion go here.
         polygons: convert ``f``/``l``/``p`` too.
-        sew_tolerance: see :func:`wfbridge.converters.brep.build`.
+        sew_tolerance: see :func:`wfbridge.converters.cadexport.brep.build`.
 
     Returns:
         build123d.Compound labelled with the document name, whose ``children`` are
@@ -217,5 +217,5 @@ def to_build123d_shape(shape: Any) -> Any:
 
 def export_step(doc: Document, path: str | os.PathLike[str], **options: Any
                 ) -> ExportSummary:
-    """Write STEP straight from a document: :func:`wfbridge.converters.step.export`."""
+    """Write STEP straight from a document: :func:`wfbridge.converters.cadexport.step.export`."""
     return export(doc, path, **options)

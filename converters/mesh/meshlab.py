@@ -497,7 +497,7 @@ def clean(
             ``tol.clean_merge`` (1e-6) x the bounding-box diagonal.
         max_hole_size: ``close_holes`` closes holes of at most this many boundary edges,
             and never the longest boundary of a component (its outer boundary; see
-            :mod:`wfbridge.converters.holes`).
+            :mod:`wfbridge.converters.mesh.holes`).
         non_manifold_method: ``"Remove Faces"`` or ``"Split Vertices"``.
         report: collects MESH_CLEAN_STEP fixes (one per step that changed something)
             and a MESH_NOT_MANIFOLD warning when the result is not a closed manifold.

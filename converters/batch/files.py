@@ -19,7 +19,7 @@ from pathlib import Path
 from wfbridge.atomic import TEMP_MARK, atomic_path, final_name, refuse_overwrite_of_input, same_file
 from wfbridge.diagnostics import Code, Location, ObjFileError, make_error
 
-from .jobs import option_error
+from ..jobs import option_error
 
 __all__ = [
     "check_input",

@@ -1,4 +1,4 @@
-"""The state one :func:`~wfbridge.converters.brep.build` shares between its phases, and
+"""The state one :func:`~wfbridge.converters.cadexport.brep.build` shares between its phases, and
 the conversions cached across them (curv2 and surf to OCCT geometry)."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Both cores for one export: the faces of many ``surf`` built in worker processes.
 
-:func:`build` is :func:`wfbridge.converters.brep.build` with the surfaces shared out:
+:func:`build` is :func:`wfbridge.converters.cadexport.brep.build` with the surfaces shared out:
 this process builds the first share itself while worker processes build the others
 in chunks of consecutive surfaces, each in a context of its own, and send back the
 faces (one OCCT binary stream per chunk, ``BinTools``, so the faces of one surface
@@ -286,7 +286,7 @@ def _surfaces(ctx: BuildContext, workers: int, options: dict) -> None:
 def build(doc: Document, *, report: Report | None = None, polygons: bool = True,
           sew_tolerance: float | None = None, tolerance: Tolerance = DEFAULT,
           limits: Limits = DEFAULT_LIMITS, workers: int = 1) -> BrepModel:
-    """:func:`wfbridge.converters.brep.build` on ``workers`` processes (this one
+    """:func:`wfbridge.converters.cadexport.brep.build` on ``workers`` processes (this one
     included): the same model and report. The surfaces go to workers from
     ``limits.parallel_min_surfaces`` on, the polygon faces of distinct objects from
     ``limits.parallel_min_polygons`` faces on; ``workers`` 1 is the one-process build.

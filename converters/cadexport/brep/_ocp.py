@@ -1,7 +1,7 @@
 """The OCP (OCCT) names the B-rep bridge uses, imported explicitly.
 
-Imported only through :func:`wfbridge.converters.brep.kernel.ocp`, on first use,
-so that ``import wfbridge.converters.brep`` does not load OCP.
+Imported only through :func:`wfbridge.converters.cadexport.brep.kernel.ocp`, on first use,
+so that ``import wfbridge.converters.cadexport.brep`` does not load OCP.
 """
 
 from __future__ import annotations

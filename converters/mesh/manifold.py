@@ -8,7 +8,7 @@ Public API::
 
 ``mesh`` is a polygon :class:`wfbridge.Document`, a ``(vertices, triangles)`` pair, or
 a pymeshlab ``Mesh``. This module sits below the tessellator: a document with free-form
-surfaces is tessellated first (``wfbridge.converters.tessellate.tessellate``, as
+surfaces is tessellated first (``wfbridge.converters.mesh.tessellate.tessellate``, as
 ``meshlab.clean`` does), else it is refused with MESH_TESSELLATION_FAILED.
 """
 
@@ -88,7 +88,7 @@ def triangles_of(doc, tol: Tolerance = DEFAULT) -> tuple[np.ndarray, np.ndarray]
     if doc.surfaces:
         raise make_error(Code.MESH_TESSELLATION_FAILED,
                          "the document has free-form surfaces: tessellate it first "
-                         "(wfbridge.converters.tessellate.tessellate)",
+                         "(wfbridge.converters.mesh.tessellate.tessellate)",
                          Location(getattr(doc, "path", None) or "<document>"),
                          cls=ConversionError)
     v = np.asarray(doc.v[:, :3], dtype=np.float64)

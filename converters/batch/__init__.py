@@ -37,8 +37,9 @@ from wfbridge.diagnostics import (
 )
 from wfbridge.limits import DEFAULT_LIMITS
 
-from . import jobs as builtin_jobs
-from .batchfiles import (
+from .. import jobs as builtin_jobs
+from .executors import cluster_workers, executor, pool_size
+from .files import (
     check_input,
     check_report_path,
     check_run,
@@ -47,8 +48,7 @@ from .batchfiles import (
     shorten,
     sweep_temporaries,
 )
-from .batchoutput import Progress, fail_outcome, produce_output, upgrade_in_place
-from .executors import cluster_workers, executor, pool_size
+from .output import Progress, fail_outcome, produce_output, upgrade_in_place
 
 __all__ = [
     "JOBS",
@@ -177,7 +177,7 @@ def expand_inputs(inputs: Iterable[str | os.PathLike], job: str | Job = "upgrade
         [(path, output stem)] in a stable order, without duplicates; the stem keeps
         the folder structure below a folder input (or the literal folder of a glob),
         else it is the file name; stems never collide (see
-        :func:`wfbridge.converters.batchfiles.distinct_stems`).
+        :func:`wfbridge.converters.batch.files.distinct_stems`).
     """
     exts = job.extensions if isinstance(job, Job) else FOLDER_EXTENSIONS.get(
         job, JOBS[job].extensions if job in JOBS else (".obj",))
@@ -522,7 +522,7 @@ def run_batch(
         outdir: output folder (created); outputs keep the folder structure of folder
             inputs and globs, and never collide. None with ``in_place``.
         jobs: worker processes (1 runs in this process); None: the usable cores, at
-            most one per file (:func:`~wfbridge.converters.executors.pool_size`).
+            most one per file (:func:`~wfbridge.converters.batch.executors.pool_size`).
         skip_existing: leave out files whose output exists (outcome ``skipped``),
             unless their last run failed (a hidden ``.NAME.wfbridge-failed`` marker
             next to the output records that). Outputs appear under their final name

@@ -12,7 +12,7 @@ surfaces in order: ShapeFix or an error for a face that fails, the ``scrv`` and
 What a surface reports while it is built is held with it and joins the real
 report when the surface is finished, so the report and the faces come in
 surface order, the same for any batch size (and in the worker processes of
-:mod:`wfbridge.converters.parallel`).
+:mod:`wfbridge.converters.cadexport.parallel`).
 """
 
 from __future__ import annotations

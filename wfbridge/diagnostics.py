@@ -8,6 +8,7 @@ Codes come in bands (as ezdxf's ``AuditError``):
 * 4xx trimming, special curves and connectivity
 * 5xx B-rep kernel (``wfbridge.converters``)
 * 6xx mesh (``wfbridge.converters``)
+* 7xx engines: native engine work that did not come back (``wfbridge.converters.engine``)
 * 8xx files, ``call``, ``csh`` and resource limits
 
 Tests assert codes, never message text. ``docs/format.md`` carries the table,
@@ -114,6 +115,12 @@ class Code(enum.IntEnum):
     MESH_VERTEX_UNREADABLE = 609
     MESH_BUDGET_EXCEEDED = 610
 
+    # 7xx engines (native code run in a supervised child process)
+    ENGINE_CRASHED = 701  # the child died by a signal (SIGSEGV, SIGABRT, ...)
+    ENGINE_TIMEOUT = 702  # past Limits.engine_seconds (wall) or engine_cpu_seconds
+    ENGINE_OUT_OF_MEMORY = 703  # past Limits.engine_memory_bytes, or the system's memory
+    ENGINE_FAILED = 704  # the child's result could not be passed back
+
     # 8xx files, call, csh, limits
     CALL_OUTSIDE_ROOT = 801
     CALL_CYCLE = 802
@@ -156,6 +163,7 @@ _BANDS = {
     4: "trimming",
     5: "brep",
     6: "mesh",
+    7: "engine",
     8: "files",
 }
 
@@ -336,7 +344,7 @@ def exception_for(diagnostic: Diagnostic, cls: type[WfbridgeError] | None = None
         cls = ObjReferenceError
     elif band in (3, 4):
         cls = FreeformError
-    elif band in (5, 6):
+    elif band in (5, 6, 7):
         cls = ConversionError
     else:
         cls = ObjFileError

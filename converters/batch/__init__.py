@@ -24,20 +24,17 @@ import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from wfbridge.atomic import atomic_open
-from wfbridge.diagnostics import (
-    Code,
-    Location,
-    ObjFileError,
-    make_error,
-)
+from wfbridge.diagnostics import Code
 from wfbridge.limits import DEFAULT_LIMITS
 
 from .. import jobs as builtin_jobs
+from ..engine import PRELOAD, can_isolate, preload, run_job
 from .executors import cluster_workers, executor, pool_size
 from .files import (
     check_input,
@@ -49,6 +46,7 @@ from .files import (
     sweep_temporaries,
 )
 from .output import Progress, fail_outcome, produce_output, upgrade_in_place
+from .results import BatchResult
 
 __all__ = [
     "JOBS",
@@ -129,7 +127,7 @@ def _outcome(in_path: str, out_path: str | None, status: str,
 
 
 #: The key of ``options`` that carries the runner's own settings to run_one (taken out
-#: before the job sees the options): ``keep_failed`` and ``in_place``.
+#: before the job sees the options): ``keep_failed``, ``in_place`` and ``isolate``.
 POLICY_KEY = "batch_policy"
 
 
@@ -142,7 +140,9 @@ def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
     The output is written to a temporary file beside ``out_path`` and renamed only
     when the file did not fail and the output is not empty; with
     ``options[POLICY_KEY]["in_place"]`` the input is replaced and ``out_path`` is
-    its backup.
+    its backup. Unless ``options[POLICY_KEY]["isolate"]`` is False, the job runs through
+    the engine boundary (:func:`wfbridge.converters.engine.run_job`): a crash, a
+    timeout or running out of memory is this file's ENGINE_* failure, nothing more.
     """
     t0 = time.perf_counter()
     options = dict(options or {})
@@ -150,7 +150,11 @@ def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
     in_place = bool(policy.get("in_place"))
     out = _outcome(in_path, in_path if in_place else out_path, "ok")
     try:
-        func = _job(job).func
+        ref = _job(job)
+        func = ref.func
+        if policy.get("isolate", True) and can_isolate():
+            preload(PRELOAD.get(ref.name, ()))
+            func = partial(run_job, func, what=ref.name)
         check_input(in_path)
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
         if in_place:
@@ -188,76 +192,6 @@ def expand_inputs(inputs: Iterable[str | os.PathLike], job: str | Job = "upgrade
 
 
 # --------------------------------------------------------------------------- results
-
-
-@dataclass
-class BatchResult:
-    """Outcomes of a batch, in input order, with totals and the report."""
-
-    job: str
-    outcomes: list = field(default_factory=list)
-    seconds: float = 0.0
-    workers: int = 1
-    scheduler: str | None = None
-
-    @property
-    def totals(self) -> dict[str, int]:
-        t = {"ok": 0, "failed": 0, "skipped": 0}  # "not run" after an interruption
-        for o in self.outcomes:
-            t[o["status"]] = t.get(o["status"], 0) + 1
-        t["total"] = len(self.outcomes)
-        return t
-
-    @property
-    def failed(self) -> list[dict]:
-        return [o for o in self.outcomes if o["status"] == "failed"]
-
-    @property
-    def exit_code(self) -> int:
-        """0 when every file was done or skipped, 1 when any failed or did not run."""
-        return 1 if self.failed or self.totals.get("not run") else 0
-
-    def as_dict(self) -> dict:
-        return {"job": self.job, "seconds": round(self.seconds, 3), "workers": self.workers,
-                "scheduler": self.scheduler, "totals": self.totals, "files": self.outcomes}
-
-    def write_report(self, path: str | os.PathLike) -> None:
-        """Write the JSON report atomically (the old report or the complete new one).
-
-        Raises:
-            ObjFileError: FILE_UNWRITABLE, the report cannot be written.
-        """
-        check_report_path(path)
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        try:
-            with atomic_open(path, "w", encoding="utf-8") as fh:
-                json.dump(self.as_dict(), fh, indent=1, default=str)
-                fh.write("\n")
-        except OSError as exc:
-            raise make_error(Code.FILE_UNWRITABLE, f"cannot write the report {path}: "
-                             f"{exc.strerror or exc}", Location(str(path)),
-                             cls=ObjFileError) from exc
-
-    def summary(self, max_failures: int = 20) -> str:
-        """A plain-text summary table (the CLI prints it)."""
-        t = self.totals
-        rows = [f"{self.job}: {t['total']} file(s) in {self.seconds:.1f} s "
-                f"with {self.workers} worker(s)",
-                f"  {'ok':<8}{t['ok']:>7}", f"  {'failed':<8}{t['failed']:>7}",
-                f"  {'skipped':<8}{t['skipped']:>7}"]
-        if t.get("not run"):
-            rows.append(f"  {'not run':<8}{t['not run']:>7}  (interrupted)")
-        fails = self.failed
-        if fails:
-            rows.append("failed files:")
-            w = min(60, max(len(o["input"]) for o in fails[:max_failures]))
-            for o in fails[:max_failures]:
-                msg = shorten((o["error"] or "").splitlines()[0] if o["error"] else "",
-                              DEFAULT_LIMITS.max_message_chars)
-                rows.append(f"  {o['input'][-w:]:<{w}}  {msg}")
-            if len(fails) > max_failures:
-                rows.append(f"  ... and {len(fails) - max_failures} more (see the report)")
-        return "\n".join(rows)
 
 
 # --------------------------------------------------------------------------- running
@@ -496,6 +430,22 @@ def _connect(jobs: int, scheduler):
             f"(Limits.scheduler_connect_seconds): {shorten(str(exc), 200)}") from exc
 
 
+def _files(job: Job, inputs: list[str], outdir, suffix: str, skip_existing: bool,
+           backup_dir) -> tuple[list[tuple[str, str]], list[dict | None], list[_Item]]:
+    """(the input files with their output stems, the outcomes so far, the files to run);
+    refuses outputs or backups that overlap the inputs (OUTPUT_IS_INPUT)."""
+    files = expand_inputs(inputs, job)
+    out_root = None if outdir is None else Path(outdir)
+    outcomes, todo = _plan(files, out_root, suffix, skip_existing,
+                           None if backup_dir is None else str(backup_dir))
+    if out_root is not None:
+        refuse_overlap(inputs, out_root, [(path, str(out_root / (stem + suffix)))
+                                          for path, stem in files])
+    elif backup_dir is not None:  # backups inside an input folder would be read next time
+        refuse_overlap(inputs, backup_dir, [])
+    return files, outcomes, todo
+
+
 def run_batch(
     job: str | Job,
     inputs: list[str],
@@ -512,6 +462,7 @@ def run_batch(
     keep_failed: bool = False,
     in_place: bool = False,
     backup_dir: str | os.PathLike | None = None,
+    in_process: bool = False,
 ) -> BatchResult:
     """Run a job over files, folders and globs; one failing file never stops the others.
 
@@ -539,6 +490,9 @@ def run_batch(
         keep_failed: keep the output of a failed file as ``OUT.failed``.
         in_place: replace each input (``upgrade`` only), keeping a backup
             (``IN.bak``, or under ``backup_dir``).
+        in_process: run each file's work in the worker (or this process) itself, not
+            in a supervised child process of its own (:mod:`wfbridge.converters.engine`):
+            a crash in native code then ends the worker (or the run, with ``jobs=1``).
 
     Returns:
         BatchResult (``exit_code`` is 1 when any file failed).
@@ -559,16 +513,10 @@ def run_batch(
         job_ref.check(options, suffix)
     if report_path is not None:
         check_report_path(report_path)
-    files = expand_inputs(inputs, job_ref)
-    out_root = None if in_place else Path(outdir)  # type: ignore[arg-type]
-    outcomes, todo = _plan(files, out_root, suffix, skip_existing,
-                           None if backup_dir is None else str(backup_dir))
-    if out_root is not None:
-        refuse_overlap(inputs, out_root, [(path, str(out_root / (stem + suffix)))
-                                          for path, stem in files])
-    elif backup_dir is not None:  # backups inside an input folder would be read next time
-        refuse_overlap(inputs, backup_dir, [])
-    options[POLICY_KEY] = {"keep_failed": keep_failed, "in_place": in_place}
+    files, outcomes, todo = _files(job_ref, inputs, None if in_place else outdir, suffix,
+                                   skip_existing, backup_dir)
+    options[POLICY_KEY] = {"keep_failed": keep_failed, "in_place": in_place,
+                           "isolate": not in_process}
     jobs = pool_size(jobs, len(todo), scheduler is None and job_ref.name == "export", options)
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()

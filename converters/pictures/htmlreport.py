@@ -175,7 +175,7 @@ def _counts(o: dict) -> dict[str, int]:
     return c
 
 
-def _png_bytes(source, size) -> tuple[bytes | None, str]:
+def _png_bytes(source, size, in_process: bool = False) -> tuple[bytes | None, str]:
     """(PNG bytes, note) of a thumbnail given as bytes or a PNG path, or rendered from a
     model file."""
     if source is None:
@@ -189,19 +189,22 @@ def _png_bytes(source, size) -> tuple[bytes | None, str]:
                 return fh.read(), ""
         except OSError as exc:
             return None, f"cannot read {p}: {exc.strerror or exc}"
+    from ..engine import run
     from .render import render
 
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "thumb.png")
-        try:
-            render(p, out, size=size)
+        try:  # VTK and OCP on the file's data: a crash costs this picture only
+            run(render, p, out, size=size, path=p, what="the thumbnail",
+                in_process=in_process)
         except (WfbridgeError, ValueError, OSError) as exc:
             return None, (str(exc).splitlines() or [type(exc).__name__])[0][:200]
         with open(out, "rb") as fh:
             return fh.read(), ""
 
 
-def _thumbs(o: dict, thumbnails: bool, size) -> list[tuple[str, bytes | None, str]]:
+def _thumbs(o: dict, thumbnails: bool, size, in_process: bool = False
+            ) -> list[tuple[str, bytes | None, str]]:
     given = o.get("thumbnails") or {}
     out: list[tuple[str, bytes | None, str]] = []
     for label, key, fallback in (("before", "before", o.get("input")),
@@ -212,7 +215,7 @@ def _thumbs(o: dict, thumbnails: bool, size) -> list[tuple[str, bytes | None, st
         if src is None and label == "after" and not fallback:
             out.append((label, None, "no output"))
             continue
-        data, note = _png_bytes(src if src is not None else fallback, size)
+        data, note = _png_bytes(src if src is not None else fallback, size, in_process)
         out.append((label, data, note))
     return out
 
@@ -356,15 +359,20 @@ def _section(k: int, o: dict, thumbs, limits: Limits, base: str = "",
 
 
 def html_text(results, *, thumbnails: bool = True, trim_diagrams: bool = True,
-              title: str | None = None,
-              size=THUMBNAIL_SIZE, limits: Limits = DEFAULT_LIMITS) -> tuple[str, HtmlSummary]:
+              title: str | None = None, size=THUMBNAIL_SIZE,
+              limits: Limits = DEFAULT_LIMITS, in_process: bool = False
+              ) -> tuple[str, HtmlSummary]:
     """The page as text (see :func:`html_report`)."""
     outcomes, head = outcomes_of(results)
+    if thumbnails and not in_process:
+        from ..engine import PRELOAD, preload
+
+        preload(PRELOAD["render"])  # imported once, not in every thumbnail's child
     title = title or (f"wfbridge batch: {head['job']}" if head.get("job") else "wfbridge batch")
     rows, sections, nthumb = [], [], 0
     base = _base(outcomes)
     for k, o in enumerate(outcomes, start=1):
-        thumbs = _thumbs(o, thumbnails, size)
+        thumbs = _thumbs(o, thumbnails, size, in_process)
         nthumb += sum(1 for _, data, _ in thumbs if data is not None)
         rows.append(_row(k, o, base))
         sections.append(_section(k, o, thumbs, limits, base, trim_diagrams))
@@ -397,7 +405,7 @@ def html_text(results, *, thumbnails: bool = True, trim_diagrams: bool = True,
 def html_report(results, out_html: str | os.PathLike, *, thumbnails: bool = True,
                 trim_diagrams: bool = True,
                 title: str | None = None, size=THUMBNAIL_SIZE,
-                limits: Limits = DEFAULT_LIMITS) -> HtmlSummary:
+                limits: Limits = DEFAULT_LIMITS, in_process: bool = False) -> HtmlSummary:
     """Write the batch page, atomically.
 
     Args:
@@ -410,10 +418,12 @@ def html_report(results, out_html: str | os.PathLike, *, thumbnails: bool = True
             diagram (``converters.domain``) inline, markers and all.
         title: the page's heading (default: the job).
         size: thumbnail (width, height) in pixels.
+        in_process: render the thumbnails in this process, not each in a supervised
+            child process (:mod:`wfbridge.converters.engine`; a crash in VTK or OCP on
+            a file then ends this process).
     """
     page, summary = html_text(results, thumbnails=thumbnails, trim_diagrams=trim_diagrams,
-                              title=title, size=size,
-                              limits=limits)
+                              title=title, size=size, limits=limits, in_process=in_process)
     with atomic_open(out_html, "w", encoding="utf-8") as fh:
         fh.write(page)
     summary.output = os.fspath(out_html)

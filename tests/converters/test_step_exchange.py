@@ -4,6 +4,7 @@ to the STEP export; atomic outputs; one rule for a document with no geometry."""
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -144,10 +145,11 @@ def test_command_exports_through_one_temporary(jobs, tmp_path, monkeypatch):
 
     fmt = step.FORMATS[".step"]
     real = step.EXPORTERS[fmt]
-    seen: list[list[str]] = []
+    log = tmp_path / "seen.jsonl"  # a file: the export runs in the engine's child process
 
     def watching(model, doc, path, *args):
-        seen.append(sorted(p.name for p in Path(path).parent.iterdir()))
+        with open(log, "a") as fh:
+            fh.write(json.dumps(sorted(p.name for p in Path(path).parent.iterdir())) + "\n")
         real(model, doc, path, *args)
 
     monkeypatch.setitem(step.EXPORTERS, fmt, watching)
@@ -159,6 +161,7 @@ def test_command_exports_through_one_temporary(jobs, tmp_path, monkeypatch):
         rc = main(["batch", "export", str(SPEC / "square.obj"), "--out", str(out),
                    "--jobs", jobs])
     assert rc == 0
+    seen = [json.loads(line) for line in log.read_text().splitlines()]
     assert len(seen) == 1
     (temporary,) = seen[0]  # one temporary, nothing else
     assert temporary.startswith(".square") and temporary.count(".wfb-") == 1, temporary

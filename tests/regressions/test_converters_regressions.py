@@ -460,11 +460,14 @@ def test_register_job_works_with_worker_processes(tmp_path, monkeypatch):
     assert res.exit_code == 0, res.outcomes
 
 
-def test_batch_worker_death_does_not_fail_the_other_files(tmp_path):
-    # promise: a failing file never stops the others. When one worker process dies
-    # (os._exit here; an OOM kill or a native crash in practice) the
-    # ProcessPoolExecutor breaks and every file still queued or running is marked
-    # "worker failed: A process in the process pool was terminated abruptly".
+@pytest.mark.parametrize("in_process, code", [(False, "ENGINE_CRASHED"),
+                                               (True, "WORKER_FAILED")])
+def test_batch_worker_death_does_not_fail_the_other_files(tmp_path, in_process, code):
+    # promise: a failing file never stops the others. When the work of one file dies
+    # (os._exit here; an OOM kill or a native crash in practice) only that file fails:
+    # through the engine boundary (the default) its child process died (701); with
+    # in_process=True its worker did, the ProcessPoolExecutor broke, and the files it
+    # lost were run again one at a time (814 for the one that kills its worker).
     write(tmp_path, "reviewjobs.py", JOB_MODULE)
     for name in ("a", "b", "c", "die", "d", "e", "f", "g"):
         write(tmp_path, f"{name}.obj", "v 0 0 0\n")
@@ -476,7 +479,8 @@ import reviewjobs
 register_job("review-copy", reviewjobs.copy_job)
 if __name__ == "__main__":
     files = sorted(glob.glob({str(tmp_path / "*.obj")!r}))
-    res = run_batch("review-copy", files, {str(tmp_path / "out")!r}, jobs=2)
+    res = run_batch("review-copy", files, {str(tmp_path / "out")!r}, jobs=2,
+                    in_process={in_process!r})
     print(json.dumps([o["code"] for o in res.failed]))
     print(json.dumps([o["input"] for o in res.failed]))
 """)
@@ -486,7 +490,7 @@ if __name__ == "__main__":
     failed = [os.path.basename(x) for x in __import__("json").loads(p.stdout.splitlines()[-1])]
     assert failed == ["die.obj"]
     codes = __import__("json").loads(p.stdout.splitlines()[-2])
-    assert codes == [int(wfbridge.Code.WORKER_FAILED)]
+    assert codes == [int(wfbridge.Code[code])]
 
 
 # --------------------------------------------------------------------------- OCCT global state

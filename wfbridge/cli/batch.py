@@ -21,6 +21,7 @@ from .command import (
     JobCommand,
     add_reader_options,
     format_name,
+    in_process,
     positive_int,
     print_unreadable,
     printable,
@@ -49,6 +50,7 @@ class Batch(Command):
         "copied beside it. Exit 1 when any file failed.")
     EXTRAS = ("needs: what the job needs (export: the cad extra; clean: the mesh extra); "
               "--scheduler needs the cluster extra (dask)")
+    ENGINE = True
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
@@ -122,7 +124,8 @@ class Batch(Command):
                             skip_existing=ns.skip_existing, report_path=ns.report,
                             scheduler=ns.scheduler, progress=not ns.no_progress,
                             options=options, keep_failed=ns.keep_failed,
-                            in_place=ns.in_place, backup_dir=ns.backup_dir)
+                            in_place=ns.in_place, backup_dir=ns.backup_dir,
+                            in_process=in_process(ns))
         except ObjFileError as exc:
             return print_unreadable(exc)
         except (ValueError, MissingExtraError) as exc:
@@ -137,7 +140,8 @@ class Batch(Command):
         from wfbridge.converters.pictures.htmlreport import html_report
 
         try:
-            page = html_report(res, ns.html, thumbnails=not ns.no_thumbnails)
+            page = html_report(res, ns.html, thumbnails=not ns.no_thumbnails,
+                               in_process=in_process(ns))
         except (OSError, WfbridgeError) as exc:
             sys.stderr.write(printable(f"wfbridge batch: the HTML report was not written: "
                                        f"{exc}") + "\n")

@@ -22,6 +22,7 @@ class Import(JobCommand):
                    "beside OUT. See docs/import.md.")
     EXTRAS = "needs: the cad extra (pip install 'wfbridge[cad]': OCP)"
     SUFFIX = ".obj"
+    ENGINE = True
     EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 
     @classmethod

@@ -70,6 +70,7 @@ class Clean(JobCommand):
                    "written atomically and never replaces IN.")
     EXTRAS = "needs: the mesh extra (pip install 'wfbridge[mesh]': pymeshlab)"
     EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".3mf")
+    ENGINE = True
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:

@@ -56,6 +56,9 @@ class Command:
     HELP: ClassVar[str] = ""
     DESCRIPTION: ClassVar[str] = ""
     EXTRAS: ClassVar[str] = "needs: nothing beyond the core (numpy)"
+    #: the command hands a file's data to an engine (OCCT, VTK, pymeshlab, manifold3d):
+    #: the work runs in a supervised child process, unless ``--in-process``
+    ENGINE: ClassVar[bool] = False
 
     @classmethod
     def add_parser(cls, subparsers) -> argparse.ArgumentParser:
@@ -64,6 +67,8 @@ class Command:
                                   description=cls.DESCRIPTION or cls.HELP,
                                   epilog=f"{cls.EXTRAS}. {EXIT_RULE}.")
         cls.add_arguments(p)
+        if cls.ENGINE:
+            add_engine_option(p)
         p.set_defaults(command=cls.NAME)
         return p
 
@@ -153,6 +158,23 @@ def thread_warning(environ: dict | None = None) -> str | None:
     del env["WFBRIDGE_THREADS"]
     return (f"wfbridge: warning: WFBRIDGE_THREADS={value!r} is not a whole number of at "
             f"least 1; using the default thread count")
+
+
+# --------------------------------------------------------------------------- engines
+
+
+def add_engine_option(p) -> None:
+    """``--in-process``: run the engine work in this process (every command that hands
+    a file's data to an engine; docs/cli.md, "Engines")."""
+    p.add_argument("--in-process", action="store_true",
+                   help="run the engine work in this process: faster to start, but a "
+                        "crash in native code ends the command without a diagnostic "
+                        "(default: off, a supervised child process per file)")
+
+
+def in_process(ns: argparse.Namespace) -> bool:
+    """Whether ``--in-process`` was given."""
+    return bool(getattr(ns, "in_process", False))
 
 
 # --------------------------------------------------------------------------- reading
@@ -296,10 +318,19 @@ class JobCommand(Command):
 
         return Job(cls.NAME, cls.job_function(), cls.SUFFIX, cls.validator(), cls.EXTENSIONS)
 
+    #: ``--in-process`` of the last run_file
+    isolated: bool = True
+
     def job(self, in_path: str, out_path: str | None, options: dict,
             report: Report | None = None) -> dict:
-        """Convert one file: ``{"report", "details", "result"}``."""
-        return self.job_function()(in_path, out_path, options, report=report)
+        """Convert one file: ``{"report", "details", "result"}``; an engine command runs
+        it through the engine boundary (:mod:`wfbridge.converters.engine`)."""
+        if not self.ENGINE:
+            return self.job_function()(in_path, out_path, options, report=report)
+        from wfbridge.converters.engine import run_job
+
+        return run_job(self.job_function(), in_path, out_path, options, report,
+                       what=self.NAME, in_process=not self.isolated)
 
     def validate(self, options: dict, suffix: str) -> None:
         """Check the options before any work (OptionError, a ValueError)."""
@@ -318,6 +349,7 @@ class JobCommand(Command):
         from .paths import check_input, check_output
 
         options = self.job_options(ns)
+        self.isolated = not in_process(ns)
         suffix = os.path.splitext(out_path or "")[1].lower()
         if out_path is not None and suffix in ("", "."):
             return usage_error(self.NAME, f"{out_path} has no suffix to name its format "

@@ -37,6 +37,7 @@ class Export(JobCommand):
                    "extension of OUT). OUT is written atomically and never replaces IN.")
     EXTRAS = "needs: the cad extra (pip install 'wfbridge[cad]': OCP)"
     SUFFIX = ".step"
+    ENGINE = True
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:

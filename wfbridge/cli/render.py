@@ -22,7 +22,15 @@ from wfbridge.diagnostics import (
     WfbridgeError,
 )
 
-from .command import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, Command, print_report, register
+from .command import (
+    EXIT_OK,
+    EXIT_PROBLEMS,
+    EXIT_USAGE,
+    Command,
+    in_process,
+    print_report,
+    register,
+)
 
 #: the named views (converters.render.offscreen.VIEWS; written here so that building
 #: the parser imports no engine; tests/converters/test_render.py checks they agree)
@@ -60,6 +68,24 @@ def parse_view(text: str):
     return text
 
 
+def _render(ns: argparse.Namespace, report: Report) -> object:
+    """The picture and its summary (VTK and OCP at work)."""
+    from wfbridge.converters.pictures.render import render
+
+    return render(ns.input, ns.output, view=ns.view, size=ns.size,
+                  background=ns.background, up=ns.up, edges=not ns.no_edges,
+                  wireframe=ns.wireframe, report=report)
+
+
+def _picture(ns: argparse.Namespace, report: Report) -> object:
+    """Render through the engine boundary: in a supervised child process unless
+    ``--in-process`` (:mod:`wfbridge.converters.engine`)."""
+    from wfbridge.converters.engine import run_reported
+
+    return run_reported(_render, ns, report=report, path=ns.input, what="render",
+                        in_process=in_process(ns))
+
+
 @register
 class Render(Command):
     NAME = "render"
@@ -71,6 +97,7 @@ class Render(Command):
                    "need none.")
     EXTRAS = ("needs: the cad extra for pictures (pip install 'wfbridge[cad]': VTK, OCP); "
               "nothing beyond the core for trim diagrams")
+    ENGINE = True
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
@@ -108,11 +135,7 @@ class Render(Command):
 
                 summary = domain_svg(ns.input, ns.output, surface=ns.surface, report=report)
             else:
-                from wfbridge.converters.pictures.render import render
-
-                summary = render(ns.input, ns.output, view=ns.view, size=ns.size,
-                                 background=ns.background, up=ns.up, edges=not ns.no_edges,
-                                 wireframe=ns.wireframe, report=report)
+                summary = _picture(ns, report)
         except (ValueError, ObjFileError, MissingExtraError) as exc:
             print_report(report)
             sys.stderr.write(f"wfbridge render: {exc}\n")

@@ -17,6 +17,7 @@ class Tessellate(JobCommand):
                    "OUT is written atomically and never replaces IN.")
     EXTRAS = ("needs: nothing beyond the core for .obj output; the mesh extra "
               "(pip install 'wfbridge[mesh]': pymeshlab) for other formats")
+    ENGINE = True
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:

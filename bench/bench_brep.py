@@ -20,7 +20,7 @@ the same run:
 * direct + check: the same plus ``BRepCheck_Analyzer`` per face;
 * direct, 4 edges, + check: the same with the circle as four edges, one per arc, as
   wfbridge makes it (its trims end an edge at every C0 knot, for the clients' area
-  integration, docs/performance.md); for information: the issue's ratio is against
+  integration, docs/performance.md, "B-rep build"); for information: the issue's ratio is against
   the one-edge script.
 
 Prints faces/second for each and the ratios; best of ``--repeat`` interleaved runs. Then a

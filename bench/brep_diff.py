@@ -2,7 +2,7 @@
 wfbridge (say the commit before a speed change and after it) must give the same faces
 (OCCT binary B-rep), face records, parts and reports, in one process and on two
 workers. Not a test (it needs two installs); the speed changes of issue 13 were
-checked with it (docs/performance.md, B-rep build).
+checked with it (bench/README.md, "The differential check").
 
     python bench/brep_diff.py mutate DIR [-n 1000] [--seed 12]   # mutated corpus files
     python bench/brep_diff.py dump OUT.pkl FILE...                # with each install

@@ -1,7 +1,7 @@
 """The cyclic garbage collector paused while a large structure is made.
 
 A read or a B-rep build makes many small objects that all stay; the collector's
-passes over the growing heap made them slower than linear (docs/performance.md).
+passes over the growing heap made them slower than linear (docs/performance.md, "Scale").
 Reference counting still frees everything else, and the collector runs again when
 the block ends, also on an exception.
 """

@@ -22,7 +22,8 @@ the general code would read without a word, and produces the same numbers
 state per element. ``tests/core/test_fastpath.py`` and
 ``tests/properties/test_fastpath_properties.py`` check it on the corpus, on
 generated and bad input and with Hypothesis property tests. See
-``docs/performance.md`` for the design, the measurements and the limits.
+``docs/performance.md`` ("Polygon reading") for the measurements and the limits, and
+``bench/README.md`` ("The polygon fast path: design") for the design.
 
 Two scanners with one interface:
 

@@ -10,12 +10,12 @@ with its own rational circle trim). Each size runs in fresh processes, so that t
 peak memory of one step is not another's:
 
 * ``read, build, write``: one process reads the file (``wfbridge.read``), builds
-  the B-rep (``converters.brep.build``) and writes STEP (``converters.step``
+  the B-rep (``converters.cadexport.brep.build``) and writes STEP (``converters.cadexport.step``
   through the XCAF document, as ``wfbridge export`` does); the time of each step
   and the peak resident memory after it (``ru_maxrss``, which only grows, so the
   build's figure includes what the read holds);
 * ``tessellate``: another process reads the file and tessellates it
-  (``converters.tessellate.tessellate``, ``--stech``, default ``cparma 4 4``: a
+  (``converters.mesh.tessellate.tessellate``, ``--stech``, default ``cparma 4 4``: a
   fixed number of triangles per surface, so the work per surface is the same at
   every size; the document budgets are lifted).
 

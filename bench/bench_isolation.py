@@ -3,9 +3,13 @@ against the same work in a supervised child process, in the same run.
 
     python bench/bench_isolation.py [--cad DIR] [--repeat N] [--limit N]
 
-The fixed cost is a call that does nothing, through ``engine.run`` (the fork, the
-pipe, the pickled result, the reaping), the median of 50. Then per job and file: the
-in-process time and the isolated time (the best of ``--repeat``), both after the
+Fixed costs, each the median of 50 calls that do nothing: ``engine.run`` as a single
+command runs it (one child forked for the call) from a process that has imported only
+the format core, as the command line has when it forks; the same from this process,
+which has the engines loaded; and ``reuse=True``, as a batch runs its files (one
+server child, forked once). Then per job and file: the in-process time and the time
+through ``engine.run_job(..., reuse=True, result=False)``, as a batch runs it
+(the best of ``--repeat``), after the
 job's engines are imported (``engine.preload``, as a batch does once). The jobs:
 ``import`` of every STEP/IGES file of ``--cad`` (default ``../shared/corpus-cad``
 next to the repository, skipped when absent), ``export`` and ``tessellate`` of
@@ -30,15 +34,26 @@ def _nothing():
     return None
 
 
-def fixed_cost(n: int = 50) -> float:
+def fixed_cost(n: int = 50, reuse: bool = False) -> float:
     from wfbridge.converters import engine
 
     times = []
     for _ in range(n):
         t = time.perf_counter()
-        engine.run(_nothing)
+        engine.run(_nothing, reuse=reuse)
         times.append(time.perf_counter() - t)
     return statistics.median(times)
+
+
+def fixed_cost_of_a_command() -> float:
+    """The one-fork cost in a fresh process that has only the core imported."""
+    import subprocess
+
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); import wfbridge.cli, "
+            "bench.bench_isolation as b; print(b.fixed_cost())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    return float(out.stdout.split()[-1])
 
 
 def _best(func, repeat: int) -> float:
@@ -65,7 +80,8 @@ def measure(job: str, files: list[Path], suffix: str, repeat: int
         out = str(Path(tmp) / f"out{suffix}")
         for f in files:
             inproc = _best(lambda f=f: func(str(f), out, {}), repeat)
-            iso = _best(lambda f=f: engine.run_job(func, str(f), out, {}), repeat)
+            iso = _best(lambda f=f: engine.run_job(func, str(f), out, {}, reuse=True,
+                                                   result=False), repeat)
             rows.append((f.name, inproc, iso))
     return rows
 
@@ -77,9 +93,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limit", type=int, default=0, help="at most N files a job (0: all)")
     ap.add_argument("--per-file", action="store_true", help="also print every file's row")
     ns = ap.parse_args(argv)
-    fixed = fixed_cost()
-    print(f"fixed cost of one isolated call (fork, pipe, result, reaping): "
-          f"{fixed * 1000:.1f} ms (median of 50)")
+    command = fixed_cost_of_a_command()
+    from wfbridge.converters import engine
+
+    engine.preload(engine.PRELOAD["export"] + engine.PRELOAD["import"])
+    loaded, served = fixed_cost(), fixed_cost(reuse=True)
+    print(f"fixed cost of a call (median of 50): a command's one fork {command * 1000:.1f} ms; "
+          f"one fork of a process with the engines loaded {loaded * 1000:.1f} ms; "
+          f"a batch's server child {served * 1000:.2f} ms")
     spec = sorted((ROOT / "corpus" / "spec").glob("*.obj"))
     cad = Path(ns.cad)
     plans = [("export", spec, ".step"), ("tessellate", spec, ".obj")]

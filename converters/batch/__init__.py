@@ -154,7 +154,7 @@ def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
         func = ref.func
         if policy.get("isolate", True) and can_isolate():
             preload(PRELOAD.get(ref.name, ()))
-            func = partial(run_job, func, what=ref.name)
+            func = partial(run_job, func, what=ref.name, reuse=True, result=False)
         check_input(in_path)
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
         if in_place:

@@ -196,7 +196,7 @@ def _png_bytes(source, size, in_process: bool = False) -> tuple[bytes | None, st
         out = os.path.join(tmp, "thumb.png")
         try:  # VTK and OCP on the file's data: a crash costs this picture only
             run(render, p, out, size=size, path=p, what="the thumbnail",
-                in_process=in_process)
+                in_process=in_process, reuse=True)
         except (WfbridgeError, ValueError, OSError) as exc:
             return None, (str(exc).splitlines() or [type(exc).__name__])[0][:200]
         with open(out, "rb") as fh:

@@ -195,3 +195,60 @@ def test_the_job_s_report_reaches_the_caller(tmp_path):
     res = engine.run_job(jobs.upgrade, str(src), str(tmp_path / "o.obj"), {}, report)
     assert res["report"] is report and Code.LOOP_GAP in report.codes()
     assert (tmp_path / "o.obj").stat().st_size > 0
+
+
+def _burn(seconds):
+    import resource
+
+    def used():
+        r = resource.getrusage(resource.RUSAGE_SELF)
+        return r.ru_utime + r.ru_stime
+
+    start = used()
+    while used() - start < seconds:
+        pass
+    return os.getpid()
+
+
+def test_a_server_child_runs_many_calls_and_is_replaced_after_a_crash():
+    limits = replace(DEFAULT_LIMITS, engine_seconds=300.0)  # its own server
+    try:
+        first = engine.run(_double, 1, limits=limits, reuse=True)[1]
+        assert engine.run(_double, 2, limits=limits, reuse=True) == [4, first]
+        assert first != os.getpid()
+        with pytest.raises(engine.EngineError) as info:
+            engine.run(_segfault, path="b.step", limits=limits, reuse=True)
+        assert info.value.diagnostic.code is Code.ENGINE_CRASHED
+        assert "SIGSEGV" in info.value.diagnostic.message
+        again = engine.run(_double, 3, limits=limits, reuse=True)
+        assert again[0] == 6 and again[1] != first
+    finally:
+        engine.stop_servers()
+
+
+def test_a_server_child_gives_each_call_its_own_cpu_time():
+    limits = replace(DEFAULT_LIMITS, engine_cpu_seconds=2.0, engine_seconds=301.0)
+    try:
+        pid = engine.run(_burn, 1.2, limits=limits, reuse=True)
+        assert engine.run(_burn, 1.2, limits=limits, reuse=True) == pid  # 2.4 s in all
+        with pytest.raises(engine.EngineError) as info:
+            engine.run(_spin, path="a.obj", limits=limits, reuse=True)
+        assert info.value.diagnostic.code is Code.ENGINE_TIMEOUT
+        assert engine.run(_double, 1, limits=limits, reuse=True)[1] != pid
+    finally:
+        engine.stop_servers()
+
+
+def test_a_server_child_that_hangs_is_stopped():
+    limits = replace(DEFAULT_LIMITS, engine_seconds=1.0)
+    try:
+        with pytest.raises(engine.EngineError) as info:
+            engine.run(time.sleep, 600, path="a.obj", limits=limits, reuse=True)
+        assert info.value.diagnostic.code is Code.ENGINE_TIMEOUT
+        assert engine.run(_double, 5, limits=limits, reuse=True)[0] == 10
+    finally:
+        engine.stop_servers()
+
+
+def test_unpicklable_work_still_runs_apart_with_reuse():
+    assert engine.run(lambda: os.getpid(), reuse=True) != os.getpid()

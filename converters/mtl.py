@@ -1,9 +1,10 @@
-"""A minimal ``.mtl`` reader: diffuse colours (``Kd``) of named materials.
+"""A minimal ``.mtl`` reader: diffuse colours (``Kd``) and opacity (``d``, ``Tr``) of
+named materials.
 
-Standard library only; no engine is imported. Enough for colouring STEP parts
-and build123d / cadquery shapes: every ``newmtl`` with its ``Kd r g b`` (other
-statements are ignored; ``Kd spectral`` and ``Kd xyz`` are not colours and are
-skipped with the material left uncoloured).
+Standard library only; no engine is imported. Enough for colouring STEP parts,
+build123d / cadquery shapes and glTF materials: every ``newmtl`` with its ``Kd r g b``
+and ``d`` (other statements are ignored; ``Kd spectral`` and ``Kd xyz`` are not colours
+and are skipped with the material left uncoloured).
 
     colours = material_colours(doc, report)     # {"red": (1.0, 0.0, 0.0), ...}
 """
@@ -22,7 +23,8 @@ from wfbridge.model import Attribute
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Document
 
-__all__ = ["Material", "material_colours", "parse_mtl", "read_mtl", "resolve_libraries"]
+__all__ = ["Material", "material_colours", "parse_mtl", "read_mtl", "resolve_libraries",
+           "used_materials"]
 
 
 @dataclass(frozen=True)
@@ -33,11 +35,13 @@ class Material:
         name: the ``newmtl`` name.
         kd: diffuse colour (r, g, b) in 0..1, or None when the library gives none.
         line: the ``newmtl`` line.
+        opacity: ``d`` (dissolve; ``Tr`` is 1 - d), 1.0 when the library gives none.
     """
 
     name: str
     kd: tuple[float, float, float] | None
     line: int = 0
+    opacity: float = 1.0
 
 
 def parse_mtl(text: str) -> dict[str, Material]:
@@ -51,9 +55,11 @@ def parse_mtl(text: str) -> dict[str, Material]:
     line0 = 0
     kd: tuple[float, float, float] | None = None
 
+    opacity = 1.0
+
     def flush() -> None:
         if name is not None and name not in out:
-            out[name] = Material(name, kd, line0)
+            out[name] = Material(name, kd, line0, opacity)
 
     for n, raw in enumerate(text.splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
@@ -66,6 +72,14 @@ def parse_mtl(text: str) -> dict[str, Material]:
             name = " ".join(parts[1:]) or ""
             line0 = n
             kd = None
+            opacity = 1.0
+        elif key in ("d", "Tr") and name is not None and len(parts) >= 2:
+            try:
+                value = float(parts[-1])  # "d -halo 0.5": the factor is the last word
+            except ValueError:
+                continue
+            if 0.0 <= value <= 1.0:
+                opacity = value if key == "d" else 1.0 - value
         elif key == "Kd" and name is not None and len(parts) >= 2:
             if parts[1] in ("spectral", "xyz"):
                 continue
@@ -193,11 +207,11 @@ class _Libraries:
         return ok
 
 
-def material_colours(doc: Document, report: Report | None = None, *,
-                     root: str | os.PathLike[str] | None = None,
-                     allow_outside_root: bool = False, limits: Limits = DEFAULT_LIMITS
-                     ) -> dict[str, tuple[float, float, float]]:
-    """Diffuse colours of the materials a document uses, from its ``mtllib`` libraries.
+def used_materials(doc: Document, report: Report | None = None, *,
+                   root: str | os.PathLike[str] | None = None,
+                   allow_outside_root: bool = False, limits: Limits = DEFAULT_LIMITS
+                   ) -> dict[str, Material]:
+    """The materials a document uses, from its ``mtllib`` libraries.
 
     Libraries are searched in order (the first that defines a name wins), next
     to the OBJ file. As for ``call``, only files inside ``root`` (default: the
@@ -207,7 +221,7 @@ def material_colours(doc: Document, report: Report | None = None, *,
     library defines.
 
     Returns:
-        {material name: (r, g, b)} for the materials that have a ``Kd`` colour.
+        {material name: Material} for the used materials some library defines.
     """
     report = report if report is not None else Report()
     libs, used = _libraries_and_uses(doc)
@@ -222,7 +236,7 @@ def material_colours(doc: Document, report: Report | None = None, *,
                                f"material library {n!r} cannot be read (looked next to the "
                                "OBJ file; only regular files of bounded size inside "
                                f"{top} are read); its materials stay uncoloured", loc)
-    out: dict[str, tuple[float, float, float]] = {}
+    out: dict[str, Material] = {}
     for name, loc in used.items():
         m = libraries.materials.get(name)
         if m is None:
@@ -230,6 +244,19 @@ def material_colours(doc: Document, report: Report | None = None, *,
                 report.warning(Code.BREP_MATERIAL_LIBRARY,
                                f"material {name!r} is in no material library", loc)
             continue
-        if m.kd is not None:
-            out[name] = m.kd
+        out[name] = m
     return out
+
+
+def material_colours(doc: Document, report: Report | None = None, *,
+                     root: str | os.PathLike[str] | None = None,
+                     allow_outside_root: bool = False, limits: Limits = DEFAULT_LIMITS
+                     ) -> dict[str, tuple[float, float, float]]:
+    """Diffuse colours of the materials a document uses (:func:`used_materials`).
+
+    Returns:
+        {material name: (r, g, b)} for the materials that have a ``Kd`` colour.
+    """
+    found = used_materials(doc, report, root=root, allow_outside_root=allow_outside_root,
+                           limits=limits)
+    return {name: m.kd for name, m in found.items() if m.kd is not None}

@@ -2,8 +2,10 @@
 
 A writer is ``write(doc, path, *, report=None) -> None`` for a polygon
 :class:`wfbridge.Document`. ``.obj`` is :func:`wfbridge.write` (groups, objects,
-materials, vt and vn kept). Every other suffix (``.ply``, ``.stl``, ``.off``, ``.3mf``
-...) goes to pymeshlab through :func:`wfbridge.converters.mesh.meshlab.save`.
+materials, vt and vn kept). ``.glb`` and ``.gltf`` are glTF 2.0 through pygltflib
+(:mod:`wfbridge.converters.mesh.gltf`: one mesh per object, MTL colours and opacity,
+normals and UVs). Every other suffix (``.ply``, ``.stl``, ``.off``, ``.3mf`` ...) goes
+to pymeshlab through :func:`wfbridge.converters.mesh.meshlab.save`.
 
 The mesh writers live above the tessellator (meshlab imports tessellate), so this
 module, which the tessellator uses, names them as ``"module:function"`` and imports
@@ -28,6 +30,8 @@ Writer = Callable[..., None]
 #: Writers by lower-case suffix (without the dot); ``"*"`` writes every other suffix.
 WRITERS: dict[str, Writer | str] = {
     "*": "wfbridge.converters.mesh.meshlab:save",
+    "glb": "wfbridge.converters.mesh.gltf:write_gltf",
+    "gltf": "wfbridge.converters.mesh.gltf:write_gltf",
 }
 
 

@@ -406,6 +406,11 @@ def save(doc, path: str | os.PathLike, *, binary: bool = True,
     if ext == "obj":
         write_obj(doc, p, report=report)
         return
+    if ext in ("glb", "gltf"):
+        from .gltf import write_gltf
+
+        write_gltf(doc, p, report=report)
+        return
     try:
         ms, info = to_meshset(doc, code=Code.MESH_WRITE_FAILED)
         mesh = ms.current_mesh()

@@ -59,6 +59,8 @@ def tessellate_file(source, out_path: str | os.PathLike,
                else "it has no surfaces, curves or polygons")
         raise make_error(Code.MESH_NOTHING_TO_CONVERT, f"nothing to tessellate: {why}; "
                          f"{out_path} was not written", where, cls=ConversionError)
+    if getattr(out, "path", None) is None:  # its mtllib resolves beside the input
+        out.path = getattr(doc, "path", None)
     write_mesh(out, out_path, report=report)
     ok = [m for m in tess.surfaces if m is not None]
     return TessellateSummary(str(out_path), len(ok), len(tess.surfaces) - len(ok),

@@ -26,6 +26,8 @@ Engines are imported inside the jobs, so importing this module stays cheap.
 
 from __future__ import annotations
 
+import os
+
 from wfbridge.diagnostics import (
     Code,
     MissingExtraError,
@@ -204,6 +206,8 @@ def tessellate(in_path: str, out_path: str, options: dict,
     """Free-form to polylines and triangles, written as .obj or a pymeshlab format."""
     from .mesh.tessellate import tessellate_file
 
+    if os.path.splitext(str(in_path))[1].lower() in CAD_EXTENSIONS:
+        return _tessellate_cad(in_path, out_path, options, report)
     doc, report = read_input(in_path, options, report)
     if doc is None:
         return {"report": report, "result": None}
@@ -212,6 +216,74 @@ def tessellate(in_path: str, out_path: str, options: dict,
     return {"report": report, "result": res,
             "details": {"surfaces": res.surfaces, "left_out": res.failed,
                         "triangles": res.triangles, "vertices": res.vertices}}
+
+
+def _tessellate_cad(in_path: str, out_path: str, options: dict,
+                    report: Report | None) -> dict:
+    """A STEP, IGES or BRep file straight to a mesh: imported exactly in memory
+    (docs/import.md), then tessellated; its colours become materials (a .mtl beside an
+    OBJ output, named after it; glTF carries them inside)."""
+    import shutil
+    import tempfile
+
+    from wfbridge.atomic import atomic_path, final_name
+
+    from . import cadimport
+    from .mesh.tessellate import tessellate_file
+
+    report = report if report is not None else Report()
+    final = final_name(out_path)
+    mtl_name = os.path.splitext(os.path.basename(final))[0] + ".mtl"
+    with tempfile.TemporaryDirectory(prefix=".wfbridge-cad-") as tmp:
+        inner = Report()
+        doc, colours = cadimport.read_cad_coloured(in_path, report=inner, mtllib=mtl_name)
+        mtl = os.path.join(tmp, mtl_name)
+        if colours:
+            cadimport.write_mtl(mtl, colours)
+        doc.path = os.path.join(tmp, os.path.basename(str(in_path)) + ".obj")
+        try:
+            res = tessellate_file(doc, out_path, report=inner,
+                                  limits=budget_limits(options),
+                                  **_picked(options, _TESSELLATE_KEYS))
+        except WfbridgeError as exc:
+            raise _relocated_error(exc, doc.path, str(in_path)) from None
+        finally:
+            _relocate(inner, doc.path, str(in_path), report)
+        if colours and final.lower().endswith(".obj"):
+            target = os.path.join(os.path.dirname(final), mtl_name)
+            if not (os.path.exists(target) and os.path.samefile(target, in_path)):
+                with atomic_path(target) as dst:
+                    shutil.copyfile(mtl, dst)
+    return {"report": report, "result": res,
+            "details": {"surfaces": res.surfaces, "left_out": res.failed,
+                        "triangles": res.triangles, "vertices": res.vertices,
+                        "mtl": mtl_name if colours else None}}
+
+
+def _relocated_error(exc: WfbridgeError, temporary: str, source: str) -> WfbridgeError:
+    """``exc`` located at the CAD file, not at the intermediate OBJ."""
+    from wfbridge.diagnostics import Location
+
+    d = exc.diagnostic
+    if d is None:
+        return exc
+    where = d.location
+    if where.path == temporary:
+        where = Location(source, 0, 0, where.element)
+    return make_error(d.code, d.message.replace(temporary, source), where, cls=type(exc))
+
+
+def _relocate(found: Report, temporary: str, source: str, report: Report) -> None:
+    """The diagnostics of ``found`` into ``report``, those located in the intermediate
+    OBJ at the CAD file instead (by element: its lines are not the user's)."""
+    from dataclasses import replace
+
+    from wfbridge.diagnostics import Location
+
+    for d in found.since((0, 0, 0)):
+        if d.location.path == temporary:
+            d = replace(d, location=Location(source, 0, 0, d.location.element))
+        report.add(d)
 
 
 # --------------------------------------------------------------------------- clean

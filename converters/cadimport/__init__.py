@@ -6,6 +6,15 @@ cadquery shapes (docs/import.md). Needs the ``cad`` extra.
 >>> summary = cadimport.import_cad("part.step", "part.obj")     # doctest: +SKIP
 """
 
-from .api import UNITS, ImportSummary, from_shape, import_cad, read_cad, write_mtl
+from .api import (
+    UNITS,
+    ImportSummary,
+    from_shape,
+    import_cad,
+    read_cad,
+    read_cad_coloured,
+    write_mtl,
+)
 
-__all__ = ["UNITS", "ImportSummary", "from_shape", "import_cad", "read_cad", "write_mtl"]
+__all__ = ["UNITS", "ImportSummary", "from_shape", "import_cad", "read_cad", "read_cad_coloured",
+           "write_mtl"]

@@ -171,3 +171,13 @@ def import_cad(in_path: str | os.PathLike, out_path: str | os.PathLike, *,
     return ImportSummary(out_path, in_path, stats, len(report), len(report.errors),
                          len(report.warnings), mtl if stats.materials else None)
 
+
+
+def read_cad_coloured(path: str | os.PathLike, *, units: str = "mm",
+                      tolerance: float | None = None, approximate: bool = False,
+                      report: Report | None = None, mtllib: str | None = None
+                      ) -> tuple[Document, dict]:
+    """:func:`read_cad` and the colours of its materials ({name: (r, g, b) or None}),
+    for a caller that writes the .mtl itself (``wfbridge tessellate part.step``)."""
+    doc, stats, _ = _read(path, units, tolerance, approximate, report, mtllib)
+    return doc, dict(stats.materials)

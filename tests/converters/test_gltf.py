@@ -115,3 +115,25 @@ def test_clean_writes_glb_with_the_materials(tmp_path):
     assert sorted(m.name for m in g.materials) == sorted(
         ["red", "blue", "green", "gold", "orange", "purple"])
     assert _pg_triangles(g) == 12 == sum(len(m.faces) for m in scene.geometry.values())
+
+
+def test_step_straight_to_obj_and_glb_with_its_colours(tmp_path):
+    pytest.importorskip("OCP")
+    from wfbridge.cli import main
+
+    step = tmp_path / "cube.step"
+    assert main(["export", str(SPEC / "cube-materials.obj"), str(step)]) == 0
+    assert main(["tessellate", str(step), str(tmp_path / "m.obj")]) == 0
+    obj = wfbridge.read(tmp_path / "m.obj")
+    assert len(obj.faces) == 12 and len(obj.v) == 8  # the shared edges share vertices
+    mtl = (tmp_path / "m.mtl").read_text()
+    coloured = {m.split()[0] for m in mtl.split("newmtl ")[1:] if "\nKd " in m}
+    assert len(coloured) == 6 and "Kd 0.0 0.0 0.9999999999999999" in mtl
+    assert {obj.states[s].material for s in obj.faces.state} == coloured
+    assert main(["tessellate", str(step), str(tmp_path / "m.glb")]) == 0
+    g, scene = _read_both(tmp_path / "m.glb")
+    assert len(g.materials) == 6 and _pg_triangles(g) == 12
+    reds = [m for m in g.materials if m.pbrMetallicRoughness.baseColorFactor[:3] ==
+            pytest.approx([1.0, 0.0, 0.0])]
+    assert len(reds) == 1
+    assert not (tmp_path / "m.glb.mtl").exists() and not list(tmp_path.glob(".wfbridge-cad-*"))

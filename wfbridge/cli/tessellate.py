@@ -13,16 +13,21 @@ class Tessellate(JobCommand):
     NAME = "tessellate"
     HELP = "free-form to polylines and triangles, as ctech/stech ask"
     DESCRIPTION = ("Tessellate free-form curves and surfaces as the file's ctech/stech "
-                   "ask (or the overrides) and write .obj or any format pymeshlab writes. "
+                   "ask (or the overrides) and write .obj, .glb/.gltf or any format "
+                   "pymeshlab writes. IN may also be a STEP, IGES or BRep file: it is "
+                   "imported exactly in memory first, its colours becoming materials. "
                    "OUT is written atomically and never replaces IN.")
     EXTRAS = ("needs: nothing beyond the core for .obj output; the mesh extra "
-              "(pip install 'wfbridge[mesh]': pymeshlab) for other formats")
+              "(pip install 'wfbridge[mesh]': pymeshlab, pygltflib) for other formats; "
+              "the cad extra for CAD input")
     ENGINE = True
+    EXTENSIONS = (".obj", ".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 
     @classmethod
     def add_arguments(cls, p: argparse.ArgumentParser) -> None:
-        p.add_argument("input", metavar="IN", help="the OBJ file")
-        p.add_argument("output", metavar="OUT", help=".obj, or any format pymeshlab writes")
+        p.add_argument("input", metavar="IN", help="the OBJ file, or a STEP, IGES or BRep file")
+        p.add_argument("output", metavar="OUT",
+                       help=".obj, .glb, .gltf, or any format pymeshlab writes")
         cls.add_job_options(p)
         add_reader_options(p)
 

@@ -515,3 +515,22 @@ def test_command_line_raises_and_lowers_the_document_budgets(tmp_path, capsys):
                  "--max-seconds", "600"]) == 0
     assert out.read_text().count("\nf ") > 100
     assert main(["tessellate", str(src), str(out), "--max-seconds", "-1"]) == 2
+
+
+def test_a_closed_curve_is_a_closed_polyline(tmp_path):
+    """issue 22: the l of a closed curve ends at its start vertex (no repeated vertex);
+    an open curve keeps its two ends."""
+    import wfbridge
+
+    src = tmp_path / "closed.obj"
+    src.write_text("v 1 0 0\nv 0 1 0\nv -1 0 0\nv 0 -1 0\nv 1 0 0\n"
+                   "cstype bspline\ndeg 1\ncurv 0 4 1 2 3 4 5\nparm u 0 0 1 2 3 4 4\nend\n"
+                   "v 0 0 0\nv 1 0 0\nv 1 1 0\n"
+                   "cstype bspline\ndeg 1\ncurv 0 2 6 7 8\nparm u 0 0 1 2 2\nend\n")
+    T.tessellate_file(str(src), tmp_path / "out.obj")
+    out = wfbridge.read(tmp_path / "out.obj")
+    closed, open_ = (out.lines.element(k)[:, 0] for k in range(len(out.lines)))
+    assert closed[0] == closed[-1] and len(set(closed.tolist())) == len(closed) - 1
+    assert len(set(closed.tolist())) == 4
+    assert open_[0] != open_[-1]
+    assert len(out.v) == 7  # 4 for the closed curve, 3 for the open one

@@ -145,9 +145,15 @@ class _Emitter:
                               "evaluate to finite points", loc)
             return
         use_state(self.out, item.state)
-        start, stop = self.out.add_vertices("v", p)
         # one l per piece: a repeated parameter is a jump of the curve
         cuts = np.nonzero(np.diff(t) == 0)[0] + 1
+        if len(cuts) == 0 and _closed(p, o.tol.closure):
+            # a closed curve is a closed polyline: its l ends at its start vertex
+            start, _ = self.out.add_vertices("v", p[:-1])
+            self.out.add_line(np.append(np.arange(start, start + len(p) - 1), start))
+            self.curves.append((t, p))
+            return
+        start, stop = self.out.add_vertices("v", p)
         for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(t)]]),
                         strict=True):
             if b - a >= 2:
@@ -221,3 +227,12 @@ def tessellate(doc: Document, options: TessellateOptions | None = None, *,
     Same arguments as :func:`tessellate_document`.
     """
     return tessellate_document(doc, options, report=report, **keywords).document
+
+
+def _closed(p: np.ndarray, closure: float) -> bool:
+    """Whether a polyline of three points or more ends where it starts, within
+    ``closure`` times its extent (Tolerance.closure, the rule of loops and con)."""
+    if len(p) < 4:
+        return False
+    extent = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+    return extent > 0 and float(np.linalg.norm(p[-1] - p[0])) <= closure * extent

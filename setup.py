@@ -7,7 +7,10 @@ All project metadata lives in pyproject.toml; this file declares what needs code
   with every subpackage below it, found automatically so that a new subpackage can
   never be left out of the wheel;
 * the C extension, ``optional=True``: where it cannot be compiled the install still
-  succeeds and wfbridge uses its pure-Python fast path (same results, slower).
+  succeeds and wfbridge uses its pure-Python fast path (same results, slower). Its
+  units are in ``wfbridge/_fastobj_src/`` (``module.c`` has the list), their shared
+  declarations in ``fastobj.h`` (``depends``: a changed header rebuilds them all, and
+  it goes into the sdist).
 """
 
 import sys
@@ -26,7 +29,17 @@ setup(
     ext_modules=[
         Extension(
             "wfbridge._fastobj",
-            sources=["wfbridge/_fastobj.c"],
+            # every unit, as tests/core/test_architecture.py checks
+            sources=[
+                "wfbridge/_fastobj_src/module.c",
+                "wfbridge/_fastobj_src/common.c",
+                "wfbridge/_fastobj_src/scan.c",
+                "wfbridge/_fastobj_src/scanner.c",
+                "wfbridge/_fastobj_src/format.c",
+                "wfbridge/_fastobj_src/freeform.c",
+                "wfbridge/_fastobj_src/crossings.c",
+            ],
+            depends=["wfbridge/_fastobj_src/fastobj.h"],
             extra_compile_args=args,
             optional=True,
         )

@@ -1,6 +1,6 @@
 /* common.c: the helpers the units of wfbridge._fastobj share (see fastobj.h):
  * the number parser's state (the extended-precision check, the "C" locale),
- * buffers, threads, text views and tuples; and the text functions ucs1() and
+ * buffers, threads and text views; and the text functions ucs1() and
  * is_ascii() and the number parser's test hook parse_float().
  */
 #include "fastobj.h"
@@ -195,32 +195,6 @@ wf_text_release(TextView *tv)
         PyBuffer_Release(&tv->buf);
         tv->held = 0;
     }
-}
-
-/* A tuple of n new references, taken (released on failure; NULL ones mean an error is
- * set): what Py_BuildValue("(N...)") makes, without parsing a format per call. */
-PyObject *
-wf_tuple_steal(int n, ...)
-{
-    va_list ap;
-    PyObject *t = PyTuple_New(n);
-    int i, bad = t == NULL;
-    va_start(ap, n);
-    for (i = 0; i < n; i++) {
-        PyObject *o = va_arg(ap, PyObject *);
-        if (o == NULL)
-            bad = 1;
-        else if (bad)
-            Py_DECREF(o);
-        else
-            PyTuple_SET_ITEM(t, i, o);
-    }
-    va_end(ap);
-    if (bad) {
-        Py_XDECREF(t);
-        return NULL;
-    }
-    return t;
 }
 
 int

@@ -4,7 +4,8 @@
  * context, the number parser and the functions one unit defines for the others
  * (named wf_*, hidden from other shared objects). The number parser, buf_grow,
  * is_ws and is_digit stay static inline here: the scanner's and the tokeniser's
- * inner loops inline them, as they did when the extension was one file.
+ * inner loops inline them, as they did when the extension was one file; so does
+ * tuple_steal, which GCC specialises per unit for the constant sizes of its calls.
  */
 #ifndef WF_FASTOBJ_H
 #define WF_FASTOBJ_H
@@ -366,8 +367,32 @@ int wf_text_get(PyObject *obj, TextView *tv);
 void wf_text_release(TextView *tv);
 
 /* A tuple of n new references, taken (released on failure; NULL ones mean an error is
- * set): what Py_BuildValue("(N...)") makes, without parsing a format per call. */
-PyObject *wf_tuple_steal(int n, ...);
+ * set): what Py_BuildValue("(N...)") makes, without parsing a format per call.
+ * Static (inline only keeps the copies quiet where it is unused): GCC specialises
+ * each unit's copy for the constant n of its calls, as it did in one file. */
+static inline PyObject *
+tuple_steal(int n, ...)
+{
+    va_list ap;
+    PyObject *t = PyTuple_New(n);
+    int i, bad = t == NULL;
+    va_start(ap, n);
+    for (i = 0; i < n; i++) {
+        PyObject *o = va_arg(ap, PyObject *);
+        if (o == NULL)
+            bad = 1;
+        else if (bad)
+            Py_DECREF(o);
+        else
+            PyTuple_SET_ITEM(t, i, o);
+    }
+    va_end(ap);
+    if (bad) {
+        Py_XDECREF(t);
+        return NULL;
+    }
+    return t;
+}
 
 #define LL(x) PyLong_FromLongLong((long long)(x))
 

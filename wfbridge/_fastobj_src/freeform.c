@@ -169,7 +169,7 @@ ff_payload(const Words *w, int *code)
         if (vals == NULL || vals == Py_None)
             return vals;
         *code = FF_PARM;
-        res = wf_tuple_steal(2, PyUnicode_FromStringAndSize((const char *)w->s[1], 1), vals);
+        res = tuple_steal(2, PyUnicode_FromStringAndSize((const char *)w->s[1], 1), vals);
         return res;
     }
     if (ff_is(w, 0, "trim") || ff_is(w, 0, "hole") || ff_is(w, 0, "scrv")) {
@@ -263,8 +263,8 @@ ff_payload(const Words *w, int *code)
         }
         *code = surf ? FF_SURF : FF_CURV2;
         if (surf)
-            return wf_tuple_steal(3, rng, refs, LL(max));
-        return wf_tuple_steal(2, refs, LL(max));
+            return tuple_steal(3, rng, refs, LL(max));
+        return tuple_steal(2, refs, LL(max));
     }
     Py_RETURN_NONE;
 }
@@ -450,7 +450,7 @@ ff_make_loop(int code, PyObject *payload, PyObject *loc)
     Py_DECREF(pieces);
     if (loop == NULL)
         return NULL;
-    return wf_tuple_steal(2, loop, LL(top));
+    return tuple_steal(2, loop, LL(top));
 }
 
 WF_DOCVAR(wf_make_location_doc,
@@ -551,8 +551,8 @@ wf_freeform_lines(PyObject *mod, PyObject *args)
             break;
         }
         if (path == Py_None)
-            item = wf_tuple_steal(5, PyLong_FromLong(code), PyLong_FromSsize_t(pos), LL(line),
-                                  PyLong_FromLong(col), payload);
+            item = tuple_steal(5, PyLong_FromLong(code), PyLong_FromSsize_t(pos), LL(line),
+                               PyLong_FromLong(col), payload);
         else {
             PyObject *loc = ff_make_location(path, line, col);
             if (loc != NULL && code >= FF_TRIM && code <= FF_SCRV && ff_loop.type != NULL) {
@@ -595,8 +595,8 @@ wf_freeform_lines(PyObject *mod, PyObject *args)
                 Py_XDECREF(payload);
                 goto fail;
             }
-            item = wf_tuple_steal(5, PyLong_FromLong(code), PyLong_FromSsize_t(pos), LL(line),
-                                  loc, payload);
+            item = tuple_steal(5, PyLong_FromLong(code), PyLong_FromSsize_t(pos), LL(line),
+                               loc, payload);
         }
         if (item == NULL || PyList_Append(items, item) < 0) {
             Py_XDECREF(item);
@@ -610,7 +610,7 @@ wf_freeform_lines(PyObject *mod, PyObject *args)
     }
     PyMem_Free(w);
     wf_text_release(&tv);
-    res = wf_tuple_steal(3, items, PyLong_FromSsize_t(pos), LL(line));
+    res = tuple_steal(3, items, PyLong_FromSsize_t(pos), LL(line));
     return res;
 fail:
     wf_text_release(&tv);

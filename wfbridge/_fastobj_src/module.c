@@ -6,7 +6,7 @@
  * wfbridge.fastpath wraps with np.frombuffer (no copy).
  *
  * The units (sources in setup.py; shared declarations in fastobj.h):
- *   common.c     the number parser's state, buffers, threads, text views, tuples,
+ *   common.c     the number parser's state, buffers, threads, text views,
  *                ucs1(), is_ascii(), parse_float() (the parser itself: fastobj.h)
  *   scan.c       the scanner: v/vt/vn/vp/f/l/p lines, two threads, merging
  *   scanner.c    the Scanner and Block types

@@ -201,7 +201,7 @@ events_list(Out *o)
     if (list == NULL)
         return NULL;
     for (i = 0; i < n; i++, e += 5) {
-        PyObject *t = wf_tuple_steal(5, LL(e[0]), LL(e[1]), LL(e[2]), LL(e[3]), LL(e[4]));
+        PyObject *t = tuple_steal(5, LL(e[0]), LL(e[1]), LL(e[2]), LL(e[3]), LL(e[4]));
         if (t == NULL) {
             Py_DECREF(list);
             return NULL;
@@ -262,7 +262,7 @@ Scanner_scan(ScannerObject *self, PyObject *args)
     events = events_list(&self->out);
     if (events == NULL)
         return NULL;
-    return wf_tuple_steal(3, PyLong_FromSsize_t(stop), LL(line), events);
+    return tuple_steal(3, PyLong_FromSsize_t(stop), LL(line), events);
 }
 
 PyDoc_STRVAR(Scanner_extent_doc,
@@ -470,8 +470,8 @@ Scanner_counts(ScannerObject *self, PyObject *Py_UNUSED(ignored))
     Out *o = &self->out;
     if (!ready(self))
         return NULL;
-    return wf_tuple_steal(7, LL(o->nv[0]), LL(o->nv[1]), LL(o->nv[2]), LL(o->nv[3]),
-                          LL(o->np[0]), LL(o->np[1]), LL(o->np[2]));
+    return tuple_steal(7, LL(o->nv[0]), LL(o->nv[1]), LL(o->nv[2]), LL(o->nv[3]),
+                       LL(o->np[0]), LL(o->np[1]), LL(o->np[2]));
 }
 
 PyDoc_STRVAR(Scanner_take_doc,

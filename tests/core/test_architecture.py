@@ -4,7 +4,8 @@ An AST walk over every module of ``wfbridge/`` and ``converters/`` (installed as
 ``wfbridge.converters``), with every import, also those inside functions and under
 ``TYPE_CHECKING``: the import graph has no cycle, no module imports a higher
 layer, no private name crosses from one package into another, and no source file
-or function outgrows the sizes docs/architecture.md sets.
+or function outgrows the sizes docs/architecture.md sets (for the C extension: no
+unit over 1,000 lines, and setup.py builds every unit).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ LAYERS: list[tuple[str, list[str]]] = [
 LAYER_ORDER = [name for name, _ in LAYERS]
 MAX_FILE_LINES = 600
 MAX_FUNCTION_LINES = 100
+MAX_C_UNIT_LINES = 1000  # a .c or .h file of a native extension
 
 
 def layer_of(module: str) -> int:
@@ -61,7 +63,22 @@ def source_files() -> dict[str, Path]:
             out[".".join([prefix, *parts])] = path
     for path in sorted((ROOT / "wfbridge").glob("*.c")):  # native extension modules
         out[f"wfbridge.{path.stem}"] = path
+    for folder in native_folders():  # one extension module in several C units
+        out[f"wfbridge.{folder.name.removesuffix('_src')}"] = folder
     return out
+
+
+def native_folders() -> list[Path]:
+    """``wfbridge/<name>_src/``: the C units of the one extension module
+    ``wfbridge.<name>`` (not ``wfbridge/<name>/``, which would import as an empty
+    namespace package where the extension is not built)."""
+    return sorted(p for p in (ROOT / "wfbridge").glob("*_src")
+                  if p.is_dir() and any(p.glob("*.c")))
+
+
+def c_units() -> list[Path]:
+    """Every C source and header under wfbridge/."""
+    return sorted(p for ext in ("*.c", "*.h") for p in (ROOT / "wfbridge").rglob(ext))
 
 
 def _is_package(path: Path) -> bool:
@@ -246,6 +263,40 @@ def test_sizes(module):
             if length > MAX_FUNCTION_LINES:
                 long.append(f"{path}:{node.lineno}: {node.name} has {length} lines")
     assert not long, "\n".join(long)
+
+
+@pytest.mark.parametrize("unit", [str(p.relative_to(ROOT)) for p in c_units()])
+def test_c_unit_sizes(unit):
+    n = (ROOT / unit).read_text(encoding="utf-8").count("\n")
+    assert n <= MAX_C_UNIT_LINES, f"{unit}: {n} lines (at most {MAX_C_UNIT_LINES})"
+
+
+def _extension_files() -> dict[str, tuple[set[str], set[str]]]:
+    """Extension name -> (sources, depends) as setup.py lists them."""
+    tree = ast.parse((ROOT / "setup.py").read_text(encoding="utf-8"))
+    out = {}
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id == "Extension"):
+            kw = {k.arg: ast.literal_eval(k.value) for k in node.keywords
+                  if k.arg in ("sources", "depends")}
+            out[ast.literal_eval(node.args[0])] = (set(kw.get("sources", [])),
+                                                  set(kw.get("depends", [])))
+    return out
+
+
+def test_setup_builds_every_c_unit():
+    """setup.py compiles every .c of an extension's folder and lists its headers (a
+    changed header rebuilds the units; the sdist carries it)."""
+    built = _extension_files()
+    assert native_folders(), "no wfbridge/*_src/ folder of C units"
+    for folder in native_folders():
+        name = f"wfbridge.{folder.name.removesuffix('_src')}"
+        rel = [str(p.relative_to(ROOT)) for p in sorted(folder.iterdir())]
+        assert name in built, f"setup.py builds no Extension {name!r}"
+        sources, depends = built[name]
+        assert sources == {f for f in rel if f.endswith(".c")}, f"sources of {name}"
+        assert depends == {f for f in rel if f.endswith(".h")}, f"depends of {name}"
 
 
 def test_no_tolerance_literals_outside_tolerance_and_limits():

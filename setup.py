@@ -8,9 +8,9 @@ All project metadata lives in pyproject.toml; this file declares what needs code
   never be left out of the wheel;
 * the C extension, ``optional=True``: where it cannot be compiled the install still
   succeeds and wfbridge uses its pure-Python fast path (same results, slower). Its
-  units are in ``wfbridge/_fastobj_src/`` (``module.c`` has the list), their shared
-  declarations in ``fastobj.h`` (``depends``: a changed header rebuilds them all, and
-  it goes into the sdist).
+  units are ``wfbridge/_fastobj*.c`` (``_fastobj.c`` has the list), their shared
+  declarations ``wfbridge/_fastobj.h`` (``depends``: a changed header rebuilds them
+  all, and it goes into the sdist).
 """
 
 import sys
@@ -31,15 +31,15 @@ setup(
             "wfbridge._fastobj",
             # every unit, as tests/core/test_architecture.py checks
             sources=[
-                "wfbridge/_fastobj_src/module.c",
-                "wfbridge/_fastobj_src/common.c",
-                "wfbridge/_fastobj_src/scan.c",
-                "wfbridge/_fastobj_src/scanner.c",
-                "wfbridge/_fastobj_src/format.c",
-                "wfbridge/_fastobj_src/freeform.c",
-                "wfbridge/_fastobj_src/crossings.c",
+                "wfbridge/_fastobj.c",
+                "wfbridge/_fastobj_common.c",
+                "wfbridge/_fastobj_scan.c",
+                "wfbridge/_fastobj_scanner.c",
+                "wfbridge/_fastobj_format.c",
+                "wfbridge/_fastobj_freeform.c",
+                "wfbridge/_fastobj_crossings.c",
             ],
-            depends=["wfbridge/_fastobj_src/fastobj.h"],
+            depends=["wfbridge/_fastobj.h"],
             extra_compile_args=args,
             optional=True,
         )

@@ -5,7 +5,7 @@ An AST walk over every module of ``wfbridge/`` and ``converters/`` (installed as
 ``TYPE_CHECKING``: the import graph has no cycle, no module imports a higher
 layer, no private name crosses from one package into another, and no source file
 or function outgrows the sizes docs/architecture.md sets (for the C extension: no
-unit over 1,000 lines, and setup.py builds every unit).
+unit over 1,000 lines, and setup.py builds every unit into the one module).
 """
 
 from __future__ import annotations
@@ -62,18 +62,33 @@ def source_files() -> dict[str, Path]:
             parts = [p for p in rel.parts if p != "__init__"]
             out[".".join([prefix, *parts])] = path
     for path in sorted((ROOT / "wfbridge").glob("*.c")):  # native extension modules
-        out[f"wfbridge.{path.stem}"] = path
-    for folder in native_folders():  # one extension module in several C units
-        out[f"wfbridge.{folder.name.removesuffix('_src')}"] = folder
+        out.setdefault(native_module(path), path)  # of several units: the first, its init
     return out
 
 
-def native_folders() -> list[Path]:
-    """``wfbridge/<name>_src/``: the C units of the one extension module
-    ``wfbridge.<name>`` (not ``wfbridge/<name>/``, which would import as an empty
-    namespace package where the extension is not built)."""
-    return sorted(p for p in (ROOT / "wfbridge").glob("*_src")
-                  if p.is_dir() and any(p.glob("*.c")))
+def extensions() -> dict[str, tuple[list[str], list[str]]]:
+    """Extension module -> (sources, depends), as setup.py lists them."""
+    tree = ast.parse((ROOT / "setup.py").read_text(encoding="utf-8"))
+    out = {}
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id == "Extension"):
+            kw = {k.arg: ast.literal_eval(k.value) for k in node.keywords
+                  if k.arg in ("sources", "depends")}
+            out[ast.literal_eval(node.args[0])] = (list(kw.get("sources", [])),
+                                                  list(kw.get("depends", [])))
+    return out
+
+
+def native_module(path: Path) -> str:
+    """The module a C file of wfbridge/ is compiled into: the Extension of setup.py
+    that lists it (every unit of the fast path is wfbridge._fastobj), else, as a
+    module of one file, wfbridge.<stem>."""
+    rel = path.relative_to(ROOT).as_posix()
+    for module, (sources, _depends) in extensions().items():
+        if rel in sources:
+            return module
+    return f"wfbridge.{path.stem}"
 
 
 def c_units() -> list[Path]:
@@ -271,32 +286,22 @@ def test_c_unit_sizes(unit):
     assert n <= MAX_C_UNIT_LINES, f"{unit}: {n} lines (at most {MAX_C_UNIT_LINES})"
 
 
-def _extension_files() -> dict[str, tuple[set[str], set[str]]]:
-    """Extension name -> (sources, depends) as setup.py lists them."""
-    tree = ast.parse((ROOT / "setup.py").read_text(encoding="utf-8"))
-    out = {}
-    for node in ast.walk(tree):
-        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
-                and node.func.id == "Extension"):
-            kw = {k.arg: ast.literal_eval(k.value) for k in node.keywords
-                  if k.arg in ("sources", "depends")}
-            out[ast.literal_eval(node.args[0])] = (set(kw.get("sources", [])),
-                                                  set(kw.get("depends", [])))
-    return out
-
-
 def test_setup_builds_every_c_unit():
-    """setup.py compiles every .c of an extension's folder and lists its headers (a
-    changed header rebuilds the units; the sdist carries it)."""
-    built = _extension_files()
-    assert native_folders(), "no wfbridge/*_src/ folder of C units"
-    for folder in native_folders():
-        name = f"wfbridge.{folder.name.removesuffix('_src')}"
-        rel = [str(p.relative_to(ROOT)) for p in sorted(folder.iterdir())]
-        assert name in built, f"setup.py builds no Extension {name!r}"
-        sources, depends = built[name]
-        assert sources == {f for f in rel if f.endswith(".c")}, f"sources of {name}"
-        assert depends == {f for f in rel if f.endswith(".h")}, f"depends of {name}"
+    """setup.py compiles every .c under wfbridge/ and lists every header in depends
+    (a changed header rebuilds the units; the sdist carries it)."""
+    units = {p.relative_to(ROOT).as_posix() for p in c_units()}
+    sources = {f for s, _ in extensions().values() for f in s}
+    depends = {f for _, d in extensions().values() for f in d}
+    assert sources == {u for u in units if u.endswith(".c")}, "setup.py sources="
+    assert depends == {u for u in units if u.endswith(".h")}, "setup.py depends="
+
+
+def test_the_fast_path_is_one_module():
+    units = sorted((ROOT / "wfbridge").glob("_fastobj*.c"))
+    assert len(units) > 1
+    assert {native_module(p) for p in units} == {"wfbridge._fastobj"}
+    assert source_files()["wfbridge._fastobj"] == ROOT / "wfbridge" / "_fastobj.c"
+    assert not any(m.startswith("wfbridge._fastobj_") for m in source_files())
 
 
 def test_no_tolerance_literals_outside_tolerance_and_limits():

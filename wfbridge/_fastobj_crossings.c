@@ -1,5 +1,5 @@
-/* crossings.c: first_crossings() of wfbridge._fastobj (see module.c). */
-#include "fastobj.h"
+/* _fastobj_crossings.c: first_crossings() of wfbridge._fastobj (see _fastobj.c). */
+#include "_fastobj.h"
 
 /* ---- the crossing check of small polylines (wfbridge/geometry/crossings.py) ----
  * The same candidates (boxes grown by eps meet, pairs that are not neighbours) and the

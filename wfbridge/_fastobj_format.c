@@ -1,4 +1,4 @@
-/* format.c: the writer's fast path in wfbridge._fastobj (see module.c).
+/* _fastobj_format.c: the writer's fast path in wfbridge._fastobj (see _fastobj.c).
  *
  * Writing (format_vertices, format_polygons). Floats are written as Python's
  * repr() without a trailing ".0" (PyOS_double_to_string(x, 'r', 0, 0)). A
@@ -10,7 +10,7 @@
  * gives. Everything else (16-17 digits, tiny or huge values, inf, nan) uses
  * PyOS_double_to_string itself, with the GIL held.
  */
-#include "fastobj.h"
+#include "_fastobj.h"
 
 /* ------------------------------------------------------------------ writing */
 

@@ -1,4 +1,4 @@
-/* scan.c: the polygon reader's scanner (wfbridge._fastobj; see module.c).
+/* _fastobj_scan.c: the polygon reader's scanner (wfbridge._fastobj; see _fastobj.c).
  *
  * Reading (class Scanner). `scan()` parses runs of v/vt/vn/vp/f/l/p lines
  * straight into the vertex and polygon buffers and stops at the first line it
@@ -12,9 +12,10 @@
  * it is merged (or re-parsed sequentially if it cannot be).
  *
  * Here: the output buffers and events, the v/vt/vn/vp/f/l/p lines, the merge of a
- * second half and the split over two threads; the Scanner type is in scanner.c.
+ * second half and the split over two threads; the Scanner type is in
+ * _fastobj_scanner.c.
  */
-#include "fastobj.h"
+#include "_fastobj.h"
 
 #define BIAS ((int64_t)1 << 61)
 #define NEG_MARK (-((int64_t)1 << 60))

@@ -1,10 +1,11 @@
-/* freeform.c: the free-form line tokeniser of wfbridge._fastobj (see module.c).
+/* _fastobj_freeform.c: the free-form line tokeniser of wfbridge._fastobj (see
+ * _fastobj.c).
  *
  * `freeform_lines()` tokenises the plain free-form body lines (parm, trim/hole/scrv,
  * end, curv2, surf) that the reader's quick lane reads (wfbridge/reader/quick.py,
  * whose pure-Python code reads the same lines to the same items without it).
  */
-#include "fastobj.h"
+#include "_fastobj.h"
 
 /* ------------------------------------------------------------------ free-form lines */
 

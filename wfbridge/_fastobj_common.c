@@ -1,9 +1,9 @@
-/* common.c: the helpers the units of wfbridge._fastobj share (see fastobj.h):
- * the number parser's state (the extended-precision check, the "C" locale),
- * buffers, threads and text views; and the text functions ucs1() and
+/* _fastobj_common.c: the helpers the units of wfbridge._fastobj share (see
+ * _fastobj.h): the number parser's state (the extended-precision check, the "C"
+ * locale), buffers, threads and text views; and the text functions ucs1() and
  * is_ascii() and the number parser's test hook parse_float().
  */
-#include "fastobj.h"
+#include "_fastobj.h"
 
 #ifdef WF_STRTOD_L
 wf_locale wf_c_locale;

@@ -1,7 +1,7 @@
-/* scanner.c: the Scanner type of wfbridge._fastobj (the scanning itself is in
- * scan.c) and the Block objects its buffers are handed over in.
+/* _fastobj_scanner.c: the Scanner type of wfbridge._fastobj (the scanning itself
+ * is in _fastobj_scan.c) and the Block objects its buffers are handed over in.
  */
-#include "fastobj.h"
+#include "_fastobj.h"
 
 /* defaults of Scanner(seq_bytes=, par_bytes=) */
 #define SEQ_BYTES ((Py_ssize_t)1 << 20)   /* parse this much alone before splitting */

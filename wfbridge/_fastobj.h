@@ -1,4 +1,4 @@
-/* fastobj.h: what the units of wfbridge._fastobj share (private; see module.c).
+/* _fastobj.h: what the units of wfbridge._fastobj share (private; see _fastobj.c).
  *
  * The includes and platform switches, the buffers, the scanner's output and
  * context, the number parser and the functions one unit defines for the others
@@ -58,7 +58,7 @@ typedef _locale_t wf_locale;
 #  define WF_VISIBILITY_PUSHED 1
 #endif
 
-/* the "C" locale of strtod_l, made at import (module.c) */
+/* the "C" locale of strtod_l, made at import (_fastobj.c) */
 #ifdef WF_STRTOD_L
 extern wf_locale wf_c_locale;
 extern int wf_have_c_locale;
@@ -84,7 +84,8 @@ static const long double P10L[28] = {
 };
 extern int wf_ext_ok;
 
-/* whether long double operations round to 64 bits (set once, at import; common.c) */
+/* whether long double operations round to 64 bits (set once, at import;
+ * _fastobj_common.c) */
 void wf_ext_check(void);
 #else
 #  define WF_EXT_FP 0
@@ -110,7 +111,7 @@ typedef struct {
     int mapped;
 } Buf;
 
-/* common.c */
+/* _fastobj_common.c */
 int wf_buf_grow_slow(Buf *b, size_t want);
 void wf_mem_free(char *p, size_t cap, int mapped);
 void wf_buf_free(Buf *b);
@@ -149,7 +150,7 @@ typedef struct {
     int oom;
 } Out;
 
-/* scan.c */
+/* _fastobj_scan.c */
 int wf_out_init(Out *o, int relative);
 void wf_out_free(Out *o);
 
@@ -334,7 +335,7 @@ typedef struct {
 
 enum { SCAN_END = 0, SCAN_STOP = 1, SCAN_OOM = -1, SCAN_ABORT = 2 };
 
-/* scan from pos, splitting long runs over two threads (scan.c) */
+/* scan from pos, splitting long runs over two threads (_fastobj_scan.c) */
 int wf_scan_all(Out *o, const ScanCtx *base, int threads, Py_ssize_t pos, int64_t *line,
                 Py_ssize_t *stop);
 
@@ -349,7 +350,7 @@ typedef struct {
 
 /* start fn(arg) on a new thread; returns 0 if it could not (run it yourself) */
 int wf_job_start(Job *j, void (*fn)(void *), void *arg);
-void wf_job_join(Job *j);  /* (common.c) */
+void wf_job_join(Job *j);  /* (_fastobj_common.c) */
 
 /* ------------------------------------------------------------------ Python objects */
 
@@ -398,34 +399,34 @@ tuple_steal(int n, ...)
 
 int wf_get_buffer(PyObject *obj, Py_buffer *view, size_t itemsize);
 
-/* scanner.c */
+/* _fastobj_scanner.c */
 extern PyTypeObject wf_BlockType, wf_ScannerType;
 
 /* ------------------------------------------------------------------ module functions */
 
-/* the docstring of a module function, for the method table in module.c */
+/* the docstring of a module function, for the method table in _fastobj.c */
 #define WF_DOCVAR(name, str) const char name[] = PyDoc_STR(str)
 
-/* common.c */
+/* _fastobj_common.c */
 extern const char wf_is_ascii_doc[], wf_ucs1_doc[];
 PyObject *wf_is_ascii(PyObject *mod, PyObject *obj);
 PyObject *wf_ucs1(PyObject *mod, PyObject *text);
 PyObject *wf_py_parse_float(PyObject *mod, PyObject *arg);
 
-/* format.c */
+/* _fastobj_format.c */
 extern const char wf_format_vertices_doc[], wf_format_polygons_doc[];
 PyObject *wf_format_vertices(PyObject *mod, PyObject *args);
 PyObject *wf_format_polygons(PyObject *mod, PyObject *args);
 PyObject *wf_py_repr_float(PyObject *mod, PyObject *arg);
 PyObject *wf_py_fast_repr(PyObject *mod, PyObject *arg);
 
-/* freeform.c */
+/* _fastobj_freeform.c */
 extern const char wf_freeform_lines_doc[], wf_register_classes_doc[], wf_make_location_doc[];
 PyObject *wf_freeform_lines(PyObject *mod, PyObject *args);
 PyObject *wf_register_classes(PyObject *mod, PyObject *args);
 PyObject *wf_make_location(PyObject *mod, PyObject *const *args, Py_ssize_t nargs);
 
-/* crossings.c */
+/* _fastobj_crossings.c */
 extern const char wf_first_crossings_doc[];
 PyObject *wf_first_crossings(PyObject *mod, PyObject *args);
 

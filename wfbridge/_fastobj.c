@@ -1,20 +1,21 @@
-/* module.c: wfbridge._fastobj, the native fast path of wfbridge's polygon reader
+/* _fastobj.c: wfbridge._fastobj, the native fast path of wfbridge's polygon reader
  * and writer: the module's functions and its initialisation.
  *
  * Python C API only (no numpy C API): buffers are plain malloc'd memory that
  * `Scanner.take()` hands to Python as writable buffer objects, which
  * wfbridge.fastpath wraps with np.frombuffer (no copy).
  *
- * The units (sources in setup.py; shared declarations in fastobj.h):
- *   common.c     the number parser's state, buffers, threads, text views,
- *                ucs1(), is_ascii(), parse_float() (the parser itself: fastobj.h)
- *   scan.c       the scanner: v/vt/vn/vp/f/l/p lines, two threads, merging
- *   scanner.c    the Scanner and Block types
- *   format.c     format_vertices(), format_polygons(), repr_float(), fast_repr()
- *   freeform.c   freeform_lines(), register_classes(), make_location()
- *   crossings.c  first_crossings()
+ * The units (sources in setup.py; shared declarations in _fastobj.h):
+ *   _fastobj.c            this one: the method table and the module's init
+ *   _fastobj_common.c     the number parser's state, buffers, threads, text views,
+ *                         ucs1(), is_ascii(), parse_float() (the parser: _fastobj.h)
+ *   _fastobj_scan.c       the scanner: v/vt/vn/vp/f/l/p lines, two threads, merging
+ *   _fastobj_scanner.c    the Scanner and Block types
+ *   _fastobj_format.c     format_vertices(), format_polygons(), repr_float(), fast_repr()
+ *   _fastobj_freeform.c   freeform_lines(), register_classes(), make_location()
+ *   _fastobj_crossings.c  first_crossings()
  */
-#include "fastobj.h"
+#include "_fastobj.h"
 
 static PyMethodDef module_methods[] = {
     {"is_ascii", wf_is_ascii, METH_O, wf_is_ascii_doc},

@@ -4,7 +4,8 @@ An AST walk over every module of ``wfbridge/`` and ``converters/`` (installed as
 ``wfbridge.converters``), with every import, also those inside functions and under
 ``TYPE_CHECKING``: the import graph has no cycle, no module imports a higher
 layer, no private name crosses from one package into another, and no source file
-or function outgrows the sizes docs/architecture.md sets.
+or function outgrows the sizes docs/architecture.md sets (for the C extension: no
+unit over 1,000 lines, and setup.py builds every unit into the one module).
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ LAYERS: list[tuple[str, list[str]]] = [
 LAYER_ORDER = [name for name, _ in LAYERS]
 MAX_FILE_LINES = 600
 MAX_FUNCTION_LINES = 100
+MAX_C_UNIT_LINES = 1000  # a .c or .h file of a native extension
 
 
 def layer_of(module: str) -> int:
@@ -67,8 +69,38 @@ def source_files() -> dict[str, Path]:
             parts = [p for p in rel.parts if p != "__init__"]
             out[".".join([prefix, *parts])] = path
     for path in sorted((ROOT / "wfbridge").glob("*.c")):  # native extension modules
-        out[f"wfbridge.{path.stem}"] = path
+        out.setdefault(native_module(path), path)  # of several units: the first, its init
     return out
+
+
+def extensions() -> dict[str, tuple[list[str], list[str]]]:
+    """Extension module -> (sources, depends), as setup.py lists them."""
+    tree = ast.parse((ROOT / "setup.py").read_text(encoding="utf-8"))
+    out = {}
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id == "Extension"):
+            kw = {k.arg: ast.literal_eval(k.value) for k in node.keywords
+                  if k.arg in ("sources", "depends")}
+            out[ast.literal_eval(node.args[0])] = (list(kw.get("sources", [])),
+                                                  list(kw.get("depends", [])))
+    return out
+
+
+def native_module(path: Path) -> str:
+    """The module a C file of wfbridge/ is compiled into: the Extension of setup.py
+    that lists it (every unit of the fast path is wfbridge._fastobj), else, as a
+    module of one file, wfbridge.<stem>."""
+    rel = path.relative_to(ROOT).as_posix()
+    for module, (sources, _depends) in extensions().items():
+        if rel in sources:
+            return module
+    return f"wfbridge.{path.stem}"
+
+
+def c_units() -> list[Path]:
+    """Every C source and header under wfbridge/."""
+    return sorted(p for ext in ("*.c", "*.h") for p in (ROOT / "wfbridge").rglob(ext))
 
 
 def _is_package(path: Path) -> bool:
@@ -253,6 +285,30 @@ def test_sizes(module):
             if length > MAX_FUNCTION_LINES:
                 long.append(f"{path}:{node.lineno}: {node.name} has {length} lines")
     assert not long, "\n".join(long)
+
+
+@pytest.mark.parametrize("unit", [str(p.relative_to(ROOT)) for p in c_units()])
+def test_c_unit_sizes(unit):
+    n = (ROOT / unit).read_text(encoding="utf-8").count("\n")
+    assert n <= MAX_C_UNIT_LINES, f"{unit}: {n} lines (at most {MAX_C_UNIT_LINES})"
+
+
+def test_setup_builds_every_c_unit():
+    """setup.py compiles every .c under wfbridge/ and lists every header in depends
+    (a changed header rebuilds the units; the sdist carries it)."""
+    units = {p.relative_to(ROOT).as_posix() for p in c_units()}
+    sources = {f for s, _ in extensions().values() for f in s}
+    depends = {f for _, d in extensions().values() for f in d}
+    assert sources == {u for u in units if u.endswith(".c")}, "setup.py sources="
+    assert depends == {u for u in units if u.endswith(".h")}, "setup.py depends="
+
+
+def test_the_fast_path_is_one_module():
+    units = sorted((ROOT / "wfbridge").glob("_fastobj*.c"))
+    assert len(units) > 1
+    assert {native_module(p) for p in units} == {"wfbridge._fastobj"}
+    assert source_files()["wfbridge._fastobj"] == ROOT / "wfbridge" / "_fastobj.c"
+    assert not any(m.startswith("wfbridge._fastobj_") for m in source_files())
 
 
 def test_no_tolerance_literals_outside_tolerance_and_limits():

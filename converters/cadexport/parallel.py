@@ -30,11 +30,12 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
+from wfbridge.converters.ocp import ocp
 from wfbridge.diagnostics import NOWHERE, Code, Diagnostic, Report
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .brep import BrepModel, is_kernel_error, ocp, start_context
+from .brep import BrepModel, is_kernel_error, start_context
 from .brep import build as build_serial
 from .brep.batch import prepare_curves3d
 from .brep.context import BuildContext, without_gc
@@ -107,17 +108,13 @@ def _surface(ctx: BuildContext, i: int) -> None:
 def build_chunk(indices: list[int]) -> tuple[bytes, list[SurfaceResult]]:
     """(the chunk's faces as one BinTools stream, per-surface results); runs in a
     worker process after :func:`_init`."""
-    ocp()
-    from OCP.BinTools import BinTools
-    from OCP.BRep import BRep_Builder
-    from OCP.TopoDS import TopoDS_Compound
-
+    k = ocp()
     doc = _WORKER["doc"]
     ctx = _context(doc, Report(), _WORKER["options"])
     results: list[SurfaceResult] = []
     new_part: dict[int, bool] = {}
-    builder = BRep_Builder()
-    compound = TopoDS_Compound()
+    builder = k.BRep_Builder()
+    compound = k.TopoDS_Compound()
     builder.MakeCompound(compound)
 
     def finish() -> None:
@@ -141,19 +138,17 @@ def build_chunk(indices: list[int]) -> tuple[bytes, list[SurfaceResult]]:
             finish()
     finish()
     stream = io.BytesIO()
-    BinTools.Write_s(compound, stream)
+    k.BinTools.Write_s(compound, stream)
     return stream.getvalue(), results
 
 
 def _faces_of(data: bytes) -> list[Any]:
     """The faces of a chunk's stream, in the order they were added."""
-    from OCP.BinTools import BinTools
-    from OCP.TopoDS import TopoDS_Iterator, TopoDS_Shape
-
-    shape = TopoDS_Shape()
-    BinTools.Read_s(shape, io.BytesIO(data))
+    k = ocp()
+    shape = k.TopoDS_Shape()
+    k.BinTools.Read_s(shape, io.BytesIO(data))
     out = []
-    it = TopoDS_Iterator(shape)
+    it = k.TopoDS_Iterator(shape)
     while it.More():
         out.append(it.Value())
         it.Next()
@@ -394,15 +389,11 @@ def build_objects(doc: Document, options: dict, elements: list[int]) -> tuple[by
     """The polygon faces of ``elements`` (whole objects), sewn per object as
     :func:`polygon_elements` does: (one BinTools stream of every part's shapes, then
     its face_materials faces, then its face_names faces; the rest)."""
-    ocp()
-    from OCP.BinTools import BinTools
-    from OCP.BRep import BRep_Builder
-    from OCP.TopoDS import TopoDS_Compound
-
+    k = ocp()
     ctx = _context(doc, Report(), options)
     res = ObjectsResult()
-    builder = BRep_Builder()
-    compound = TopoDS_Compound()
+    builder = k.BRep_Builder()
+    compound = k.TopoDS_Compound()
     builder.MakeCompound(compound)
     try:
         by_part = _object_faces(ctx, elements, res)
@@ -426,7 +417,7 @@ def build_objects(doc: Document, options: dict, elements: list[int]) -> tuple[by
             raise
         return b"", ObjectsResult(failed=True)
     stream = io.BytesIO()
-    BinTools.Write_s(compound, stream)
+    k.BinTools.Write_s(compound, stream)
     return stream.getvalue(), res
 
 

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import wfbridge
 from wfbridge.atomic import atomic_path
+from wfbridge.converters.ocp import ocp
 from wfbridge.diagnostics import (
     Code,
     ConversionError,
@@ -40,7 +41,7 @@ from wfbridge.diagnostics import (
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 from ..mtl import material_colours
-from .brep import BrepModel, build, count_shapes, is_kernel_error, ocp
+from .brep import BrepModel, build, count_shapes, is_kernel_error
 from .brep.kernel import max_tolerance
 from .brep.xcaf import UNITS, close_xcaf, make_xcaf
 
@@ -81,49 +82,43 @@ FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges",
 
 def _init_controllers() -> None:
     """Register the STEP and IGES controllers (their statics exist only afterwards)."""
-    ocp()
-    from OCP.IGESControl import IGESControl_Controller
-    from OCP.STEPCAFControl import STEPCAFControl_Controller
-    from OCP.STEPControl import STEPControl_Controller
-
-    STEPControl_Controller.Init_s()
-    STEPCAFControl_Controller.Init_s()
-    IGESControl_Controller.Init_s()
+    k = ocp()
+    k.STEPControl_Controller.Init_s()
+    k.STEPCAFControl_Controller.Init_s()
+    k.IGESControl_Controller.Init_s()
 
 
 def static_values(names: Iterable[str]) -> dict[str, Any]:
     """Current values of ``Interface_Static`` settings (None for unknown names)."""
     _init_controllers()
-    from OCP.Interface import Interface_ParamType, Interface_Static
-
+    k = ocp()
     out: dict[str, Any] = {}
     for name in names:
-        if not Interface_Static.IsPresent_s(name):
+        if not k.Interface_Static.IsPresent_s(name):
             out[name] = None
             continue
-        kind = Interface_Static.Static_s(name).Type()
-        if kind in (Interface_ParamType.Interface_ParamInteger,
-                    Interface_ParamType.Interface_ParamEnum,
-                    Interface_ParamType.Interface_ParamLogical):
-            out[name] = Interface_Static.IVal_s(name)
-        elif kind == Interface_ParamType.Interface_ParamReal:
-            out[name] = Interface_Static.RVal_s(name)
+        kind = k.Interface_Static.Static_s(name).Type()
+        if kind in (k.Interface_ParamType.Interface_ParamInteger,
+                    k.Interface_ParamType.Interface_ParamEnum,
+                    k.Interface_ParamType.Interface_ParamLogical):
+            out[name] = k.Interface_Static.IVal_s(name)
+        elif kind == k.Interface_ParamType.Interface_ParamReal:
+            out[name] = k.Interface_Static.RVal_s(name)
         else:
-            out[name] = Interface_Static.CVal_s(name)
+            out[name] = k.Interface_Static.CVal_s(name)
     return out
 
 
 def _set_static(name: str, value: Any) -> None:
-    from OCP.Interface import Interface_Static
-
+    k = ocp()
     if isinstance(value, bool):
         value = int(value)
     if isinstance(value, int):
-        ok = Interface_Static.SetIVal_s(name, value)
+        ok = k.Interface_Static.SetIVal_s(name, value)
     elif isinstance(value, float):
-        ok = Interface_Static.SetRVal_s(name, value)
+        ok = k.Interface_Static.SetRVal_s(name, value)
     else:
-        ok = Interface_Static.SetCVal_s(name, str(value))
+        ok = k.Interface_Static.SetCVal_s(name, str(value))
     if not ok:
         raise make_error(Code.BREP_WRITE_FAILED,
                          f"OCCT setting {name} refused the value {value!r}", cls=ConversionError)
@@ -164,15 +159,13 @@ def interface_static(settings: Mapping[str, Any]) -> Iterator[dict[str, Any]]:
 @contextmanager
 def quiet_messenger() -> Iterator[None]:
     """Silence OCCT's console printers (transfer statistics) for a block, then restore."""
-    ocp()
-    from OCP.Message import Message, Message_Gravity
-
+    k = ocp()
     with _GLOBAL_LOCK:
-        printers = list(Message.DefaultMessenger_s().Printers())
+        printers = list(k.Message.DefaultMessenger_s().Printers())
         saved = [p.GetTraceLevel() for p in printers]
         try:
             for p in printers:
-                p.SetTraceLevel(Message_Gravity.Message_Fail)
+                p.SetTraceLevel(k.Message_Gravity.Message_Fail)
             yield
         finally:
             for p, level in zip(printers, saved, strict=True):
@@ -206,10 +199,8 @@ def _write_xcaf(fmt: str, xcaf: Any, path: str, settings: Mapping[str, Any],
     writer is made: an IGES session without it writes unit flag 0 and an infinite
     resolution, every coordinate NAN), colours and names on, the checked transfer, the
     write. Returns the writer's ``Write`` status."""
-    from OCP.XSControl import XSControl_WorkSession
-
     with interface_static(settings), quiet_messenger():
-        session = XSControl_WorkSession()
+        session = ocp().XSControl_WorkSession()
         if not session.SelectNorm(fmt):
             raise _failure(f"OCCT has no {fmt} norm", path)
         writer = make_writer(session)
@@ -228,10 +219,7 @@ def write_step(xcaf: Any, path: str, *, schema: str = "AP214", units: str = "mm"
         ConversionError: BREP_WRITE_FAILED when the transfer or the write fails.
     """
     _init_controllers()
-    from OCP.IFSelect import IFSelect_ReturnStatus
-    from OCP.STEPCAFControl import STEPCAFControl_Writer
-    from OCP.STEPControl import STEPControl_StepModelType
-
+    k = ocp()
     unit, _ = UNITS[units]
     settings = {
         "write.step.schema": SCHEMAS[schema],
@@ -241,19 +229,17 @@ def write_step(xcaf: Any, path: str, *, schema: str = "AP214", units: str = "mm"
         "write.stepcaf.subshapes.name": 1,    # face names (groups of sewn polygons)
     }
     status = _write_xcaf("STEP", xcaf, path, settings,
-                         lambda session: STEPCAFControl_Writer(session, False),
-                         STEPControl_StepModelType.STEPControl_AsIs)
-    if status != IFSelect_ReturnStatus.IFSelect_RetDone:
+                         lambda session: k.STEPCAFControl_Writer(session, False),
+                         k.STEPControl_StepModelType.STEPControl_AsIs)
+    if status != k.IFSelect_ReturnStatus.IFSelect_RetDone:
         raise _failure(f"STEP write failed ({status.name})", path)
 
 
 def _free_shapes(xcaf: Any) -> list[Any]:
     """The shapes of the free (top) labels of an XCAF document."""
-    from OCP.TDF import TDF_LabelSequence
-    from OCP.XCAFDoc import XCAFDoc_DocumentTool
-
-    tool = XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main())
-    free = TDF_LabelSequence()
+    k = ocp()
+    tool = k.XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main())
+    free = k.TDF_LabelSequence()
     tool.GetFreeShapes(free)
     return [tool.GetShape_s(free.Value(i)) for i in range(1, free.Length() + 1)]
 
@@ -262,15 +248,12 @@ def iges_resolution(xcaf: Any, tol: Tolerance = DEFAULT) -> float:
     """The resolution of an IGES global section for the shapes of ``xcaf``: the greatest
     edge or vertex tolerance, at least ``tol.brep_iges_resolution * max(1, model size)``
     (the bounding-box diagonal). IGES readers take it as the precision of the file."""
-    ocp()
-    from OCP.Bnd import Bnd_Box
-    from OCP.BRepBndLib import BRepBndLib
-
-    box = Bnd_Box()
+    k = ocp()
+    box = k.Bnd_Box()
     greatest = 0.0
     for shape in _free_shapes(xcaf):
-        if count_shapes(shape, ocp().TopAbs_VERTEX):
-            BRepBndLib.Add_s(shape, box, False)
+        if count_shapes(shape, k.TopAbs_VERTEX):
+            k.BRepBndLib.Add_s(shape, box, False)
             greatest = max(greatest, max_tolerance(shape))
     size = 0.0 if box.IsVoid() else math.sqrt(box.SquareExtent())
     return max(greatest, tol.brep_iges_resolution * max(1.0, size))
@@ -285,14 +268,13 @@ def write_iges(xcaf: Any, path: str, *, units: str = "mm", tol: Tolerance = DEFA
         ConversionError: BREP_WRITE_FAILED when the transfer or the write fails.
     """
     _init_controllers()
-    from OCP.IGESCAFControl import IGESCAFControl_Writer
-
+    k = ocp()
     unit, _ = UNITS[units]
     settings = {"write.iges.unit": unit, "write.iges.brep.mode": 1,
                 "write.precision.mode": 2,        # the resolution given here
                 "write.precision.val": iges_resolution(xcaf, tol)}
     if not _write_xcaf("IGES", iges_part_labels(xcaf), path, settings,
-                       lambda session: IGESCAFControl_Writer(session, False)):
+                       lambda session: k.IGESCAFControl_Writer(session, False)):
         raise _failure("IGES write failed", path)
 
 
@@ -303,26 +285,24 @@ def iges_part_labels(xcaf: Any) -> Any:
     nested in the root's are flattened into its one group, 402, and lose their names);
     transferred one by one, each part is its own group entity with its name (entity
     label and a 406 form 15 name property), its colours and its faces' names."""
-    from OCP.TDF import TDF_Label, TDF_LabelSequence
-    from OCP.XCAFDoc import XCAFDoc_DocumentTool, XCAFDoc_ShapeTool
-
-    tool = XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main())
-    out = TDF_LabelSequence()
+    k = ocp()
+    tool = k.XCAFDoc_DocumentTool.ShapeTool_s(xcaf.Main())
+    out = k.TDF_LabelSequence()
     seen: set[int] = set()
 
     def walk(label: Any) -> None:
-        ref = TDF_Label()
-        if XCAFDoc_ShapeTool.GetReferredShape_s(label, ref):
+        ref = k.TDF_Label()
+        if k.XCAFDoc_ShapeTool.GetReferredShape_s(label, ref):
             label = ref
-        comps = TDF_LabelSequence()
-        if XCAFDoc_ShapeTool.GetComponents_s(label, comps, False) and comps.Length():
+        comps = k.TDF_LabelSequence()
+        if k.XCAFDoc_ShapeTool.GetComponents_s(label, comps, False) and comps.Length():
             for i in range(1, comps.Length() + 1):
                 walk(comps.Value(i))
         elif label.Tag() not in seen:
             seen.add(label.Tag())
             out.Append(label)
 
-    free = TDF_LabelSequence()
+    free = k.TDF_LabelSequence()
     tool.GetFreeShapes(free)
     for i in range(1, free.Length() + 1):
         walk(free.Value(i))
@@ -335,11 +315,9 @@ def write_brep(shape: Any, path: str) -> None:
     Raises:
         ConversionError: BREP_WRITE_FAILED when the write fails.
     """
-    ocp()
-    from OCP.BRepTools import BRepTools
-
+    k = ocp()
     try:
-        ok = BRepTools.Write_s(shape, os.fspath(path))
+        ok = k.BRepTools.Write_s(shape, os.fspath(path))
     except Exception as exc:
         if not is_kernel_error(exc):
             raise

@@ -16,12 +16,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.diagnostics import Code, Location, Report
 from wfbridge.model import Document, Loop, Piece
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 from . import geometry as g
-from ._occ import explore, occ, unique
 from .deferred import DeferredDocument
 
 
@@ -139,7 +139,7 @@ class DocBuilder:
 
     # -- parts ---------------------------------------------------------------------
     def add_part(self, part: PartSpec) -> None:
-        k = occ()
+        k = ocp()
         self.stats.parts += 1
         name = clean_name(part.name, "part", self.report, self.path) or "default"
         obj = clean_name(part.object, "object", self.report, self.path)
@@ -166,7 +166,7 @@ class DocBuilder:
         self.free_vertices(shape)
 
     def convert(self, shape):
-        k = occ()
+        k = ocp()
         try:
             nc = k.BRepBuilderAPI_NurbsConvert(shape, True)
             converted = nc.Shape()
@@ -182,7 +182,7 @@ class DocBuilder:
         return converted, nc.ModifiedShape
 
     def faces_of(self, shape, converted, modified, part: PartSpec, mat: str | None) -> None:
-        k = occ()
+        k = ocp()
         self._edge_uses = {}
         emap = k.TopTools_IndexedMapOfShape()
         k.TopExp.MapShapes_s(converted, k.TopAbs_EDGE, emap)
@@ -223,7 +223,7 @@ class DocBuilder:
 
     # -- one face ------------------------------------------------------------------
     def face(self, orig, conv, emap) -> None:
-        k = occ()
+        k = ocp()
         self._face_no += 1
         where = self.where(f"face {self._face_no}")
         reversed_ = orig.Orientation() == k.TopAbs_REVERSED
@@ -274,7 +274,7 @@ class DocBuilder:
         self.stats.faces += 1
 
     def surface_data(self, orig, fwd, where: Location) -> g.SurfaceData | None:
-        k = occ()
+        k = ocp()
         surf_orig = k.BRep_Tool.Surface_s(orig)
         bounds = k.BRepTools.UVBounds_s(fwd)
         reason = g.inexact_reason(surf_orig)
@@ -314,7 +314,7 @@ class DocBuilder:
         """The loop of one wire: one curv2 per edge, run backwards for a REVERSED
         edge. A closed edge (one vertex) becomes two pieces of its curv2, split at
         the middle of the edge's range, so that every piece has two end points."""
-        k = occ()
+        k = ocp()
         pieces: list[Piece] = []
         curves: list[g.CurveData] = []
         any_degenerate = False
@@ -351,7 +351,7 @@ class DocBuilder:
                        ) -> list[Loop] | None:
         """A wire of INTERNAL / EXTERNAL edges (what the export makes of ``scrv``):
         one ``scrv`` per edge, or None for an ordinary wire."""
-        k = occ()
+        k = ocp()
         edges = [k.TopoDS.Edge_s(e) for e in explore(wire, k.TopAbs_EDGE)]
         inside = (k.TopAbs_INTERNAL, k.TopAbs_EXTERNAL)
         if not edges or any(e.Orientation() not in inside for e in edges):
@@ -368,7 +368,7 @@ class DocBuilder:
 
     def special_points(self, face, reversed_: bool):
         """References of ``vp`` rows for the INTERNAL vertices of a face (``sp``)."""
-        k = occ()
+        k = ocp()
         uv = []
         for vertex in explore(face, k.TopAbs_VERTEX, k.TopAbs_EDGE):
             if vertex.Orientation() == k.TopAbs_INTERNAL:
@@ -379,12 +379,10 @@ class DocBuilder:
     def pcurve(self, edge, face, where: Location):
         """(CurveData, first, last) of the edge's p-curve on the face; one is computed
         (ShapeFix_Edge) when the edge has none, with the achieved tolerance reported."""
-        k = occ()
+        k = ocp()
         c2 = k.BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
         if c2 is None:
-            from OCP.ShapeFix import ShapeFix_Edge
-
-            fixer = ShapeFix_Edge()
+            fixer = k.ShapeFix_Edge()
             tol = self.tol.confusion if self.tolerance is None else self.tolerance / self.factor
             fixer.FixAddPCurve(edge, face, False, tol)
             c2 = k.BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
@@ -434,7 +432,7 @@ class DocBuilder:
 
     # -- free edges and vertices ---------------------------------------------------
     def free_edges(self, shape) -> None:
-        k = occ()
+        k = ocp()
         for edge in unique(explore(shape, k.TopAbs_EDGE, k.TopAbs_FACE)):
             edge = k.TopoDS.Edge_s(edge)
             if k.BRep_Tool.Degenerated_s(edge):
@@ -453,7 +451,7 @@ class DocBuilder:
             self.stats.free_edges += 1
 
     def free_vertices(self, shape) -> None:
-        k = occ()
+        k = ocp()
         for vertex in unique(explore(shape, k.TopAbs_VERTEX, k.TopAbs_EDGE)):
             p = k.BRep_Tool.Pnt_s(k.TopoDS.Vertex_s(vertex))
             refs = self.doc.rows("v", [[p.X() * self.factor, p.Y() * self.factor,
@@ -476,5 +474,18 @@ def on_range_boundary(curves: list[g.CurveData], rng, tol: Tolerance) -> bool:
 
 
 def _max_tolerance(shape) -> float:
-    k = occ()
+    k = ocp()
     return float(k.ShapeAnalysis_ShapeTolerance().Tolerance(shape, 1))
+
+
+def unique(shapes: list) -> list:
+    """The shapes without repeats (``IsSame``: same TShape and location)."""
+    out: list = []
+    seen: dict[int, list] = {}
+    for s in shapes:
+        bucket = seen.setdefault(hash(s), [])
+        if any(s.IsSame(o) for o in bucket):
+            continue
+        bucket.append(s)
+        out.append(s)
+    return out

@@ -13,9 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wfbridge.converters.ocp import ocp
 from wfbridge.tolerance import DEFAULT
-
-from ._occ import occ
 
 # surface types GeomConvert turns into B-splines exactly
 _EXACT_SURFACES = frozenset({
@@ -87,7 +86,7 @@ def type_name(geom) -> str:
 
 def inexact_reason(surface) -> str | None:
     """Why GeomConvert cannot convert this surface exactly, or None when it can."""
-    k = occ()
+    k = ocp()
     name = type_name(surface)
     if name == "Geom_RectangularTrimmedSurface":
         return inexact_reason(surface.BasisSurface())
@@ -180,7 +179,7 @@ def approximate_surface(surface, bounds, tol3d: float, max_degree: int = 9,
                         max_segments: int = 100) -> SurfaceData | None:
     """GeomConvert_ApproxSurface of ``surface`` over ``bounds`` (same parameters), or
     None when OCCT finds no approximation."""
-    k = occ()
+    k = ocp()
     u0, u1, v0, v1 = bounds
     trimmed = k.Geom_RectangularTrimmedSurface(surface, u0, u1, v0, v1)
     approx = k.GeomConvert_ApproxSurface(trimmed, tol3d, k.GeomAbs_C2, k.GeomAbs_C2,
@@ -211,10 +210,8 @@ def curve_parameter(data: CurveData, c2d, t: float) -> float:
     """The parameter of ``data`` (a conversion of ``c2d``) at the point c2d(t)."""
     if data.same_parameter:
         return float(t)
-    from OCP.Geom2dAPI import Geom2dAPI_ProjectPointOnCurve
-
     bs = data.handle
-    proj = Geom2dAPI_ProjectPointOnCurve(c2d.Value(t), bs)
+    proj = ocp().Geom2dAPI_ProjectPointOnCurve(c2d.Value(t), bs)
     return float(proj.LowerDistanceParameter())
 
 
@@ -225,7 +222,7 @@ def curve2d(c2d, first: float, last: float) -> CurveData:
     anything else goes through ``Geom2dConvert`` on the trimmed curve (exact for
     lines, conics, Bezier and B-spline curves; conics get the rational
     parametrisation, and the range is that of the result)."""
-    k = occ()
+    k = ocp()
     if type_name(c2d) == "Geom2d_BSplineCurve" and not c2d.IsPeriodic():
         return bspline_curve(c2d, first, last, 2)
     bs = k.Geom2dConvert.CurveToBSplineCurve_s(k.Geom2d_TrimmedCurve(c2d, first, last))
@@ -238,7 +235,7 @@ def curve2d(c2d, first: float, last: float) -> CurveData:
 
 def curve3d(c3d, first: float, last: float) -> CurveData:
     """An exact B-spline of the 3D curve ``c3d`` over first..last (as :func:`curve2d`)."""
-    k = occ()
+    k = ocp()
     if type_name(c3d) == "Geom_BSplineCurve" and not c3d.IsPeriodic():
         return bspline_curve(c3d, first, last, 3)
     bs = k.GeomConvert.CurveToBSplineCurve_s(k.Geom_TrimmedCurve(c3d, first, last))

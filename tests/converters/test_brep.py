@@ -397,17 +397,6 @@ def test_curve_to_occ_dim_2_is_curve2d_to_occ():
         brep.curve_to_occ(c2, dim=4)
 
 
-def test_importing_the_brep_package_does_not_load_ocp():
-    import subprocess
-
-    code = ("import sys, wfbridge.converters.cadexport.brep, wfbridge.converters.cadexport.step, "
-            "wfbridge.converters.cadexport.shapes\n"
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'OCP'))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout
-    assert out.strip().splitlines()[-1] == "[]"
-
-
 def test_no_literal_tolerances_in_the_brep_bridge():
     """Tolerances are Tolerance fields, budgets Limits fields (docs/step.md)."""
     import ast

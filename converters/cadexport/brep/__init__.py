@@ -28,12 +28,13 @@ Nothing here changes OCCT global state. OCCT exceptions are wrapped into
 location; every problem of one element becomes a diagnostic and the rest of the
 file still converts.
 
-The package follows the phases of :func:`build`: ``kernel`` (OCP bindings, NURBS to
+The package follows the phases of :func:`build`: ``kernel`` (OCCT errors, NURBS to
 OCCT geometry, shape queries), ``results`` (what build returns), ``context`` (the
 state the phases share), ``faces`` and ``loops`` (surf to trimmed faces), ``pending``
 (their checks, a few hundred surfaces at a time), ``curves`` (curv), ``sewing`` (mg
-and con) and ``polygons`` (f, l, p). Importing it does not load OCP; the first
-conversion does.
+and con) and ``polygons`` (f, l, p). The OCP names come from the one table of the
+converters, :mod:`wfbridge.converters.ocp`. Importing the package does not load OCP;
+the first conversion does.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.diagnostics import NOWHERE, Code, Report
 from wfbridge.limits import DEFAULT_LIMITS, Limits
 from wfbridge.tolerance import DEFAULT, Tolerance
@@ -55,11 +57,8 @@ from .kernel import (
     count_shapes,
     curve2d_to_occ,
     curve_to_occ,
-    explore,
     is_kernel_error,
     kernel_call,
-    occ,
-    ocp,
     surface_to_occ,
 )
 from .pending import finish_all, finish_if_full, start_surface
@@ -69,6 +68,9 @@ from .sewing import sew_freeform
 
 if TYPE_CHECKING:  # pragma: no cover
     from wfbridge.model import Document
+
+#: the old name of :func:`ocp`
+occ = ocp
 
 __all__ = [
     "BrepModel",

@@ -19,11 +19,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.freeform.knots import merge_knots
 from wfbridge.nurbs import NurbsCurve
 
 from .context import BuildContext, SurfaceGeom, TrimPiece
-from .kernel import check_shape, curve_to_occ, explore, ocp, shape_key
+from .kernel import check_shape, curve_to_occ, shape_key
 from .loops import loop_pieces
 from .reparam import normalise_end_weights, refine_knots
 
@@ -44,11 +45,8 @@ def plane_wire(ctx: BuildContext, pieces: list[TrimPiece],
                shifts: list[tuple[float, float]]) -> Any:
     """Trim pieces, each moved by its (du, dv) (exact: a translation of the poles), as a
     wire of the (u, v) plane z = 0; an edge ends at every C0 knot, end weights 1."""
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeWire
-    from OCP.GeomAPI import GeomAPI
-
     k = ocp()
-    mw = BRepBuilderAPI_MakeWire()
+    mw = k.BRepBuilderAPI_MakeWire()
     for p, (du, dv) in zip(pieces, shifts, strict=True):
         lo, hi = min(p.a, p.b), max(p.a, p.b)
         cuts = [lo, *_c0_knots(p.nc, lo, hi, ctx), hi]
@@ -58,7 +56,7 @@ def plane_wire(ctx: BuildContext, pieces: list[TrimPiece],
             if du or dv:
                 nc = NurbsCurve(nc.degree, nc.knots, np.asarray(nc.poles)[:, :2] + (du, dv),
                                 nc.weights, nc.range)
-            c3 = GeomAPI.To3d_s(curve_to_occ(nc, ctx.tol, dim=2), k.gp_Pln())
+            c3 = k.GeomAPI.To3d_s(curve_to_occ(nc, ctx.tol, dim=2), k.gp_Pln())
             edges.append(k.BRepBuilderAPI_MakeEdge(c3, a, b).Edge())
         for e in (edges if p.a < p.b else
                   [k.TopoDS.Edge_s(e.Reversed()) for e in reversed(edges)]):
@@ -107,13 +105,6 @@ def _lift(ctx: BuildContext, cell: SurfaceGeom, pface: Any,
           shift: tuple[float, float] = (0.0, 0.0)) -> Any:
     """A planar (u, v) face as a face of the cell's surface with the same p-curves,
     moved by ``shift`` (du, dv) (exact: a translation)."""
-    from OCP.BRepTools import BRepTools_WireExplorer
-    from OCP.Geom2d import Geom2d_TrimmedCurve
-    from OCP.Geom2dConvert import Geom2dConvert
-    from OCP.GeomAPI import GeomAPI
-    from OCP.gp import gp_Vec2d
-    from OCP.TopExp import TopExp
-
     k = ocp()
     b = k.BRep_Builder()
     face = k.TopoDS_Face()
@@ -142,22 +133,22 @@ def _lift(ctx: BuildContext, cell: SurfaceGeom, pface: Any,
     for w in explore(pface, k.TopAbs_WIRE):
         wire = k.TopoDS_Wire()
         b.MakeWire(wire)
-        ex = BRepTools_WireExplorer(k.TopoDS.Wire_s(w), pface)
+        ex = k.BRepTools_WireExplorer(k.TopoDS.Wire_s(w), pface)
         while ex.More():
             e = ex.Current()
             c3 = k.BRep_Tool.Curve_s(e, 0.0, 0.0)
             first, last = k.BRep_Tool.Range_s(e)
             # exact B-spline of the (trimmed) piece, refined as every p-curve
-            c2 = Geom2dConvert.CurveToBSplineCurve_s(
-                Geom2d_TrimmedCurve(GeomAPI.To2d_s(c3, k.gp_Pln()), first, last))
+            c2 = k.Geom2dConvert.CurveToBSplineCurve_s(
+                k.Geom2d_TrimmedCurve(k.GeomAPI.To2d_s(c3, k.gp_Pln()), first, last))
             if c2.IsRational():
                 c2 = curve_to_occ(normalise_end_weights(_occ_nurbs(c2), ctx.tol), ctx.tol,
                                   dim=2)
             if shift[0] or shift[1]:
-                c2.Translate(gp_Vec2d(*shift))
+                c2.Translate(k.gp_Vec2d(*shift))
             refine_knots(c2, ctx.limits.brep_pcurve_refine, ctx.tol)
-            v1 = vertex(TopExp.FirstVertex_s(e, False))
-            v2 = vertex(TopExp.LastVertex_s(e, False))
+            v1 = vertex(k.TopExp.FirstVertex_s(e, False))
+            v2 = vertex(k.TopExp.LastVertex_s(e, False))
             me = k.BRepBuilderAPI_MakeEdge(c2, cell.geom, v1, v2, first, last)
             ne = me.Edge()
             b.Add(wire, ne if e.Orientation() == k.TopAbs_FORWARD else ne.Reversed())
@@ -185,13 +176,11 @@ def cut_by_cells(ctx: BuildContext, region: Any,
                  finish: Callable[[BuildContext, Any, SurfaceGeom], None]) -> list[Any]:
     """The valid faces of a planar (u, v) ``region`` cut by each cell's box (a boolean
     common), each piece moved by the cell's (du, dv) and lifted onto its surface."""
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Common
-
     k = ocp()
     out = []
     for (s0, s1, t0, t1), cell, shift in cells:
         rect = k.BRepBuilderAPI_MakeFace(k.gp_Pln(), s0, s1, t0, t1).Face()
-        common = BRepAlgoAPI_Common(region, rect)
+        common = k.BRepAlgoAPI_Common(region, rect)
         if not common.IsDone():
             continue
         for pf in explore(common.Shape(), k.TopAbs_FACE):

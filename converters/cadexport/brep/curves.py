@@ -6,11 +6,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import ocp
 from wfbridge.diagnostics import Code, ConversionError, FreeformError
 
 from .context import BuildContext
 from .jumps import jump_gaps, split_curve
-from .kernel import at, curve_to_occ, kernel_call, ocp, plain, reemit
+from .kernel import at, curve_to_occ, kernel_call, plain, reemit
 from .reparam import corner_params, normalise_end_weights
 
 if TYPE_CHECKING:  # pragma: no cover

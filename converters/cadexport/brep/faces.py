@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.diagnostics import Code, ConversionError, FreeformError, make_error
 
 from .clip import clipped_faces
@@ -17,11 +18,9 @@ from .kernel import (
     at,
     check_shape,
     children,
-    explore,
     is_kernel_error,
     kernel_call,
     max_tolerance,
-    ocp,
     plain,
     reemit,
     surface_to_occ,

@@ -1,16 +1,16 @@
-"""Kernel access: the OCP bindings (imported on first use), OCCT error handling, NURBS
-data to OCCT geometry, shape checks and the small shape queries every phase uses."""
+"""Kernel access: OCCT error handling, NURBS data to OCCT geometry, shape checks and the
+small shape queries every phase uses (the OCP names: :mod:`wfbridge.converters.ocp`)."""
 
 from __future__ import annotations
 
 import dataclasses
 import functools
 from collections.abc import Callable, Iterable
-from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.diagnostics import (
     Code,
     ConversionError,
@@ -18,7 +18,6 @@ from wfbridge.diagnostics import (
     Report,
     diagnostic_of,
     make_error,
-    require,
 )
 from wfbridge.freeform.knots import merge_knots
 from wfbridge.tolerance import DEFAULT, Tolerance
@@ -34,35 +33,14 @@ __all__ = [
     "count_shapes",
     "curve2d_to_occ",
     "curve_to_occ",
-    "explore",
     "is_kernel_error",
     "kernel_call",
     "max_tolerance",
-    "occ",
-    "ocp",
     "surface_to_occ",
 ]
 
 
-# --------------------------------------------------------------------------- bindings
-
-
-@functools.cache
-def ocp() -> ModuleType:
-    """The OCP names the B-rep bridge uses (module ``converters.brep._ocp``), imported on
-    first use so that importing wfbridge's converters does not load OCP.
-
-    Raises:
-        MissingExtraError: OCP is not installed (names ``pip install 'wfbridge[cad]'``).
-    """
-    require("OCP", "cad")
-    from . import _ocp
-
-    return _ocp
-
-
-#: the old name of :func:`ocp`
-occ = ocp
+# --------------------------------------------------------------------------- errors
 
 
 def is_kernel_error(exc: BaseException) -> bool:
@@ -290,17 +268,6 @@ def _explorer(shape: Any, kind: Any, avoid: Any = None) -> Any:
     k = ocp()
     return k.TopExp_Explorer(shape, kind) if avoid is None else k.TopExp_Explorer(shape, kind,
                                                                                     avoid)
-
-
-def explore(shape: Any, kind: Any, avoid: Any = None) -> list[Any]:
-    """The sub-shapes of ``shape`` of type ``kind`` (a ``TopAbs_*``), not inside shapes of
-    type ``avoid``, in TopExp_Explorer order."""
-    ex = _explorer(shape, kind, avoid)
-    out = []
-    while ex.More():
-        out.append(ex.Current())
-        ex.Next()
-    return out
 
 
 def count_shapes(shape: Any, kind: Any, avoid: Any = None) -> int:

@@ -9,11 +9,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import ocp
 from wfbridge.diagnostics import Code, ConversionError, FreeformError
 
 from .compose import compose, surface_patches
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece, take_made
-from .kernel import bspline_curve, curve_to_occ, is_kernel_error, ocp, plain, xyz
+from .kernel import bspline_curve, curve_to_occ, is_kernel_error, plain, xyz
 from .reparam import (
     corner_params,
     normalise_end_weights,

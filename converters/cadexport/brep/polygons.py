@@ -9,11 +9,12 @@ from typing import Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.diagnostics import NOWHERE, Code, ConversionError, Location
 from wfbridge.geometry import newell_normal, triangulate_polygon
 
 from .context import BuildContext
-from .kernel import check_shape, explore, is_kernel_error, kernel_call, ocp, plain, shape_key
+from .kernel import check_shape, is_kernel_error, kernel_call, plain, shape_key
 from .sewing import sew_faces, shells_to_part
 
 __all__ = ["lines_and_points", "polygon_elements", "polygon_faces", "polyline", "sew_polygons"]

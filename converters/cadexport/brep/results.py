@@ -5,9 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.diagnostics import Location, Report
 
-from .kernel import compound_of, count_shapes, explore, is_kernel_error, ocp
+from .kernel import compound_of, count_shapes, is_kernel_error
 
 __all__ = ["BrepModel", "FaceRecord", "Part", "lost_message", "sewing_lost"]
 

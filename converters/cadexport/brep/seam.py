@@ -19,13 +19,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.diagnostics import Code, ConversionError, FreeformError, WfbridgeError
 from wfbridge.geometry import signed_area
 from wfbridge.model.seams import closed_directions, seam_shifts
 
 from .clip import cut_by_cells, plane_wire
 from .context import BuildContext, LoopError, SurfaceGeom, TrimPiece
-from .kernel import check_shape, explore, is_kernel_error, ocp, plain
+from .kernel import check_shape, is_kernel_error, plain
 from .loops import _split_pieces
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -114,8 +115,6 @@ def _region(ctx: BuildContext, index: int, el: Surface, outer: Loop | None,
             holes: list[Loop], period: tuple[float, float], eps: float
             ) -> tuple[Any, np.ndarray]:
     """The region as a shape of the (u, v) plane (unwrapped) and its bounding box."""
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
-
     k = ocp()
     if outer is None:
         # the range less every copy (one period apart) of each hole that meets it
@@ -126,7 +125,7 @@ def _region(ctx: BuildContext, index: int, el: Surface, outer: Loop | None,
             for _, _, (du, dv) in _cells(None, el.range, _bounds((pieces, shifts)), period):
                 moved = [(a + du, b + dv) for a, b in shifts]
                 hole = k.BRepBuilderAPI_MakeFace(k.gp_Pln(), plane_wire(ctx, pieces, moved))
-                cut = BRepAlgoAPI_Cut(region, hole.Face())
+                cut = k.BRepAlgoAPI_Cut(region, hole.Face())
                 if not cut.IsDone():
                     raise LoopError("the hole could not be cut from the range")
                 region = cut.Shape()

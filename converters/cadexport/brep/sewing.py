@@ -8,11 +8,12 @@ from typing import Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import explore, ocp
 from wfbridge.diagnostics import Code, ConversionError, Location
 from wfbridge.geometry import UnionFind, point_polyline_distance
 
 from .context import BuildContext, LoopError, SurfaceGeom
-from .kernel import explore, is_kernel_error, kernel_call, max_tolerance, ocp, reemit, shape_key
+from .kernel import is_kernel_error, kernel_call, max_tolerance, reemit, shape_key
 from .results import FaceRecord, Part, lost_message, sewing_lost
 
 __all__ = ["check_con", "sew_faces", "sew_freeform", "sew_into", "shells_to_part"]

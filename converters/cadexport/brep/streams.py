@@ -34,17 +34,11 @@ from typing import Any
 
 import numpy as np
 
+from wfbridge.converters.ocp import ocp
 from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface
 from wfbridge.tolerance import DEFAULT, Tolerance
 
-from .kernel import (
-    bspline_curve,
-    curve_to_occ,
-    is_kernel_error,
-    merged_knots,
-    ocp,
-    surface_to_occ,
-)
+from .kernel import bspline_curve, curve_to_occ, is_kernel_error, merged_knots, surface_to_occ
 
 __all__ = ["CHUNK", "CHUNK_BYTES", "available", "bspline_curves", "nurbs_curves2d",
            "nurbs_surfaces"]
@@ -94,9 +88,8 @@ def _stream(dim: int, records: Sequence[bytes]) -> bytes:
 
 def _set(dim: int) -> Any:
     """An empty set of curves (``dim`` 2 or 3) or surfaces (``dim`` 0)."""
-    from OCP.BinTools import BinTools_Curve2dSet, BinTools_CurveSet, BinTools_SurfaceSet
-
-    return {0: BinTools_SurfaceSet, 2: BinTools_Curve2dSet, 3: BinTools_CurveSet}[dim]()
+    k = ocp()
+    return {0: k.BinTools_SurfaceSet, 2: k.BinTools_Curve2dSet, 3: k.BinTools_CurveSet}[dim]()
 
 
 def _written(dim: int, curves: Sequence[Any]) -> bytes:

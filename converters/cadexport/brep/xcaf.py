@@ -6,7 +6,9 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from .kernel import explore, ocp, shape_key
+from wfbridge.converters.ocp import explore, ocp
+
+from .kernel import shape_key
 from .results import BrepModel, Part
 
 __all__ = ["UNITS", "close_xcaf", "make_xcaf"]
@@ -24,11 +26,10 @@ UNITS = {
 
 
 def _colour(rgb: tuple[float, float, float]) -> Any:
-    from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
-
+    k = ocp()
     r, g, b = (min(1.0, max(0.0, float(x))) for x in rgb)
     # Kd values are written to STEP as they are in the .mtl: sRGB, as build123d does
-    return Quantity_Color(r, g, b, Quantity_TypeOfColor.Quantity_TOC_sRGB)
+    return k.Quantity_Color(r, g, b, k.Quantity_TypeOfColor.Quantity_TOC_sRGB)
 
 
 def _part_compound(part: Part, keep_internal: bool) -> Any:
@@ -76,28 +77,21 @@ def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]
     Returns:
         TDocStd_Document.
     """
-    ocp()
-    from OCP.TCollection import TCollection_ExtendedString
-    from OCP.TDataStd import TDataStd_Name
-    from OCP.TDocStd import TDocStd_Document
-    from OCP.TopLoc import TopLoc_Location
-    from OCP.XCAFApp import XCAFApp_Application
-    from OCP.XCAFDoc import XCAFDoc_DocumentTool
-
+    k = ocp()
     _, metres = UNITS[units]
-    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
-    app = XCAFApp_Application.GetApplication_s()
+    doc = k.TDocStd_Document(k.TCollection_ExtendedString("XmlOcaf"))
+    app = k.XCAFApp_Application.GetApplication_s()
     # not app.NewDocument(): through OCP its Handle& output is a *new* document that
     # stays registered (open) in the process-wide application and is never used;
     # InitDocument sets up the XCAF tools on our own, unregistered document.
     app.InitDocument(doc)
-    XCAFDoc_DocumentTool.SetLengthUnit_s(doc, metres)
-    shapes = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
-    ctool = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
+    k.XCAFDoc_DocumentTool.SetLengthUnit_s(doc, metres)
+    shapes = k.XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    ctool = k.XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
     shapes.SetAutoNaming_s(False)
 
     def name(label: Any, text: str) -> None:
-        TDataStd_Name.Set_s(label, TCollection_ExtendedString(text))
+        k.TDataStd_Name.Set_s(label, k.TCollection_ExtendedString(text))
 
     root = shapes.NewShape()
     name(root, model.name)
@@ -116,10 +110,10 @@ def make_xcaf(model: BrepModel, colours: Mapping[str, tuple[float, float, float]
                 ob = shapes.NewShape()
                 name(ob, part.object)
                 objects[part.object] = ob
-                comp = shapes.AddComponent(root, ob, TopLoc_Location())
+                comp = shapes.AddComponent(root, ob, k.TopLoc_Location())
                 name(comp, part.object)
             parent = objects[part.object]
-        comp = shapes.AddComponent(parent, label, TopLoc_Location())
+        comp = shapes.AddComponent(parent, label, k.TopLoc_Location())
         name(comp, part.name)
         _part_colours_and_names(shapes, ctool, label, comp, part, colours, name)
     shapes.UpdateAssemblies()
@@ -133,11 +127,10 @@ def _part_colours_and_names(shapes: Any, ctool: Any, label: Any, comp: Any, part
     on the part and on its instance (``cadquery.Assembly.importStep`` reads those),
     otherwise each shape or face its own; face names (the groups of polygon faces sewn
     per object) on face sub-shapes."""
-    from OCP.XCAFDoc import XCAFDoc_ColorType
-
-    surf = XCAFDoc_ColorType.XCAFDoc_ColorSurf
-    curv = XCAFDoc_ColorType.XCAFDoc_ColorCurv
-    gen = XCAFDoc_ColorType.XCAFDoc_ColorGen
+    colour_type = ocp().XCAFDoc_ColorType
+    surf = colour_type.XCAFDoc_ColorSurf
+    curv = colour_type.XCAFDoc_ColorCurv
+    gen = colour_type.XCAFDoc_ColorGen
     subs: dict[int, Any] = {}
 
     def sub_of(shape: Any) -> Any:
@@ -175,9 +168,7 @@ def _part_colours_and_names(shapes: Any, ctool: Any, label: Any, comp: Any, part
 def close_xcaf(doc: Any) -> None:
     """Close an XCAF document of :func:`make_xcaf` in the process-wide application
     (else every export leaves one open: a leak in long-lived workers)."""
-    from OCP.XCAFApp import XCAFApp_Application
-
-    app = XCAFApp_Application.GetApplication_s()
+    app = ocp().XCAFApp_Application.GetApplication_s()
     try:
         if doc.IsOpened():
             app.Close(doc)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wfbridge.converters.ocp import ocp
 from wfbridge.diagnostics import Code, ConversionError, Location, Report, make_error
 from wfbridge.tolerance import DEFAULT, Tolerance
 
@@ -146,69 +147,53 @@ def scene_of_document(doc, report: Report | None = None) -> Scene:
 def _xcaf_of(path: str, ext: str):
     """An XCAF document of a STEP, IGES or BRep file (BRep: one uncoloured shape).
     STEP and IGES are read as the CAD import reads them (one reader for both)."""
-    from OCP.BRep import BRep_Builder
-    from OCP.BRepTools import BRepTools
-    from OCP.TCollection import TCollection_ExtendedString
-    from OCP.TDocStd import TDocStd_Document
-    from OCP.TopoDS import TopoDS_Shape
-    from OCP.XCAFApp import XCAFApp_Application
-    from OCP.XCAFDoc import XCAFDoc_DocumentTool
-
     if ext not in (".brep", ".brp"):
         from ...cadimport.sources import read_xcaf
 
         return read_xcaf(path, "step" if ext in (".step", ".stp") else "iges")
-    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
-    XCAFApp_Application.GetApplication_s().InitDocument(doc)
-    shape = TopoDS_Shape()
-    if not BRepTools.Read_s(shape, path, BRep_Builder()) or shape.IsNull():
+    k = ocp()
+    doc = k.TDocStd_Document(k.TCollection_ExtendedString("XmlOcaf"))
+    k.XCAFApp_Application.GetApplication_s().InitDocument(doc)
+    shape = k.TopoDS_Shape()
+    if not k.BRepTools.Read_s(shape, path, k.BRep_Builder()) or shape.IsNull():
         raise OSError(f"OCCT cannot read the BRep file {path}")
-    XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()).AddShape(shape, False)
+    k.XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()).AddShape(shape, False)
     return doc
 
 
 def _mesh_xcaf(doc, tol: Tolerance) -> None:
     """BRepMesh every free shape at a deflection relative to its size."""
-    from OCP.Bnd import Bnd_Box
-    from OCP.BRepBndLib import BRepBndLib
-    from OCP.BRepMesh import BRepMesh_IncrementalMesh
-    from OCP.TDF import TDF_LabelSequence
-    from OCP.XCAFDoc import XCAFDoc_DocumentTool
-
-    tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
-    labels = TDF_LabelSequence()
+    k = ocp()
+    tool = k.XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    labels = k.TDF_LabelSequence()
     tool.GetFreeShapes(labels)
     for i in range(1, labels.Length() + 1):
         shape = tool.GetShape_s(labels.Value(i))
-        box = Bnd_Box()
-        BRepBndLib.Add_s(shape, box)
+        box = k.Bnd_Box()
+        k.BRepBndLib.Add_s(shape, box)
         if box.IsVoid():
             continue
         x0, y0, z0, x1, y1, z1 = box.Get()
         diag = float(np.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2 + (z1 - z0) ** 2)) or 1.0
-        BRepMesh_IncrementalMesh(shape, tol.render_deflection * diag, False,
+        k.BRepMesh_IncrementalMesh(shape, tol.render_deflection * diag, False,
                                  tol.render_angle, True)
 
 
 def _scene_of_xcaf(doc) -> Scene:
     """Triangles and face colours of every leaf of the XCAF tree (RWMesh_FaceIterator,
     as OCCT's glTF and OBJ writers do)."""
-    from OCP.Quantity import Quantity_TypeOfColor
-    from OCP.RWMesh import RWMesh_FaceIterator
-    from OCP.TDF import TDF_LabelSequence
-    from OCP.XCAFDoc import XCAFDoc_DocumentTool
-    from OCP.XCAFPrs import XCAFPrs_DocumentExplorer, XCAFPrs_DocumentExplorerFlags_OnlyLeafNodes
-
-    labels = TDF_LabelSequence()
-    XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()).GetFreeShapes(labels)
+    k = ocp()
+    labels = k.TDF_LabelSequence()
+    k.XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()).GetFreeShapes(labels)
     pts: list[np.ndarray] = []
     tris: list[np.ndarray] = []
     cols: list[np.ndarray] = []
     base = 0
-    explorer = XCAFPrs_DocumentExplorer(doc, labels, XCAFPrs_DocumentExplorerFlags_OnlyLeafNodes)
+    explorer = k.XCAFPrs_DocumentExplorer(doc, labels,
+                                          k.XCAFPrs_DocumentExplorerFlags_OnlyLeafNodes)
     while explorer.More():
         node = explorer.Current()
-        it = RWMesh_FaceIterator(node.RefLabel, node.Location, True, node.Style)
+        it = k.RWMesh_FaceIterator(node.RefLabel, node.Location, True, node.Style)
         while it.More():
             if not it.IsEmptyMesh():
                 lo, hi = it.NodeLower(), it.NodeUpper()
@@ -217,7 +202,7 @@ def _scene_of_xcaf(doc) -> Scene:
                               for i in range(it.ElemLower(), it.ElemUpper() + 1)]) - lo
                 rgb = DEFAULT_COLOUR
                 if it.HasFaceColor():
-                    rgb = it.FaceColor().GetRGB().Values(Quantity_TypeOfColor.Quantity_TOC_sRGB)
+                    rgb = it.FaceColor().GetRGB().Values(k.Quantity_TypeOfColor.Quantity_TOC_sRGB)
                 pts.append(p)
                 tris.append(t + base)
                 cols.append(np.tile(np.asarray(rgb, dtype=float), (len(t), 1)))
@@ -242,7 +227,7 @@ def scene_of_file(path: str | os.PathLike, report: Report | None = None, *,
         MissingExtraError: the engine is not installed.
     """
     import wfbridge
-    from wfbridge.diagnostics import ObjFileError, require
+    from wfbridge.diagnostics import ObjFileError
 
     report = report if report is not None else Report()
     p = os.fspath(path)
@@ -258,7 +243,7 @@ def scene_of_file(path: str | os.PathLike, report: Report | None = None, *,
             wfbridge.upgrade(doc, report)
         return scene_of_document(doc, report)
     if ext in CAD_EXTENSIONS:
-        require("OCP", "cad")
+        ocp()  # MissingExtraError when OCP is not installed
         try:
             xdoc = _xcaf_of(p, ext)
             _mesh_xcaf(xdoc, tol)

@@ -1,7 +1,9 @@
 """The structure figures of issue 9, from the source tree (not a benchmark of speed).
 
 Prints the largest files and functions, the import cycles (every scope, as
-tests/core/test_architecture.py sees them), and the ruff and mypy counts.
+tests/core/test_architecture.py sees them), the OCP import sites (issue 20: only
+converters/ocp.py, the one table of OCP names, may have any), and the ruff and mypy
+counts.
 
     python bench/architecture_metrics.py [--repo DIR] [--no-tools]
 """
@@ -49,6 +51,10 @@ def functions(path: Path):
             yield node.name, node.lineno, (node.end_lineno or node.lineno) - node.lineno + 1
 
 
+def _n(count: int, what: str) -> str:
+    return f"{count} {what}{'' if count == 1 else 's'}"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repo", default=str(Path(__file__).resolve().parents[1]))
@@ -80,6 +86,15 @@ def main() -> int:
           f"{len(elem)} elementary cycles")
     for c in elem:
         print("  " + " -> ".join(c + [c[0]]))
+    sites = {m: arch.ocp_imports(p) for m, p in files.items()}
+    sites = {m: lines for m, lines in sites.items() if lines}
+    table = len(sites.get(arch.OCP_TABLE, []))
+    others = {m: lines for m, lines in sites.items() if m != arch.OCP_TABLE}
+    print(f"\n## OCP import sites: {sum(map(len, sites.values()))} in {_n(len(sites), 'module')} "
+          f"({table} in the table {arch.OCP_TABLE}, "
+          f"{sum(map(len, others.values()))} in {_n(len(others), 'other module')})")
+    for m, lines in sorted(others.items()):
+        print(f"{len(lines):6d}  {files[m].relative_to(repo)}")
     if not ns.no_tools:
         r = subprocess.run([sys.executable, "-m", "ruff", "check", "--statistics", "."],
                            cwd=repo, capture_output=True, text=True)

@@ -282,3 +282,95 @@ def test_converters_are_grouped_by_job():
     assert packages == JOB_PACKAGES, f"converters/ packages: {sorted(packages)}"
     assert modules <= SHARED_MODULES, (f"loose modules in converters/ (put them in the "
                                        f"package of their job): {sorted(modules - SHARED_MODULES)}")
+
+
+#: the one module that imports OCP: the table of OCP names every job shares
+OCP_TABLE = "wfbridge.converters.ocp"
+
+
+def _is_ocp(name: str) -> bool:
+    return name.split(".")[0] == "OCP"
+
+
+def ocp_imports(path: Path) -> list[int]:
+    """The lines where a file imports OCP, at any depth (inside functions too):
+    ``import OCP...``, ``from OCP... import``, ``importlib.import_module("OCP...")``
+    and ``__import__("OCP...")`` (a literal or f-string name)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            hit = any(_is_ocp(a.name) for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            hit = node.level == 0 and _is_ocp(node.module or "")
+        elif isinstance(node, ast.Call) and node.args:
+            fn = node.func
+            name = fn.attr if isinstance(fn, ast.Attribute) else getattr(fn, "id", "")
+            first = node.args[0]
+            if isinstance(first, ast.JoinedStr) and first.values:
+                first = first.values[0]
+            hit = (name in ("import_module", "__import__") and isinstance(first, ast.Constant)
+                   and isinstance(first.value, str) and _is_ocp(first.value))
+        else:
+            hit = False
+        if hit:
+            found.append(node.lineno)
+    return sorted(found)
+
+
+def test_only_the_ocp_table_imports_ocp():
+    """Every OCP name of converters/ comes from ``wfbridge.converters.ocp.ocp()``."""
+    files = {m: p for m, p in source_files().items()
+             if p.suffix == ".py" and m.startswith("wfbridge.converters")}
+    bad = [f"{path}:{line}: {module} imports OCP (take the name from "
+           f"wfbridge.converters.ocp.ocp(), adding it to the table there)"
+           for module, path in files.items() if module != OCP_TABLE
+           for line in ocp_imports(path)]
+    assert not bad, "\n".join(bad)
+    assert ocp_imports(files[OCP_TABLE])
+
+
+def test_the_ocp_check_sees_every_kind_of_import(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text("import importlib\nimport OCP.gp\n\n\ndef f():\n"
+                    "    from OCP.TopoDS import TopoDS\n    import OCP\n"
+                    "    importlib.import_module(f'OCP.{1}')\n    __import__('OCP.Geom')\n"
+                    "    from .OCP import x\n    import OCPx\n")
+    assert ocp_imports(path) == [2, 6, 7, 8, 9]
+
+
+def ocp_names_used(path: Path) -> dict[str, int]:
+    """The names a module takes from the table (``k = ocp()`` then ``k.Name``, or
+    ``ocp().Name``; ``occ`` is the old name of ``ocp``) -> the first line."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+
+    def is_table(node: ast.AST) -> bool:
+        return (isinstance(node, ast.Call) and not node.args and isinstance(node.func, ast.Name)
+                and node.func.id in ("ocp", "occ"))
+
+    out: dict[str, int] = {}
+    for fn in ast.walk(tree):
+        if not isinstance(fn, ast.Module | ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        bound = {t.id for n in ast.walk(fn) if isinstance(n, ast.Assign) and is_table(n.value)
+                 for t in n.targets if isinstance(t, ast.Name)}
+        for n in ast.walk(fn):
+            if isinstance(n, ast.Attribute) and (is_table(n.value) or (
+                    isinstance(n.value, ast.Name) and n.value.id in bound)):
+                out.setdefault(n.attr, n.lineno)
+    return out
+
+
+def test_every_ocp_name_used_is_in_the_table():
+    """A name missing from the table would fail only when its code runs."""
+    modules = source_files()
+    table = {a.asname or a.name
+             for n in ast.walk(ast.parse(modules[OCP_TABLE].read_text(encoding="utf-8")))
+             if isinstance(n, ast.ImportFrom) and _is_ocp(n.module or "") for a in n.names}
+    used: dict[str, str] = {}
+    for module, path in modules.items():
+        if path.suffix == ".py" and module.startswith("wfbridge.converters"):
+            for name, line in ocp_names_used(path).items():
+                used.setdefault(name, f"{path}:{line}")
+    missing = [f"{where}: {name}" for name, where in sorted(used.items()) if name not in table]
+    assert not missing, "not in converters/ocp.py:\n" + "\n".join(missing)
+    assert not table - set(used), f"unused names in converters/ocp.py: {sorted(table - set(used))}"

@@ -63,18 +63,18 @@ __all__ = ["PRELOAD", "EngineError", "can_isolate", "preload", "run", "run_job",
 #: the environment switch that runs engine work in the calling process everywhere
 IN_PROCESS_ENV = "WFBRIDGE_IN_PROCESS"
 
+#: the OCP names (every OCP package the converters use): the table loaded by its call
+OCP_NAMES = "wfbridge.converters.ocp:ocp"
+
 #: The engines each job's work imports (by job name), imported once by a batch before
 #: its files run (:func:`preload`), so that the child process each file
 #: runs in starts with them instead of importing them again.
 PRELOAD: dict[str, tuple[str, ...]] = {
-    "export": ("wfbridge.converters.cadexport.step", "wfbridge.converters.cadexport.brep._ocp",
-               "OCP.STEPControl", "OCP.IGESControl", "OCP.XCAFDoc", "OCP.STEPCAFControl"),
-    "import": ("wfbridge.converters.cadimport", "wfbridge.converters.cadimport._occ",
-               "OCP.STEPCAFControl", "OCP.IGESCAFControl", "OCP.XCAFDoc"),
+    "export": ("wfbridge.converters.cadexport.step", OCP_NAMES),
+    "import": ("wfbridge.converters.cadimport", OCP_NAMES),
     "tessellate": ("wfbridge.converters.mesh.tessellate", "PythonCDT", "pymeshlab"),
     "clean": ("wfbridge.converters.mesh.meshlab", "pymeshlab", "manifold3d"),
-    "render": ("wfbridge.converters.pictures.render", "vtk",
-               "wfbridge.converters.cadimport._occ"),
+    "render": ("wfbridge.converters.pictures.render", "vtk", OCP_NAMES),
 }
 
 _SIGNAL_WORDS = {
@@ -99,11 +99,16 @@ def can_isolate() -> bool:
 
 def preload(modules: Iterable[str]) -> None:
     """Import ``modules`` in this process, so that every child forked after it has them
-    (a batch imports its job's engines once, not once per file). A module that is
-    missing is left for the work itself to report (EXTRA_MISSING)."""
-    for name in modules:
+    (a batch imports its job's engines once, not once per file); ``module:function``
+    also calls the function (the OCP names are loaded by ``ocp()``, not by importing
+    their module). A module that is missing is left for the work itself to report
+    (EXTRA_MISSING)."""
+    for entry in modules:
+        name, _, call = entry.partition(":")
         with contextlib.suppress(ImportError):
-            importlib.import_module(name)
+            mod = importlib.import_module(name)
+            if call:
+                getattr(mod, call)()
 
 
 def _error(code: Code, message: str, path: str | None) -> EngineError:

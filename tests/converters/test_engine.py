@@ -252,3 +252,30 @@ def test_a_server_child_that_hangs_is_stopped():
 
 def test_unpicklable_work_still_runs_apart_with_reuse():
     assert engine.run(lambda: os.getpid(), reuse=True) != os.getpid()
+
+
+def test_every_preload_entry_names_a_module_of_wfbridge_or_an_engine():
+    """preload() leaves out what it cannot import (the work reports a missing extra),
+    so a stale name (a module renamed or removed) would go unnoticed: each wfbridge
+    entry must import, and its ``:function`` exist."""
+    import importlib
+
+    for job, entries in engine.PRELOAD.items():
+        for entry in entries:
+            name, _, call = entry.partition(":")
+            if name.startswith("wfbridge."):
+                mod = importlib.import_module(name)
+                assert not call or callable(getattr(mod, call, None)), (job, entry)
+            else:
+                assert not call and name.isidentifier(), (job, entry)  # an engine package
+
+
+def test_preload_loads_the_ocp_names_of_a_cad_job():
+    pytest.importorskip("OCP")
+    code = ("import sys\nfrom wfbridge.converters import engine, ocp\n"
+            "print(ocp.ocp.cache_info().currsize, 'OCP.XCAFDoc' in sys.modules)\n"
+            "engine.preload(engine.PRELOAD['import'])\n"
+            "print(ocp.ocp.cache_info().currsize, 'OCP.XCAFDoc' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT).stdout.split("\n")
+    assert out[:2] == ["0 False", "1 True"]

@@ -292,26 +292,46 @@ def _is_ocp(name: str) -> bool:
     return name.split(".")[0] == "OCP"
 
 
+_OCP_MODULE = re.compile(r"OCP(\.\w+)*\.?")
+#: functions that import the module named by their first argument
+_IMPORTERS = {"import_module", "__import__", "require", "find_spec"}
+
+
+def _imports_by_name(node: ast.AST, parents: dict[int, ast.AST]) -> bool:
+    """A string (or the start of an f-string) naming an OCP module, given to an
+    importing function or listed in a tuple, list or set (a preload list)."""
+    if isinstance(node, ast.JoinedStr):
+        first = node.values[0] if node.values else None
+        text = first.value if isinstance(first, ast.Constant) else ""
+    elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+        text = node.value
+    else:
+        return False
+    if not isinstance(text, str) or not _OCP_MODULE.fullmatch(text):
+        return False
+    parent = parents.get(id(node))
+    if isinstance(parent, ast.Call) and parent.args and parent.args[0] is node:
+        fn = parent.func
+        return (fn.attr if isinstance(fn, ast.Attribute) else getattr(fn, "id", "")) \
+            in _IMPORTERS
+    return isinstance(parent, ast.Tuple | ast.List | ast.Set)
+
+
 def ocp_imports(path: Path) -> list[int]:
     """The lines where a file imports OCP, at any depth (inside functions too):
-    ``import OCP...``, ``from OCP... import``, ``importlib.import_module("OCP...")``
-    and ``__import__("OCP...")`` (a literal or f-string name)."""
+    ``import OCP...``, ``from OCP... import``, and an OCP module named by a string
+    (``"OCP.gp"``, ``f"OCP.{name}"``) given to ``importlib.import_module``,
+    ``__import__``, ``require`` or ``find_spec``, or listed for a preload."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    parents = {id(c): n for n in ast.walk(tree) for c in ast.iter_child_nodes(n)}
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+    for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             hit = any(_is_ocp(a.name) for a in node.names)
         elif isinstance(node, ast.ImportFrom):
             hit = node.level == 0 and _is_ocp(node.module or "")
-        elif isinstance(node, ast.Call) and node.args:
-            fn = node.func
-            name = fn.attr if isinstance(fn, ast.Attribute) else getattr(fn, "id", "")
-            first = node.args[0]
-            if isinstance(first, ast.JoinedStr) and first.values:
-                first = first.values[0]
-            hit = (name in ("import_module", "__import__") and isinstance(first, ast.Constant)
-                   and isinstance(first.value, str) and _is_ocp(first.value))
         else:
-            hit = False
+            hit = _imports_by_name(node, parents)
         if hit:
             found.append(node.lineno)
     return sorted(found)
@@ -334,8 +354,12 @@ def test_the_ocp_check_sees_every_kind_of_import(tmp_path):
     path.write_text("import importlib\nimport OCP.gp\n\n\ndef f():\n"
                     "    from OCP.TopoDS import TopoDS\n    import OCP\n"
                     "    importlib.import_module(f'OCP.{1}')\n    __import__('OCP.Geom')\n"
-                    "    from .OCP import x\n    import OCPx\n")
-    assert ocp_imports(path) == [2, 6, 7, 8, 9]
+                    "    PRELOAD = ('numpy', 'OCP.XCAFDoc')\n"
+                    "    from .OCP import x\n    import OCPx\n"
+                    "    require('OCP', 'cad')\n"
+                    "    return 'made with OCP', f'{x}OCP', ('OCPx.y',), f'the {x} OCP.', "
+                    "t.startswith('OCP')\n")
+    assert ocp_imports(path) == [2, 6, 7, 8, 9, 10, 13]
 
 
 def ocp_names_used(path: Path) -> dict[str, int]:

@@ -20,7 +20,8 @@ def test_importing_the_converters_does_not_load_ocp():
             "wfbridge.converters.cadexport.step, wfbridge.converters.cadexport.shapes, "
             "wfbridge.converters.cadexport.parallel, wfbridge.converters.cadimport, "
             "wfbridge.converters.cadimport.builder, wfbridge.converters.cadimport.sources, "
-            "wfbridge.converters.pictures.render.scene\n"
+            "wfbridge.converters.pictures.render.scene, wfbridge.converters.engine, "
+            "wfbridge.converters.jobs\n"
             "print(sorted(m for m in sys.modules if m.split('.')[0] == 'OCP'))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout

@@ -325,15 +325,41 @@ def _flush_streams() -> None:
             stream.flush()
 
 
+def _fork() -> int:
+    """``os.fork()`` with SIGINT held back across it, so that a Ctrl-C is raised in the
+    caller after the fork, never inside it (an exception there could leave a child
+    running the caller's code). The child ignores SIGINT: the caller ends it."""
+    _flush_streams()
+    parent = os.getpid()
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        pid = os.fork()
+    except BaseException:
+        if os.getpid() != parent:  # pragma: no cover - raised in the child's fork hooks
+            os._exit(70)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        raise
+    if pid == 0:  # pragma: no cover - the child
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        except BaseException:  # noqa: BLE001 - a Ctrl-C already on its way
+            os._exit(70)
+        return 0
+    signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a Ctrl-C held back arrives here
+    return pid
+
+
 def _run_forked(func: Callable, args: tuple, kwargs: dict, what: str, path: str | None,
                 limits: Limits) -> Any:
     """One call in a child forked for it."""
     rfd, wfd = os.pipe()
-    _flush_streams()
-    pid = os.fork()
+    pid = _fork()
     if pid == 0:  # pragma: no cover - the child (measured through its results)
-        os.close(rfd)
-        _child_main(wfd, func, args, kwargs, limits)
+        try:
+            os.close(rfd)
+        finally:
+            _child_main(wfd, func, args, kwargs, limits)
     os.close(wfd)
     with contextlib.suppress(OSError):
         os.setpgid(pid, pid)
@@ -370,12 +396,13 @@ class _Server:
     def _start(self) -> None:
         req_r, req_w = os.pipe()
         resp_r, resp_w = os.pipe()
-        _flush_streams()
-        pid = os.fork()
+        pid = _fork()
         if pid == 0:  # pragma: no cover - the child
-            os.close(req_w)
-            os.close(resp_r)
-            _serve(req_r, resp_w, self.limits)
+            try:
+                os.close(req_w)
+                os.close(resp_r)
+            finally:
+                _serve(req_r, resp_w, self.limits)
         os.close(req_r)
         os.close(resp_w)
         with contextlib.suppress(OSError):

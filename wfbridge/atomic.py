@@ -6,18 +6,26 @@ and bytes it writes itself): the data goes to a temporary file in the target's
 folder, is flushed and fsynced, and only then renamed over the target. On any
 failure, including a full disk, the target is untouched and the temporary is
 removed; a process killed mid-write leaves at most a hidden ``.NAME.wfb-*``
-temporary beside an intact target.
+temporary beside an intact target. A temporary's name carries its owner
+(``.NAME.wfb-pPID_START_HOST-XXXX.sfx``: process id, process start time, host), so
+:func:`sweep_stale` removes only the temporaries of processes that are gone, never
+the live one of a command running beside this one; :func:`atomic_path` sweeps the
+stale temporaries of its target before it writes.
 
 :func:`same_file` and :func:`refuse_overwrite_of_input` keep a command from
 replacing its own input by accident; :func:`replace_with_backup` is the explicit
-in-place form (``upgrade --in-place``), which keeps the original as a backup.
+in-place form (``upgrade --in-place``), which keeps the original as a backup that
+is never overwritten (:func:`keep_backup`: an existing backup stays, the next copy
+goes to ``BACKUP.1``, ``BACKUP.2``, ...).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
+import socket
 import stat
 import tempfile
 from collections.abc import Iterable, Iterator
@@ -30,12 +38,91 @@ __all__ = [
     "atomic_open",
     "atomic_path",
     "final_name",
+    "keep_backup",
     "refuse_overwrite_of_input",
     "replace_with_backup",
     "same_file",
+    "sweep_stale",
+    "temp_prefix",
 ]
 
 TEMP_MARK = ".wfb-"
+#: The owner part of a temporary's name, just after its last TEMP_MARK.
+_OWNER = re.compile(r"p(\d+)_(\d+)_([A-Za-z0-9_]*)-")
+
+
+def _start_time(pid: int) -> int | None:
+    """The start time of process ``pid`` in clock ticks since boot (Linux ``/proc``),
+    or None where it cannot be read."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            data = fh.read()
+        return int(data[data.rindex(b")") + 2:].split()[19])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _host() -> str:
+    return re.sub(r"[^A-Za-z0-9]", "_", socket.gethostname())[:40]
+
+
+def _owner() -> str:
+    """This process as a temporary's owner: ``pPID_START_HOST`` (START 0 where the
+    start time cannot be read)."""
+    pid = os.getpid()
+    return f"p{pid}_{_start_time(pid) or 0}_{_host()}"
+
+
+def temp_prefix(name: str, tag: str = "") -> str:
+    """The prefix of a temporary standing for the file ``name`` (the part before
+    :func:`tempfile.mkstemp`'s random letters): ``.NAME.wfb-pPID_START_HOST-TAG``."""
+    return f".{name}{TEMP_MARK}{_owner()}-{tag}"
+
+
+def _owner_gone(temp_name: str) -> bool:
+    """True when the process that made the temporary ``temp_name`` has ended (or the
+    name carries no owner: a temporary of an older wfbridge, stale by then). A
+    temporary of another host, or of a live process, is never taken for stale."""
+    m = _OWNER.match(temp_name[temp_name.rfind(TEMP_MARK) + len(TEMP_MARK):])
+    if m is None:
+        return True
+    pid, start, host = int(m.group(1)), int(m.group(2)), m.group(3)
+    if host != _host():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except OSError:  # PermissionError: the process exists (another user's)
+        pass
+    now = _start_time(pid)
+    return bool(start and now is not None and now != start)  # the pid was reused
+
+
+def sweep_stale(target: str | os.PathLike[str]) -> list[str]:
+    """Remove what killed runs left of ``target``: its hidden temporaries
+    (``.NAME.wfb-*``) and the temporaries of those (``..NAME.wfb-*.wfb-*``, a job that
+    writes its temporary output through an atomic write of its own), whose owning
+    process is gone. Returns the names removed."""
+    folder, name = os.path.split(os.fspath(target))
+    gone: list[str] = []
+    try:
+        entries = [e.name for e in os.scandir(folder or ".")]
+    except OSError:
+        return gone
+    for entry in entries:
+        if not entry.startswith(".") or name + TEMP_MARK not in entry:
+            continue
+        stands_for = entry
+        for _ in range(4):  # nested temporaries, one level per atomic write
+            stands_for = os.path.basename(final_name(stands_for))
+            if stands_for == name:
+                break
+        if stands_for == name and _owner_gone(entry):
+            with contextlib.suppress(OSError):
+                os.remove(os.path.join(folder, entry))
+                gone.append(entry)
+    return gone
 
 
 def _umask() -> int:
@@ -93,7 +180,8 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[str]:
     """
     target = Path(target)
     _check_target(target)
-    fd, name = tempfile.mkstemp(prefix=f".{target.name}{TEMP_MARK}", suffix=target.suffix,
+    sweep_stale(target)
+    fd, name = tempfile.mkstemp(prefix=temp_prefix(target.name), suffix=target.suffix,
                                 dir=target.parent)
     os.close(fd)
     tmp = Path(name)
@@ -172,13 +260,66 @@ def refuse_overwrite_of_input(output: str | os.PathLike[str],
                              Location(str(out)), cls=ObjFileError)
 
 
-def replace_with_backup(target: str | os.PathLike[str], new_content: str | os.PathLike[str],
-                        backup: str | os.PathLike[str]) -> None:
-    """Put the file ``new_content`` in place of ``target``, keeping the original as
-    ``backup`` first (a copy made atomically, so an interrupted run leaves the
-    original either at ``target`` or at ``backup``, never lost)."""
+def _link_first_free(tmp: Path, backup: Path) -> Path:
+    """Give the complete file ``tmp`` the first name of ``backup``, ``backup.1``,
+    ``backup.2``, ... that is free, never replacing a file (a hard link fails on an
+    existing name, so two runs at once cannot take one name)."""
+    for n in range(100_000):
+        name = backup if n == 0 else backup.with_name(f"{backup.name}.{n}")
+        if os.path.lexists(name):
+            continue
+        try:
+            os.link(tmp, name)
+        except FileExistsError:
+            continue
+        except OSError:  # a file system without hard links: check, then rename
+            if os.path.lexists(name):
+                continue
+            os.replace(tmp, name)
+        return name
+    raise make_error(Code.FILE_UNWRITABLE, f"no free name for a backup of {backup}",
+                     Location(str(backup)), cls=ObjFileError)
+
+
+def keep_backup(target: str | os.PathLike[str], backup: str | os.PathLike[str]) -> Path:
+    """Copy ``target`` to ``backup``, or, when a backup is there already (the original
+    of an earlier run), to the first free ``backup.1``, ``backup.2``, ...: an existing
+    backup is never overwritten. The copy is complete (fsynced) before it gets its
+    name. Returns the backup's path.
+
+    Raises:
+        ObjFileError: FILE_UNWRITABLE, the backup's folder is missing or a folder
+            stands at its name.
+    """
     target, backup = Path(target), Path(backup)
-    with atomic_path(backup) as tmp:
+    _check_target(backup)
+    fd, name = tempfile.mkstemp(prefix=temp_prefix(backup.name), suffix=backup.suffix,
+                                dir=backup.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
         shutil.copy2(target, tmp)
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        kept = _link_first_free(tmp, backup)
+        _fsync_dir(backup.parent)
+        return kept
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+
+
+def replace_with_backup(target: str | os.PathLike[str], new_content: str | os.PathLike[str],
+                        backup: str | os.PathLike[str]) -> Path:
+    """Put the file ``new_content`` in place of ``target``, keeping the original as a
+    backup first (:func:`keep_backup`: at ``backup``, or at ``backup.N`` when an
+    earlier backup is there, which is never overwritten), so an interrupted run leaves
+    the original either at ``target`` or at its backup, never lost. Returns the
+    backup's path."""
+    kept = keep_backup(target, backup)
     with atomic_path(target) as tmp:
         shutil.copyfile(new_content, tmp)
+    return kept

@@ -521,7 +521,7 @@ def run_batch(
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()
     bar = Progress(len(files), stream) if stream is not None else None
-    result = BatchResult(job_ref.name, [], 0.0, max(1, jobs), None)
+    result = BatchResult(job_ref.name, [], 0.0, max(1, jobs), None, in_place)
     record = _Recorder(outcomes, todo, bar, on_result, in_place)
     if not todo:
         if bar is not None:

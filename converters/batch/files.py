@@ -7,7 +7,6 @@ Used by :mod:`wfbridge.converters.batch` (the runner); no engine is imported her
 
 from __future__ import annotations
 
-import contextlib
 import glob
 import os
 import re
@@ -16,7 +15,7 @@ import stat
 from collections.abc import Iterable
 from pathlib import Path
 
-from wfbridge.atomic import TEMP_MARK, atomic_path, final_name, refuse_overwrite_of_input, same_file
+from wfbridge.atomic import atomic_path, refuse_overwrite_of_input, same_file, sweep_stale
 from wfbridge.diagnostics import Code, Location, ObjFileError, make_error
 
 from ..jobs import option_error
@@ -237,17 +236,10 @@ def refuse_overlap(inputs: Iterable[str | os.PathLike], outdir: str | os.PathLik
 def sweep_temporaries(out_path: str) -> None:
     """Remove what a killed run left of ``out_path``: hidden ``.NAME.wfb-*`` files, and
     the temporaries of those (``..NAME.wfb-*.wfb-*``: a job that writes its temporary
-    output through an atomic write of its own)."""
-    folder, name = os.path.split(out_path)
-    for tmp in glob.glob(os.path.join(glob.escape(folder or "."),
-                                      f".*{glob.escape(name)}{TEMP_MARK}*")):
-        target = tmp
-        for _ in range(4):  # nested temporaries, one level per atomic write
-            target = final_name(target)
-            if os.path.basename(target) == name:
-                with contextlib.suppress(OSError):
-                    os.remove(tmp)
-                break
+    output through an atomic write of its own), whose owning process is gone; the live
+    temporary of a batch running beside this one stays (see
+    :func:`wfbridge.atomic.sweep_stale`)."""
+    sweep_stale(out_path)
 
 
 _MTLLIB = re.compile(rb"(?m)^[ \t]*mtllib[ \t]+([^\r\n#]*)")

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from wfbridge.atomic import atomic_path, replace_with_backup
+from wfbridge.atomic import atomic_path, replace_with_backup, sweep_stale, temp_prefix
 from wfbridge.diagnostics import Code, Diagnostic, Location, Report, Severity, WfbridgeError
 
 from .files import copy_materials
@@ -104,10 +104,13 @@ def produce_output(func: Callable[..., dict], in_path: str, out_path: str, optio
 
 def upgrade_in_place(func: Callable[..., dict], in_path: str, backup: str, options: dict,
                      out: dict) -> None:
-    """Upgrade ``in_path`` in place, keeping the original as ``backup`` first; a file
-    that fails (or has errors) is left as it is."""
+    """Upgrade ``in_path`` in place, keeping the original as ``backup`` first (an
+    existing backup is kept; the new one is then ``backup.1``, ...); a file that fails
+    (or has errors) is left as it is, and so is a file the upgrade does not change
+    (byte for byte: no rewrite, no backup). ``details.changed`` says which."""
     folder = os.path.dirname(os.path.abspath(in_path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(in_path)}.wfb-new-",
+    sweep_stale(in_path)
+    fd, tmp = tempfile.mkstemp(prefix=temp_prefix(os.path.basename(in_path), "new-"),
                                suffix=Path(in_path).suffix, dir=folder)
     os.close(fd)
     try:
@@ -118,13 +121,28 @@ def upgrade_in_place(func: Callable[..., dict], in_path: str, backup: str, optio
         out.update(untemp({k: out[k] for k in ("error", "diagnostics")}, tmp, in_path))
         if out["status"] == "ok" and os.path.getsize(tmp) == 0:
             out.update(status="failed", error=f"nothing was written for {in_path}")
-        if out["status"] == "ok":
+        if out["status"] == "ok" and _same_bytes(in_path, tmp):
+            out["details"]["changed"] = False
+        elif out["status"] == "ok":
             Path(backup).parent.mkdir(parents=True, exist_ok=True)
-            replace_with_backup(in_path, tmp, backup)
-            out["details"]["backup"] = backup
+            out["details"]["backup"] = str(replace_with_backup(in_path, tmp, backup))
+            out["details"]["changed"] = True
     finally:
         with contextlib.suppress(OSError):
             os.remove(tmp)
+
+
+def _same_bytes(a: str, b: str) -> bool:
+    """True when the files ``a`` and ``b`` hold the same bytes."""
+    if os.path.getsize(a) != os.path.getsize(b):
+        return False
+    with open(a, "rb") as fa, open(b, "rb") as fb:
+        while True:
+            ca, cb = fa.read(1 << 20), fb.read(1 << 20)
+            if ca != cb:
+                return False
+            if not ca:
+                return True
 
 
 class Progress:

@@ -25,6 +25,7 @@ class BatchResult:
     seconds: float = 0.0
     workers: int = 1
     scheduler: str | None = None
+    in_place: bool = False
 
     @property
     def totals(self) -> dict[str, int]:
@@ -32,6 +33,11 @@ class BatchResult:
         for o in self.outcomes:
             t[o["status"]] = t.get(o["status"], 0) + 1
         t["total"] = len(self.outcomes)
+        changed = [o["details"].get("changed") for o in self.outcomes
+                   if isinstance(o.get("details"), dict) and "changed" in o["details"]]
+        if changed or self.in_place:  # in place: which files were rewritten
+            t["changed"] = sum(1 for c in changed if c)
+            t["unchanged"] = sum(1 for c in changed if not c)
         return t
 
     @property
@@ -71,6 +77,9 @@ class BatchResult:
                 f"with {self.workers} worker(s)",
                 f"  {'ok':<8}{t['ok']:>7}", f"  {'failed':<8}{t['failed']:>7}",
                 f"  {'skipped':<8}{t['skipped']:>7}"]
+        if "changed" in t:
+            rows += [f"  {'changed':<10}{t['changed']:>5}  (rewritten, the original kept)",
+                     f"  {'unchanged':<10}{t['unchanged']:>5}  (left as they were)"]
         if t.get("not run"):
             rows.append(f"  {'not run':<8}{t['not run']:>7}  (interrupted)")
         fails = self.failed

@@ -116,4 +116,10 @@ def test_upgrade_writes_latin1_lines_back_as_their_bytes(tmp_path):
     assert res.returncode == 0 and res.stdout == data
     res = subprocess.run([*run, str(src), "--in-place"], capture_output=True)
     assert res.returncode == 0, res.stderr
-    assert src.read_bytes() == data and (tmp_path / "a.obj.bak").read_bytes() == data
+    # nothing to upgrade: the file is left as it was, without a backup
+    assert src.read_bytes() == data and not (tmp_path / "a.obj.bak").exists()
+    src.write_bytes(data.replace(b"v 0 0 0", b"v  0 0 0"))  # rewritten: Latin-1 kept
+    res = subprocess.run([*run, str(src), "--in-place"], capture_output=True)
+    assert res.returncode == 0, res.stderr
+    assert src.read_bytes() == data
+    assert (tmp_path / "a.obj.bak").read_bytes() == data.replace(b"v 0 0 0", b"v  0 0 0")

@@ -95,8 +95,16 @@ class Upgrade(JobCommand):
         if isinstance(targets, int):
             return targets
         status = EXIT_OK
+        self.tally = {"changed": 0, "unchanged": 0, "failed": 0}
         for path, out in targets:
-            status = max(status, self._one(ns, path, out))
+            one = self._one(ns, path, out)
+            status = max(status, one)
+            if ns.in_place and one != EXIT_OK:
+                self.tally["failed"] += 1
+        if ns.in_place:
+            t = self.tally
+            sys.stderr.write(f"upgrade: {len(targets)} file(s): {t['changed']} changed, "
+                             f"{t['unchanged']} left as they were, {t['failed']} failed\n")
         return status
 
     def _targets(self, ns: argparse.Namespace, files: list[str], to_dir: bool
@@ -154,7 +162,8 @@ class Upgrade(JobCommand):
             return status
         try:
             if ns.in_place:
-                self._replace(path, data, ns.backup_dir)
+                changed = self._replace(path, data, ns.backup_dir)
+                self.tally["changed" if changed else "unchanged"] += 1
             else:
                 _write_bytes(out, data)
         except OSError as exc:  # ObjFileError included: the output cannot be written
@@ -165,23 +174,32 @@ class Upgrade(JobCommand):
         return status
 
     @staticmethod
-    def _replace(path: str, data: bytes, backup_dir: str | None) -> None:
-        """Put ``data`` in place of ``path``, the original kept as a backup first."""
-        from wfbridge.atomic import replace_with_backup
+    def _replace(path: str, data: bytes, backup_dir: str | None) -> bool:
+        """Put ``data`` in place of ``path``, the original kept as a backup first (an
+        existing backup is kept: the new one is ``BACKUP.1``, ...). A file whose bytes
+        are ``data`` already is left untouched, without a backup. Returns whether the
+        file changed."""
+        from wfbridge.atomic import replace_with_backup, sweep_stale, temp_prefix
 
+        with open(path, "rb") as fh:
+            if fh.read() == data:
+                sys.stderr.write(f"{path}: nothing to upgrade; left as it was\n")
+                return False
         backup = (os.path.join(backup_dir, os.path.basename(path)) if backup_dir
                   else path + ".bak")
         folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.wfb-new-",
+        sweep_stale(path)
+        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(os.path.basename(path), "new-"),
                                    suffix=".obj", dir=folder)
         try:
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data)
-            replace_with_backup(path, tmp, backup)
+            kept = replace_with_backup(path, tmp, backup)
         finally:
             if os.path.lexists(tmp):
                 os.remove(tmp)
-        sys.stderr.write(f"{path}: upgraded in place; the original is {backup}\n")
+        sys.stderr.write(f"{path}: upgraded in place; the original is {kept}\n")
+        return True
 
 
 def _write_bytes(out: str, data: bytes) -> None:

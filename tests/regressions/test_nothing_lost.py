@@ -1,0 +1,240 @@
+"""Issue 23, nothing lost: migrations run twice, links out of the input folder, names
+that are inputs or outputs, batches side by side.
+
+Each case is the scenario, then the files' bytes compared. The commands run as
+``python -m wfbridge`` in a bounded subprocess (``_run`` of the CLI regressions),
+except the property test, which runs them in this process to try many sequences.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import re
+import tempfile
+from pathlib import Path
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tests.helpers import SPEC
+from tests.regressions.test_cli_regressions import _err, _no_temporaries, _run
+
+LEGACY = (SPEC / "legacy-bezier-patch-211.obj").read_bytes()
+CUBE = (SPEC / "cube.obj").read_bytes()      # 3.0, not in the writer's canonical form
+
+
+def _canonical(data: bytes) -> bytes:
+    """What ``upgrade`` writes for ``data`` (a file that needs no upgrade any more)."""
+    from wfbridge.converters.jobs import upgrade
+
+    with tempfile.TemporaryDirectory() as d:
+        p, out = Path(d) / "x.obj", Path(d) / "y.obj"
+        p.write_bytes(data)
+        upgrade(str(p), str(out), {})
+        return out.read_bytes()
+
+
+UPGRADED = _canonical(LEGACY)
+CANONICAL = _canonical(CUBE)
+EDITED = LEGACY.replace(b"\n", b"\n# edited again\n", 1)  # 2.11 once more, other bytes
+
+
+def _row(summary: str, name: str) -> int:
+    """The count of a row of the batch summary table."""
+    m = re.search(rf"(?m)^  {name} +(\d+)", summary)
+    assert m is not None, summary
+    return int(m.group(1))
+
+
+# --------------------------------------------------------------------------- 1. backups
+
+
+def test_second_upgrade_in_place_keeps_the_first_backup(tmp_path):
+    a = tmp_path / "a.obj"
+    a.write_bytes(LEGACY)
+    assert _run("upgrade", "a.obj", "--in-place", cwd=tmp_path).returncode == 0
+    assert a.read_bytes() == UPGRADED and (tmp_path / "a.obj.bak").read_bytes() == LEGACY
+    # the second run: nothing to upgrade, so nothing is rewritten and the backup stays
+    st0 = a.stat()
+    p = _run("upgrade", "a.obj", "--in-place", cwd=tmp_path)
+    assert p.returncode == 0, _err(p)
+    assert "the original is" not in _err(p) and "left as it was" in _err(p)
+    assert "1 file(s): 0 changed, 1 left as they were, 0 failed" in _err(p)
+    assert (tmp_path / "a.obj.bak").read_bytes() == LEGACY
+    assert a.read_bytes() == UPGRADED and a.stat().st_mtime_ns == st0.st_mtime_ns
+    assert a.stat().st_ino == st0.st_ino
+    # the file is 2.11 again (edited): upgraded, its content kept as .bak.1, and the
+    # first original still at .bak
+    a.write_bytes(EDITED)
+    p = _run("upgrade", "a.obj", "--in-place", cwd=tmp_path)
+    assert p.returncode == 0 and "the original is a.obj.bak.1" in _err(p), _err(p)
+    assert "1 file(s): 1 changed, 0 left as they were, 0 failed" in _err(p)
+    assert (tmp_path / "a.obj.bak").read_bytes() == LEGACY
+    assert (tmp_path / "a.obj.bak.1").read_bytes() == EDITED
+    # --backup-dir: the same rule
+    (tmp_path / "bk").mkdir()
+    b = tmp_path / "b.obj"
+    b.write_bytes(LEGACY)
+    for _ in range(2):
+        assert _run("upgrade", "b.obj", "--in-place", "--backup-dir", "bk",
+                    cwd=tmp_path).returncode == 0
+    b.write_bytes(EDITED)
+    assert _run("upgrade", "b.obj", "--in-place", "--backup-dir", "bk",
+                cwd=tmp_path).returncode == 0
+    assert (tmp_path / "bk" / "b.obj").read_bytes() == LEGACY
+    assert (tmp_path / "bk" / "b.obj.1").read_bytes() == EDITED
+    assert sorted(q.name for q in (tmp_path / "bk").iterdir()) == ["b.obj", "b.obj.1"]
+    _no_temporaries(tmp_path)
+
+
+def test_batch_in_place_twice_keeps_the_originals_and_counts_each_file(tmp_path):
+    src = tmp_path / "src"
+    (src / "s").mkdir(parents=True)
+    (src / "s" / "old.obj").write_bytes(LEGACY)
+    (src / "new.obj").write_bytes(CANONICAL)       # already canonical 3.0
+    (tmp_path / "bk").mkdir()
+    st0 = (src / "new.obj").stat()
+    for run in range(2):
+        p = _run("batch", "upgrade", "src", "--in-place", "--backup-dir", "bk", "--report",
+                 "r.json", "--no-progress", "-j", "1", cwd=tmp_path)
+        assert p.returncode == 0, _err(p)
+        out = p.stdout.decode()
+        report = json.loads((tmp_path / "r.json").read_text())
+        files = {Path(o["input"]).name: o for o in report["files"]}
+        assert {o["status"] for o in files.values()} == {"ok"}   # the statuses as before
+        assert files["new.obj"]["details"]["changed"] is False
+        assert "backup" not in files["new.obj"]["details"]
+        if run == 0:
+            assert files["old.obj"]["details"] == {"changed": True,
+                                                   "backup": os.path.join("bk", "s",
+                                                                          "old.obj")}
+            assert report["totals"]["changed"] == 1 and report["totals"]["unchanged"] == 1
+            assert _row(out, "changed") == 1 and _row(out, "unchanged") == 1, out
+        else:
+            assert files["old.obj"]["details"] == {"changed": False}
+            assert report["totals"]["changed"] == 0 and report["totals"]["unchanged"] == 2
+            assert _row(out, "changed") == 0 and _row(out, "unchanged") == 2, out
+        assert (tmp_path / "bk" / "s" / "old.obj").read_bytes() == LEGACY
+        assert (src / "s" / "old.obj").read_bytes() == UPGRADED
+        assert (src / "new.obj").read_bytes() == CANONICAL
+        assert (src / "new.obj").stat().st_mtime_ns == st0.st_mtime_ns
+    assert sorted(str(q.relative_to(tmp_path)) for q in (tmp_path / "bk").rglob("*")) == [
+        "bk/s", "bk/s/old.obj"]
+    # without --backup-dir, beside each input; a third run after an edit keeps .bak
+    (src / "s" / "old.obj").write_bytes(LEGACY)
+    for _ in range(2):
+        assert _run("batch", "upgrade", "src", "--in-place", "--no-progress", "-j", "1",
+                    cwd=tmp_path).returncode == 0
+    (src / "s" / "old.obj").write_bytes(EDITED)
+    assert _run("batch", "upgrade", "src", "--in-place", "--no-progress", "-j", "1",
+                cwd=tmp_path).returncode == 0
+    assert (src / "s" / "old.obj.bak").read_bytes() == LEGACY
+    assert (src / "s" / "old.obj.bak.1").read_bytes() == EDITED
+    assert not (src / "new.obj.bak").exists()
+    _no_temporaries(tmp_path)
+
+
+def test_keep_backup_never_replaces_a_file(tmp_path):
+    from wfbridge.atomic import keep_backup
+
+    t = tmp_path / "t.obj"
+    names = []
+    for k in range(3):
+        t.write_bytes(b"v %d 0 0\n" % k)
+        names.append(keep_backup(t, tmp_path / "t.obj.bak").name)
+    assert names == ["t.obj.bak", "t.obj.bak.1", "t.obj.bak.2"]
+    assert [(tmp_path / n).read_bytes() for n in names] == [b"v %d 0 0\n" % k
+                                                             for k in range(3)]
+    # a dangling link at the backup's name is a name in use, not one to write through
+    (tmp_path / "u.obj.bak").symlink_to(tmp_path / "elsewhere")
+    assert keep_backup(t, tmp_path / "u.obj.bak").name == "u.obj.bak.1"
+    assert not (tmp_path / "elsewhere").exists()
+
+
+# --------------------------------------------------------------------------- the property
+
+_NAMES = ("src/a.obj", "src/s/b.obj", "src/c.obj", "src/d.obj")
+_KINDS = {"legacy": LEGACY, "edited": EDITED, "canonical": CANONICAL, "cube": CUBE}
+
+
+def _backups(root: Path, rel: str) -> list[Path]:
+    """Every backup a run may have made of ``rel``: beside it, or under bak/ by the
+    batch's folder structure or by the file's name."""
+    f = root / rel
+    places = [f.parent / (f.name + ".bak"), root / "bak" / Path(rel).relative_to("src"),
+              root / "bak" / f.name]
+    found = []
+    for place in dict.fromkeys(places):
+        found += [q for q in place.parent.glob(place.name + "*")
+                  if q.name == place.name or q.name[len(place.name):].lstrip(".").isdigit()
+                  and q.name[len(place.name)] == "."]
+    return found
+
+
+def _run_here(*args: str) -> int:
+    from wfbridge.cli import main
+
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        return main(list(args))
+
+
+_ACTION = st.one_of(
+    st.tuples(st.just("upgrade"), st.sets(st.sampled_from(_NAMES), min_size=1),
+              st.booleans()),
+    st.tuples(st.just("batch"), st.just(None), st.booleans()),
+    st.tuples(st.just("edit"), st.sampled_from(_NAMES), st.sampled_from(sorted(_KINDS))),
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(kinds=st.tuples(*[st.sampled_from(sorted(_KINDS)) for _ in _NAMES]),
+       actions=st.lists(_ACTION, min_size=1, max_size=6))
+def test_any_sequence_of_in_place_runs_keeps_every_original(kinds, actions):
+    """Any sequence of ``upgrade --in-place`` and ``batch upgrade --in-place`` runs
+    (with and without --backup-dir, edits between them) keeps every original: the
+    first backup of each file holds the bytes the file had before it was first
+    rewritten, forever (without edits: its original); every content a run replaced
+    is in one of its backups; a file never rewritten is its original."""
+    with tempfile.TemporaryDirectory() as d:
+        root = Path(d)
+        (root / "src" / "s").mkdir(parents=True)
+        (root / "bak").mkdir()
+        must: dict[str, set[bytes]] = {}      # contents that must stay recoverable
+        for rel, kind in zip(_NAMES, kinds, strict=True):
+            (root / rel).write_bytes(_KINDS[kind])
+            must[rel] = {_KINDS[kind]}
+        originals = {rel: (root / rel).read_bytes() for rel in _NAMES}
+        first: dict[str, tuple[Path, bytes]] = {}
+        for verb, what, backup_dir in actions:
+            if verb == "edit":  # the user replaces what is there: it was theirs to lose
+                kept = {q.read_bytes() for q in _backups(root, what)}
+                must[what] = {c for c in must[what] if c in kept} | {_KINDS[backup_dir]}
+                (root / what).write_bytes(_KINDS[backup_dir])
+                continue
+            before = {rel: (root / rel).read_bytes() for rel in _NAMES}
+            bk = ["--backup-dir", str(root / "bak")] if backup_dir else []
+            if verb == "upgrade":
+                code = _run_here("upgrade", "--in-place", *bk,
+                                 *[str(root / rel) for rel in sorted(what)])
+            else:
+                code = _run_here("batch", "upgrade", str(root / "src"), "--in-place", *bk,
+                                 "-j", "1", "--in-process", "--no-progress")
+            assert code == 0
+            for rel in _NAMES:
+                found = _backups(root, rel)
+                if rel not in first and found:
+                    assert len(found) == 1, found
+                    first[rel] = (found[0], before[rel])
+                if rel in first:   # the first backup is never overwritten
+                    assert first[rel][0].read_bytes() == first[rel][1]
+                now = {q.read_bytes() for q in found} | {(root / rel).read_bytes()}
+                assert must[rel] <= now, rel
+                if (root / rel).read_bytes() != before[rel]:   # rewritten: a backup
+                    assert before[rel] in now
+        if all(a[0] != "edit" for a in actions):
+            for rel in _NAMES:
+                assert (first[rel][0] if rel in first else root / rel).read_bytes() \
+                    == originals[rel]

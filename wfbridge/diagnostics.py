@@ -140,6 +140,7 @@ class Code(enum.IntEnum):
     OUTPUT_IS_INPUT = 816
     FILE_NOT_COPIED = 817  # batch: an .mtl or texture map an output names, not copied
     FILE_NOT_TEXT = 818  # an input that is not text (binary data)
+    INPUT_OUTSIDE_ROOT = 819  # batch: a file found in an input folder resolves outside it
 
     # Clearer names for existing codes. These are IntEnum aliases: Code.BMAT_STEP_MISSING
     # is Code.MISSING_STEP, and .name, the printed diagnostics, the corpus manifest and

@@ -38,10 +38,13 @@ from ..engine import PRELOAD, can_isolate, preload, run_job
 from .executors import cluster_workers, executor, pool_size
 from .files import (
     check_input,
+    check_inside_root,
     check_report_path,
     check_run,
     expand_inputs_for,
+    input_roots,
     refuse_overlap,
+    root_of,
     shorten,
     sweep_temporaries,
 )
@@ -127,7 +130,9 @@ def _outcome(in_path: str, out_path: str | None, status: str,
 
 
 #: The key of ``options`` that carries the runner's own settings to run_one (taken out
-#: before the job sees the options): ``keep_failed``, ``in_place`` and ``isolate``.
+#: before the job sees the options): ``keep_failed``, ``in_place``, ``isolate``,
+#: ``roots`` (:func:`~wfbridge.converters.batch.files.input_roots`) and ``reserved``
+#: (the run's input and output suffixes, never copied beside an output).
 POLICY_KEY = "batch_policy"
 
 
@@ -156,12 +161,16 @@ def run_one(job: str | Job, in_path: str, out_path: str, options: dict) -> dict:
             preload(PRELOAD.get(ref.name, ()))
             func = partial(run_job, func, what=ref.name, reuse=True, result=False)
         check_input(in_path)
+        root, tree = root_of(in_path, policy.get("roots"))
+        if tree:  # found in an input folder: it must resolve inside it
+            check_inside_root(in_path, root)
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
         if in_place:
             upgrade_in_place(func, in_path, out_path, options, out)
         else:
             produce_output(func, in_path, out_path, options, out,
-                           bool(policy.get("keep_failed")))
+                           bool(policy.get("keep_failed")),
+                           (root, tuple(policy.get("reserved", ()))))
     except Exception as exc:  # noqa: BLE001 - one file never stops the batch
         fail_outcome(out, exc)
     out["seconds"] = round(time.perf_counter() - t0, 4)
@@ -446,6 +455,15 @@ def _files(job: Job, inputs: list[str], outdir, suffix: str, skip_existing: bool
     return files, outcomes, todo
 
 
+def _policy(job: Job, inputs: list[str], files: list[tuple[str, str]], suffix: str,
+            **flags: bool) -> dict:
+    """The runner's settings for run_one (see POLICY_KEY): ``flags``, the inputs' roots
+    and the suffixes of the run's inputs and outputs (never copied beside an output)."""
+    reserved = {suffix.lower(), *(e.lower() for e in job.extensions),
+                *(Path(path).suffix.lower() for path, _ in files)}
+    return {**flags, "roots": input_roots(inputs), "reserved": sorted(reserved - {""})}
+
+
 def run_batch(
     job: str | Job,
     inputs: list[str],
@@ -515,8 +533,8 @@ def run_batch(
         check_report_path(report_path)
     files, outcomes, todo = _files(job_ref, inputs, None if in_place else outdir, suffix,
                                    skip_existing, backup_dir)
-    options[POLICY_KEY] = {"keep_failed": keep_failed, "in_place": in_place,
-                           "isolate": not in_process}
+    options[POLICY_KEY] = _policy(job_ref, inputs, files, suffix, keep_failed=keep_failed,
+                                  in_place=in_place, isolate=not in_process)
     jobs = pool_size(jobs, len(todo), scheduler is None and job_ref.name == "export", options)
     stream = sys.stderr if progress is True else (progress or None)
     t0 = time.perf_counter()

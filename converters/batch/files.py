@@ -17,17 +17,22 @@ from pathlib import Path
 
 from wfbridge.atomic import atomic_path, refuse_overwrite_of_input, same_file, sweep_stale
 from wfbridge.diagnostics import Code, Location, ObjFileError, make_error
+from wfbridge.limits import DEFAULT_LIMITS
+from wfbridge.reader.inputs import not_text
 
 from ..jobs import option_error
 
 __all__ = [
     "check_input",
+    "check_inside_root",
     "check_report_path",
     "check_run",
     "copy_materials",
     "distinct_stems",
     "expand_inputs_for",
+    "input_roots",
     "refuse_overlap",
+    "root_of",
     "shorten",
     "sweep_temporaries",
 ]
@@ -254,16 +259,56 @@ def _names(data: bytes, pattern: re.Pattern[bytes], last_only: bool) -> list[str
     return names
 
 
-def _copy_one(src: Path, dst: Path, warnings: list[str]) -> bool:
-    if not src.is_file():
-        warnings.append(f"{src} (named by the file) does not exist; not copied")
-        return False
-    if dst.exists() and same_file(src, dst):
+class _Copier:
+    """Copies the files one output names, beside it, within the rules: resolved (after
+    links) inside ``root``; never a file named like an input or an output of the run
+    (its suffix is in ``reserved``), nor the file's own input or output."""
+
+    def __init__(self, in_path: str, out_path: str, root: str | None,
+                 reserved: Iterable[str]):
+        self.in_path, self.out_path = in_path, out_path
+        self.root = os.path.realpath(root if root is not None
+                                     else os.path.dirname(os.path.abspath(in_path)))
+        self.reserved = {r.lower() for r in reserved}
+        self.warnings: list[str] = []
+
+    def refused(self, name: str, src: Path, dst: Path, library: bool) -> str | None:
+        """Why ``src`` is not copied to ``dst`` (None: it may be)."""
+        suffix = Path(name).suffix.lower()
+        if suffix in self.reserved or same_file(src, self.in_path) or same_file(
+                dst, self.out_path):
+            return (f"{name} is named like an input or an output of the run; not "
+                    f"copied (it would replace one)")
+        if library and suffix != ".mtl":
+            return f"the material library {name} is not an .mtl file; not copied"
+        if not src.is_file():
+            return f"{src} (named by the file) does not exist; not copied"
+        real = os.path.realpath(src)
+        if os.path.commonpath([real, self.root]) != self.root:
+            return (f"{name} resolves to {real}, outside the input's root {self.root}; "
+                    f"not copied")
+        if library:
+            limits = DEFAULT_LIMITS
+            if os.path.getsize(src) > limits.max_file_bytes:
+                return (f"the material library {name} has more than "
+                        f"{limits.max_file_bytes} bytes (Limits.max_file_bytes); not copied")
+            with open(src, "rb") as fh:
+                found = not_text(fh.read(limits.text_sniff_bytes), limits)
+            if found is not None:
+                return f"the material library {name} is not text ({found[1]}); not copied"
+        return None
+
+    def copy(self, name: str, src: Path, dst: Path, library: bool = False) -> bool:
+        why = self.refused(name, src, dst, library)
+        if why is not None:
+            self.warnings.append(why)
+            return False
+        if dst.exists() and same_file(src, dst):
+            return True
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(dst) as tmp:
+            shutil.copyfile(src, tmp)
         return True
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(dst) as tmp:
-        shutil.copyfile(src, tmp)
-    return True
 
 
 def _relative(name: str, warnings: list[str]) -> bool:
@@ -275,29 +320,79 @@ def _relative(name: str, warnings: list[str]) -> bool:
     return True
 
 
-def copy_materials(in_path: str, out_path: str) -> tuple[list[str], list[str]]:
+def copy_materials(in_path: str, out_path: str, root: str | None = None,
+                   reserved: Iterable[str] = ()) -> tuple[list[str], list[str]]:
     """Copy the ``.mtl`` files an OBJ output names (``mtllib``, resolved beside the
     input), and the texture maps each ``.mtl`` names, to the same relative names
     beside the output.
 
+    Nothing is copied from outside ``root`` (the input's root, after links; default:
+    the input's folder), a material library must be a text ``.mtl``, and a name with
+    a suffix in ``reserved`` (the run's input and output suffixes), the input itself
+    or the output itself is never copied (it would replace an input or a finished
+    output).
+
     Returns:
-        (copied file names, warnings for names that could not be copied).
+        (copied file names, warnings for names that were not copied).
     """
     copied: list[str] = []
-    warnings: list[str] = []
+    copier = _Copier(in_path, out_path, root, reserved)
+    warnings = copier.warnings
     src_dir, dst_dir = Path(in_path).parent, Path(out_path).parent
     with open(out_path, "rb") as fh:
         libs = _names(fh.read(), _MTLLIB, last_only=False)
     for lib in dict.fromkeys(libs):
-        if not _relative(lib, warnings) or not _copy_one(src_dir / lib, dst_dir / lib,
-                                                         warnings):
+        if not _relative(lib, warnings) or not copier.copy(lib, src_dir / lib,
+                                                           dst_dir / lib, library=True):
             continue
         copied.append(lib)
         data = (src_dir / lib).read_bytes()
         lib_dir = Path(lib).parent
         for tex in dict.fromkeys(_names(data, _MAPS, last_only=True)):
             rel = str(lib_dir / tex)
-            if _relative(rel, warnings) and _copy_one(src_dir / rel, dst_dir / rel,
-                                                      warnings):
+            if _relative(rel, warnings) and copier.copy(rel, src_dir / rel, dst_dir / rel):
                 copied.append(rel)
     return copied, warnings
+
+
+def input_roots(inputs: Iterable[str | os.PathLike]) -> list[tuple[str, bool]]:
+    """The root of each input, as (absolute folder, whether it is a tree): a folder
+    input and the literal folder of a glob are trees (what is found in them must
+    resolve inside them), a file given by name has its folder (for the files it
+    names)."""
+    roots: dict[str, bool] = {}
+    for item in inputs:
+        s = str(item)
+        if os.path.isdir(s):
+            roots[os.path.abspath(s)] = True
+        elif any(ch in s for ch in _MAGIC):
+            roots[os.path.abspath(_glob_base(s))] = True
+        else:
+            roots.setdefault(os.path.dirname(os.path.abspath(s)), False)
+    return sorted(roots.items())
+
+
+def root_of(in_path: str, roots: Iterable[tuple[str, bool]] | None) -> tuple[str, bool]:
+    """The root (see :func:`input_roots`) an input file was found under: the deepest
+    tree that holds it by name, else its own folder."""
+    path = os.path.abspath(in_path)
+    best: tuple[str, bool] | None = None
+    for root, tree in roots or ():
+        if tree and os.path.commonpath([path, root]) == root and (
+                best is None or len(root) > len(best[0])):
+            best = (root, True)
+    return best or (os.path.dirname(path), False)
+
+
+def check_inside_root(in_path: str, root: str) -> None:
+    """Refuse a file found in an input folder that resolves (after links) outside it.
+
+    Raises:
+        ObjFileError: INPUT_OUTSIDE_ROOT.
+    """
+    real, top = os.path.realpath(in_path), os.path.realpath(root)
+    if os.path.commonpath([real, top]) != top:
+        raise make_error(Code.INPUT_OUTSIDE_ROOT,
+                         f"{in_path} resolves to {real}, outside the input folder {root}; "
+                         f"not read (name it on the command line to read it)",
+                         Location(str(in_path), 0, 0), cls=ObjFileError)

@@ -68,10 +68,12 @@ def fail_outcome(out: dict, exc: BaseException) -> None:
 
 
 def produce_output(func: Callable[..., dict], in_path: str, out_path: str, options: dict,
-                   out: dict, keep_failed: bool) -> None:
+                   out: dict, keep_failed: bool,
+                   copying: tuple[str | None, tuple[str, ...]] = (None, ())) -> None:
     """Run the job into a temporary beside ``out_path``; only a complete output of a
     file that did not fail is renamed to the final name (``keep_failed``: a failed
-    one is kept as ``OUT.failed``)."""
+    one is kept as ``OUT.failed``). ``copying`` is (the input's root, the reserved
+    suffixes) for :func:`~wfbridge.converters.batch.files.copy_materials`."""
     try:
         with atomic_path(out_path) as tmp:
             try:
@@ -94,7 +96,7 @@ def produce_output(func: Callable[..., dict], in_path: str, out_path: str, optio
     with contextlib.suppress(OSError):  # a kept failure of an earlier run is out of date
         os.remove(out_path + ".failed")
     if out_path.lower().endswith(".obj"):
-        copied, warnings = copy_materials(in_path, out_path)
+        copied, warnings = copy_materials(in_path, out_path, *copying)
         if copied:
             out["details"]["copied"] = copied
         for w in warnings:

@@ -121,6 +121,8 @@ def test_upgrade_in_place_keeps_a_backup(tmp_path):
 
 def test_in_place_on_a_full_disk_never_loses_the_original(tmp_path):
     src = _big(tmp_path / "a.obj", 20_000)
+    # not in canonical form, so the upgrade rewrites it (a canonical file is left alone)
+    src.write_bytes(src.read_bytes().replace(b"\nv ", b"\nv  "))
     before = src.read_bytes()
     p = _run("upgrade", "--in-place", "a.obj", cwd=tmp_path, fsize=len(before) // 2)
     assert p.returncode == 2

@@ -238,3 +238,111 @@ def test_any_sequence_of_in_place_runs_keeps_every_original(kinds, actions):
             for rel in _NAMES:
                 assert (first[rel][0] if rel in first else root / rel).read_bytes() \
                     == originals[rel]
+
+
+# --------------------------------------------------------------------------- 2. the root
+
+SQUARE = b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+
+
+def _obj(*libs: str) -> bytes:
+    return SQUARE + b"".join(b"mtllib %s\n" % lib.encode() for lib in libs) + \
+        b"usemtl m\nf 1/1 2/2 3/3 4/4\n"
+
+
+def _batch_report(tmp_path: Path, *args: str) -> dict[str, dict]:
+    p = _run("batch", "upgrade", *args, "-o", "out", "--report", "r.json", "-j", "1",
+             "--no-progress", cwd=tmp_path)
+    assert p.returncode in (0, 1), _err(p)
+    report = json.loads((tmp_path / "r.json").read_text())
+    return {Path(o["input"]).name: o for o in report["files"]}
+
+
+def _warnings(o: dict) -> list[str]:
+    return [d["message"] for d in o["diagnostics"] if d["code"] == 817]
+
+
+def test_links_out_of_the_input_folder_are_not_copied(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "secret.mtl").write_bytes(b"newmtl m\nKd 1 0 0\n# secret\n")
+    (outside / "secret.png").write_bytes(b"\x89PNG secret")
+    src = tmp_path / "src"
+    src.mkdir()
+    # an .mtl that is a link out of the folder (relative, absolute, to a system file)
+    (src / "rel.mtl").symlink_to("../outside/secret.mtl")
+    (src / "abs.mtl").symlink_to(outside / "secret.mtl")
+    (src / "sys.mtl").symlink_to("/etc/passwd")
+    # a real .mtl whose texture is a link out, and one through a linked folder
+    (src / "tex").symlink_to(outside)
+    (src / "own.png").write_bytes(b"\x89PNG own")
+    (src / "out.png").symlink_to(outside / "secret.png")
+    (src / "good.mtl").write_bytes(b"newmtl m\nmap_Kd own.png\nmap_Ka out.png\n"
+                                   b"map_Ks tex/secret.png\n")
+    (src / "a.obj").write_bytes(_obj("rel.mtl", "abs.mtl", "sys.mtl", "good.mtl"))
+    files = _batch_report(tmp_path, "src")
+    a = files["a.obj"]
+    assert a["status"] == "ok"
+    assert a["details"]["copied"] == ["good.mtl", "own.png"]
+    out = tmp_path / "out"
+    assert sorted(q.name for q in out.iterdir()) == ["a.obj", "good.mtl", "own.png"]
+    assert (out / "good.mtl").read_bytes() == (src / "good.mtl").read_bytes()
+    assert (out / "own.png").read_bytes() == b"\x89PNG own"
+    warned = _warnings(a)
+    for name in ("rel.mtl", "abs.mtl", "sys.mtl", "out.png", "tex/secret.png"):
+        assert any(w.startswith(name + " resolves to") and "outside the input's root" in w
+                   for w in warned), (name, warned)
+    assert not [q for q in out.rglob("*") if b"# secret" in q.read_bytes()
+                or b"PNG secret" in q.read_bytes()
+                or q.read_bytes() == Path("/etc/passwd").read_bytes()]
+
+
+def test_a_file_found_through_a_link_out_of_the_folder_is_not_read(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "x.obj").write_bytes(LEGACY)
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "a.obj").write_bytes(LEGACY)
+    (src / "alias.obj").symlink_to("a.obj")               # inside: read as usual
+    (src / "x.obj").symlink_to(outside / "x.obj")         # outside: refused, coded
+    files = _batch_report(tmp_path, "src")
+    assert files["a.obj"]["status"] == files["alias.obj"]["status"] == "ok"
+    assert files["x.obj"]["status"] == "failed" and files["x.obj"]["code"] == 819
+    assert "outside the input folder" in files["x.obj"]["error"]
+    assert sorted(q.name for q in (tmp_path / "out").iterdir()) == ["a.obj", "alias.obj"]
+    assert (tmp_path / "out" / "a.obj").read_bytes() == UPGRADED
+    # named on the command line, the same link is read (links to inputs are fine)
+    files = _batch_report(tmp_path, "src/x.obj")
+    assert files["x.obj"]["status"] == "ok"
+    assert (tmp_path / "out" / "x.obj").read_bytes() == UPGRADED
+
+
+def test_a_library_that_is_an_input_or_an_output_is_never_copied(tmp_path):
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "m.mtl").write_bytes(b"newmtl m\nKd 0 1 0\n")
+    (src / "notes.txt").write_bytes(b"newmtl m\n")
+    (src / "bin.mtl").write_bytes(b"newmtl m\n\x00\x01\x02")
+    (src / "a.obj").write_bytes(_obj("m.mtl"))
+    (src / "b.obj").write_bytes(_obj("m.mtl") + b"# b\n")
+    (src / "c.obj").write_bytes(_obj("c.obj", "b.obj", "notes.txt", "bin.mtl", "m.mtl"))
+    (src / "d.mtl").write_bytes(b"newmtl m\nmap_Kd a.obj\n")     # a texture named a.obj
+    (src / "e.obj").write_bytes(_obj("d.mtl"))
+    expected = {name: _canonical((src / name).read_bytes())
+                for name in ("a.obj", "b.obj", "c.obj", "e.obj")}
+    files = _batch_report(tmp_path, "src")
+    assert {o["status"] for o in files.values()} == {"ok"}
+    out = tmp_path / "out"
+    for name, data in expected.items():    # every output is its own upgraded file
+        assert (out / name).read_bytes() == data, name
+    assert files["c.obj"]["details"]["copied"] == ["m.mtl"]
+    warned = _warnings(files["c.obj"])
+    assert sum("named like an input or an output" in w for w in warned) == 2, warned
+    assert any("notes.txt is not an .mtl file" in w for w in warned), warned
+    assert any("bin.mtl is not text" in w for w in warned), warned
+    assert files["e.obj"]["details"]["copied"] == ["d.mtl"]
+    assert any("a.obj is named like an input or an output" in w
+               for w in _warnings(files["e.obj"]))
+    assert sorted(q.name for q in out.iterdir()) == ["a.obj", "b.obj", "c.obj", "d.mtl",
+                                                     "e.obj", "m.mtl"]

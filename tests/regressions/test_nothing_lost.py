@@ -13,14 +13,17 @@ import io
 import json
 import os
 import re
+import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.helpers import SPEC
-from tests.regressions.test_cli_regressions import _err, _no_temporaries, _run
+from tests.regressions.test_cli_regressions import _env, _err, _no_temporaries, _run
 
 LEGACY = (SPEC / "legacy-bezier-patch-211.obj").read_bytes()
 CUBE = (SPEC / "cube.obj").read_bytes()      # 3.0, not in the writer's canonical form
@@ -346,3 +349,93 @@ def test_a_library_that_is_an_input_or_an_output_is_never_copied(tmp_path):
                for w in _warnings(files["e.obj"]))
     assert sorted(q.name for q in out.iterdir()) == ["a.obj", "b.obj", "c.obj", "d.mtl",
                                                      "e.obj", "m.mtl"]
+
+
+# --------------------------------------------------------------------------- 3. temporaries
+
+
+def _dead_pid() -> int:
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def test_a_sweep_removes_only_temporaries_whose_owner_is_gone(tmp_path):
+    from wfbridge.atomic import _host, _start_time, sweep_stale, temp_prefix
+
+    me = os.getpid()
+    host = _host()
+    live = temp_prefix("f.obj") + "ab12.obj"                      # this process
+    names = {
+        live: True,
+        f".f.obj.wfb-p{me}_{_start_time(me)}_{host}-new-cd34.obj": True,
+        f".f.obj.wfb-p{_dead_pid()}_0_{host}-ef56.obj": False,    # its process ended
+        f".f.obj.wfb-p{me}_{(_start_time(me) or 0) + 1}_{host}-gh78.obj": False,  # reused
+        f".f.obj.wfb-p{_dead_pid()}_0_{host}x-ij90.obj": True,    # another host: unknown
+        ".f.obj.wfb-ab12.obj": False,                             # no owner: an old one
+        f"..f.obj.wfb-p{_dead_pid()}_0_{host}-kl12.obj.wfb-p{me}_0_{host}-mn34.obj": True,
+        f".g.obj.wfb-p{_dead_pid()}_0_{host}-op56.obj": True,     # another file's
+    }
+    for name in names:
+        (tmp_path / name).write_bytes(b"partial")
+    sweep_stale(tmp_path / "f.obj")
+    assert sorted(q.name for q in tmp_path.iterdir()) == sorted(
+        n for n, kept in names.items() if kept)
+
+
+def test_a_single_file_command_sweeps_its_own_stale_temporaries(tmp_path):
+    from wfbridge.atomic import _host
+
+    (tmp_path / "a.obj").write_bytes(LEGACY)
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        stale = f".out.obj.wfb-p{_dead_pid()}_0_{_host()}-ab12.obj"
+        live = f".out.obj.wfb-p{sleeper.pid}_0_{_host()}-cd34.obj"
+        for name in (stale, live):
+            (tmp_path / name).write_bytes(b"partial")
+        assert _run("upgrade", "a.obj", "-o", "out.obj", cwd=tmp_path).returncode == 0
+        assert (tmp_path / "out.obj").read_bytes() == UPGRADED
+        assert not (tmp_path / stale).exists()
+        assert (tmp_path / live).read_bytes() == b"partial"
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
+def test_two_batches_into_one_folder_both_finish(tmp_path):
+    """Batch A is stopped (SIGSTOP) with its temporary output in OUT; batch B into the
+    same folder, the same output name, runs to the end meanwhile: A's live temporary
+    is still there, byte for byte; A then finishes too, and OUT/a.obj is complete."""
+    import signal
+
+    from tests.regressions.test_cli_regressions import _big
+
+    (tmp_path / "one").mkdir()
+    (tmp_path / "two").mkdir()
+    _big(tmp_path / "one" / "a.obj", 300_000)
+    (tmp_path / "two" / "a.obj").write_bytes(LEGACY)
+    cmd = [sys.executable, "-m", "wfbridge", "batch", "upgrade", "-o", "out", "-j", "1",
+           "--no-progress"]
+    a = subprocess.Popen([*cmd, "one"], cwd=tmp_path, env=_env(), start_new_session=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        temps: list[Path] = []
+        while not temps and a.poll() is None and time.monotonic() < deadline:
+            temps = list((tmp_path / "out").glob(".a.obj.wfb-*")) \
+                if (tmp_path / "out").is_dir() else []
+            time.sleep(0.005)
+        os.killpg(a.pid, signal.SIGSTOP)
+        assert temps and temps[0].exists(), "batch A ended before it could be stopped"
+        before = temps[0].read_bytes()
+        b = _run(*cmd[3:], "two", cwd=tmp_path)
+        assert b.returncode == 0, _err(b)
+        assert (tmp_path / "out" / "a.obj").read_bytes() == UPGRADED   # B's output
+        assert temps[0].read_bytes() == before                          # A's, kept
+    finally:
+        os.killpg(a.pid, signal.SIGCONT)
+    out, err = a.communicate(timeout=120)
+    assert a.returncode == 0, err.decode(errors="replace")
+    assert (tmp_path / "out" / "a.obj").read_bytes() == _canonical(
+        (tmp_path / "one" / "a.obj").read_bytes())
+    _no_temporaries(tmp_path / "out")

@@ -181,8 +181,10 @@ def distinct_stems(files: list[tuple[str, str]]) -> list[tuple[str, str]]:
     systems that ignore it).
 
     Files that share a stem get their path below the folder the group has in common
-    (``x/a.obj`` and ``y/a.obj`` -> ``x/a`` and ``y/a``); files of one folder that
-    differ by suffix keep it (``a.obj`` -> ``a``, ``a.ply`` -> ``a.ply``); any stem
+    (``x/a.obj`` and ``y/a.obj`` -> ``x/a`` and ``y/a``) when that is longer than the
+    stem, so a stem never loses a folder; files of one folder that differ by suffix
+    (or by its case only) keep it (``a.obj`` -> ``a``, ``a.ply`` -> ``a.ply``,
+    ``b/a.OBJ`` -> ``b/a``, ``b/a.obj`` -> ``b/a.obj``); any stem
     still taken gets the first free ``-N``, checked against every stem in use (so
     ``a-1.obj`` given by name keeps ``a-1``).
     """
@@ -197,8 +199,10 @@ def distinct_stems(files: list[tuple[str, str]]) -> list[tuple[str, str]]:
             if rule == "folder":
                 base = os.path.commonpath([os.path.dirname(os.path.abspath(files[k][0]))
                                            for k in idx])
-                for k in idx:
-                    stems[k] = _common_stem(files[k][0], base)
+                for k in idx:  # a longer path only: a file never leaves its folder
+                    longer = _common_stem(files[k][0], base)
+                    if len(Path(longer).parts) > len(Path(stems[k]).parts):
+                        stems[k] = longer
             else:
                 for k in idx[1:]:
                     stems[k] = stems[k] + Path(files[k][0]).suffix.lower()

@@ -439,3 +439,34 @@ def test_two_batches_into_one_folder_both_finish(tmp_path):
     assert (tmp_path / "out" / "a.obj").read_bytes() == _canonical(
         (tmp_path / "one" / "a.obj").read_bytes())
     _no_temporaries(tmp_path / "out")
+
+
+# --------------------------------------------------------------------------- 4. names
+
+
+def test_case_only_name_clashes_stay_in_their_folder(tmp_path):
+    b = tmp_path / "parts" / "b"
+    b.mkdir(parents=True)
+    upper, lower = LEGACY, EDITED
+    (b / "bspline.OBJ").write_bytes(upper)
+    (b / "bspline.obj").write_bytes(lower)
+    p = _run("batch", "upgrade", "parts", "-o", "out", "-j", "1", "--no-progress",
+             cwd=tmp_path)
+    assert p.returncode == 0, _err(p)
+    out = tmp_path / "out"
+    assert sorted(str(q.relative_to(out)) for q in out.rglob("*")) == [
+        "b", "b/bspline.obj", "b/bspline.obj.obj"]
+    assert (out / "b" / "bspline.obj").read_bytes() == _canonical(upper)
+    assert (out / "b" / "bspline.obj.obj").read_bytes() == _canonical(lower)
+    # in place with --backup-dir: the backups keep the folder too
+    (tmp_path / "bk").mkdir()
+    p = _run("batch", "upgrade", "parts", "--in-place", "--backup-dir", "bk", "-j", "1",
+             "--no-progress", cwd=tmp_path)
+    assert p.returncode == 0, _err(p)
+    bk = tmp_path / "bk"
+    assert sorted(str(q.relative_to(bk)) for q in bk.rglob("*")) == [
+        "b", "b/bspline.OBJ", "b/bspline.obj.obj"]
+    assert (bk / "b" / "bspline.OBJ").read_bytes() == upper
+    assert (bk / "b" / "bspline.obj.obj").read_bytes() == lower
+    assert (b / "bspline.OBJ").read_bytes() == _canonical(upper)
+    assert (b / "bspline.obj").read_bytes() == _canonical(lower)

@@ -37,12 +37,14 @@ from .diagnostics import Code, Location, ObjFileError, make_error
 __all__ = [
     "atomic_open",
     "atomic_path",
+    "check_writable",
     "final_name",
     "keep_backup",
     "refuse_overwrite_of_input",
     "replace_with_backup",
     "same_file",
     "sweep_stale",
+    "temp_for",
     "temp_prefix",
 ]
 
@@ -141,6 +143,64 @@ def _check_target(target: Path) -> None:
                          Location(str(target)), cls=ObjFileError)
 
 
+def _mkstemp(target: Path, name: str, suffix: str, what: str = "", tag: str = ""
+             ) -> tuple[int, str]:
+    """A temporary for ``target`` beside it; a failure names ``target``, not the
+    temporary.
+
+    Raises:
+        ObjFileError: FILE_UNWRITABLE.
+    """
+    try:
+        return tempfile.mkstemp(prefix=temp_prefix(name, tag), suffix=suffix,
+                                dir=target.parent)
+    except OSError as exc:
+        raise make_error(Code.FILE_UNWRITABLE, f"cannot write {what}{target}: "
+                         f"{exc.strerror or exc}", Location(str(target)),
+                         cls=ObjFileError) from exc
+
+
+def temp_for(target: str | os.PathLike[str], tag: str = "") -> tuple[int, str]:
+    """``mkstemp`` for a temporary standing for ``target``, beside it, named with its
+    owner (:func:`temp_prefix`), after the stale temporaries of ``target`` are swept;
+    a failure names ``target``.
+
+    Raises:
+        ObjFileError: FILE_UNWRITABLE.
+    """
+    target = Path(os.path.abspath(target))
+    sweep_stale(target)
+    return _mkstemp(target, target.name, target.suffix, tag=tag)
+
+
+def check_writable(folder: str | os.PathLike[str], shown: str) -> None:
+    """Refuse, before any work, a place where nothing can be written: ``folder`` (or,
+    when it is still to be made, the nearest folder above it that exists) gets a
+    temporary file made and removed again, which is the real test (permissions, a
+    read-only file system, a full quota of files). ``shown`` names the place as the
+    user gave it (``the report out/r.json``), never the probe.
+
+    Raises:
+        ObjFileError: FILE_UNWRITABLE, naming ``shown``.
+    """
+    probe = Path(os.path.abspath(folder))
+    while not probe.exists() and probe.parent != probe:
+        probe = probe.parent
+    why = None
+    if not probe.is_dir():
+        why = f"{probe} is not a folder"
+    else:
+        try:
+            fd, name = tempfile.mkstemp(prefix=temp_prefix("write-check"), dir=probe)
+            os.close(fd)
+            os.remove(name)
+        except OSError as exc:
+            why = f"{exc.strerror or type(exc).__name__} (in {probe})"
+    if why is not None:
+        raise make_error(Code.FILE_UNWRITABLE, f"cannot write {shown}: {why}",
+                         Location(shown), cls=ObjFileError)
+
+
 def _fsync_dir(folder: Path) -> None:
     with contextlib.suppress(OSError):  # not every file system can fsync a folder
         fd = os.open(folder, os.O_RDONLY)
@@ -181,8 +241,7 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[str]:
     target = Path(target)
     _check_target(target)
     sweep_stale(target)
-    fd, name = tempfile.mkstemp(prefix=temp_prefix(target.name), suffix=target.suffix,
-                                dir=target.parent)
+    fd, name = _mkstemp(target, target.name, target.suffix)
     os.close(fd)
     tmp = Path(name)
     try:
@@ -293,8 +352,7 @@ def keep_backup(target: str | os.PathLike[str], backup: str | os.PathLike[str]) 
     """
     target, backup = Path(target), Path(backup)
     _check_target(backup)
-    fd, name = tempfile.mkstemp(prefix=temp_prefix(backup.name), suffix=backup.suffix,
-                                dir=backup.parent)
+    fd, name = _mkstemp(backup, backup.name, backup.suffix, "the backup ")
     os.close(fd)
     tmp = Path(name)
     try:

@@ -39,6 +39,7 @@ from .executors import cluster_workers, executor, pool_size
 from .files import (
     check_input,
     check_inside_root,
+    check_places,
     check_report_path,
     check_run,
     expand_inputs_for,
@@ -531,6 +532,7 @@ def run_batch(
         job_ref.check(options, suffix)
     if report_path is not None:
         check_report_path(report_path)
+    check_places(None if in_place else outdir, report_path, backup_dir if in_place else None)
     files, outcomes, todo = _files(job_ref, inputs, None if in_place else outdir, suffix,
                                    skip_existing, backup_dir)
     options[POLICY_KEY] = _policy(job_ref, inputs, files, suffix, keep_failed=keep_failed,

@@ -15,7 +15,13 @@ import stat
 from collections.abc import Iterable
 from pathlib import Path
 
-from wfbridge.atomic import atomic_path, refuse_overwrite_of_input, same_file, sweep_stale
+from wfbridge.atomic import (
+    atomic_path,
+    check_writable,
+    refuse_overwrite_of_input,
+    same_file,
+    sweep_stale,
+)
 from wfbridge.diagnostics import Code, Location, ObjFileError, make_error
 from wfbridge.limits import DEFAULT_LIMITS
 from wfbridge.reader.inputs import not_text
@@ -25,6 +31,7 @@ from ..jobs import option_error
 __all__ = [
     "check_input",
     "check_inside_root",
+    "check_places",
     "check_report_path",
     "check_run",
     "copy_materials",
@@ -80,6 +87,22 @@ def check_run(job: str, jobs: object, suffix: str, in_place: bool,
     if os.path.exists(str(outdir)) and not os.path.isdir(str(outdir)):
         raise make_error(Code.FILE_UNWRITABLE, f"the output folder {outdir} is a file",
                          Location(str(outdir)), cls=ObjFileError)
+
+
+def check_places(outdir: object, report: object, backup_dir: object) -> None:
+    """Refuse, before the first file runs, an output folder, a report's folder or a
+    backup folder where nothing can be written (each checked by a real write; the
+    message names the place as given).
+
+    Raises:
+        ObjFileError: FILE_UNWRITABLE (exit 2).
+    """
+    if outdir is not None:
+        check_writable(str(outdir), f"the output folder {outdir}")
+    if report is not None:
+        check_writable(os.path.dirname(str(report)) or ".", f"the report {report}")
+    if backup_dir is not None:
+        check_writable(str(backup_dir), f"the backup folder {backup_dir}")
 
 
 def check_report_path(path: str | os.PathLike) -> None:

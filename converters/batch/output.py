@@ -10,13 +10,12 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from wfbridge.atomic import atomic_path, replace_with_backup, sweep_stale, temp_prefix
+from wfbridge.atomic import atomic_path, replace_with_backup, temp_for
 from wfbridge.diagnostics import Code, Diagnostic, Location, Report, Severity, WfbridgeError
 
 from .files import copy_materials
@@ -110,10 +109,7 @@ def upgrade_in_place(func: Callable[..., dict], in_path: str, backup: str, optio
     existing backup is kept; the new one is then ``backup.1``, ...); a file that fails
     (or has errors) is left as it is, and so is a file the upgrade does not change
     (byte for byte: no rewrite, no backup). ``details.changed`` says which."""
-    folder = os.path.dirname(os.path.abspath(in_path))
-    sweep_stale(in_path)
-    fd, tmp = tempfile.mkstemp(prefix=temp_prefix(os.path.basename(in_path), "new-"),
-                               suffix=Path(in_path).suffix, dir=folder)
+    fd, tmp = temp_for(in_path, "new-")
     os.close(fd)
     try:
         try:

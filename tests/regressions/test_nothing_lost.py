@@ -13,12 +13,14 @@ import io
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -470,3 +472,48 @@ def test_case_only_name_clashes_stay_in_their_folder(tmp_path):
     assert (bk / "b" / "bspline.obj.obj").read_bytes() == lower
     assert (b / "bspline.OBJ").read_bytes() == _canonical(upper)
     assert (b / "bspline.obj").read_bytes() == _canonical(lower)
+
+
+def _unprivileged() -> list[str]:
+    """A command prefix under which a read-only folder cannot be written: none for a
+    user, ``setpriv`` without the override capabilities for root (which writes any
+    folder otherwise)."""
+    if os.geteuid() != 0:
+        return []
+    if shutil.which("setpriv") is None:
+        pytest.skip("root without setpriv writes any folder: no read-only place to test")
+    caps = "-dac_override,-dac_read_search"
+    return ["setpriv", f"--bounding-set={caps}", f"--inh-caps={caps}", "--"]
+
+
+def test_every_output_place_is_checked_before_the_first_file(tmp_path):
+    (tmp_path / "a.obj").write_bytes(LEGACY)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    cases = [
+        (["batch", "upgrade", "a.obj", "-o", "ro/out"], "the output folder ro/out"),
+        (["batch", "upgrade", "a.obj", "-o", "out", "--report", "ro/r.json"],
+         "the report ro/r.json"),
+        (["batch", "upgrade", "a.obj", "-o", "out", "--html", "ro/r.html",
+          "--no-thumbnails"], "the HTML report ro/r.html"),
+        (["batch", "upgrade", "a.obj", "--in-place", "--backup-dir", "ro"],
+         "the backup folder ro"),
+        (["upgrade", "a.obj", "--in-place", "--backup-dir", "ro"], "the backup folder ro"),
+    ]
+    try:
+        for args, place in cases:
+            extra = ["--no-progress"] if args[0] == "batch" else []
+            p = subprocess.run([*_unprivileged(), sys.executable, "-m", "wfbridge", *args,
+                                *extra], cwd=tmp_path, env=_env(), capture_output=True,
+                               timeout=120)
+            err = p.stderr.decode(errors="replace")
+            assert p.returncode == 2, (args, err)
+            assert f"cannot write {place}:" in err and "FILE_UNWRITABLE" in err, (args, err)
+            assert "Errno" not in err and ".wfb-" not in err and "Traceback" not in err, err
+            # nothing ran: the input as it was, no output, no backup, no summary
+            assert (tmp_path / "a.obj").read_bytes() == LEGACY
+            assert not (tmp_path / "out").exists() and list(ro.iterdir()) == []
+            assert b"file(s)" not in p.stdout, p.stdout
+    finally:
+        ro.chmod(0o755)

@@ -10,6 +10,7 @@ with :func:`wfbridge.converters.batch.register_job` runs by its name as well.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from wfbridge.diagnostics import MissingExtraError, ObjFileError, WfbridgeError
@@ -120,6 +121,10 @@ class Batch(Command):
         if ns.format:
             options["format"] = ns.format
         try:
+            if ns.html:  # found before the first file runs, not after the last
+                from wfbridge.atomic import check_writable
+
+                check_writable(os.path.dirname(ns.html) or ".", f"the HTML report {ns.html}")
             res = run_batch(job, ns.inputs, ns.outdir, jobs=ns.jobs,
                             skip_existing=ns.skip_existing, report_path=ns.report,
                             scheduler=ns.scheduler, progress=not ns.no_progress,
@@ -143,8 +148,9 @@ class Batch(Command):
             page = html_report(res, ns.html, thumbnails=not ns.no_thumbnails,
                                in_process=in_process(ns))
         except (OSError, WfbridgeError) as exc:
-            sys.stderr.write(printable(f"wfbridge batch: the HTML report was not written: "
-                                       f"{exc}") + "\n")
+            why = exc if isinstance(exc, WfbridgeError) else exc.strerror or exc
+            sys.stderr.write(printable(f"wfbridge batch: the HTML report {ns.html} was not "
+                                       f"written: {why}") + "\n")
             return EXIT_USAGE
         sys.stdout.write(f"{page}\n")
         return 0

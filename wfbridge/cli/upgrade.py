@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 from collections.abc import Callable
 
 from wfbridge.diagnostics import ObjFileError, Report
@@ -81,11 +80,12 @@ class Upgrade(JobCommand):
         if ns.backup_dir is not None and not os.path.isdir(ns.backup_dir):
             return usage_error(self.NAME, f"the backup folder {ns.backup_dir} does not exist")
         if ns.backup_dir is not None:
-            from wfbridge.atomic import refuse_overwrite_of_input
+            from wfbridge.atomic import check_writable, refuse_overwrite_of_input
 
             try:  # backups inside an input folder would be upgraded by the next run
                 refuse_overwrite_of_input(ns.backup_dir, [i for i in ns.inputs
                                                           if os.path.isdir(i)])
+                check_writable(ns.backup_dir, f"the backup folder {ns.backup_dir}")
             except ObjFileError as exc:
                 return print_unreadable(exc)
         if len(files) > 1 and not (ns.in_place or to_dir):
@@ -179,7 +179,7 @@ class Upgrade(JobCommand):
         existing backup is kept: the new one is ``BACKUP.1``, ...). A file whose bytes
         are ``data`` already is left untouched, without a backup. Returns whether the
         file changed."""
-        from wfbridge.atomic import replace_with_backup, sweep_stale, temp_prefix
+        from wfbridge.atomic import replace_with_backup, temp_for
 
         with open(path, "rb") as fh:
             if fh.read() == data:
@@ -187,10 +187,7 @@ class Upgrade(JobCommand):
                 return False
         backup = (os.path.join(backup_dir, os.path.basename(path)) if backup_dir
                   else path + ".bak")
-        folder = os.path.dirname(os.path.abspath(path))
-        sweep_stale(path)
-        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(os.path.basename(path), "new-"),
-                                   suffix=".obj", dir=folder)
+        fd, tmp = temp_for(path, "new-")
         try:
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data)

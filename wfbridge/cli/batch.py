@@ -48,7 +48,11 @@ class Batch(Command):
         "appear under their final name only when complete; a failed file leaves no "
         "output there. An OUTDIR inside an input folder, or an output that is an input, "
         "is refused. The .mtl files an OBJ output names (and their texture maps) are "
-        "copied beside it. Exit 1 when any file failed.")
+        "copied beside it, never from outside the input's root (after links) nor over "
+        "an input or output of the run. --in-place keeps the first backup of a file "
+        "whatever runs after it and leaves a file the upgrade does not change as it "
+        "is. Every output place is checked for writing before the first file runs. "
+        "Exit 1 when any file failed.")
     EXTRAS = ("needs: what the job needs (export: the cad extra; clean: the mesh extra); "
               "--scheduler needs the cluster extra (dask)")
     ENGINE = True

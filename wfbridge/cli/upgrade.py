@@ -34,7 +34,9 @@ class Upgrade(JobCommand):
         "to standard output; -o OUT names the output file; several inputs (files, "
         "folders, globs) need -o DIR (an existing folder: DIR/NAME.obj each) or "
         "--in-place (each input replaced, its original kept as NAME.obj.bak or under "
-        "--backup-dir; a file with errors is left as it is). An output that is an "
+        "--backup-dir, an existing backup never overwritten: the next is .bak.1, ...; "
+        "a file with errors, or one the upgrade does not change, is left as it is). "
+        "An output that is an "
         "input is refused. Outputs are written atomically: the old file or the "
         "complete new one. The file is read leniently; --strict refuses a file with "
         "errors.")

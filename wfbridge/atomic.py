@@ -352,6 +352,7 @@ def keep_backup(target: str | os.PathLike[str], backup: str | os.PathLike[str]) 
     """
     target, backup = Path(target), Path(backup)
     _check_target(backup)
+    sweep_stale(backup)
     fd, name = _mkstemp(backup, backup.name, backup.suffix, "the backup ")
     os.close(fd)
     tmp = Path(name)

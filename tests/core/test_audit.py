@@ -25,6 +25,8 @@ ELSEWHERE = {
     Code.WORKER_FAILED: ("test_converters_regressions."
                          "test_batch_worker_death_does_not_fail_the_other_files"),
     Code.FILE_NOT_COPIED: "test_cli_regressions.test_batch_copies_mtl_and_texture_maps",
+    Code.INPUT_OUTSIDE_ROOT: ("test_nothing_lost."
+                              "test_a_file_found_through_a_link_out_of_the_folder_is_not_read"),
 }
 
 

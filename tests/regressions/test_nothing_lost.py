@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 
 from tests.helpers import SPEC
 from tests.regressions.test_cli_regressions import _env, _err, _no_temporaries, _run
+from wfbridge.diagnostics import Code
 
 LEGACY = (SPEC / "legacy-bezier-patch-211.obj").read_bytes()
 CUBE = (SPEC / "cube.obj").read_bytes()      # 3.0, not in the writer's canonical form
@@ -313,7 +314,8 @@ def test_a_file_found_through_a_link_out_of_the_folder_is_not_read(tmp_path):
     (src / "x.obj").symlink_to(outside / "x.obj")         # outside: refused, coded
     files = _batch_report(tmp_path, "src")
     assert files["a.obj"]["status"] == files["alias.obj"]["status"] == "ok"
-    assert files["x.obj"]["status"] == "failed" and files["x.obj"]["code"] == 819
+    assert files["x.obj"]["status"] == "failed"
+    assert files["x.obj"]["code"] == int(Code.INPUT_OUTSIDE_ROOT)
     assert "outside the input folder" in files["x.obj"]["error"]
     assert sorted(q.name for q in (tmp_path / "out").iterdir()) == ["a.obj", "alias.obj"]
     assert (tmp_path / "out" / "a.obj").read_bytes() == UPGRADED
@@ -418,7 +420,9 @@ def test_two_batches_into_one_folder_both_finish(tmp_path):
     (tmp_path / "two" / "a.obj").write_bytes(LEGACY)
     cmd = [sys.executable, "-m", "wfbridge", "batch", "upgrade", "-o", "out", "-j", "1",
            "--no-progress"]
-    a = subprocess.Popen([*cmd, "one"], cwd=tmp_path, env=_env(), start_new_session=True,
+    # A runs the job in its own process (--in-process), so SIGSTOP stops all of it
+    a = subprocess.Popen([*cmd, "--in-process", "one"], cwd=tmp_path, env=_env(),
+                         start_new_session=True,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 60

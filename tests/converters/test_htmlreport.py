@@ -246,7 +246,7 @@ def _open(dt: _DevTools, url: str) -> None:
     dt.events.clear()
     dt.call("Page.navigate", url=url)
     dt.wait_event("Page.loadEventFired")
-    end = time.monotonic() + 10
+    end = time.monotonic() + 60      # a safety net: the script ends within a second
     while not dt.js("document.body && document.body.getAttribute('data-ready') === '1'"):
         assert time.monotonic() < end, "the page's script did not finish"
         time.sleep(0.05)

@@ -255,24 +255,46 @@ def test_bezier_and_bspline_bases_sum_to_one():
         np.testing.assert_allclose(vals.sum(axis=1), 1.0, atol=1e-14)
 
 
-def test_evaluate_is_vectorised_and_fast():
-    import time
+def _python_calls(func) -> int:
+    """How many Python functions ``func()`` calls (numpy's C loops are not calls)."""
+    import sys
 
+    calls = 0
+
+    def count(frame, event, arg):
+        nonlocal calls
+        calls += event == "call"
+
+    sys.setprofile(count)
+    try:
+        func()
+    finally:
+        sys.setprofile(None)
+    return calls
+
+
+def test_evaluate_is_vectorised_and_fast():
+    # vectorised is counted, not timed: evaluating 50,000 parameters makes as many
+    # Python calls as 1,000 (85 for this curve, 151 for this surface), so no
+    # Python loop runs per parameter
     rng = np.random.default_rng(0)
     spec = make_spec(rng, "bspline", 5, 40)
     k = spec_points(spec)
     curve = FreeformCurve(direction_of(spec), rng.normal(size=(k, 3)), rng.uniform(1, 2, k),
                           spec_range(spec))
     u = rng.uniform(*spec_range(spec), 50_000)
-    t = time.perf_counter()
-    out = curve.evaluate(u)
-    assert out.shape == (50_000, 3)
-    assert time.perf_counter() - t < 2.0
+    assert curve.evaluate(u).shape == (50_000, 3)
+    few = curve.evaluate(u[:1000])                  # each size once: caches are filled
+    many = _python_calls(lambda: curve.evaluate(u))
+    assert many == _python_calls(lambda: curve.evaluate(u[:1000])) and many < 500
+    assert few.shape == (1000, 3)
     su = make_spec(rng, "bezier", 3, 8)
     surf = FreeformSurface(direction_of(su), direction_of(su),
                            rng.normal(size=(spec_points(su), spec_points(su), 3)), None,
                            spec_range(su) * 2)
     uv = rng.uniform(*spec_range(su), size=(2, 50_000))
-    t = time.perf_counter()
     assert surf.evaluate(uv[0], uv[1]).shape == (50_000, 3)
-    assert time.perf_counter() - t < 3.0
+    assert surf.evaluate(uv[0, :1000], uv[1, :1000]).shape == (1000, 3)
+    many = _python_calls(lambda: surf.evaluate(uv[0], uv[1]))
+    assert many == _python_calls(lambda: surf.evaluate(uv[0, :1000], uv[1, :1000]))
+    assert many < 1000

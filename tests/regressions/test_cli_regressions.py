@@ -23,7 +23,7 @@ from tests.helpers import ROOT, SPEC
 
 CUBE = SPEC / "cube.obj"
 MEM = 3 << 30          # address space of a command (numpy, pymeshlab and OCP fit)
-TIMEOUT = 120          # seconds of one command
+TIMEOUT = 120          # seconds of one command: a safety net (the slowest took 7 s here)
 
 
 def _limits(fsize: int | None):
@@ -362,12 +362,39 @@ def test_bad_report_path_is_refused_up_front(tmp_path, report):
 
 
 def test_unreachable_scheduler_is_a_clear_error_soon(tmp_path):
+    # "soon" is dask's own connect deadline set to Limits.scheduler_connect_seconds (5 s;
+    # dask's default is 30 s): its message says after how long it gave up, so the bound
+    # is read from the run, not timed. The run took 6-7 s here; TIMEOUT is the safety net.
     pytest.importorskip("dask.distributed", reason="the cluster extra (dask) is missing")
-    t0 = time.perf_counter()
+    from wfbridge.limits import DEFAULT_LIMITS
+
     p = _run("batch", "upgrade", CUBE, "-o", "o", "--no-progress", "--scheduler",
-             "tcp://127.0.0.1:1", cwd=tmp_path, timeout=60)
+             "tcp://127.0.0.1:1", cwd=tmp_path)
+    seconds = f"{DEFAULT_LIMITS.scheduler_connect_seconds:g} s"
     assert p.returncode == 2 and "cannot reach the dask scheduler" in _err(p)
-    assert time.perf_counter() - t0 < 30
+    assert f"within {seconds} (Limits.scheduler_connect_seconds)" in _err(p), _err(p)
+    assert f"after {seconds}" in _err(p), _err(p)      # dask's deadline was that one
+
+
+def test_scheduler_connect_deadline_is_the_limits_field(monkeypatch):
+    # the connect deadline handed to dask while the client is made, without a network
+    pytest.importorskip("dask.distributed", reason="the cluster extra (dask) is missing")
+    import dask
+
+    from wfbridge.converters import batch
+    from wfbridge.converters.jobs import OptionError
+    from wfbridge.limits import DEFAULT_LIMITS
+
+    seen = []
+
+    def unreachable(jobs, scheduler):
+        seen.append((scheduler, dask.config.get("distributed.comm.timeouts.connect")))
+        raise OSError("Timed out trying to connect")
+
+    monkeypatch.setattr(batch, "executor", unreachable)
+    with pytest.raises(OptionError, match="Limits.scheduler_connect_seconds"):
+        batch._connect(1, "tcp://127.0.0.1:1")
+    assert seen == [("tcp://127.0.0.1:1", f"{DEFAULT_LIMITS.scheduler_connect_seconds}s")]
 
 
 def test_batch_summary_never_cuts_a_word():
@@ -393,7 +420,7 @@ def test_main_inputs_are_regular_files(tmp_path, make):
     for args in (["check", target], ["info", target], ["upgrade", target],
                  ["tessellate", target, "o.obj"], ["clean", target, "o.ply"],
                  ["export", target, "o.step"]):
-        p = _run(*args, cwd=tmp_path, timeout=30)
+        p = _run(*args, cwd=tmp_path)       # 1-3 s each here; TIMEOUT is the net
         assert p.returncode == 2 and "Errno" not in _err(p), (args, _err(p))
         assert not (tmp_path / args[-1]).is_file() or args[-1] == target
 

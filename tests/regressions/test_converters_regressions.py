@@ -4,8 +4,10 @@ Each test names the promise it checks. Every test here failed when written:
 they are bug reports, not regression tests of existing behaviour.
 
 Resource tests run the CLI in a subprocess with a 4 GiB address-space limit and
-a 20 s timeout, so that a runaway loop or allocation fails the test instead of
-the machine.
+a timeout, so that a runaway loop or allocation fails the test instead of the
+machine. The timeout is a safety net only: ``tessellate`` runs with its time budget
+out of reach (``--max-seconds 600``), so what bounds the work is the counted budgets
+(points, leaves, curve points) and never the machine's speed.
 """
 
 from __future__ import annotations
@@ -28,7 +30,11 @@ ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "corpus" / "spec"
 
 LIMIT = 4 << 30  # bytes of address space a single CLI run may use
-TIMEOUT = 20  # seconds a single CLI run may take
+# seconds a single CLI run may take: a safety net. These runs took 1-2.7 s alone and
+# 4-12 s with the suite running beside them on this 2-core machine (pytest
+# --durations; the slowest, export with `mtllib /dev/zero`, loads OCP): 10 times that.
+TIMEOUT = 120
+NO_DEADLINE = ("--max-seconds", "600")  # tessellate's time budget cannot decide
 
 
 # --------------------------------------------------------------------------- helpers
@@ -136,7 +142,7 @@ def test_tessellate_stech_cparma_1e9_is_bounded(tmp_path):
     # promise: huge tessellation parameters from a file are bounded with a diagnostic.
     # _cparma_lines allocates np.arange(round(1e9 * degree)) before any limit check.
     src = write(tmp_path, "a.obj", square("stech cparma 1e9 1e9"))
-    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert_clean_exit(rc, err)
     assert "MESH_TESSELLATION_FAILED" in err
 
@@ -146,7 +152,7 @@ def test_tessellate_stech_cparmb_1e9_is_bounded(tmp_path):
     # ctech ('cparm', 1e9) (_ctech_from_stech) -> _sample allocates 4 x 1e9 floats
     # (MemoryError after ~1 min); untrimmed it runs > 60 s.
     src = write(tmp_path, "a.obj", trimmed_square(tech="stech cparmb 1e9"))
-    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert_clean_exit(rc, err)
     assert "MESH_TESSELLATION_FAILED" in err
 
@@ -156,7 +162,7 @@ def test_tessellate_ctech_cparm_1e9_is_bounded(tmp_path):
     # _sample allocates np.arange(1, round(1e9 * degree)) (MAX_CURVE_POINTS is only
     # checked in the adaptive loop).
     src = write(tmp_path, "a.obj", square("ctech cparm 1e9"))
-    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert_clean_exit(rc, err)
     assert "MESH_TESSELLATION_FAILED" in err
 
@@ -167,7 +173,7 @@ def test_tessellate_stech_cspace_1e_300_is_bounded_in_time(tmp_path):
     # then _leaf_graph / _in_domain / CDT / 10 refinement passes work on millions of
     # points.
     src = write(tmp_path, "a.obj", square("stech cspace 1e-300"))
-    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert_clean_exit(rc, err)
 
 
@@ -175,7 +181,7 @@ def test_tessellate_ctech_cspace_1e_12_is_bounded_in_time(tmp_path):
     # promise: `ctech cspace 1e-12` is bounded. Every range side is sampled to
     # MAX_CURVE_POINTS (200k), then _inside_loop is O(grid points x 800k) (> 9 min).
     src = write(tmp_path, "a.obj", square("ctech cspace 1e-12"))
-    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert_clean_exit(rc, err)
 
 
@@ -185,7 +191,7 @@ def test_tessellate_negative_weights_is_bounded_in_time(tmp_path):
     # refines around the pole (NaN/inf deviations) to the size limit (> 60 s).
     text = trimmed_square(vertices="v 0 0 0 -1\nv 1 0 0 1\nv 0 1 0 -2\nv 1 1 0 1", rat=True)
     src = write(tmp_path, "a.obj", text)
-    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert_clean_exit(rc, err)
 
 
@@ -197,7 +203,7 @@ def test_tessellate_trim_far_outside_range_is_bounded(tmp_path):
     text = (SPEC / "trimmed-nurbs.obj").read_text().replace("vp 2.485 -1.030",
                                                             "vp 1e6 -1.030")
     src = write(tmp_path, "a.obj", text)
-    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err = run_cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert_clean_exit(rc, err)
     assert "MESH_TRIM_FAILED" in err
 
@@ -238,7 +244,7 @@ def test_tessellate_zero_weights_writes_no_nan(tmp_path):
     text = trimmed_square(vertices="v 0 0 0 0\nv 1 0 0 0\nv 0 1 0 0\nv 1 1 0 0", rat=True)
     src = write(tmp_path, "a.obj", text)
     out = tmp_path / "out.obj"
-    rc, _, err = run_cli("tessellate", src, out)
+    rc, _, err = run_cli("tessellate", src, out, *NO_DEADLINE)
     assert_clean_exit(rc, err)
     if out.exists():
         assert "nan" not in out.read_text().lower()

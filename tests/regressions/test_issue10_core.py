@@ -364,25 +364,27 @@ def test_self_intersection_sweep_agrees_with_brute_force(seed):
 
 
 def test_loop_of_1000_pieces_checks_fast_and_small():
-    # a trim loop of 300 pieces built n x n arrays (3.5 GB, MemoryError); 1000 asked 15 GiB
+    # a trim loop of 300 pieces built n x n arrays (3.5 GB, MemoryError); 1000 asked 15 GiB.
+    # Fast is counted, not timed: the check may test at most a fifth of the 499,500
+    # pairs of all against all (Limits.max_loop_pairs = 100,000 here; the sweep's
+    # candidates are about 86,000 for the crossing loop), and a check that needs more
+    # says so with LIMIT_EXCEEDED.
     out = bounded("""
-        import time, resource
+        import dataclasses
         import wfbridge
+        from wfbridge.limits import DEFAULT_LIMITS
         from tests.regressions.test_issue10_core import trim_loop
+        limits = dataclasses.replace(DEFAULT_LIMITS, max_loop_pairs=100_000)
         for cross in (False, True):
-            text = trim_loop(1000, cross)
-            t = time.perf_counter()
-            doc, rep = wfbridge.loads_lenient(text)
-            print(cross, round(time.perf_counter() - t, 3),
-                  sorted({d.code.name for d in rep}))
+            doc, rep = wfbridge.loads_lenient(trim_loop(1000, cross), limits=limits)
+            print(cross, sorted({d.code.name for d in rep}))
         status = dict(line.split(":", 1) for line in open("/proc/self/status"))
         print(int(status["VmHWM"].split()[0]) // 1024)  # peak resident MB
-    """, memory_mb=300, seconds=60)  # about 200 MB above what the imports map
+    """, memory_mb=300, seconds=60)  # about 200 MB above what the imports map; ~1 s
     simple, crossing, peak = out.splitlines()
     assert int(peak) < 200
-    assert simple.split()[2:] == ["[]"]
-    assert "LOOP_SELF_INTERSECTS" in crossing
-    assert float(simple.split()[1]) < 3.0 and float(crossing.split()[1]) < 3.0
+    assert simple.split(maxsplit=1)[1] == "[]"          # checked within the pairs, clean
+    assert "LOOP_SELF_INTERSECTS" in crossing and "LIMIT_EXCEEDED" not in crossing
 
 
 def test_loop_pair_bound_is_reported_not_silent():
@@ -456,20 +458,25 @@ def test_builder_comment_with_a_line_break_is_refused():
 def test_long_digit_runs_do_not_make_the_number_regex_backtrack(native):
     # found by tests/properties/test_fuzz_commands.py: "[0-9]+\.?[0-9]*" split a run of
     # digits in n ways; a line of 5,000-digit tokens that did not match took 2.4 s per
-    # match in the pure-Python scanner (18 s for a 10 KB file)
+    # match in the pure-Python scanner (18 s for a 10 KB file). The backtracking grew
+    # with the square of the run (0.07 s at 1,000 digits, 0.53 s at 4,000), so the runs
+    # here are 20,000 digits: the old pattern would need about 16 x 18 s = 5 minutes,
+    # the unambiguous one takes 0.08 s (native) and 0.21 s (Python scanner) measured
+    # here. The bound of 10 s is 50 times that and 30 times below the old behaviour.
     out = bounded(f"""
         import os, time
         os.environ["WFBRIDGE_NO_NATIVE"] = "{'0' if native == '1' else '1'}"
         import wfbridge
-        big = "9" * 5000
+        big = "9" * 20000
         text = "".join(f"v {{big}} {{big}} {{big}}x\\n" for _ in range(10))
         text += f"vp {{big}}5.{{big}} {{big}} 1e\\nv 1 2 3\\n"
         t = time.perf_counter()
         doc, rep = wfbridge.loads_lenient(text)
         print(round(time.perf_counter() - t, 3), len(rep.errors), len(doc.v))
-    """, memory_mb=400, seconds=60)
+    """, memory_mb=400, seconds=120)
     seconds, errors, nv = out.split()
-    assert float(seconds) < 1.0 and int(errors) == 11 and int(nv) == 11
+    assert int(errors) == 11 and int(nv) == 11
+    assert float(seconds) < 10.0
 
 
 def test_called_fifo_is_refused_without_blocking(tmp_path):

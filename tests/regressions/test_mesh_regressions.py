@@ -2,12 +2,17 @@
 
 Each test runs the work in a child process with an address-space limit and a
 timeout (``bounded``), so a runaway case fails the test instead of the machine.
+The timeout is only that safety net: what bounds the work is checked by counts
+(the points, triangles and leaves budgets named in the diagnostics), with the
+document's wall-clock budget set out of reach (``--max-seconds 600``) or read from
+a fake clock that advances per read (``FAKE_CLOCK``), never by the machine's speed.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -27,7 +32,12 @@ pytest.importorskip("manifold3d")
 pytest.importorskip("pythoncdt")
 
 MEMORY = 1 << 30            # ~1 GB of address space above the interpreter's own
-TIMEOUT = 20.0              # seconds one child may take (the budgets aim at ~10 s)
+# seconds one child may take: a safety net only. The slowest child here took 10 s
+# (`stech curv 1e-300`), the 125 patches in one mg group 7-14 s, the 900 holes 6-10 s,
+# clean of the 400 x 400 grid 10 s, the rest 1-2.5 s, measured on this 2-core machine
+# with the suite running beside them (`pytest --durations`): at least 10 times each.
+TIMEOUT = 300.0
+NO_DEADLINE = ("--max-seconds", "600")     # the time budget cannot decide the outcome
 
 
 def _limits(fsize: int | None = None):
@@ -53,8 +63,20 @@ def bounded(code: str, *, timeout: float = TIMEOUT, fsize: int | None = None,
     return p.returncode, p.stdout, p.stderr, time.monotonic() - t
 
 
-def cli(*args, timeout: float = TIMEOUT) -> tuple[int, str, str, float]:
-    code = f"import sys; from wfbridge.cli import main; sys.exit(main({list(map(str, args))!r}))"
+# The child's code to read the document's deadline from a clock that advances 0.05 s per
+# read (wfbridge.converters.mesh.tessellate.budget is the only reader of the clock):
+# where the deadline falls is a count of reads, the same on a fast or a busy machine.
+FAKE_CLOCK = """
+import itertools, types
+from wfbridge.converters.mesh.tessellate import budget
+_reads = itertools.count()
+budget.time = types.SimpleNamespace(monotonic=lambda: next(_reads) * 0.05)
+"""
+
+
+def cli(*args, timeout: float = TIMEOUT, fake_clock: bool = False) -> tuple[int, str, str, float]:
+    code = (FAKE_CLOCK if fake_clock else "") + (
+        f"import sys; from wfbridge.cli import main; sys.exit(main({list(map(str, args))!r}))")
     return bounded(code, timeout=timeout)
 
 
@@ -172,14 +194,35 @@ def test_tessellate_never_writes_nan_vertices(tmp_path):
 # --------------------------------------------------------------------------- 3. budgets
 
 
-@pytest.mark.parametrize("head", ["stech cparma 1e9 1e9\n", "stech cparma 1e9 1e9\nmg 1 0.01\n"])
-def test_125_patches_cparma_1e9_are_bounded(tmp_path, head):
-    # finding: 84 s and 3.6 GB (over 300 s with the mg group)
-    src = write(tmp_path, "p.obj", head + SQUARE_V + PATCH * 125)
+def test_125_patches_cparma_1e9_are_bounded_by_the_point_budget(tmp_path):
+    # finding: 84 s and 3.6 GB; the shares of Limits.max_document_points bound it (a
+    # count), with the time budget out of reach (4-11 s here)
+    src = write(tmp_path, "p.obj", "stech cparma 1e9 1e9\n" + SQUARE_V + PATCH * 125)
     out = tmp_path / "out.obj"
-    rc, _, err, secs = cli("tessellate", src, out, timeout=40)
-    assert rc in (0, 1) and "Traceback" not in err, err
-    assert "MESH_BUDGET_EXCEEDED" in err and "max_document_" in err, err
+    rc, _, err, _ = cli("tessellate", src, out, *NO_DEADLINE)
+    assert rc == 0 and "Traceback" not in err, err
+    assert "MESH_BUDGET_EXCEEDED" in err and "Limits.max_document_points" in err, err
+    assert "max_document_seconds" not in err, err
+    back = wfbridge.read(out)
+    assert len(back.v) <= wfbridge.limits.DEFAULT_LIMITS.max_document_points
+    assert len(back.faces) <= wfbridge.limits.DEFAULT_LIMITS.max_document_triangles
+
+
+def test_125_patches_in_one_merging_group_stop_the_seams_at_the_deadline(tmp_path):
+    # finding: over 300 s with the mg group. The seams are bounded by the deadline only,
+    # checked between seam pairs: with the fake clock the surfaces use about 130 reads
+    # (6.5 s of the 10 s), the seams get half of the rest, so a few dozen pairs are
+    # stitched and the others left open, whatever the machine's speed (7-14 s here)
+    src = write(tmp_path, "p.obj", "stech cparma 1e9 1e9\nmg 1 0.01\n" + SQUARE_V
+                + PATCH * 125)
+    out = tmp_path / "out.obj"
+    rc, _, err, _ = cli("tessellate", src, out, fake_clock=True)
+    assert rc == 0 and "Traceback" not in err, err
+    left = re.search(r"(\d+) of (\d+) seam\(s\) left open: the seams used their half "
+                     r"of the time left of Limits.max_document_seconds = 10 s", err)
+    assert left, err
+    open_, total = int(left[1]), int(left[2])
+    assert 0 < open_ < total        # stitched some, then stopped inside the seam loop
     back = wfbridge.read(out)
     assert len(back.v) <= wfbridge.limits.DEFAULT_LIMITS.max_document_points
     assert len(back.faces) <= wfbridge.limits.DEFAULT_LIMITS.max_document_triangles
@@ -192,9 +235,12 @@ def test_curv_1e_300_is_bounded(tmp_path):
             "surf 0 1 0 1 " + " ".join(str(k + 1) for k in range(16))
             + "\nparm u 0 1\nparm v 0 1\nend\n")
     src = write(tmp_path, "c.obj", text)
-    rc, _, err, secs = cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err, _ = cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert rc in (0, 1) and "Traceback" not in err, err
     assert "MESH_TESSELLATION_FAILED" in err       # the capped technique is reported
+    # what stops it is counted: the quadtree's leaves and the surface's points
+    assert "Limits.max_quadtree_leaves" in err and "Limits.max_surface_points" in err, err
+    assert "max_document_seconds" not in err, err
 
 
 def test_900_holes_are_bounded(tmp_path):
@@ -202,8 +248,9 @@ def test_900_holes_are_bounded(tmp_path):
             "deg 1\ncurv2 -4 -3 -2 -1 -4\nparm u 0 1 2 3 4\nend\ncstype bezier\ndeg 1 1\n"
             "surf 0 1 0 1 1 2 3 4\nparm u 0 1\nparm v 0 1\n" + "hole 0 4 1\n" * 900 + "end\n")
     src = write(tmp_path, "h.obj", text)
-    rc, _, err, _ = cli("tessellate", src, tmp_path / "out.obj")
+    rc, _, err, _ = cli("tessellate", src, tmp_path / "out.obj", *NO_DEADLINE)
     assert rc in (0, 1) and "Traceback" not in err, err
+    assert "max_document_seconds" not in err, err  # finished without the time budget
 
 
 def test_document_budget_names_the_field_and_is_raisable(tmp_path):

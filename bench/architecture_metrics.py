@@ -2,8 +2,8 @@
 
 Prints the largest files and functions, the import cycles (every scope, as
 tests/core/test_architecture.py sees them), the OCP import sites (issue 20: only
-converters/ocp.py, the one table of OCP names, may have any), and the ruff and mypy
-counts.
+converters/ocp.py, the one table of OCP names, may have any), the modules that
+only re-export names living elsewhere, and the ruff and mypy counts.
 
     python bench/architecture_metrics.py [--repo DIR] [--no-tools]
 """
@@ -95,6 +95,10 @@ def main() -> int:
           f"{sum(map(len, others.values()))} in {_n(len(others), 'other module')})")
     for m, lines in sorted(others.items()):
         print(f"{len(lines):6d}  {files[m].relative_to(repo)}")
+    reexports = arch.reexport_modules()
+    print(f"\n## re-export modules: {len(reexports)}")
+    for m in reexports:
+        print(f"  {m}")
     if not ns.no_tools:
         r = subprocess.run([sys.executable, "-m", "ruff", "check", "--statistics", "."],
                            cwd=repo, capture_output=True, text=True)

@@ -88,7 +88,7 @@ out = {'call': call, 'what': f'{len(data)} bytes'}
     "wfbridge-read": """
 import wfbridge
 t = time.perf_counter(); doc = wfbridge.read(PATH); call = time.perf_counter() - t
-from wfbridge import fastpath
+from wfbridge.reader import scan as fastpath
 out = {'call': call, 'what': f'{len(doc.v)} v, {len(doc.faces)} f',
        'mode': 'native' if fastpath.native() else 'python', 'threads': fastpath.threads()}
 """,

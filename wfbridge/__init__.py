@@ -29,6 +29,7 @@ from .diagnostics import (
     Severity,
     WfbridgeError,
 )
+from .freeform.nurbs import NurbsCurve, NurbsSurface
 from .model import (
     Attribute,
     Call,
@@ -62,7 +63,8 @@ __all__ = [
     "upgrade", "write",
     "Attribute", "Call", "Code", "Comment", "Connect", "Connection", "ConversionError", "Csh",
     "Curve", "Curve2D", "Diagnostic", "Document", "FreeformAttrs", "FreeformElement",
-    "FreeformError", "Legacy", "Location", "Loop", "MissingExtraError", "ObjFileError",
+    "FreeformError", "Legacy", "Location", "Loop", "MissingExtraError", "NurbsCurve",
+    "NurbsSurface", "ObjFileError",
     "ObjReferenceError", "ObjSecurityError", "ObjSyntaxError", "Parm", "Piece", "PolygonData",
     "Raw", "RawStatement", "Report", "Severity", "SpecialPoints", "State", "SupersededElement",
     "Surface", "WfbridgeError",

@@ -3,7 +3,7 @@
  *
  * Python C API only (no numpy C API): buffers are plain malloc'd memory that
  * `Scanner.take()` hands to Python as writable buffer objects, which
- * wfbridge.fastpath wraps with np.frombuffer (no copy).
+ * wfbridge.reader.scan wraps with np.frombuffer (no copy).
  *
  * The units (sources in setup.py; shared declarations in _fastobj.h):
  *   _fastobj.c            this one: the method table and the module's init
@@ -38,7 +38,7 @@ static PyMethodDef module_methods[] = {
 
 static struct PyModuleDef moduledef = {
     PyModuleDef_HEAD_INIT, "wfbridge._fastobj",
-    "Native fast path of wfbridge's polygon reader and writer (see wfbridge.fastpath).",
+    "Native fast path of wfbridge's polygon reader and writer (see wfbridge.reader.scan).",
     -1, module_methods,
 };
 

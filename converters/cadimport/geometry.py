@@ -1,6 +1,6 @@
 """OCCT geometry to plain numpy data: B-spline surfaces and curves, exactly.
 
-The data follow the conventions of :mod:`wfbridge.nurbs`: ``degree`` is the
+The data follow the conventions of :mod:`wfbridge.freeform.nurbs`: ``degree`` is the
 polynomial degree, ``knots`` the full flat knot vector (multiplicities expanded,
 ``len(knots) == len(poles) + degree + 1``), poles Cartesian (``(nu, nv, 3)`` for
 surfaces, indexed ``[i, j]`` with i along u), weights ``None`` or the same shape

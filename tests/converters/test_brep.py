@@ -13,8 +13,8 @@ from tests.helpers import SPEC
 from tests.reference.brep import doc_region_area, occ_face_area
 from wfbridge.converters.cadexport import brep
 from wfbridge.diagnostics import Code, ConversionError, Location, MissingExtraError
+from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface
 from wfbridge.geometry import triangulate_polygon
-from wfbridge.nurbs import NurbsCurve, NurbsSurface
 
 pytest.importorskip("OCP")
 

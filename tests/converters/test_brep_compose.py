@@ -21,8 +21,8 @@ from wfbridge.converters.cadexport.brep.compose import (
     surface_patches,
     surface_patches_many,
 )
+from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface
 from wfbridge.limits import DEFAULT_LIMITS
-from wfbridge.nurbs import NurbsCurve, NurbsSurface
 
 # --------------------------------------------------------------------------- reference
 

@@ -23,7 +23,7 @@ from tests.reference.brep import (
 from wfbridge.converters.cadexport import step
 from wfbridge.converters.cadexport.brep import build
 from wfbridge.converters.cadexport.brep.reparam import corner_params, normalise_end_weights
-from wfbridge.nurbs import NurbsCurve
+from wfbridge.freeform.nurbs import NurbsCurve
 
 pytest.importorskip("OCP")
 

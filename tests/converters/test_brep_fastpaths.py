@@ -12,7 +12,7 @@ import pytest
 
 from tests.helpers import ROOT
 from wfbridge.diagnostics import FreeformError
-from wfbridge.nurbs import NurbsCurve
+from wfbridge.freeform.nurbs import NurbsCurve
 from wfbridge.tolerance import DEFAULT
 
 pytest.importorskip("OCP")
@@ -255,7 +255,7 @@ def test_junction_vertices_of_a_closed_loop_at_once_are_those_of_each_junction()
 
     from wfbridge.converters.cadexport.brep import kernel
     from wfbridge.converters.cadexport.brep.context import TrimPiece
-    from wfbridge.nurbs import NurbsSurface
+    from wfbridge.freeform.nurbs import NurbsSurface
 
     k = kernel.ocp()
     rng = np.random.default_rng(16)
@@ -316,7 +316,7 @@ def test_patches_of_surfaces_sharing_knot_vectors_are_those_of_each_surface():
     """surface_patches_many over surfaces of a few shapes and knot vectors (those sharing
     both are gathered together) gives each surface's patches as it alone gives them."""
     from wfbridge.converters.cadexport.brep.compose import surface_patches_many
-    from wfbridge.nurbs import NurbsSurface
+    from wfbridge.freeform.nurbs import NurbsSurface
 
     rng = np.random.default_rng(18)
     shapes = [(3, 2, np.array([0, 0, 0, 0, 0.4, 0.4, 1.3, 2, 2, 2, 2], float),

@@ -21,7 +21,7 @@ from wfbridge.converters.cadexport.brep.kernel import (  # noqa: E402
     curve_to_occ,
     surface_to_occ,
 )
-from wfbridge.nurbs import NurbsCurve, NurbsSurface  # noqa: E402
+from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface  # noqa: E402
 from wfbridge.tolerance import DEFAULT  # noqa: E402
 
 

@@ -3,9 +3,10 @@
 An AST walk over every module of ``wfbridge/`` and ``converters/`` (installed as
 ``wfbridge.converters``), with every import, also those inside functions and under
 ``TYPE_CHECKING``: the import graph has no cycle, no module imports a higher
-layer, no private name crosses from one package into another, and no source file
-or function outgrows the sizes docs/architecture.md sets (for the C extension: no
-unit over 1,000 lines, and setup.py builds every unit into the one module).
+layer, no private name crosses from one package into another, no module only
+re-exports names that live elsewhere, and no source file or function outgrows
+the sizes docs/architecture.md sets (for the C extension: no unit over 1,000
+lines, and setup.py builds every unit into the one module).
 """
 
 from __future__ import annotations
@@ -25,11 +26,11 @@ LAYERS: list[tuple[str, list[str]]] = [
                     r"wfbridge\.limits", r"wfbridge\.keywords", r"wfbridge\.atomic",
                     r"wfbridge\.native", r"wfbridge\._fastobj", r"wfbridge\.gcpause"]),
     ("geometry", [r"wfbridge\.geometry(\..*)?"]),
-    ("freeform", [r"wfbridge\.freeform(\..*)?", r"wfbridge\.nurbs"]),
+    ("freeform", [r"wfbridge\.freeform(\..*)?"]),
     ("lexer", [r"wfbridge\.lexer"]),
     ("model", [r"wfbridge\.model(\..*)?"]),
     ("audit", [r"wfbridge\.audit(\..*)?"]),
-    ("reader", [r"wfbridge\.reader(\..*)?", r"wfbridge\.fastpath"]),
+    ("reader", [r"wfbridge\.reader(\..*)?"]),
     ("passes", [r"wfbridge\.upgrade", r"wfbridge\.writer"]),
     ("api", [r"wfbridge", r"wfbridge\.mtl"]),
     # converters/, by the job a user comes for (docs/architecture.md): what every job
@@ -454,3 +455,111 @@ def test_every_ocp_name_used_is_in_the_table():
     missing = [f"{where}: {name}" for name, where in sorted(used.items()) if name not in table]
     assert not missing, "not in converters/ocp.py:\n" + "\n".join(missing)
     assert not table - set(used), f"unused names in converters/ocp.py: {sorted(table - set(used))}"
+
+
+# --------------------------------------------------------------------------- re-exports
+
+
+def _imported_names(tree: ast.Module) -> set[str]:
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            names.update((a.asname or a.name).split(".")[0] for a in node.names)
+    return names
+
+
+def _only_reexports(stmt: ast.stmt, imported: set[str]) -> bool:
+    """An import, ``__all__ = ...``, ``sys.modules[...] = ...``, an alias (a name bound
+    to an expression of imported names and constants only), or an ``if`` / ``try``
+    made of those."""
+    if isinstance(stmt, (ast.Import, ast.ImportFrom)):
+        return True
+    if isinstance(stmt, (ast.If, ast.Try)):
+        blocks = [stmt.body, stmt.orelse] + (
+            [h.body for h in stmt.handlers] + [stmt.finalbody] if isinstance(stmt, ast.Try)
+            else [])
+        return all(_only_reexports(s, imported) for block in blocks for s in block)
+    if isinstance(stmt, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+        targets = stmt.targets if isinstance(stmt, ast.Assign) else [stmt.target]
+        if all(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            return True
+        if all(isinstance(t, ast.Subscript) and ast.unparse(t.value) == "sys.modules"
+               for t in targets):
+            return True
+        if stmt.value is not None and all(isinstance(t, ast.Name) for t in targets):
+            used = {n.id for n in ast.walk(stmt.value) if isinstance(n, ast.Name)}
+            return bool(used) and used <= imported and not any(
+                isinstance(n, ast.Lambda) for n in ast.walk(stmt.value))
+    return False
+
+
+def reexport_modules(modules: dict[str, Path] | None = None) -> list[str]:
+    """The modules of wfbridge/ and converters/ that are pure re-exports.
+
+    The body of a module is what follows its docstring and ``from __future__``
+    imports. A module is a pure re-export when its body is not empty, every statement
+    of it only re-exports (:func:`_only_reexports`: imports, ``__all__``,
+    ``sys.modules`` tricks, aliases of imported names) and it imports from wfbridge
+    itself (a relative import or ``wfbridge.``): it gives a name of this project a
+    second home. A module that gathers an engine's names only (OCP's, say) gives no
+    name of this project a second home.
+
+    A package ``__init__.py`` is the package's public face: it is excepted when it
+    defines something (a statement that does not only re-export) or carries a
+    docstring that documents the package's API; one that does neither is flagged.
+    """
+    found = []
+    for module, path in (modules or source_files()).items():
+        if path.suffix != ".py":
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+        body = list(tree.body)
+        docstring = ast.get_docstring(tree)
+        if docstring is not None:
+            body = body[1:]
+        body = [s for s in body
+                if not (isinstance(s, ast.ImportFrom) and s.module == "__future__")]
+        imported = _imported_names(tree)
+        if not body or not all(_only_reexports(s, imported) for s in body):
+            continue
+        own = any(isinstance(n, ast.ImportFrom) and (n.level or (n.module or "").startswith(
+            "wfbridge")) or isinstance(n, ast.Import) and any(
+            a.name.startswith("wfbridge") for a in n.names) for n in ast.walk(tree))
+        if not own:
+            continue
+        if _is_package(path) and docstring and docstring.strip():
+            continue
+        found.append(module)
+    return sorted(found)
+
+
+def test_no_module_is_a_pure_reexport():
+    # issue 20: wfbridge.nurbs, wfbridge.fastpath and wfbridge.freeform.ops only
+    # re-exported; every name has one home, and the public API is wfbridge/__init__.py
+    assert reexport_modules() == []
+
+
+def test_the_reexport_rule_finds_the_three_old_shapes(tmp_path):
+    cases = {
+        "nurbs.py": '"""Old home."""\nfrom __future__ import annotations\n\n'
+                    'from .freeform.nurbs import NurbsCurve\n\n__all__ = ["NurbsCurve"]\n',
+        "fastpath.py": '"""Old name."""\nimport sys\n\nfrom .reader import scan\n\n'
+                       'sys.modules[__name__] = scan\n',
+        "ops.py": "from functools import partial\n\nfrom ..limits import DEFAULT_LIMITS\n"
+                  "from ..diagnostics import make_error, FreeformError\n"
+                  "GATHER_BUDGET = DEFAULT_LIMITS.gather_budget\n"
+                  "fail = partial(make_error, cls=FreeformError)\n",
+        "bare/__init__.py": "from .api import read\n",
+        # not re-exports: code of its own, an engine's names, a documented package
+        "code.py": "from .x import y\n\n\ndef f():\n    return y\n",
+        "_ocp.py": '"""OCP names."""\nfrom OCP.gp import gp_Pnt\n',
+        "api/__init__.py": '"""The API: read(path)."""\nfrom .core import read\n',
+        "empty.py": '"""Nothing yet."""\n',
+    }
+    modules = {}
+    for rel, text in cases.items():
+        path = tmp_path / rel
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(text)
+        modules["pkg." + rel.removesuffix(".py").removesuffix("/__init__")] = path
+    assert reexport_modules(modules) == ["pkg.bare", "pkg.fastpath", "pkg.nurbs", "pkg.ops"]

@@ -26,10 +26,10 @@ import numpy as np
 import pytest
 
 import wfbridge
-from wfbridge import fastpath
 from wfbridge.diagnostics import WfbridgeError
 from wfbridge.limits import DEFAULT_LIMITS
 from wfbridge.model import Call, Element
+from wfbridge.reader import scan as fastpath
 from wfbridge.reader.inputs import not_text
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -39,9 +39,6 @@ def test_old_class_names_are_aliases():
     assert model.Raw is model.RawStatement
     assert model.Legacy is model.SupersededElement
     assert model.Connect is model.Connection
-    import wfbridge.fastpath
-
-    assert wfbridge.fastpath is reader.scan
     assert reader.apply_attribute is model.apply_attribute
     from wfbridge.writer import fmt, format_float
     assert fmt is format_float

@@ -20,7 +20,7 @@ from tests.reference.freeform import (
 )
 from wfbridge.diagnostics import Code, FreeformError
 from wfbridge.freeform import Direction, FreeformCurve, FreeformSurface
-from wfbridge.nurbs import NurbsCurve, NurbsSurface
+from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface
 
 TYPES = ["bezier", "bspline", "cardinal", "taylor", "bmatrix"]
 TYPE_DEGREES = [(c, n) for c in TYPES for n in range(1, 8) if c != "cardinal"] + [("cardinal", 3)]

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 import wfbridge.freeform as ff
-import wfbridge.nurbs as old_nurbs
 from wfbridge.diagnostics import Code, FreeformError, Location
 from wfbridge.freeform import (
     CSTYPES,
@@ -21,13 +20,10 @@ from wfbridge.freeform import (
     basis,
     check_direction,
     check_range,
-    homogeneous,
-    knots,
     parm_for_points,
     points_for_parm,
 )
 from wfbridge.freeform import nurbs as ff_nurbs
-from wfbridge.freeform import ops as ff_ops
 from wfbridge.freeform.convert import JOIN_TOL
 from wfbridge.freeform.knots import merge_knots, multiplicity_problems
 from wfbridge.freeform.nurbs import NurbsCurve
@@ -185,20 +181,23 @@ def test_control_normals_and_texcoords_with_old_names_as_aliases():
     assert callable(new.normals)
 
 
-def test_old_import_paths():
-    assert old_nurbs.NurbsCurve is ff_nurbs.NurbsCurve
-    assert old_nurbs.NurbsSurface is ff_nurbs.NurbsSurface
-    assert ff_ops.homogeneous is homogeneous.homogeneous
-    assert ff_ops.restrict_axis is knots.restrict_axis
-    assert ff_ops.GATHER_BUDGET == DEFAULT_LIMITS.gather_budget
-    err = ff_ops.fail(Code.EMPTY_RANGE, "x")
-    assert isinstance(err, FreeformError) and err.code is Code.EMPTY_RANGE
+def test_nurbs_forms_are_public_from_wfbridge_and_the_old_homes_are_gone():
+    import importlib.util
+
+    import wfbridge
+
+    assert wfbridge.NurbsCurve is ff.NurbsCurve is ff_nurbs.NurbsCurve
+    assert wfbridge.NurbsSurface is ff.NurbsSurface is ff_nurbs.NurbsSurface
+    assert {"NurbsCurve", "NurbsSurface"} <= set(wfbridge.__all__)
+    # the re-export modules were removed: one home for each name (issue 20)
+    for gone in ("wfbridge.nurbs", "wfbridge.fastpath", "wfbridge.freeform.ops"):
+        assert importlib.util.find_spec(gone) is None, gone
 
 
 # -- layering --------------------------------------------------------------------------
 
 ORDER = ["knots", "basis", "homogeneous", "nurbs", "convert", "checks", "validate", "curve",
-         "surface", "ops", "__init__"]
+         "surface", "__init__"]
 ALLOWED_CORE = {"diagnostics", "tolerance", "limits"}
 
 

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.core.test_fastpath import NATIVE, compare_text
-from wfbridge import fastpath
+from wfbridge.reader import scan as fastpath
 from wfbridge.writer import fmt
 
 NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")  # the reader's

@@ -15,10 +15,10 @@ Modules, bottom to top (each imports only those before it, and ``diagnostics``,
 ``tolerance``, ``limits``): ``knots`` (merging, spans, insertion, restriction) <-
 ``basis`` (CSTYPES, the count rule, Direction) <- ``homogeneous`` (homogeneous
 coordinates, gathering) <- ``nurbs`` <- ``convert`` (exact conversion) <- ``checks``
-(section-4 rules) <- ``validate`` <- ``curve`` <- ``surface``. ``ops`` re-exports the
-old names. ``tensor`` (above ``homogeneous``) evaluates a surface fast at many points
-that share parameter values, and gives the one-sided limits from below at segment
-breaks (``basis.basis_from_below``) that the tessellator uses at jumps.
+(section-4 rules) <- ``validate`` <- ``curve`` <- ``surface``. ``tensor`` (above
+``homogeneous``) evaluates a surface fast at many points that share parameter values,
+and gives the one-sided limits from below at segment breaks
+(``basis.basis_from_below``) that the tessellator uses at jumps.
 
 Only numpy and the standard library are imported.
 """

@@ -15,7 +15,7 @@ Modules: :mod:`~wfbridge.reader.core` (the :class:`Reader` driver),
 :mod:`~wfbridge.reader.statements` (handlers), :mod:`~wfbridge.reader.attributes`
 (attribute validators), :mod:`~wfbridge.reader.calls` (``call``/``csh``: the
 security surface), :mod:`~wfbridge.reader.numbers`, :mod:`~wfbridge.reader.base`
-and :mod:`~wfbridge.reader.scan` (the fast path, also ``wfbridge.fastpath``).
+and :mod:`~wfbridge.reader.scan` (the fast path).
 """
 
 from __future__ import annotations

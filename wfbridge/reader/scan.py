@@ -1,7 +1,7 @@
 """The fast path of the reader and writer for long runs of polygon data.
 
 The reader (:meth:`wfbridge.reader.Reader._process`; this module is
-``wfbridge.reader.scan``, also importable as ``wfbridge.fastpath``) hands each text to a
+``wfbridge.reader.scan``) hands each text to a
 *scanner*. The scanner parses runs of ``v``/``vt``/``vn``/``vp``/``f``/``l``/``p``
 lines straight into growing buffers (the document's arrays at the end) and
 stops at the first line it does not read exactly as the general reader does:

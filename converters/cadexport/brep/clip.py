@@ -21,7 +21,7 @@ import numpy as np
 
 from wfbridge.converters.ocp import explore, ocp
 from wfbridge.freeform.knots import merge_knots
-from wfbridge.nurbs import NurbsCurve
+from wfbridge.freeform.nurbs import NurbsCurve
 
 from .context import BuildContext, SurfaceGeom, TrimPiece
 from .kernel import check_shape, curve_to_occ, shape_key

@@ -52,7 +52,7 @@ from .compose_pieces import Cuts, cut_rows, gather_pieces, job_curves
 from .compose_pieces import blossom as _blossom
 
 if TYPE_CHECKING:  # pragma: no cover
-    from wfbridge.nurbs import NurbsCurve, NurbsSurface
+    from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface
 
 __all__ = ["Composed", "Patches", "compose", "compose_many", "surface_patches",
            "surface_patches_many"]

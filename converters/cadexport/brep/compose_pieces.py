@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from wfbridge.nurbs import NurbsCurve
+    from wfbridge.freeform.nurbs import NurbsCurve
 
 __all__ = ["Cuts", "JobCurves", "blossom", "cut_rows", "gather_pieces", "job_curves"]
 

@@ -16,7 +16,7 @@ from wfbridge.freeform.knots import merge_knots
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 if TYPE_CHECKING:  # pragma: no cover
-    from wfbridge.nurbs import NurbsCurve, NurbsSurface
+    from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface
 
 __all__ = ["axis_jumps", "curve_jumps", "jump_gaps", "split_curve", "split_surface",
            "surface_jumps"]

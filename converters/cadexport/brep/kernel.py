@@ -23,7 +23,7 @@ from wfbridge.freeform.knots import merge_knots
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 if TYPE_CHECKING:  # pragma: no cover
-    from wfbridge.nurbs import NurbsCurve, NurbsSurface
+    from wfbridge.freeform.nurbs import NurbsCurve, NurbsSurface
 
 __all__ = [
     "bspline_curve",

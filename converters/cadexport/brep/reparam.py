@@ -23,7 +23,7 @@ import numpy as np
 
 from wfbridge.freeform.homogeneous import cartesian, homogeneous
 from wfbridge.freeform.knots import merge_knots
-from wfbridge.nurbs import NurbsCurve
+from wfbridge.freeform.nurbs import NurbsCurve
 from wfbridge.tolerance import DEFAULT, Tolerance
 
 from .kernel import int_array, is_kernel_error, real_array

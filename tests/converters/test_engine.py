@@ -92,6 +92,8 @@ def test_a_crash_is_a_coded_error_naming_the_signal(func, name):
 
 
 def test_a_timeout_stops_the_child_and_what_it_started(tmp_path):
+    # the child sleeps 600 s, so the 1 s budget always runs out; the pid file it writes
+    # first took 15-50 ms here (fork, then Popen) on the 2 cores under a load of 5
     pidfile = tmp_path / "pid"
     limits = replace(DEFAULT_LIMITS, engine_seconds=1.0)
     with pytest.raises(engine.EngineError) as info:

@@ -141,6 +141,8 @@ class Code(enum.IntEnum):
     FILE_NOT_COPIED = 817  # batch: an .mtl or texture map an output names, not copied
     FILE_NOT_TEXT = 818  # an input that is not text (binary data)
     INPUT_OUTSIDE_ROOT = 819  # batch: a file found in an input folder resolves outside it
+    FILE_NOT_OBJ = 820  # an input in another format (STEP, IGES, STL, PLY, glTF, ...)
+    FILE_TRAILING_NUL = 821  # warning: NUL bytes after the text, skipped
 
     # Clearer names for existing codes. These are IntEnum aliases: Code.BMAT_STEP_MISSING
     # is Code.MISSING_STEP, and .name, the printed diagnostics, the corpus manifest and

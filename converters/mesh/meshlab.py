@@ -36,6 +36,7 @@ from wfbridge.diagnostics import (
     Code,
     ConversionError,
     Location,
+    ObjFileError,
     Report,
     WfbridgeError,
     make_error,
@@ -358,6 +359,19 @@ def kept_locale() -> Iterator[None]:
             locale.setlocale(locale.LC_ALL, saved)
 
 
+def _refuse_cad(path: str) -> None:
+    """A STEP, IGES or BRep file is no mesh: FILE_NOT_OBJ, naming ``wfbridge import``
+    (docs/format.md, "Files that are not OBJ")."""
+    from wfbridge.reader.formats import recognise
+
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    found = recognise(head, path)
+    if found is not None and found.cad:
+        raise make_error(Code.FILE_NOT_OBJ, f"{printable(path)} is {found.kind}, not a "
+                         f"mesh: {found.hint}", Location(path), cls=ObjFileError)
+
+
 @numpy_quiet
 def load(path: str | os.PathLike) -> Document:
     """A polygon Document from an OBJ (read with wfbridge, free-form tessellated) or any
@@ -376,6 +390,7 @@ def load(path: str | os.PathLike) -> Document:
     if not os.path.isfile(p):
         code = errno.EISDIR if os.path.isdir(p) else errno.ENOENT
         raise OSError(code, f"{os.strerror(code)}: {p}")
+    _refuse_cad(p)
     pm = require("pymeshlab", EXTRA)
     ms = pm.MeshSet()
     try:

@@ -19,6 +19,8 @@ ELSEWHERE = {
     Code.FILE_UNWRITABLE: "test_atomic.test_missing_folder_and_folder_target",
     Code.OUTPUT_IS_INPUT: "test_atomic.test_refuse_overwrite_of_input",
     Code.FILE_NOT_TEXT: "test_issue10_core.test_binary_input_is_refused",
+    Code.FILE_NOT_OBJ: "test_not_obj.test_recognised_by_content",
+    Code.FILE_TRAILING_NUL: "test_not_obj.test_trailing_nul_run_is_a_warning",
     # the command line and the batch runner (codes of options and workers, not of files)
     Code.OPTION_INVALID: "test_batch.test_batch_missing_input_and_unknown_job",
     Code.EXTRA_MISSING: "test_batch.test_batch_scheduler_without_dask_is_extra_missing",

@@ -7,7 +7,7 @@ import json
 import sys
 from collections.abc import Callable
 
-from wfbridge.diagnostics import ConversionError, Report, WfbridgeError
+from wfbridge.diagnostics import Code, ConversionError, Report, WfbridgeError
 
 from .command import (
     EXIT_OK,
@@ -159,7 +159,10 @@ class Clean(JobCommand):
             return usage_error(self.NAME, exc)
         if isinstance(exc, (OSError, WfbridgeError)):
             sys.stderr.write(f"{getattr(exc, 'diagnostic', None) or exc}\n")
-            return EXIT_PROBLEMS if isinstance(exc, ConversionError) else EXIT_USAGE
+            # an input pymeshlab cannot read is unreadable input (exit 2), as for OBJ
+            unreadable = getattr(exc, "code", None) is Code.FILE_UNREADABLE
+            return (EXIT_PROBLEMS if isinstance(exc, ConversionError) and not unreadable
+                    else EXIT_USAGE)
         return super().failed(ns, exc, report)
 
     def report(self, ns: argparse.Namespace, res: dict, report: Report) -> int:

@@ -24,7 +24,7 @@ import mmap
 import os
 from pathlib import Path
 
-from ..diagnostics import Code, Location, ObjFileError, Report, make_error
+from ..diagnostics import Code, Location, ObjFileError, Report, Severity, make_error
 from ..keywords import BODY_KEYWORDS, LEGACY_KEYWORDS
 from ..limits import MAX_CALL_DEPTH
 from ..model import Document, apply_attribute
@@ -33,6 +33,7 @@ from .base import ReaderBase, _Source
 from .base import _Fail as _Fail
 from .calls import MAX_CALL_BYTES, MAX_CALLS
 from .core import Reader
+from .formats import recognise, trailing_nuls
 from .inputs import AsciiText, open_input, refuse_binary
 from .numbers import _INT as _INT
 from .numbers import _NUMBER as _NUMBER
@@ -58,7 +59,7 @@ def _read_file(path: str | os.PathLike, strict: bool, **options) -> Document:
     reader = Reader(strict=strict, **options)
     data = open_input(p, reader.limits)
     try:
-        refuse_binary(data, str(p), reader.limits)
+        data = _text_bytes(reader, data, str(p))
         real = p.resolve()
         if reader.root is None:
             reader.root = real.parent
@@ -70,6 +71,35 @@ def _read_file(path: str | os.PathLike, strict: bool, **options) -> Document:
         if isinstance(data, mmap.mmap):
             data.close()
     return reader.read_text(text, str(p), str(real), real.parent)
+
+
+def _text_bytes(reader: Reader, data, display: str):
+    """The bytes of a main input that are its text: a file in another format is
+    refused (FILE_NOT_OBJ), a trailing run of NUL bytes is left out with a warning
+    (FILE_TRAILING_NUL), binary data is refused (FILE_NOT_TEXT)."""
+    found = recognise(data, display)
+    if found is not None:
+        raise make_error(Code.FILE_NOT_OBJ, found.message(display), Location(display, 0, 0),
+                         cls=ObjFileError)
+    pad = trailing_nuls(data)
+    if pad and pad < len(data):
+        start = len(data) - pad
+        at = start + bytes(memoryview(data)[start:]).find(b"\x00")
+        before = bytes(memoryview(data)[:at])
+        text = before + bytes(memoryview(data)[at:]).replace(b"\x00", b"")
+        line = before.count(b"\n") + 1
+        col = at - (before.rfind(b"\n") + 1) + 1
+        nuls = len(data) - len(text)
+        if isinstance(data, mmap.mmap):
+            data.close()
+        data = text
+        refuse_binary(data, display, reader.limits)
+        reader.emit(Code.FILE_TRAILING_NUL, Severity.WARNING, f"{display} ends with "
+                    f"{nuls} NUL byte(s) after its text; skipped (an exporter's padding)",
+                    Location(display, line, col))
+        return data
+    refuse_binary(data, display, reader.limits)
+    return data
 
 
 def _decode_file(reader: Reader, data, display: str) -> str:

@@ -160,14 +160,15 @@ def _step_module():
     return step
 
 
-def validate_export(options: dict, suffix: str) -> None:
-    """Refuse an unknown output format, schema or units (OptionError)."""
+def validate_export(options: dict, suffix: str, output: str | None = None) -> None:
+    """Refuse an unknown output format, schema or units (OptionError); ``output`` is the
+    output as the user named it (a batch has only the suffix)."""
     try:
         step = _step_module()
     except MissingExtraError:  # reported per file by export()
         return
     try:
-        step.check_options("out" + suffix, schema=options.get("schema") or "AP214",
+        step.check_options(output or f"*{suffix}", schema=options.get("schema") or "AP214",
                            units=options.get("units") or "mm")
     except ValueError as exc:
         raise option_error(str(exc)) from exc
@@ -188,7 +189,7 @@ def export(in_path: str, out_path: str, options: dict, report: Report | None = N
 # --------------------------------------------------------------------------- tessellate
 
 
-def validate_tessellate(options: dict, suffix: str) -> None:
+def validate_tessellate(options: dict, suffix: str, output: str | None = None) -> None:
     """Refuse a technique that does not parse (OptionError naming the option)."""
     from .mesh.tessellate import parse_technique
 
@@ -289,7 +290,7 @@ def _relocate(found: Report, temporary: str, source: str, report: Report) -> Non
 # --------------------------------------------------------------------------- clean
 
 
-def validate_clean(options: dict, suffix: str) -> None:
+def validate_clean(options: dict, suffix: str, output: str | None = None) -> None:
     """Refuse an unknown clean-up step name (OptionError)."""
     from .mesh.meshlab import STEP_NAMES
 
@@ -337,7 +338,7 @@ CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 _IMPORT_KEYS = ("units", "tolerance", "approximate")
 
 
-def validate_import(options: dict, suffix: str) -> None:
+def validate_import(options: dict, suffix: str, output: str | None = None) -> None:
     """Refuse an output that is not .obj, unknown units or a bad tolerance."""
     if suffix not in ("", ".obj"):
         raise option_error(f"import writes OBJ: the output must be .obj, not {suffix!r}")

@@ -228,6 +228,8 @@ def used_materials(doc: Document, report: Report | None = None, *,
     base = os.path.dirname(os.path.abspath(doc.path)) if doc.path else os.getcwd()
     top = os.path.realpath(root if root is not None else base)
     libraries = _Libraries(top, allow_outside_root, limits.max_mtl_bytes)
+    # messages name the root as the user gave it, never the resolved absolute folder
+    inside = os.fspath(root) if root is not None else "the OBJ file's folder"
     for names, loc in libs:
         ok = libraries.load_statement(names, doc.path)
         for n, good in zip(names, ok, strict=True):
@@ -235,7 +237,7 @@ def used_materials(doc: Document, report: Report | None = None, *,
                 report.warning(Code.BREP_MATERIAL_LIBRARY,
                                f"material library {n!r} cannot be read (looked next to the "
                                "OBJ file; only regular files of bounded size inside "
-                               f"{top} are read); its materials stay uncoloured", loc)
+                               f"{inside} are read); its materials stay uncoloured", loc)
     out: dict[str, Material] = {}
     for name, loc in used.items():
         m = libraries.materials.get(name)

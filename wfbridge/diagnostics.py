@@ -143,6 +143,7 @@ class Code(enum.IntEnum):
     INPUT_OUTSIDE_ROOT = 819  # batch: a file found in an input folder resolves outside it
     FILE_NOT_OBJ = 820  # an input in another format (STEP, IGES, STL, PLY, glTF, ...)
     FILE_TRAILING_NUL = 821  # warning: NUL bytes after the text, skipped
+    FILE_EMPTY = 822  # warning: an input with no statement (0 bytes, or white space only)
 
     # Clearer names for existing codes. These are IntEnum aliases: Code.BMAT_STEP_MISSING
     # is Code.MISSING_STEP, and .name, the printed diagnostics, the corpus manifest and

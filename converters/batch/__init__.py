@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from wfbridge.atomic import atomic_open
-from wfbridge.diagnostics import Code
+from wfbridge.diagnostics import Code, Location, ObjFileError, make_error
 from wfbridge.limits import DEFAULT_LIMITS
 
 from .. import jobs as builtin_jobs
@@ -440,11 +440,22 @@ def _connect(jobs: int, scheduler):
             f"(Limits.scheduler_connect_seconds): {shorten(str(exc), 200)}") from exc
 
 
+def _nothing_matched(job: Job, inputs: list[str]) -> Exception:
+    """FILE_UNREADABLE for inputs that match no file (exit 2; docs/cli.md, batch)."""
+    names = ", ".join(str(i) for i in inputs) or "(none)"
+    kinds = " ".join(job.extensions)
+    return make_error(Code.FILE_UNREADABLE, f"no input file: {names} match no file (folders "
+                      f"are searched for {kinds} files)",
+                      Location(str(inputs[0]) if inputs else "<batch>"), cls=ObjFileError)
+
+
 def _files(job: Job, inputs: list[str], outdir, suffix: str, skip_existing: bool,
            backup_dir) -> tuple[list[tuple[str, str]], list[dict | None], list[_Item]]:
     """(the input files with their output stems, the outcomes so far, the files to run);
     refuses outputs or backups that overlap the inputs (OUTPUT_IS_INPUT)."""
     files = expand_inputs(inputs, job)
+    if not files:
+        raise _nothing_matched(job, inputs)
     out_root = None if outdir is None else Path(outdir)
     outcomes, todo = _plan(files, out_root, suffix, skip_existing,
                            None if backup_dir is None else str(backup_dir))
@@ -521,7 +532,9 @@ def run_batch(
             refuses, or an unreachable scheduler (an
             :class:`~wfbridge.converters.jobs.OptionError`, code OPTION_INVALID).
         ObjFileError: OUTPUT_IS_INPUT (an output folder inside an input folder, an
-            output that is an input) or FILE_UNWRITABLE (the report path).
+            output that is an input), FILE_UNWRITABLE (the report path) or
+            FILE_UNREADABLE (the inputs match no file: an empty folder, a glob that
+            matches nothing).
         MissingExtraError: a dask scheduler without dask installed.
     """
     job_ref = _job(job)

@@ -21,6 +21,7 @@ ELSEWHERE = {
     Code.FILE_NOT_TEXT: "test_issue10_core.test_binary_input_is_refused",
     Code.FILE_NOT_OBJ: "test_not_obj.test_recognised_by_content",
     Code.FILE_TRAILING_NUL: "test_not_obj.test_trailing_nul_run_is_a_warning",
+    Code.FILE_EMPTY: "test_codes_and_paths.test_upgrade_of_an_empty_file_writes_nothing",
     # the command line and the batch runner (codes of options and workers, not of files)
     Code.OPTION_INVALID: "test_batch.test_batch_missing_input_and_unknown_job",
     Code.EXTRA_MISSING: "test_batch.test_batch_scheduler_without_dask_is_extra_missing",

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Callable
 
-from .command import JobCommand, positive_float, register
+from .command import JobCommand, positive_float, register, usage_error
 
 UNITS = ("mm", "cm", "m", "in", "ft")
 
@@ -60,10 +61,35 @@ class Import(JobCommand):
         return import_cad
 
     @classmethod
-    def validator(cls) -> Callable[[dict, str], None] | None:
+    def validator(cls) -> Callable[..., None] | None:
         from wfbridge.converters.jobs import validate_import
 
         return validate_import
 
     def run(self, ns: argparse.Namespace) -> int:
+        suffix = os.path.splitext(ns.input)[1].lower()
+        if suffix not in self.EXTENSIONS:  # the reader is chosen by the suffix: usage
+            return usage_error(self.NAME, f"{ns.input}: import reads STEP (.step, .stp), "
+                                          f"IGES (.iges, .igs) and BRep (.brep, .brp) files, "
+                                          f"told by the suffix{_content_hint(ns.input)}")
         return self.run_file(ns, ns.input, ns.output)
+
+
+def _content_hint(path: str) -> str:
+    """What the file is by its content (a STEP file under another name), or what to do
+    with an .obj file."""
+    from wfbridge.reader.formats import recognise
+
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(4096)
+    except OSError:
+        return ""
+    found = recognise(head, path)
+    if found is not None and found.cad:
+        return f"; {path} is {found.kind}: {found.hint.split(' and ')[0]}"
+    if found is not None:
+        return f"; {path} is {found.kind}"
+    if os.path.splitext(path)[1].lower() == ".obj":
+        return f"; an OBJ file needs no import: `wfbridge check {path}`"
+    return ""

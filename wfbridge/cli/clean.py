@@ -134,7 +134,7 @@ class Clean(JobCommand):
         return clean
 
     @classmethod
-    def validator(cls) -> Callable[[dict, str], None] | None:
+    def validator(cls) -> Callable[..., None] | None:
         from wfbridge.converters.jobs import validate_clean
 
         return validate_clean

@@ -308,7 +308,8 @@ class JobCommand(Command):
         raise NotImplementedError
 
     @classmethod
-    def validator(cls) -> Callable[[dict, str], None] | None:
+    def validator(cls) -> Callable[..., None] | None:
+        """``check(options, suffix, output=None)``: the job's option check."""
         return None
 
     @classmethod
@@ -332,11 +333,12 @@ class JobCommand(Command):
         return run_job(self.job_function(), in_path, out_path, options, report,
                        what=self.NAME, in_process=not self.isolated)
 
-    def validate(self, options: dict, suffix: str) -> None:
-        """Check the options before any work (OptionError, a ValueError)."""
+    def validate(self, options: dict, suffix: str, output: str | None = None) -> None:
+        """Check the options before any work (OptionError, a ValueError); messages name
+        ``output`` as the user gave it."""
         check = self.validator()
         if check is not None:
-            check(options, suffix)
+            check(options, suffix, output=output)
 
     def run_file(self, ns: argparse.Namespace, in_path: str, out_path: str | None) -> int:
         """Validate, run the job, print: the single-file run of every job command.
@@ -355,7 +357,7 @@ class JobCommand(Command):
             return usage_error(self.NAME, f"{out_path} has no suffix to name its format "
                                           f"(for example .obj, .ply, .step)")
         try:
-            self.validate(options, suffix)
+            self.validate(options, suffix, out_path)
         except ValueError as exc:
             return usage_error(self.NAME, exc)
         try:

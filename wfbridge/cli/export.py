@@ -82,7 +82,7 @@ class Export(JobCommand):
         return export
 
     @classmethod
-    def validator(cls) -> Callable[[dict, str], None] | None:
+    def validator(cls) -> Callable[..., None] | None:
         from wfbridge.converters.jobs import validate_export
 
         return validate_export

@@ -140,12 +140,18 @@ def check_output(output: str, inputs: Iterable[str], in_place_hint: bool = True)
     elif os.path.lexists(output) and not os.path.isfile(output):
         why = "it exists and is not a regular file"
     elif not os.path.isdir(folder):
-        why = f"the folder {folder} does not exist"
+        why = f"the folder {_given_folder(output)} does not exist"
     elif not os.access(folder, os.W_OK):
-        why = f"the folder {folder} is not writable"
+        why = f"the folder {_given_folder(output)} is not writable"
     if why is not None:
         raise make_error(Code.FILE_UNWRITABLE, f"cannot write {output}: {why}",
                          Location(str(output)), cls=ObjFileError)
+
+
+def _given_folder(path: str) -> str:
+    """The folder of ``path`` as the user wrote it (``.`` for a bare name): messages
+    never show an absolute path the user did not type."""
+    return os.path.dirname(path) or "."
 
 
 def renamed(report: Report, old: str, new: str) -> Report:

@@ -30,6 +30,7 @@ from .command import (
     in_process,
     print_report,
     register,
+    usage_error,
 )
 
 #: the named views (converters.render.offscreen.VIEWS; written here so that building
@@ -89,12 +90,12 @@ def _picture(ns: argparse.Namespace, report: Report) -> object:
 @register
 class Render(Command):
     NAME = "render"
-    HELP = "a shaded picture (PNG) or, with --domain or an .svg output, trim diagrams"
-    DESCRIPTION = ("A shaded picture (PNG) of an OBJ, STEP/IGES/BRep or mesh file, "
-                   "offscreen; or, with --domain (or an .svg OUT), the trim diagram of "
-                   "its surfaces' parameter domains with every located diagnostic drawn "
-                   "where it applies. Pictures need the cad extra (VTK); trim diagrams "
-                   "need none.")
+    HELP = "a shaded picture (PNG, JPEG) or, with --domain or an .svg output, trim diagrams"
+    DESCRIPTION = ("A shaded picture (PNG; JPEG for a .jpg/.jpeg OUT) of an OBJ, "
+                   "STEP/IGES/BRep or mesh file, offscreen; or, with --domain (or an "
+                   ".svg OUT), the trim diagram of its surfaces' parameter domains with "
+                   "every located diagnostic drawn where it applies. Pictures need the "
+                   "cad extra (VTK); trim diagrams need none.")
     EXTRAS = ("needs: the cad extra for pictures (pip install 'wfbridge[cad]': VTK, OCP); "
               "nothing beyond the core for trim diagrams")
     ENGINE = True
@@ -127,6 +128,13 @@ class Render(Command):
             sys.stderr.write(f"wfbridge render: unknown view {ns.view!r}; use "
                              f"{', '.join(VIEWS)} or AZIMUTH,ELEVATION\n")
             return EXIT_USAGE
+        if not (ns.domain or ns.output.lower().endswith(".svg")):
+            from wfbridge.converters.pictures.render import picture_format
+
+            try:  # a suffix it cannot write is refused before any work (exit 2)
+                picture_format(ns.output)
+            except ValueError as exc:
+                return usage_error(self.NAME, exc)
         report = Report()
         summary: object
         try:

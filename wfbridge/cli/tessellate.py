@@ -65,7 +65,7 @@ class Tessellate(JobCommand):
         return tessellate
 
     @classmethod
-    def validator(cls) -> Callable[[dict, str], None] | None:
+    def validator(cls) -> Callable[..., None] | None:
         from wfbridge.converters.jobs import validate_tessellate
 
         return validate_tessellate

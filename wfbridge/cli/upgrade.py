@@ -154,6 +154,11 @@ class Upgrade(JobCommand):
             return status
         # the bytes the writer writes: lines read as Latin-1 go back as their bytes
         data = dump_bytes(doc, inline_calls=ns.inline_calls)
+        if not data.strip():  # an empty input: no empty output (docs/cli.md, upgrade)
+            where = "standard output" if out is None else out
+            sys.stderr.write(f"wfbridge upgrade: nothing was written to {where}: {path} "
+                             f"has no statement to upgrade\n")
+            return max(status, EXIT_PROBLEMS)
         if out is None:
             sys.stdout.flush()
             sys.stdout.buffer.write(data)

@@ -53,6 +53,7 @@ class ReaderBase:
                  limits: Limits = DEFAULT_LIMITS, tol: Tolerance = DEFAULT):
         self.strict = strict
         self.root = Path(root).resolve() if root is not None else None
+        self.root_given = None if root is None else os.fspath(root)  # as messages say it
         self.allow_outside_root = allow_outside_root
         self.allow_csh = allow_csh
         self.limits = limits

@@ -180,12 +180,14 @@ class CallsMixin(ReaderBase):
         except (OSError, ValueError, RuntimeError) as exc:
             self.fail(Code.CALL_NOT_FOUND, f"call {name!r}: not a usable file name ({exc})",
                       st, 0)
+        shown = _display(src, name)  # the path as the user sees it, never resolved
         if not self.allow_outside_root and not path.is_relative_to(root):
-            self.fail(Code.CALL_OUTSIDE_ROOT, f"call {name}: {path} is outside the allowed "
-                      f"root {root}", st, 0)
+            self.fail(Code.CALL_OUTSIDE_ROOT, f"call {name}: {shown} is outside the "
+                      f"allowed root, {self._root_shown()} (--root DIR, root=, or "
+                      "--allow-outside-root widen it)", st, 0)
         chain = [s.real for s in self._sources if s.real]
         if str(path) in chain:
-            self.fail(Code.CALL_CYCLE, f"call {name}: {path} is already being read "
+            self.fail(Code.CALL_CYCLE, f"call {name}: {shown} is already being read "
                       "(a cycle)", st, 0)
         if len(self._sources) > self.max_call_depth:
             self.fail(Code.CALL_DEPTH, f"call {name}: nesting deeper than "
@@ -199,8 +201,15 @@ class CallsMixin(ReaderBase):
             why = "is not a regular file" if not found and os.path.lexists(path) else \
                 "does not exist"
         if not found:
-            self.fail(Code.CALL_NOT_FOUND, f"call {name}: {path} {why}", st, 0)
+            self.fail(Code.CALL_NOT_FOUND, f"call {name}: {shown} {why}", st, 0)
         return path
+
+    def _root_shown(self) -> str:
+        """The root as the user gave it, or the main file's folder by name."""
+        if self.root_given is not None:
+            return self.root_given
+        main = self._sources[0].display if self._sources else "<string>"
+        return f"the folder of {main}"
 
     def _decode(self, data, st: Statement | None) -> str:
         """Text of a file's bytes, decoded per line (see :mod:`wfbridge.reader.inputs`):

@@ -58,10 +58,19 @@ class Reader(StatementsMixin):
     """
 
     # -- entry --------------------------------------------------------------------
+    def _warn_if_empty(self, text: str | AsciiText, display: str) -> None:
+        """FILE_EMPTY: a text with nothing but white space (docs/format.md)."""
+        if len(text) > self.limits.text_sniff_bytes or text[:len(text)].strip():
+            return
+        what = f"{len(text)} characters of white space" if len(text) else "no characters"
+        self.emit(Code.FILE_EMPTY, Severity.WARNING, f"{display} is empty ({what}): there "
+                  "is nothing to read", Location(display, 0, 0))
+
     def read_text(self, text: str | AsciiText, display: str = "<string>", real: str | None = None,
                   folder: Path | None = None) -> Document:
         self._display = display
         self._sources.append(_Source(display, real, folder))
+        self._warn_if_empty(text, display)
         self.doc.path = real
         # a read makes many small objects that all stay (items, locations, parm vectors):
         # no cyclic GC passes over them while they are made (the passes grow with the

@@ -160,12 +160,13 @@ def render(path_or_doc, out_png: str | os.PathLike, *, view="iso", size=(800, 60
            background=(1, 1, 1), up: str = "auto", edges: bool = True,
            wireframe: bool = False, report: Report | None = None, tol: Tolerance = DEFAULT,
            limits: Limits = DEFAULT_LIMITS) -> RenderSummary:
-    """Render a model to a PNG, offscreen, fitted to its bounding box.
+    """Render a model to a PNG (a JPEG for ``.jpg``/``.jpeg``), offscreen, fitted to
+    its bounding box.
 
     Args:
         path_or_doc: a file (``.obj``, STEP/IGES/BRep, ``.ply .stl .off .3mf``), a
             :class:`wfbridge.Document` or a :class:`Scene`.
-        out_png: the picture, written atomically.
+        out_png: the picture, written atomically: ``.png``, ``.jpg`` or ``.jpeg``.
         view: ``"iso"`` (default), ``"front"``, ``"top"``, ``"right"``, ``"back"``,
             ``"left"``, ``"bottom"`` or ``(azimuth, elevation)`` in degrees.
         size: (width, height) in pixels.
@@ -177,12 +178,14 @@ def render(path_or_doc, out_png: str | os.PathLike, *, view="iso", size=(800, 60
         report: receives the diagnostics of reading and tessellating.
 
     Raises:
-        ValueError: a bad size, background, view or up.
+        ValueError: a bad size, background, view or up; an output suffix other than
+            .png, .jpg, .jpeg.
         ConversionError: RENDER_EMPTY (nothing to draw), RENDER_FAILED (no offscreen
             OpenGL, or the engine cannot read the file).
         ObjFileError: an unreadable input or unwritable output.
         MissingExtraError: VTK (or the file's engine) is missing.
     """
+    picture_format(out_png)  # a suffix it cannot write is refused before any work
     pixels, backend, scene, report = _render(
         path_or_doc, view=view, size=size, background=background, up=up, edges=edges,
         wireframe=wireframe, report=report, tol=tol, limits=limits)
@@ -191,10 +194,35 @@ def render(path_or_doc, out_png: str | os.PathLike, *, view="iso", size=(800, 60
                          len(scene.triangles), len(scene.lines), backend, report)
 
 
+#: picture formats by suffix: (VTK writer class, name)
+PICTURE_SUFFIXES = {".png": ("vtkPNGWriter", "PNG"), ".jpg": ("vtkJPEGWriter", "JPEG"),
+                    ".jpeg": ("vtkJPEGWriter", "JPEG")}
+
+
+def picture_format(out: str | os.PathLike) -> tuple[str, str]:
+    """(VTK writer class, format name) for the suffix of ``out``.
+
+    Raises:
+        ValueError: a suffix that is not .png, .jpg or .jpeg.
+    """
+    suffix = os.path.splitext(os.fspath(out))[1].lower()
+    if suffix not in PICTURE_SUFFIXES:
+        raise ValueError(f"{os.fspath(out)}: a picture is written as .png, .jpg or .jpeg "
+                         f"(or a trim diagram as .svg), not {suffix or 'a name without a suffix'}")
+    return PICTURE_SUFFIXES[suffix]
+
+
 def write_png(pixels: np.ndarray, out_png: str | os.PathLike) -> None:
-    """Write a (height, width, 3) uint8 array as PNG (VTK's writer), atomically."""
+    """Write a (height, width, 3) uint8 array as PNG, or JPEG for a .jpg/.jpeg name
+    (VTK's writers), atomically.
+
+    Raises:
+        ValueError: another suffix (:func:`picture_format`).
+    """
     import vtk
     from vtkmodules.util.numpy_support import numpy_to_vtk
+
+    cls, name = picture_format(out_png)
 
     h, w = pixels.shape[:2]
     img = vtk.vtkImageData()
@@ -202,12 +230,14 @@ def write_png(pixels: np.ndarray, out_png: str | os.PathLike) -> None:
     flat = np.ascontiguousarray(pixels[::-1].reshape(-1, pixels.shape[2]), dtype=np.uint8)
     img.GetPointData().SetScalars(numpy_to_vtk(flat, deep=True))
     with atomic_path(out_png) as tmp:
-        writer = vtk.vtkPNGWriter()
+        writer = getattr(vtk, cls)()
+        if name == "JPEG":
+            writer.SetQuality(95)
         writer.SetFileName(tmp)
         writer.SetInputData(img)
         writer.Write()
         if writer.GetErrorCode():
-            raise make_error(Code.RENDER_FAILED, f"cannot write the PNG {out_png}",
+            raise make_error(Code.RENDER_FAILED, f"cannot write the {name} {out_png}",
                              Location(os.fspath(out_png)), cls=ConversionError)
 
 

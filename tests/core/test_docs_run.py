@@ -23,14 +23,9 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 FENCE = re.compile(r"^```([a-z]*)\n(.*?)^```", re.S | re.M)
 
 #: (file, a line the block holds) -> why it is not run here
-NOT_RUN = {
-    ("import.md", 'doc = cadimport.read_cad("part.stp", units="mm")'):
-        "an API summary: part.stp, part.igs, part.brep and build123d_part stand for the "
-        "reader's own files; the worked example of the same page runs",
-}
-#: console blocks whose `$ wfbridge` lines need what a test machine has not
-NOT_RUN_LINES = {
-    # none: every documented command line runs here
+NOT_RUN: dict[tuple[str, str], str] = {
+    # none: every python block runs here (a block that needs a dask scheduler, a GPU or
+    # the network would be listed here with the reason)
 }
 
 
@@ -80,6 +75,9 @@ def test_every_block_is_run_or_listed():
     assert PYTHON and CONSOLE
     used = {key for key in NOT_RUN if any(n == key[0] and key[1] in b for n, b in PYTHON)}
     assert used == set(NOT_RUN), "a NOT_RUN entry matches no block"
+    # the blocks of every page that has any: none is dropped by the extraction
+    assert {n for n, _ in PYTHON} >= {"README.md", "mesh.md", "render.md", "step.md",
+                                      "import.md"}
 
 
 @pytest.mark.parametrize("name,body", PYTHON,

@@ -27,10 +27,17 @@ def test_engine_verbs_exit_2_and_write_nothing(step_file, tmp_path, capsys, monk
     monkeypatch.chdir(step_file.parent)
     capsys.readouterr()
     for argv in (["export", "part.step", str(tmp_path / "y.step")],
-                 ["tessellate", "part.step", str(tmp_path / "t.obj")],
-                 ["tessellate", "--in-process", "part.step", str(tmp_path / "t.obj")]):
+                 ["upgrade", "part.step", "-o", str(tmp_path / "u.obj")]):
         assert main(argv) == 2, argv
         assert capsys.readouterr().err.splitlines() == [f"part.step:0:0: {MESSAGE}"], argv
+    # tessellate reads a .step as CAD (by its suffix); STEP text named .obj is refused
+    named_obj = tmp_path.parent / "step-as-obj.obj"
+    named_obj.write_bytes(step_file.read_bytes())
+    for extra in ([], ["--in-process"]):
+        assert main(["tessellate", *extra, str(named_obj), str(tmp_path / "t.obj")]) == 2
+        err = capsys.readouterr().err
+        assert "FILE_NOT_OBJ(819)" in err and "is a STEP file, not OBJ: rename it to " \
+            f"{tmp_path.parent / 'step-as-obj.step'} and read it with `wfbridge import" in err
     assert main(["clean", "part.step", str(tmp_path / "c.obj")]) == 2
     err = capsys.readouterr().err
     assert "FILE_NOT_OBJ(819): part.step is a STEP file, not a mesh: read it with " \

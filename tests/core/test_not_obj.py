@@ -53,16 +53,17 @@ FILES = {
     "part.igs": (_iges(), "an IGES file", "wfbridge import part.igs part.obj"),
     "part.brep": (b"DBRep_DrawableShape\n\nCASCADE Topology V1, (c) Matra-Datavision\n"
                   b"Locations 0\n", "an OCCT BRep file", "wfbridge import part.brep"),
-    "bin.stl": (_stl_binary(), "a binary STL file", "STL"),
+    "bin.stl": (_stl_binary(), "a binary STL file", "`wfbridge clean bin.stl bin.obj`"),
     "solidhead.stl": (_stl_binary(b"solid made by a tool that writes binary"),
-                      "a binary STL file", "STL"),
+                      "a binary STL file", "wfbridge clean solidhead.stl"),
     "ascii.stl": (b"solid cube\n  facet normal 0 0 1\n    outer loop\n", "an ASCII STL file",
-                  "STL"),
-    "m.ply": (b"ply\nformat ascii 1.0\nelement vertex 0\nend_header\n", "a PLY file", "PLY"),
+                  "wfbridge clean ascii.stl"),
+    "m.ply": (b"ply\nformat ascii 1.0\nelement vertex 0\nend_header\n", "a PLY file",
+              "`wfbridge clean m.ply m.obj`"),
     "m.glb": (_glb(), "a binary glTF (GLB) file", "glTF"),
     "m.gltf": (b'{\n  "asset": {"version": "2.0"},\n  "meshes": []\n}\n', "a glTF file",
                "glTF"),
-    "m.3mf": (_3mf(), "a 3MF file", "3MF"),
+    "m.3mf": (_3mf(), "a 3MF file", "wfbridge clean m.3mf"),
     "m.zip": (b"PK\x03\x04" + bytes(40), "a ZIP archive", "unpack"),
     "m.obj.gz": (b"\x1f\x8b\x08\x00" + bytes(20), "a gzip-compressed file", "gunzip"),
 }
@@ -88,6 +89,11 @@ def test_cad_file_named_obj_is_told_to_rename(tmp_path):
     assert found is not None and found.cad
     assert found.hint == "rename it to sub/p.step and read it with " \
                          "`wfbridge import sub/p.step sub/p.obj`"
+    # a mesh clean reads, under a name clean does not take by its suffix
+    found = recognise(_stl_binary(), "scan.obj")
+    assert found is not None and not found.cad
+    assert found.hint.startswith("rename it to scan.stl; then `wfbridge clean scan.stl "
+                                 "scan.obj`")
 
 
 @pytest.mark.parametrize("text", [

@@ -27,6 +27,10 @@ _CAD_SUFFIX = {"a STEP file": ".step", "an IGES file": ".iges", "an OCCT BRep fi
 _CAD_TAKES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 _MESH = ("wfbridge reads no {kind} files; convert it to OBJ with a mesh tool "
          "(pymeshlab, trimesh, Blender) first")
+#: the meshes ``wfbridge clean`` reads (through pymeshlab, by the suffix): its suffix
+_CLEANABLE = {"STL": ".stl", "PLY": ".ply", "3MF": ".3mf"}
+_CLEAN = ("`wfbridge clean {name} {stem}.obj` reads it (through pymeshlab) and writes "
+          "OBJ, cleaned up")
 # an IGES record: 72 columns of data, the section letter in column 73, a sequence number
 _IGES = re.compile(rb"[^\r\n]{72}[SGDPTC][ 0-9]{7}\r?\n")
 _DXF = re.compile(rb"\s*0\r?\n(SECTION|EOF)\r?\n")
@@ -97,7 +101,14 @@ def recognise(data, display: str = "") -> Recognised | None:
     name = display or "IN"
     stem, suffix = os.path.splitext(name)
     if hint is not _CAD:
-        return Recognised(kind, hint)
+        mesh = next((k for k in _CLEANABLE if f" {k} " in hint), None)
+        if mesh is None:
+            return Recognised(kind, hint)
+        if suffix.lower() != _CLEANABLE[mesh]:  # clean tells the format by the suffix
+            renamed = stem + _CLEANABLE[mesh]
+            return Recognised(kind, f"rename it to {renamed}; then "
+                              + _CLEAN.format(name=renamed, stem=stem))
+        return Recognised(kind, _CLEAN.format(name=name, stem=stem))
     if suffix.lower() not in _CAD_TAKES:  # import tells the format by the suffix
         renamed = stem + _CAD_SUFFIX[kind]
         return Recognised(kind, f"rename it to {renamed} and "

@@ -533,8 +533,7 @@ def run_batch(
             :class:`~wfbridge.converters.jobs.OptionError`, code OPTION_INVALID).
         ObjFileError: OUTPUT_IS_INPUT (an output folder inside an input folder, an
             output that is an input), FILE_UNWRITABLE (the report path) or
-            FILE_UNREADABLE (the inputs match no file: an empty folder, a glob that
-            matches nothing).
+            FILE_UNREADABLE (the inputs match no file at all).
         MissingExtraError: a dask scheduler without dask installed.
     """
     job_ref = _job(job)

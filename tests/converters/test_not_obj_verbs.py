@@ -19,7 +19,7 @@ def step_file(tmp_path_factory):
     return out
 
 
-MESSAGE = ("error FILE_NOT_OBJ(819): part.step is a STEP file, not OBJ: read it with "
+MESSAGE = ("error FILE_NOT_OBJ(820): part.step is a STEP file, not OBJ: read it with "
            "`wfbridge import part.step part.obj`")
 
 
@@ -36,11 +36,11 @@ def test_engine_verbs_exit_2_and_write_nothing(step_file, tmp_path, capsys, monk
     for extra in ([], ["--in-process"]):
         assert main(["tessellate", *extra, str(named_obj), str(tmp_path / "t.obj")]) == 2
         err = capsys.readouterr().err
-        assert "FILE_NOT_OBJ(819)" in err and "is a STEP file, not OBJ: rename it to " \
+        assert "FILE_NOT_OBJ(820)" in err and "is a STEP file, not OBJ: rename it to " \
             f"{tmp_path.parent / 'step-as-obj.step'} and read it with `wfbridge import" in err
     assert main(["clean", "part.step", str(tmp_path / "c.obj")]) == 2
     err = capsys.readouterr().err
-    assert "FILE_NOT_OBJ(819): part.step is a STEP file, not a mesh: read it with " \
+    assert "FILE_NOT_OBJ(820): part.step is a STEP file, not a mesh: read it with " \
            "`wfbridge import part.step part.obj`" in err
     assert list(tmp_path.iterdir()) == []
 
@@ -59,7 +59,7 @@ def test_batch_names_the_step_file(step_file, tmp_path, capsys, monkeypatch):
                str(tmp_path / "out"), "--no-progress", "--report", str(report)])
     assert rc == 1  # a batch: one file failed (docs/cli.md, batch)
     (failed,) = [o for o in json.loads(report.read_text())["files"] if o["status"] == "failed"]
-    assert failed["diagnostics"][0]["code"] == 819
+    assert failed["diagnostics"][0]["code"] == 820
     assert "wfbridge import part.step part.obj" in failed["diagnostics"][0]["message"]
     assert not (tmp_path / "out" / "part.obj").exists()
     assert (tmp_path / "out" / "cube.obj").exists()

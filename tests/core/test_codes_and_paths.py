@@ -31,14 +31,14 @@ def test_upgrade_of_an_empty_file_writes_nothing(tmp_path, capsys, monkeypatch):
         (tmp_path / name).write_bytes(data)
         assert main(["upgrade", name, "-o", "out.obj"]) == 1
         err = capsys.readouterr().err
-        assert f"{name}:0:0: warning FILE_EMPTY(821)" in err
+        assert f"{name}:0:0: warning FILE_EMPTY(822)" in err
         assert f"nothing was written to out.obj: {name} has no statement" in err
         assert not (tmp_path / "out.obj").exists()
         assert main(["upgrade", name]) == 1
         assert capsys.readouterr().out == ""
         # check reads it: one warning, no error (exit 0)
         assert main(["check", name]) == 0
-        assert "FILE_EMPTY(821)" in capsys.readouterr().out
+        assert "FILE_EMPTY(822)" in capsys.readouterr().out
     # the text reader says the same (a file and its text read alike)
     _, rep = wfbridge.loads_lenient("")
     assert [d.code for d in rep] == [Code.FILE_EMPTY]

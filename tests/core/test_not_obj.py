@@ -108,7 +108,7 @@ def test_obj_verbs_exit_2_with_one_message(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "part.step").write_bytes(STEP)
     (tmp_path / "out").mkdir()
-    expected = ("part.step:0:0: error FILE_NOT_OBJ(819): part.step is a STEP file, not "
+    expected = ("part.step:0:0: error FILE_NOT_OBJ(820): part.step is a STEP file, not "
                 "OBJ: read it with `wfbridge import part.step part.obj`")
     for argv in (["check", "part.step"], ["info", "part.step"],
                  ["upgrade", "part.step"], ["upgrade", "part.step", "-o", "x.obj"],
@@ -133,7 +133,7 @@ def test_trailing_nul_run_is_a_warning(tmp_path, capsys):
         # written back without the NUL bytes
         assert b"\0" not in wfbridge.dumps(doc).encode()
     assert main(["check", "--strict", str(f)]) == 0
-    assert "FILE_TRAILING_NUL(820)" in capsys.readouterr().out
+    assert "FILE_TRAILING_NUL(821)" in capsys.readouterr().out
     assert trailing_nuls(b"f 1 2 3\n") == 0 and trailing_nuls(b"v\0\n") == 2
 
 

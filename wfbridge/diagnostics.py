@@ -102,6 +102,9 @@ class Code(enum.IntEnum):
     IMPORT_NAME_CHANGED = 515
     BREP_EMPTY = 516
     BREP_DISCONTINUOUS = 517
+    IMPORT_NO_SURFACE = 518  # a face without a surface (a mesh-only face): left out
+    IMPORT_NOT_FINITE = 519  # a nan or inf number: the element is left out
+    IMPORT_NO_GEOMETRY = 520  # products but no faces, edges or vertices to write
 
     # 6xx mesh
     MESH_TESSELLATION_FAILED = 601

@@ -105,8 +105,24 @@ def _read(path, units, tolerance, approximate, report, mtllib):
     doc, stats, report = convert_parts(parts, path=path, units=units, tolerance=tolerance,
                                        approximate=approximate, report=report,
                                        scale=fmt != "brep", mtllib=mtllib)
+    if not (stats.faces_in or stats.free_edges or stats.free_vertices):
+        raise _no_geometry(path, stats)
     doc.report = report
     return doc, stats, report
+
+
+def _no_geometry(path: str, stats: ImportStats) -> ConversionError:
+    """IMPORT_NO_GEOMETRY: the file has products (or nothing) but no face, edge or
+    vertex; the products without a shape are named (external references, empty
+    parts)."""
+    names = stats.empty_parts
+    shown = ", ".join(repr(n) for n in names[:10]) + (" ..." if len(names) > 10 else "")
+    why = (f"{len(names)} product(s) without geometry (external references or empty "
+           f"parts): {shown}" if names else "no shapes")
+    err = make_error(Code.IMPORT_NO_GEOMETRY, f"{path}: nothing to import: {why}",
+                     Location(path), cls=ConversionError)
+    assert isinstance(err, ConversionError)
+    return err
 
 
 def from_shape(shape, *, units: str = "mm", tolerance: float | None = None,

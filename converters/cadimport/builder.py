@@ -56,6 +56,7 @@ class ImportStats:
     tolerance_in: float = 0.0
     tolerance_out: float = 0.0
     materials: dict = field(default_factory=dict)
+    empty_parts: list = field(default_factory=list)   # names of parts without a shape
 
 
 def clean_name(name: str | None, what: str, report: Report, where: str) -> str | None:
@@ -97,7 +98,15 @@ class DocBuilder:
         self._edge_uses: dict[tuple[int, int], list[tuple[int, int, float, float]]] = {}
 
     def finish(self) -> Document:
-        """The document (vertices first, then the statements in order)."""
+        """The document (vertices first, then the statements in order). Every face
+        read is written or reported: faces neither written nor left out with a
+        diagnostic are an IMPORT_NOT_CONVERTED error (a bug, never silent)."""
+        s = self.stats
+        lost = s.faces_in - s.faces - s.skipped
+        if lost > 0:
+            self.report.error(Code.IMPORT_NOT_CONVERTED,
+                              f"{lost} of {s.faces_in} faces read were neither written nor "
+                              "reported", self.where())
         return self.doc.build()
 
     # -- helpers -------------------------------------------------------------------
@@ -140,6 +149,9 @@ class DocBuilder:
     # -- parts ---------------------------------------------------------------------
     def add_part(self, part: PartSpec) -> None:
         k = ocp()
+        if part.shape is None:
+            self.stats.empty_parts.append(part.name or "(unnamed)")
+            return
         self.stats.parts += 1
         name = clean_name(part.name, "part", self.report, self.path) or "default"
         obj = clean_name(part.object, "object", self.report, self.path)
@@ -152,7 +164,9 @@ class DocBuilder:
             before = _max_tolerance(shape)
             self.stats.tolerance_in = max(self.stats.tolerance_in, before)
             converted, modified = self.convert(shape)
-            if converted is not None:
+            if converted is None:
+                self.stats.skipped += len(unique(faces_in))
+            else:
                 after = _max_tolerance(converted)
                 self.stats.tolerance_out = max(self.stats.tolerance_out, after)
                 if after > before * (1.0 + DEFAULT.import_growth):
@@ -221,6 +235,16 @@ class DocBuilder:
                               f"OCCT failed ({type(exc).__name__}: {exc}); left out",
                               self.where(f"face {self._face_no}"))
 
+    def finite(self, what: str, where: Location, *arrays) -> bool:
+        """True when every number is finite; else an IMPORT_NOT_FINITE error (the
+        element is left out: ``nan`` and ``inf`` are never written)."""
+        for arr in arrays:
+            if arr is not None and not np.all(np.isfinite(np.asarray(arr, dtype=float))):
+                self.report.error(Code.IMPORT_NOT_FINITE,
+                                  f"a {what} with a nan or infinite number: left out", where)
+                return False
+        return True
+
     # -- one face ------------------------------------------------------------------
     def face(self, orig, conv, emap) -> None:
         k = ocp()
@@ -229,6 +253,10 @@ class DocBuilder:
         reversed_ = orig.Orientation() == k.TopAbs_REVERSED
         fwd = k.TopoDS.Face_s(conv.Oriented(k.TopAbs_FORWARD))
         data = self.surface_data(orig, fwd, where)
+        if data is not None and not self.finite(
+                "surface", where, data.poles, data.weights, data.knots_u, data.knots_v,
+                data.range):
+            data = None
         if data is None:
             self.stats.skipped += 1
             return
@@ -250,7 +278,10 @@ class DocBuilder:
             if kind == "trim":
                 outer_curves = curves
             if pieces:
-                loops.append(Loop(kind, pieces))
+                # the outer wire is the trim, written before the holes whatever
+                # OCCT's wire order (docs/reference.md 5.10: holes belong to the
+                # trim before them; holes before any trim cut the whole range)
+                loops.insert(0 if kind == "trim" else len(loops), Loop(kind, pieces))
         if reversed_:
             # u and v swap: the normal flips to the face's side, the loops run the
             # other way round; reverse them so that outer loops stay counter-clockwise
@@ -276,6 +307,13 @@ class DocBuilder:
     def surface_data(self, orig, fwd, where: Location) -> g.SurfaceData | None:
         k = ocp()
         surf_orig = k.BRep_Tool.Surface_s(orig)
+        if surf_orig is None:
+            mesh = k.BRep_Tool.Triangulation_s(orig, k.TopLoc_Location()) is not None
+            self.report.error(Code.IMPORT_NO_SURFACE,
+                              "a face without a surface" + (
+                                  " (triangles only: a STEP TRIANGULATED_FACE or a mesh)"
+                                  if mesh else "") + ": left out", where)
+            return None
         bounds = k.BRepTools.UVBounds_s(fwd)
         reason = g.inexact_reason(surf_orig)
         if reason is not None:
@@ -297,9 +335,10 @@ class DocBuilder:
                                 f"{reason}: approximated, error {data.approximated:.3g}", where)
             return data
         surf = k.BRep_Tool.Surface_s(fwd)
-        if g.type_name(surf) != "Geom_BSplineSurface":
+        if surf is None or g.type_name(surf) != "Geom_BSplineSurface":
+            what = "no surface" if surf is None else f"a {g.type_name(surf)}"
             self.report.error(Code.IMPORT_NOT_CONVERTED,
-                              f"NurbsConvert left a {g.type_name(surf)}: left out", where)
+                              f"NurbsConvert left {what}: left out", where)
             return None
         base = surf_orig.BasisSurface() if g.type_name(surf_orig) == \
             "Geom_RectangularTrimmedSurface" else surf_orig
@@ -326,6 +365,9 @@ class DocBuilder:
             if c2 is None:
                 return None
             data, c2d, first, last = c2
+            if not self.finite("p-curve", where, data.poles, data.weights, data.knots,
+                               data.range):
+                return None
             if reversed_:
                 data = data.swapped()
             index = self.write_curve2d(data)
@@ -359,7 +401,9 @@ class DocBuilder:
         loops = []
         for edge in edges:
             found = self.pcurve(edge, face, where)
-            if found is None:
+            if found is None or not self.finite("special curve", where, found[0].poles,
+                                                found[0].weights, found[0].knots,
+                                                found[0].range):
                 continue
             data = found[0].swapped() if reversed_ else found[0]
             index = self.write_curve2d(data)
@@ -442,6 +486,9 @@ class DocBuilder:
                 continue
             first, last = k.BRep_Tool.Range_s(edge)
             data = g.curve3d(c3, first, last)
+            if not self.finite("free edge", self.where(), data.poles, data.weights,
+                               data.knots, data.range):
+                continue
             rows = data.poles * self.factor
             if data.weights is not None:
                 rows = np.column_stack([rows, data.weights])
@@ -454,6 +501,8 @@ class DocBuilder:
         k = ocp()
         for vertex in unique(explore(shape, k.TopAbs_VERTEX, k.TopAbs_EDGE)):
             p = k.BRep_Tool.Pnt_s(k.TopoDS.Vertex_s(vertex))
+            if not self.finite("free vertex", self.where(), (p.X(), p.Y(), p.Z())):
+                continue
             refs = self.doc.rows("v", [[p.X() * self.factor, p.Y() * self.factor,
                                         p.Z() * self.factor]])
             self.doc.call("add_points", refs)

@@ -123,6 +123,9 @@ def _walk(stool, ctool, label, loc, obj: str | None, colour, depth: int,
         return
     shape = stool.GetShape_s(label)
     if shape.IsNull():
+        # a product without geometry (an external reference, an empty part): kept
+        # as a part without a shape so that the import can name it
+        parts.append(PartSpec(None, _name(label), obj, colour))
         return
     faces: list = []
     subs = k.TDF_LabelSequence()

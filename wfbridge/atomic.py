@@ -253,6 +253,9 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[str]:
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        # and what a process writing into the temporary left of it when it was killed
+        # (an engine's child process ended on Ctrl-C: its own temporary of ours)
+        sweep_stale(target)
         raise
 
 

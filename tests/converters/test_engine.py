@@ -281,3 +281,24 @@ def test_preload_loads_the_ocp_names_of_a_cad_job():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=ROOT).stdout.split("\n")
     assert out[:2] == ["0 False", "1 True"]
+
+
+def _write_then_die(path):
+    from wfbridge.atomic import atomic_open
+
+    with atomic_open(path, "w") as fh:  # the child's own temporary of the caller's
+        fh.write("half")
+        fh.flush()
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+@pytest.mark.parametrize("reuse", [False, True])
+def test_a_child_killed_while_writing_leaves_no_temporary(tmp_path, reuse):
+    from wfbridge.atomic import atomic_path
+
+    target = tmp_path / "out.obj"
+    with pytest.raises(engine.EngineError):
+        with atomic_path(target) as tmp:
+            engine.run(_write_then_die, tmp, path="in.obj", reuse=reuse)
+    engine.stop_servers()
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

@@ -34,7 +34,7 @@ from wfbridge.diagnostics import Code, Location, ObjFileError, make_error
 from wfbridge.limits import DEFAULT_LIMITS
 
 from .. import jobs as builtin_jobs
-from ..engine import PRELOAD, can_isolate, preload, run_job
+from ..engine import PRELOAD, can_isolate, preload, run_job, stop_servers
 from .executors import cluster_workers, executor, pool_size
 from .files import (
     check_input,
@@ -567,7 +567,7 @@ def run_batch(
         try:
             lost = _run_pool(ex, job_ref, todo, options, record)
         finally:
-            close()
+            close(), stop_servers()  # the next run forks from this process as it is then
         if lost:
             _rerun_lost(job_ref, lost, options, record)
     except KeyboardInterrupt:

@@ -371,11 +371,17 @@ def html_text(results, *, thumbnails: bool = True, trim_diagrams: bool = True,
     title = title or (f"wfbridge batch: {head['job']}" if head.get("job") else "wfbridge batch")
     rows, sections, nthumb = [], [], 0
     base = _base(outcomes)
-    for k, o in enumerate(outcomes, start=1):
-        thumbs = _thumbs(o, thumbnails, size, in_process)
-        nthumb += sum(1 for _, data, _ in thumbs if data is not None)
-        rows.append(_row(k, o, base))
-        sections.append(_section(k, o, thumbs, limits, base, trim_diagrams))
+    try:
+        for k, o in enumerate(outcomes, start=1):
+            thumbs = _thumbs(o, thumbnails, size, in_process)
+            nthumb += sum(1 for _, data, _ in thumbs if data is not None)
+            rows.append(_row(k, o, base))
+            sections.append(_section(k, o, thumbs, limits, base, trim_diagrams))
+    finally:
+        if thumbnails and not in_process:
+            from ..engine import stop_servers
+
+            stop_servers()
     totals = {s: sum(1 for o in outcomes if o.get("status") == s)
               for s in ("ok", "failed", "skipped")}
     info = ", ".join(f"{v} {s}" for s, v in totals.items())

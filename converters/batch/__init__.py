@@ -476,6 +476,13 @@ def _policy(job: Job, inputs: list[str], files: list[tuple[str, str]], suffix: s
     return {**flags, "roots": input_roots(inputs), "reserved": sorted(reserved - {""})}
 
 
+def _close(close: Callable[[], None]) -> None:
+    """Close the executor, then this process's server children, so that the next run
+    forks from this process as it is then."""
+    close()
+    stop_servers()
+
+
 def run_batch(
     job: str | Job,
     inputs: list[str],
@@ -567,7 +574,7 @@ def run_batch(
         try:
             lost = _run_pool(ex, job_ref, todo, options, record)
         finally:
-            close(), stop_servers()  # the next run forks from this process as it is then
+            _close(close)
         if lost:
             _rerun_lost(job_ref, lost, options, record)
     except KeyboardInterrupt:
